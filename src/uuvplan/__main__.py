@@ -1,0 +1,3 @@
+from uuvplan.cli import main
+
+raise SystemExit(main())
