@@ -1,0 +1,268 @@
+"""The mission trace: plain data that round-trips through JSON.
+
+A :class:`MissionResult` records everything a mission did: every global plan
+(the columns of the paper's Table I), every local plan and refinement, the
+executed trajectory with time stamps, the visits, collisions and the outcome.
+Reports, tables, exports and experiments read nothing else.  Station indices
+are 0-based internally; the paper's 1-based labels appear only in reports.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uuvplan.errors import DataFormatError
+
+SCHEMA_VERSION = 1
+
+
+def _plain(value: Any) -> Any:
+    """Convert numpy scalars/arrays (recursively) into JSON-friendly Python objects."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return None if np.isnan(value) else ("inf" if value > 0 else "-inf")
+    return value
+
+
+def _from_plain(cls: type, data: dict[str, Any]) -> Any:
+    names = {f.name for f in fields(cls)}
+    unknown = set(data) - names
+    if unknown:
+        raise DataFormatError(f"{cls.__name__}: unknown keys {sorted(unknown)}")
+    return cls(**data)
+
+
+@dataclass
+class GlobalPlanRecord:
+    """One global (base-layer) plan: a column of Table I.
+
+    Attributes
+    ----------
+    index : int
+        0-based order of the plan in the mission.
+    t : float
+        Mission time at which the plan was made [s].
+    from_station : int
+        Station the route starts from (0-based).
+    route : list of int
+        Planned station sequence, from ``from_station`` to the goal (0-based).
+    route_time : float
+        Estimated route time ``T_R`` [s].
+    available_time : float
+        Remaining battery time ``T_M`` at planning time [s].
+    value : float
+        Total value of the route's stations (excluding already collected ones).
+    n_stations : int
+        Number of stations on the route, start and goal included.
+    cost : float
+        Route cost ``C_R`` (eq. 10/16) as defined by the route planner.
+    cpu_time : float
+        Wall-clock planning time [s].
+    method : str
+        Route planner name.
+    reason : str
+        Why the plan was made: ``initial``, ``late-leg``, ``station-died``, ``drift``,
+        ``safety``.
+    history : list of float
+        Best cost per DE generation (empty for non-iterative planners).
+    exact_value, exact_gap : float or None
+        Optimum of the same route problem and the relative gap of this plan
+        (``(exact - value) / exact``), when the exact reference ran.
+    executed_legs : int
+        How many legs of this route were executed before it was replaced
+        (``0`` means it was discarded at once).
+    """
+
+    index: int
+    t: float
+    from_station: int
+    route: list[int]
+    route_time: float
+    available_time: float
+    value: float
+    n_stations: int
+    cost: float
+    cpu_time: float
+    method: str
+    reason: str
+    history: list[float] = field(default_factory=list)
+    exact_value: float | None = None
+    exact_gap: float | None = None
+    executed_legs: int = 0
+
+
+@dataclass
+class LocalPlanRecord:
+    """One local (inner-layer) plan or refinement of a leg.
+
+    ``points`` are the planned path samples ``[x, y, z]`` [m] and ``times`` the
+    predicted arrival times [s] at them; ``kinematics`` holds the Fig. 10
+    series (heading, pitch [rad], surge, sway [m/s], yaw_rate [rad/s]).
+    """
+
+    leg: int
+    from_station: int
+    to_station: int
+    t0: float
+    kind: str  # "plan" or "refine"
+    reason: str
+    points: list[list[float]]
+    times: list[float]
+    time: float
+    length: float
+    feasible: bool
+    penalties: dict[str, float]
+    kinematics: dict[str, list[float]]
+    history: list[float]
+    cpu_time: float
+    method: str
+
+
+@dataclass
+class VisitRecord:
+    """A station reached: ``t`` [s], the true station position and the miss distance [m]."""
+
+    station: int
+    t: float
+    position: list[float]
+    distance: float
+    value: float
+
+
+@dataclass
+class LegRecord:
+    """One executed leg: expected ``T_ij`` versus actual ``T_p`` [s]."""
+
+    index: int
+    from_station: int
+    to_station: int
+    t_start: float
+    t_end: float
+    expected_time: float
+    actual_time: float
+    refinements: int
+    reached: bool
+
+
+@dataclass
+class CollisionRecord:
+    """A sample of the executed trajectory inside land or an obstacle."""
+
+    t: float
+    position: list[float]
+    kind: str  # "land" or "obstacle"
+    depth: float  # penetration [m] (obstacles) or 0 for land
+
+
+@dataclass
+class MissionResult:
+    """Everything a mission did (see the module docstring)."""
+
+    scenario_name: str
+    seed: int | None
+    options: dict[str, Any]
+    budget: float
+    global_plans: list[GlobalPlanRecord]
+    local_plans: list[LocalPlanRecord]
+    legs: list[LegRecord]
+    visits: list[VisitRecord]
+    trajectory: list[list[float]]  # rows [t, x, y, z]
+    collisions: list[CollisionRecord]
+    residual_time: float
+    reached_goal: bool
+    success: bool
+    message: str
+    total_value: float
+    planning_cpu_time: float
+    wall_time: float
+    stations: dict[str, Any]  # initial network: anchors, values, drifting, bounds, start, goal, died
+    anchor: dict[str, float] | None = None  # {"lon":, "lat":} of the local origin (SW corner)
+    area_bounds: list[float] = field(default_factory=list)  # [xmin, ymin, xmax, ymax] m
+    events: list[dict[str, Any]] = field(default_factory=list)
+    schema_version: int = SCHEMA_VERSION
+
+    # -- derived quantities -------------------------------------------------------------------
+    @property
+    def visited_stations(self) -> list[int]:
+        """Station sequence actually visited, start and goal included (0-based)."""
+        return [v.station for v in self.visits]
+
+    @property
+    def n_global_replans(self) -> int:
+        """Global plans after the initial one."""
+        return max(0, len(self.global_plans) - 1)
+
+    @property
+    def n_local_refinements(self) -> int:
+        """Local re-plans (refinements) over the mission."""
+        return sum(1 for p in self.local_plans if p.kind == "refine")
+
+    @property
+    def mission_time(self) -> float:
+        """Time used [s]: budget minus residual time."""
+        return self.budget - self.residual_time
+
+    def summary(self) -> str:
+        """One-line human summary."""
+        status = "SUCCESS" if self.success else "FAILED"
+        route = "-".join(str(s + 1) for s in self.visited_stations)
+        return (
+            f"{status}: visited {len(self.visits)} stations ({route}), value {self.total_value:g}, "
+            f"residual time {self.residual_time:.0f} s of {self.budget:.0f} s, "
+            f"{self.n_global_replans} global re-plans, {self.n_local_refinements} local refinements, "
+            f"{len(self.collisions)} collisions, planning CPU {self.planning_cpu_time:.2f} s"
+        )
+
+    # -- serialisation ------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return _plain(asdict(self))  # type: ignore[no-any-return]
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> MissionResult:
+        """Inverse of :meth:`to_dict`; raises DataFormatError on a malformed dict."""
+        try:
+            data = dict(data)
+            version = data.get("schema_version", SCHEMA_VERSION)
+            if version != SCHEMA_VERSION:
+                raise DataFormatError(
+                    f"mission result schema_version {version} is not supported (expected {SCHEMA_VERSION})"
+                )
+            data["global_plans"] = [_from_plain(GlobalPlanRecord, g) for g in data["global_plans"]]
+            data["local_plans"] = [_from_plain(LocalPlanRecord, p) for p in data["local_plans"]]
+            data["legs"] = [_from_plain(LegRecord, g) for g in data["legs"]]
+            data["visits"] = [_from_plain(VisitRecord, v) for v in data["visits"]]
+            data["collisions"] = [_from_plain(CollisionRecord, c) for c in data["collisions"]]
+            return _from_plain(cls, data)  # type: ignore[no-any-return]
+        except (KeyError, TypeError) as exc:
+            raise DataFormatError(f"not a uuvplan mission result: {exc}") from None
+
+    def save(self, path: str | Path) -> None:
+        """Write the result as JSON to ``path``."""
+        Path(path).write_text(json.dumps(self.to_dict(), indent=1))
+
+    @classmethod
+    def load(cls, path: str | Path) -> MissionResult:
+        """Read a result written by :meth:`save` (DataFormatError if malformed)."""
+        p = Path(path)
+        try:
+            data = json.loads(p.read_text())
+        except FileNotFoundError:
+            raise DataFormatError(f"{p}: no such file") from None
+        except json.JSONDecodeError as exc:
+            raise DataFormatError(f"{p}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+        if not isinstance(data, dict):
+            raise DataFormatError(f"{p}: not a uuvplan mission result")
+        return cls.from_dict(data)
