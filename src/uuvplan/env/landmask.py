@@ -5,17 +5,31 @@ ymax)`` in local metres (x east, y north); ``water[row, col]`` is True for
 water, row 0 at ``ymin`` (south), column 0 at ``xmin`` (west).  Every query is
 vectorised over many points; points outside the area count as land (the
 vehicle must stay inside its operating area).
+
+Path queries (:meth:`LandMask.path_touches_land`, :meth:`LandMask.segment_is_clear`)
+are exact on the raster: every cell a straight segment passes through is
+tested (half-cell sampling plus an explicit check of the cell cut at a
+diagonal corner), so no land cell can be jumped over.  Water-only routing
+(:meth:`LandMask.water_distances`, :meth:`LandMask.water_path`) lives in
+:mod:`uuvplan.env.waterways`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from uuvplan.errors import InfeasibleProblemError
+
 BoolArray = NDArray[np.bool_]
+FloatArray = NDArray[np.float64]
+
+#: Upper bound on densified samples processed at once (bounds peak memory).
+_CHUNK_SAMPLES = 1_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,6 +47,9 @@ class LandMask:
     water: BoolArray
     bounds: tuple[float, float, float, float]
     _cell: tuple[float, float] = field(init=False, repr=False)
+    # Lazily built derived data (distance transform, routing graphs); the mask is
+    # immutable, so a per-instance cache is always valid.
+    _cache: dict[Any, Any] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         water = np.asarray(self.water, dtype=bool)
@@ -131,3 +148,215 @@ class LandMask:
     def water_fraction(self) -> float:
         """Fraction of the area covered by water, in [0, 1]."""
         return float(self.water.mean())
+
+    # -- path queries -------------------------------------------------------------------------
+    def _segments_touch_land(
+        self, x0: FloatArray, y0: FloatArray, x1: FloatArray, y1: FloatArray
+    ) -> BoolArray:
+        """True for each flat segment ``(x0, y0) -> (x1, y1)`` [m] that touches land."""
+        m = x0.size
+        out = np.zeros(m, dtype=bool)
+        if m == 0:
+            return out
+        step = 0.5 * min(self._cell)
+        length = np.hypot(x1 - x0, y1 - y0)
+        finite = np.isfinite(length)
+        n_sub = np.ones(m, dtype=np.int64)
+        n_sub[finite] = np.maximum(1, np.ceil(length[finite] / step)).astype(np.int64)
+        # Process in chunks of segments so that peak memory stays bounded.
+        n_pts = n_sub + 1
+        csum = np.cumsum(n_pts)
+        start = 0
+        while start < m:
+            base = csum[start - 1] if start else 0
+            stop = int(np.searchsorted(csum, base + _CHUNK_SAMPLES, side="right"))
+            stop = max(stop, start + 1)
+            sl = slice(start, stop)
+            out[sl] = self._touch_chunk(x0[sl], y0[sl], x1[sl], y1[sl], n_sub[sl])
+            start = stop
+        return out
+
+    def _touch_chunk(
+        self,
+        x0: FloatArray,
+        y0: FloatArray,
+        x1: FloatArray,
+        y1: FloatArray,
+        n_sub: NDArray[np.int64],
+    ) -> BoolArray:
+        m = x0.size
+        n_pts = n_sub + 1
+        seg = np.repeat(np.arange(m), n_pts)
+        first = np.cumsum(n_pts) - n_pts
+        k = np.arange(seg.size) - np.repeat(first, n_pts)
+        t = k / n_sub[seg]
+        px = x0[seg] + t * (x1 - x0)[seg]
+        py = y0[seg] + t * (y1 - y0)[seg]
+        row, col, inside = self.cell_index(px, py)
+        dry = ~(inside & self.water[row, col])
+        touched = np.logical_or.reduceat(dry, first)
+        # Consecutive samples are at most half a cell apart, so they are in the same
+        # or a neighbouring cell.  When both row and column change the segment cuts
+        # the corner of one of the two side cells; find which and test it too.
+        a = np.flatnonzero((seg[:-1] == seg[1:]) & inside[:-1] & inside[1:])
+        diag = a[(row[a] != row[a + 1]) & (col[a] != col[a + 1])]
+        if diag.size:
+            b = diag + 1
+            xmin, ymin, _, _ = self.bounds
+            xb = xmin + np.maximum(col[diag], col[b]) * self._cell[0]
+            yb = ymin + np.maximum(row[diag], row[b]) * self._cell[1]
+            tx = (xb - px[diag]) / (px[b] - px[diag])
+            ty = (yb - py[diag]) / (py[b] - py[diag])
+            # tx < ty: the x boundary is crossed first -> side cell (row_a, col_b).
+            side1 = ~self.water[row[diag], col[b]] & (tx <= ty)
+            side2 = ~self.water[row[b], col[diag]] & (ty <= tx)
+            hit = seg[diag][side1 | side2]
+            touched[hit] = True
+        return touched
+
+    def path_touches_land(self, x: ArrayLike, y: ArrayLike) -> BoolArray:
+        """Whether each polyline touches land or leaves the area.
+
+        Parameters
+        ----------
+        x, y : array_like, shape (..., n)
+            Vertex coordinates [m]; the last axis runs along each polyline, the
+            leading axes index many polylines (e.g. a whole DE population).
+
+        Returns
+        -------
+        ndarray of bool, shape (...)
+            True where any vertex, or any cell crossed by a straight segment
+            between consecutive vertices, is land or outside the area.  Segments
+            are densified internally to half a cell, and diagonal corner cuts are
+            checked explicitly, so no land cell is jumped over.  NaN is land.
+        """
+        xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        if xa.ndim == 0:
+            return ~self.is_water(xa, ya)
+        lead = xa.shape[:-1]
+        n = xa.shape[-1]
+        if n == 0:
+            return np.zeros(lead, dtype=bool)
+        xf = xa.reshape(-1, n)
+        yf = ya.reshape(-1, n)
+        if n == 1:
+            return ~self.is_water(xf[:, 0], yf[:, 0]).reshape(lead)
+        hit = self._segments_touch_land(
+            xf[:, :-1].ravel(), yf[:, :-1].ravel(), xf[:, 1:].ravel(), yf[:, 1:].ravel()
+        )
+        return hit.reshape(xf.shape[0], n - 1).any(axis=1).reshape(lead)
+
+    def segment_is_clear(self, p: ArrayLike, q: ArrayLike) -> BoolArray:
+        """True where the straight segment ``p -> q`` stays in water.
+
+        ``p`` and ``q`` are ``(..., 2)`` arrays of ``[x, y]`` [m] (broadcast);
+        the result has shape ``(...)``.
+        """
+        pa, qa = np.broadcast_arrays(np.asarray(p, dtype=float), np.asarray(q, dtype=float))
+        if pa.shape[-1] != 2:
+            raise ValueError("segment_is_clear expects points with a last axis of [x, y]")
+        x = np.stack([pa[..., 0], qa[..., 0]], axis=-1)
+        y = np.stack([pa[..., 1], qa[..., 1]], axis=-1)
+        return ~self.path_touches_land(x, y)
+
+    # -- nearest water ------------------------------------------------------------------------
+    def _nearest_water_index(self) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        if "edt" not in self._cache:
+            from scipy import ndimage
+
+            if not self.water.any():
+                raise InfeasibleProblemError("the land mask has no water cell; choose another area")
+            dx, dy = self._cell
+            _, idx = ndimage.distance_transform_edt(
+                ~self.water, sampling=(dy, dx), return_indices=True
+            )
+            self._cache["edt"] = (idx[0], idx[1])
+        return self._cache["edt"]  # type: ignore[no-any-return]
+
+    def nearest_water(self, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Nearest water position to each point ``(x, y)`` [m].
+
+        Points already in water are returned unchanged; others (land, outside
+        the area) move to the centre of the nearest water cell.  Raises
+        :class:`InfeasibleProblemError` when the mask has no water and
+        ``ValueError`` for non-finite coordinates.
+        """
+        xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        if not (np.isfinite(xa).all() and np.isfinite(ya).all()):
+            raise ValueError("nearest_water needs finite coordinates")
+        wet = self.is_water(xa, ya)
+        if wet.all():
+            return xa.copy(), ya.copy()
+        rows, cols = self._nearest_water_index()
+        xmin, ymin, xmax, ymax = self.bounds
+        ny, nx = self.shape
+        # Clip outside points onto the area first (the nearest cell of the area).
+        col = np.clip(np.floor((np.clip(xa, xmin, xmax) - xmin) / self._cell[0]), 0, nx - 1)
+        row = np.clip(np.floor((np.clip(ya, ymin, ymax) - ymin) / self._cell[1]), 0, ny - 1)
+        col = col.astype(np.intp)
+        row = row.astype(np.intp)
+        wr = rows[row, col]
+        wc = cols[row, col]
+        cx = xmin + (wc + 0.5) * self._cell[0]
+        cy = ymin + (wr + 0.5) * self._cell[1]
+        return np.where(wet, xa, cx), np.where(wet, ya, cy)
+
+    # -- resampling ---------------------------------------------------------------------------
+    def coarsen(self, factor: int, rule: str = "all") -> LandMask:
+        """A coarser mask of ``factor x factor`` blocks over the same bounds.
+
+        Parameters
+        ----------
+        factor : int
+            Block size in cells; must divide both raster dimensions.
+        rule : {"all", "any", "majority"}
+            A coarse cell is water when all (conservative: coarse water is
+            guaranteed water), any, or at least half of its cells are water.
+        """
+        factor = int(factor)
+        ny, nx = self.shape
+        if factor < 1 or ny % factor or nx % factor:
+            raise ValueError(f"coarsen factor must be >= 1 and divide the shape {self.shape}, got {factor}")
+        blocks = self.water.reshape(ny // factor, factor, nx // factor, factor)
+        if rule == "all":
+            water = blocks.all(axis=(1, 3))
+        elif rule == "any":
+            water = blocks.any(axis=(1, 3))
+        elif rule == "majority":
+            water = blocks.mean(axis=(1, 3)) >= 0.5
+        else:
+            raise ValueError(f"coarsen rule must be 'all', 'any' or 'majority', got {rule!r}")
+        return LandMask(water, self.bounds)
+
+    def resample(self, shape: tuple[int, int]) -> LandMask:
+        """Nearest-neighbour resampling to ``shape = (ny, nx)`` over the same bounds."""
+        ny, nx = (int(v) for v in shape)
+        if ny < 1 or nx < 1:
+            raise ValueError(f"resample shape must be positive, got {shape}")
+        oy, ox = self.shape
+        rows = np.minimum(((np.arange(ny) + 0.5) * oy / ny).astype(np.intp), oy - 1)
+        cols = np.minimum(((np.arange(nx) + 0.5) * ox / nx).astype(np.intp), ox - 1)
+        return LandMask(self.water[np.ix_(rows, cols)], self.bounds)
+
+    # -- water-only routing (see uuvplan.env.waterways) -----------------------------------------
+    def water_distances(self, points_xy: ArrayLike, resolution: float = 100.0) -> FloatArray:
+        """Shortest water-only distances between points [m], shape ``(n, n)``.
+
+        Exact straight-line distance where the straight segment is clear, else
+        the shortest route on a 16-connected water graph of ``resolution`` [m]
+        spacing whose edges are all clear on this mask; ``inf`` if unreachable.
+        See :func:`uuvplan.env.waterways.water_distances`.
+        """
+        from uuvplan.env.waterways import water_distances
+
+        return water_distances(self, points_xy, resolution)
+
+    def water_path(self, p: ArrayLike, q: ArrayLike, resolution: float = 100.0) -> FloatArray:
+        """A short water-only polyline ``(m, 2)`` [m] from ``p`` to ``q``.
+
+        See :func:`uuvplan.env.waterways.water_path`.
+        """
+        from uuvplan.env.waterways import water_path
+
+        return water_path(self, p, q, resolution)
