@@ -12,9 +12,12 @@ from __future__ import annotations
 import abc
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from uuvplan.errors import DataFormatError
 
 FloatArray = NDArray[np.float64]
 
@@ -129,3 +132,241 @@ class CurrentSum(CurrentField):
             u += fu
             v += fv
         return u, v
+
+
+# --------------------------------------------------------------------------------------------
+# Time-varying vortex field (eq. 5 with the paper's noisy parameter updates)
+# --------------------------------------------------------------------------------------------
+
+#: Peak tangential speed of a Lamb-Oseen vortex is ``PEAK_FACTOR * S / l`` (at r = 1.1209 l).
+PEAK_FACTOR = 0.10193
+
+_PARAMS = ("x", "y", "radius", "speed")
+
+
+def _smooth_noise(t: FloatArray, omega: FloatArray, phase: FloatArray) -> FloatArray:
+    """Bounded smooth noise ``h(t) = mean_k cos(omega_k t + phase_k)`` in [-1, 1].
+
+    ``t`` has any shape; ``omega`` and ``phase`` have shape ``(..., K)``; the
+    result has shape ``t.shape + omega.shape[:-1]``.
+    """
+    arg = t[(...,) + (None,) * omega.ndim] * omega + phase
+    return np.cos(arg).mean(axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class VortexField(CurrentField):
+    """Sum of Lamb-Oseen vortices (eq. 5) whose parameters vary smoothly in time.
+
+    Each vortex ``i`` has a mean centre ``(x_i, y_i)`` [m], mean core radius
+    ``l_i`` [m], mean strength ``S_i`` [m^2/s] (sign = turning sense) and a
+    noise level ``noise_i`` (dimensionless, the paper's "Gaussian noise in a
+    range of 0.1-0.8").  At time ``t`` [s]::
+
+        x_i(t) = x_i + noise_i * l_i * h_x(t)        (centre wanders up to noise * l)
+        y_i(t) = y_i + noise_i * l_i * h_y(t)
+        l_i(t) = l_i * (1 + noise_i * h_l(t))        (radius varies by up to +-noise)
+        U_i(t) = 1 + noise_i * h_U(t)                (relative peak speed)
+        S_i(t) = S_i * U_i(t) * (l_i(t) / l_i)       (so the peak speed S/l varies as U_i)
+
+    where every ``h(t) = (1/K) sum_k cos(omega_k t + phi_k)`` is an independent
+    smooth random process: ``K`` (default 4) sinusoids with random phases and
+    periods log-uniform in ``[time_scale / 2, 2 time_scale]``.  By the central
+    limit theorem ``h`` is close to a Gaussian process (std ``1 / sqrt(2K)``,
+    0.35 for K = 4), and it is bounded by 1, so ``noise`` is the *maximum
+    relative amplitude* of the variation: radius and strength stay positive and
+    the peak speed of a vortex never exceeds ``(1 + noise_i)`` times its mean.
+    Interpretation choice: the paper gives only the noise range; a bounded,
+    smooth process keeps the field physical (no sign flips, no speed blow-up)
+    and is cheap and exact at any ``t`` in any order, with no state.
+
+    Every array has shape ``(n,)`` except ``omega`` and ``phase``, shape
+    ``(n, 4, K)`` (parameters in the order x, y, radius, speed).  Build one
+    with :meth:`random`; :meth:`at_time` freezes it into a :class:`CurrentSum`.
+    """
+
+    x: FloatArray
+    y: FloatArray
+    radius: FloatArray
+    strength: FloatArray
+    noise: FloatArray
+    omega: FloatArray
+    phase: FloatArray
+
+    def __post_init__(self) -> None:
+        for name in ("x", "y", "radius", "strength", "noise"):
+            arr = np.atleast_1d(np.asarray(getattr(self, name), dtype=float)).copy()
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        n = self.x.size
+        for name in ("omega", "phase"):
+            arr = np.asarray(getattr(self, name), dtype=float).copy()
+            if arr.size == 0:
+                arr = arr.reshape(n, len(_PARAMS), 0)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        if not all(getattr(self, a).shape == (n,) for a in ("y", "radius", "strength", "noise")):
+            raise ValueError("vortex x, y, radius, strength and noise must be 1-D of equal length")
+        if self.omega.shape != self.phase.shape or self.omega.shape[:2] != (n, len(_PARAMS)):
+            raise ValueError(f"vortex omega and phase must have shape ({n}, 4, K)")
+        if np.any(self.radius <= 0):
+            raise ValueError("vortex radius must be > 0 m")
+        if np.any((self.noise < 0) | (self.noise >= 1)):
+            raise ValueError("vortex noise must be in [0, 1) (relative amplitude)")
+
+    # -- construction -------------------------------------------------------------------------
+    @classmethod
+    def random(
+        cls,
+        rng: np.random.Generator,
+        bounds: Sequence[float],
+        n_vortices: int | None = None,
+        *,
+        radius: tuple[float, float] | None = None,
+        peak_speed: tuple[float, float] = (0.3, 1.0),
+        noise: tuple[float, float] = (0.1, 0.8),
+        time_scale: float = 3600.0,
+        n_modes: int = 4,
+    ) -> VortexField:
+        """Random vortices over the area ``bounds = (xmin, ymin, xmax, ymax)`` [m].
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The only source of randomness; same state, same field.
+        bounds : sequence of float
+            Operating area [m]; mean centres are uniform in it.
+        n_vortices : int, optional
+            Number of vortices; ``None`` draws it uniformly from 2..5 (paper).
+        radius : (float, float), optional
+            Range [m] of the mean core radius (uniform); default 5-15 % of the
+            shorter side of the area (500-1500 m on the paper's 10 km field).
+        peak_speed : (float, float)
+            Range [m/s] of each vortex's mean peak tangential speed (uniform).
+            The default 0.3-1.0 m/s is a realistic strong coastal current and
+            stays below the vehicle's 2.82 m/s through-water speed even at
+            ``(1 + noise)`` times the mean (<= 1.8 m/s per vortex).
+        noise : (float, float)
+            Range of the per-vortex noise level (uniform), the paper's 0.1-0.8.
+        time_scale : float
+            Typical period [s] of the parameter variation (sinusoid periods
+            are log-uniform in ``[time_scale/2, 2 time_scale]``); 3600 s gives a
+            few changes over the paper's 14,400 s mission.
+        n_modes : int
+            Sinusoids per parameter (``K``); more is closer to Gaussian.
+        """
+        xmin, ymin, xmax, ymax = map(float, bounds)
+        if not (xmax > xmin and ymax > ymin):
+            raise ValueError(f"bounds must have xmax > xmin and ymax > ymin, got {tuple(bounds)}")
+        if n_vortices is None:
+            n_vortices = int(rng.integers(2, 6))
+        if n_vortices < 0:
+            raise ValueError(f"n_vortices must be >= 0, got {n_vortices}")
+        if time_scale <= 0 or n_modes < 1:
+            raise ValueError("time_scale must be > 0 s and n_modes >= 1")
+        side = min(xmax - xmin, ymax - ymin)
+        r_lo, r_hi = radius if radius is not None else (0.05 * side, 0.15 * side)
+        n = n_vortices
+        cx = rng.uniform(xmin, xmax, n)
+        cy = rng.uniform(ymin, ymax, n)
+        rad = rng.uniform(r_lo, r_hi, n)
+        peak = rng.uniform(*peak_speed, n)
+        sign = rng.choice(np.array([-1.0, 1.0]), n)
+        strength = sign * peak * rad / PEAK_FACTOR
+        lvl = rng.uniform(*noise, n)
+        periods = time_scale * np.exp(rng.uniform(np.log(0.5), np.log(2.0), (n, len(_PARAMS), n_modes)))
+        phase = rng.uniform(0.0, 2.0 * np.pi, (n, len(_PARAMS), n_modes))
+        return cls(cx, cy, rad, strength, lvl, 2.0 * np.pi / periods, phase)
+
+    # -- evaluation ---------------------------------------------------------------------------
+    @property
+    def count(self) -> int:
+        """Number of vortices."""
+        return int(self.x.size)
+
+    def parameters(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Vortex centre x, y [m], radius [m] and strength [m^2/s] at times ``t`` [s].
+
+        Each result has shape ``np.shape(t) + (n,)``.
+        """
+        ta = np.asarray(t, dtype=float)
+        h = _smooth_noise(ta, self.omega, self.phase) if self.omega.shape[-1] else np.zeros(ta.shape + self.omega.shape[:2])
+        amp = self.noise[:, None] * h  # (..., n, 4)
+        cx = self.x + self.radius * amp[..., 0]
+        cy = self.y + self.radius * amp[..., 1]
+        lrel = 1.0 + amp[..., 2]
+        rad = self.radius * lrel
+        strength = self.strength * (1.0 + amp[..., 3]) * lrel
+        return cx, cy, rad, strength
+
+    def velocity(self, t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        ta = np.asarray(t, dtype=float)
+        _, xa, ya = _broadcast(ta, x, y)
+        if self.count == 0:
+            return np.zeros(xa.shape), np.zeros(xa.shape)
+        # Parameters are computed on t's own shape (often much smaller than x's), then broadcast.
+        cx, cy, rad, strength = self.parameters(ta)
+        u, v = lamb_oseen_velocity(xa[..., None], ya[..., None], cx, cy, rad, strength)
+        return u.sum(axis=-1), v.sum(axis=-1)
+
+    def at_time(self, t: float) -> CurrentSum:
+        """The field frozen at time ``t`` [s]: a steady :class:`CurrentSum` of vortices."""
+        cx, cy, rad, strength = self.parameters(float(t))
+        return CurrentSum(
+            tuple(LambOseenVortex(float(a), float(b), float(c), float(d)) for a, b, c, d in zip(cx, cy, rad, strength, strict=True))
+        )
+
+    def max_speed_bound(self) -> float:
+        """Upper bound [m/s] of the current speed anywhere at any time (sum of peak speeds)."""
+        return float(np.sum(PEAK_FACTOR * np.abs(self.strength) / self.radius * (1.0 + self.noise)))
+
+    def perturbed(
+        self, rng: np.random.Generator, error: float = 0.1, phase_error: float = 0.1
+    ) -> VortexField:
+        """The vehicle's estimate of this field: the truth with a small error.
+
+        The estimate has the same vortices, but each mean centre is shifted by
+        ``N(0, error * l)`` [m] per axis, mean radius and strength are scaled
+        by ``1 + N(0, error)`` (clipped to [0.5, 1.5]), and the phases of the
+        time variation are shifted by ``N(0, phase_error)`` [rad], so the
+        estimate drifts slowly away from the truth.  ``error = 0`` and
+        ``phase_error = 0`` return an identical field.
+        """
+        n = self.count
+        shift = rng.normal(0.0, error, (2, n)) * self.radius
+        scale = np.clip(1.0 + rng.normal(0.0, error, (2, n)), 0.5, 1.5)
+        dphase = rng.normal(0.0, phase_error, self.phase.shape)
+        return VortexField(
+            self.x + shift[0],
+            self.y + shift[1],
+            self.radius * scale[0],
+            self.strength * scale[1],
+            self.noise,
+            self.omega,
+            self.phase + dphase,
+        )
+
+    # -- serialisation ------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (lists of floats); :meth:`from_dict` restores the same field."""
+        return {
+            "type": "vortex_field",
+            "x": self.x.tolist(),
+            "y": self.y.tolist(),
+            "radius": self.radius.tolist(),
+            "strength": self.strength.tolist(),
+            "noise": self.noise.tolist(),
+            "omega": self.omega.tolist(),
+            "phase": self.phase.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> VortexField:
+        """Inverse of :meth:`to_dict`; a missing key is a :class:`~uuvplan.errors.DataFormatError`."""
+        try:
+            n = len(data["x"])
+            omega = np.asarray(data["omega"], dtype=float).reshape(n, len(_PARAMS), -1)
+            phase = np.asarray(data["phase"], dtype=float).reshape(n, len(_PARAMS), -1)
+            return cls(data["x"], data["y"], data["radius"], data["strength"], data["noise"], omega, phase)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DataFormatError(f"vortex field: bad or missing key ({exc}); expected the keys of VortexField.to_dict()") from exc
