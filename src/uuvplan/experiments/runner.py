@@ -1,0 +1,649 @@
+"""Executor-agnostic experiment runner with streamed, resumable results.
+
+An experiment is ``n`` independent runs of one picklable, top-level *run
+function* ``fn(spec: RunSpec) -> dict``.  Run ``i`` gets its own random stream,
+the ``i``-th child of ``numpy.random.SeedSequence(seed).spawn(n)`` (which does
+not depend on ``n``), so a run's result depends only on ``(seed, i, params)``:
+identical whichever executor ran it, on whichever worker, in whatever order.
+
+Executors
+---------
+* ``workers=1``: in this process, one run after the other (no pickling; easy to debug).
+* ``workers=N`` (default: all cores): a local ``concurrent.futures.ProcessPoolExecutor``
+  (``forkserver`` start method on POSIX: fresh, single-threaded workers, safe even when
+  the parent holds threads).
+* ``scheduler="tcp://HOST:8786"``: a Dask distributed cluster through
+  ``distributed.Client(address).get_executor()``; ``scheduler="local:N"`` starts a
+  ``LocalCluster(n_workers=N, threads_per_worker=1)`` for trying it out.  Dask is the
+  optional extra ``uuvplan[dask]``, imported only here.
+
+On-disk layout (``out`` directory)
+----------------------------------
+* ``experiment.json``: the experiment's identity (name, seed, parameters).  Re-running
+  with the same ``out`` and different parameters is refused (use a new ``out``); the run
+  count ``n`` is not part of the identity, since runs ``0..n-1`` do not depend on ``n``: a
+  larger ``n`` extends an experiment, a smaller one reports its first runs.
+* ``runs.jsonl``: one JSON object per finished run (see :class:`RunRecord`), appended as
+  runs finish, in completion order.  Only the parent process writes it: each line is
+  written with a single ``os.write`` on an ``O_APPEND`` descriptor followed by ``fsync``,
+  so a crash can at worst leave one truncated *last* line, which the loader ignores (that
+  run is simply redone).  When a run index occurs several times, the last line wins.
+
+Resuming: runs whose last record is ``ok`` are skipped; runs recorded as ``failed``
+(the run function raised, or its worker died) are retried, so a transient failure
+heals on the next invocation while a deterministic one is recorded again.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import logging
+import math
+import multiprocessing
+import os
+import re
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uuvplan.errors import UuvplanError
+
+log = logging.getLogger(__name__)
+
+RUNS_FILE = "runs.jsonl"
+EXPERIMENT_FILE = "experiment.json"
+FORMAT_VERSION = 1
+
+
+class ExperimentError(UuvplanError):
+    """An experiment that cannot start: bad options, a mismatching ``--out``, no Dask."""
+
+
+# -- run specification and record ------------------------------------------------------------
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of an experiment.
+
+    Attributes
+    ----------
+    index : int
+        0-based run index.
+    params : dict
+        JSON-serialisable parameters of the run (the experiment's common parameters).
+    seed : numpy.random.SeedSequence
+        The run's own stream: child ``index`` of ``SeedSequence(experiment_seed)``.
+    """
+
+    index: int
+    params: dict[str, Any]
+    seed: np.random.SeedSequence
+
+    def child_seeds(self, k: int) -> list[np.random.SeedSequence]:
+        """``k`` independent sub-streams of this run's seed.
+
+        Equal to ``self.seed.spawn(k)`` on a fresh copy, but never mutates ``self.seed``
+        (``spawn`` counts its children), so calling it twice gives the same streams.
+        """
+        return [
+            np.random.SeedSequence(self.seed.entropy, spawn_key=(*self.seed.spawn_key, j))
+            for j in range(k)
+        ]
+
+    def rng(self) -> np.random.Generator:
+        """A generator on this run's stream."""
+        return np.random.default_rng(
+            np.random.SeedSequence(self.seed.entropy, spawn_key=self.seed.spawn_key)
+        )
+
+
+@dataclass
+class RunRecord:
+    """The outcome of one run, as stored in one line of ``runs.jsonl``.
+
+    Attributes
+    ----------
+    index : int
+        Run index.
+    status : str
+        ``"ok"`` or ``"failed"``.
+    result : dict or None
+        What the run function returned (``ok`` only).
+    error : dict or None
+        ``{"type": ..., "message": ..., "traceback": ...}`` (``failed`` only).
+    wall_time : float
+        Seconds the run took on its worker.
+    spawn_key : list of int
+        The run's ``SeedSequence.spawn_key`` (with the experiment seed, reproduces it).
+    """
+
+    index: int
+    status: str
+    result: dict[str, Any] | None = None
+    error: dict[str, str] | None = None
+    wall_time: float = 0.0
+    spawn_key: list[int] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """True when the run finished without raising."""
+        return self.status == "ok"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return {
+            "index": self.index,
+            "status": self.status,
+            "result": self.result,
+            "error": self.error,
+            "wall_time": self.wall_time,
+            "spawn_key": list(self.spawn_key),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RunRecord:
+        """Inverse of :meth:`to_dict` (KeyError/TypeError on a malformed dict)."""
+        return cls(
+            index=int(data["index"]),
+            status=str(data["status"]),
+            result=data.get("result"),
+            error=data.get("error"),
+            wall_time=float(data.get("wall_time", 0.0)),
+            spawn_key=list(data.get("spawn_key", [])),
+        )
+
+
+@dataclass
+class ExperimentResult:
+    """All runs ``0..n-1`` of an experiment (sorted by index) and what this call did.
+
+    ``records`` holds the latest record of every run that has one; ``n_resumed`` runs
+    were already finished on disk, ``n_executed`` ran in this call; ``interrupted`` is
+    true when the call stopped before every run had a record (``stop_after``).
+    """
+
+    name: str
+    seed: int
+    n: int
+    params: dict[str, Any]
+    records: list[RunRecord]
+    out: Path | None
+    n_resumed: int = 0
+    n_executed: int = 0
+    wall_time: float = 0.0
+    interrupted: bool = False
+
+    @property
+    def ok_records(self) -> list[RunRecord]:
+        """Successful runs, by index."""
+        return [r for r in self.records if r.ok]
+
+    @property
+    def failed_records(self) -> list[RunRecord]:
+        """Failed runs, by index."""
+        return [r for r in self.records if not r.ok]
+
+    @property
+    def results(self) -> list[dict[str, Any]]:
+        """The ``result`` dicts of the successful runs, by index."""
+        return [r.result for r in self.ok_records if r.result is not None]
+
+    @property
+    def complete(self) -> bool:
+        """True when every run ``0..n-1`` has a record (ok or failed)."""
+        return len(self.records) == self.n
+
+
+def make_run_specs(
+    n: int, seed: int | np.random.SeedSequence, params: dict[str, Any] | None = None
+) -> list[RunSpec]:
+    """The ``n`` run specs of an experiment: run ``i`` gets child ``i`` of ``SeedSequence(seed)``."""
+    if n < 1:
+        raise ExperimentError(f"n = {n}: the number of runs must be at least 1")
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    # Build the children explicitly (what spawn(n) returns) so ``root`` is not mutated.
+    children = [
+        np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, i)) for i in range(n)
+    ]
+    common = dict(params or {})
+    return [RunSpec(i, common, ss) for i, ss in enumerate(children)]
+
+
+def execute_run(fn: Callable[[RunSpec], dict[str, Any]], spec: RunSpec) -> dict[str, Any]:
+    """Run ``fn(spec)`` and return its :class:`RunRecord` as a dict; never raises.
+
+    Executed on the worker: an exception inside the run becomes a ``failed`` record with
+    its type, message and traceback, so one bad run never stops the others.
+    """
+    start = time.perf_counter()
+    try:
+        result = fn(spec)
+        if not isinstance(result, dict):
+            raise TypeError(f"run function returned {type(result).__name__}, expected dict")
+        record = RunRecord(spec.index, "ok", result=_jsonable(result))
+    except Exception as exc:
+        record = RunRecord(spec.index, "failed", error=_error_dict(exc))
+    record.wall_time = time.perf_counter() - start
+    record.spawn_key = list(spec.seed.spawn_key)
+    return record.to_dict()
+
+
+def _error_dict(exc: BaseException) -> dict[str, str]:
+    return {
+        "type": type(exc).__name__,
+        "message": str(exc),
+        "traceback": "".join(traceback.format_exception(exc))[-4000:],
+    }
+
+
+def _jsonable(value: Any) -> Any:
+    """Numpy scalars/arrays and non-finite floats into strict JSON values (NaN/inf -> None)."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+# -- the run store -----------------------------------------------------------------------------
+class RunStore:
+    """``experiment.json`` + ``runs.jsonl`` in one directory (see the module docstring)."""
+
+    def __init__(self, out: str | Path) -> None:
+        self.out = Path(out)
+
+    @property
+    def runs_path(self) -> Path:
+        """Path of ``runs.jsonl``."""
+        return self.out / RUNS_FILE
+
+    def open(self, identity: dict[str, Any]) -> None:
+        """Create the directory, or check that an existing one holds the same experiment."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        path = self.out / EXPERIMENT_FILE
+        identity = _jsonable(identity)
+        if path.exists():
+            try:
+                stored = json.loads(path.read_text())
+            except json.JSONDecodeError:
+                raise ExperimentError(
+                    f"{path}: not a uuvplan experiment file; use a new --out directory"
+                ) from None
+            if stored.get("identity") != identity:
+                diff = _diff_keys(stored.get("identity", {}), identity)
+                raise ExperimentError(
+                    f"{self.out} holds a different experiment (differs in {', '.join(diff)}); "
+                    "use a new --out directory or the same options"
+                )
+            return
+        if self.runs_path.exists():
+            raise ExperimentError(
+                f"{self.runs_path} exists without {EXPERIMENT_FILE}; use a new --out directory"
+            )
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps({"format": FORMAT_VERSION, "identity": identity}, indent=1))
+        os.replace(tmp, path)
+
+    def load(self) -> dict[int, RunRecord]:
+        """Latest record per run index; a malformed line (a crash mid-write) is skipped."""
+        records: dict[int, RunRecord] = {}
+        if not self.runs_path.exists():
+            return records
+        with self.runs_path.open("rb") as fh:
+            for lineno, raw in enumerate(fh, start=1):
+                if not raw.strip():
+                    continue
+                try:
+                    rec = RunRecord.from_dict(json.loads(raw))
+                except (ValueError, KeyError, TypeError):
+                    log.warning("%s:%d: unreadable run record skipped", self.runs_path, lineno)
+                    continue
+                records[rec.index] = rec
+        return records
+
+    def append(self, record: RunRecord) -> None:
+        """Append one record as one line: a single write on an O_APPEND fd, then fsync."""
+        line = (json.dumps(record.to_dict(), allow_nan=False) + "\n").encode()
+        fd = os.open(self.runs_path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            written = os.write(fd, line)
+            if written != len(line):  # regular files never short-write short of disk full
+                raise OSError(f"short write to {self.runs_path} ({written} of {len(line)} bytes)")
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def _diff_keys(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[str]:
+    keys = []
+    for k in sorted(set(a) | set(b)):
+        va, vb = a.get(k), b.get(k)
+        if isinstance(va, dict) and isinstance(vb, dict):
+            keys += _diff_keys(va, vb, f"{prefix}{k}.")
+        elif va != vb:
+            keys.append(f"{prefix}{k}")
+    return keys or ["format"]
+
+
+# -- executors -----------------------------------------------------------------------------------
+_SCHEDULER_RE = re.compile(r"^(?:(tcp|tls|ws|wss|ucx|inproc)://)?[A-Za-z0-9_.\-\[\]:]+:\d{1,5}$")
+
+
+def parse_scheduler(address: str) -> tuple[str, int | str]:
+    """Validate a ``--scheduler`` value: ``("local", n_workers)`` or ``("remote", address)``."""
+    address = address.strip()
+    if address.startswith("local"):
+        m = re.fullmatch(r"local:(\d+)", address)
+        if not m or int(m.group(1)) < 1:
+            raise ExperimentError(
+                f"--scheduler {address!r}: use local:N with N >= 1 workers, or tcp://HOST:PORT"
+            )
+        return "local", int(m.group(1))
+    if not _SCHEDULER_RE.match(address) or int(address.rsplit(":", 1)[1]) > 65535:
+        raise ExperimentError(
+            f"--scheduler {address!r}: not a scheduler address; use tcp://HOST:PORT "
+            "(e.g. tcp://10.0.0.5:8786) or local:N"
+        )
+    return "remote", address
+
+
+def default_workers() -> int:
+    """Number of usable cores (CPU affinity where the OS reports it)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class _SerialExecutor(cf.Executor):
+    """Runs each submitted call at once in this process (for ``workers=1``)."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future[Any]:
+        future: cf.Future[Any] = cf.Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as exc:
+            future.set_exception(exc)
+        return future
+
+
+@contextmanager
+def open_executor(workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
+    """The executor for ``workers`` / ``scheduler`` (see the module docstring); closes it after."""
+    if scheduler is not None:
+        if workers is not None:
+            raise ExperimentError("--workers and --scheduler exclude each other; give one")
+        kind, value = parse_scheduler(scheduler)
+        with _dask_executor(kind, value) as ex:
+            yield ex
+        return
+    n = default_workers() if workers is None else workers
+    if n < 1:
+        raise ExperimentError(f"--workers {n}: give at least 1 worker")
+    if n == 1:
+        yield _SerialExecutor()
+        return
+    method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+    with cf.ProcessPoolExecutor(
+        max_workers=n, mp_context=multiprocessing.get_context(method)
+    ) as ex:
+        yield ex
+
+
+@contextmanager
+def _dask_executor(kind: str, value: int | str) -> Iterator[Any]:
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ExperimentError("--scheduler needs Dask: pip install 'uuvplan[dask]'") from None
+    cluster = None
+    try:
+        if kind == "local":
+            cluster = LocalCluster(
+                n_workers=int(value),
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(str(value), timeout=20)
+            except (OSError, TimeoutError) as exc:
+                raise ExperimentError(
+                    f"--scheduler {value}: cannot connect ({exc}); is `dask scheduler` running?"
+                ) from None
+        try:
+            # pure=False: every submission is a new task (no key de-duplication).
+            yield client.get_executor(pure=False)
+        finally:
+            client.close()
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+# -- progress ------------------------------------------------------------------------------------
+def _progress_bar(total: int, initial: int, desc: str, enabled: bool | None) -> Any:
+    from tqdm.auto import tqdm
+
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    return tqdm(
+        total=total,
+        initial=initial,
+        desc=desc,
+        unit="run",
+        file=sys.stderr,
+        disable=not enabled,
+        dynamic_ncols=True,
+    )
+
+
+# -- the runner ----------------------------------------------------------------------------------
+def run_experiment(
+    fn: Callable[[RunSpec], dict[str, Any]],
+    n: int,
+    seed: int,
+    params: dict[str, Any] | None = None,
+    *,
+    name: str = "experiment",
+    out: str | Path | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    executor: cf.Executor | None = None,
+    progress: bool | None = None,
+    stop_after: int | None = None,
+    on_record: Callable[[RunRecord], None] | None = None,
+) -> ExperimentResult:
+    """Run (or resume) ``n`` runs of ``fn`` and return every run's record.
+
+    Parameters
+    ----------
+    fn : callable
+        Top-level (picklable) ``fn(spec: RunSpec) -> dict`` of JSON-serialisable values.
+    n : int
+        Number of runs (``>= 1``).
+    seed : int
+        Experiment seed; run ``i`` uses child ``i`` of ``SeedSequence(seed)``.
+    params : dict, optional
+        JSON-serialisable parameters given to every run (part of the experiment identity).
+    name : str
+        Experiment name (part of the identity; e.g. the protocol).
+    out : path, optional
+        Directory for ``experiment.json`` and ``runs.jsonl``; without it nothing is written
+        and nothing resumes.
+    workers, scheduler : optional
+        Where runs execute (see the module docstring); default: a process pool over all cores.
+    executor : concurrent.futures.Executor, optional
+        Use this executor instead (left open).
+    progress : bool, optional
+        tqdm bar on stderr; None: only when stderr is a terminal.
+    stop_after : int, optional
+        Stop after this many runs finished in this call (the rest stay pending on disk);
+        for budgets and tests of resuming.
+    on_record : callable, optional
+        Called in this process with every new record, in completion order.
+
+    Returns
+    -------
+    ExperimentResult
+
+    Raises
+    ------
+    ExperimentError
+        Bad ``n`` / ``workers`` / ``scheduler``, or an ``out`` that holds a different experiment.
+    """
+    t_start = time.perf_counter()
+    params = dict(params or {})
+    specs = make_run_specs(n, seed, params)
+    store = RunStore(out) if out is not None else None
+    done: dict[int, RunRecord] = {}
+    if store is not None:
+        store.open({"name": name, "seed": seed, "params": params})
+        done = {i: r for i, r in store.load().items() if i < n}
+    resumed = {i for i, r in done.items() if r.ok}
+    pending = [s for s in specs if s.index not in resumed]
+    if resumed:
+        log.info("%s: %d of %d runs already done in %s", name, len(resumed), n, out)
+    if stop_after is not None:
+        pending = pending[: max(0, stop_after)]
+
+    pending_idx = {s.index for s in pending}
+    n_failed = sum(1 for i, r in done.items() if not r.ok and i not in pending_idx)
+    executed = 0
+    bar = _progress_bar(len(resumed) + len(pending), len(resumed), name, progress)
+    try:
+        if pending:
+            ctx = _borrowed(executor) if executor is not None else open_executor(workers, scheduler)
+            with ctx as ex:
+                for record in _execute_all(ex, fn, pending):
+                    if store is not None:
+                        store.append(record)
+                    done[record.index] = record
+                    executed += 1
+                    if not record.ok:
+                        n_failed += 1
+                        err = record.error or {}
+                        log.warning(
+                            "%s run %d failed: %s: %s",
+                            name,
+                            record.index,
+                            err.get("type"),
+                            err.get("message"),
+                        )
+                    bar.set_postfix(failed=n_failed, refresh=False)
+                    bar.update(1)
+                    if on_record is not None:
+                        on_record(record)
+    finally:
+        bar.close()
+    records = [done[i] for i in sorted(done)]
+    return ExperimentResult(
+        name=name,
+        seed=seed,
+        n=n,
+        params=params,
+        records=records,
+        out=Path(out) if out is not None else None,
+        n_resumed=len(resumed),
+        n_executed=executed,
+        wall_time=time.perf_counter() - t_start,
+        interrupted=len(records) < n,
+    )
+
+
+@contextmanager
+def _borrowed(executor: cf.Executor) -> Iterator[cf.Executor]:
+    yield executor
+
+
+def _execute_all(
+    ex: cf.Executor, fn: Callable[[RunSpec], dict[str, Any]], specs: Sequence[RunSpec]
+) -> Iterable[RunRecord]:
+    """Submit every spec; yield records as runs complete (a dead worker -> a failed record)."""
+    if isinstance(ex, _SerialExecutor):  # one at a time, so each record is stored at once
+        for spec in specs:
+            yield RunRecord.from_dict(execute_run(fn, spec))
+        return
+    futures = {ex.submit(execute_run, fn, spec): spec for spec in specs}
+    try:
+        for fut in cf.as_completed(futures):
+            spec = futures[fut]
+            try:
+                data = fut.result()
+                yield RunRecord.from_dict(data)
+            except Exception as exc:
+                yield RunRecord(
+                    spec.index,
+                    "failed",
+                    error=_error_dict(exc),
+                    spawn_key=list(spec.seed.spawn_key),
+                )
+    finally:
+        for fut in futures:
+            fut.cancel()
+
+
+def load_experiment(out: str | Path, n: int | None = None) -> ExperimentResult:
+    """Read an experiment directory written by :func:`run_experiment` (no runs executed)."""
+    store = RunStore(out)
+    path = store.out / EXPERIMENT_FILE
+    try:
+        identity = json.loads(path.read_text())["identity"]
+    except FileNotFoundError:
+        raise ExperimentError(f"{path}: no such file; run the experiment first") from None
+    except (json.JSONDecodeError, KeyError, TypeError):
+        raise ExperimentError(f"{path}: not a uuvplan experiment file") from None
+    records = store.load()
+    if n is not None:
+        records = {i: r for i, r in records.items() if i < n}
+    n_eff = n if n is not None else (max(records) + 1 if records else 0)
+    return ExperimentResult(
+        name=identity.get("name", "experiment"),
+        seed=identity.get("seed", 0),
+        n=n_eff,
+        params=identity.get("params", {}),
+        records=[records[i] for i in sorted(records)],
+        out=store.out,
+        n_resumed=len(records),
+        interrupted=len(records) < n_eff,
+    )
+
+
+# -- a cheap deterministic run function -----------------------------------------------------------
+def probe_run(spec: RunSpec) -> dict[str, Any]:
+    """A cheap deterministic run that consumes its stream: for tests and cluster checks.
+
+    ``params``: ``size`` (samples drawn, default 1000), ``fail_at`` (list of run indices
+    that raise ``RuntimeError``), ``sleep`` (seconds to wait, default 0).  Returns summary
+    statistics of the draws, which differ from run to run and repeat exactly for a seed.
+    """
+    size = int(spec.params.get("size", 1000))
+    if spec.index in set(spec.params.get("fail_at", [])):
+        raise RuntimeError(f"probe run {spec.index} fails on purpose")
+    if spec.params.get("sleep"):
+        time.sleep(float(spec.params["sleep"]))
+    rng = spec.rng()
+    x = rng.normal(size=size)
+    return {
+        "index": spec.index,
+        "mean": float(x.mean()),
+        "std": float(x.std(ddof=1)) if size > 1 else 0.0,
+        "max": float(x.max()),
+        "k": int(rng.integers(0, 1_000_000)),
+    }
