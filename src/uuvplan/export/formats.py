@@ -1,0 +1,150 @@
+"""Export registry: one entry point for every mission export format.
+
+``export_mission(result, fmt, path)`` thins the executed trajectory
+(:func:`uuvplan.export.waypoints.mission_waypoints`) and writes it with the
+format's writer.  Geo-referenced formats (everything but ``moos`` and
+``csv-local``) need the result's ``anchor`` and raise
+:class:`~uuvplan.export.trace.MissingAnchorError` without it; ``moos`` is in
+the local frame by nature and ``csv-local`` exists for anchor-less results.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+from uuvplan.errors import ScenarioError
+from uuvplan.export import geojson, kml, mavlink, moos, tabular
+from uuvplan.export.trace import result_projection
+from uuvplan.export.waypoints import DEFAULT_TOLERANCE, Waypoints, mission_waypoints
+from uuvplan.mission.result import MissionResult
+
+log = logging.getLogger(__name__)
+
+Writer = Callable[[MissionResult, Waypoints, Path], None]
+
+
+@dataclass(frozen=True)
+class ExportFormat:
+    """A registered export format: ``name``, file ``suffix``, ``writer``, ``geo`` (needs anchor)."""
+
+    name: str
+    suffix: str
+    writer: Writer
+    geo: bool
+    description: str
+
+
+EXPORT_FORMATS: dict[str, ExportFormat] = {
+    f.name: f
+    for f in (
+        ExportFormat("qgc-plan", ".plan", mavlink.write_qgc_plan, True,
+                     "QGroundControl .plan JSON (MAVLink NAV_WAYPOINT, depth = -altitude)"),
+        ExportFormat("qgc-wpl", ".waypoints", mavlink.write_qgc_wpl, True,
+                     "QGC WPL 110 text waypoint file (Mission Planner / pymavlink)"),
+        ExportFormat("geojson", ".geojson", geojson.write_geojson, True,
+                     "GeoJSON routes, trajectory and stations"),
+        ExportFormat("kml", ".kml", kml.write_kml, True, "KML for Google Earth style viewers"),
+        ExportFormat("moos", ".bhv", moos.write_moos, False,
+                     "MOOS-IvP BHV_Waypoint block, local frame"),
+        ExportFormat("csv", ".csv", tabular.write_csv, True, "CSV t,x,y,z,lon,lat,depth"),
+        ExportFormat("csv-local", ".local.csv", tabular.write_csv_local, False,
+                     "CSV t,x,y,z (local frame only)"),
+    )
+}
+
+
+def get_format(fmt: str) -> ExportFormat:
+    """Look up a format by name; unknown names raise a one-line ScenarioError."""
+    try:
+        return EXPORT_FORMATS[fmt.strip().lower()]
+    except KeyError:
+        raise ScenarioError(
+            f"unknown export format '{fmt}' (valid: {', '.join(EXPORT_FORMATS)})"
+        ) from None
+
+
+def parse_formats(spec: str | Iterable[str]) -> list[ExportFormat]:
+    """Parse ``"kml,csv"`` (or a list of names) into formats, duplicates dropped."""
+    names = spec.split(",") if isinstance(spec, str) else list(spec)
+    out: list[ExportFormat] = []
+    for name in names:
+        if not name.strip():
+            continue
+        f = get_format(name)
+        if f not in out:
+            out.append(f)
+    if not out:
+        raise ScenarioError(f"--format needs at least one format (valid: {', '.join(EXPORT_FORMATS)})")
+    return out
+
+
+def export_mission(
+    result: MissionResult,
+    fmt: str,
+    path: str | Path,
+    *,
+    tolerance: float = DEFAULT_TOLERANCE,
+    waypoints: Waypoints | None = None,
+) -> Path:
+    """Write ``result`` in format ``fmt`` to the file ``path``.
+
+    Parameters
+    ----------
+    result : MissionResult
+        Mission trace (its ``anchor`` geo-references every format but ``moos``
+        and ``csv-local``).
+    fmt : str
+        A name of :data:`EXPORT_FORMATS`.
+    path : str or Path
+        Output file (parent directories are created).
+    tolerance : float
+        Thinning tolerance of the executed trajectory [m] (0: keep every sample).
+    waypoints : Waypoints, optional
+        Precomputed waypoints (skips the thinning).
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    spec = get_format(fmt)
+    if spec.geo:
+        result_projection(result, spec.name)  # fail before thinning or touching the disk
+    wp = waypoints if waypoints is not None else mission_waypoints(result, tolerance)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    spec.writer(result, wp, out)
+    log.info("wrote %s (%d waypoints, tolerance %g m) to %s", spec.name, len(wp), wp.tolerance, out)
+    return out
+
+
+def export_many(
+    result: MissionResult,
+    formats: str | Iterable[str],
+    out: str | Path,
+    *,
+    stem: str = "mission",
+    tolerance: float = DEFAULT_TOLERANCE,
+) -> list[Path]:
+    """Write several formats.
+
+    ``out`` is a directory (files ``<stem><suffix>``) unless exactly one format
+    is asked and ``out`` has a file suffix, in which case it is that file.
+    Every format name is validated before anything is written.
+    """
+    specs = parse_formats(formats)
+    target = Path(out)
+    single_file = len(specs) == 1 and target.suffix != "" and not target.is_dir()
+    for spec in specs:
+        if spec.geo:
+            result_projection(result, spec.name)
+    wp = mission_waypoints(result, tolerance)
+    if single_file:
+        return [export_mission(result, specs[0].name, target, waypoints=wp)]
+    return [
+        export_mission(result, spec.name, target / f"{stem}{spec.suffix}", waypoints=wp)
+        for spec in specs
+    ]

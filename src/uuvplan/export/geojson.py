@@ -1,0 +1,102 @@
+"""GeoJSON (RFC 7946) export: routes, executed trajectory and stations.
+
+Coordinates are ``[lon, lat, altitude]`` in degrees (WGS 84) and metres, with
+altitude = ``-depth`` (negative below the surface), the RFC's "height above
+the ellipsoid" read as height above the sea surface.  Features:
+
+* one ``LineString`` per global plan (``kind = "global-route"``), through the
+  planned stations' recorded positions, with its time, reason, 1-based route
+  and whether it was ``discarded`` (replaced by a later plan) or ``final``;
+* the executed trajectory, thinned (``kind = "trajectory"``);
+* one ``Point`` per station (``kind = "station"``) with ``label`` (1-based),
+  ``index`` (0-based), ``value``, ``visited``, ``drifting``, ``died``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uuvplan.export.trace import result_projection, station_table
+from uuvplan.export.waypoints import Waypoints
+from uuvplan.geo import LocalProjection
+from uuvplan.mission.result import MissionResult
+
+
+def _coords(proj: LocalProjection, xyz: np.ndarray) -> list[list[float]]:
+    lon, lat = proj.to_lonlat(xyz[:, 0], xyz[:, 1])
+    return [[round(float(a), 9), round(float(b), 9), round(-float(z), 3)]
+            for a, b, z in zip(lon, lat, xyz[:, 2], strict=True)]
+
+
+def mission_geojson(result: MissionResult, wp: Waypoints) -> dict[str, Any]:
+    """The FeatureCollection (a dict) described in the module docstring."""
+    proj = result_projection(result, "geojson")
+    st = station_table(result)
+    features: list[dict[str, Any]] = []
+    n_plans = len(result.global_plans)
+    for k, plan in enumerate(result.global_plans):
+        route = [s for s in plan.route if 0 <= s < st.count]
+        if len(route) < 2:
+            continue
+        features.append(
+            {
+                "type": "Feature",
+                "geometry": {"type": "LineString", "coordinates": _coords(proj, st.positions[route])},
+                "properties": {
+                    "kind": "global-route",
+                    "index": plan.index,
+                    "t": plan.t,
+                    "reason": plan.reason,
+                    "route": [s + 1 for s in route],
+                    "value": plan.value,
+                    "route_time": plan.route_time,
+                    "final": k == n_plans - 1,
+                    "discarded": k < n_plans - 1,
+                },
+            }
+        )
+    features.append(
+        {
+            "type": "Feature",
+            "geometry": {"type": "LineString", "coordinates": _coords(proj, wp.xyz)},
+            "properties": {
+                "kind": "trajectory",
+                "t": [round(float(t), 3) for t in wp.t],
+                "tolerance_m": wp.tolerance,
+                "stations": [int(s) + 1 if s >= 0 else None for s in wp.station],
+            },
+        }
+    )
+    coords = _coords(proj, st.positions) if st.count else []
+    for i in range(st.count):
+        features.append(
+            {
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": coords[i]},
+                "properties": {
+                    "kind": "station",
+                    "label": i + 1,
+                    "index": i,
+                    "value": float(st.values[i]),
+                    "visited": bool(st.visited[i]),
+                    "drifting": bool(st.drifting[i]),
+                    "died": bool(np.isfinite(st.death_time[i])),
+                    "start": i == st.start,
+                    "goal": i == st.goal,
+                },
+            }
+        )
+    return {
+        "type": "FeatureCollection",
+        "name": result.scenario_name,
+        "features": features,
+    }
+
+
+def write_geojson(result: MissionResult, wp: Waypoints, path: Path) -> None:
+    """Write :func:`mission_geojson` to ``path``."""
+    path.write_text(json.dumps(mission_geojson(result, wp), indent=1))

@@ -1,0 +1,161 @@
+"""Read the parts of a :class:`MissionResult` that exports and the viewer share.
+
+The trace's ``stations`` dict is written by the mission loop; this module is
+the one place that interprets it (initial positions, values, drifting flags,
+deaths), tolerant of the spellings the loop may use, and that turns the
+result's ``anchor`` into a :class:`~uuvplan.geo.LocalProjection`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uuvplan.errors import DataFormatError
+from uuvplan.geo import GeoAnchor, LocalProjection
+from uuvplan.mission.result import MissionResult
+
+FloatArray = NDArray[np.float64]
+
+
+class MissingAnchorError(DataFormatError):
+    """A geo-referenced export was asked of a result without an anchor."""
+
+
+@dataclass(frozen=True)
+class StationTable:
+    """The sensor network as recorded in a mission trace (0-based arrays).
+
+    Attributes
+    ----------
+    positions : ndarray (n, 3)
+        Initial (anchor) positions [m], local frame, z depth positive down.
+    values : ndarray (n,)
+        Data value of each station.
+    drifting : ndarray of bool (n,)
+        Moored drifting sensor (eq. 3-4) or fixed.
+    visit_time : ndarray (n,)
+        Mission time of the (first) visit [s], ``nan`` when never visited.
+    death_time : ndarray (n,)
+        Mission time at which the station died [s], ``nan`` when alive throughout.
+    drift_radius : ndarray (n,)
+        Bound of the drifting motion around the anchor [m] (0 when unknown/fixed).
+    start, goal : int
+        0-based indices of the start and goal stations.
+    """
+
+    positions: FloatArray
+    values: FloatArray
+    drifting: NDArray[np.bool_]
+    visit_time: FloatArray
+    death_time: FloatArray
+    drift_radius: FloatArray
+    start: int
+    goal: int
+
+    @property
+    def count(self) -> int:
+        """Number of stations."""
+        return int(self.positions.shape[0])
+
+    @property
+    def visited(self) -> NDArray[np.bool_]:
+        """Whether each station was visited during the mission."""
+        return np.isfinite(self.visit_time)
+
+
+def _first(data: dict[str, Any], *keys: str) -> Any:
+    for key in keys:
+        if key in data and data[key] is not None:
+            return data[key]
+    return None
+
+
+def _death_times(died: Any, n: int) -> FloatArray:
+    """Accept ``{idx: t}``, ``[[idx, t], ...]``, ``[{"station":, "t":}, ...]`` or ``[idx, ...]``."""
+    out = np.full(n, np.nan)
+    if not died:
+        return out
+    items: list[tuple[Any, Any]]
+    if isinstance(died, dict):
+        items = list(died.items())
+    else:
+        items = []
+        for entry in died:
+            if isinstance(entry, dict):
+                items.append((entry.get("station"), entry.get("t", 0.0)))
+            elif isinstance(entry, list | tuple):
+                items.append((entry[0], entry[1] if len(entry) > 1 else 0.0))
+            else:
+                items.append((entry, 0.0))
+    for idx, t in items:
+        i = int(idx)
+        if 0 <= i < n:
+            out[i] = float(t) if t is not None else 0.0
+    return out
+
+
+def station_table(result: MissionResult) -> StationTable:
+    """Interpret ``result.stations`` (and ``visits``) as a :class:`StationTable`."""
+    data = result.stations or {}
+    raw = _first(data, "anchors", "positions", "initial_positions")
+    if raw is None:
+        positions = np.zeros((0, 3))
+    else:
+        try:
+            positions = np.asarray(raw, dtype=float)
+        except (TypeError, ValueError):
+            raise DataFormatError("mission result: stations 'anchors' must be rows [x, y, z]") from None
+        if positions.size == 0:
+            positions = np.zeros((0, 3))
+        if positions.ndim == 2 and positions.shape[1] == 2:
+            positions = np.column_stack([positions, np.zeros(len(positions))])
+        if positions.ndim != 2 or positions.shape[1] != 3:
+            raise DataFormatError("mission result: stations 'anchors' must be rows [x, y, z]")
+    n = positions.shape[0]
+
+    def vector(key: tuple[str, ...], default: float) -> FloatArray:
+        value = _first(data, *key)
+        if value is None:
+            return np.full(n, default)
+        arr = np.asarray(value, dtype=float).reshape(-1)
+        if arr.size == 1:
+            return np.full(n, float(arr[0]))
+        if arr.size != n:
+            raise DataFormatError(f"mission result: stations '{key[0]}' needs {n} entries, got {arr.size}")
+        return arr
+
+    values = vector(("values", "value"), 0.0)
+    drifting = vector(("drifting",), 0.0).astype(bool)
+    radius = vector(("drift_radius", "bounds", "drift_bound", "drift_radii"), 0.0)
+    radius = np.where(drifting & np.isfinite(radius), radius, 0.0)
+    visit_time = np.full(n, np.nan)
+    for visit in result.visits:
+        if 0 <= visit.station < n and not np.isfinite(visit_time[visit.station]):
+            visit_time[visit.station] = visit.t
+    start = int(_first(data, "start") or 0)
+    goal_raw = _first(data, "goal")
+    goal = int(goal_raw) if goal_raw is not None else max(n - 1, 0)
+    return StationTable(
+        positions=positions,
+        values=values,
+        drifting=drifting,
+        visit_time=visit_time,
+        death_time=_death_times(_first(data, "died", "dead", "deaths"), n),
+        drift_radius=radius,
+        start=start,
+        goal=goal,
+    )
+
+
+def result_projection(result: MissionResult, fmt: str = "this format") -> LocalProjection:
+    """The projection of the result's anchor; MissingAnchorError when it has none."""
+    if not result.anchor:
+        raise MissingAnchorError(
+            f"{fmt} export is geo-referenced but the mission result has no 'anchor' "
+            "(set the scenario's anchor lon/lat, or use the 'moos' or 'csv-local' format)"
+        )
+    return LocalProjection(GeoAnchor.from_dict(result.anchor))

@@ -1,0 +1,35 @@
+import json
+
+from uuvplan.cli import main
+
+
+def test_export_cli(result, tmp_path, capsys):
+    src = tmp_path / "res.json"
+    result.save(src)
+    assert main(["export", str(src), "--format", "qgc-wpl,geojson", "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out.split()
+    assert out == [str(tmp_path / "o" / "res.waypoints"), str(tmp_path / "o" / "res.geojson")]
+    assert json.loads((tmp_path / "o" / "res.geojson").read_text())["type"] == "FeatureCollection"
+
+
+def test_export_cli_errors(tmp_path, capsys):
+    assert main(["export", str(tmp_path / "missing.json"), "-f", "kml"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and "no such file" in err and len(err.strip().splitlines()) == 1
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    assert main(["export", str(bad), "-f", "kml"]) == 2
+    assert "not valid JSON" in capsys.readouterr().err
+    bad.write_text('{"x": 1}')
+    assert main(["export", str(bad), "-f", "kml"]) == 2
+    assert "not a uuvplan mission result" in capsys.readouterr().err
+    assert main(["export", str(bad), "-f", "gpx"]) == 2
+    assert "valid: qgc-plan" in capsys.readouterr().err
+
+
+def test_export_cli_no_anchor(result_no_anchor, tmp_path, capsys):
+    src = tmp_path / "res.json"
+    result_no_anchor.save(src)
+    assert main(["export", str(src), "-f", "kml", "-o", str(tmp_path)]) == 2
+    assert "anchor" in capsys.readouterr().err
+    assert main(["export", str(src), "-f", "moos", "-o", str(tmp_path / "x.bhv")]) == 0
