@@ -88,12 +88,9 @@ class LandMask:
 
         xmin, ymin, xmax, ymax = map(float, bounds)
         ny, nx = shape
-        xs = xmin + (np.arange(nx) + 0.5) * (xmax - xmin) / nx
-        ys = ymin + (np.arange(ny) + 0.5) * (ymax - ymin) / ny
-        gx, gy = np.meshgrid(xs, ys)
-        land = np.zeros(shape, dtype=bool)
         cx = (xmax - xmin) / nx
         cy = (ymax - ymin) / ny
+        land = np.zeros(shape, dtype=bool)
         for poly in polygons:
             ring = np.asarray(poly, dtype=float)
             if ring.ndim != 2 or ring.shape[0] < 3 or ring.shape[1] != 2:
@@ -101,14 +98,23 @@ class LandMask:
             geom = Polygon(ring)
             if not geom.is_valid:
                 geom = geom.buffer(0)
-            land |= shapely.contains_xy(geom, gx, gy)
+            # Test only the cell centres inside the polygon's bounding box (speed).
+            c0 = max(0, int(np.floor((ring[:, 0].min() - xmin) / cx)))
+            c1 = min(nx, int(np.ceil((ring[:, 0].max() - xmin) / cx)) + 1)
+            r0 = max(0, int(np.floor((ring[:, 1].min() - ymin) / cy)))
+            r1 = min(ny, int(np.ceil((ring[:, 1].max() - ymin) / cy)) + 1)
+            if c1 > c0 and r1 > r0:
+                gx, gy = np.meshgrid(
+                    xmin + (np.arange(c0, c1) + 0.5) * cx, ymin + (np.arange(r0, r1) + 0.5) * cy
+                )
+                land[r0:r1, c0:c1] |= shapely.contains_xy(geom, gx, gy)
             # Cells crossed by the boundary: densify the ring to half a cell.
             closed = np.vstack([ring, ring[:1]])
             seg = np.diff(closed, axis=0)
             n_sub = np.maximum(1, np.ceil(np.hypot(seg[:, 0] / cx, seg[:, 1] / cy) * 2).astype(int))
-            pts = np.concatenate(
-                [closed[i] + np.linspace(0, 1, k, endpoint=False)[:, None] * seg[i] for i, k in enumerate(n_sub)]
-            )
+            which = np.repeat(np.arange(len(seg)), n_sub)
+            frac = (np.arange(which.size) - np.repeat(np.cumsum(n_sub) - n_sub, n_sub)) / n_sub[which]
+            pts = closed[which] + frac[:, None] * seg[which]
             col = np.floor((pts[:, 0] - xmin) / cx).astype(int)
             row = np.floor((pts[:, 1] - ymin) / cy).astype(int)
             ok = (col >= 0) & (col < nx) & (row >= 0) & (row < ny)
