@@ -1,0 +1,171 @@
+"""Clamped B-spline paths from control points (paper eq. 13-14), vectorised over a population.
+
+A leg's path is a clamped cubic B-spline whose first and last control points
+are the start and the goal (eq. 13: ``theta^1 = S^i``, ``theta^m = S^j``).  The
+``m`` interior control points are the decision variables.  They are coded in
+the *leg frame*: ``a`` along the leg from the start, ``c`` across it (to the
+left), each inside a box (eq. 13 bounds ``[L, U]``).  Depth is not a decision
+variable.  The current is horizontal and depth-independent, so depth changes
+cannot help.  A control point's depth is interpolated linearly between the
+start and goal depths at its along-track fraction.  The kinematics still uses
+the 3-D tangent.
+
+The basis matrix ``B`` (n_samples, m + 2) is built once with
+``scipy.interpolate.BSpline.design_matrix``.  The samples of a whole
+population are then one matrix product:
+``P = B_int @ C_int + B_0 start + B_end goal``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import BSpline
+
+FloatArray = NDArray[np.float64]
+
+
+def clamped_basis(n_ctrl: int, n_samples: int, degree: int = 3) -> FloatArray:
+    """Dense basis matrix ``(n_samples, n_ctrl)`` of a clamped uniform B-spline on ``u in [0, 1]``."""
+    k = min(degree, n_ctrl - 1)
+    n_inner = n_ctrl - k - 1
+    inner = np.linspace(0.0, 1.0, n_inner + 2)[1:-1]
+    knots = np.concatenate([np.zeros(k + 1), inner, np.ones(k + 1)])
+    u = np.linspace(0.0, 1.0, n_samples)
+    return BSpline.design_matrix(u, knots, k).toarray()
+
+
+@dataclass(frozen=True, eq=False)
+class LegSpline:
+    """Decision-vector <-> path mapping for one leg.
+
+    Parameters
+    ----------
+    start, goal : array (3,)
+        Leg end points [m].
+    n_ctrl : int
+        Number of interior control points ``m`` (decision dimension ``2 m``).
+    n_samples : int
+        Path samples (including both ends).
+    degree : int
+        Spline degree (3: cubic).
+    """
+
+    start: FloatArray
+    goal: FloatArray
+    n_ctrl: int
+    n_samples: int
+    degree: int = 3
+
+    def __post_init__(self) -> None:
+        s = np.asarray(self.start, dtype=float)
+        g = np.asarray(self.goal, dtype=float)
+        object.__setattr__(self, "start", s)
+        object.__setattr__(self, "goal", g)
+        d = g[:2] - s[:2]
+        length = float(np.hypot(*d))
+        e_a = d / length if length > 0 else np.array([1.0, 0.0])
+        object.__setattr__(self, "_len", length)
+        object.__setattr__(self, "_ea", e_a)
+        object.__setattr__(self, "_ec", np.array([-e_a[1], e_a[0]]))
+        basis = clamped_basis(self.n_ctrl + 2, self.n_samples, self.degree)
+        object.__setattr__(self, "basis", basis)
+        fixed = np.outer(basis[:, 0], s) + np.outer(basis[:, -1], g)
+        object.__setattr__(self, "_fixed", fixed)
+        object.__setattr__(self, "_binner", np.ascontiguousarray(basis[:, 1:-1]))
+
+    @property
+    def dim(self) -> int:
+        """Decision-vector length ``2 m``."""
+        return 2 * self.n_ctrl
+
+    @property
+    def leg_length(self) -> float:
+        """Horizontal start-goal distance [m]."""
+        return self._len  # type: ignore[attr-defined,no-any-return]
+
+    def control_points(self, x: ArrayLike) -> FloatArray:
+        """Interior control points ``(..., m, 3)`` [m] from decision vectors ``(..., 2 m)``."""
+        xa = np.asarray(x, dtype=float)
+        a = xa[..., 0::2]
+        c = xa[..., 1::2]
+        ea, ec = self._ea, self._ec  # type: ignore[attr-defined]
+        px = self.start[0] + a * ea[0] + c * ec[0]
+        py = self.start[1] + a * ea[1] + c * ec[1]
+        frac = np.clip(a / self.leg_length, 0.0, 1.0) if self.leg_length > 0 else np.zeros_like(a)
+        pz = self.start[2] + frac * (self.goal[2] - self.start[2])
+        return np.stack([px, py, pz], axis=-1)
+
+    def all_control_points(self, x: ArrayLike) -> FloatArray:
+        """Control points including start and goal, ``(..., m + 2, 3)``."""
+        inner = self.control_points(x)
+        lead = inner.shape[:-2]
+        s = np.broadcast_to(self.start, (*lead, 1, 3))
+        g = np.broadcast_to(self.goal, (*lead, 1, 3))
+        return np.concatenate([s, inner, g], axis=-2)
+
+    def samples(self, x: ArrayLike) -> FloatArray:
+        """Path samples ``(..., n_samples, 3)`` [m]: one matmul for the whole population."""
+        inner = self.control_points(x)
+        return np.matmul(self._binner, inner) + self._fixed  # type: ignore[attr-defined,no-any-return]
+
+    def encode(self, points: ArrayLike) -> FloatArray:
+        """Leg-frame coordinates ``(..., 2 k)`` of points ``(..., k, >=2)`` (inverse of the decoding)."""
+        p = np.asarray(points, dtype=float)[..., :2] - self.start[:2]
+        a = p @ self._ea  # type: ignore[attr-defined]
+        c = p @ self._ec  # type: ignore[attr-defined]
+        out = np.empty((*p.shape[:-2], 2 * p.shape[-2]))
+        out[..., 0::2] = a
+        out[..., 1::2] = c
+        return out
+
+    def fit(self, polyline: ArrayLike) -> FloatArray:
+        """Decision vector whose spline best fits a polyline from start to goal (least squares).
+
+        The polyline is resampled by arc length to ``n_samples`` points, which
+        are matched to the spline samples (the spline parameter is not arc
+        length, but close enough to seed DE).
+        """
+        pts = np.asarray(polyline, dtype=float)[:, :2]
+        seg = np.hypot(*np.diff(pts, axis=0).T)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        if cum[-1] <= 0:
+            return self.encode(np.tile(self.start, (self.n_ctrl, 1)))
+        s = np.linspace(0.0, cum[-1], self.n_samples)
+        target = np.column_stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])])
+        rhs = target - self._fixed[:, :2]  # type: ignore[attr-defined]
+        inner, *_ = np.linalg.lstsq(self._binner, rhs, rcond=None)  # type: ignore[attr-defined]
+        return self.encode(inner)
+
+    def straight(self) -> FloatArray:
+        """Decision vector of the straight leg (control points evenly on the segment)."""
+        a = self.leg_length * np.arange(1, self.n_ctrl + 1) / (self.n_ctrl + 1)
+        x = np.zeros(self.dim)
+        x[0::2] = a
+        return x
+
+    def corridor(self, half_width: float, along_margin: float) -> tuple[FloatArray, FloatArray]:
+        """Box bounds (eq. 13) of the decision vector for a corridor around the leg.
+
+        Control point ``k`` may move along the leg in an overlapping slot of
+        ``+- (along_margin + D / (m + 1))`` around its even position, and across
+        it within ``+- half_width`` [m].
+        """
+        m = self.n_ctrl
+        d = self.leg_length
+        centre = d * np.arange(1, m + 1) / (m + 1)
+        slot = d / (m + 1) + along_margin
+        lower = np.empty(self.dim)
+        upper = np.empty(self.dim)
+        lower[0::2] = centre - slot
+        upper[0::2] = centre + slot
+        lower[1::2] = -half_width
+        upper[1::2] = half_width
+        return lower, upper
+
+
+def sample_count(path_length: float, spacing: float, minimum: int = 24, maximum: int = 1500) -> int:
+    """Samples needed for a path of ``path_length`` [m] at ``spacing`` [m]."""
+    return int(np.clip(np.ceil(path_length / max(spacing, 1e-3)) + 1, minimum, maximum))

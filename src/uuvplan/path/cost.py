@@ -1,0 +1,177 @@
+"""Local path cost of paper eq. (15), for a whole DE population in one vectorised pass.
+
+``C = T + T_ref * (w_flag * [any violation] + sum_i w_i P_i)``, where ``T`` is the
+travel time of the motion model (:mod:`uuvplan.path.kinematics`), ``T_ref = D / V``
+the still-water straight-line time.  The ``P_i`` are dimensionless or
+physical violation measures:
+
+``surge``, ``sway``
+    Time-averaged excess over the limit [m/s]: ``int max(0, |v| - v_max) dt / T``.
+``yaw_rate``
+    Time-averaged excess of ``|dpsi/dt|`` over its limit [rad/s].
+``infeasible``
+    Fraction of the path length on segments where the vehicle cannot hold the
+    track (``|c_perp| >= V`` or ground speed <= 0).
+``land``
+    Fraction of the path length on land or outside the operating area.  The
+    samples and the segment midpoints are tested, so the test spacing is half
+    the sample spacing, which is at most one land cell.
+``obstacle``
+    Fraction of the path length inside an obstacle circle at the time the
+    vehicle passes.  Times are per sample, so a moving obstacle counts where it
+    *is* then, with its uncertainty radius.
+
+The flag term makes every feasible path cheaper than every infeasible one of
+similar length.  The graded terms give DE a slope towards feasibility.
+Eq. (15)'s binary collision term ``Sigma_{M,Theta}`` is the flag, and the
+length fractions refine it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .bspline import LegSpline
+from .kinematics import Motion, segment_motion, yaw_rates
+from .problem import LegProblem
+
+FloatArray = NDArray[np.float64]
+
+PENALTY_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land", "obstacle")
+
+#: Round-off tolerance on the kinematic limits (the surge throttle lands exactly on the limit).
+LIMIT_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class CostWeights:
+    """Penalty weights ``epsilon_1..4`` of eq. (15) (per unit of each measure, times ``T_ref``)."""
+
+    flag: float = 1.0
+    surge: float = 5.0
+    sway: float = 5.0
+    yaw_rate: float = 50.0
+    infeasible: float = 20.0
+    land: float = 20.0
+    obstacle: float = 20.0
+
+
+@dataclass
+class Evaluation:
+    """Cost and its parts for a population (arrays of shape ``(pop,)``)."""
+
+    cost: FloatArray
+    time: FloatArray
+    length: FloatArray
+    penalties: dict[str, FloatArray]
+    motion: Motion
+    points: FloatArray
+
+    @property
+    def violated(self) -> NDArray[np.bool_]:
+        """True where any penalty is positive."""
+        total = np.zeros_like(self.cost, dtype=bool)
+        for v in self.penalties.values():
+            total |= v > 0
+        return total
+
+
+def _area_mask(problem: LegProblem, x: FloatArray, y: FloatArray) -> NDArray[np.bool_]:
+    """True where (x, y) is land or outside the operating area."""
+    xmin, ymin, xmax, ymax = problem.area()
+    out = (x < xmin) | (x > xmax) | (y < ymin) | (y > ymax)
+    if problem.land is not None:
+        out |= ~problem.land.is_water(x, y)
+    return out
+
+
+def path_penalties(
+    problem: LegProblem, points: FloatArray, motion: Motion
+) -> tuple[FloatArray, dict[str, FloatArray]]:
+    """Travel time and eq. (15) violation measures of polylines ``points (..., n, 3)``."""
+    ds = motion.ds
+    dt = motion.dt
+    time = motion.times[..., -1] - motion.times[..., 0]
+    length = ds.sum(axis=-1)
+    safe_len = np.maximum(length, 1e-9)
+    safe_t = np.maximum(time, 1e-9)
+    pen: dict[str, FloatArray] = {}
+    lim = problem.limits
+    if lim is not None:
+        ex = np.maximum(motion.surge - lim.surge_max - LIMIT_TOL, 0.0)
+        pen["surge"] = (ex * dt).sum(axis=-1) / safe_t
+        ex = np.maximum(np.abs(motion.sway) - lim.sway_max - LIMIT_TOL, 0.0)
+        pen["sway"] = (ex * dt).sum(axis=-1) / safe_t
+        if ds.shape[-1] >= 2:
+            yr = yaw_rates(motion.heading, dt)
+            tau = 0.5 * (dt[..., :-1] + dt[..., 1:])
+            ex = np.maximum(np.abs(yr) - lim.yaw_rate_max - LIMIT_TOL, 0.0)
+            pen["yaw_rate"] = (ex * tau).sum(axis=-1) / safe_t
+        else:
+            pen["yaw_rate"] = np.zeros_like(time)
+    else:
+        pen["surge"] = pen["sway"] = pen["yaw_rate"] = np.zeros_like(time)
+    pen["infeasible"] = np.where(motion.feasible, 0.0, ds).sum(axis=-1) / safe_len
+    # Land: a segment is on land when its end sample or its midpoint is (the first sample is
+    # the start, checked by the caller once).
+    px, py = points[..., 0], points[..., 1]
+    mx = 0.5 * (px[..., :-1] + px[..., 1:])
+    my = 0.5 * (py[..., :-1] + py[..., 1:])
+    dry = _area_mask(problem, px[..., 1:], py[..., 1:]) | _area_mask(problem, mx, my)
+    pen["land"] = np.where(dry, ds, 0.0).sum(axis=-1) / safe_len
+    if problem.obstacles.count:
+        clear = problem.obstacles.clearance(motion.times[..., 1:], px[..., 1:], py[..., 1:])
+        pen["obstacle"] = np.where(clear < 0.0, ds, 0.0).sum(axis=-1) / safe_len
+    else:
+        pen["obstacle"] = np.zeros_like(time)
+    return time, pen
+
+
+@dataclass
+class PathCost:
+    """Callable eq. (15) cost of decision vectors ``(pop, dim)`` for one leg.
+
+    Parameters
+    ----------
+    problem : LegProblem
+        The leg.
+    spline : LegSpline
+        Decision-vector -> path mapping.
+    weights : CostWeights
+        Penalty weights.
+    n_pass : int or None
+        Time-march passes (None: 1 for steady fields, 2 otherwise).
+    """
+
+    problem: LegProblem
+    spline: LegSpline
+    weights: CostWeights = field(default_factory=CostWeights)
+    n_pass: int | None = None
+    n_evaluations: int = 0
+
+    @property
+    def t_ref(self) -> float:
+        """Still-water straight-line time ``D / V`` [s] (scale of the penalties)."""
+        return max(self.problem.distance / self.problem.speed, 1.0)
+
+    def evaluate(self, x: FloatArray) -> Evaluation:
+        """Full evaluation (time, penalties, motion) of decision vectors ``(..., dim)``."""
+        pts = self.spline.samples(x)
+        p = self.problem
+        motion = segment_motion(pts, p.t0, p.speed, p.current, p.limits, n_pass=self.n_pass)
+        time, pen = path_penalties(p, pts, motion)
+        w = self.weights
+        graded = sum(getattr(w, k) * pen[k] for k in PENALTY_KEYS)
+        flag = np.zeros_like(time, dtype=bool)
+        for v in pen.values():
+            flag |= v > 0
+        cost = time + self.t_ref * (w.flag * flag + graded)
+        self.n_evaluations += int(np.prod(time.shape)) if time.shape else 1
+        return Evaluation(cost, time, motion.ds.sum(axis=-1), pen, motion, pts)
+
+    def __call__(self, x: FloatArray) -> FloatArray:
+        """Cost ``(pop,)`` of decision vectors ``(pop, dim)`` [s-equivalent]."""
+        return self.evaluate(x).cost

@@ -1,0 +1,124 @@
+"""Evaluate one finished path exactly and package it as a :class:`PathResult`.
+
+Every planner hands its final polyline to :func:`evaluate_path`.  The
+function re-integrates the time with the motion model to a tight
+tolerance (:func:`uuvplan.path.kinematics.segment_motion`) and computes the
+kinematic series.  It then checks every constraint more strictly than the
+optimisation cost does.  Land is tested with
+:meth:`uuvplan.env.landmask.LandMask.path_touches_land`, which finds every
+crossed cell.  Obstacles are tested on the polyline densified to a quarter of
+the smallest obstacle radius (at most 5 m), at the interpolated pass times.
+``feasible`` is True only when every check passes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .cost import LIMIT_TOL, path_penalties
+from .kinematics import kinematic_series, segment_motion
+from .problem import LegProblem
+from .result import PathResult
+
+FloatArray = NDArray[np.float64]
+
+
+def densify(points: FloatArray, times: FloatArray, spacing: float) -> tuple[FloatArray, FloatArray]:
+    """Insert points on each segment so that neighbours are <= ``spacing`` m apart (times linear)."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    n_sub = np.maximum(1, np.ceil(seg / spacing)).astype(int)
+    idx = np.repeat(np.arange(len(seg)), n_sub)
+    first = np.cumsum(n_sub) - n_sub
+    f = (np.arange(idx.size) - np.repeat(first, n_sub)) / n_sub[idx]
+    p = points[idx] + f[:, None] * (points[idx + 1] - points[idx])
+    t = times[idx] + f * (times[idx + 1] - times[idx])
+    return np.vstack([p, points[-1:]]), np.append(t, times[-1])
+
+
+def _obstacle_violation(problem: LegProblem, points: FloatArray, times: FloatArray) -> float:
+    obs = problem.obstacles
+    if obs.count == 0 or len(points) < 2:
+        return 0.0
+    _, _, r = obs.circles(np.array([times[0], times[-1]]))
+    rmin = float(np.min(r)) if r.size else 10.0
+    spacing = float(np.clip(rmin / 4.0, 0.5, 5.0))
+    t_fin = np.where(np.isfinite(times), times, times[np.isfinite(times)].max())
+    p, t = densify(points, t_fin, spacing)
+    clear = obs.clearance(t, p[:, 0], p[:, 1])
+    inside = clear < 0.0
+    if not inside.any():
+        return 0.0
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    total = max(seg.sum(), 1e-9)
+    return float(seg[inside[1:]].sum() / total) or 1e-9
+
+
+def _land_violation(problem: LegProblem, points: FloatArray) -> float:
+    xmin, ymin, xmax, ymax = problem.area()
+    x, y = points[:, 0], points[:, 1]
+    outside = (x < xmin) | (x > xmax) | (y < ymin) | (y > ymax)
+    touched = bool(outside.any())
+    if problem.land is not None and len(points) >= 2:
+        touched |= bool(problem.land.path_touches_land(x, y))
+    elif problem.land is not None:
+        touched |= not bool(problem.land.is_water(x, y).all())
+    return 1.0 if touched else 0.0
+
+
+def evaluate_path(
+    problem: LegProblem,
+    points: ArrayLike,
+    *,
+    method: str,
+    history: list[float] | None = None,
+    n_evaluations: int = 0,
+    wall_time: float = 0.0,
+    control_points: FloatArray | None = None,
+    message: str = "",
+    tol: float = 1e-3,
+) -> PathResult:
+    """Exact evaluation of polyline ``points (n, 3)`` [m] for ``problem``.
+
+    Returns a :class:`PathResult` whose ``times``/``time`` come from the
+    motion model (``inf`` past the first point where the track cannot be
+    held) and whose ``penalties`` use the strict checks of the module docs.
+    """
+    p = np.asarray(points, dtype=float)
+    if p.shape[1] == 2:
+        p = np.column_stack([p, np.zeros(len(p))])
+    motion = segment_motion(p, problem.t0, problem.speed, problem.current, problem.limits, tol=tol)
+    _, pen = path_penalties(problem, p, motion)
+    pen = {k: float(v) for k, v in pen.items()}
+    # Strict geometric checks replace the sampled ones of the optimisation cost.
+    land = _land_violation(problem, p)
+    pen["land"] = max(pen["land"], land) if land else pen["land"]
+    pen["obstacle"] = max(pen["obstacle"], _obstacle_violation(problem, p, motion.times))
+    times = motion.times.copy()
+    bad = np.flatnonzero(~motion.feasible)
+    if bad.size:
+        times[bad[0] + 1 :] = np.inf
+    series = kinematic_series(motion)
+    if problem.limits is not None:
+        # The series' central-difference yaw rate may differ slightly from the cost's
+        # segment-to-segment one; count the reported series too, so `feasible` agrees with it.
+        ex = np.abs(series["yaw_rate"]) - problem.limits.yaw_rate_max - LIMIT_TOL
+        if np.any(ex > 0):
+            pen["yaw_rate"] = max(pen["yaw_rate"], float(np.max(ex)))
+    feasible = all(v <= 0.0 for v in pen.values()) and bool(np.isfinite(times[-1]))
+    length = float(motion.ds.sum())
+    return PathResult(
+        points=p,
+        times=times,
+        time=float(times[-1] - times[0]),
+        length=length,
+        feasible=feasible,
+        penalties=pen,
+        kinematics=series,
+        history=list(history or []),
+        n_evaluations=int(n_evaluations),
+        wall_time=float(wall_time),
+        method=method,
+        control_points=control_points,
+        message=message,
+    )

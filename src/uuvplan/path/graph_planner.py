@@ -1,0 +1,325 @@
+"""Reference local planner ``graph``: Dijkstra on a fine, current-aware lattice.
+
+The lattice is aligned with the leg: nodes at ``start + a e_along + c e_cross``
+for ``a, c`` multiples of a spacing ``h``.  ``h`` divides the leg length, so
+the start and the goal are nodes.  Edges join each node to all *primitive*
+offsets ``(i, j)`` with ``max(|i|, |j|) <= radius``.  ``radius = 2`` gives 16
+neighbours, ``radius = 3`` (default) 32.  The denser direction set cuts the
+lattice's direction-discretisation error.  An edge's time comes from the same
+crab-angle motion model as everything else (:func:`segment_motion`, with the
+surge throttle), evaluated on ``n_sub`` sub-segments.  That is the
+uniform-current formula with the local current at each sub-segment's
+midpoint, so edge times depend on the direction.
+
+Time in the current:
+
+* steady current and static obstacles: all edge times are computed at once
+  (the time does not matter) and ``scipy.sparse.csgraph.dijkstra`` solves the
+  graph exactly;
+* time-varying current or moving obstacles: a label-setting search with its
+  own heap.  Each node is expanded at its earliest arrival time, and the
+  current and the obstacles on its outgoing edges are taken *at that
+  departure time*, marching along the edge.  The search assumes FIFO
+  (departing later never arrives earlier), which holds for slowly varying
+  ocean currents.
+
+Edges that touch land or leave the operating area, that cross an obstacle
+(static: at any time; moving: when the vehicle would pass), or where the
+vehicle cannot hold the track are removed.  Sway and surge excess are kept
+but penalised: the edge weight is ``dt (1 + 10 excess / limit)``.  Yaw rate
+depends on consecutive edges, so the graph ignores it.  The final path's
+kinematics are checked like every planner's (:func:`evaluate_path`).  The
+returned time is the motion model re-integrated along the lattice polyline.
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from uuvplan.env.obstacles import StaticCircles
+from uuvplan.errors import InfeasibleProblemError
+
+from .evaluate import evaluate_path
+from .kinematics import is_steady, segment_motion
+from .problem import LegProblem
+from .result import PathResult
+
+log = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class GraphParams:
+    """Settings of the lattice planner.
+
+    Parameters
+    ----------
+    spacing : float or None
+        Lattice spacing ``h`` [m]; None: ``clip(D / 120, 10, 60)``.
+    radius : int
+        Neighbour radius (2: 16-connected, 3: 32-connected).
+    half_width : float or None
+        Lattice half width across the leg [m]; None: ``0.5 D + 500``.
+    along_margin : float or None
+        Lattice extension before the start and after the goal [m]; None:
+        ``0.2 D + 300``.
+    n_sub : int
+        Sub-segments per edge for the current.
+    """
+
+    spacing: float | None = None
+    radius: int = 3
+    half_width: float | None = None
+    along_margin: float | None = None
+    n_sub: int = 4
+
+
+def neighbour_offsets(radius: int) -> list[tuple[int, int]]:
+    """Primitive lattice offsets with ``max(|i|, |j|) <= radius`` (16 for 2, 32 for 3)."""
+    out = []
+    for i in range(-radius, radius + 1):
+        for j in range(-radius, radius + 1):
+            if (i or j) and math.gcd(abs(i), abs(j)) == 1:
+                out.append((i, j))
+    return out
+
+
+def _static_obstacles(problem: LegProblem) -> bool:
+    return problem.obstacles.count == 0 or isinstance(problem.obstacles, StaticCircles) or bool(
+        getattr(problem.obstacles, "static", False)
+    )
+
+
+class _Lattice:
+    def __init__(self, problem: LegProblem, params: GraphParams, widen: float) -> None:
+        d = problem.distance if problem.distance > 0 else 1.0
+        h0 = params.spacing if params.spacing is not None else float(np.clip(d / 120.0, 10.0, 60.0))
+        self.na_leg = max(1, math.ceil(d / h0))
+        self.h = d / self.na_leg
+        w = (params.half_width if params.half_width is not None else 0.5 * d + 500.0) * widen
+        m = (params.along_margin if params.along_margin is not None else 0.2 * d + 300.0) * widen
+        self.kc = max(1, math.ceil(w / self.h))
+        self.ka = max(0, math.ceil(m / self.h))
+        self.na = self.na_leg + 2 * self.ka + 1
+        self.nc = 2 * self.kc + 1
+        s, g = problem.start, problem.goal
+        dxy = g[:2] - s[:2]
+        self.ea = dxy / np.hypot(*dxy) if np.hypot(*dxy) > 0 else np.array([1.0, 0.0])
+        self.ec = np.array([-self.ea[1], self.ea[0]])
+        ia, ic = np.meshgrid(np.arange(self.na), np.arange(self.nc), indexing="ij")
+        a = (ia - self.ka) * self.h
+        c = (ic - self.kc) * self.h
+        self.x = s[0] + a * self.ea[0] + c * self.ec[0]
+        self.y = s[1] + a * self.ea[1] + c * self.ec[1]
+        frac = np.clip(a / d, 0.0, 1.0)
+        self.z = s[2] + frac * (g[2] - s[2])
+        xmin, ymin, xmax, ymax = problem.area()
+        ok = (self.x >= xmin) & (self.x <= xmax) & (self.y >= ymin) & (self.y <= ymax)
+        if problem.land is not None:
+            ok &= problem.land.is_water(self.x, self.y)
+        self.ok = ok
+        self.start = self.node(self.ka, self.kc)
+        self.goal = self.node(self.ka + self.na_leg, self.kc)
+        # Distance [m] from each node to the nearest land cell: edges shorter than that
+        # are clear without a cell-by-cell test.
+        if problem.land is not None:
+            cell = problem.land.cell_size
+            dist = ndimage.distance_transform_edt(problem.land.water, sampling=(cell[1], cell[0]))
+            row, col, inside = problem.land.cell_index(self.x, self.y)
+            self.land_dist = np.where(inside, dist[row, col], 0.0) - math.hypot(*cell)
+        else:
+            self.land_dist = np.full(self.x.shape, np.inf)
+
+    def node(self, ia: int, ic: int) -> int:
+        return ia * self.nc + ic
+
+    def xyz(self, flat: NDArray[np.intp]) -> FloatArray:
+        return np.column_stack([self.x.ravel()[flat], self.y.ravel()[flat], self.z.ravel()[flat]])
+
+
+def _edge_geometry(lat: _Lattice, src: NDArray[np.intp], dst: NDArray[np.intp], n_sub: int) -> FloatArray:
+    p = lat.xyz(src)
+    q = lat.xyz(dst)
+    f = np.linspace(0.0, 1.0, n_sub + 1)
+    return p[:, None, :] + f[None, :, None] * (q - p)[:, None, :]
+
+
+def _edge_weights(
+    problem: LegProblem, lat: _Lattice, src: NDArray[np.intp], dst: NDArray[np.intp], t_dep: FloatArray | float,
+    n_sub: int,
+) -> tuple[FloatArray, FloatArray]:
+    """(weight, duration) of edges; weight = inf for removed edges."""
+    pts = _edge_geometry(lat, src, dst, n_sub)
+    if np.isscalar(t_dep):
+        m = segment_motion(pts, float(t_dep), problem.speed, problem.current, problem.limits)
+        times = m.times
+    else:
+        # Per-edge departure times: shift a march started at 0 (time enters via the current).
+        m = _motion_from(problem, pts, np.asarray(t_dep, dtype=float))
+        times = m.times
+    dur = m.dt.sum(axis=-1)
+    w = dur.copy()
+    bad = ~m.feasible.all(axis=-1)
+    lim = problem.limits
+    if lim is not None:
+        ex = np.maximum(np.abs(m.sway) - lim.sway_max, 0.0) / lim.sway_max
+        ex += np.maximum(m.surge - lim.surge_max - 1e-9, 0.0) / lim.surge_max
+        w = w + 10.0 * (ex * m.dt).sum(axis=-1)
+    # Land / area.
+    length = np.linalg.norm(pts[:, -1, :2] - pts[:, 0, :2], axis=1)
+    near = lat.land_dist.ravel()[src] <= length
+    xmin, ymin, xmax, ymax = problem.area()
+    if problem.land is not None and near.any():
+        clear = problem.land.segment_is_clear(pts[near, 0, :2], pts[near, -1, :2])
+        blocked = np.zeros(len(src), dtype=bool)
+        blocked[np.flatnonzero(near)[~clear]] = True
+        bad |= blocked
+    ex_pts = pts[..., 0], pts[..., 1]
+    bad |= ((ex_pts[0] < xmin) | (ex_pts[0] > xmax) | (ex_pts[1] < ymin) | (ex_pts[1] > ymax)).any(axis=1)
+    if problem.obstacles.count:
+        # Densify each edge to a quarter of the smallest radius for the obstacle test.
+        _, _, r = problem.obstacles.circles(np.array([problem.t0]))
+        step = max(float(np.min(r)) / 4.0, 1.0)
+        k = max(2, math.ceil(float(length.max()) / step) + 1)
+        f = np.linspace(0.0, 1.0, k)
+        px = pts[:, 0, 0, None] + f * (pts[:, -1, 0] - pts[:, 0, 0])[:, None]
+        py = pts[:, 0, 1, None] + f * (pts[:, -1, 1] - pts[:, 0, 1])[:, None]
+        pt = times[:, 0, None] + f * (times[:, -1] - times[:, 0])[:, None]
+        bad |= (problem.obstacles.clearance(pt, px, py) < 0).any(axis=1)
+    w[bad] = np.inf
+    return w, dur
+
+
+def _motion_from(problem: LegProblem, pts: FloatArray, t_dep: FloatArray):  # type: ignore[no-untyped-def]
+    """Motion along edges with individual departure times (vectorised fixed point)."""
+    d = np.linalg.norm(np.diff(pts, axis=-2), axis=-1)
+    cum = np.concatenate([np.zeros((*d.shape[:-1], 1)), np.cumsum(d, axis=-1)], axis=-1)
+    guess = t_dep[:, None] + cum / problem.speed
+    m = segment_motion(pts, 0.0, problem.speed, problem.current, problem.limits, times=guess, n_pass=1)
+    for _ in range(2):
+        guess = t_dep[:, None] + (m.times - m.times[:, :1])
+        m = segment_motion(pts, 0.0, problem.speed, problem.current, problem.limits, times=guess, n_pass=1)
+    m.times = t_dep[:, None] + (m.times - m.times[:, :1])
+    return m
+
+
+def _solve_static(problem: LegProblem, lat: _Lattice, params: GraphParams) -> list[int] | None:
+    n = lat.na * lat.nc
+    rows, cols, data = [], [], []
+    ia, ic = np.meshgrid(np.arange(lat.na), np.arange(lat.nc), indexing="ij")
+    okf = lat.ok.ravel()
+    for di, dj in neighbour_offsets(params.radius):
+        ja, jc = ia + di, ic + dj
+        valid = (ja >= 0) & (ja < lat.na) & (jc >= 0) & (jc < lat.nc)
+        src = (ia * lat.nc + ic)[valid]
+        dst = (ja * lat.nc + jc)[valid]
+        keep = okf[src] & okf[dst]
+        src, dst = src[keep], dst[keep]
+        if src.size == 0:
+            continue
+        w, _ = _edge_weights(problem, lat, src, dst, problem.t0, params.n_sub)
+        fin = np.isfinite(w)
+        rows.append(src[fin])
+        cols.append(dst[fin])
+        data.append(np.maximum(w[fin], 1e-9))
+    if not rows:
+        return None
+    graph = csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    dist, pred = dijkstra(graph, directed=True, indices=lat.start, return_predecessors=True)
+    if not np.isfinite(dist[lat.goal]):
+        return None
+    path = [lat.goal]
+    while path[-1] != lat.start:
+        path.append(int(pred[path[-1]]))
+    return path[::-1]
+
+
+def _solve_dynamic(problem: LegProblem, lat: _Lattice, params: GraphParams) -> list[int] | None:
+    offs = np.array(neighbour_offsets(params.radius))
+    n = lat.na * lat.nc
+    okf = lat.ok.ravel()
+    best = np.full(n, np.inf)
+    arrive = np.full(n, np.inf)
+    pred = np.full(n, -1, dtype=np.intp)
+    done = np.zeros(n, dtype=bool)
+    best[lat.start] = 0.0
+    arrive[lat.start] = problem.t0
+    heap = [(0.0, lat.start)]
+    while heap:
+        cost_u, u = heapq.heappop(heap)
+        if done[u]:
+            continue
+        done[u] = True
+        if u == lat.goal:
+            break
+        ua, uc = divmod(u, lat.nc)
+        ja, jc = ua + offs[:, 0], uc + offs[:, 1]
+        valid = (ja >= 0) & (ja < lat.na) & (jc >= 0) & (jc < lat.nc)
+        dst = (ja * lat.nc + jc)[valid]
+        dst = dst[okf[dst] & ~done[dst]]
+        if dst.size == 0:
+            continue
+        src = np.full(dst.size, u, dtype=np.intp)
+        w, dur = _edge_weights(problem, lat, src, dst, np.full(dst.size, arrive[u]), params.n_sub)
+        new = cost_u + w
+        better = new < best[dst]
+        for v, c, t in zip(dst[better], new[better], arrive[u] + dur[better], strict=True):
+            best[v] = c
+            arrive[v] = t
+            pred[v] = u
+            heapq.heappush(heap, (float(c), int(v)))
+    if not np.isfinite(best[lat.goal]):
+        return None
+    path = [lat.goal]
+    while path[-1] != lat.start:
+        path.append(int(pred[path[-1]]))
+    return path[::-1]
+
+
+def graph_path(problem: LegProblem, params: GraphParams | None = None) -> PathResult:
+    """Near time-optimal path on a current-aware lattice (see module docs).
+
+    Raises
+    ------
+    InfeasibleProblemError
+        When no lattice route joins start and goal (even on a twice wider lattice).
+    """
+    t_start = time.perf_counter()
+    params = params or GraphParams()
+    steady = is_steady(problem.current) and _static_obstacles(problem)
+    nodes: list[int] | None = None
+    lat = None
+    for widen in (1.0, 2.0):
+        lat = _Lattice(problem, params, widen)
+        if not (lat.ok.ravel()[lat.start] or True):
+            break
+        nodes = _solve_static(problem, lat, params) if steady else _solve_dynamic(problem, lat, params)
+        if nodes is not None:
+            break
+        log.info("graph planner: no route on the lattice, widening it")
+    if nodes is None or lat is None:
+        raise InfeasibleProblemError(
+            "graph planner found no water route from start to goal; check land, obstacles and bounds"
+        )
+    pts = lat.xyz(np.asarray(nodes, dtype=np.intp))
+    pts[0] = problem.start
+    pts[-1] = problem.goal
+    mode = "steady csgraph" if steady else "time-dependent heap"
+    return evaluate_path(
+        problem,
+        pts,
+        method="graph",
+        wall_time=time.perf_counter() - t_start,
+        message=f"{mode}, h={lat.h:.1f} m, {len(neighbour_offsets(params.radius))}-connected",
+    )

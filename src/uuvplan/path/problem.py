@@ -1,0 +1,149 @@
+"""Local-path (leg) problem definition: vehicle limits and one leg between two stations.
+
+Frame: local metres, x east, y north, z depth positive down; times in seconds
+since mission start; speeds in m/s; angles in radians (the yaw-rate limit is
+stored in rad/s).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uuvplan.env.currents import CurrentField, UniformCurrent
+from uuvplan.env.landmask import LandMask
+from uuvplan.env.obstacles import NO_OBSTACLES, ObstacleField
+from uuvplan.errors import ScenarioError
+
+FloatArray = NDArray[np.float64]
+
+#: Paper defaults (Sec. IV, Fig. 10): surge <= 2.7 m/s, |sway| <= 0.5 m/s, |yaw rate| <= 17 deg/s.
+PAPER_SPEED = 2.82
+
+
+@dataclass(frozen=True)
+class VehicleLimits:
+    """Kinematic limits of eq. (15).
+
+    Parameters
+    ----------
+    surge_max : float
+        Maximum body-frame surge (ground velocity along the heading) [m/s].
+    sway_max : float
+        Maximum absolute body-frame sway (ground velocity across the heading) [m/s].
+    yaw_rate_max : float
+        Maximum absolute yaw rate [rad/s] (paper: 17 deg/s).
+    """
+
+    surge_max: float = 2.7
+    sway_max: float = 0.5
+    yaw_rate_max: float = math.radians(17.0)
+
+    def __post_init__(self) -> None:
+        for name in ("surge_max", "sway_max", "yaw_rate_max"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and value > 0 and math.isfinite(value)):
+                raise ScenarioError(f"limits.{name} must be a positive number, got {value!r}")
+
+    def to_dict(self) -> dict[str, float]:
+        """JSON-ready dict (yaw rate in rad/s)."""
+        return {
+            "surge_max": self.surge_max,
+            "sway_max": self.sway_max,
+            "yaw_rate_max": self.yaw_rate_max,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> VehicleLimits:
+        """Inverse of :meth:`to_dict`."""
+        return cls(float(data["surge_max"]), float(data["sway_max"]), float(data["yaw_rate_max"]))
+
+
+def _point(value: Any, name: str) -> FloatArray:
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.size == 2:
+        arr = np.append(arr, 0.0)
+    if arr.size != 3 or not np.all(np.isfinite(arr)):
+        raise ScenarioError(f"{name} must be a finite [x, y, z] point in metres, got {value!r}")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class LegProblem:
+    """One leg of the mission: plan from ``start`` to ``goal`` departing at ``t0``.
+
+    Parameters
+    ----------
+    start, goal : array (3,)
+        Positions [m] (x east, y north, z depth down); a 2-vector gets z = 0.
+    t0 : float
+        Departure time [s since mission start]; the current and the obstacles
+        are evaluated at the time the vehicle is at each path point.
+    speed : float
+        Maximum through-water speed ``V`` [m/s] (paper: 2.82).
+    current : CurrentField
+        The current the vehicle plans with (its estimate).
+    land : LandMask or None
+        Land mask; None means open water everywhere (only ``bounds`` limit).
+    obstacles : ObstacleField
+        Obstacles as time-dependent circles (radius includes the uncertainty).
+    limits : VehicleLimits or None
+        Kinematic limits; None disables the kinematic penalties (and the
+        surge throttle, so the vehicle always runs at ``speed``).
+    bounds : tuple (xmin, ymin, xmax, ymax) or None
+        Operating area [m]; control points and graph nodes stay inside. None:
+        the land mask's bounds, or a box around the leg.
+    """
+
+    start: FloatArray
+    goal: FloatArray
+    t0: float = 0.0
+    speed: float = PAPER_SPEED
+    current: CurrentField = field(default_factory=UniformCurrent)
+    land: LandMask | None = None
+    obstacles: ObstacleField = NO_OBSTACLES
+    limits: VehicleLimits | None = field(default_factory=VehicleLimits)
+    bounds: tuple[float, float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", _point(self.start, "start"))
+        object.__setattr__(self, "goal", _point(self.goal, "goal"))
+        if not (math.isfinite(self.t0)):
+            raise ScenarioError(f"t0 must be a finite time in seconds, got {self.t0!r}")
+        if not (self.speed > 0 and math.isfinite(self.speed)):
+            raise ScenarioError(f"speed must be a positive through-water speed in m/s, got {self.speed!r}")
+        if self.bounds is not None:
+            b = tuple(float(v) for v in self.bounds)
+            if len(b) != 4 or not (b[2] > b[0] and b[3] > b[1]):
+                raise ScenarioError(f"bounds must be (xmin, ymin, xmax, ymax) with max > min, got {self.bounds!r}")
+            object.__setattr__(self, "bounds", b)
+
+    @property
+    def distance(self) -> float:
+        """Straight-line 3-D distance start -> goal [m]."""
+        return float(np.linalg.norm(self.goal - self.start))
+
+    def area(self, margin: float | None = None) -> tuple[float, float, float, float]:
+        """Operating area ``(xmin, ymin, xmax, ymax)`` [m] for this leg.
+
+        ``bounds`` if given, else the land mask's bounds, else a box around the
+        leg with ``margin`` (default: the leg length) on every side.
+        """
+        if self.bounds is not None:
+            return self.bounds
+        if self.land is not None:
+            return self.land.bounds
+        m = self.distance if margin is None else margin
+        m = max(m, 100.0)
+        lo = np.minimum(self.start[:2], self.goal[:2]) - m
+        hi = np.maximum(self.start[:2], self.goal[:2]) + m
+        return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+
+    def with_start(self, start: Any, t0: float) -> LegProblem:
+        """The same leg re-posed from a new position ``start`` at time ``t0`` (for refinement)."""
+        return replace(self, start=np.asarray(start, dtype=float), t0=float(t0))
