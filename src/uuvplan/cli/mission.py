@@ -1,10 +1,149 @@
-"""`uuvplan mission` sub-command (work in progress: registered so the CLI loads)."""
+"""``uuvplan mission``: run a whole mission and write its report (the main job)."""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
+
+from uuvplan.errors import UuvplanError
+
+GLOBAL_METHODS = ("de", "de-ls", "exact")
+LOCAL_METHODS = ("de", "graph")
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Add the `mission` parser (not yet available)."""
-    sub.add_parser("mission", help="(not yet available)")
+    """Add the ``mission`` parser."""
+    p = sub.add_parser(
+        "mission",
+        help="run a whole mission (default: the paper's embedded scenario) and write the report",
+        description="Plan and simulate a whole mission: global route (base layer), local paths "
+        "(inner layer), execution in the changing world with re-planning. Prints Table I and "
+        "writes mission.json, table1.csv/.md and the figures to --out.",
+    )
+    add_planner_options(p)
+    p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's seed)")
+    p.add_argument("--out", type=Path, default=Path("mission_out"), help="output directory (default: mission_out)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--export", default="", metavar="FMT,...",
+                   help="also export the mission: qgc-plan, qgc-wpl, geojson, kml, moos, csv")
+    p.add_argument("--html", action="store_true", help="write the interactive viewer mission.html")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def add_planner_options(p: argparse.ArgumentParser) -> None:
+    """Options shared by ``mission`` and ``experiment``: scenario and planners."""
+    p.add_argument("--scenario", type=Path, default=None, help="scenario TOML file (default: embedded)")
+    p.add_argument("--currents", type=Path, default=None, metavar="FILE.nc",
+                   help="CF NetCDF ocean-model currents instead of the scenario's analytic field")
+    p.add_argument("--global", dest="global_method", choices=GLOBAL_METHODS, default=None,
+                   help="base-layer route planner (default: the scenario's, else de)")
+    p.add_argument("--local", dest="local_method", choices=LOCAL_METHODS, default=None,
+                   help="inner-layer path planner (default: the scenario's, else de)")
+    p.add_argument("--estimate", dest="leg_time_estimate", choices=("distance", "land", "current"),
+                   default=None, help="leg-time estimate of the base layer (default: land)")
+    p.add_argument("--concurrent", action="store_true",
+                   help="run the base layer in a worker thread while a leg executes")
+    p.add_argument("--charge-compute-time", action="store_true",
+                   help="charge blocking planning time to the battery time T_M")
+    p.add_argument("--exact-reference", action="store_true",
+                   help="solve each global route problem exactly too and report the DE gap")
+
+
+def load_scenario_and_options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    """Scenario and MissionOptions from the shared options (library calls only)."""
+    from uuvplan.mission import options_from_scenario
+    from uuvplan.scenario import default_scenario, load_scenario
+
+    scenario = default_scenario() if args.scenario is None else load_scenario(args.scenario)
+    if getattr(args, "currents", None) is not None:
+        scenario = scenario.with_currents_file(args.currents)
+    overrides = {
+        "global_method": args.global_method,
+        "local_method": args.local_method,
+        "leg_time_estimate": args.leg_time_estimate,
+    }
+    if args.concurrent:
+        overrides["concurrent"] = True
+    if args.charge_compute_time:
+        overrides["charge_compute_time"] = True
+    if args.exact_reference:
+        overrides["exact_reference"] = True
+    options = options_from_scenario(scenario, **{k: v for k, v in overrides.items() if v is not None})
+    return scenario, options
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the mission, print Table I and a summary, write the report files."""
+    from uuvplan.mission import Mission
+    from uuvplan.report.mission_report import write_mission_report
+    from uuvplan.report.table1 import table1_console
+
+    formats = [f.strip() for f in args.export.split(",") if f.strip()]
+    if formats:
+        from uuvplan.export import EXPORT_FORMATS
+
+        unknown = [f for f in formats if f not in EXPORT_FORMATS]
+        if unknown:
+            raise UuvplanError(
+                f"--export: unknown format {unknown[0]!r}; choose from {', '.join(EXPORT_FORMATS)}"
+            )
+    scenario, options = load_scenario_and_options(args)
+    bar = _progress_bar(options, scenario, disabled=args.quiet)
+    mission = Mission(scenario, args.seed, options=options, progress=bar.update if bar else None)
+    try:
+        result = mission.run()
+    finally:
+        if bar:
+            bar.close()
+    written = write_mission_report(
+        result, mission.world, args.out, figures=not args.no_figures, limits=mission.vehicle.limits
+    )
+    if formats:
+        from uuvplan.export import export_mission
+
+        for fmt in formats:
+            written.append(export_mission(result, fmt, args.out / f"mission.{_suffix(fmt)}"))
+    if args.html:
+        from uuvplan.report.viewer import write_mission_html
+
+        written.append(write_mission_html(result, mission.world, args.out / "mission.html"))
+    print(table1_console(result))
+    print()
+    print(result.summary())
+    print(f"wrote {len(written)} files to {args.out}/: " + ", ".join(p.name for p in written))
+    return 0 if result.success else 1
+
+
+def _suffix(fmt: str) -> str:
+    return {"qgc-plan": "plan", "qgc-wpl": "waypoints", "geojson": "geojson", "kml": "kml",
+            "moos": "moos", "csv": "csv"}.get(fmt, fmt)
+
+
+class _Bar:
+    """tqdm bar over mission time (seconds of battery used)."""
+
+    def __init__(self, total: float) -> None:
+        from tqdm import tqdm
+
+        self._bar = tqdm(total=round(total), unit="s", desc="mission", file=sys.stderr,
+                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s [{elapsed}] {postfix}")
+        self._last = 0
+
+    def update(self, p) -> None:  # type: ignore[no-untyped-def]
+        used = round(p.budget - p.remaining_time)
+        self._bar.update(max(0, min(used, self._bar.total) - self._last))
+        self._last = max(self._last, min(used, self._bar.total))
+        self._bar.set_postfix_str(f"legs {p.legs_done}, stations {p.visited}, at {p.last_station + 1}")
+
+    def close(self) -> None:
+        self._bar.close()
+
+
+def _progress_bar(options, scenario, disabled: bool) -> _Bar | None:  # type: ignore[no-untyped-def]
+    if disabled or not sys.stderr.isatty():
+        return None
+    from uuvplan.mission.vehicle import scenario_budget
+
+    return _Bar(scenario_budget(scenario))

@@ -188,6 +188,7 @@ class MissionResult:
     planning_cpu_time: float
     wall_time: float
     stations: dict[str, Any]  # initial network: anchors, values, drifting, bounds, start, goal, died
+    final_cost: float | None = None  # C_R of the executed route, with the initial problem's scale
     anchor: dict[str, float] | None = None  # {"lon":, "lat":} of the local origin (SW corner)
     area_bounds: list[float] = field(default_factory=list)  # [xmin, ymin, xmax, ymax] m
     events: list[dict[str, Any]] = field(default_factory=list)

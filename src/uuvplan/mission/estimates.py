@@ -1,0 +1,102 @@
+"""Leg-time estimates ``T_ij`` for the base layer (paper eq. 8, extended).
+
+Three models, selected by :attr:`MissionOptions.leg_time_estimate`:
+
+``distance``
+    The paper's eq. (8): straight 3-D distance over the through-water speed.
+``land``
+    The horizontal part is the shortest water-only route around land
+    (:meth:`LandMask.water_distances` on a coarse grid), combined with the
+    depth change as ``sqrt(d_water^2 + dz^2)``: the vehicle can change depth
+    while it goes around an island.
+``current``
+    ``land``, scaled by the ratio of still-water to current-aware time along
+    the straight leg: the crab-angle motion model (:func:`uuvplan.path.traverse`)
+    integrated in the current the vehicle knows at planning time.  Legs the
+    vehicle cannot hold against the current keep their ``land`` estimate
+    times a penalty factor, so the route planner avoids them without
+    declaring them impossible (the local planner may still find a way).
+
+All matrices are ``(n, n)`` in seconds with a zero diagonal and may be
+asymmetric (``current``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uuvplan.env.currents import CurrentField
+from uuvplan.env.landmask import LandMask
+
+FloatArray = NDArray[np.float64]
+
+#: Factor applied to legs the vehicle cannot hold in the estimated current.
+UNHOLDABLE_FACTOR = 2.0
+#: Grid spacing [m] of the water-only routing graph used for estimates.
+WATER_GRID = 100.0
+
+
+def distance_times(positions: FloatArray, speed: float) -> FloatArray:
+    """Eq. (8): straight 3-D distance / speed [s] between all pairs of ``positions`` (n, 3) [m]."""
+    p = np.asarray(positions, dtype=float)
+    d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=-1)
+    return d / float(speed)
+
+
+def land_times(positions: FloatArray, speed: float, land: LandMask) -> FloatArray:
+    """Water-only route time [s]: around land horizontally, depth change combined."""
+    p = np.asarray(positions, dtype=float)
+    horizontal = land.water_distances(p[:, :2], resolution=WATER_GRID)
+    straight = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
+    # The coarse graph can be slightly longer than a clear straight segment and never
+    # shorter than it; keep the estimate consistent with eq. (8) in open water.
+    horizontal = np.maximum(horizontal, straight)
+    dz = p[:, None, 2] - p[None, :, 2]
+    return np.sqrt(horizontal**2 + dz**2) / float(speed)
+
+
+def current_times(
+    positions: FloatArray,
+    speed: float,
+    land: LandMask,
+    current: CurrentField,
+    t: float,
+    samples: int = 40,
+) -> FloatArray:
+    """``land`` times corrected by the current along each straight leg at time ``t`` [s]."""
+    from uuvplan.path import traverse_many
+
+    p = np.asarray(positions, dtype=float)
+    base = land_times(p, speed, land)
+    n = p.shape[0]
+    ii, jj = np.nonzero(~np.eye(n, dtype=bool))
+    s = np.linspace(0.0, 1.0, samples)
+    pts = p[ii, None, :] + s[None, :, None] * (p[jj] - p[ii])[:, None, :]
+    times, ok = traverse_many(pts, t, speed, current)
+    still = np.linalg.norm(p[jj] - p[ii], axis=-1) / float(speed)
+    moving = times[:, -1] - times[:, 0]
+    ratio = np.where(ok.all(axis=1) & (still > 0), moving / np.maximum(still, 1e-9), UNHOLDABLE_FACTOR)
+    out = base.copy()
+    out[ii, jj] = base[ii, jj] * ratio
+    return out
+
+
+def leg_time_matrix(
+    model: str,
+    positions: FloatArray,
+    speed: float,
+    land: LandMask | None = None,
+    current: CurrentField | None = None,
+    t: float = 0.0,
+) -> FloatArray:
+    """Leg-time matrix [s] by the named model (see the module docstring)."""
+    if model == "distance" or land is None:
+        return distance_times(positions, speed)
+    if model == "land":
+        return land_times(positions, speed, land)
+    if model == "current":
+        if current is None:
+            return land_times(positions, speed, land)
+        return current_times(positions, speed, land, current, t)
+    raise ValueError(f"unknown leg-time model {model!r}")

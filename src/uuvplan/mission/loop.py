@@ -1,0 +1,707 @@
+"""The global-local re-planning loop (paper Sec. III-C, Fig. 2, 4 and 7).
+
+The base layer plans a route over the network the vehicle knows; the inner
+layer plans the path of each leg; the vehicle executes it in the
+:class:`~uuvplan.env.world.World` (the truth), watching the sensed
+environment every ``check_interval`` seconds and refining the remaining path
+when an obstacle comes onto it, the current changes, or the target drifts.
+After each leg the battery time ``T_M`` drops by the actual leg time, and the
+route is re-planned from the reached station when the leg took longer than
+expected (``T_p > T_ij``), a station on the route died, or drift changed the
+route time.
+
+Time is owned here and only here: planners see immutable snapshots.  Every
+random choice comes from one ``SeedSequence``: the world, the base layer and
+the inner layer each get their own child stream, and every plan a child of
+that, so a mission is reproducible and a concurrent (threaded) base layer
+gives the same result as a sequential one.
+
+The route problem always has one extra node, index ``n``, for the vehicle's
+own position, so a re-plan from the middle of a leg (the target died) uses
+the same machinery as one from a station.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import time
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uuvplan.errors import UuvplanError
+from uuvplan.mission.estimates import leg_time_matrix
+from uuvplan.mission.options import MissionOptions
+from uuvplan.mission.result import (
+    CollisionRecord,
+    GlobalPlanRecord,
+    LegRecord,
+    LocalPlanRecord,
+    MissionResult,
+    VisitRecord,
+)
+from uuvplan.mission.vehicle import VehicleSpec, mission_setup
+from uuvplan.path import LegProblem, PathResult, plan_path, refine_path, traverse
+from uuvplan.route import RouteProblem, RouteResult, plan_route
+
+log = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+
+#: Extra approach attempts allowed for the goal station (it must be reached).
+GOAL_APPROACH_ATTEMPTS = 10
+
+
+@dataclass(frozen=True)
+class MissionProgress:
+    """What a progress callback receives after each leg."""
+
+    t: float
+    remaining_time: float
+    budget: float
+    legs_done: int
+    visited: int
+    last_station: int
+    done: bool
+    message: str
+
+
+@dataclass
+class _RoutePlan:
+    """The route being followed: remaining stations and their expected leg times."""
+
+    record: GlobalPlanRecord
+    result: RouteResult
+    remaining: list[int]  # stations still to visit, goal last
+    expected: list[float]  # expected leg time T_ij for each remaining leg [s]
+    legs_done: int = 0
+
+
+@dataclass
+class _Speculation:
+    """A base-layer plan computed in the background during a leg."""
+
+    target: int
+    predicted_arrival: float
+    predicted_budget: float
+    future: Future[tuple[RouteResult, RouteProblem, FloatArray, float]]
+
+
+@dataclass
+class _State:
+    t: float
+    remaining_time: float
+    position: FloatArray
+    station: int | None
+    visited: list[int] = field(default_factory=list)
+    missed: set[int] = field(default_factory=set)
+
+
+class Mission:
+    """A mission that can be advanced leg by leg.
+
+    Parameters
+    ----------
+    scenario : uuvplan.scenario.Scenario
+        The scenario (world description, vehicle, budget).
+    seed : int, SeedSequence or None
+        Root of every random stream of the mission; ``None`` takes the
+        scenario's seed.
+    options : MissionOptions, optional
+        Planner choices and re-planning thresholds.
+    progress : callable, optional
+        Called with a :class:`MissionProgress` after each leg.
+    world : World, optional
+        A world to use instead of building one from the scenario (tests use
+        scripted worlds).
+    """
+
+    def __init__(
+        self,
+        scenario: Any,
+        seed: int | np.random.SeedSequence | None = None,
+        options: MissionOptions | None = None,
+        progress: Callable[[MissionProgress], None] | None = None,
+        world: Any = None,
+    ) -> None:
+        self.options = options or MissionOptions()
+        self.scenario = scenario
+        setup = mission_setup(scenario, seed, world)
+        self.world = setup.world
+        self.vehicle: VehicleSpec = setup.vehicle
+        self.seed = setup.seed
+        self._global_seeds = setup.global_seeds
+        self._local_seeds = setup.local_seeds
+        self.budget = setup.budget
+        self.reserve = self.options.reserve if self.options.reserve is not None else setup.reserve
+        self.capture_radius = (
+            self.options.capture_radius if self.options.capture_radius is not None else setup.capture_radius
+        )
+        self._progress = progress
+        snap = self.world.snapshot(0.0)
+        self.n = int(np.asarray(snap.values).size)
+        self.start = int(snap.start)
+        self.goal = int(snap.goal)
+        start_xyz = np.asarray(self.world.true_station_position(self.start, 0.0), dtype=float)
+        self.state = _State(t=0.0, remaining_time=self.budget, position=start_xyz, station=self.start)
+        self.global_plans: list[GlobalPlanRecord] = []
+        self.local_plans: list[LocalPlanRecord] = []
+        self.legs: list[LegRecord] = []
+        self.visits: list[VisitRecord] = [
+            VisitRecord(self.start, 0.0, start_xyz.tolist(), 0.0, float(np.asarray(snap.values)[self.start]))
+        ]
+        self.state.visited.append(self.start)
+        self.trajectory: list[list[float]] = [[0.0, *start_xyz.tolist()]]
+        self.collisions: list[CollisionRecord] = []
+        self.events: list[dict[str, Any]] = []
+        self.planning_time = 0.0
+        self._t_wall0 = time.perf_counter()
+        self._plan: _RoutePlan | None = None
+        self._first_problem: RouteProblem | None = None
+        self._speculation: _Speculation | None = None
+        self._pool = ThreadPoolExecutor(max_workers=1) if self.options.concurrent else None
+        self.done = False
+        self.reached_goal = False
+        self.message = ""
+        self._initial_stations = self._station_summary(snap)
+
+    # ------------------------------------------------------------------ public stepping API
+    def step(self) -> LegRecord | None:
+        """Plan if needed, execute one leg, re-plan if needed; ``None`` once done."""
+        if self.done:
+            return None
+        if self._plan is None:
+            self._global_plan("initial")
+        assert self._plan is not None
+        if not self._plan.remaining:
+            self._finish("route exhausted before the goal")
+            return None
+        target = self._plan.remaining[0]
+        expected = self._plan.expected[0]
+        leg = self._execute_leg(target, expected)
+        self._after_leg(leg)
+        if self._progress is not None:
+            self._progress(
+                MissionProgress(
+                    t=self.state.t,
+                    remaining_time=self.state.remaining_time,
+                    budget=self.budget,
+                    legs_done=len(self.legs),
+                    visited=len(self.visits),
+                    last_station=leg.to_station,
+                    done=self.done,
+                    message=self.message,
+                )
+            )
+        return leg
+
+    def run(self) -> MissionResult:
+        """Advance until the mission ends and return its result."""
+        try:
+            max_legs = 4 * self.n + 20
+            while not self.done:
+                if len(self.legs) >= max_legs:
+                    self._finish(f"stopped after {max_legs} legs without reaching the goal")
+                    break
+                self.step()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True)
+        return self.result()
+
+    def result(self) -> MissionResult:
+        """The mission trace so far (complete once :attr:`done`)."""
+        success = bool(
+            self.done and self.reached_goal and self.state.remaining_time >= 0 and not self.collisions
+        )
+        total_value = float(sum(v.value for v in self.visits))
+        anchor = getattr(self.world, "anchor", None)
+        bounds = getattr(self.world.land, "bounds", None)
+        return MissionResult(
+            scenario_name=str(getattr(self.scenario, "name", "scenario")),
+            seed=self.seed,
+            options=self.options.to_dict(),
+            budget=self.budget,
+            global_plans=self.global_plans,
+            local_plans=self.local_plans,
+            legs=self.legs,
+            visits=self.visits,
+            trajectory=self.trajectory,
+            collisions=self.collisions,
+            residual_time=float(self.state.remaining_time),
+            reached_goal=self.reached_goal,
+            success=success,
+            message=self.message,
+            total_value=total_value,
+            planning_cpu_time=float(self.planning_time),
+            wall_time=float(time.perf_counter() - self._t_wall0),
+            stations=self._initial_stations,
+            anchor=None if anchor is None else {"lon": float(anchor.lon), "lat": float(anchor.lat)},
+            area_bounds=[] if bounds is None else [float(b) for b in bounds],
+            final_cost=self._final_cost(total_value),
+            events=self.events,
+        )
+
+    def _final_cost(self, total_value: float) -> float | None:
+        """``C_R`` of the executed route on the scale of the first route problem."""
+        if self._first_problem is None:
+            return None
+        used = self.budget - self.state.remaining_time
+        return float(self._first_problem.cost_of(total_value, used))
+
+    # ------------------------------------------------------------------ base layer
+    def _route_problem(
+        self, snap: Any, origin: FloatArray, budget: float, visited: set[int], t: float
+    ) -> tuple[RouteProblem, FloatArray]:
+        """The route problem from ``origin`` (virtual node ``n``) over the known network."""
+        positions = np.vstack([np.asarray(snap.positions, dtype=float), origin[None, :]])
+        values = np.append(np.asarray(snap.values, dtype=float), 0.0)
+        alive = np.asarray(snap.alive, dtype=bool)
+        excluded = {i for i in range(self.n) if not alive[i] or i in self.state.missed}
+        excluded |= visited - {self.goal}
+        excluded.discard(self.goal)
+        travel = leg_time_matrix(
+            self.options.leg_time_estimate,
+            positions,
+            self.vehicle.speed,
+            land=snap.land,
+            current=snap.current,
+            t=t,
+        )
+        problem = RouteProblem(
+            positions=positions,
+            values=values,
+            travel_time=travel,
+            start=self.n,
+            goal=self.goal,
+            budget=max(budget, 0.0),
+            excluded=frozenset(excluded),
+        )
+        return problem, travel
+
+    def _solve_route(
+        self, problem: RouteProblem, rng: np.random.Generator, warm: RouteResult | None
+    ) -> RouteResult:
+        params = dict(self.options.global_params) or None
+        return plan_route(problem, method=self.options.global_method, rng=rng, params=params, warm_start=warm)
+
+    def _plan_route_job(
+        self, snap: Any, origin: FloatArray, budget: float, visited: set[int], t: float,
+        rng: np.random.Generator, warm: RouteResult | None,
+    ) -> tuple[RouteResult, RouteProblem, FloatArray, float]:
+        t0 = time.perf_counter()
+        problem, travel = self._route_problem(snap, origin, budget, visited, t)
+        result = self._solve_route(problem, rng, warm)
+        return result, problem, travel, time.perf_counter() - t0
+
+    def _global_plan(self, reason: str, adopted: tuple[RouteResult, RouteProblem, FloatArray, float] | None = None) -> None:
+        """Make (or adopt a concurrent) global plan from the vehicle's position."""
+        st = self.state
+        budget = st.remaining_time - self.reserve
+        if adopted is None:
+            snap = self.world.snapshot(st.t, st.position)
+            rng = np.random.default_rng(self._global_seeds.spawn(1)[0])
+            warm = self._plan.result if self._plan is not None else None
+            result, problem, travel, cpu = self._plan_route_job(
+                snap, st.position, budget, set(st.visited), st.t, rng, warm
+            )
+            self._charge(cpu)
+        else:
+            result, problem, travel, cpu = adopted
+            reason = f"{reason} (concurrent)"
+        self.planning_time += cpu
+        if self._first_problem is None:
+            self._first_problem = problem
+        route = self._route_from_result(result, problem, travel)
+        if route is None:
+            # Not even the direct leg to the goal fits: head for the goal (safety).
+            route = [problem.start, self.goal]
+            reason = "safety"
+            self.events.append({"t": st.t, "event": "safety", "detail": result.message})
+            log.warning("t=%.0f s: no feasible route within T_M; heading for the goal", st.t)
+        stations = route[1:]
+        expected = [float(travel[a, b]) for a, b in itertools.pairwise(route)]
+        value = float(sum(problem.values[s] for s in stations))
+        exact_value = exact_gap = None
+        if self.options.exact_reference:
+            exact_value, exact_gap = self._exact_reference(problem, value)
+        record = GlobalPlanRecord(
+            index=len(self.global_plans),
+            t=st.t,
+            from_station=-1 if st.station is None else int(st.station),
+            route=[(-1 if st.station is None else int(st.station))] + [int(s) for s in stations],
+            route_time=float(sum(expected)),
+            available_time=float(st.remaining_time),
+            value=value,
+            n_stations=len(route),
+            cost=float(result.cost),
+            cpu_time=float(cpu),
+            method=self.options.global_method,
+            reason=reason,
+            history=[float(h) for h in result.history],
+            exact_value=exact_value,
+            exact_gap=exact_gap,
+        )
+        self.global_plans.append(record)
+        self._plan = _RoutePlan(record, result, list(stations), expected)
+        log.info(
+            "t=%.0f s: global plan %d (%s): %s, T_R=%.0f s, T_M=%.0f s, value %g",
+            st.t, record.index, reason, "-".join(str(s + 1) for s in stations), record.route_time,
+            st.remaining_time, value,
+        )
+
+    def _route_from_result(self, result: RouteResult, problem: RouteProblem, travel: FloatArray) -> list[int] | None:
+        if result.feasible and result.route and result.route[0] == problem.start and result.route[-1] == self.goal:
+            return [int(s) for s in result.route]
+        return None
+
+    def _exact_reference(self, problem: RouteProblem, value: float) -> tuple[float | None, float | None]:
+        open_count = self.n + 1 - len(problem.excluded)
+        if open_count > self.options.exact_max_stations:
+            return None, None
+        try:
+            exact = plan_route(problem, method="exact", params={"time_limit": self.options.exact_time_limit})
+        except UuvplanError as exc:  # pragma: no cover - defensive: the reference must not stop a mission
+            log.warning("exact reference failed: %s", exc)
+            return None, None
+        if not exact.feasible or exact.value <= 0:
+            return (float(exact.value) if exact.feasible else None), None
+        return float(exact.value), float((exact.value - value) / exact.value)
+
+    def _speculate(self, target: int, predicted_time: float) -> None:
+        """Start a background base-layer plan from ``target`` (paper: layers run concurrently)."""
+        if self._pool is None or target == self.goal:
+            self._speculation = None
+            return
+        st = self.state
+        snap = self.world.snapshot(st.t, st.position)
+        origin = np.asarray(snap.positions, dtype=float)[target]
+        predicted_budget = st.remaining_time - predicted_time
+        rng = np.random.default_rng(self._global_seeds.spawn(1)[0])
+        warm = self._plan.result if self._plan is not None else None
+        visited = set(st.visited) | {target}
+        fut = self._pool.submit(
+            self._plan_route_job, snap, origin, predicted_budget - self.reserve, visited,
+            st.t + predicted_time, rng, warm,
+        )
+        self._speculation = _Speculation(target, st.t + predicted_time, predicted_budget, fut)
+
+    # ------------------------------------------------------------------ inner layer
+    def _leg_problem(self, snap: Any, target_xyz: FloatArray) -> LegProblem:
+        st = self.state
+        return LegProblem(
+            start=st.position.copy(),
+            goal=np.asarray(target_xyz, dtype=float).copy(),
+            t0=st.t,
+            speed=self.vehicle.speed,
+            current=snap.current,
+            land=snap.land,
+            obstacles=snap.obstacles,
+            limits=self.vehicle.limits,
+            bounds=tuple(snap.land.bounds) if snap.land is not None else None,
+        )
+
+    def _local_plan(
+        self, leg: int, target: int, snap: Any, kind: str, reason: str, previous: PathResult | None
+    ) -> PathResult:
+        problem = self._leg_problem(snap, np.asarray(snap.positions, dtype=float)[target])
+        rng = np.random.default_rng(self._local_seeds.spawn(1)[0])
+        params = dict(self.options.local_params) or None
+        t0 = time.perf_counter()
+        if previous is None:
+            path = plan_path(problem, method=self.options.local_method, rng=rng, params=params)
+        else:
+            path = refine_path(previous, problem, rng=rng, method=self.options.local_method, params=params)
+        if not path.feasible and self.options.local_method != "graph":
+            # The reference planner as a fallback: a feasible detour beats a fast collision.
+            fallback = plan_path(problem, method="graph", rng=rng)
+            if fallback.feasible:
+                self.events.append({"t": self.state.t, "event": "local-fallback", "leg": leg})
+                path = fallback
+        cpu = time.perf_counter() - t0
+        self.planning_time += cpu
+        self._charge(cpu)
+        st = self.state
+        self.local_plans.append(
+            LocalPlanRecord(
+                leg=leg,
+                from_station=-1 if st.station is None else int(st.station),
+                to_station=int(target),
+                t0=st.t,
+                kind=kind,
+                reason=reason,
+                points=np.asarray(path.points).tolist(),
+                times=np.asarray(path.times).tolist(),
+                time=float(path.time),
+                length=float(path.length),
+                feasible=bool(path.feasible),
+                penalties={k: float(v) for k, v in path.penalties.items()},
+                kinematics={k: np.asarray(v).tolist() for k, v in path.kinematics.items()},
+                history=[float(h) for h in path.history],
+                cpu_time=float(cpu),
+                method=path.method,
+            )
+        )
+        return path
+
+    def _disturbance(self, path: PathResult, k: int, snap: Any, target: int) -> str | None:
+        """Why the remaining path ``path.points[k:]`` must be refined, or ``None``."""
+        pts = np.asarray(path.points, dtype=float)[k:]
+        if pts.shape[0] < 2:
+            return None
+        st = self.state
+        est_times, ok = traverse(pts, st.t, self.vehicle.speed, snap.current, self.vehicle.limits)
+        if snap.obstacles.count and np.any(snap.obstacles.clearance(est_times, pts[:, 0], pts[:, 1]) < 0):
+            return "obstacle"
+        target_xyz = np.asarray(snap.positions, dtype=float)[target]
+        if np.linalg.norm(target_xyz - pts[-1]) > self.capture_radius:
+            return "target-moved"
+        planned = float(path.times[-1] - path.times[k])
+        predicted = float(est_times[-1] - est_times[0])
+        if not np.all(ok):
+            return "current"
+        if planned > 0 and abs(predicted - planned) > self.options.current_change_threshold * planned:
+            return "current"
+        return None
+
+    def _execute_leg(self, target: int, expected: float) -> LegRecord:
+        """Plan, execute and refine the path to ``target`` in the true world."""
+        st = self.state
+        leg_index = len(self.legs)
+        t_start = st.t
+        from_station = st.station
+        snap = self.world.snapshot(st.t, st.position)
+        path = self._local_plan(leg_index, target, snap, "plan", "leg", None)
+        self._speculate(target, float(path.time))
+        refinements = 0
+        approach_left = GOAL_APPROACH_ATTEMPTS if target == self.goal else 2
+        # Hard stop on re-planning within one leg (refinements + approaches + track losses).
+        attempts_left = self.options.max_refinements_per_leg + approach_left + 4
+        watch = True
+        reached = False
+        st.station = None
+        while True:
+            outcome = self._follow(path, target, watch)
+            if outcome == "arrived":
+                true_xyz = np.asarray(self.world.true_station_position(target, st.t), dtype=float)
+                miss = float(np.linalg.norm(true_xyz - st.position))
+                if miss <= self.capture_radius:
+                    reached = True
+                    value = float(np.asarray(self.world.snapshot(st.t, st.position).values)[target])
+                    self.visits.append(VisitRecord(int(target), st.t, true_xyz.tolist(), miss, value))
+                    st.visited.append(int(target))
+                    st.station = int(target)
+                    break
+                if approach_left <= 0:
+                    break
+                approach_left -= 1
+                reason = "approach"
+            elif outcome == "target-died":
+                self.events.append({"t": st.t, "event": "target-died", "station": int(target)})
+                break
+            else:
+                reason = outcome
+                if refinements >= self.options.max_refinements_per_leg and outcome != "track-lost":
+                    # Enough refinements in this leg: follow the current path to its end.
+                    watch = False
+                    continue
+            attempts_left -= 1
+            if attempts_left < 0:
+                self.events.append({"t": st.t, "event": "leg-abandoned", "station": int(target)})
+                break
+            refinements += 1
+            snap = self.world.snapshot(st.t, st.position)
+            if not np.asarray(snap.alive, dtype=bool)[target]:
+                self.events.append({"t": st.t, "event": "target-died", "station": int(target)})
+                break
+            path = self._local_plan(leg_index, target, snap, "refine", reason, path)
+            watch = True
+        if not reached and target != self.goal:
+            st.missed.add(int(target))
+        record = LegRecord(
+            index=leg_index,
+            from_station=-1 if from_station is None else int(from_station),
+            to_station=int(target),
+            t_start=t_start,
+            t_end=st.t,
+            expected_time=float(expected),
+            actual_time=float(st.t - t_start),
+            refinements=refinements,
+            reached=reached,
+        )
+        self.legs.append(record)
+        return record
+
+    def _follow(self, path: PathResult, target: int, watch: bool = True) -> str:
+        """Execute ``path`` from the vehicle's position until it ends or must be refined.
+
+        Returns ``"arrived"``, ``"target-died"``, ``"track-lost"`` or a
+        disturbance reason (``obstacle``, ``current``, ``target-moved``).
+        """
+        st = self.state
+        pts = np.asarray(path.points, dtype=float)
+        # Start from the sample nearest to the vehicle (a refined path starts there).
+        k0 = int(np.argmin(np.linalg.norm(pts - st.position, axis=1)))
+        pts = pts[k0:]
+        if pts.shape[0] < 2:
+            st.position = pts[-1].copy()
+            return "arrived"
+        times, ok = traverse(pts, st.t, self.vehicle.speed, self.world.current, self.vehicle.limits)
+        n = pts.shape[0]
+        last = n - 1
+        if not np.all(ok):
+            bad = int(np.argmin(ok))
+            last = max(1, bad - 1) if bad > 0 else 0
+            if last == 0:
+                # Cannot even start along this path in the true current.
+                self.events.append({"t": st.t, "event": "track-lost"})
+                return "track-lost"
+        k = 0
+        while k < last:
+            t_check = times[k] + self.options.check_interval
+            k_next = int(np.searchsorted(times, t_check, side="left"))
+            k_next = min(max(k_next, k + 1), last)
+            self._advance(pts[k : k_next + 1], times[k : k_next + 1])
+            k = k_next
+            if k >= last:
+                break
+            snap = self.world.snapshot(st.t, st.position)
+            if not np.asarray(snap.alive, dtype=bool)[target]:
+                return "target-died"
+            if not watch:
+                continue
+            reason = self._disturbance(path, k0 + k, snap, target)
+            if reason is not None:
+                self.events.append({"t": st.t, "event": "refine", "reason": reason, "station": int(target)})
+                return reason
+        if last < n - 1:
+            self.events.append({"t": st.t, "event": "track-lost"})
+            return "track-lost"
+        return "arrived"
+
+    def _advance(self, pts: FloatArray, times: FloatArray) -> None:
+        """Move the vehicle along executed samples; record trajectory and collisions."""
+        st = self.state
+        world = self.world
+        on_land = ~world.land.is_water(pts[:, 0], pts[:, 1])
+        clearance = world.obstacles.clearance(times, pts[:, 0], pts[:, 1])
+        for i in range(1, pts.shape[0]):
+            if on_land[i]:
+                self.collisions.append(CollisionRecord(float(times[i]), pts[i].tolist(), "land", 0.0))
+            elif clearance[i] < 0:
+                self.collisions.append(
+                    CollisionRecord(float(times[i]), pts[i].tolist(), "obstacle", float(-clearance[i]))
+                )
+            self.trajectory.append([float(times[i]), *pts[i].tolist()])
+        dt = float(times[-1] - st.t)
+        st.t = float(times[-1])
+        st.remaining_time -= dt
+        st.position = pts[-1].copy()
+
+    # ------------------------------------------------------------------ after a leg
+    def _after_leg(self, leg: LegRecord) -> None:
+        st = self.state
+        plan = self._plan
+        assert plan is not None
+        plan.remaining.pop(0)
+        plan.expected.pop(0)
+        plan.legs_done += 1
+        plan.record.executed_legs = plan.legs_done
+        speculation, self._speculation = self._speculation, None
+        if leg.reached and leg.to_station == self.goal:
+            self._finish("goal reached" if st.remaining_time >= 0 else "goal reached after the battery ran out")
+            return
+        if not leg.reached and leg.to_station == self.goal:
+            self._finish("the goal station could not be reached")
+            return
+        reason = self._replan_reason(leg)
+        if reason is None:
+            return
+        adopted = None
+        if speculation is not None and leg.reached and speculation.target == leg.to_station:
+            job = speculation.future.result()
+            if st.remaining_time >= speculation.predicted_budget and job[0].feasible:
+                adopted = job
+        self._global_plan(reason, adopted)
+
+    def _replan_reason(self, leg: LegRecord) -> str | None:
+        st = self.state
+        plan = self._plan
+        assert plan is not None
+        if not leg.reached:
+            return "missed-station"
+        if leg.actual_time > (1.0 + self.options.late_tolerance) * leg.expected_time:
+            return "late-leg"
+        snap = self.world.snapshot(st.t, st.position)
+        alive = np.asarray(snap.alive, dtype=bool)
+        if any(not alive[s] for s in plan.remaining):
+            return "station-died"
+        route = [self.n, *plan.remaining]
+        positions = np.vstack([np.asarray(snap.positions, dtype=float), st.position[None, :]])
+        idx = np.asarray(route)
+        travel = leg_time_matrix(
+            self.options.leg_time_estimate, positions[idx], self.vehicle.speed,
+            land=snap.land, current=snap.current, t=st.t,
+        )
+        now = float(sum(travel[i, i + 1] for i in range(len(route) - 1)))
+        planned = float(sum(plan.expected))
+        if now > st.remaining_time - self.reserve:
+            return "drift"
+        if planned > 0 and abs(now - planned) > self.options.drift_threshold * planned:
+            return "drift"
+        return None
+
+    # ------------------------------------------------------------------ helpers
+    def _charge(self, seconds: float) -> None:
+        if self.options.charge_compute_time:
+            self.state.remaining_time -= seconds
+            self.state.t += seconds
+
+    def _finish(self, message: str) -> None:
+        self.done = True
+        self.reached_goal = self.state.station == self.goal
+        self.message = message
+        log.info("t=%.0f s: mission ends: %s", self.state.t, message)
+
+    def _station_summary(self, snap: Any) -> dict[str, Any]:
+        """The network as first broadcast: positions, anchors, drift bounds, values."""
+        return {
+            "positions": np.asarray(snap.positions, dtype=float).tolist(),
+            "anchors": np.asarray(snap.anchors, dtype=float).tolist(),
+            "drift_bounds": np.asarray(snap.bounds, dtype=float).tolist(),
+            "values": np.asarray(snap.values, dtype=float).tolist(),
+            "drifting": np.asarray(snap.drifting, dtype=bool).tolist(),
+            "start": self.start,
+            "goal": self.goal,
+        }
+
+
+def run_mission(
+    scenario: Any,
+    seed: int | np.random.SeedSequence | None = None,
+    *,
+    options: MissionOptions | None = None,
+    progress: Callable[[MissionProgress], None] | None = None,
+    world: Any = None,
+) -> MissionResult:
+    """Run a whole mission and return its trace.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to simulate (``uuvplan.scenario.default_scenario()`` for the paper's setting).
+    seed : int or SeedSequence, optional
+        Root seed; the same seed gives the same result.  ``None`` uses the scenario's seed.
+    options : MissionOptions, optional
+        Planner names and re-planning thresholds.
+    progress : callable, optional
+        Receives a :class:`MissionProgress` after every leg.
+    world : World, optional
+        Use this world instead of building one from the scenario.
+    """
+    return Mission(scenario, seed, options=options, progress=progress, world=world).run()

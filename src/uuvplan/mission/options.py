@@ -1,0 +1,109 @@
+"""Options of the mission loop (the re-planning mechanism of paper Fig. 4, 7)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+from uuvplan.errors import ScenarioError
+
+LEG_TIME_ESTIMATES = ("distance", "land", "current")
+
+
+@dataclass(frozen=True)
+class MissionOptions:
+    """How the mission loop plans, watches and re-plans.
+
+    Parameters
+    ----------
+    global_method, local_method : str
+        Planner names for the base layer (``de``, ``de-ls``, ``exact``) and the
+        inner layer (``de``, ``graph``).
+    leg_time_estimate : str
+        How the base layer estimates leg times ``T_ij``: ``distance`` (paper
+        eq. 8: straight 3-D distance / speed), ``land`` (shortest water-only
+        route around land / speed) or ``current`` (``land`` corrected by the
+        current along the straight leg at planning time).
+    concurrent : bool
+        Run the base layer in a worker thread while the vehicle executes a leg
+        (paper Sec. III-C): it re-plans from the leg's target with the time the
+        inner layer predicts, and the result is used at once when the leg ends
+        no later than predicted.
+    charge_compute_time : bool
+        Subtract the planning time that blocks the vehicle from the battery
+        time ``T_M`` (on a real vehicle thinking costs battery).  Makes results
+        depend on the machine's speed, so it is off by default.
+    exact_reference : bool
+        Solve each global route problem exactly too (when it has at most
+        ``exact_max_stations`` open stations) and record the DE plan's gap.
+    exact_max_stations : int
+        Size limit for ``exact_reference``.
+    exact_time_limit : float
+        Time limit of each exact solve [s].
+    reserve : float or None
+        Time [s] kept in hand when planning routes; ``None`` takes the
+        scenario's value.
+    capture_radius : float or None
+        Distance [m] within which a station counts as visited; ``None`` takes
+        the scenario's value.
+    check_interval : float
+        Mission time [s] between two looks at the sensed environment during a
+        leg.
+    current_change_threshold : float
+        Relative change of the predicted remaining leg time (current estimate
+        now versus at planning) that triggers a local refinement.
+    drift_threshold : float
+        Relative change of the remaining route time caused by station drift
+        that triggers a global re-plan.
+    late_tolerance : float
+        A leg counts as late when ``T_p > (1 + late_tolerance) T_ij`` (the
+        paper's trigger is ``T_p > T_ij``: tolerance 0).
+    max_refinements_per_leg : int
+        Upper bound on local refinements in one leg.
+    global_params, local_params : dict
+        Extra planner parameters passed through to the planners.
+    """
+
+    global_method: str = "de"
+    local_method: str = "de"
+    leg_time_estimate: str = "land"
+    concurrent: bool = False
+    charge_compute_time: bool = False
+    exact_reference: bool = False
+    exact_max_stations: int = 30
+    exact_time_limit: float = 10.0
+    reserve: float | None = None
+    capture_radius: float | None = None
+    check_interval: float = 120.0
+    current_change_threshold: float = 0.10
+    drift_threshold: float = 0.02
+    late_tolerance: float = 0.0
+    max_refinements_per_leg: int = 6
+    global_params: dict[str, Any] = field(default_factory=dict)
+    local_params: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.leg_time_estimate not in LEG_TIME_ESTIMATES:
+            raise ScenarioError(
+                f"leg_time_estimate: {self.leg_time_estimate!r} is not one of {', '.join(LEG_TIME_ESTIMATES)}"
+            )
+        for name in ("check_interval", "exact_time_limit"):
+            if not getattr(self, name) > 0:
+                raise ScenarioError(f"{name}: must be > 0 s, got {getattr(self, name)}")
+        for name in ("current_change_threshold", "drift_threshold", "late_tolerance"):
+            if not getattr(self, name) >= 0:
+                raise ScenarioError(f"{name}: must be >= 0, got {getattr(self, name)}")
+        if self.reserve is not None and not self.reserve >= 0:
+            raise ScenarioError(f"reserve: must be >= 0 s, got {self.reserve}")
+        if self.capture_radius is not None and not self.capture_radius > 0:
+            raise ScenarioError(f"capture_radius: must be > 0 m, got {self.capture_radius}")
+        if self.max_refinements_per_leg < 0:
+            raise ScenarioError("max_refinements_per_leg: must be >= 0")
+
+    def replace(self, **changes: Any) -> MissionOptions:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return asdict(self)

@@ -1,0 +1,88 @@
+"""What the mission loop takes from a scenario: the world, the vehicle, the
+budget and the random streams."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from uuvplan.mission.options import MissionOptions
+from uuvplan.path import VehicleLimits
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """Through-water speed [m/s] and kinematic limits (``None``: unchecked)."""
+
+    speed: float
+    limits: VehicleLimits | None
+
+
+@dataclass(frozen=True)
+class MissionSetup:
+    """Everything a :class:`~uuvplan.mission.loop.Mission` derives from its scenario and seed."""
+
+    world: Any
+    vehicle: VehicleSpec
+    seed: int | None
+    global_seeds: np.random.SeedSequence
+    local_seeds: np.random.SeedSequence
+    budget: float
+    reserve: float
+    capture_radius: float
+
+
+def scenario_budget(scenario: Any) -> float:
+    """Battery / mission time ``T_M`` [s] of a scenario."""
+    return float(scenario.mission.time_budget)
+
+
+def mission_setup(scenario: Any, seed: int | np.random.SeedSequence | None, world: Any = None) -> MissionSetup:
+    """Build the world (unless given) and split the seed into independent streams.
+
+    The root ``SeedSequence`` spawns three children: the world (when it is
+    built here), the base layer and the inner layer; each plan then spawns
+    its own child, so results do not depend on how many random numbers an
+    earlier plan drew in another layer.
+    """
+    if isinstance(seed, np.random.SeedSequence):
+        root = seed
+        seed_value: int | None = None
+    else:
+        seed_value = int(scenario.seed) if seed is None else int(seed)
+        root = np.random.SeedSequence(seed_value)
+    world_seq, global_seq, local_seq = root.spawn(3)
+    if world is None:
+        from uuvplan.scenario import build_world
+
+        world = build_world(scenario, np.random.default_rng(world_seq))
+    v = scenario.vehicle
+    limits = VehicleLimits(surge_max=v.surge_max, sway_max=v.sway_max, yaw_rate_max=v.yaw_rate_max_rad)
+    return MissionSetup(
+        world=world,
+        vehicle=VehicleSpec(speed=float(v.speed), limits=limits),
+        seed=seed_value,
+        global_seeds=global_seq,
+        local_seeds=local_seq,
+        budget=scenario_budget(scenario),
+        reserve=float(scenario.mission.reserve),
+        capture_radius=float(scenario.mission.capture_radius),
+    )
+
+
+def options_from_scenario(scenario: Any, **overrides: Any) -> MissionOptions:
+    """Mission options from the scenario's ``[planner]`` table, with overrides (e.g. from the CLI)."""
+    p = scenario.planner
+    base = {
+        "global_method": p.global_method,
+        "local_method": p.local_method,
+        "global_params": dict(p.global_params),
+        "local_params": dict(p.local_params),
+    }
+    for key in ("leg_time_estimate", "concurrent", "charge_compute_time", "exact_reference"):
+        if hasattr(p, key):
+            base[key] = getattr(p, key)
+    base.update(overrides)
+    return MissionOptions(**base)
