@@ -100,7 +100,7 @@ class LambOseenVortex(CurrentField):
         Core radius ``l`` [m] (> 0).
     strength : float
         Circulation ``S`` [m^2/s]; positive is counter-clockwise.  The peak
-        tangential speed is about ``0.1019 S / l`` at ``r = 1.121 l``.
+        tangential speed is ``0.10157 S / l`` at ``r = 1.1209 l``.
     """
 
     x: float
@@ -139,7 +139,7 @@ class CurrentSum(CurrentField):
 # --------------------------------------------------------------------------------------------
 
 #: Peak tangential speed of a Lamb-Oseen vortex is ``PEAK_FACTOR * S / l`` (at r = 1.1209 l).
-PEAK_FACTOR = 0.10193
+PEAK_FACTOR = 0.1015683
 
 _PARAMS = ("x", "y", "radius", "speed")
 
@@ -163,8 +163,8 @@ class VortexField(CurrentField):
     noise level ``noise_i`` (dimensionless, the paper's "Gaussian noise in a
     range of 0.1-0.8").  At time ``t`` [s]::
 
-        x_i(t) = x_i + noise_i * l_i * h_x(t)        (centre wanders up to noise * l)
-        y_i(t) = y_i + noise_i * l_i * h_y(t)
+        x_i(t) = x_i + wander * noise_i * l_i * h_x(t)   (centre wanders up to wander * noise * l)
+        y_i(t) = y_i + wander * noise_i * l_i * h_y(t)
         l_i(t) = l_i * (1 + noise_i * h_l(t))        (radius varies by up to +-noise)
         U_i(t) = 1 + noise_i * h_U(t)                (relative peak speed)
         S_i(t) = S_i * U_i(t) * (l_i(t) / l_i)       (so the peak speed S/l varies as U_i)
@@ -192,8 +192,10 @@ class VortexField(CurrentField):
     noise: FloatArray
     omega: FloatArray
     phase: FloatArray
+    wander: float = 0.5
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "wander", float(self.wander))
         for name in ("x", "y", "radius", "strength", "noise"):
             arr = np.atleast_1d(np.asarray(getattr(self, name), dtype=float)).copy()
             arr.setflags(write=False)
@@ -225,8 +227,9 @@ class VortexField(CurrentField):
         radius: tuple[float, float] | None = None,
         peak_speed: tuple[float, float] = (0.3, 1.0),
         noise: tuple[float, float] = (0.1, 0.8),
-        time_scale: float = 3600.0,
+        time_scale: float = 7200.0,
         n_modes: int = 4,
+        wander: float = 0.5,
     ) -> VortexField:
         """Random vortices over the area ``bounds = (xmin, ymin, xmax, ymax)`` [m].
 
@@ -250,8 +253,13 @@ class VortexField(CurrentField):
             Range of the per-vortex noise level (uniform), the paper's 0.1-0.8.
         time_scale : float
             Typical period [s] of the parameter variation (sinusoid periods
-            are log-uniform in ``[time_scale/2, 2 time_scale]``); 3600 s gives a
-            few changes over the paper's 14,400 s mission.
+            are log-uniform in ``[time_scale/2, 2 time_scale]``); 7200 s gives a
+            few changes over the paper's 14,400 s mission while the vortex
+            centres move at well under 1 m/s (typically 0.1-0.3 m/s; the
+            bound is ``wander * noise * l * 4 pi / time_scale``).
+        wander : float
+            Centre excursion in core radii per unit noise (default 0.5: a
+            vortex with noise 0.8 and l = 1 km wanders up to 400 m).
         n_modes : int
             Sinusoids per parameter (``K``); more is closer to Gaussian.
         """
@@ -276,7 +284,7 @@ class VortexField(CurrentField):
         lvl = rng.uniform(*noise, n)
         periods = time_scale * np.exp(rng.uniform(np.log(0.5), np.log(2.0), (n, len(_PARAMS), n_modes)))
         phase = rng.uniform(0.0, 2.0 * np.pi, (n, len(_PARAMS), n_modes))
-        return cls(cx, cy, rad, strength, lvl, 2.0 * np.pi / periods, phase)
+        return cls(cx, cy, rad, strength, lvl, 2.0 * np.pi / periods, phase, wander)
 
     # -- evaluation ---------------------------------------------------------------------------
     @property
@@ -292,8 +300,8 @@ class VortexField(CurrentField):
         ta = np.asarray(t, dtype=float)
         h = _smooth_noise(ta, self.omega, self.phase) if self.omega.shape[-1] else np.zeros(ta.shape + self.omega.shape[:2])
         amp = self.noise[:, None] * h  # (..., n, 4)
-        cx = self.x + self.radius * amp[..., 0]
-        cy = self.y + self.radius * amp[..., 1]
+        cx = self.x + self.wander * self.radius * amp[..., 0]
+        cy = self.y + self.wander * self.radius * amp[..., 1]
         lrel = 1.0 + amp[..., 2]
         rad = self.radius * lrel
         strength = self.strength * (1.0 + amp[..., 3]) * lrel
@@ -344,6 +352,7 @@ class VortexField(CurrentField):
             self.noise,
             self.omega,
             self.phase + dphase,
+            self.wander,
         )
 
     # -- serialisation ------------------------------------------------------------------------
@@ -358,6 +367,7 @@ class VortexField(CurrentField):
             "noise": self.noise.tolist(),
             "omega": self.omega.tolist(),
             "phase": self.phase.tolist(),
+            "wander": self.wander,
         }
 
     @classmethod
@@ -367,6 +377,9 @@ class VortexField(CurrentField):
             n = len(data["x"])
             omega = np.asarray(data["omega"], dtype=float).reshape(n, len(_PARAMS), -1)
             phase = np.asarray(data["phase"], dtype=float).reshape(n, len(_PARAMS), -1)
-            return cls(data["x"], data["y"], data["radius"], data["strength"], data["noise"], omega, phase)
+            return cls(
+                data["x"], data["y"], data["radius"], data["strength"], data["noise"], omega, phase,
+                float(data.get("wander", 0.5)),
+            )
         except (KeyError, TypeError, ValueError) as exc:
             raise DataFormatError(f"vortex field: bad or missing key ({exc}); expected the keys of VortexField.to_dict()") from exc
