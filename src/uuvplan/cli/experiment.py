@@ -1,10 +1,147 @@
-"""`uuvplan experiment` sub-command (work in progress: registered so the CLI loads)."""
+"""``uuvplan experiment``: the paper's 30 trials (Table II) and Monte Carlo runs (Fig. 12).
+
+Runs execute on a local process pool (default, all cores), in this process
+(``--workers 1``) or on a Dask cluster (``--scheduler tcp://HOST:8786`` or ``local:N``).
+Results stream to ``--out/runs.jsonl``; the same command again resumes.  See
+docs/experiments.md.
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+from typing import Any
+
+from uuvplan.experiments.runner import ExperimentError, ExperimentResult, parse_scheduler
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Add the `experiment` parser (not yet available)."""
-    sub.add_parser("experiment", help="(not yet available)")
+    """Add the ``experiment`` parser with its ``trials`` and ``montecarlo`` sub-commands."""
+    p = sub.add_parser(
+        "experiment",
+        help="statistical evaluation: Table II trials, Fig. 12 Monte Carlo (resumable, parallel)",
+        description="Repeat whole missions with transformed networks (paper Sec. IV). Results "
+        "stream to OUT/runs.jsonl; running the same command again resumes.",
+    )
+    psub = p.add_subparsers(dest="protocol", metavar="PROTOCOL")
+    t = psub.add_parser(
+        "trials",
+        help="Table II: the default network transformed by Gaussian noise per trial",
+        description="Table II protocol: per trial the network is moved by Gaussian noise and a "
+        "whole mission is flown. Writes table2.csv and table2.md to --out and prints them.",
+    )
+    _common(t, n=30, out="experiment_trials")
+    t.set_defaults(func=run_trials_cmd)
+    m = psub.add_parser(
+        "montecarlo",
+        help="Fig. 12: station count uniform in a range, network transformed by Gaussian noise",
+        description="Fig. 12 protocol: per run the station count is drawn uniformly from "
+        "--stations and the network moved by Gaussian noise. Writes montecarlo.csv, "
+        "montecarlo.md and fig12_costs.png to --out.",
+    )
+    _common(m, n=100, out="experiment_montecarlo")
+    m.add_argument(
+        "--stations", default="20-50", metavar="LO-HI",
+        help="station-count range, uniform (default: 20-50, the paper's)",
+    )  # fmt: skip
+    m.set_defaults(func=run_montecarlo_cmd)
+    p.set_defaults(func=lambda args: _no_protocol(p))
+
+
+def _no_protocol(p: argparse.ArgumentParser) -> int:
+    p.print_help()
+    return 2
+
+
+def _common(p: argparse.ArgumentParser, n: int, out: str) -> None:
+    from uuvplan.cli.mission import add_planner_options
+    from uuvplan.experiments.protocols import DEFAULT_SIGMA
+
+    p.add_argument("--n", type=int, default=n, help=f"number of runs (default: {n})")
+    p.add_argument("--seed", type=int, default=1, help="experiment seed (default: 1)")
+    p.add_argument(
+        "--out", type=Path, default=Path(out),
+        help=f"output directory; an existing one is resumed (default: {out})",
+    )  # fmt: skip
+    p.add_argument(
+        "--workers", type=int, default=None,
+        help="local worker processes (default: all cores; 1: in this process)",
+    )  # fmt: skip
+    p.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS",
+        help="run on a Dask cluster: tcp://HOST:8786, or local:N for a local test cluster",
+    )  # fmt: skip
+    p.add_argument(
+        "--sigma", type=float, default=DEFAULT_SIGMA, metavar="M",
+        help=f"std of the network's Gaussian transformation [m] (default: {DEFAULT_SIGMA:g})",
+    )  # fmt: skip
+    add_planner_options(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.n < 1:
+        raise ExperimentError(f"--n {args.n}: the number of runs must be at least 1")
+    if args.workers is not None and args.scheduler is not None:
+        raise ExperimentError("--workers and --scheduler exclude each other; give one")
+    if args.workers is not None and args.workers < 1:
+        raise ExperimentError(f"--workers {args.workers}: give at least 1 worker")
+    if args.scheduler is not None:
+        parse_scheduler(args.scheduler)
+    if not args.sigma >= 0 or args.sigma == float("inf"):
+        raise ExperimentError(f"--sigma {args.sigma}: must be a finite distance >= 0 m")
+
+
+def _params(args: argparse.Namespace) -> dict[str, Any]:
+    from uuvplan.cli.mission import load_scenario_and_options
+    from uuvplan.experiments.protocols import experiment_params
+
+    scenario, options = load_scenario_and_options(args)
+    return experiment_params(scenario, sigma=args.sigma, options=options)
+
+
+def _report(exp: ExperimentResult, files: list[Path]) -> None:
+    failed = exp.failed_records
+    print(
+        f"{exp.name}: {len(exp.records)}/{exp.n} runs recorded ({exp.n_resumed} resumed, "
+        f"{exp.n_executed} run now) in {exp.wall_time:.1f} s; {len(failed)} raised"
+    )
+    for rec in failed[:5]:
+        err = rec.error or {}
+        print(f"  run {rec.index}: {err.get('type')}: {err.get('message')}")
+    if len(failed) > 5:
+        print(f"  ... and {len(failed) - 5} more (see runs.jsonl); rerun to retry them")
+    if files:
+        print(f"wrote {', '.join(str(f) for f in files)}")
+
+
+def run_trials_cmd(args: argparse.Namespace) -> int:
+    """Run (or resume) the Table II trials, print the table and the paper comparison."""
+    from uuvplan.experiments.protocols import run_trials
+    from uuvplan.experiments.tables import compare_with_paper
+
+    _check(args)
+    outcome = run_trials(
+        args.n, args.seed, params=_params(args), out=args.out, workers=args.workers,
+        scheduler=args.scheduler, progress=False if args.quiet else None,
+    )  # fmt: skip
+    print(outcome.table.to_markdown())
+    print(compare_with_paper(outcome.table))
+    print(outcome.table.summary())
+    _report(outcome.experiment, outcome.files)
+    return 0 if not outcome.experiment.failed_records else 1
+
+
+def run_montecarlo_cmd(args: argparse.Namespace) -> int:
+    """Run (or resume) the Monte Carlo runs, print the summary table."""
+    from uuvplan.experiments.protocols import parse_station_range, run_montecarlo
+
+    _check(args)
+    stations = parse_station_range(args.stations)
+    outcome = run_montecarlo(
+        args.n, args.seed, stations=stations, params=_params(args), out=args.out,
+        workers=args.workers, scheduler=args.scheduler, progress=False if args.quiet else None,
+    )  # fmt: skip
+    print(outcome.summary.to_markdown())
+    _report(outcome.experiment, outcome.files)
+    return 0 if not outcome.experiment.failed_records else 1

@@ -243,17 +243,17 @@ def _error_dict(exc: BaseException) -> dict[str, str]:
     }
 
 
-def _jsonable(value: Any) -> Any:
-    """Numpy scalars/arrays and non-finite floats into strict JSON values (NaN/inf -> None)."""
+def _jsonable(value: Any, strict: bool = True) -> Any:
+    """Numpy scalars/arrays into plain JSON values; ``strict``: NaN/inf -> None."""
     if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): _jsonable(v, strict) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
+        return [_jsonable(v, strict) for v in value]
     if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
+        return _jsonable(value.tolist(), strict)
     if isinstance(value, np.generic):
         value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
+    if strict and isinstance(value, float) and not math.isfinite(value):
         return None
     return value
 
@@ -274,7 +274,8 @@ class RunStore:
         """Create the directory, or check that an existing one holds the same experiment."""
         self.out.mkdir(parents=True, exist_ok=True)
         path = self.out / EXPERIMENT_FILE
-        identity = _jsonable(identity)
+        # Compare what JSON keeps (tuples become lists; inf stays inf: a scenario may hold it).
+        identity = json.loads(json.dumps(_jsonable(identity, strict=False)))
         if path.exists():
             try:
                 stored = json.loads(path.read_text())
