@@ -39,6 +39,11 @@ def test_default_has_the_paper_values():
     assert s.planner.global_params["max_generations"] == 200
 
 
+def test_dataclass_defaults_are_the_default_file():
+    assert Scenario() == default_scenario()
+    assert default_scenario().coast.source == "whitsunday"
+
+
 def test_default_file_round_trips(tmp_path):
     s = default_scenario()
     path = write_scenario(s, tmp_path / "s.toml")
@@ -51,7 +56,7 @@ def test_default_file_round_trips(tmp_path):
 def test_inf_lifetime_and_explicit_stations_round_trip(tmp_path):
     rows = [[100.0, 100.0, 10.0, 0.0], [5000.0, 5000.0, 500.0, 7.0, 200.0], [9000.0, 9000.0, 0.0, 0.0]]
     s = default_scenario().replace(network={"mean_lifetime": float("inf"), "stations": rows,
-                                            "n_stations": 3, "goal": 3})
+                                            "n_stations": 3, "goal": 3}, coast={"source": "open"})
     back = load_scenario(write_scenario(s, tmp_path / "s.toml"))
     assert back == s and back.network.mean_lifetime == float("inf")
 
@@ -85,7 +90,8 @@ def test_built_world_follows_the_scenario(small):
 def test_explicit_stations_are_used(small):
     rows = [[100.0, 100.0, 10.0, 0.0, 0.0], [5000.0, 5000.0, 500.0, 7.0, 200.0],
             [9000.0, 9000.0, 0.0, 0.0, 0.0]]
-    w = build_world(small.replace(network={"stations": rows, "n_stations": 3, "goal": 3}))
+    w = build_world(small.replace(network={"stations": rows, "n_stations": 3, "goal": 3},
+                                  coast={"source": "open"}))
     np.testing.assert_array_equal(w.network.anchors, np.array(rows)[:, :3])
     np.testing.assert_array_equal(w.network.drifting, [False, True, False])
     assert w.network.values[1] == 7.0

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from uuvplan.env.coastline import DEFAULT_COAST
 from uuvplan.env.currents import CurrentField, UniformCurrent
 from uuvplan.env.landmask import LandMask
 from uuvplan.env.obstacles import NO_OBSTACLES, ObstacleField, StaticCircles
@@ -49,6 +50,8 @@ CURRENT_KINDS = ("vortex", "uniform", "none")
 OPEN_SEA = "open"
 CHART_SUFFIXES = (".png", ".jpg", ".jpeg")
 _MAX_STATIONS = 10_000
+#: DE parameters shown in the default file (paper: ~200 iterations); see uuvplan.optim.de.DEParams.
+_DE_DEFAULTS: dict[str, Any] = {"pop_size": 40, "scale": 0.7, "crossover": 0.9, "max_generations": 200}
 
 
 # -- sections ---------------------------------------------------------------------------------
@@ -80,7 +83,7 @@ class CoastConfig:
     path (PNG/JPEG, k-means eq. 1 with ``kmeans_clusters`` clusters).  ``anchor_lon`` /
     ``anchor_lat`` [deg] geo-reference the origin (a shipped coast brings its own)."""
 
-    source: str = OPEN_SEA
+    source: str = DEFAULT_COAST
     kmeans_clusters: int = 2
     anchor_lon: float | None = None
     anchor_lat: float | None = None
@@ -177,8 +180,8 @@ class PlannerConfig:
 
     global_method: str = "de"
     local_method: str = "de"
-    global_params: dict[str, Any] = field(default_factory=dict)
-    local_params: dict[str, Any] = field(default_factory=dict)
+    global_params: dict[str, Any] = field(default_factory=lambda: dict(_DE_DEFAULTS))
+    local_params: dict[str, Any] = field(default_factory=lambda: dict(_DE_DEFAULTS))
 
 
 _SECTIONS: dict[str, type] = {
@@ -197,7 +200,7 @@ _SECTIONS: dict[str, type] = {
 class Scenario:
     """One complete mission set-up (immutable; change it with :meth:`replace`)."""
 
-    name: str = "scenario"
+    name: str = "paper-default"
     seed: int = 1
     area: AreaConfig = field(default_factory=AreaConfig)
     coast: CoastConfig = field(default_factory=CoastConfig)
@@ -574,10 +577,8 @@ def build_land(s: Scenario, rng: np.random.Generator) -> tuple[LandMask, Any]:
             raise ScenarioError(f"coast.source: chart image {src} not found")
         land = landmask_from_chart(src, s.area.bounds, rng, shape=s.area.shape, k=c.kmeans_clusters)
         return land, anchor
-    try:
-        from uuvplan.env import coastline  # type: ignore[attr-defined]
-    except ImportError:
-        raise ScenarioError(f"coast.source: unknown coast {src!r}; use 'open' or a chart image") from None
+    from uuvplan.env import coastline
+
     names = list(coastline.available_coasts())
     if src not in names:
         raise ScenarioError(
