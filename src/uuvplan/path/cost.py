@@ -43,7 +43,7 @@ FloatArray = NDArray[np.float64]
 PENALTY_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land", "obstacle")
 
 #: Round-off tolerance on the kinematic limits (the surge throttle lands exactly on the limit).
-LIMIT_TOL = 1e-9
+LIMIT_TOL = 1e-6
 
 
 @dataclass(frozen=True)

@@ -125,7 +125,7 @@ def _throttle_q(c_par: FloatArray, c_perp2: FloatArray, q_full: FloatArray, limi
     # right (g > 0) with a bracket [lo, hi] so a step never leaves the root's side badly.
     lo = np.zeros_like(q)
     hi = q.copy()
-    for _ in range(8):
+    for _ in range(12):
         a = cp + q
         g = a * a * q * q - l2 * (q * q + c2)
         dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
@@ -133,12 +133,16 @@ def _throttle_q(c_par: FloatArray, c_perp2: FloatArray, q_full: FloatArray, limi
         lo = np.where(g <= 0, q, lo)
         with np.errstate(invalid="ignore", divide="ignore"):
             step = q - g / dg
-        bad = ~np.isfinite(step) | (step <= lo) | (step >= hi)
+        bad = ~np.isfinite(step) | (step < lo) | (step > hi)
         q = np.where(bad, 0.5 * (lo + hi), step)
-    # Land on the safe side of the root (surge <= limit) up to round-off.
+    # Land on the safe side of the root (surge <= limit): Newton converges from above, so one
+    # more step (plus a relative nudge) puts q at or just below the root.
     a = cp + q
     g = a * a * q * q - l2 * (q * q + c2)
-    q = np.where(g > 0, lo, q)
+    dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
+    with np.errstate(invalid="ignore", divide="ignore"):
+        down = np.where((g > 0) & (dg > 0), g / dg, 0.0)
+    q = np.maximum(q - down - 1e-12 * q, lo)
     # A following current alone faster than the limit: the root is q = 0 (pure drift, heading
     # undefined).  Keep a minimal way on so the heading stays along the track and the surge
     # (then ~ the current) is reported, and penalised, instead of vanishing as 0/0.

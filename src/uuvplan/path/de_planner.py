@@ -1,0 +1,241 @@
+"""Local planner ``de``: B-spline control points optimised by Differential Evolution (Fig. 6).
+
+The decision vector holds the ``m`` interior control points in leg
+coordinates (:class:`~uuvplan.path.bspline.LegSpline`).  Their box (eq. 13)
+is a corridor around the leg.  The cost is eq. (15)
+(:class:`~uuvplan.path.cost.PathCost`), evaluated for the whole population
+at once.  The optimiser is the shared engine
+:func:`uuvplan.optim.de.minimize` with the paper's donor strategy (eq. 17-19).
+
+Initial population:
+
+* the straight leg, plus a few smooth "bulges" to either side (sine-shaped
+  cross offsets of 10-30 % of the leg), so both sides of a vortex are
+  represented from generation 0;
+* when the straight leg touches land, the water route around it
+  (:meth:`LandMask.water_path`) fitted by the spline, with jittered copies.
+  The corridor widens to contain that route with a margin (the bounds
+  adapt to the detour);
+* a warm start (a previous :class:`PathResult` or a population of decision
+  vectors): its path from the point nearest the new start, fitted, plus
+  jittered copies;
+* the rest uniform in the box.
+
+Sampling: the optimisation samples the spline every
+``min(50 m, D / 60, land cell, smallest obstacle radius / 2)``, and the cost
+also tests segment midpoints for land.  So no land cell or obstacle can be
+jumped over.  The final path is resampled at <= 10 m and evaluated
+strictly (:func:`~uuvplan.path.evaluate.evaluate_path`).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from uuvplan.optim.de import DEParams, minimize
+
+from .bspline import LegSpline, sample_count
+from .cost import CostWeights, PathCost
+from .evaluate import evaluate_path
+from .problem import LegProblem
+from .result import PathResult
+
+log = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+
+#: Paper-faithful engine settings: the eq. 17-19 donor strategy, ~200 generations.
+PAPER_DE = DEParams(pop_size=40, scale=0.7, crossover=0.9, strategy="paper", max_generations=200,
+                    stall_generations=40, tol=1e-3)
+
+
+@dataclass(frozen=True)
+class DEPathParams:
+    """Settings of the ``de`` local planner.
+
+    Parameters
+    ----------
+    de : DEParams
+        Engine settings (default :data:`PAPER_DE`).
+    n_ctrl : int
+        Interior control points ``m``.
+    sample_spacing : float or None
+        Optimisation sample spacing [m]; None: see module docs.
+    half_width : float or None
+        Corridor half width across the leg [m]; None: ``0.6 D``.
+    along_margin : float or None
+        Extra along-track freedom of each control point [m]; None: ``0.1 D``.
+    weights : CostWeights
+        Eq. (15) penalty weights.
+    final_spacing : float
+        Resampling of the returned path [m].
+    """
+
+    de: DEParams = PAPER_DE
+    n_ctrl: int = 6
+    sample_spacing: float | None = None
+    half_width: float | None = None
+    along_margin: float | None = None
+    weights: CostWeights = field(default_factory=CostWeights)
+    final_spacing: float = 10.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return {
+            "de": self.de.to_dict(),
+            "n_ctrl": self.n_ctrl,
+            "sample_spacing": self.sample_spacing,
+            "half_width": self.half_width,
+            "along_margin": self.along_margin,
+            "final_spacing": self.final_spacing,
+        }
+
+
+def optimisation_spacing(problem: LegProblem, params: DEPathParams) -> float:
+    """Sample spacing [m] of the optimisation (module docs)."""
+    if params.sample_spacing is not None:
+        return float(params.sample_spacing)
+    h = min(50.0, max(problem.distance / 60.0, 5.0))
+    if problem.land is not None:
+        h = min(h, min(problem.land.cell_size))
+    if problem.obstacles.count:
+        _, _, r = problem.obstacles.circles(np.array([problem.t0]))
+        h = min(h, max(float(np.min(r)) / 2.0, 1.0))
+    return max(h, 1.0)
+
+
+def _remaining(points: FloatArray, start: FloatArray) -> FloatArray:
+    """The part of a polyline from its point nearest ``start``, beginning at ``start``."""
+    d = np.linalg.norm(points[:, :2] - start[:2], axis=1)
+    k = int(np.argmin(d))
+    return np.vstack([start[None, :], points[k + 1 :]]) if k + 1 < len(points) else np.vstack([start, points[-1:]])
+
+
+def _warm_vectors(spline: LegSpline, warm_start: Any, problem: LegProblem) -> FloatArray | None:
+    if warm_start is None:
+        return None
+    if isinstance(warm_start, PathResult):
+        pts = _remaining(np.asarray(warm_start.points, dtype=float), problem.start)
+        pts[-1] = problem.goal  # a moved target: bend the end of the old path onto it
+        return spline.fit(pts)[None, :]
+    arr = np.atleast_2d(np.asarray(warm_start, dtype=float))
+    if arr.shape[1] != spline.dim:
+        return None
+    return arr
+
+
+def initial_population(
+    problem: LegProblem,
+    spline: LegSpline,
+    lower: FloatArray,
+    upper: FloatArray,
+    pop_size: int,
+    rng: np.random.Generator,
+    warm: FloatArray | None,
+    detour: FloatArray | None,
+) -> FloatArray:
+    """Seed individuals (see module docs); the engine fills the rest uniformly."""
+    d = max(spline.leg_length, 1.0)
+    m = spline.n_ctrl
+    base = spline.straight()
+    seeds = [base]
+    shape = np.sin(np.pi * np.arange(1, m + 1) / (m + 1))
+    for amp in (0.1, -0.1, 0.25, -0.25):
+        x = base.copy()
+        x[1::2] = amp * d * shape
+        seeds.append(x)
+    guides = [g for g in (detour, warm) if g is not None]
+    for g in guides:
+        for row in np.atleast_2d(g):
+            seeds.append(row)
+            for _ in range(max(1, pop_size // (4 * len(guides)))):
+                seeds.append(row + rng.normal(0.0, 0.03 * d, size=row.shape))
+    pop = np.clip(np.asarray(seeds), lower, upper)
+    return pop[:pop_size]
+
+
+def de_path(
+    problem: LegProblem,
+    rng: np.random.Generator,
+    params: DEPathParams | None = None,
+    warm_start: PathResult | ArrayLike | None = None,
+) -> PathResult:
+    """Plan a leg with the ``de`` planner (module docs).
+
+    Parameters
+    ----------
+    problem : LegProblem
+        The leg.
+    rng : numpy.random.Generator
+        Randomness of DE and of the seeding.
+    params : DEPathParams, optional
+        Planner settings.
+    warm_start : PathResult or array (k, 2 m), optional
+        A previous path (its remaining part from ``problem.start`` seeds
+        the population) or decision vectors of a previous run.
+
+    Returns
+    -------
+    PathResult
+        ``control_points`` holds the ``m + 2`` control points; ``history``
+        the best cost per generation.
+    """
+    t_start = time.perf_counter()
+    params = params or DEPathParams()
+    d = max(problem.distance, 1.0)
+    spacing = optimisation_spacing(problem, params)
+    n_samples = sample_count(1.4 * d, spacing)
+    spline = LegSpline(problem.start, problem.goal, params.n_ctrl, n_samples)
+    half = params.half_width if params.half_width is not None else 0.6 * d
+    along = params.along_margin if params.along_margin is not None else 0.1 * d
+    lower, upper = spline.corridor(half, along)
+    notes = []
+    detour = None
+    if problem.land is not None:
+        line = np.stack([problem.start, problem.goal])
+        if problem.land.path_touches_land(line[:, 0], line[:, 1]):
+            try:
+                route = problem.land.water_path(problem.start[:2], problem.goal[:2],
+                                                resolution=max(50.0, d / 60.0))
+            except Exception as exc:  # a seeding aid only; DE still runs without it
+                log.info("no water route for seeding: %s", exc)
+                route = None
+            if route is not None and len(route) >= 2 and np.all(np.isfinite(route)):
+                detour = spline.fit(np.asarray(route))
+                # Adapt the corridor (eq. 13 bounds) so the detour and a margin fit inside.
+                margin = 0.15 * d
+                lower = np.minimum(lower, detour - margin)
+                upper = np.maximum(upper, detour + margin)
+                notes.append("corridor widened around land")
+    warm = _warm_vectors(spline, warm_start, problem)
+    if warm is not None:
+        lower = np.minimum(lower, warm.min(axis=0))
+        upper = np.maximum(upper, warm.max(axis=0))
+    cost = PathCost(problem, spline, params.weights)
+    init = initial_population(problem, spline, lower, upper, params.de.pop_size, rng, warm, detour)
+    res = minimize(cost, lower, upper, params.de, rng, init_population=init)
+    fine = LegSpline(
+        problem.start, problem.goal, params.n_ctrl,
+        sample_count(float(cost.evaluate(res.x[None, :]).length[0]), params.final_spacing),
+    )
+    pts = fine.samples(res.x)
+    notes.append(f"DE stop: {res.stop_reason} after {res.n_generations} generations")
+    out = evaluate_path(
+        problem,
+        pts,
+        method="de",
+        history=[float(v) for v in res.history],
+        n_evaluations=res.n_evaluations,
+        wall_time=time.perf_counter() - t_start,
+        control_points=spline.all_control_points(res.x),
+        message="; ".join(notes),
+    )
+    out.wall_time = time.perf_counter() - t_start
+    out.population = res.population  # type: ignore[attr-defined]
+    return out
