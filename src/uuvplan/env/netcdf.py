@@ -284,8 +284,11 @@ def _load(
         zdim = roles["depth"]
         z = np.abs(_coord(ds, zdim, path).astype(float)) if zdim in ds.variables else np.arange(u.sizes[zdim], dtype=float)
         if depth_average and z.size > 1:
-            edges = np.concatenate([[z[0] - (z[1] - z[0]) / 2], (z[1:] + z[:-1]) / 2, [z[-1] + (z[-1] - z[-2]) / 2]])
-            w = _xarray().DataArray(np.abs(np.diff(edges)), dims=(zdim,))
+            zs = np.sort(z)
+            # Layer boundaries at level mid-points; the top one never above the surface.
+            edges = np.concatenate([[max(zs[0] - (zs[1] - zs[0]) / 2, 0.0)], (zs[1:] + zs[:-1]) / 2, [zs[-1] + (zs[-1] - zs[-2]) / 2]])
+            thick = np.diff(edges)[np.argsort(np.argsort(z))]
+            w = _xarray().DataArray(thick, dims=(zdim,))
             u = (u * w).sum(zdim, skipna=True) / w.where(u.notnull()).sum(zdim)
             v = (v * w).sum(zdim, skipna=True) / w.where(v.notnull()).sum(zdim)
         else:
@@ -302,10 +305,12 @@ def _load(
     else:
         tdim = None
         times = np.zeros(1)
-    order = ["time", ydim, xdim] if tdim else [ydim, xdim]
-    u = u.rename({tdim: "time"}) if tdim else u.expand_dims("time")
-    v = v.rename({tdim: "time"}) if tdim else v.expand_dims("time")
-    order[0] = "time"
+    order = ["_time", ydim, xdim]
+    u = u.rename({tdim: "_time"}) if tdim else u.expand_dims("_time")
+    v = v.rename({tdim: "_time"}) if tdim else v.expand_dims("_time")
+    # Size-1 dimensions we could not classify are squeezed away.
+    extra = [d for d in u.dims if d not in order]
+    u, v = u.isel({d: 0 for d in extra}), v.isel({d: 0 for d in extra})
     uu = np.asarray(u.transpose(*order).values, dtype=float)
     vv = np.asarray(v.transpose(*order).values, dtype=float)
     if times.size > 1:
