@@ -139,3 +139,23 @@ def test_invalid_parameters():
         VortexField([0.0], [0.0], [-1.0], [1.0], [0.1], np.zeros((1, 4, 1)), np.zeros((1, 4, 1)))
     with pytest.raises(ValueError):
         VortexField([0.0], [0.0], [1.0], [1.0], [1.5], np.zeros((1, 4, 1)), np.zeros((1, 4, 1)))
+
+
+def test_current_from_dict_all_types():
+    from uuvplan.env.currents import UniformCurrent, current_from_dict
+    from uuvplan.env.gridded import GriddedCurrent
+
+    vf = VortexField.random(np.random.default_rng(1), BOUNDS)
+    fields = [
+        UniformCurrent(0.1, -0.2),
+        LambOseenVortex(10.0, 20.0, 300.0, 500.0),
+        UniformCurrent(0.1, 0.0) + LambOseenVortex(1.0, 2.0, 300.0, 500.0),
+        vf,
+        GriddedCurrent.from_field(vf, BOUNDS, (11, 11)),
+    ]
+    x = np.linspace(0, 10_000, 13)
+    for f in fields:
+        g = current_from_dict(json.loads(json.dumps(f.to_dict())))
+        np.testing.assert_allclose(g.velocity(50.0, x, x[::-1]), f.velocity(50.0, x, x[::-1]))
+    with pytest.raises(DataFormatError):
+        current_from_dict({"type": "tide"})

@@ -60,6 +60,10 @@ class UniformCurrent(CurrentField):
         ta, _, _ = _broadcast(t, x, y)
         return np.full(ta.shape, float(self.u)), np.full(ta.shape, float(self.v))
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (see :func:`current_from_dict`)."""
+        return {"type": "uniform", "u": float(self.u), "v": float(self.v)}
+
 
 def lamb_oseen_velocity(
     x: ArrayLike,
@@ -116,6 +120,10 @@ class LambOseenVortex(CurrentField):
         _, xa, ya = _broadcast(t, x, y)
         return lamb_oseen_velocity(xa, ya, self.x, self.y, self.radius, self.strength)
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (see :func:`current_from_dict`)."""
+        return {"type": "lamb_oseen", "x": self.x, "y": self.y, "radius": self.radius, "strength": self.strength}
+
 
 @dataclass(frozen=True)
 class CurrentSum(CurrentField):
@@ -132,6 +140,10 @@ class CurrentSum(CurrentField):
             u += fu
             v += fv
         return u, v
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (every member must have ``to_dict``)."""
+        return {"type": "sum", "fields": [f.to_dict() for f in self.fields]}  # type: ignore[attr-defined]
 
 
 # --------------------------------------------------------------------------------------------
@@ -383,3 +395,30 @@ class VortexField(CurrentField):
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise DataFormatError(f"vortex field: bad or missing key ({exc}); expected the keys of VortexField.to_dict()") from exc
+
+
+def current_from_dict(data: dict[str, Any]) -> CurrentField:
+    """Rebuild a current field from its ``to_dict()`` (dispatch on ``"type"``).
+
+    Knows ``uniform``, ``lamb_oseen``, ``sum``, ``vortex_field`` and
+    ``gridded`` (:class:`uuvplan.env.gridded.GriddedCurrent`).
+    """
+    kind = data.get("type") if isinstance(data, dict) else None
+    try:
+        if kind == "uniform":
+            return UniformCurrent(float(data["u"]), float(data["v"]))
+        if kind == "lamb_oseen":
+            return LambOseenVortex(float(data["x"]), float(data["y"]), float(data["radius"]), float(data["strength"]))
+        if kind == "sum":
+            return CurrentSum(tuple(current_from_dict(d) for d in data["fields"]))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise DataFormatError(f"current {kind!r}: bad or missing key ({exc})") from exc
+    if kind == "vortex_field":
+        return VortexField.from_dict(data)
+    if kind == "gridded":
+        from uuvplan.env.gridded import GriddedCurrent
+
+        return GriddedCurrent.from_dict(data)
+    raise DataFormatError(
+        f"current: unknown type {kind!r}; expected uniform, lamb_oseen, sum, vortex_field or gridded"
+    )
