@@ -166,6 +166,16 @@ class LandMask:
             return out
         step = 0.5 * min(self._cell)
         length = np.hypot(x1 - x0, y1 - y0)
+        # Cheap exact pre-test: with d_a, d_b lower bounds of the distance from the end
+        # points to land, every point p of the segment has |p-a| < d_a or |p-b| < d_b
+        # whenever d_a + d_b > length, so the segment is clear without sampling it.
+        d0 = self._clearance_lower_bound(x0, y0)
+        d1 = self._clearance_lower_bound(x1, y1)
+        todo = np.flatnonzero(~((d0 > 0) & (d1 > 0) & (d0 + d1 > length)))
+        if todo.size < m:
+            if todo.size:
+                out[todo] = self._segments_touch_land(x0[todo], y0[todo], x1[todo], y1[todo])
+            return out
         finite = np.isfinite(length)
         n_sub = np.ones(m, dtype=np.int64)
         n_sub[finite] = np.maximum(1, np.ceil(length[finite] / step)).astype(np.int64)
@@ -181,6 +191,27 @@ class LandMask:
             out[sl] = self._touch_chunk(x0[sl], y0[sl], x1[sl], y1[sl], n_sub[sl])
             start = stop
         return out
+
+    def _clearance_lower_bound(self, x: FloatArray, y: FloatArray) -> FloatArray:
+        """A lower bound [m] of the distance from each point to land or the area edge.
+
+        Non-positive (or NaN) for points on land or outside; the bound subtracts a
+        cell diagonal from the centre-to-centre distance transform.
+        """
+        if "land_dist" not in self._cache:
+            from scipy import ndimage
+
+            dx, dy = self._cell
+            if self.water.all():
+                dist = np.full(self.shape, np.inf)
+            else:
+                dist = ndimage.distance_transform_edt(self.water, sampling=(dy, dx))
+            self._cache["land_dist"] = np.asarray(dist, dtype=float) - float(np.hypot(dx, dy))
+        row, col, inside = self.cell_index(x, y)
+        xmin, ymin, xmax, ymax = self.bounds
+        edge = np.minimum(np.minimum(x - xmin, xmax - x), np.minimum(y - ymin, ymax - y))
+        d = np.minimum(self._cache["land_dist"][row, col], edge)
+        return np.where(inside, d, -1.0)
 
     def _touch_chunk(
         self,
