@@ -10,7 +10,7 @@ from uuvplan.export.waypoints import DEFAULT_TOLERANCE
 from uuvplan.mission.result import MissionResult
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the `export` parser."""
     p = sub.add_parser(
         "export",

@@ -99,7 +99,7 @@ def write_qgc_wpl(result: MissionResult, wp: Waypoints, path: Path, accept_radiu
     lon, lat, alt = _geo_waypoints(result, wp, "qgc-wpl")
     # seq current frame command p1 p2 p3 p4 lat lon alt autocontinue, tab separated;
     # 8 decimals of a degree are ~1 mm, well inside the 1 m round-trip promise.
-    rows = [
+    rows: list[tuple[Any, ...]] = [
         (0, 1, MAV_FRAME_GLOBAL, MAV_CMD_NAV_WAYPOINT, 0, 0, 0, 0, lat[0], lon[0], 0.0, 1)
     ]
     for i in range(len(wp)):

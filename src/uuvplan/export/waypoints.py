@@ -67,9 +67,9 @@ def _segment_distance(points: FloatArray, a: FloatArray, b: FloatArray) -> Float
     ab = b - a
     denom = float(ab @ ab)
     if denom == 0.0:
-        return np.linalg.norm(points - a, axis=1)  # type: ignore[no-any-return]
+        return np.linalg.norm(points - a, axis=1)
     s = np.clip((points - a) @ ab / denom, 0.0, 1.0)
-    return np.linalg.norm(points - (a + s[:, None] * ab), axis=1)  # type: ignore[no-any-return]
+    return np.linalg.norm(points - (a + s[:, None] * ab), axis=1)
 
 
 def rdp_indices(points: FloatArray, tolerance: float) -> NDArray[np.intp]:

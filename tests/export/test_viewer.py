@@ -1,0 +1,125 @@
+"""The self-contained mission viewer: data content, and a headless-Chromium check."""
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+from uuvplan.env.landmask import LandMask
+from uuvplan.env.obstacles import StaticCircles
+from uuvplan.report.viewer import ViewerSource, mission_viewer_data, write_mission_html
+
+from .cdp import Browser, find_chromium
+
+
+def _source():
+    water = np.ones((100, 100), dtype=bool)
+    water[80:, :15] = False  # an island in the north-west corner
+    land = LandMask(water, (0.0, 0.0, 10000.0, 10000.0))
+    base = np.array([[500, 500, 10], [3000, 1500, 40], [5000, 4000, 25],
+                     [2000, 6000, 60], [7000, 7000, 30], [9000, 9000, 15]], dtype=float)
+    obst = StaticCircles(np.array([4000.0, 6000.0]), np.array([3000.0, 5500.0]), np.array([200.0, 300.0]))
+
+    def stations(t):
+        pos = base.copy()
+        pos[[1, 3], 0] += 100 * np.sin(t / 500.0)  # the drifting ones
+        return pos, np.array([True, True, True, t < 3000.0, True, True])
+
+    def bounds(t, t_obs, _v):
+        cx, cy, r = obst.circles(t)
+        return cx, cy, r + 50 + 0.01 * (t - t_obs)
+
+    def current(t, x, y):
+        return 0.5 * np.cos(y / 2000.0 + t / 3000.0), 0.3 * np.sin(x / 2000.0)
+
+    return ViewerSource(stations=stations, obstacles=obst.circles, obstacle_bounds=bounds,
+                        current=current, land=land)
+
+
+def test_viewer_data(result):
+    d = mission_viewer_data(result, _source(), n_frames=50, current_grid=8)
+    f = d["frames"]
+    assert len(f["t"]) == 50 and f["t"][0] == 0 and f["t"][-1] == pytest.approx(result.trajectory[-1][0], abs=0.01)
+    assert np.allclose(f["vehicle"][0], result.trajectory[0][1:], atol=0.1)
+    assert f["alive"][0][3] == 1 and f["alive"][-1][3] == 0
+    assert f["stations"][0][1] != f["stations"][20][1]  # drifting station moved
+    assert len(f["current_u"][0]) == 64
+    assert None in f["current_u"][0]  # arrows over land are dropped
+    assert len(f["obstacle_bounds"][10]) == 2
+    assert [g["t_end"] is None for g in d["global_plans"]] == [False, True]
+    kinds = [(p["kind"], p["discarded"]) for p in d["local_plans"]]
+    assert ("plan", True) in kinds and ("refine", False) in kinds
+    assert d["land"]["png"].startswith("data:image/png;base64,")
+
+
+def test_viewer_from_world(result):
+    scenario = pytest.importorskip("uuvplan.scenario")
+    world = scenario.build_world(scenario.default_scenario(), np.random.default_rng(3))
+    d = mission_viewer_data(result, ViewerSource.from_world(world), n_frames=5, current_grid=4)
+    assert len(d["frames"]["stations"][0]) == world.network.n
+    assert len(d["frames"]["obstacles"][0]) == world.obstacles.count
+
+
+def test_html_is_self_contained(result, tmp_path):
+    path = write_mission_html(result, _source(), tmp_path / "m.html", n_frames=40)
+    html = path.read_text()
+    assert path.stat().st_size < 2_000_000
+    assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", html)
+    data = re.search(r'<script id="mission-data" type="application/json">(.*?)</script>', html, re.S).group(1)
+    assert json.loads(data)["title"] == "synthetic"
+
+
+BROWSER = find_chromium()
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(BROWSER is None, reason="no chromium binary found (install Debian 'chromium')")
+def test_viewer_in_headless_chromium(result, tmp_path):
+    path = write_mission_html(result, _source(), tmp_path / "m.html", n_frames=60)
+    b = Browser(BROWSER)
+    try:
+        s = b.new_page()
+        for domain in ("Runtime", "Log", "Page", "Network"):
+            b.send(f"{domain}.enable", session=s)
+        b.send("Emulation.setDeviceMetricsOverride",
+               {"width": 1280, "height": 1000, "deviceScaleFactor": 1, "mobile": False}, s)
+        b.send("Page.navigate", {"url": path.as_uri()}, s)
+        b.wait_event("Page.loadEventFired")
+        assert b.evaluate(s, "document.body.dataset.ready") == "1"
+        before = b.evaluate(s, "[JSON.stringify(uuvplanViewer.state), document.getElementById('map').toDataURL()]")
+        # click the slider at 75 % of its width, as a user would
+        rect = b.evaluate(s, "(() => { const r = document.getElementById('slider').getBoundingClientRect();"
+                             " return [r.left, r.top, r.width, r.height]; })()")
+        x, y = rect[0] + 0.75 * rect[2], rect[1] + rect[3] / 2
+        for kind in ("mousePressed", "mouseReleased"):
+            b.send("Input.dispatchMouseEvent", {"type": kind, "x": x, "y": y, "button": "left",
+                                                "clickCount": 1}, s)
+        after = b.evaluate(s, "[JSON.stringify(uuvplanViewer.state), document.getElementById('map').toDataURL()]")
+        st0, st1 = json.loads(before[0]), json.loads(after[0])
+        assert st0["frame"] == 0 and st1["frame"] > 30
+        assert st1["vehicle"] != st0["vehicle"]
+        assert before[1] != after[1]  # the canvas pixels changed
+        assert st1["discardedGlobal"] == 1 and st1["activeGlobal"] == 1
+        # hover station 2 (index 1): the tooltip shows its label, value and status
+        xy = b.evaluate(s, "(() => { const r = document.getElementById('map').getBoundingClientRect();"
+                           " const p = uuvplanViewer.stationCanvasXY(1);"
+                           " return [r.left + p[0] * r.width / 720, r.top + p[1] * r.height / 720]; })()")
+        b.send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": xy[0], "y": xy[1]}, s)
+        tip = b.evaluate(s, "document.getElementById('tip').textContent")
+        assert "station 2" in tip and "value 5" in tip and "visited" in tip and "drifting" in tip
+        # play advances the frames
+        b.evaluate(s, "document.getElementById('slider').value = 0;"
+                      "document.getElementById('slider').dispatchEvent(new Event('input'));"
+                      "document.getElementById('play').click();"
+                      "new Promise(r => setTimeout(r, 600))")
+        assert b.evaluate(s, "uuvplanViewer.state.frame") > 0
+        b.evaluate(s, "document.getElementById('play').click()")
+        errors = [e for e in b.events if e.get("method") == "Runtime.exceptionThrown"
+                  or (e.get("method") == "Runtime.consoleAPICalled" and e["params"]["type"] == "error")
+                  or (e.get("method") == "Log.entryAdded" and e["params"]["entry"]["level"] == "error")]
+        assert errors == []
+        urls = [e["params"]["request"]["url"] for e in b.events if e.get("method") == "Network.requestWillBeSent"]
+        assert all(u.startswith(("file:", "data:")) for u in urls), urls
+    finally:
+        b.close()
