@@ -17,7 +17,10 @@ from uuvplan.cli import main
         (["experiment", "trials", "--scheduler", "nowhere"], "--scheduler 'nowhere'"),
         (["experiment", "trials", "--scheduler", "local:0"], "--scheduler 'local:0'"),
         (["experiment", "trials", "--workers", "0"], "--workers 0"),
-        (["experiment", "trials", "--workers", "2", "--scheduler", "local:2"], "exclude each other"),
+        (
+            ["experiment", "trials", "--workers", "2", "--scheduler", "local:2"],
+            "exclude each other",
+        ),
         (["experiment", "trials", "--sigma", "-5"], "--sigma -5"),
     ],
 )

@@ -14,7 +14,13 @@ from uuvplan.experiments.protocols import (
     trial_record,
 )
 from uuvplan.experiments.runner import ExperimentError
-from uuvplan.mission.result import GlobalPlanRecord, LegRecord, LocalPlanRecord, MissionResult, VisitRecord
+from uuvplan.mission.result import (
+    GlobalPlanRecord,
+    LegRecord,
+    LocalPlanRecord,
+    MissionResult,
+    VisitRecord,
+)
 
 
 def _plan(leg, kind, start, end, history, time):
@@ -34,7 +40,10 @@ def _gplan(i, cost, gap=None):
 
 
 def _mission():
-    legs = [LegRecord(0, 0, 1, 0.0, 50.0, 40.0, 50.0, 1, True), LegRecord(1, 1, 2, 50.0, 90.0, 40.0, 40.0, 0, True)]
+    legs = [
+        LegRecord(0, 0, 1, 0.0, 50.0, 40.0, 50.0, 1, True),
+        LegRecord(1, 1, 2, 50.0, 90.0, 40.0, 40.0, 0, True),
+    ]
     local = [
         _plan(0, "plan", [0, 0, 0], [100, 0, 0], [60.0, 55.0], 50.0),
         _plan(0, "refine", [0, 0, 0], [100, 0, 0], [52.0, 50.0], 50.0),  # the one that flew
@@ -74,13 +83,19 @@ def test_trials_interrupted_by_failures_resume_to_the_uninterrupted_table(tmp_pa
     params = {"scenario": "fake", "sigma": 1.0}
     FAIL_AT.update({1, 4})
     try:
-        broken = run_trials(6, 9, params=params, out=tmp_path / "a", workers=1, progress=False, run_fn=fake_trial)
+        broken = run_trials(
+            6, 9, params=params, out=tmp_path / "a", workers=1, progress=False, run_fn=fake_trial
+        )
     finally:
         FAIL_AT.clear()
     assert len(broken.table.rows) == 4 and broken.table.n_failed_runs == 2
-    resumed = run_trials(6, 9, params=params, out=tmp_path / "a", workers=1, progress=False, run_fn=fake_trial)
+    resumed = run_trials(
+        6, 9, params=params, out=tmp_path / "a", workers=1, progress=False, run_fn=fake_trial
+    )
     assert resumed.experiment.n_resumed == 4 and resumed.experiment.n_executed == 2
-    clean = run_trials(6, 9, params=params, out=tmp_path / "b", workers=1, progress=False, run_fn=fake_trial)
+    run_trials(
+        6, 9, params=params, out=tmp_path / "b", workers=1, progress=False, run_fn=fake_trial
+    )
     assert _csv(tmp_path / "a") == _csv(tmp_path / "b")
     assert (tmp_path / "a" / "table2.md").read_text() == (tmp_path / "b" / "table2.md").read_text()
 
@@ -90,8 +105,12 @@ def test_trials_stopped_after_k_runs_resume_to_the_uninterrupted_table(tmp_path)
     part = run_trials(5, 2, params=params, out=tmp_path / "a", workers=1, progress=False,
                       stop_after=2, run_fn=fake_trial)  # fmt: skip
     assert part.experiment.interrupted and len(part.table.rows) == 2
-    run_trials(5, 2, params=params, out=tmp_path / "a", workers=1, progress=False, run_fn=fake_trial)
-    run_trials(5, 2, params=params, out=tmp_path / "b", workers=1, progress=False, run_fn=fake_trial)
+    run_trials(
+        5, 2, params=params, out=tmp_path / "a", workers=1, progress=False, run_fn=fake_trial
+    )
+    run_trials(
+        5, 2, params=params, out=tmp_path / "b", workers=1, progress=False, run_fn=fake_trial
+    )
     assert _csv(tmp_path / "a") == _csv(tmp_path / "b")
 
 
@@ -102,7 +121,9 @@ def test_montecarlo_protocol_writes_its_files(tmp_path):
     assert all(20 <= r["n_stations"] <= 25 for r in out.summary.rows)
 
 
-@pytest.mark.parametrize(("text", "expected"), [("20-50", (20, 50)), ("30", (30, 30)), ((5, 9), (5, 9))])
+@pytest.mark.parametrize(
+    ("text", "expected"), [("20-50", (20, 50)), ("30", (30, 30)), ((5, 9), (5, 9))]
+)
 def test_station_ranges(text, expected):
     assert parse_station_range(text) == expected
 

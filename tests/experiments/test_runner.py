@@ -132,7 +132,9 @@ def test_scheduler_addresses(address, expected):
     assert parse_scheduler(address) == expected
 
 
-@pytest.mark.parametrize("address", ["local", "local:0", "local:x", "tcp://host", "foo", "tcp://h:99999"])
+@pytest.mark.parametrize(
+    "address", ["local", "local:0", "local:x", "tcp://host", "foo", "tcp://h:99999"]
+)
 def test_malformed_scheduler_addresses(address):
     with pytest.raises(ExperimentError, match="--scheduler"):
         parse_scheduler(address)

@@ -100,6 +100,8 @@ def test_montecarlo_summary_csv_markdown_and_figure(tmp_path):
     files = write_montecarlo(summary, tmp_path)
     assert [f.name for f in files] == ["montecarlo.csv", "montecarlo.md", "fig12_costs.png"]
     rows_csv = list(csv.DictReader((tmp_path / "montecarlo.csv").open()))
-    assert len(rows_csv) == 6 and rows_csv[3]["exact_gap"] == "" and rows_csv[0]["n_stations"] == "20"
+    assert (
+        len(rows_csv) == 6 and rows_csv[3]["exact_gap"] == "" and rows_csv[0]["n_stations"] == "20"
+    )
     assert (tmp_path / "fig12_costs.png").read_bytes()[:4] == b"\x89PNG"
     assert "5/6" in (tmp_path / "montecarlo.md").read_text()
