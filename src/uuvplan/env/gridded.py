@@ -89,11 +89,12 @@ class GriddedCurrent(CurrentField):
             raise ValueError(f"gridded current outside must be one of {_OUTSIDE}, got {self.outside!r}")
         x0, dx = _regular(self.x, "x")
         y0, dy = _regular(self.y, "y")
-        land = np.isnan(self.u).any(axis=0) | np.isnan(self.v).any(axis=0)
+        land: NDArray[np.bool_] = np.asarray(np.isnan(self.u).any(axis=0) | np.isnan(self.v).any(axis=0))
         # Zero-filled copies for interpolation, so NaN never leaks into a result.
         uf = np.where(np.isnan(self.u), 0.0, self.u)
         vf = np.where(np.isnan(self.v), 0.0, self.v)
-        for arr in (self.times, self.x, self.y, self.u, self.v, land, uf, vf):
+        frozen: list[NDArray[Any]] = [self.times, self.x, self.y, self.u, self.v, land, uf, vf]
+        for arr in frozen:
             arr.setflags(write=False)
         object.__setattr__(self, "_geom", (x0, dx, y0, dy))
         object.__setattr__(self, "_land", land)
@@ -138,7 +139,8 @@ class GriddedCurrent(CurrentField):
     @property
     def shape(self) -> tuple[int, int, int]:
         """Grid shape ``(nt, ny, nx)``."""
-        return self.u.shape  # type: ignore[return-value]
+        nt, ny, nx = self.u.shape
+        return nt, ny, nx
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -160,13 +162,15 @@ class GriddedCurrent(CurrentField):
         return LandMask(~land, bounds)
 
     # -- evaluation ---------------------------------------------------------------------------
-    def _axis(self, q: FloatArray, origin: float, step: float, n: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def _axis(
+        self, q: FloatArray, origin: float, step: float, n: int
+    ) -> tuple[NDArray[np.intp], FloatArray, NDArray[np.bool_]]:
         """Lower index, weight of the upper node, inside flag along one axis."""
         s = (q - origin) / step
         inside = (s >= -1e-9) & (s <= n - 1 + 1e-9)
         s = np.clip(s, 0.0, n - 1)
         if n == 1:
-            return np.zeros(q.shape, dtype=np.intp), np.zeros(q.shape), inside | True
+            return np.zeros(q.shape, dtype=np.intp), np.zeros(q.shape), np.ones(q.shape, dtype=bool)
         i = np.minimum(np.floor(s).astype(np.intp), n - 2)
         return i, s - i, inside
 
@@ -209,7 +213,9 @@ class GriddedCurrent(CurrentField):
         """JSON-ready dict (NaN land nodes as ``null``)."""
 
         def nested(a: FloatArray) -> Any:
-            return np.where(np.isnan(a), None, a).tolist()
+            obj = a.astype(object)
+            obj[np.isnan(a)] = None
+            return obj.tolist()
 
         return {
             "type": "gridded",

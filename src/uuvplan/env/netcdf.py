@@ -30,7 +30,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from uuvplan.env.currents import CurrentField, FloatArray
 from uuvplan.env.gridded import GriddedCurrent
@@ -145,7 +145,7 @@ def _metres(ds: Any, dim: str, path: str) -> FloatArray:
     raise DataFormatError(f"{path}: coordinate {dim!r} has units {units!r}; projected x/y must be in m or km")
 
 
-def _interp_axis(src: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _interp_axis(src: FloatArray, q: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
     """Fractional index of ``q`` in the increasing axis ``src`` (lower index, weight)."""
     n = src.size
     if n == 1:
