@@ -792,3 +792,41 @@ def perturb_network(
         mooring_time=net.mooring_time, mean_lifetime=net.mean_lifetime, sonar_sigma=net.sonar_sigma,
     )
     return dataclasses.replace(world, network=new_net)
+
+
+def scenario_summary(s: Scenario, world: World | None = None) -> str:
+    """A few human-readable lines describing ``s`` (and its built ``world``)."""
+    a, n, c, o, v, m, p = s.area, s.network, s.current, s.obstacles, s.vehicle, s.mission, s.planner
+    lines = [
+        f"name      {s.name} (seed {s.seed})",
+        f"area      {a.width:g} m x {a.height:g} m x {a.depth:g} m, map {a.nx} x {a.ny} cells",
+        f"coast     {s.coast.source}",
+    ]
+    if world is not None:
+        lines[-1] += f" (water {100 * world.land.water_fraction:.1f} %)"
+        if world.anchor is not None:
+            lines[-1] += f", origin lon {world.anchor.lon:g} lat {world.anchor.lat:g}"
+    stations = f"{len(n.stations)} explicit" if n.stations else f"{n.n_stations} random"
+    lines.append(f"network   {stations} stations, start {n.start}, goal {n.goal}")
+    if world is not None:
+        net = world.network
+        alive_end = int(net.alive(m.time_budget).sum())
+        lines[-1] += (f"; {int(net.drifting.sum())} drifting, total value {net.values.sum():g}, "
+                      f"{alive_end} alive at T_M")
+    vort = "2..5 random" if c.n_vortices == 0 else str(c.n_vortices)
+    cur = {"vortex": f"vortex ({vort} vortices)", "uniform": f"uniform ({c.u:g}, {c.v:g}) m/s",
+           "none": "none"}[c.kind]
+    if world is not None and c.kind == "vortex":
+        count = getattr(world.current, "count", None)
+        if count is None and hasattr(world.current, "fields"):
+            count = getattr(world.current.fields[0], "count", None)
+        if count is not None:
+            cur = f"vortex ({count} vortices)"
+    lines.append(f"current   {cur}")
+    lines.append(f"obstacles {o.static_count} static, {o.moving_count} moving")
+    lines.append(f"vehicle   {v.speed:g} m/s, surge <= {v.surge_max:g} m/s, |sway| <= {v.sway_max:g} m/s, "
+                 f"|yaw rate| <= {v.yaw_rate_max:g} deg/s, sonar {v.sonar_range:g} m")
+    lines.append(f"mission   T_M {m.time_budget:g} s, capture radius {m.capture_radius:g} m, "
+                 f"reserve {m.reserve:g} s")
+    lines.append(f"planners  global {p.global_method}, local {p.local_method}")
+    return "\n".join(lines)

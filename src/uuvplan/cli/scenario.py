@@ -1,10 +1,93 @@
-"""`uuvplan scenario` sub-command (work in progress: registered so the CLI loads)."""
+"""`uuvplan scenario`: write, check and render scenario files.
+
+* ``uuvplan scenario init [--out scenario.toml] [--force]`` writes the default
+  file (the paper's values, commented); refuses to overwrite without ``--force``.
+* ``uuvplan scenario show [FILE] [--seed N] [--t SECONDS] [--out scenario.png]``
+  builds the world and renders coast, current, stations and obstacles.
+* ``uuvplan scenario check FILE`` validates a file, builds its world and
+  prints a summary.
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+import numpy as np
+
+from uuvplan.errors import ScenarioError
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Add the `scenario` parser (not yet available)."""
-    sub.add_parser("scenario", help="(not yet available)")
+    """Add the `scenario` parser and its `init`, `show` and `check` actions."""
+    parser = sub.add_parser("scenario", help="write, check and render scenario files",
+                            description="Write, check and render scenario files (TOML).")
+    actions = parser.add_subparsers(dest="action", metavar="ACTION")
+
+    p = actions.add_parser("init", help="write the default scenario file")
+    p.add_argument("--out", default="scenario.toml", help="file to write (default: scenario.toml)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.set_defaults(func=_init)
+
+    p = actions.add_parser("show", help="render the scenario's world to a PNG")
+    p.add_argument("file", nargs="?", help="scenario file (default: the embedded default)")
+    p.add_argument("--seed", type=int, help="override the scenario's seed")
+    p.add_argument("--t", type=float, default=0.0, metavar="SECONDS",
+                   help="mission time to show [s] (default 0)")
+    p.add_argument("--out", default="scenario.png", help="PNG to write (default: scenario.png)")
+    p.set_defaults(func=_show)
+
+    p = actions.add_parser("check", help="validate a scenario file and print a summary")
+    p.add_argument("file", help="scenario file")
+    p.set_defaults(func=_check)
+
+    parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
+
+
+def _load(path: str | None, seed: int | None = None):  # type: ignore[no-untyped-def]
+    from uuvplan.scenario import default_scenario, load_scenario
+
+    scenario = default_scenario() if path is None else load_scenario(path)
+    if seed is not None:
+        scenario = scenario.replace(seed=seed)
+    return scenario
+
+
+def _init(args: argparse.Namespace) -> int:
+    from uuvplan.scenario import default_scenario_text
+
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        raise ScenarioError(f"{out} exists; use --force to overwrite it")
+    try:
+        out.write_text(default_scenario_text(), encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"{out}: cannot write ({exc.strerror})") from None
+    print(f"wrote {out}")
+    return 0
+
+
+def _show(args: argparse.Namespace) -> int:
+    from uuvplan.report.mapplot import render_scenario
+    from uuvplan.scenario import build_world
+
+    if not np.isfinite(args.t) or args.t < 0:
+        raise ScenarioError(f"--t: must be a time >= 0 s, got {args.t}")
+    scenario = _load(args.file, args.seed)
+    world = build_world(scenario)
+    try:
+        path = render_scenario(world, args.out, t=args.t)
+    except OSError as exc:
+        raise ScenarioError(f"--out {args.out}: cannot write ({exc.strerror})") from None
+    print(f"wrote {path}")
+    return 0
+
+
+def _check(args: argparse.Namespace) -> int:
+    from uuvplan.scenario import build_world, scenario_summary
+
+    scenario = _load(args.file)
+    world = build_world(scenario)
+    print(f"{args.file}: ok")
+    print(scenario_summary(scenario, world))
+    return 0

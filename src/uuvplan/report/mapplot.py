@@ -1,0 +1,230 @@
+"""Reusable map layers on a matplotlib Axes: coast, current, stations, obstacles.
+
+Each ``draw_*`` function draws one layer in the local frame (x east, y north,
+metres) and returns what it drew, so figures (the scenario view, the paper's
+Fig. 9 mission map) compose them.  :func:`render_scenario` writes the scenario
+figure.  Matplotlib runs with the Agg backend (no screen needed).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.collections import PatchCollection
+from matplotlib.colors import ListedColormap
+from matplotlib.patches import Circle
+
+#: Colours shared by the map figures (the paper draws drift bounds in purple).
+LAND_COLOUR = "#d8c8a0"
+WATER_COLOUR = "#eaf3fb"
+FIXED_COLOUR = "tab:blue"
+DRIFTING_COLOUR = "tab:purple"
+START_COLOUR = "tab:green"
+GOAL_COLOUR = "tab:red"
+
+
+def draw_coast(ax: Any, land: Any) -> Any:
+    """Land (sand) and water (pale blue) of a :class:`~uuvplan.env.landmask.LandMask`.
+
+    Returns the image.  Row 0 of the mask is south, so it is drawn with
+    ``origin="lower"`` over the mask's bounds.
+    """
+    xmin, ymin, xmax, ymax = land.bounds
+    cmap = ListedColormap([LAND_COLOUR, WATER_COLOUR])
+    img = ax.imshow(
+        np.asarray(land.water, dtype=float), origin="lower", extent=(xmin, xmax, ymin, ymax),
+        cmap=cmap, vmin=0.0, vmax=1.0, interpolation="nearest", zorder=0,
+    )
+    if 0.0 < land.water_fraction < 1.0:
+        ny, nx = land.shape
+        xs = np.linspace(xmin, xmax, nx)
+        ys = np.linspace(ymin, ymax, ny)
+        ax.contour(xs, ys, np.asarray(land.water, dtype=float), levels=[0.5], colors="#8a7a50",
+                   linewidths=0.6, zorder=1)
+    ax.set_xlim(xmin, xmax)
+    ax.set_ylim(ymin, ymax)
+    ax.set_aspect("equal")
+    return img
+
+
+def draw_current(
+    ax: Any,
+    field: Any,
+    t: float,
+    bounds: tuple[float, float, float, float],
+    *,
+    land: Any = None,
+    n: int = 60,
+    style: str = "streamlines",
+    colorbar: bool = True,
+    cmap: str = "viridis",
+) -> Any:
+    """The current at time ``t`` [s] as streamlines (or ``style="quiver"``) coloured by speed.
+
+    ``field`` is a :class:`~uuvplan.env.currents.CurrentField`; it is sampled on
+    an ``n`` x ``n`` grid over ``bounds`` [m] (cells on ``land`` are left out).
+    Adds a colourbar labelled in m/s unless ``colorbar=False``.  Returns the
+    mappable (for a shared colourbar).
+    """
+    xmin, ymin, xmax, ymax = bounds
+    xs = np.linspace(xmin, xmax, n)
+    ys = np.linspace(ymin, ymax, n)
+    gx, gy = np.meshgrid(xs, ys)
+    u, v = field.velocity(float(t), gx, gy)
+    u = np.asarray(u, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if land is not None:
+        wet = land.is_water(gx, gy)
+        u = np.where(wet, u, np.nan)
+        v = np.where(wet, v, np.nan)
+    speed = np.hypot(u, v)
+    vmax = float(np.nanmax(speed)) if np.isfinite(speed).any() and np.nanmax(speed) > 0 else 1.0
+    norm = matplotlib.colors.Normalize(0.0, vmax)
+    if style == "quiver":
+        step = max(1, n // 25)
+        sl = (slice(None, None, step), slice(None, None, step))
+        mappable = ax.quiver(gx[sl], gy[sl], u[sl], v[sl], speed[sl], cmap=cmap, norm=norm,
+                             zorder=2, alpha=0.9)
+    elif style == "streamlines":
+        if np.nanmax(np.nan_to_num(speed)) > 0:
+            # Masked (land) cells stop the streamlines at the coast.
+            strm = ax.streamplot(xs, ys, np.ma.masked_invalid(u), np.ma.masked_invalid(v),
+                                 color=np.ma.masked_invalid(speed),
+                                 cmap=cmap, norm=norm, density=1.4, linewidth=0.8, arrowsize=0.8,
+                                 zorder=2)
+            mappable = strm.lines
+        else:
+            mappable = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
+    else:
+        raise ValueError(f"style must be 'streamlines' or 'quiver', got {style!r}")
+    if colorbar:
+        ax.figure.colorbar(mappable, ax=ax, shrink=0.8, label="current speed [m/s]")
+    return mappable
+
+
+def _station_data(source: Any, t: float | None) -> dict[str, Any]:
+    """Positions and attributes from a Snapshot (broadcast) or a SensorNetwork (truth)."""
+    if hasattr(source, "broadcast_positions"):  # a SensorNetwork
+        tt = 0.0 if t is None else float(t)
+        return {"positions": source.true_positions(tt), "alive": source.alive(tt),
+                "drifting": source.drifting, "anchors": source.anchors, "bounds": source.bounds,
+                "start": source.start, "goal": source.goal, "values": source.values}
+    return {"positions": source.positions, "alive": source.alive, "drifting": source.drifting,
+            "anchors": source.anchors, "bounds": source.bounds, "start": source.start,
+            "goal": source.goal, "values": source.values}
+
+
+def draw_stations(
+    ax: Any, source: Any, t: float | None = None, *, labels: bool = True, show_dead: bool = True
+) -> dict[str, Any]:
+    """Stations: fixed (circles), drifting (diamonds, their motion bound in purple),
+    start and goal marked, dead ones as grey crosses; labels 1-based as in the paper.
+
+    ``source`` is a :class:`~uuvplan.env.world.Snapshot` (broadcast positions)
+    or a :class:`~uuvplan.env.stations.SensorNetwork` (true positions at ``t``,
+    default 0).  Returns the drawn artists by kind.
+    """
+    d = _station_data(source, t)
+    pos = np.asarray(d["positions"], dtype=float)
+    alive = np.asarray(d["alive"], dtype=bool)
+    drifting = np.asarray(d["drifting"], dtype=bool)
+    anchors = np.asarray(d["anchors"], dtype=float)
+    bounds = np.asarray(d["bounds"], dtype=float)
+    start, goal = int(d["start"]), int(d["goal"])
+    special = np.zeros(pos.shape[0], dtype=bool)
+    special[[start, goal]] = True
+    out: dict[str, Any] = {}
+    circles = [Circle((anchors[i, 0], anchors[i, 1]), bounds[i]) for i in np.flatnonzero(drifting)]
+    if circles:
+        out["bounds"] = ax.add_collection(PatchCollection(
+            circles, facecolor=DRIFTING_COLOUR, edgecolor=DRIFTING_COLOUR, alpha=0.18, lw=0.8,
+            zorder=3))
+    fixed = ~drifting & alive & ~special
+    drift = drifting & alive & ~special
+    out["fixed"] = ax.scatter(pos[fixed, 0], pos[fixed, 1], s=28, marker="o", color=FIXED_COLOUR,
+                              edgecolor="white", lw=0.5, zorder=6, label="fixed station")
+    out["drifting"] = ax.scatter(pos[drift, 0], pos[drift, 1], s=30, marker="D", color=DRIFTING_COLOUR,
+                                 edgecolor="white", lw=0.5, zorder=6,
+                                 label="drifting sensor (motion bound)")
+    if show_dead and (~alive).any():
+        out["dead"] = ax.scatter(pos[~alive, 0], pos[~alive, 1], s=30, marker="x", color="grey",
+                                 zorder=6, label="dead station")
+    out["start"] = ax.scatter(*pos[start, :2], s=110, marker="*", color=START_COLOUR, edgecolor="black",
+                              lw=0.6, zorder=7, label=f"start (station {start + 1})")
+    out["goal"] = ax.scatter(*pos[goal, :2], s=70, marker="s", color=GOAL_COLOUR, edgecolor="black",
+                             lw=0.6, zorder=7, label=f"goal (station {goal + 1})")
+    if labels:
+        out["labels"] = [
+            ax.annotate(str(i + 1), pos[i, :2], xytext=(4, 4), textcoords="offset points", fontsize=7,
+                        zorder=8, color="black" if alive[i] else "grey")
+            for i in range(pos.shape[0])
+        ]
+    return out
+
+
+def draw_obstacles(
+    ax: Any, obstacles: Any, t: float, *, growth: tuple[float, ...] = (600.0, 1200.0)
+) -> dict[str, Any]:
+    """Obstacles at time ``t`` [s]: collision circles (with their uncertainty) filled
+    translucent black, and dashed rings where the prediction from ``t`` puts them
+    ``growth`` seconds later (the uncertainty propagation).  Returns the artists."""
+    out: dict[str, Any] = {}
+    if obstacles is None or obstacles.count == 0:
+        return out
+    cx, cy, r = (np.asarray(a, dtype=float) for a in obstacles.circles(float(t)))
+    patches = [Circle((x, y), rr) for x, y, rr in zip(cx, cy, r, strict=True)]
+    out["now"] = ax.add_collection(PatchCollection(
+        patches, facecolor="black", edgecolor="black", alpha=0.35, lw=1.0, zorder=4))
+    predicted = obstacles.predicted(float(t)) if hasattr(obstacles, "predicted") else obstacles
+    rings = []
+    for dt in growth:
+        px, py, pr = (np.asarray(a, dtype=float) for a in predicted.circles(float(t) + dt))
+        rings += [Circle((x, y), rr) for x, y, rr in zip(px, py, pr, strict=True)]
+    if rings:
+        out["predicted"] = ax.add_collection(PatchCollection(
+            rings, facecolor="none", edgecolor="black", alpha=0.5, lw=0.7, linestyle="--", zorder=4))
+    return out
+
+
+def render_scenario(world: Any, path: str | Path, t: float = 0.0, *, title: str | None = None,
+                    dpi: int = 150) -> Path:
+    """Write the scenario figure of ``world`` at time ``t`` [s] to ``path`` (PNG).
+
+    Coast, current (streamlines coloured by speed), stations as the vehicle
+    hears them (fixed vs drifting with their motion bounds, start and goal) and
+    obstacles with their uncertainty circles.
+    """
+    from matplotlib.lines import Line2D
+
+    path = Path(path)
+    fig, ax = plt.subplots(figsize=(9, 8))
+    try:
+        bounds = world.land.bounds
+        draw_coast(ax, world.land)
+        draw_current(ax, world.current, t, bounds, land=world.land)
+        draw_obstacles(ax, world.obstacles, t)
+        draw_stations(ax, world.snapshot(t))
+        handles, _ = ax.get_legend_handles_labels()
+        handles.append(Line2D([], [], color="black", alpha=0.5, lw=6, label="obstacle (collision circle)"))
+        handles.append(Line2D([], [], color="black", ls="--", lw=0.8, label="predicted uncertainty"))
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=3,
+                  fontsize=7, frameon=False)
+        ax.set_xlim(bounds[0], bounds[2])
+        ax.set_ylim(bounds[1], bounds[3])
+        ax.set_xlabel("x east [m]")
+        ax.set_ylabel("y north [m]")
+        n = world.network.n
+        ax.set_title(title or f"{world.name}: {n} stations "
+                     f"({int(world.network.drifting.sum())} drifting), t = {t:g} s", fontsize=10)
+        fig.tight_layout()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=dpi)
+    finally:
+        plt.close(fig)
+    return path
