@@ -103,13 +103,13 @@ def make_result(anchor: dict[str, float] | None = ANCHOR) -> MissionResult:
             "anchors": stations.tolist(),
             "values": values,
             "drifting": drifting,
-            "drift_radius": [0.0, 150.0, 0.0, 150.0, 0.0, 0.0],
+            "drift_bounds": [0.0, 150.0, 0.0, 150.0, 0.0, 0.0],
             "start": 0,
             "goal": 5,
-            "died": {"3": 3000.0},
         },
         anchor=anchor,
         area_bounds=[0.0, 0.0, 10000.0, 10000.0],
+        events=[{"t": 3000.0, "event": "target-died", "station": 3}],
     )
 
 

@@ -130,12 +130,19 @@ def station_table(result: MissionResult) -> StationTable:
 
     values = vector(("values", "value"), 0.0)
     drifting = vector(("drifting",), 0.0).astype(bool)
-    radius = vector(("drift_radius", "bounds", "drift_bound", "drift_radii"), 0.0)
+    radius = vector(("drift_bounds", "drift_radius", "bounds", "drift_bound"), 0.0)
     radius = np.where(drifting & np.isfinite(radius), radius, 0.0)
     visit_time = np.full(n, np.nan)
     for visit in result.visits:
         if 0 <= visit.station < n and not np.isfinite(visit_time[visit.station]):
             visit_time[visit.station] = visit.t
+    death = _death_times(_first(data, "died", "dead", "deaths"), n)
+    # the mission loop logs the deaths it observes as events ("target-died", station, t)
+    for ev in result.events or []:
+        if isinstance(ev, dict) and str(ev.get("event", "")).endswith("died") and "station" in ev:
+            i = int(ev["station"])
+            if 0 <= i < n and not death[i] <= float(ev.get("t", 0.0)):
+                death[i] = float(ev.get("t", 0.0))
     start = int(_first(data, "start") or 0)
     goal_raw = _first(data, "goal")
     goal = int(goal_raw) if goal_raw is not None else max(n - 1, 0)
@@ -144,7 +151,7 @@ def station_table(result: MissionResult) -> StationTable:
         values=values,
         drifting=drifting,
         visit_time=visit_time,
-        death_time=_death_times(_first(data, "died", "dead", "deaths"), n),
+        death_time=death,
         drift_radius=radius,
         start=start,
         goal=goal,
