@@ -37,9 +37,14 @@ from typing import Any
 import numpy as np
 
 from uuvplan.env.coastline import DEFAULT_COAST
-from uuvplan.env.currents import CurrentField, UniformCurrent
+from uuvplan.env.currents import CurrentField, UniformCurrent, VortexField
 from uuvplan.env.landmask import LandMask
-from uuvplan.env.obstacles import NO_OBSTACLES, ObstacleField, StaticCircles
+from uuvplan.env.obstacles import (
+    NO_OBSTACLES,
+    MovingObstacles,
+    ObstacleField,
+    UncertainStaticObstacles,
+)
 from uuvplan.env.stations import SensorNetwork
 from uuvplan.env.world import CURRENT_KNOWLEDGE, World
 from uuvplan.errors import ScenarioError
@@ -236,13 +241,13 @@ class Scenario:
         for key in list(top) + list(nested):
             if key not in known:
                 raise ScenarioError(f"{key}: unknown scenario field (known: {', '.join(sorted(known))})")
-        for section, sub in nested.items():
-            current = top.get(section, getattr(self, section))
-            names = {f.name for f in dataclasses.fields(current)}
-            for k in sub:
+        for section, subchanges in nested.items():
+            base = top.get(section, getattr(self, section))
+            names = {f.name for f in dataclasses.fields(base)}
+            for k in subchanges:
                 if k not in names:
                     raise ScenarioError(f"{section}.{k}: unknown key (known: {', '.join(sorted(names))})")
-            top[section] = dataclasses.replace(current, **sub)
+            top[section] = dataclasses.replace(base, **subchanges)
         return dataclasses.replace(self, **top)
 
     @property
@@ -412,8 +417,8 @@ def validate(s: Scenario) -> None:
     for i, row in enumerate(n.stations):
         where = f"network.stations[{i}]"
         _check(len(row) in (4, 5), where, f"must be [x, y, z, value] or [x, y, z, value, bound], got {len(row)} numbers")
-        for v in row:
-            _finite(where, v)
+        for num in row:
+            _finite(where, num)
         x, y, z, value = row[:4]
         _check(0 <= x <= a.width and 0 <= y <= a.height, where,
                f"station {i + 1} at ({x:g}, {y:g}) m is outside the area (0..{a.width:g}, 0..{a.height:g})")
@@ -433,9 +438,9 @@ def validate(s: Scenario) -> None:
     _check(cur.peak_speed_max >= cur.peak_speed_min, "current.peak_speed_max",
            f"must be >= current.peak_speed_min ({cur.peak_speed_min})")
     for key in ("noise_min", "noise_max"):
-        v = getattr(cur, key)
-        _finite(f"current.{key}", v)
-        _check(0 <= v < 1, f"current.{key}", f"must be in [0, 1) (relative amplitude), got {v}")
+        level = getattr(cur, key)
+        _finite(f"current.{key}", level)
+        _check(0 <= level < 1, f"current.{key}", f"must be in [0, 1) (relative amplitude), got {level}")
     _check(cur.noise_max >= cur.noise_min, "current.noise_max", f"must be >= current.noise_min ({cur.noise_min})")
     _positive("current.time_scale", cur.time_scale)
     _check(1 <= cur.n_modes <= 64, "current.n_modes", f"must be in 1..64, got {cur.n_modes}")
@@ -569,10 +574,8 @@ def build_land(s: Scenario, rng: np.random.Generator) -> tuple[LandMask, Any]:
     if src == OPEN_SEA:
         return LandMask.all_water(s.area.bounds, s.area.shape), anchor
     if src.lower().endswith(CHART_SUFFIXES):
-        try:
-            from uuvplan.env.chart import landmask_from_chart  # type: ignore[import-not-found]
-        except ImportError:
-            raise ScenarioError("coast.source: chart images are not supported by this install") from None
+        from uuvplan.env.chart import landmask_from_chart
+
         if not Path(src).is_file():
             raise ScenarioError(f"coast.source: chart image {src} not found")
         land = landmask_from_chart(src, s.area.bounds, rng, shape=s.area.shape, k=c.kmeans_clusters)
@@ -603,29 +606,15 @@ def build_current(s: Scenario, rng: np.random.Generator) -> CurrentField:
         return UniformCurrent(0.0, 0.0)
     if c.kind == "uniform":
         return background
-    from uuvplan.env import currents
-
     n = None if c.n_vortices == 0 else c.n_vortices
-    vortex_cls = getattr(currents, "VortexField", None)
-    if vortex_cls is not None:
-        field_: CurrentField = vortex_cls.random(
-            rng, s.area.bounds, n,
-            radius=(c.radius_min, c.radius_max),
-            peak_speed=(c.peak_speed_min, c.peak_speed_max),
-            noise=(c.noise_min, c.noise_max),
-            time_scale=c.time_scale,
-            n_modes=c.n_modes,
-        )
-    else:  # steady fallback while the time-varying field is not available
-        k = int(rng.integers(2, 6)) if n is None else n
-        x0, y0, x1, y1 = s.area.bounds
-        parts = []
-        for _ in range(k):
-            r = rng.uniform(c.radius_min, c.radius_max)
-            peak = rng.uniform(c.peak_speed_min, c.peak_speed_max) * rng.choice([-1.0, 1.0])
-            parts.append(currents.LambOseenVortex(rng.uniform(x0, x1), rng.uniform(y0, y1), r,
-                                                  peak * r / 0.1019))
-        field_ = currents.CurrentSum(tuple(parts))
+    field_: CurrentField = VortexField.random(
+        rng, s.area.bounds, n,
+        radius=(c.radius_min, c.radius_max),
+        peak_speed=(c.peak_speed_min, c.peak_speed_max),
+        noise=(c.noise_min, c.noise_max),
+        time_scale=c.time_scale,
+        n_modes=c.n_modes,
+    )
     if c.u or c.v:
         field_ = field_ + background
     return field_
@@ -635,48 +624,25 @@ def build_obstacles(
     s: Scenario, rng: np.random.Generator, land: LandMask, current: CurrentField
 ) -> tuple[ObstacleField, ObstacleField]:
     """The (static, moving) obstacle fields of ``s``."""
-    from uuvplan.env import obstacles as obs
-
     o = s.obstacles
     horizon = _horizon(s)
     r_static, r_moving = rng.spawn(2)
     static: ObstacleField = NO_OBSTACLES
     moving: ObstacleField = NO_OBSTACLES
-    static_cls = getattr(obs, "UncertainStaticObstacles", None)
-    moving_cls = getattr(obs, "MovingObstacles", None)
     if o.static_count:
-        if static_cls is not None:
-            static = static_cls.random(
-                r_static, land, o.static_count,
-                mean_radius=(o.static_radius_min, o.static_radius_max), sigma=o.static_sigma,
-                time_scale=o.static_time_scale,
-            )
-        else:
-            static = _random_circles(r_static, land, o.static_count, o.static_radius_min, o.static_radius_max)
+        static = UncertainStaticObstacles.random(
+            r_static, land, o.static_count,
+            mean_radius=(o.static_radius_min, o.static_radius_max), sigma=o.static_sigma,
+            time_scale=o.static_time_scale,
+        )
     if o.moving_count:
-        if moving_cls is not None:
-            moving = moving_cls.random(
-                r_moving, land, o.moving_count,
-                radius=(o.moving_radius_min, o.moving_radius_max), current=current, horizon=horizon,
-                dt=o.moving_dt, speed_sigma=o.moving_speed_sigma, time_scale=o.moving_time_scale,
-                current_uncertainty=o.current_uncertainty, confidence=o.confidence,
-            )
-        else:
-            moving = _random_circles(r_moving, land, o.moving_count, o.moving_radius_min, o.moving_radius_max)
+        moving = MovingObstacles.random(
+            r_moving, land, o.moving_count,
+            radius=(o.moving_radius_min, o.moving_radius_max), current=current, horizon=horizon,
+            dt=o.moving_dt, speed_sigma=o.moving_speed_sigma, time_scale=o.moving_time_scale,
+            current_uncertainty=o.current_uncertainty, confidence=o.confidence,
+        )
     return static, moving
-
-
-def _random_circles(
-    rng: np.random.Generator, land: LandMask, count: int, r_min: float, r_max: float
-) -> StaticCircles:
-    xy = _sample_water(rng, land, count)
-    return StaticCircles(xy[:, 0], xy[:, 1], rng.uniform(r_min, r_max, count))
-
-
-def _sample_water(rng: np.random.Generator, land: LandMask, count: int) -> np.ndarray:
-    from uuvplan.env.stations import sample_fixed_positions
-
-    return sample_fixed_positions(rng, land, count, 0.0)[:, :2]
 
 
 def _horizon(s: Scenario) -> float:
@@ -703,7 +669,8 @@ def build_network(
             # Rows without a bound: drifting ones chosen like the random network's.
             others = [i for i in np.flatnonzero(missing) if i not in (s.start_index, s.goal_index)]
             k = round(n.drifting_fraction * len(others))
-            pick = rng.choice(np.asarray(others, dtype=int), size=k, replace=False) if k else []
+            pick = (rng.choice(np.asarray(others, dtype=int), size=k, replace=False) if k
+                    else np.zeros(0, dtype=int))
             draws = np.abs(rng.normal(0.0, n.bound_sigma, rows.shape[0]))
             bounds[missing] = 0.0
             bounds[pick] = np.maximum(draws[pick], 1e-6)

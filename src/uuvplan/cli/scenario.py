@@ -12,13 +12,17 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from uuvplan.errors import ScenarioError
 
+if TYPE_CHECKING:
+    from uuvplan.scenario import Scenario
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the `scenario` parser and its `init`, `show` and `check` actions."""
     parser = sub.add_parser("scenario", help="write, check and render scenario files",
                             description="Write, check and render scenario files (TOML).")
@@ -44,7 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
 
 
-def _load(path: str | None, seed: int | None = None):  # type: ignore[no-untyped-def]
+def _load(path: str | None, seed: int | None = None) -> Scenario:
     from uuvplan.scenario import default_scenario, load_scenario
 
     scenario = default_scenario() if path is None else load_scenario(path)

@@ -344,8 +344,8 @@ class SensorNetwork:
         offsets[:, idx] = simulate_drift(rng, a[idx, :2], b[idx], times, current, mooring_time)
         death = sample_lifetimes(rng, n, mean_lifetime, protected=(start, goal))
         noise_seed = int(rng.integers(0, 2**31 - 1))
-        return cls(a, values, drifting, b, start, goal, death, times, offsets,
-                   sonar_sigma, noise_seed, mooring_time, mean_lifetime)
+        return cls(a, np.asarray(values, dtype=float), drifting, b, start, goal, death, times,
+                   offsets, sonar_sigma, noise_seed, mooring_time, mean_lifetime)
 
     @classmethod
     def random(

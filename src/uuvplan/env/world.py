@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from uuvplan.env.currents import CurrentField
 from uuvplan.env.landmask import LandMask
-from uuvplan.env.obstacles import NO_OBSTACLES, ObstacleField
+from uuvplan.env.obstacles import NO_OBSTACLES, ObstacleField, ObstacleUnion
 from uuvplan.env.stations import SensorNetwork
 from uuvplan.errors import ScenarioError
 
@@ -77,24 +77,6 @@ class ObstacleSubset(ObstacleField):
         return ObstacleSubset(_predicted(self.field, t_now), self.indices)
 
 
-@dataclass(frozen=True, eq=False)
-class _Combined(ObstacleField):
-    """Several obstacle fields seen as one (circles concatenated)."""
-
-    fields: Sequence[ObstacleField]
-
-    @property
-    def count(self) -> int:
-        return sum(f.count for f in self.fields)
-
-    def circles(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-        parts = [f.circles(t) for f in self.fields]
-        return tuple(np.concatenate([p[k] for p in parts], axis=-1) for k in range(3))  # type: ignore[return-value]
-
-    def predicted(self, t_now: float) -> ObstacleField:
-        return _Combined(tuple(_predicted(f, t_now) for f in self.fields))
-
-
 def _predicted(field_: ObstacleField, t_now: float) -> ObstacleField:
     pred = getattr(field_, "predicted", None)
     return pred(t_now) if callable(pred) else field_
@@ -107,10 +89,6 @@ def combine_obstacles(fields: Sequence[ObstacleField]) -> ObstacleField:
         return NO_OBSTACLES
     if len(keep) == 1:
         return keep[0]
-    try:  # engineer A's union, when present, knows its members' prediction rules
-        from uuvplan.env.obstacles import ObstacleUnion  # type: ignore[attr-defined]
-    except ImportError:
-        return _Combined(tuple(keep))
     return ObstacleUnion(tuple(keep))
 
 
