@@ -1,10 +1,50 @@
-"""`uuvplan path` sub-command (work in progress: registered so the CLI loads)."""
+"""`uuvplan path solve LEG.json`: plan one leg with a local path planner."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Add the `path` parser (not yet available)."""
-    sub.add_parser("path", help="(not yet available)")
+    """Add the `path` parser."""
+    parser = sub.add_parser("path", help="local path planning of one leg (inner layer)")
+    psub = parser.add_subparsers(dest="path_command", metavar="ACTION")
+    solve = psub.add_parser("solve", help="plan a leg described by a LEG.json file (docs/path.md)")
+    solve.add_argument("leg", metavar="LEG.json", help="leg problem file")
+    solve.add_argument("--method", default="de", help="planner: de (default) or graph")
+    solve.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    solve.add_argument("--json", action="store_true", help="print time, length, feasible, waypoints as JSON")
+    solve.set_defaults(func=_solve)
+    parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
+
+
+def _solve(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from uuvplan.path import plan_path
+    from uuvplan.path.legfile import load_leg
+
+    problem = load_leg(args.leg)
+    result = plan_path(problem, method=args.method, rng=np.random.default_rng(args.seed))
+    time = result.time if math.isfinite(result.time) else None
+    if args.json:
+        wps = result.waypoints(20.0)
+        out = {
+            "time": time,
+            "length": result.length,
+            "feasible": result.feasible,
+            "waypoints": [[None if not math.isfinite(v) else round(float(v), 3) for v in row] for row in wps],
+        }
+        print(json.dumps(out))
+    else:
+        print(f"method:    {result.method}")
+        print(f"time:      {result.time:.1f} s")
+        print(f"length:    {result.length:.1f} m")
+        print(f"feasible:  {result.feasible}")
+        bad = {k: v for k, v in result.penalties.items() if v > 0}
+        if bad:
+            print("violations: " + ", ".join(f"{k}={v:.3g}" for k, v in bad.items()))
+        print(f"planning:  {result.wall_time:.2f} s, {result.n_evaluations} evaluations")
+    return 0 if result.feasible else 1

@@ -13,13 +13,15 @@ physical violation measures:
     Fraction of the path length on segments where the vehicle cannot hold the
     track (``|c_perp| >= V`` or ground speed <= 0).
 ``land``
-    Fraction of the path length on land or outside the operating area.  The
-    samples and the segment midpoints are tested, so the test spacing is half
-    the sample spacing, which is at most one land cell.
+    Fraction of the path length on segments that may touch land or leave the
+    area.  The test is conservative at any sample spacing: a segment of length
+    ``l`` whose end samples lie ``d0``, ``d1`` from land (distance transform of
+    the mask, minus a cell diagonal) is clear when ``d0 + d1 > l``.  Segments
+    with an end actually on land count twice.
 ``obstacle``
-    Fraction of the path length inside an obstacle circle at the time the
-    vehicle passes.  Times are per sample, so a moving obstacle counts where it
-    *is* then, with its uncertainty radius.
+    The same test with the obstacle clearance at the time the vehicle passes
+    each sample.  A moving obstacle counts where it *is* then, with its
+    uncertainty radius.
 
 The flag term makes every feasible path cheaper than every infeasible one of
 similar length.  The graded terms give DE a slope towards feasibility.
@@ -29,10 +31,13 @@ length fractions refine it.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+
+from uuvplan.env.landmask import LandMask
 
 from .bspline import LegSpline
 from .kinematics import Motion, segment_motion, yaw_rates
@@ -79,13 +84,41 @@ class Evaluation:
         return total
 
 
-def _area_mask(problem: LegProblem, x: FloatArray, y: FloatArray) -> NDArray[np.bool_]:
-    """True where (x, y) is land or outside the operating area."""
+_LAND_DIST: weakref.WeakKeyDictionary[LandMask, FloatArray] = weakref.WeakKeyDictionary()
+
+
+def land_distance(problem: LegProblem, x: FloatArray, y: FloatArray) -> FloatArray:
+    """Lower bound [m] of the distance from ``(x, y)`` to land or to the area's edge.
+
+    The Euclidean distance transform of the mask (cell centres, cached per
+    mask) minus a cell diagonal, so the bound holds anywhere inside a cell.
+    Negative on land and outside the area.
+    """
     xmin, ymin, xmax, ymax = problem.area()
-    out = (x < xmin) | (x > xmax) | (y < ymin) | (y > ymax)
-    if problem.land is not None:
-        out |= ~problem.land.is_water(x, y)
-    return out
+    edge = np.minimum(np.minimum(x - xmin, xmax - x), np.minimum(y - ymin, ymax - y))
+    land = problem.land
+    if land is None:
+        return edge
+    dist = _LAND_DIST.get(land)
+    if dist is None:
+        from scipy import ndimage
+
+        cx, cy = land.cell_size
+        dist = ndimage.distance_transform_edt(land.water, sampling=(cy, cx)) - float(np.hypot(cx, cy))
+        _LAND_DIST[land] = dist
+    row, col, inside = land.cell_index(x, y)
+    d = np.where(inside & land.water[row, col], dist[row, col], -1.0)
+    return np.minimum(d, edge)
+
+
+def _sagitta(points: FloatArray) -> FloatArray:
+    """Per-segment bound [m] of how far the underlying smooth curve leaves the chord (x2 safety)."""
+    if points.shape[-2] < 3:
+        return np.zeros((*points.shape[:-2], points.shape[-2] - 1))
+    d2 = points[..., :-2, :2] - 2.0 * points[..., 1:-1, :2] + points[..., 2:, :2]
+    k = np.sqrt(np.einsum("...i,...i->...", d2, d2)) / 4.0
+    k = np.concatenate([k[..., :1], k, k[..., -1:]], axis=-1)
+    return np.maximum(k[..., :-1], k[..., 1:])
 
 
 def path_penalties(
@@ -115,16 +148,24 @@ def path_penalties(
     else:
         pen["surge"] = pen["sway"] = pen["yaw_rate"] = np.zeros_like(time)
     pen["infeasible"] = np.where(motion.feasible, 0.0, ds).sum(axis=-1) / safe_len
-    # Land: a segment is on land when its end sample or its midpoint is (the first sample is
-    # the start, checked by the caller once).
+    # Land and obstacles: a straight segment of length l between samples whose distances to
+    # land are d0 and d1 cannot touch land when d0 + d1 > l (triangle inequality), so the test
+    # is conservative and exact at any sample spacing: no land cell can be jumped over.
+    # The returned path is the same spline sampled finer, which bulges out of each chord by
+    # up to its sagitta (~|second difference| / 8); twice that is added to the test.
     px, py = points[..., 0], points[..., 1]
-    mx = 0.5 * (px[..., :-1] + px[..., 1:])
-    my = 0.5 * (py[..., :-1] + py[..., 1:])
-    dry = _area_mask(problem, px[..., 1:], py[..., 1:]) | _area_mask(problem, mx, my)
-    pen["land"] = np.where(dry, ds, 0.0).sum(axis=-1) / safe_len
+    sag = _sagitta(points)
+    need = ds + 2.0 * sag
+    dl = land_distance(problem, px, py)
+    near = dl[..., :-1] + dl[..., 1:] <= need
+    wet_ends = (dl[..., :-1] > 0) & (dl[..., 1:] > 0)
+    # Segments with an end on land weigh double: a slope towards water for DE.
+    pen["land"] = (np.where(near, ds, 0.0) + np.where(wet_ends, 0.0, ds)).sum(axis=-1) / safe_len
     if problem.obstacles.count:
-        clear = problem.obstacles.clearance(motion.times[..., 1:], px[..., 1:], py[..., 1:])
-        pen["obstacle"] = np.where(clear < 0.0, ds, 0.0).sum(axis=-1) / safe_len
+        clear = problem.obstacles.clearance(motion.times, px, py)
+        hit = clear[..., :-1] + clear[..., 1:] <= need
+        inside = (clear[..., :-1] < 0) | (clear[..., 1:] < 0)
+        pen["obstacle"] = (np.where(hit, ds, 0.0) + np.where(inside, ds, 0.0)).sum(axis=-1) / safe_len
     else:
         pen["obstacle"] = np.zeros_like(time)
     return time, pen

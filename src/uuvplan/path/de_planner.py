@@ -22,9 +22,9 @@ Initial population:
 * the rest uniform in the box.
 
 Sampling: the optimisation samples the spline every
-``min(50 m, D / 60, land cell, smallest obstacle radius / 2)``, and the cost
-also tests segment midpoints for land.  So no land cell or obstacle can be
-jumped over.  The final path is resampled at <= 10 m and evaluated
+``min(50 m, D / 60, smallest obstacle radius)``.  The cost's land and
+obstacle tests are conservative at any spacing (:mod:`uuvplan.path.cost`),
+so no land cell or obstacle can be jumped over.  The final path is resampled at <= 10 m and evaluated
 strictly (:func:`~uuvplan.path.evaluate.evaluate_path`).
 """
 
@@ -102,11 +102,11 @@ def optimisation_spacing(problem: LegProblem, params: DEPathParams) -> float:
     if params.sample_spacing is not None:
         return float(params.sample_spacing)
     h = min(50.0, max(problem.distance / 60.0, 5.0))
-    if problem.land is not None:
-        h = min(h, min(problem.land.cell_size))
     if problem.obstacles.count:
+        # The clearance test is conservative at any spacing, but a spacing near the obstacle
+        # size would forbid passing close to it.
         _, _, r = problem.obstacles.circles(np.array([problem.t0]))
-        h = min(h, max(float(np.min(r)) / 2.0, 1.0))
+        h = min(h, max(float(np.min(r)), 5.0))
     return max(h, 1.0)
 
 

@@ -91,9 +91,9 @@ def evaluate_path(
     _, pen = path_penalties(problem, p, motion)
     pen = {k: float(v) for k, v in pen.items()}
     # Strict geometric checks replace the sampled ones of the optimisation cost.
-    land = _land_violation(problem, p)
-    pen["land"] = max(pen["land"], land) if land else pen["land"]
-    pen["obstacle"] = max(pen["obstacle"], _obstacle_violation(problem, p, motion.times))
+    # (the cost's conservative clearance tests would flag paths that merely pass close).
+    pen["land"] = _land_violation(problem, p)
+    pen["obstacle"] = _obstacle_violation(problem, p, motion.times)
     times = motion.times.copy()
     bad = np.flatnonzero(~motion.feasible)
     if bad.size:

@@ -1,0 +1,118 @@
+"""Motion-in-current model: analytic cases, throttle, infeasibility, time marching."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from uuvplan.env.currents import CurrentField, LambOseenVortex, UniformCurrent
+from uuvplan.path import VehicleLimits, traverse
+from uuvplan.path.kinematics import kinematic_series, segment_motion
+from uuvplan.path.testflows import LinearShearCurrent, shear_time, uniform_time
+
+
+def line(a, b, n=101):
+    f = np.linspace(0.0, 1.0, n)[:, None]
+    return np.asarray(a, float) + f * (np.asarray(b, float) - np.asarray(a, float))
+
+
+def test_still_water_time_is_length_over_speed():
+    pts = np.array([[0, 0, 0], [300, 400, 0], [300, 1400, 50], [0, 1400, 50]], dtype=float)
+    times, ok = traverse(pts, 10.0, 2.0, UniformCurrent(0, 0))
+    length = np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
+    assert ok.all()
+    assert times[-1] - times[0] == pytest.approx(length / 2.0, rel=1e-12)
+    assert times[0] == 10.0
+
+
+def test_surge_throttle_in_still_water():
+    # At V = 2.82 m/s the surge (= ground speed here) would exceed 2.7 m/s: the vehicle throttles.
+    pts = line([0, 0, 0], [2700, 0, 0])
+    times, _ok = traverse(pts, 0.0, 2.82, UniformCurrent(0, 0), VehicleLimits())
+    assert times[-1] == pytest.approx(1000.0, rel=1e-9)
+    m = segment_motion(pts, 0.0, 2.82, UniformCurrent(0.0, 0.4), VehicleLimits())
+    assert np.all(m.surge <= 2.7 + 1e-9)
+    assert np.all(m.water_speed <= 2.82 + 1e-12)
+
+
+@pytest.mark.parametrize(
+    ("b", "w", "expected"),
+    [((0, 1), (0.5, 0), 1.154700538379), ((-1, 0), (0.5, 0), 2.0), ((3, 4), (0.3, -0.2), 5.246852317099)],
+)
+def test_uniform_current_straight_track_is_analytic(b, w, expected):
+    pts = line([0, 0, 0], [b[0], b[1], 0], 7)
+    times, ok = traverse(pts, 0.0, 1.0, UniformCurrent(*w))
+    assert ok.all()
+    assert times[-1] == pytest.approx(expected, rel=1e-11)
+    assert uniform_time((0, 0), b, *w, 1.0) == pytest.approx(expected, rel=1e-11)
+
+
+def test_shear_reference_solver_matches_table():
+    assert shear_time((0, 0), (4, 1), 0.5, 1.0) == pytest.approx(3.129151300630, rel=1e-9)
+    # A straight track along y = 1 in u = 0.3 y, heading west: a 0.3 m/s head current.
+    pts = line([0, 1, 0], [-3, 1, 0], 5)
+    times, _ = traverse(pts, 0.0, 1.0, LinearShearCurrent(0.3))
+    assert times[-1] == pytest.approx(3.0 / 0.7, rel=1e-12)
+
+
+def test_cannot_hold_track_is_infeasible_not_silent():
+    pts = line([0, 0, 0], [1000, 0, 0], 11)
+    times, ok = traverse(pts, 0.0, 1.0, UniformCurrent(0.0, 1.5))  # cross current > V
+    assert not ok.any()
+    assert np.isinf(times[1:]).all()
+    times, ok = traverse(pts, 0.0, 1.0, UniformCurrent(-1.2, 0.0))  # head current > V
+    assert not ok.any()
+
+
+def test_vertical_component_enters_through_3d_tangent():
+    # A 45 degree dive into a 0.5 m/s following current: c_par = 0.5 cos 45.
+    pts = line([0, 0, 0], [100, 0, 100], 3)
+    times, _ = traverse(pts, 0.0, 1.0, UniformCurrent(0.5, 0.0))
+    c_par = 0.5 / math.sqrt(2)
+    s = c_par + math.sqrt(1.0 - (0.25 - c_par**2))
+    assert times[-1] == pytest.approx(math.sqrt(2) * 100 / s, rel=1e-12)
+    m = segment_motion(pts, 0.0, 1.0, UniformCurrent(0.5, 0.0))
+    assert np.all(m.pitch < 0)  # diving: nose down
+
+
+class GrowingCurrent(CurrentField):
+    """u = k t: a time-varying field with a closed-form passage time."""
+
+    def __init__(self, k: float) -> None:
+        self.k = k
+
+    def velocity(self, t, x, y):
+        t, _, _ = np.broadcast_arrays(np.asarray(t, float), np.asarray(x, float), np.asarray(y, float))
+        return self.k * t, np.zeros(t.shape)
+
+
+def test_current_is_taken_when_the_vehicle_is_there():
+    k, v, length = 1e-3, 1.0, 2000.0
+    pts = line([0, 0, 0], [length, 0, 0], 401)
+    times, _ok = traverse(pts, 0.0, v, GrowingCurrent(k), tol=1e-9)
+    # x(T) = V T + k T^2 / 2 = L
+    expected = (-v + math.sqrt(v * v + 2 * k * length)) / k
+    assert times[-1] == pytest.approx(expected, rel=1e-5)
+    assert times[-1] < length / v
+
+
+def test_series_and_yaw_rate():
+    theta = np.linspace(0, np.pi / 2, 200)
+    pts = np.column_stack([500 * np.cos(theta), 500 * np.sin(theta), np.zeros_like(theta)])
+    m = segment_motion(pts, 0.0, 2.0, UniformCurrent(0, 0))
+    series = kinematic_series(m)
+    # Circle of radius 500 m at 2 m/s: yaw rate 2 / 500 rad/s.
+    assert np.allclose(series["yaw_rate"], 2.0 / 500.0, rtol=1e-3)
+    assert set(series) >= {"t", "heading", "pitch", "surge", "sway", "yaw_rate"}
+
+
+def test_population_is_vectorised():
+    rng = np.random.default_rng(0)
+    pop = rng.normal(size=(5, 30, 3)) * 100
+    field = LambOseenVortex(0, 0, 100, 300)
+    m = segment_motion(pop, 0.0, 2.82, field, VehicleLimits())
+    for i in range(5):
+        one = segment_motion(pop[i], 0.0, 2.82, field, VehicleLimits())
+        assert np.allclose(one.times, m.times[i])

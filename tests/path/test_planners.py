@@ -1,0 +1,166 @@
+"""Local planners: analytic optimum, land detour, vortex gain, limits, moving obstacles, refinement."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from uuvplan.env.currents import LambOseenVortex, UniformCurrent
+from uuvplan.env.landmask import LandMask
+from uuvplan.env.obstacles import ObstacleField
+from uuvplan.optim.de import DEParams
+from uuvplan.path import (
+    DEPathParams,
+    GraphParams,
+    LegProblem,
+    PathResult,
+    VehicleLimits,
+    path_planners,
+    plan_path,
+    refine_path,
+    traverse,
+)
+from uuvplan.path.evaluate import evaluate_path
+from uuvplan.path.testflows import uniform_time
+
+FAST = DEPathParams(de=DEParams(pop_size=24, max_generations=80, stall_generations=25, tol=1e-3))
+COARSE = GraphParams(spacing=60.0, radius=2)
+
+
+def straight(problem: LegProblem, n: int = 200) -> PathResult:
+    f = np.linspace(0, 1, n)[:, None]
+    return evaluate_path(problem, problem.start + f * (problem.goal - problem.start), method="line")
+
+
+def test_planner_names():
+    assert set(path_planners()) == {"de", "graph"}
+
+
+def test_uniform_current_matches_closed_form():
+    p = LegProblem([0, 0, 0], [3000, 4000, 0], speed=2.82, current=UniformCurrent(0.6, -0.4), limits=None)
+    expected = uniform_time(p.start, p.goal, 0.6, -0.4, 2.82)
+    r = plan_path(p, "de", np.random.default_rng(0), FAST)
+    assert r.feasible
+    assert r.time == pytest.approx(expected, rel=1e-3)
+    g = plan_path(p, "graph", params=COARSE)
+    assert g.time == pytest.approx(expected, rel=1e-6)  # the straight leg is on the lattice
+
+
+def test_still_water_planned_time_is_length_over_speed():
+    p = LegProblem([0, 0, 0], [2000, 500, 0], speed=2.0, limits=None)
+    r = plan_path(p, "de", np.random.default_rng(1), FAST)
+    assert r.time == pytest.approx(r.length / 2.0, rel=1e-9)
+    assert r.length == pytest.approx(p.distance, rel=1e-3)
+
+
+def peninsula_problem() -> LegProblem:
+    bounds = (0.0, 0.0, 4000.0, 3000.0)
+    poly = np.array([[1800, -10], [2200, -10], [2200, 2200], [1800, 2200]])
+    land = LandMask.from_polygons([poly], bounds, (150, 200))
+    return LegProblem([500, 1000, 0], [3500, 1000, 0], speed=2.82, land=land, bounds=bounds)
+
+
+@pytest.mark.parametrize("method", ["de", "graph"])
+def test_peninsula_forces_a_detour(method):
+    p = peninsula_problem()
+    assert p.land.path_touches_land(np.array([500, 3500.0]), np.array([1000, 1000.0]))
+    r = plan_path(p, method, np.random.default_rng(2), FAST if method == "de" else COARSE)
+    assert r.feasible
+    assert not p.land.path_touches_land(r.points[:, 0], r.points[:, 1])
+    assert r.points[:, 1].max() > 2200  # went around the tip
+    assert np.allclose(r.points[0], p.start) and np.allclose(r.points[-1], p.goal)
+
+
+def vortex_problem(strength: float) -> LegProblem:
+    # A clockwise vortex just north of the leg: adverse (westward) flow on the straight line,
+    # weaker or favourable flow a little further out.
+    return LegProblem([0, 0, 0], [3000, 0, 0], speed=2.82,
+                      current=LambOseenVortex(1500, 300, 500, strength))
+
+
+def test_favourable_vortex_beats_straight_line_and_respects_limits():
+    p = vortex_problem(-3000.0)
+    r = plan_path(p, "de", np.random.default_rng(3), FAST)
+    line = straight(p)
+    assert r.feasible and line.feasible
+    assert r.time < 0.99 * line.time
+    lim = p.limits
+    k = r.kinematics
+    assert np.all(k["surge"] <= lim.surge_max + 1e-6)
+    assert np.all(np.abs(k["sway"]) <= lim.sway_max + 1e-6)
+    assert np.all(np.abs(k["yaw_rate"]) <= lim.yaw_rate_max + 1e-6)
+    assert np.all(k["water_speed"] <= p.speed + 1e-9)
+    # The reported times are the motion model re-integrated along the returned samples.
+    times, ok = traverse(r.points, p.t0, p.speed, p.current, p.limits)
+    assert ok.all()
+    assert times[-1] - p.t0 == pytest.approx(r.time, rel=1e-9)
+
+
+class CrossingObstacle(ObstacleField):
+    """A disc drifting north across the leg, at y = 0 at time ``t_cross``."""
+
+    def __init__(self, x: float, t_cross: float, speed: float, radius: float) -> None:
+        self.x, self.t_cross, self.vy, self.r = x, t_cross, speed, radius
+
+    @property
+    def count(self) -> int:
+        return 1
+
+    def circles(self, t):
+        t = np.asarray(t, dtype=float)[..., None]
+        shape = t.shape
+        return (np.full(shape, self.x), self.vy * (t - self.t_cross), np.full(shape, self.r))
+
+
+def test_moving_obstacle_avoided_at_crossing_time():
+    t_cross = 1500.0 / 2.7
+    obs = CrossingObstacle(1500.0, t_cross, 0.5, 150.0)
+    p = LegProblem([0, 0, 0], [3000, 0, 0], speed=2.82, obstacles=obs, bounds=(-500, -2000, 3500, 2000))
+    # At departure the obstacle is ~280 m south of the leg: only its motion makes it a threat.
+    assert obs.clearance(0.0, 1500.0, 0.0) > 100
+    line = straight(p)
+    assert not line.feasible and line.penalties["obstacle"] > 0
+    r = plan_path(p, "de", np.random.default_rng(4), FAST)
+    assert r.feasible
+    clear = obs.clearance(r.times, r.points[:, 0], r.points[:, 1])
+    assert clear.min() >= 0.0
+    # Moving obstacles need the time-dependent label-setting search: keep its lattice small.
+    g = plan_path(p, "graph", params=GraphParams(spacing=100.0, radius=2, half_width=700.0, along_margin=100.0))
+    assert g.feasible
+    assert obs.clearance(g.times, g.points[:, 0], g.points[:, 1]).min() >= 0.0
+
+
+def test_result_json_round_trip():
+    p = vortex_problem(-3000.0)
+    r = plan_path(p, "de", np.random.default_rng(5), FAST)
+    back = PathResult.from_dict(json.loads(json.dumps(r.to_dict())))
+    assert back.time == r.time and back.feasible == r.feasible
+    assert np.allclose(back.points, r.points) and np.allclose(back.control_points, r.control_points)
+    assert set(back.kinematics) == set(r.kinematics)
+    wp = r.waypoints(20.0)
+    assert np.all(np.linalg.norm(np.diff(wp[:, 1:], axis=0), axis=1) <= 20.0 + 1e-9)
+
+
+def test_refine_from_current_position_after_new_obstacle():
+    p = LegProblem([0, 0, 0], [3000, 0, 0], speed=2.82, bounds=(-500, -2000, 3500, 2000))
+    first = plan_path(p, "de", np.random.default_rng(6), FAST)
+    k = len(first.points) // 4
+    from uuvplan.env.obstacles import StaticCircles
+
+    now = replace(p, obstacles=StaticCircles([1800.0], [0.0], [200.0])).with_start(first.points[k], first.times[k])
+    r = refine_path(first, now, np.random.default_rng(7), FAST)
+    assert r.method == "refine" and r.feasible
+    assert np.allclose(r.points[0], first.points[k])
+    assert r.times[0] == pytest.approx(first.times[k])
+    assert math.isfinite(r.time)
+
+
+def test_kinematic_limits_none_disables_throttle():
+    p = LegProblem([0, 0, 0], [2820, 0, 0], speed=2.82, limits=None)
+    assert straight(p).time == pytest.approx(1000.0)
+    p2 = replace(p, limits=VehicleLimits())
+    assert straight(p2).time == pytest.approx(2820 / 2.7)
