@@ -1,10 +1,53 @@
-"""`uuvplan op` sub-command (work in progress: registered so the CLI loads)."""
+"""``uuvplan op solve FILE``: solve one orienteering benchmark file."""
 
 from __future__ import annotations
 
 import argparse
+import json
+
+import numpy as np
+
+from uuvplan.optim.de import DEParams
+from uuvplan.route import ExactParams, plan_route, read_instance, route_planners
+from uuvplan.route.de_planner import DE_DEFAULTS, DELS_DEFAULTS, with_time_limit
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Add the `op` parser (not yet available)."""
-    sub.add_parser("op", help="(not yet available)")
+    """Add the ``op`` parser and its ``solve`` sub-command."""
+    p = sub.add_parser("op", help="orienteering benchmark instances (solve one file)")
+    opsub = p.add_subparsers(dest="op_command", metavar="ACTION")
+    s = opsub.add_parser("solve", help="solve a Tsiligirides/Chao .txt or OPLib .oplib file")
+    s.add_argument("file", help="instance file (either format)")
+    s.add_argument("--method", default="de-ls", choices=route_planners())
+    s.add_argument("--seed", type=int, default=0, help="random seed of the DE methods")
+    s.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help="wall-clock limit in seconds")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.set_defaults(func=_solve)
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+
+def _solve(args: argparse.Namespace) -> int:
+    inst = read_instance(args.file)
+    params: DEParams | ExactParams | None
+    if args.method == "exact":
+        params = ExactParams() if args.time_limit is None else ExactParams(time_limit=args.time_limit)
+    else:
+        params = with_time_limit(DE_DEFAULTS if args.method == "de" else DELS_DEFAULTS,
+                                 args.time_limit)
+    r = plan_route(inst.problem, args.method, np.random.default_rng(args.seed), params)
+    if args.json:
+        out = {"value": r.value, "length": r.time if r.feasible else None, "route": r.route,
+               "seconds": r.wall_time, "method": r.method, "feasible": r.feasible,
+               "bound": r.bound, "gap": r.gap, "message": r.message}
+        print(json.dumps(out))
+    else:
+        print(f"instance {inst.name} ({inst.format}), method {r.method}")
+        print(f"value   {r.value:g}")
+        print(f"length  {r.time:.6g} (budget {inst.problem.budget:g})")
+        print(f"route   {' '.join(map(str, r.route))}")
+        print(f"seconds {r.wall_time:.3f}")
+        if r.bound is not None:
+            print(f"bound   {r.bound:g} (gap {100 * (r.gap or 0):.3f} %)")
+        print(r.message)
+    return 0 if r.feasible else 1
