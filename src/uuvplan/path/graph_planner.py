@@ -58,6 +58,9 @@ log = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
 
+#: Default node budget of the lattice.
+MAX_NODES = 20000
+
 
 @dataclass(frozen=True)
 class GraphParams:
@@ -66,14 +69,15 @@ class GraphParams:
     Parameters
     ----------
     spacing : float or None
-        Lattice spacing ``h`` [m]; None: ``clip(D / 120, 10, 60)``.
+        Lattice spacing ``h`` [m]; None: ``clip(D / 120, 10, 60)``, coarsened if the
+        lattice would have more than ``MAX_NODES`` nodes.
     radius : int
         Neighbour radius (2: 16-connected, 3: 32-connected).
     half_width : float or None
-        Lattice half width across the leg [m]; None: ``0.5 D + 500``.
+        Lattice half width across the leg [m]; None: ``0.5 D + 200``.
     along_margin : float or None
         Lattice extension before the start and after the goal [m]; None:
-        ``0.2 D + 300``.
+        ``0.15 D + 100``.
     n_sub : int
         Sub-segments per edge for the current.
     """
@@ -104,11 +108,15 @@ def _static_obstacles(problem: LegProblem) -> bool:
 class _Lattice:
     def __init__(self, problem: LegProblem, params: GraphParams, widen: float) -> None:
         d = problem.distance if problem.distance > 0 else 1.0
-        h0 = params.spacing if params.spacing is not None else float(np.clip(d / 120.0, 10.0, 60.0))
+        w = (params.half_width if params.half_width is not None else 0.5 * d + 200.0) * widen
+        m = (params.along_margin if params.along_margin is not None else 0.15 * d + 100.0) * widen
+        if params.spacing is not None:
+            h0 = float(params.spacing)
+        else:
+            # D / 120, but at most MAX_NODES nodes (the lattice time grows with its size).
+            h0 = max(float(np.clip(d / 120.0, 10.0, 60.0)), math.sqrt(2 * w * (d + 2 * m) / MAX_NODES))
         self.na_leg = max(1, math.ceil(d / h0))
         self.h = d / self.na_leg
-        w = (params.half_width if params.half_width is not None else 0.5 * d + 500.0) * widen
-        m = (params.along_margin if params.along_margin is not None else 0.2 * d + 300.0) * widen
         self.kc = max(1, math.ceil(w / self.h))
         self.ka = max(0, math.ceil(m / self.h))
         self.na = self.na_leg + 2 * self.ka + 1

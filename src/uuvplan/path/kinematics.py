@@ -125,7 +125,10 @@ def _throttle_q(c_par: FloatArray, c_perp2: FloatArray, q_full: FloatArray, limi
     # right (g > 0) with a bracket [lo, hi] so a step never leaves the root's side badly.
     lo = np.zeros_like(q)
     hi = q.copy()
-    for _ in range(12):
+    # Start at the root without cross current (q = L - c_par), clipped into the bracket: for
+    # the usual small crab angles Newton then needs 2-3 steps.
+    q = np.clip(limit - cp, 0.0, hi)
+    for _ in range(16):
         a = cp + q
         g = a * a * q * q - l2 * (q * q + c2)
         dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
@@ -134,7 +137,11 @@ def _throttle_q(c_par: FloatArray, c_perp2: FloatArray, q_full: FloatArray, limi
         with np.errstate(invalid="ignore", divide="ignore"):
             step = q - g / dg
         bad = ~np.isfinite(step) | (step < lo) | (step > hi)
-        q = np.where(bad, 0.5 * (lo + hi), step)
+        q_new = np.where(bad, 0.5 * (lo + hi), step)
+        done = np.max(np.abs(q_new - q)) <= 1e-13 * limit
+        q = q_new
+        if done:
+            break
     # Land on the safe side of the root (surge <= limit): Newton converges from above, so one
     # more step (plus a relative nudge) puts q at or just below the root.
     a = cp + q
