@@ -27,8 +27,8 @@ import numpy as np
 from uuvplan.errors import UuvplanError
 from uuvplan.optim.de import DEParams
 from uuvplan.route import ExactParams, RouteProblem, plan_route, read_instance
-from uuvplan.route.decode import decode_population
 from uuvplan.route.de_planner import _setup
+from uuvplan.route.decode import decode_population
 
 REPO = Path(__file__).resolve().parents[1]
 

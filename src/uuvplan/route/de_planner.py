@@ -29,7 +29,7 @@ from uuvplan.route.decode import decode_population, encode_route
 from uuvplan.route.local_search import improve_route
 from uuvplan.route.problem import RouteProblem, RouteResult
 
-__all__ = ["DE_DEFAULTS", "DELS_DEFAULTS", "plan_de", "plan_de_ls"]
+__all__ = ["DELS_DEFAULTS", "DE_DEFAULTS", "plan_de", "plan_de_ls"]
 
 log = logging.getLogger(__name__)
 
@@ -38,7 +38,7 @@ DE_DEFAULTS = DEParams(pop_size=40, scale=0.7, crossover=0.9, strategy="paper",
                        max_generations=200)
 #: Memetic settings: the local search does most of the work, so fewer generations.
 DELS_DEFAULTS = DEParams(pop_size=20, scale=0.7, crossover=0.3, strategy="paper",
-                         max_generations=150, stall_generations=40, time_limit=5.0)
+                         max_generations=200, stall_generations=60, time_limit=5.0)
 
 
 @dataclass(frozen=True)
@@ -150,7 +150,18 @@ def _run(problem: RouteProblem, rng: np.random.Generator, params: DEParams,
             c_keys = float(cost(keys[None, :])[0])
             if c_keys <= costs[i]:
                 pop[i], costs[i] = keys, c_keys
+        kick(g)
         return pop, costs
+
+    def kick(g: np.random.Generator) -> None:
+        # iterated-local-search step on the elite: drop 1-3 random stations, re-optimise
+        route = elite["route"]
+        if route is None or len(route) <= 3:  # type: ignore[arg-type]
+            return
+        inner = list(route[1:-1])  # type: ignore[index]
+        k = int(g.integers(1, min(3, len(inner)) + 1))
+        drop = set(g.choice(inner, size=k, replace=False).tolist())
+        polish([route[0], *[v for v in inner if v not in drop], route[-1]])  # type: ignore[index]
 
     init, x0 = _initial(s, warm_start, params.pop_size, rng)
     res = minimize(cost, np.zeros(m), np.ones(m), params, rng, init_population=init, x0=x0,

@@ -156,7 +156,7 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
         for a, (i, j) in enumerate(arcs):
             if closed and j == s:
                 continue
-            big = (tm - dg[i]) + float(tt[i, j]) - ds[j]
+            big = (tm - dg[i]) + float(tt[i, j])  # a_j may be 0 when j is unused
             add([(na_t + idx[j], 1.0), (na_t + idx[i], -1.0), (a, -big)], float(tt[i, j]) - big,
                 np.inf)
         for v in nodes:
