@@ -398,10 +398,14 @@ def open_executor(workers: int | None = None, scheduler: str | None = None) -> I
         yield _SerialExecutor()
         return
     method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-    with cf.ProcessPoolExecutor(
-        max_workers=n, mp_context=multiprocessing.get_context(method)
-    ) as ex:
-        yield ex
+    pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context(method))
+    try:
+        yield pool
+    except BaseException:
+        # Interrupted (Ctrl-C): do not wait for the runs in flight; finished ones are stored.
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
 
 
 @contextmanager
