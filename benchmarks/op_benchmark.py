@@ -133,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         for seed in range(5):
             r = plan_route(make(seed), "exact", params=ExactParams(time_limit=60.0))
             times.append(r.wall_time)
-            proven += r.gap == 0.0
+            proven += r.message.startswith("optimal")
         print(f"exact, 20-station default-like problems, {label}, 5 seeds: {proven}/5 proven "
               f"optimal, times " + " ".join(f"{t:.2f}" for t in times) + " s")
     return 0

@@ -232,6 +232,8 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
     bound = max(bound, value)
     gap = 0.0 if bound <= 0 else max(0.0, (bound - value) / bound)
     optimal = gap <= max(p.mip_rel_gap, 1e-9) and not message
+    if optimal:  # within HiGHS's tolerance: report the proven optimum as such
+        bound, gap = value, 0.0
     t_r = problem.route_time(best_route)
     return RouteResult(
         route=best_route, value=value, time=t_r, cost=float(problem.cost_of(value, t_r)),
