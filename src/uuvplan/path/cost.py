@@ -122,9 +122,14 @@ def _sagitta(points: FloatArray) -> FloatArray:
 
 
 def path_penalties(
-    problem: LegProblem, points: FloatArray, motion: Motion
+    problem: LegProblem, points: FloatArray, motion: Motion, tighten: float = 0.0
 ) -> tuple[FloatArray, dict[str, FloatArray]]:
-    """Travel time and eq. (15) violation measures of polylines ``points (..., n, 3)``."""
+    """Travel time and eq. (15) violation measures of polylines ``points (..., n, 3)``.
+
+    ``tighten`` shrinks the sway and yaw-rate limits by that fraction (the
+    optimisation samples are coarser than the returned path, whose tangents
+    differ slightly; the margin keeps the final path within the true limits).
+    """
     ds = motion.ds
     dt = motion.dt
     time = motion.times[..., -1] - motion.times[..., 0]
@@ -136,12 +141,12 @@ def path_penalties(
     if lim is not None:
         ex = np.maximum(motion.surge - lim.surge_max - LIMIT_TOL, 0.0)
         pen["surge"] = (ex * dt).sum(axis=-1) / safe_t
-        ex = np.maximum(np.abs(motion.sway) - lim.sway_max - LIMIT_TOL, 0.0)
+        ex = np.maximum(np.abs(motion.sway) - (1.0 - tighten) * lim.sway_max - LIMIT_TOL, 0.0)
         pen["sway"] = (ex * dt).sum(axis=-1) / safe_t
         if ds.shape[-1] >= 2:
             yr = yaw_rates(motion.heading, dt)
             tau = 0.5 * (dt[..., :-1] + dt[..., 1:])
-            ex = np.maximum(np.abs(yr) - lim.yaw_rate_max - LIMIT_TOL, 0.0)
+            ex = np.maximum(np.abs(yr) - (1.0 - tighten) * lim.yaw_rate_max - LIMIT_TOL, 0.0)
             pen["yaw_rate"] = (ex * tau).sum(axis=-1) / safe_t
         else:
             pen["yaw_rate"] = np.zeros_like(time)
@@ -185,12 +190,15 @@ class PathCost:
         Penalty weights.
     n_pass : int or None
         Time-march passes (None: 1 for steady fields, 2 otherwise).
+    tighten : float
+        Safety fraction on the sway and yaw-rate limits (see :func:`path_penalties`).
     """
 
     problem: LegProblem
     spline: LegSpline
     weights: CostWeights = field(default_factory=CostWeights)
     n_pass: int | None = None
+    tighten: float = 0.02
     n_evaluations: int = 0
 
     @property
@@ -203,7 +211,7 @@ class PathCost:
         pts = self.spline.samples(x)
         p = self.problem
         motion = segment_motion(pts, p.t0, p.speed, p.current, p.limits, n_pass=self.n_pass)
-        time, pen = path_penalties(p, pts, motion)
+        time, pen = path_penalties(p, pts, motion, self.tighten)
         w = self.weights
         graded = sum(getattr(w, k) * pen[k] for k in PENALTY_KEYS)
         flag = np.zeros_like(time, dtype=bool)

@@ -13,13 +13,18 @@ Initial population:
   cross offsets of 10-30 % of the leg), so both sides of a vortex are
   represented from generation 0;
 * when the straight leg touches land, the water route around it
-  (:meth:`LandMask.water_path`) fitted by the spline, with jittered copies.
-  The corridor widens to contain that route with a margin (the bounds
-  adapt to the detour);
+  (:meth:`LandMask.water_path`) and a current-aware coarse lattice route
+  (``graph`` at ``D / 30`` spacing), both fitted by the spline, with jittered
+  copies.  The corridor widens to contain the routes with a margin (the
+  bounds adapt to the detour);
 * a warm start (a previous :class:`PathResult` or a population of decision
   vectors): its path from the point nearest the new start, fitted, plus
   jittered copies;
 * the rest uniform in the box.
+
+If the run ends without a feasible path, a second run is seeded from a
+coarse lattice route (``graph_fallback``).  This happens with strong cross
+currents against the sway limit, or with land in a maze.
 
 Sampling: the optimisation samples the spline every
 ``min(50 m, D / 60, smallest obstacle radius)``.  The cost's land and
@@ -32,7 +37,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -51,8 +56,8 @@ log = logging.getLogger(__name__)
 FloatArray = NDArray[np.float64]
 
 #: Paper-faithful engine settings: the eq. 17-19 donor strategy, ~200 generations.
-PAPER_DE = DEParams(pop_size=40, scale=0.7, crossover=0.9, strategy="paper", max_generations=200,
-                    stall_generations=40, tol=1e-3)
+PAPER_DE = DEParams(pop_size=30, scale=0.7, crossover=0.9, strategy="paper", max_generations=200,
+                    stall_generations=30, tol=1e-3)
 
 
 @dataclass(frozen=True)
@@ -75,6 +80,14 @@ class DEPathParams:
         Eq. (15) penalty weights.
     final_spacing : float
         Resampling of the returned path [m].
+    rel_tol : float or None
+        Stall tolerance relative to the still-water time ``D / V``: a generation
+        that improves the best cost by less than ``rel_tol D / V`` seconds counts
+        as stalled (replaces ``de.tol``); None keeps ``de.tol``.
+    graph_fallback : bool
+        When DE ends without a feasible path, re-seed a second DE run from a
+        coarse lattice route (:func:`uuvplan.path.graph_planner.graph_path` at
+        ``D / 30`` spacing, 16-connected).
     """
 
     de: DEParams = PAPER_DE
@@ -84,6 +97,8 @@ class DEPathParams:
     along_margin: float | None = None
     weights: CostWeights = field(default_factory=CostWeights)
     final_spacing: float = 10.0
+    rel_tol: float | None = 2e-5
+    graph_fallback: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -94,7 +109,26 @@ class DEPathParams:
             "half_width": self.half_width,
             "along_margin": self.along_margin,
             "final_spacing": self.final_spacing,
+            "rel_tol": self.rel_tol,
         }
+
+
+def _feasible(cost: PathCost, x: FloatArray) -> bool:
+    ev = cost.evaluate(np.asarray(x)[None, :])
+    return not bool(ev.violated[0])
+
+
+def _coarse_route(problem: LegProblem) -> FloatArray | None:
+    from uuvplan.errors import InfeasibleProblemError
+
+    from .graph_planner import GraphParams, graph_path
+
+    d = max(problem.distance, 1.0)
+    try:
+        route = graph_path(problem, GraphParams(spacing=max(d / 30.0, 25.0), radius=2))
+    except InfeasibleProblemError:
+        return None
+    return np.asarray(route.points)
 
 
 def optimisation_spacing(problem: LegProblem, params: DEPathParams) -> float:
@@ -206,20 +240,51 @@ def de_path(
             except Exception as exc:  # a seeding aid only; DE still runs without it
                 log.info("no water route for seeding: %s", exc)
                 route = None
+            guides = []
             if route is not None and len(route) >= 2 and np.all(np.isfinite(route)):
-                detour = spline.fit(np.asarray(route))
-                # Adapt the corridor (eq. 13 bounds) so the detour and a margin fit inside.
+                guides.append(spline.fit(np.asarray(route)))
+            # The shortest water route may pass on the side with the adverse current: add the
+            # current-aware coarse lattice route too (the side of the island is a discrete choice
+            # DE is poor at).
+            lattice = _coarse_route(problem)
+            if lattice is not None:
+                guides.append(spline.fit(lattice))
+            if guides:
+                detour = np.asarray(guides)
+                # Adapt the corridor (eq. 13 bounds) so the detours and a margin fit inside.
                 margin = 0.15 * d
-                lower = np.minimum(lower, detour - margin)
-                upper = np.maximum(upper, detour + margin)
+                lower = np.minimum(lower, detour.min(axis=0) - margin)
+                upper = np.maximum(upper, detour.max(axis=0) + margin)
                 notes.append("corridor widened around land")
     warm = _warm_vectors(spline, warm_start, problem)
     if warm is not None:
         lower = np.minimum(lower, warm.min(axis=0))
         upper = np.maximum(upper, warm.max(axis=0))
     cost = PathCost(problem, spline, params.weights)
-    init = initial_population(problem, spline, lower, upper, params.de.pop_size, rng, warm, detour)
-    res = minimize(cost, lower, upper, params.de, rng, init_population=init)
+    de_params = params.de
+    if params.rel_tol is not None:
+        de_params = replace(de_params, tol=params.rel_tol * cost.t_ref)
+    init = initial_population(problem, spline, lower, upper, de_params.pop_size, rng, warm, detour)
+    res = minimize(cost, lower, upper, de_params, rng, init_population=init)
+    n_eval = res.n_evaluations
+    history = [float(v) for v in res.history]
+    if not _feasible(cost, res.x) and params.graph_fallback:
+        # DE found no feasible point (strong cross currents against the sway limit, a maze of
+        # land): seed a second run from a coarse lattice route, with the corridor around it.
+        seed = _coarse_route(problem)
+        if seed is not None:
+            guide = spline.fit(seed)[None, :]
+            margin = 0.1 * d
+            lower = np.minimum(lower, guide[0] - margin)
+            upper = np.maximum(upper, guide[0] + margin)
+            init = initial_population(problem, spline, lower, upper, de_params.pop_size, rng, guide, detour)
+            init = np.vstack([init, res.x[None, :]])[: de_params.pop_size]
+            res2 = minimize(cost, lower, upper, de_params, rng, init_population=init)
+            n_eval += res2.n_evaluations
+            history += [float(v) for v in res2.history]
+            if res2.cost <= res.cost:
+                res = res2
+            notes.append("re-seeded from a coarse lattice route")
     fine = LegSpline(
         problem.start, problem.goal, params.n_ctrl,
         sample_count(float(cost.evaluate(res.x[None, :]).length[0]), params.final_spacing),
@@ -230,8 +295,8 @@ def de_path(
         problem,
         pts,
         method="de",
-        history=[float(v) for v in res.history],
-        n_evaluations=res.n_evaluations,
+        history=history,
+        n_evaluations=n_eval,
         wall_time=time.perf_counter() - t_start,
         control_points=spline.all_control_points(res.x),
         message="; ".join(notes),

@@ -58,8 +58,10 @@ loop).  The DE population cost uses a fixed two-pass predictor-corrector.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -109,54 +111,60 @@ class Motion:
     feasible: BoolArray  #: segment holdable in the current
 
 
+@numba.njit(cache=True, nogil=True)
+def _throttle_kernel(cp: FloatArray, c2: FloatArray, q_full: FloatArray, limit: float) -> FloatArray:
+    out = q_full.copy()
+    l2 = limit * limit
+    for i in range(cp.size):
+        qf = q_full[i]
+        vw = math.sqrt(qf * qf + c2[i])
+        if vw <= 0.0 or (cp[i] + qf) * qf / vw <= limit:
+            continue
+        # g(q) = (cp+q)^2 q^2 - L^2 (q^2 + c2) is increasing where surge is (module docs);
+        # Newton from q = L - cp (the root without cross current) inside the bracket [0, q_full].
+        lo, hi = 0.0, qf
+        q = min(max(limit - cp[i], 0.0), qf)
+        for _ in range(50):
+            a = cp[i] + q
+            g = a * a * q * q - l2 * (q * q + c2[i])
+            if g > 0.0:
+                hi = q
+            else:
+                lo = q
+            dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
+            step = q - g / dg if dg != 0.0 else -1.0
+            if not (lo <= step <= hi):
+                step = 0.5 * (lo + hi)
+            if abs(step - q) <= 1e-12 * limit:
+                q = step
+                break
+            q = step
+        # Land on the safe side of the root (surge <= limit up to round-off).
+        a = cp[i] + q
+        g = a * a * q * q - l2 * (q * q + c2[i])
+        if g > 0.0:
+            dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
+            q = q - (g / dg if dg > 0.0 else 0.0) - 1e-13 * limit
+            a = cp[i] + q
+            if q < lo or a * a * q * q - l2 * (q * q + c2[i]) > 0.0:
+                q = lo
+        # A following current alone faster than the limit: the root is q = 0 (pure drift,
+        # heading undefined).  Keep a minimal way on so the heading stays along the track and
+        # the surge (then ~ the current) is reported, and penalised, instead of 0/0.
+        out[i] = max(q, min(1e-3, qf))
+    return out
+
+
 def _throttle_q(c_par: FloatArray, c_perp2: FloatArray, q_full: FloatArray, limit: float) -> FloatArray:
     """Along-track water speed ``q`` that keeps surge at ``limit`` where full speed exceeds it."""
-    vw = np.sqrt(q_full * q_full + c_perp2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        surge = (c_par + q_full) * q_full / vw
-    need = surge > limit
-    if not np.any(need):
-        return q_full
-    cp = c_par[need]
-    c2 = c_perp2[need]
-    q = q_full[need].copy()
-    l2 = limit * limit
-    # g(q) = (cp+q)^2 q^2 - L^2 (q^2 + c2) is increasing where surge is; Newton from the
-    # right (g > 0) with a bracket [lo, hi] so a step never leaves the root's side badly.
-    lo = np.zeros_like(q)
-    hi = q.copy()
-    # Start at the root without cross current (q = L - c_par), clipped into the bracket: for
-    # the usual small crab angles Newton then needs 2-3 steps.
-    q = np.clip(limit - cp, 0.0, hi)
-    for _ in range(16):
-        a = cp + q
-        g = a * a * q * q - l2 * (q * q + c2)
-        dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
-        hi = np.where(g > 0, q, hi)
-        lo = np.where(g <= 0, q, lo)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            step = q - g / dg
-        bad = ~np.isfinite(step) | (step < lo) | (step > hi)
-        q_new = np.where(bad, 0.5 * (lo + hi), step)
-        done = np.max(np.abs(q_new - q)) <= 1e-13 * limit
-        q = q_new
-        if done:
-            break
-    # Land on the safe side of the root (surge <= limit): Newton converges from above, so one
-    # more step (plus a relative nudge) puts q at or just below the root.
-    a = cp + q
-    g = a * a * q * q - l2 * (q * q + c2)
-    dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
-    with np.errstate(invalid="ignore", divide="ignore"):
-        down = np.where((g > 0) & (dg > 0), g / dg, 0.0)
-    q = np.maximum(q - down - 1e-12 * q, lo)
-    # A following current alone faster than the limit: the root is q = 0 (pure drift, heading
-    # undefined).  Keep a minimal way on so the heading stays along the track and the surge
-    # (then ~ the current) is reported, and penalised, instead of vanishing as 0/0.
-    q = np.maximum(q, np.minimum(1e-3, q_full[need]))
-    out = q_full.copy()
-    out[need] = q
-    return out
+    shape = q_full.shape
+    out = _throttle_kernel(
+        np.ascontiguousarray(c_par, dtype=np.float64).ravel(),
+        np.ascontiguousarray(c_perp2, dtype=np.float64).ravel(),
+        np.ascontiguousarray(q_full, dtype=np.float64).ravel(),
+        float(limit),
+    )
+    return out.reshape(shape)
 
 
 def segment_motion(
