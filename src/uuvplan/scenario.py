@@ -51,7 +51,7 @@ from uuvplan.errors import ScenarioError
 
 log = logging.getLogger(__name__)
 
-CURRENT_KINDS = ("vortex", "uniform", "none")
+CURRENT_KINDS = ("vortex", "uniform", "none", "netcdf")
 OPEN_SEA = "open"
 CHART_SUFFIXES = (".png", ".jpg", ".jpeg")
 _MAX_STATIONS = 10_000
@@ -114,8 +114,9 @@ class NetworkConfig:
 
 @dataclass(frozen=True)
 class CurrentConfig:
-    """The true current: ``kind`` vortex (eq. 5, time-varying), uniform or none; a
-    uniform background ``(u, v)`` [m/s] is added to the vortices."""
+    """The true current: ``kind`` vortex (eq. 5, time-varying), uniform, none, or
+    netcdf (a CF ocean-model file, ``file``); a uniform background ``(u, v)``
+    [m/s] is added to the vortices or the file's field."""
 
     kind: str = "vortex"
     n_vortices: int = 0
@@ -125,8 +126,12 @@ class CurrentConfig:
     peak_speed_max: float = 1.0
     noise_min: float = 0.1
     noise_max: float = 0.8
-    time_scale: float = 3600.0
+    time_scale: float = 7200.0
     n_modes: int = 4
+    file: str = ""
+    depth: float = -1.0
+    depth_average: bool = False
+    time_origin: str = ""
     u: float = 0.0
     v: float = 0.0
 
@@ -218,6 +223,13 @@ class Scenario:
 
     def __post_init__(self) -> None:
         validate(self)
+
+    def with_currents_file(self, path: str | Path) -> Scenario:
+        """This scenario with the true current read from a CF NetCDF file."""
+        p = Path(path)
+        if not p.is_file():
+            raise ScenarioError(f"--currents: {p}: no such NetCDF file")
+        return self.replace(current={"kind": "netcdf", "file": str(p.resolve())})
 
     def replace(self, **changes: Any) -> Scenario:
         """A validated copy with some values changed.
@@ -429,6 +441,9 @@ def validate(s: Scenario) -> None:
 
     cur = s.current
     _check(cur.kind in CURRENT_KINDS, "current.kind", f"must be one of {', '.join(CURRENT_KINDS)}, got {cur.kind!r}")
+    if cur.kind == "netcdf":
+        _check(bool(cur.file), "current.file", "kind = 'netcdf' needs the path of a CF NetCDF file")
+    _check(cur.depth < 0 or np.isfinite(cur.depth), "current.depth", f"must be a depth in m (< 0: shallowest level), got {cur.depth}")
     _check(0 <= cur.n_vortices <= 100, "current.n_vortices", f"must be in 0..100 (0: random 2..5), got {cur.n_vortices}")
     _positive("current.radius_min", cur.radius_min)
     _positive("current.radius_max", cur.radius_max)
@@ -545,6 +560,10 @@ def load_scenario(path: str | Path, *, check_water: bool = True) -> Scenario:
         src = coast["source"]
         if src.lower().endswith(CHART_SUFFIXES) and not Path(src).is_absolute():
             data["coast"] = {**coast, "source": str((p.parent / src).resolve())}
+    current = data.get("current")
+    if isinstance(current, dict) and isinstance(current.get("file"), str) and current["file"]:
+        if not Path(current["file"]).is_absolute():
+            data["current"] = {**current, "file": str((p.parent / current["file"]).resolve())}
     scenario = _parse(data)
     if check_water:
         land, _ = build_land(scenario, np.random.default_rng(scenario.seed))
@@ -598,26 +617,54 @@ def build_land(s: Scenario, rng: np.random.Generator) -> tuple[LandMask, Any]:
     return coast.mask, anchor if anchor is not None else coast.anchor
 
 
-def build_current(s: Scenario, rng: np.random.Generator) -> CurrentField:
-    """The true current field of ``s``."""
+def build_current(s: Scenario, rng: np.random.Generator, anchor: Any = None) -> CurrentField:
+    """The true current field of ``s`` (``anchor`` geo-references a NetCDF file)."""
     c = s.current
     background = UniformCurrent(c.u, c.v)
     if c.kind == "none":
         return UniformCurrent(0.0, 0.0)
     if c.kind == "uniform":
         return background
-    n = None if c.n_vortices == 0 else c.n_vortices
-    field_: CurrentField = VortexField.random(
-        rng, s.area.bounds, n,
-        radius=(c.radius_min, c.radius_max),
-        peak_speed=(c.peak_speed_min, c.peak_speed_max),
-        noise=(c.noise_min, c.noise_max),
-        time_scale=c.time_scale,
-        n_modes=c.n_modes,
-    )
+    if c.kind == "netcdf":
+        from uuvplan.env.netcdf import load_currents
+
+        if anchor is None:
+            raise ScenarioError(
+                "current.file: a NetCDF current needs the area's geographic anchor; use a shipped "
+                "coast or set coast.anchor_lon and coast.anchor_lat"
+            )
+        field_: CurrentField = load_currents(
+            c.file, anchor=anchor, bounds=s.area.bounds,
+            depth=None if c.depth < 0 else c.depth, depth_average=c.depth_average,
+            time_origin=c.time_origin or None, mission_time=s.mission.time_budget,
+        )
+    else:
+        n = None if c.n_vortices == 0 else c.n_vortices
+        field_ = VortexField.random(
+            rng, s.area.bounds, n,
+            radius=(c.radius_min, c.radius_max),
+            peak_speed=(c.peak_speed_min, c.peak_speed_max),
+            noise=(c.noise_min, c.noise_max),
+            time_scale=c.time_scale,
+            n_modes=c.n_modes,
+        )
     if c.u or c.v:
         field_ = field_ + background
     return field_
+
+
+def _with_current_land(land: LandMask, current: CurrentField) -> LandMask:
+    """``land`` plus the cells a gridded current marks as land (NaN in the data)."""
+    mask_of = getattr(current, "land_mask", None)
+    current_land = mask_of() if callable(mask_of) else None
+    if current_land is None:
+        return land
+    ny, nx = land.shape
+    x0, y0, x1, y1 = land.bounds
+    xs = x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx
+    ys = y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
+    gx, gy = np.meshgrid(xs, ys)
+    return LandMask(land.water & current_land.is_water(gx, gy), land.bounds)
 
 
 def build_obstacles(
@@ -693,7 +740,8 @@ def build_world(s: Scenario, rng: np.random.Generator | None = None) -> World:
         rng = np.random.default_rng(s.seed)
     r_coast, r_current, r_network, r_obstacles = rng.spawn(4)
     land, anchor = build_land(s, r_coast)
-    current = build_current(s, r_current)
+    current = build_current(s, r_current, anchor)
+    land = _with_current_land(land, current)
     network = build_network(s, r_network, land, current)
     static, moving = build_obstacles(s, r_obstacles, land, current)
     return World(

@@ -6,8 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from uuvplan.errors import UuvplanError
-
 GLOBAL_METHODS = ("de", "de-ls", "exact")
 LOCAL_METHODS = ("de", "graph")
 
@@ -82,13 +80,9 @@ def run(args: argparse.Namespace) -> int:
 
     formats = [f.strip() for f in args.export.split(",") if f.strip()]
     if formats:
-        from uuvplan.export import EXPORT_FORMATS
+        from uuvplan.export.formats import parse_formats
 
-        unknown = [f for f in formats if f not in EXPORT_FORMATS]
-        if unknown:
-            raise UuvplanError(
-                f"--export: unknown format {unknown[0]!r}; choose from {', '.join(EXPORT_FORMATS)}"
-            )
+        parse_formats(formats)  # unknown names fail before the mission runs
     scenario, options = load_scenario_and_options(args)
     bar = _progress_bar(options, scenario, disabled=args.quiet)
     mission = Mission(scenario, args.seed, options=options, progress=bar.update if bar else None)
@@ -101,10 +95,9 @@ def run(args: argparse.Namespace) -> int:
         result, mission.world, args.out, figures=not args.no_figures, limits=mission.vehicle.limits
     )
     if formats:
-        from uuvplan.export import export_mission
+        from uuvplan.export.formats import export_many
 
-        for fmt in formats:
-            written.append(export_mission(result, fmt, args.out / f"mission.{_suffix(fmt)}"))
+        written.extend(export_many(result, formats, args.out))
     if args.html:
         from uuvplan.report.viewer import write_mission_html
 
@@ -114,11 +107,6 @@ def run(args: argparse.Namespace) -> int:
     print(result.summary())
     print(f"wrote {len(written)} files to {args.out}/: " + ", ".join(p.name for p in written))
     return 0 if result.success else 1
-
-
-def _suffix(fmt: str) -> str:
-    return {"qgc-plan": "plan", "qgc-wpl": "waypoints", "geojson": "geojson", "kml": "kml",
-            "moos": "moos", "csv": "csv"}.get(fmt, fmt)
 
 
 class _Bar:

@@ -155,6 +155,9 @@ PEAK_FACTOR = 0.1015683
 
 _PARAMS = ("x", "y", "radius", "speed")
 
+#: Spacing [s] of the knots at which the parameter processes are evaluated exactly.
+NOISE_KNOT = 30.0
+
 
 def _smooth_noise(t: FloatArray, omega: FloatArray, phase: FloatArray) -> FloatArray:
     """Bounded smooth noise ``h(t) = mean_k cos(omega_k t + phase_k)`` in [-1, 1].
@@ -310,7 +313,7 @@ class VortexField(CurrentField):
         Each result has shape ``np.shape(t) + (n,)``.
         """
         ta = np.asarray(t, dtype=float)
-        h = _smooth_noise(ta, self.omega, self.phase) if self.omega.shape[-1] else np.zeros(ta.shape + self.omega.shape[:2])
+        h = self._noise(ta)
         amp = self.noise[:, None] * h  # (..., n, 4)
         cx = self.x + self.wander * self.radius * amp[..., 0]
         cy = self.y + self.wander * self.radius * amp[..., 1]
@@ -318,6 +321,29 @@ class VortexField(CurrentField):
         rad = self.radius * lrel
         strength = self.strength * (1.0 + amp[..., 3]) * lrel
         return cx, cy, rad, strength
+
+    def _noise(self, ta: FloatArray) -> FloatArray:
+        """The processes ``h(t)``, shape ``ta.shape + (n, 4)``, from exact values at knots.
+
+        ``h`` is evaluated exactly at the knots ``k * NOISE_KNOT`` and linearly
+        interpolated in between, so a batch of N times costs cosines at the
+        few distinct knots it touches instead of at all N times (planners
+        evaluate whole DE populations of path samples at once).  The value at
+        a time does not depend on the batch it is in.  With periods of at least
+        ``time_scale / 2`` (an hour by default) the interpolation changes ``h``
+        by less than ``(NOISE_KNOT * omega)^2 / 8 < 4e-4``.
+        """
+        if not self.omega.shape[-1]:
+            return np.zeros(ta.shape + self.omega.shape[:2])
+        s = ta / NOISE_KNOT
+        k0 = np.floor(s)
+        distinct = np.unique(k0)
+        knots = np.union1d(distinct, distinct + 1.0)
+        h_knots = _smooth_noise(knots * NOISE_KNOT, self.omega, self.phase)
+        h0 = h_knots[np.searchsorted(knots, k0)]
+        h1 = h_knots[np.searchsorted(knots, k0 + 1.0)]
+        w = (s - k0)[..., None, None]
+        return h0 + w * (h1 - h0)
 
     def velocity(self, t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
         ta = np.asarray(t, dtype=float)

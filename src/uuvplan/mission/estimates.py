@@ -65,7 +65,7 @@ def current_times(
     samples: int = 40,
 ) -> FloatArray:
     """``land`` times corrected by the current along each straight leg at time ``t`` [s]."""
-    from uuvplan.path import traverse_many
+    from uuvplan.path.kinematics import segment_motion
 
     p = np.asarray(positions, dtype=float)
     base = land_times(p, speed, land)
@@ -73,10 +73,11 @@ def current_times(
     ii, jj = np.nonzero(~np.eye(n, dtype=bool))
     s = np.linspace(0.0, 1.0, samples)
     pts = p[ii, None, :] + s[None, :, None] * (p[jj] - p[ii])[:, None, :]
-    times, ok = traverse_many(pts, t, speed, current)
+    motion = segment_motion(pts, t, speed, current)
     still = np.linalg.norm(p[jj] - p[ii], axis=-1) / float(speed)
-    moving = times[:, -1] - times[:, 0]
-    ratio = np.where(ok.all(axis=1) & (still > 0), moving / np.maximum(still, 1e-9), UNHOLDABLE_FACTOR)
+    moving = motion.times[:, -1] - motion.times[:, 0]
+    holdable = motion.feasible.all(axis=1) & np.isfinite(moving)
+    ratio = np.where(holdable & (still > 0), moving / np.maximum(still, 1e-9), UNHOLDABLE_FACTOR)
     out = base.copy()
     out[ii, jj] = base[ii, jj] * ratio
     return out

@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 from uuvplan.errors import UuvplanError
 from uuvplan.mission.estimates import leg_time_matrix
 from uuvplan.mission.options import MissionOptions
+from uuvplan.mission.planners import path_params, route_params
 from uuvplan.mission.result import (
     CollisionRecord,
     GlobalPlanRecord,
@@ -143,6 +144,8 @@ class Mission:
             self.options.capture_radius if self.options.capture_radius is not None else setup.capture_radius
         )
         self._progress = progress
+        self._route_params = route_params(self.options.global_method, self.options.global_params)
+        self._path_params = path_params(self.options.local_method, self.options.local_params)
         snap = self.world.snapshot(0.0)
         self.n = int(np.asarray(snap.values).size)
         self.start = int(snap.start)
@@ -287,8 +290,9 @@ class Mission:
     def _solve_route(
         self, problem: RouteProblem, rng: np.random.Generator, warm: RouteResult | None
     ) -> RouteResult:
-        params = dict(self.options.global_params) or None
-        return plan_route(problem, method=self.options.global_method, rng=rng, params=params, warm_start=warm)
+        return plan_route(
+            problem, method=self.options.global_method, rng=rng, params=self._route_params, warm_start=warm
+        )
 
     def _plan_route_job(
         self, snap: Any, origin: FloatArray, budget: float, visited: set[int], t: float,
@@ -365,7 +369,9 @@ class Mission:
         if open_count > self.options.exact_max_stations:
             return None, None
         try:
-            exact = plan_route(problem, method="exact", params={"time_limit": self.options.exact_time_limit})
+            from uuvplan.route import ExactParams
+
+            exact = plan_route(problem, method="exact", params=ExactParams(time_limit=self.options.exact_time_limit))
         except UuvplanError as exc:  # pragma: no cover - defensive: the reference must not stop a mission
             log.warning("exact reference failed: %s", exc)
             return None, None
@@ -411,18 +417,12 @@ class Mission:
     ) -> PathResult:
         problem = self._leg_problem(snap, np.asarray(snap.positions, dtype=float)[target])
         rng = np.random.default_rng(self._local_seeds.spawn(1)[0])
-        params = dict(self.options.local_params) or None
+        params = self._path_params
         t0 = time.perf_counter()
-        if previous is None:
-            path = plan_path(problem, method=self.options.local_method, rng=rng, params=params)
+        if previous is not None and self.options.local_method == "de":
+            path = refine_path(previous, problem, rng, params)
         else:
-            path = refine_path(previous, problem, rng=rng, method=self.options.local_method, params=params)
-        if not path.feasible and self.options.local_method != "graph":
-            # The reference planner as a fallback: a feasible detour beats a fast collision.
-            fallback = plan_path(problem, method="graph", rng=rng)
-            if fallback.feasible:
-                self.events.append({"t": self.state.t, "event": "local-fallback", "leg": leg})
-                path = fallback
+            path = plan_path(problem, method=self.options.local_method, rng=rng, params=params)
         cpu = time.perf_counter() - t0
         self.planning_time += cpu
         self._charge(cpu)

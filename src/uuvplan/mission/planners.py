@@ -1,0 +1,67 @@
+"""Planner parameters from plain dictionaries (scenario ``[planner]`` tables, options).
+
+The scenario file holds flat tables such as ``pop_size = 40``; each planner
+has its own parameter dataclass.  Keys that a planner does not know are an
+error naming the key, never silently dropped, except that DE keys are
+ignored by the non-DE planners (``exact``, ``graph``) so one table serves a
+switch of method.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from uuvplan.errors import ScenarioError
+from uuvplan.optim.de import DEParams
+
+_DE_KEYS = {f.name for f in dataclasses.fields(DEParams)}
+
+
+def _split(params: dict[str, Any], cls: type, where: str, extra_ok: set[str]) -> dict[str, Any]:
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = set(params) - names - extra_ok
+    if unknown:
+        raise ScenarioError(
+            f"{where}.{sorted(unknown)[0]}: unknown parameter (known: {', '.join(sorted(names | extra_ok))})"
+        )
+    return {k: v for k, v in params.items() if k in names}
+
+
+def _de_params(params: dict[str, Any], where: str, base: DEParams | None = None) -> DEParams:
+    kwargs = {k: v for k, v in params.items() if k in _DE_KEYS}
+    try:
+        return dataclasses.replace(base, **kwargs) if base is not None else DEParams(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+
+
+def route_params(method: str, params: dict[str, Any]) -> Any:
+    """Parameter object for route planner ``method`` from a flat dict (``None``: defaults)."""
+    if not params:
+        return None
+    where = "planner.global_params"
+    if method == "exact":
+        from uuvplan.route import ExactParams
+
+        return ExactParams(**_split(params, ExactParams, where, _DE_KEYS)) if set(params) - _DE_KEYS else None
+    _split(params, DEParams, where, set())
+    return _de_params(params, where)
+
+
+def path_params(method: str, params: dict[str, Any]) -> Any:
+    """Parameter object for path planner ``method`` from a flat dict (``None``: defaults)."""
+    if not params:
+        return None
+    where = "planner.local_params"
+    if method == "graph":
+        from uuvplan.path import GraphParams
+
+        own = _split(params, GraphParams, where, _DE_KEYS)
+        return GraphParams(**own) if own else None
+    from uuvplan.path import DEPathParams
+
+    own = _split(params, DEPathParams, where, _DE_KEYS)
+    own.pop("de", None)
+    defaults = DEPathParams()
+    return DEPathParams(de=_de_params(params, where, defaults.de), **own)
