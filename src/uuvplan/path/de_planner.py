@@ -9,12 +9,13 @@ at once.  The optimiser is the shared engine
 
 Initial population:
 
+* a coarse current-aware lattice route (``lattice_seed``, see
+  :class:`DEPathParams`), fitted by the spline, with jittered copies;
 * the straight leg, plus a few smooth "bulges" to either side (sine-shaped
   cross offsets of 10-30 % of the leg), so both sides of a vortex are
   represented from generation 0;
 * when the straight leg touches land, the water route around it
-  (:meth:`LandMask.water_path`) and a current-aware coarse lattice route
-  (``graph`` at ``D / 30`` spacing), both fitted by the spline, with jittered
+  (:meth:`LandMask.water_path`) and the coarse lattice route, both fitted by the spline, with jittered
   copies.  The corridor widens to contain the routes with a margin (the
   bounds adapt to the detour);
 * a warm start (a previous :class:`PathResult` or a population of decision
@@ -43,11 +44,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from uuvplan.env.currents import CurrentField
+from uuvplan.env.obstacles import NO_OBSTACLES, StaticCircles
 from uuvplan.optim.de import DEParams, minimize
 
 from .bspline import LegSpline, sample_count
 from .cost import CostWeights, PathCost
 from .evaluate import evaluate_path
+from .kinematics import is_steady
 from .problem import LegProblem
 from .result import PathResult
 
@@ -87,7 +91,13 @@ class DEPathParams:
     graph_fallback : bool
         When DE ends without a feasible path, re-seed a second DE run from a
         coarse lattice route (:func:`uuvplan.path.graph_planner.graph_path` at
-        ``D / 30`` spacing, 16-connected).
+        ``D / 25`` spacing, 16-connected).
+    lattice_seed : bool
+        Seed the population with that coarse lattice route from the start (the
+        current frozen at ``t0``; obstacles left to DE when they move).  This
+        picks the right side of a vortex or an island, a discrete choice DE
+        makes poorly.  Off by default: it costs 30-200 ms of CPU per leg and did not
+        change the benchmark median.
     """
 
     de: DEParams = PAPER_DE
@@ -99,6 +109,7 @@ class DEPathParams:
     final_spacing: float = 10.0
     rel_tol: float | None = 2e-5
     graph_fallback: bool = True
+    lattice_seed: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -118,14 +129,39 @@ def _feasible(cost: PathCost, x: FloatArray) -> bool:
     return not bool(ev.violated[0])
 
 
-def _coarse_route(problem: LegProblem) -> FloatArray | None:
+class _Frozen(CurrentField):
+    """The current frozen at one time (a steady snapshot for the coarse seed route)."""
+
+    steady = True
+
+    def __init__(self, base: CurrentField, t: float) -> None:
+        self.base, self.t = base, float(t)
+
+    def velocity(self, t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        tt, xx, yy = np.broadcast_arrays(np.asarray(t, float), np.asarray(x, float), np.asarray(y, float))
+        return self.base.velocity(np.full(tt.shape, self.t), xx, yy)
+
+
+def _coarse_route(problem: LegProblem, with_obstacles: bool = True) -> FloatArray | None:
+    """A cheap current-aware seed: the ``graph`` planner on a coarse 16-connected lattice.
+
+    The current is frozen at ``t0`` so the fast steady solver applies.  Moving
+    obstacles are left to DE unless ``with_obstacles``.  Returns None when
+    there is no route.
+    """
     from uuvplan.errors import InfeasibleProblemError
 
     from .graph_planner import GraphParams, graph_path
 
     d = max(problem.distance, 1.0)
+    steady_obstacles = problem.obstacles.count == 0 or isinstance(problem.obstacles, StaticCircles)
+    seed_problem = replace(
+        problem,
+        current=problem.current if is_steady(problem.current) else _Frozen(problem.current, problem.t0),
+        obstacles=problem.obstacles if (with_obstacles and steady_obstacles) else NO_OBSTACLES,
+    )
     try:
-        route = graph_path(problem, GraphParams(spacing=max(d / 30.0, 25.0), radius=2))
+        route = graph_path(seed_problem, GraphParams(spacing=max(d / 25.0, 25.0), radius=2, n_sub=2))
     except InfeasibleProblemError:
         return None
     return np.asarray(route.points)
@@ -256,6 +292,12 @@ def de_path(
                 lower = np.minimum(lower, detour.min(axis=0) - margin)
                 upper = np.maximum(upper, detour.max(axis=0) + margin)
                 notes.append("corridor widened around land")
+    if detour is None and params.lattice_seed:
+        lattice = _coarse_route(problem)
+        if lattice is not None:
+            detour = spline.fit(lattice)[None, :]
+            lower = np.minimum(lower, detour[0] - 0.1 * d)
+            upper = np.maximum(upper, detour[0] + 0.1 * d)
     warm = _warm_vectors(spline, warm_start, problem)
     if warm is not None:
         lower = np.minimum(lower, warm.min(axis=0))
