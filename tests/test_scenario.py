@@ -36,7 +36,7 @@ def test_default_has_the_paper_values():
     assert s.vehicle.yaw_rate_max_rad == pytest.approx(np.radians(17.0))
     assert s.mission.time_budget == 14_400.0
     assert (s.current.noise_min, s.current.noise_max) == (0.1, 0.8)
-    assert s.planner.global_params["max_generations"] == 200
+    assert s.planner.global_params == {} and s.planner.local_params == {}  # planners' own defaults
 
 
 def test_dataclass_defaults_are_the_default_file():

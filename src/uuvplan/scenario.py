@@ -56,7 +56,6 @@ OPEN_SEA = "open"
 CHART_SUFFIXES = (".png", ".jpg", ".jpeg")
 _MAX_STATIONS = 10_000
 #: DE parameters shown in the default file (paper: ~200 iterations); see uuvplan.optim.de.DEParams.
-_DE_DEFAULTS: dict[str, Any] = {"pop_size": 40, "scale": 0.7, "crossover": 0.9, "max_generations": 200}
 
 
 # -- sections ---------------------------------------------------------------------------------
@@ -186,12 +185,18 @@ class MissionConfig:
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    """Planner method names and free-form parameter tables for each layer."""
+    """Planner method names and parameter tables for each layer.
+
+    Empty tables mean each planner's own tuned defaults (they differ: the
+    memetic ``de-ls`` uses a smaller population than ``de``); a key given
+    here overrides that one setting (``uuvplan.mission.planners`` maps the
+    keys onto the planners' parameter classes and rejects unknown ones).
+    """
 
     global_method: str = "de"
     local_method: str = "de"
-    global_params: dict[str, Any] = field(default_factory=lambda: dict(_DE_DEFAULTS))
-    local_params: dict[str, Any] = field(default_factory=lambda: dict(_DE_DEFAULTS))
+    global_params: dict[str, Any] = field(default_factory=dict)
+    local_params: dict[str, Any] = field(default_factory=dict)
 
 
 _SECTIONS: dict[str, type] = {

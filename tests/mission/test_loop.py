@@ -12,7 +12,6 @@ from uuvplan.mission import Mission, MissionResult, run_mission
 from uuvplan.scenario import build_world
 
 
-
 def _assert_consistent(result: MissionResult) -> None:
     """Invariants every mission result must satisfy."""
     assert result.visits[0].station == result.stations["start"]

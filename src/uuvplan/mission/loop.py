@@ -80,6 +80,7 @@ class _RoutePlan:
     result: RouteResult
     remaining: list[int]  # stations still to visit, goal last
     expected: list[float]  # expected leg time T_ij for each remaining leg [s]
+    factor: float = 1.0  # leg-time correction the plan was made with
     legs_done: int = 0
 
 
@@ -90,6 +91,7 @@ class _Speculation:
     target: int
     predicted_arrival: float
     predicted_budget: float
+    factor: float  # leg-time correction the background plan uses
     future: Future[tuple[RouteResult, RouteProblem, FloatArray, float]]
 
 
@@ -166,6 +168,7 @@ class Mission:
         self._t_wall0 = time.perf_counter()
         self._plan: _RoutePlan | None = None
         self._first_problem: RouteProblem | None = None
+        self._leg_ratios: list[float] = []
         self._speculation: _Speculation | None = None
         self._pool = ThreadPoolExecutor(max_workers=1) if self.options.concurrent else None
         self.done = False
@@ -268,14 +271,7 @@ class Mission:
         excluded = {i for i in range(self.n) if not alive[i] or i in self.state.missed}
         excluded |= visited - {self.goal}
         excluded.discard(self.goal)
-        travel = leg_time_matrix(
-            self.options.leg_time_estimate,
-            positions,
-            self.vehicle.speed,
-            land=snap.land,
-            current=snap.current,
-            t=t,
-        )
+        travel = self._leg_times(positions, snap, t)
         problem = RouteProblem(
             positions=positions,
             values=values,
@@ -303,9 +299,12 @@ class Mission:
         result = self._solve_route(problem, rng, warm)
         return result, problem, travel, time.perf_counter() - t0
 
-    def _global_plan(self, reason: str, adopted: tuple[RouteResult, RouteProblem, FloatArray, float] | None = None) -> None:
-        """Make (or adopt a concurrent) global plan from the vehicle's position."""
+    def _global_plan(
+        self, reason: str, adopted: _Speculation | None = None
+    ) -> None:
+        """Make (or adopt a finished background) global plan from the vehicle's position."""
         st = self.state
+        factor = self.leg_time_factor
         budget = st.remaining_time - self.reserve
         if adopted is None:
             snap = self.world.snapshot(st.t, st.position)
@@ -316,7 +315,8 @@ class Mission:
             )
             self._charge(cpu)
         else:
-            result, problem, travel, cpu = adopted
+            result, problem, travel, cpu = adopted.future.result()
+            factor = adopted.factor
             reason = f"{reason} (concurrent)"
         self.planning_time += cpu
         if self._first_problem is None:
@@ -352,7 +352,7 @@ class Mission:
             exact_gap=exact_gap,
         )
         self.global_plans.append(record)
-        self._plan = _RoutePlan(record, result, list(stations), expected)
+        self._plan = _RoutePlan(record, result, list(stations), expected, factor=factor)
         log.info(
             "t=%.0f s: global plan %d (%s): %s, T_R=%.0f s, T_M=%.0f s, value %g",
             st.t, record.index, reason, "-".join(str(s + 1) for s in stations), record.route_time,
@@ -395,7 +395,9 @@ class Mission:
             self._plan_route_job, snap, origin, predicted_budget - self.reserve, visited,
             st.t + predicted_time, rng, warm,
         )
-        self._speculation = _Speculation(target, st.t + predicted_time, predicted_budget, fut)
+        self._speculation = _Speculation(
+            target, st.t + predicted_time, predicted_budget, self.leg_time_factor, fut
+        )
 
     # ------------------------------------------------------------------ inner layer
     def _leg_problem(self, snap: Any, target_xyz: FloatArray) -> LegProblem:
@@ -459,7 +461,12 @@ class Mission:
         if snap.obstacles.count and np.any(snap.obstacles.clearance(est_times, pts[:, 0], pts[:, 1]) < 0):
             return "obstacle"
         target_xyz = np.asarray(snap.positions, dtype=float)[target]
-        if np.linalg.norm(target_xyz - pts[-1]) > self.capture_radius:
+        remaining = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+        # A drifting target moves all the time; re-plan only when the move matters for
+        # the rest of the leg (the final approach corrects small misses).
+        if np.linalg.norm(target_xyz - pts[-1]) > max(
+            self.capture_radius, self.options.target_move_fraction * remaining
+        ):
             return "target-moved"
         planned = float(path.times[-1] - path.times[k])
         predicted = float(est_times[-1] - est_times[0])
@@ -613,6 +620,9 @@ class Mission:
         plan.legs_done += 1
         plan.record.executed_legs = plan.legs_done
         speculation, self._speculation = self._speculation, None
+        if leg.reached and leg.expected_time > 0:
+            # Ratio against the uncorrected model (expected times carry the factor of their plan).
+            self._leg_ratios.append(leg.actual_time / (leg.expected_time / plan.factor))
         if leg.reached and leg.to_station == self.goal:
             self._finish("goal reached" if st.remaining_time >= 0 else "goal reached after the battery ran out")
             return
@@ -624,9 +634,9 @@ class Mission:
             return
         adopted = None
         if speculation is not None and leg.reached and speculation.target == leg.to_station:
-            job = speculation.future.result()
-            if st.remaining_time >= speculation.predicted_budget and job[0].feasible:
-                adopted = job
+            # Usable when the leg ended no later than the inner layer predicted.
+            if st.remaining_time >= speculation.predicted_budget and speculation.future.result()[0].feasible:
+                adopted = speculation
         self._global_plan(reason, adopted)
 
     def _replan_reason(self, leg: LegRecord) -> str | None:
@@ -644,10 +654,7 @@ class Mission:
         route = [self.n, *plan.remaining]
         positions = np.vstack([np.asarray(snap.positions, dtype=float), st.position[None, :]])
         idx = np.asarray(route)
-        travel = leg_time_matrix(
-            self.options.leg_time_estimate, positions[idx], self.vehicle.speed,
-            land=snap.land, current=snap.current, t=st.t,
-        )
+        travel = self._leg_times(positions[idx], snap, st.t)
         now = float(sum(travel[i, i + 1] for i in range(len(route) - 1)))
         planned = float(sum(plan.expected))
         if now > st.remaining_time - self.reserve:
@@ -657,6 +664,27 @@ class Mission:
         return None
 
     # ------------------------------------------------------------------ helpers
+    def _leg_times(self, positions: FloatArray, snap: Any, t: float) -> FloatArray:
+        """Leg-time estimates [s] by the chosen model, times the learned correction."""
+        travel = leg_time_matrix(
+            self.options.leg_time_estimate, positions, self.vehicle.speed,
+            land=snap.land, current=snap.current, t=t,
+        )
+        return travel * self.leg_time_factor
+
+    @property
+    def leg_time_factor(self) -> float:
+        """Learned correction of the leg-time model (1 before any leg, never below 1).
+
+        Executed legs are longer than their estimates (curved paths, detours
+        around obstacles, current effects the model misses): the factor is the
+        upper quartile of actual / estimated time over the legs flown so far,
+        so later routes keep the slack the vehicle has actually needed.
+        """
+        if not self.options.learn_leg_times or not self._leg_ratios:
+            return 1.0
+        return max(1.0, float(np.quantile(self._leg_ratios, 0.75)))
+
     def _charge(self, seconds: float) -> None:
         if self.options.charge_compute_time:
             self.state.remaining_time -= seconds

@@ -60,6 +60,13 @@ class MissionOptions:
         paper's trigger is ``T_p > T_ij``: tolerance 0).
     max_refinements_per_leg : int
         Upper bound on local refinements in one leg.
+    target_move_fraction : float
+        A drifting target triggers a refinement when it moved from the path's
+        end by more than the capture radius and more than this fraction of
+        the remaining path length.
+    learn_leg_times : bool
+        Correct the leg-time model by the ratio of actual to estimated leg
+        times observed so far (upper quartile, never below 1).
     global_params, local_params : dict
         Extra planner parameters passed through to the planners.
     """
@@ -79,6 +86,8 @@ class MissionOptions:
     drift_threshold: float = 0.02
     late_tolerance: float = 0.0
     max_refinements_per_leg: int = 6
+    target_move_fraction: float = 0.2
+    learn_leg_times: bool = True
     global_params: dict[str, Any] = field(default_factory=dict)
     local_params: dict[str, Any] = field(default_factory=dict)
 
@@ -90,7 +99,7 @@ class MissionOptions:
         for name in ("check_interval", "exact_time_limit"):
             if not getattr(self, name) > 0:
                 raise ScenarioError(f"{name}: must be > 0 s, got {getattr(self, name)}")
-        for name in ("current_change_threshold", "drift_threshold", "late_tolerance"):
+        for name in ("current_change_threshold", "drift_threshold", "late_tolerance", "target_move_fraction"):
             if not getattr(self, name) >= 0:
                 raise ScenarioError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if self.reserve is not None and not self.reserve >= 0:
