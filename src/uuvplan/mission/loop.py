@@ -47,7 +47,7 @@ from uuvplan.mission.result import (
     VisitRecord,
 )
 from uuvplan.mission.vehicle import VehicleSpec, mission_setup
-from uuvplan.path import LegProblem, PathResult, plan_path, refine_path, traverse
+from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path, refine_path, traverse
 from uuvplan.route import RouteProblem, RouteResult, plan_route
 
 log = logging.getLogger(__name__)
@@ -421,10 +421,20 @@ class Mission:
         rng = np.random.default_rng(self._local_seeds.spawn(1)[0])
         params = self._path_params
         t0 = time.perf_counter()
-        if previous is not None and self.options.local_method == "de":
+        path = None
+        if reason == "approach" and problem.distance <= self.options.approach_distance:
+            # A short final correction: the straight segment, when it is safe and holdable,
+            # beats a B-spline squeezed into a few hundred metres.
+            straight = np.linspace(problem.start, problem.goal, max(2, int(problem.distance // 10.0) + 2))
+            candidate = evaluate_path(problem, straight, method="straight")
+            if candidate.feasible:
+                path = candidate
+        if path is None and previous is not None and self.options.local_method == "de":
             path = refine_path(previous, problem, rng, params)
-        else:
+        elif path is None:
             path = plan_path(problem, method=self.options.local_method, rng=rng, params=params)
+        if not _collision_free(path):
+            path = self._safer_path(problem, path, rng, leg)
         cpu = time.perf_counter() - t0
         self.planning_time += cpu
         self._charge(cpu)
@@ -450,6 +460,29 @@ class Mission:
             )
         )
         return path
+
+    def _safer_path(
+        self, problem: LegProblem, path: PathResult, rng: np.random.Generator, leg: int
+    ) -> PathResult:
+        """A plan that touches land or an obstacle is never flown while another exists:
+        try a fresh plan, then the graph reference; else keep the least bad one."""
+        candidates = [path]
+        for method in dict.fromkeys((self.options.local_method, "graph")):
+            try:
+                alt = plan_path(problem, method=method, rng=rng,
+                                params=self._path_params if method == self.options.local_method else None)
+            except UuvplanError as exc:  # e.g. the graph finds no water route
+                log.info("fallback %s failed: %s", method, exc)
+                continue
+            candidates.append(alt)
+            if _collision_free(alt):
+                break
+        best = min(candidates, key=lambda p: (not _collision_free(p), _collision_penalty(p), p.time))
+        self.events.append(
+            {"t": self.state.t, "event": "unsafe-plan", "leg": leg, "resolved": _collision_free(best),
+             "method": best.method}
+        )
+        return best
 
     def _disturbance(self, path: PathResult, k: int, snap: Any, target: int) -> str | None:
         """Why the remaining path ``path.points[k:]`` must be refined, or ``None``."""
@@ -654,14 +687,26 @@ class Mission:
         route = [self.n, *plan.remaining]
         positions = np.vstack([np.asarray(snap.positions, dtype=float), st.position[None, :]])
         idx = np.asarray(route)
-        travel = self._leg_times(positions[idx], snap, st.t)
+        # Same leg-time correction as the plan, so only the drift itself is compared.
+        travel = self._leg_times(positions[idx], snap, st.t) * (plan.factor / self.leg_time_factor)
         now = float(sum(travel[i, i + 1] for i in range(len(route) - 1)))
         planned = float(sum(plan.expected))
         if now > st.remaining_time - self.reserve:
             return "drift"
         if planned > 0 and abs(now - planned) > self.options.drift_threshold * planned:
             return "drift"
+        # Legs went faster than planned: spend the spare time on more stations.
+        spare = st.remaining_time - self.reserve - now
+        if spare > self.options.spare_time_fraction * max(st.remaining_time, 0.0) and len(plan.remaining) > 0:
+            if self._unvisited_open(snap, set(plan.remaining)):
+                return "spare-time"
         return None
+
+    def _unvisited_open(self, snap: Any, planned: set[int]) -> bool:
+        """Whether some alive station is neither visited, missed nor on the route."""
+        alive = np.asarray(snap.alive, dtype=bool)
+        done = set(self.state.visited) | self.state.missed | planned
+        return any(alive[i] and i not in done for i in range(self.n))
 
     # ------------------------------------------------------------------ helpers
     def _leg_times(self, positions: FloatArray, snap: Any, t: float) -> FloatArray:
@@ -707,6 +752,15 @@ class Mission:
             "start": self.start,
             "goal": self.goal,
         }
+
+
+def _collision_penalty(path: PathResult) -> float:
+    return float(path.penalties.get("land", 0.0)) + float(path.penalties.get("obstacle", 0.0))
+
+
+def _collision_free(path: PathResult) -> bool:
+    """True when the planned path touches neither land nor a known obstacle."""
+    return _collision_penalty(path) == 0.0 and bool(np.all(np.isfinite(path.times)))
 
 
 def run_mission(

@@ -55,6 +55,10 @@ class MissionOptions:
     drift_threshold : float
         Relative change of the remaining route time caused by station drift
         that triggers a global re-plan.
+    spare_time_fraction : float
+        Re-plan when the remaining route leaves more than this fraction of
+        the remaining battery time unused (legs went faster than expected),
+        so the route grows again; the paper's ``T_R`` approaches ``T_M``.
     late_tolerance : float
         A leg counts as late when ``T_p > (1 + late_tolerance) T_ij`` (the
         paper's trigger is ``T_p > T_ij``: tolerance 0).
@@ -64,6 +68,10 @@ class MissionOptions:
         A drifting target triggers a refinement when it moved from the path's
         end by more than the capture radius and more than this fraction of
         the remaining path length.
+    approach_distance : float
+        A final approach to a station that drifted (the vehicle missed it by
+        more than the capture radius) shorter than this [m] flies the straight
+        segment when that is feasible, instead of a new B-spline.
     learn_leg_times : bool
         Correct the leg-time model by the ratio of actual to estimated leg
         times observed so far (upper quartile, never below 1).
@@ -83,10 +91,12 @@ class MissionOptions:
     capture_radius: float | None = None
     check_interval: float = 120.0
     current_change_threshold: float = 0.10
-    drift_threshold: float = 0.02
+    drift_threshold: float = 0.05
     late_tolerance: float = 0.0
+    spare_time_fraction: float = 0.10
     max_refinements_per_leg: int = 6
     target_move_fraction: float = 0.2
+    approach_distance: float = 400.0
     learn_leg_times: bool = True
     global_params: dict[str, Any] = field(default_factory=dict)
     local_params: dict[str, Any] = field(default_factory=dict)
@@ -99,7 +109,8 @@ class MissionOptions:
         for name in ("check_interval", "exact_time_limit"):
             if not getattr(self, name) > 0:
                 raise ScenarioError(f"{name}: must be > 0 s, got {getattr(self, name)}")
-        for name in ("current_change_threshold", "drift_threshold", "late_tolerance", "target_move_fraction"):
+        for name in ("current_change_threshold", "drift_threshold", "late_tolerance", "target_move_fraction",
+                     "spare_time_fraction"):
             if not getattr(self, name) >= 0:
                 raise ScenarioError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if self.reserve is not None and not self.reserve >= 0:

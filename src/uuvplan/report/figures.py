@@ -175,7 +175,7 @@ def plot_leg_in_current(result: MissionResult, world: Any, path: str | Path, leg
             pts = np.asarray(lp.points, dtype=float)
             straight = np.linalg.norm(pts[-1] - pts[0])
             return float(lp.length / straight) if straight > 0 else 1.0
-        leg = max(plans, key=detour).leg
+        leg = max((lp for lp in plans if lp.kind == "plan"), key=detour, default=plans[0]).leg
     chosen = [lp for lp in plans if lp.leg == leg]
     pts = np.vstack([np.asarray(lp.points, dtype=float) for lp in chosen])
     lo = pts[:, :2].min(axis=0)

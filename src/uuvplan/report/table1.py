@@ -65,19 +65,31 @@ def table1_csv(result: MissionResult) -> str:
     return buf.getvalue()
 
 
-def table1_console(result: MissionResult, width: int = 120) -> str:
-    """Table I aligned for a terminal (long station lists wrapped to ``width``)."""
+def table1_console(result: MissionResult) -> str:
+    """Table I for a terminal: one line per global plan (the paper's columns as rows)."""
     header, rows = table1_rows(result)
-    cols = [header, *rows]
-    widths = [max(len(r[c]) for r in cols) for c in range(len(header))]
-    widths = [min(w, 40) for w in widths]
-    out = []
-    for i, r in enumerate(cols):
-        cells = [(s if len(s) <= widths[c] else s[: widths[c] - 1] + "…").ljust(widths[c]) for c, s in enumerate(r)]
-        out.append("  ".join(cells).rstrip())
-        if i == 0:
-            out.append("  ".join("-" * w for w in widths))
-    return "\n".join(out)
+    by_row = {r[0]: r[1:] for r in rows}
+    cols = [
+        ("plan", header[1:]),
+        ("T_R s", by_row["Time (T_R) (sec)"]),
+        ("T_M s", by_row["Existent Time (T_M) (sec)"]),
+        ("value", by_row["Total Value of Stations"]),
+        ("#st", by_row["Number of Stations"]),
+        ("C_R", by_row["Cost (C_R)"]),
+        ("CPU s", by_row["CPU Time (sec)"]),
+    ]
+    if "Exact optimum (gap)" in by_row:
+        cols.append(("exact (gap)", by_row["Exact optimum (gap)"]))
+    cols += [("reason", by_row["Reason"]), ("stations", by_row["Stations"])]
+    n = len(header) - 1
+    labels = [c[0] for c in cols]
+    widths = [max(len(label), *(len(v) for v in values)) for label, values in cols[:-1]]
+    lines = ["Table I: the framework in a single mission"]
+    lines.append("  ".join(f"{label:>{w}}" for label, w in zip(labels, widths, strict=False)) + "  stations")
+    for i in range(n):
+        cells = [f"{values[i]:>{w}}" for (_, values), w in zip(cols[:-1], widths, strict=True)]
+        lines.append("  ".join(cells) + "  " + cols[-1][1][i])
+    return "\n".join(lines)
 
 
 def write_table1(result: MissionResult, out_dir: str | Path) -> list[Path]:

@@ -1,0 +1,79 @@
+"""Default missions over several seeds against the paper's Table II means.
+
+Runs ``uuvplan.mission.run_mission`` on the embedded default scenario (the
+paper's settings: 20 stations, 10 x 10 x 1 km, 14,400 s, 2.82 m/s) for
+``--seeds`` seeds in this one process (one core) and prints one row per
+mission and a summary next to the paper's means (MATLAB, per mission).  The
+first mission also pays numba's JIT compilation (cached on disk afterwards);
+the median wall time is the figure for the issue's <= 5 s target.
+
+Usage::
+
+    python benchmarks/mission_benchmark.py [--seeds 10] [--global de] [--local de]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+from uuvplan.mission import MissionOptions, options_from_scenario, run_mission
+from uuvplan.scenario import default_scenario
+
+#: Paper Table II means over 30 trials (its M +- SE row is shifted by a column; these are
+#: the per-column means of its 30 rows).
+PAPER = {"value": 40.5, "visited": 10.0, "replans": 4.1, "residual": 356.3, "cpu": 305.0}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--global", dest="global_method", default=None)
+    ap.add_argument("--local", dest="local_method", default=None)
+    args = ap.parse_args()
+    scenario = default_scenario()
+    overrides = {k: v for k, v in (("global_method", args.global_method), ("local_method", args.local_method)) if v}
+    options: MissionOptions = options_from_scenario(scenario, **overrides)
+    header = f"{'seed':>4} {'ok':>3} {'value':>6} {'visited':>7} {'replans':>7} {'refine':>6} {'residual s':>10} {'collis':>6} {'cpu s':>6} {'wall s':>6}"
+    print(f"default scenario ({scenario.coast.source}), global={options.global_method}, local={options.local_method}")
+    print(header)
+    print("-" * len(header))
+    rows = []
+    for seed in range(args.first_seed, args.first_seed + args.seeds):
+        t0 = time.perf_counter()
+        r = run_mission(scenario, seed=seed, options=options)
+        wall = time.perf_counter() - t0
+        rows.append((r, wall))
+        print(
+            f"{seed:>4} {'yes' if r.success else 'NO':>3} {r.total_value:>6g} {len(r.visits):>7} "
+            f"{r.n_global_replans:>7} {r.n_local_refinements:>6} {r.residual_time:>10.0f} "
+            f"{len(r.collisions):>6} {r.planning_cpu_time:>6.2f} {wall:>6.2f}",
+            flush=True,
+        )
+    res = [r for r, _ in rows]
+    walls = [w for _, w in rows]
+    ok = sum(r.success for r in res)
+
+    def mean(xs: list[float]) -> float:
+        return statistics.fmean(xs) if xs else float("nan")
+
+    print()
+    print(f"{'':>12} {'ours (mean)':>12} {'paper (mean)':>12}")
+    print(f"{'value':>12} {mean([r.total_value for r in res]):>12.1f} {PAPER['value']:>12.1f}")
+    print(f"{'visited':>12} {mean([len(r.visits) for r in res]):>12.1f} {PAPER['visited']:>12.1f}")
+    print(f"{'re-plans':>12} {mean([r.n_global_replans for r in res]):>12.1f} {PAPER['replans']:>12.1f}")
+    print(f"{'residual s':>12} {mean([r.residual_time for r in res]):>12.0f} {PAPER['residual']:>12.0f}")
+    print(f"{'CPU s':>12} {mean([r.planning_cpu_time for r in res]):>12.2f} {PAPER['cpu']:>12.0f}")
+    print()
+    print(
+        f"summary: {ok}/{len(res)} missions reached the goal with residual >= 0 and no collision; "
+        f"collisions total {sum(len(r.collisions) for r in res)}; "
+        f"median wall {statistics.median(walls):.2f} s per mission (target <= 5 s), "
+        f"first {walls[0]:.2f} s (includes JIT compilation)"
+    )
+
+
+if __name__ == "__main__":
+    main()
