@@ -16,6 +16,14 @@ Run ``python benchmarks/path_benchmark.py [--seed N] [--quick]``.  It prints thr
 3. ``de`` planning time per 3 km leg (median over the set of the process
    CPU time, scaled by ``3 km / D``) and cost evaluations per CPU second.  On
    a shared machine these numbers are still noisy.
+4. Mission legs: whole default-scenario missions (real Whitsunday coast,
+   time-varying vortex field, uncertain static and moving obstacles, the
+   paper's limits) for several seeds.  Every local plan and refinement the
+   mission asks for is recorded: its straight-line time, the ``de`` time,
+   feasibility, evaluations and CPU time (``time.thread_time`` of the
+   planning thread, so the mission's concurrent route planning is not
+   counted); then the median CPU per 3 km leg and the mission's own outcome
+   and wall time.  ``--mission-seeds`` picks the seeds (``""`` skips it).
 """
 
 from __future__ import annotations
@@ -130,12 +138,75 @@ def collision_free(r) -> bool:  # type: ignore[no-untyped-def]
     return r.penalties.get("land", 0) == 0 and r.penalties.get("obstacle", 0) == 0 and math.isfinite(r.time)
 
 
+def mission_legs(seeds: list[int]) -> None:
+    """Section 4: run default-scenario missions and report every local plan they request."""
+    import uuvplan.mission.loop as loop
+    from uuvplan.mission import Mission, options_from_scenario
+    from uuvplan.scenario import default_scenario
+
+    records: list[dict] = []
+    real_plan, real_refine = loop.plan_path, loop.refine_path
+
+    def timed(kind, fn, problem, *args, **kwargs):  # type: ignore[no-untyped-def]
+        c0 = time.thread_time()
+        res = fn(*args, **kwargs)
+        cpu = time.thread_time() - c0
+        records.append({"kind": kind, "problem": problem, "result": res, "cpu": cpu})
+        return res
+
+    loop.plan_path = lambda problem, *a, **k: timed("plan", real_plan, problem, problem, *a, **k)
+    loop.refine_path = lambda prev, problem, *a, **k: timed("refine", real_refine, problem, prev, problem, *a, **k)
+    print("== 4. mission legs (default scenario: coast, time-varying vortex field, obstacles, paper limits) ==")
+    print(f"{'seed':>4s} {'#':>3s} {'kind':6s} {'D km':>5s} {'t0 s':>7s} {'line':>9s} {'de':>9s} {'gain%':>6s} "
+          f"{'feas':>4s} {'max sway':>8s} {'cpu s':>6s} {'evals':>6s}")
+    per3km, cpu_all, summaries = [], [], []
+    try:
+        for seed in seeds:
+            records.clear()
+            scen = default_scenario()
+            w0 = time.perf_counter()
+            c0 = time.process_time()
+            result = Mission(scen, seed, options=options_from_scenario(scen)).run()
+            wall, proc = time.perf_counter() - w0, time.process_time() - c0
+            plan_cpu = sum(r["cpu"] for r in records)
+            for i, r in enumerate(records):
+                p, res = r["problem"], r["result"]
+                line = straight(p)
+                lt = f"{line.time:.1f}" + ("" if line.feasible else "*")
+                gain = 100.0 * (1.0 - res.time / line.time) if math.isfinite(line.time) else float("nan")
+                sway = float(np.max(np.abs(res.kinematics["sway"]))) if len(res.kinematics.get("sway", [])) else 0.0
+                d = max(p.distance, 1.0)
+                print(f"{seed:4d} {i:3d} {r['kind']:6s} {d / KM:5.2f} {p.t0:7.0f} {lt:>9s} {res.time:9.1f} "
+                      f"{gain:6.1f} {'yn'[not res.feasible]:>4s} {sway:8.3f} {r['cpu']:6.3f} {res.n_evaluations:6d}")
+                cpu_all.append(r["cpu"])
+                if r["kind"] == "plan" and d > 300.0:
+                    per3km.append(r["cpu"] * 3000.0 / d)
+            summaries.append(f"seed {seed}: {'SUCCESS' if result.success else 'FAILED'}, "
+                             f"{len(records)} local plans, planning CPU {plan_cpu:.2f} s, "
+                             f"mission wall {wall:.2f} s (process CPU {proc:.2f} s)")
+    finally:
+        loop.plan_path, loop.refine_path = real_plan, real_refine
+    print("(* straight line infeasible; gain = straight-line time saved by de; cpu = thread CPU of one plan)")
+    for line_ in summaries:
+        print(line_)
+    if per3km:
+        print(f"median de CPU per 3 km leg (plans, D > 300 m): {statistics.median(per3km):.3f} s "
+              f"(target <= 0.2 s); median CPU per local plan: {statistics.median(cpu_all):.3f} s")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=2024)
     ap.add_argument("--quick", action="store_true", help="fewer legs (10 instead of 20)")
     ap.add_argument("--data", default="../shared/data", help="unused: the analytic optima are recomputed")
+    ap.add_argument("--mission-seeds", default="1,2,3",
+                    help="comma-separated mission seeds for section 4 (empty: skip)")
+    ap.add_argument("--only-missions", action="store_true", help="run section 4 only")
     args = ap.parse_args()
+    seeds = [int(v) for v in args.mission_seeds.split(",") if v.strip()]
+    if args.only_missions:
+        mission_legs(seeds)
+        return
     # Independent streams: the legs do not change when the planners draw more or fewer numbers.
     leg_seq, plan_seq = np.random.SeedSequence(args.seed).spawn(2)
     leg_rng = np.random.default_rng(leg_seq)
@@ -182,6 +253,9 @@ def main() -> None:
     print(f"median planning CPU time per 3 km leg: {statistics.median(per3km):.3f} s "
           "(target <= 0.2 s, one core)")
     print(f"median cost evaluations per CPU second: {statistics.median(eps):,.0f} paths/s")
+    if seeds:
+        print()
+        mission_legs(seeds)
 
 
 if __name__ == "__main__":

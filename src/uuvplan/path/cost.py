@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 from uuvplan.env.landmask import LandMask
 
 from .bspline import LegSpline
+from .fastmotion import FastMotion, supports
 from .kinematics import Motion, segment_motion, yaw_rates
 from .problem import LegProblem
 
@@ -192,6 +193,12 @@ class PathCost:
         Time-march passes (None: 1 for steady fields, 2 otherwise).
     tighten : float
         Safety fraction on the sway and yaw-rate limits (see :func:`path_penalties`).
+    fast : bool
+        Use the fused numba march of :mod:`uuvplan.path.fastmotion` when the
+        current is a (time-varying) vortex sum; it evaluates the same field and
+        marches each path once with a speed predictor (more accurate than the
+        two-pass fixed point, and several times faster).  Other fields use
+        :func:`~uuvplan.path.kinematics.segment_motion`.
     """
 
     problem: LegProblem
@@ -200,6 +207,12 @@ class PathCost:
     n_pass: int | None = None
     tighten: float = 0.02
     n_evaluations: int = 0
+    fast: bool = True
+    _fast: FastMotion | None = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.fast and self.n_pass is None and supports(self.problem.current):
+            self._fast = FastMotion(self.problem.current, self.problem.t0, 3.0 * self.t_ref)
 
     @property
     def t_ref(self) -> float:
@@ -210,7 +223,10 @@ class PathCost:
         """Full evaluation (time, penalties, motion) of decision vectors ``(..., dim)``."""
         pts = self.spline.samples(x)
         p = self.problem
-        motion = segment_motion(pts, p.t0, p.speed, p.current, p.limits, n_pass=self.n_pass)
+        if self._fast is not None:
+            motion = self._fast.motion(pts, p.speed, p.limits)
+        else:
+            motion = segment_motion(pts, p.t0, p.speed, p.current, p.limits, n_pass=self.n_pass)
         time, pen = path_penalties(p, pts, motion, self.tighten)
         w = self.weights
         graded = sum(getattr(w, k) * pen[k] for k in PENALTY_KEYS)

@@ -88,9 +88,20 @@ class DEPathParams:
         Stall tolerance relative to the still-water time ``D / V``: a generation
         that improves the best cost by less than ``rel_tol D / V`` seconds counts
         as stalled (replaces ``de.tol``); None keeps ``de.tol``.
+    window, window_tol : int or None, float
+        Also stop DE once the best cost improved by less than
+        ``window_tol * D / V`` seconds over the last ``window`` generations
+        (None: off).
+    polish : bool
+        Refine the best individual locally after DE (:func:`polish`).  It also
+        repairs a small kinematic excess (``MARGINAL``), so the second DE run
+        of ``graph_fallback`` is kept for hard violations (land, obstacles,
+        segments that cannot be held, large kinematic excess).
     graph_fallback : bool
-        When DE ends without a feasible path, re-seed a second DE run from a
-        coarse lattice route (:func:`uuvplan.path.graph_planner.graph_path` at
+        When DE ends with a hard violation, and the coarse lattice route
+        below is itself free of kinematic, holding and land violations (so a
+        feasible path exists), re-seed a second DE run from that coarse
+        lattice route (:func:`uuvplan.path.graph_planner.graph_path` at
         ``D / 25`` spacing, 16-connected).
     lattice_seed : bool
         Seed the population with that coarse lattice route from the start (the
@@ -110,6 +121,9 @@ class DEPathParams:
     rel_tol: float | None = 2e-5
     graph_fallback: bool = True
     lattice_seed: bool = False
+    polish: bool = True
+    window: int | None = 25
+    window_tol: float = 2e-4
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -127,6 +141,80 @@ class DEPathParams:
 def _feasible(cost: PathCost, x: FloatArray) -> bool:
     ev = cost.evaluate(np.asarray(x)[None, :])
     return not bool(ev.violated[0])
+
+
+#: Largest kinematic violation (time-averaged excess, m/s or rad/s) a polish is trusted to repair.
+MARGINAL = {"surge": 0.05, "sway": 0.05, "yaw_rate": 0.02}
+
+
+def _violation_kind(cost: PathCost, x: FloatArray) -> str:
+    """``"none"``, ``"marginal"`` (small kinematic excess only) or ``"hard"`` for decision vector ``x``."""
+    ev = cost.evaluate(np.asarray(x)[None, :])
+    pen = {k: float(v[0]) for k, v in ev.penalties.items()}
+    if all(v <= 0.0 for v in pen.values()):
+        return "none"
+    if all(pen.get(k, 0.0) <= 0.0 for k in ("infeasible", "land", "obstacle")) and all(
+        pen.get(k, 0.0) <= lim for k, lim in MARGINAL.items()
+    ):
+        return "marginal"
+    return "hard"
+
+
+def _window_stop(params: DEPathParams, t_ref: float) -> Any:
+    """DE callback: stop once the best cost improved by less than ``window_tol * T_ref`` in ``window`` generations.
+
+    The engine's stall test counts generations without a per-generation gain;
+    a slow creep of small gains never trips it, although the total over many
+    generations is negligible.
+    """
+    if params.window is None:
+        return None
+    w, eps = int(params.window), float(params.window_tol) * t_ref
+
+    def stop(state: Any) -> bool:
+        h = state.history
+        return len(h) > w and float(h[-1 - w] - h[-1]) < eps
+
+    return stop
+
+
+def polish(
+    cost: PathCost,
+    x: FloatArray,
+    fx: float,
+    lower: FloatArray,
+    upper: FloatArray,
+    rng: np.random.Generator,
+    batch: int = 30,
+    max_iter: int = 30,
+    step: float = 0.02,
+) -> tuple[FloatArray, float, int]:
+    """Local refinement of the best individual by a (1 + lambda) evolution strategy.
+
+    Each iteration evaluates ``batch`` Gaussian perturbations of ``x`` (one
+    vectorised cost call).  The step (initially ``step * D`` metres) grows by
+    1.5 on success and shrinks by 0.6 on failure; the search stops below 0.5 m
+    or after ``max_iter`` iterations.  Because a feasible path is cheaper than
+    every infeasible one by ``T_ref`` (cost flag), this repairs a small
+    kinematic excess without a second DE run, and fine-tunes a feasible
+    path.  Returns ``(x, cost, evaluations)``.
+    """
+    sigma = step * max(cost.spline.leg_length, 1.0)
+    n_eval = 0
+    for _ in range(max_iter):
+        if sigma < 0.5:
+            break
+        cand = x + sigma * rng.standard_normal((batch, x.size))
+        cand = np.clip(cand, lower, upper)
+        c = np.asarray(cost(cand), dtype=float)
+        n_eval += batch
+        k = int(np.argmin(c))
+        if c[k] < fx:
+            x, fx = cand[k], float(c[k])
+            sigma *= 1.5
+        else:
+            sigma *= 0.6
+    return x, fx, n_eval
 
 
 class _Frozen(CurrentField):
@@ -307,31 +395,50 @@ def de_path(
     if params.rel_tol is not None:
         de_params = replace(de_params, tol=params.rel_tol * cost.t_ref)
     init = initial_population(problem, spline, lower, upper, de_params.pop_size, rng, warm, detour)
-    res = minimize(cost, lower, upper, de_params, rng, init_population=init)
+    stop = _window_stop(params, cost.t_ref)
+    res = minimize(cost, lower, upper, de_params, rng, init_population=init, callback=stop)
     n_eval = res.n_evaluations
     history = [float(v) for v in res.history]
-    if not _feasible(cost, res.x) and params.graph_fallback:
+    best_x, best_c = res.x, float(res.cost)
+    if _violation_kind(cost, best_x) == "hard" and params.graph_fallback:
         # DE found no feasible point (strong cross currents against the sway limit, a maze of
-        # land): seed a second run from a coarse lattice route, with the corridor around it.
+        # land): seed a second run from a coarse lattice route, with the corridor around it --
+        # but only when that route shows a feasible path exists (obstacles aside, which the
+        # coarse route may ignore).  Where the current beats the limits everywhere, neither
+        # would be feasible and the second run would only double the cost.
         seed = _coarse_route(problem)
+        promising = False
         if seed is not None:
+            check = evaluate_path(problem, seed, method="check")
+            promising = all(v <= 0.0 for k, v in check.penalties.items() if k != "obstacle")
+        if seed is not None and promising:
             guide = spline.fit(seed)[None, :]
             margin = 0.1 * d
             lower = np.minimum(lower, guide[0] - margin)
             upper = np.maximum(upper, guide[0] + margin)
             init = initial_population(problem, spline, lower, upper, de_params.pop_size, rng, guide, detour)
-            init = np.vstack([init, res.x[None, :]])[: de_params.pop_size]
-            res2 = minimize(cost, lower, upper, de_params, rng, init_population=init)
+            init = np.vstack([best_x[None, :], init])[: de_params.pop_size]
+            res2 = minimize(cost, lower, upper, de_params, rng, init_population=init, callback=stop)
             n_eval += res2.n_evaluations
             history += [float(v) for v in res2.history]
-            if res2.cost <= res.cost:
-                res = res2
+            if res2.cost <= best_c:
+                best_x, best_c = res2.x, float(res2.cost)
+            res = res2
             notes.append("re-seeded from a coarse lattice route")
+        elif seed is not None:
+            notes.append("coarse lattice route not feasible either: no second DE run")
+    if params.polish:
+        # Local refinement of the best individual; it also repairs a small kinematic excess
+        # (the sway limit in a strong cross current) without a second DE run.
+        best_x, best_c, k_eval = polish(cost, best_x, best_c, lower, upper, rng)
+        n_eval += k_eval
+        if k_eval:
+            notes.append(f"polished ({k_eval} evaluations)")
     fine = LegSpline(
         problem.start, problem.goal, params.n_ctrl,
-        sample_count(float(cost.evaluate(res.x[None, :]).length[0]), params.final_spacing),
+        sample_count(float(cost.evaluate(best_x[None, :]).length[0]), params.final_spacing),
     )
-    pts = fine.samples(res.x)
+    pts = fine.samples(best_x)
     notes.append(f"DE stop: {res.stop_reason} after {res.n_generations} generations")
     out = evaluate_path(
         problem,
@@ -340,7 +447,7 @@ def de_path(
         history=history,
         n_evaluations=n_eval,
         wall_time=time.perf_counter() - t_start,
-        control_points=spline.all_control_points(res.x),
+        control_points=spline.all_control_points(best_x),
         message="; ".join(notes),
     )
     out.wall_time = time.perf_counter() - t_start

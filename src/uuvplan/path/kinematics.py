@@ -112,46 +112,54 @@ class Motion:
 
 
 @numba.njit(cache=True, nogil=True)
+def throttle_one(cp: float, c2: float, qf: float, limit: float) -> float:
+    """Along-track water speed ``q`` of one segment under the surge throttle (module docs).
+
+    ``cp`` is ``c_par``, ``c2`` is ``c_perp^2``, ``qf`` the full-speed ``q(V)`` [m/s].
+    """
+    l2 = limit * limit
+    vw = math.sqrt(qf * qf + c2)
+    if vw <= 0.0 or (cp + qf) * qf / vw <= limit:
+        return qf
+    # g(q) = (cp+q)^2 q^2 - L^2 (q^2 + c2) is increasing where surge is (module docs);
+    # Newton from q = L - cp (the root without cross current) inside the bracket [0, q_full].
+    lo, hi = 0.0, qf
+    q = min(max(limit - cp, 0.0), qf)
+    for _ in range(50):
+        a = cp + q
+        g = a * a * q * q - l2 * (q * q + c2)
+        if g > 0.0:
+            hi = q
+        else:
+            lo = q
+        dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
+        step = q - g / dg if dg != 0.0 else -1.0
+        if not (lo <= step <= hi):
+            step = 0.5 * (lo + hi)
+        if abs(step - q) <= 1e-12 * limit:
+            q = step
+            break
+        q = step
+    # Land on the safe side of the root (surge <= limit up to round-off).
+    a = cp + q
+    g = a * a * q * q - l2 * (q * q + c2)
+    if g > 0.0:
+        dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
+        q = q - (g / dg if dg > 0.0 else 0.0) - 1e-13 * limit
+        a = cp + q
+        if q < lo or a * a * q * q - l2 * (q * q + c2) > 0.0:
+            q = lo
+    # A following current alone faster than the limit: the root is q = 0 (pure drift,
+    # heading undefined).  Keep a minimal way on so the heading stays along the track and
+    # the surge (then ~ the current) is reported, and penalised, instead of 0/0.
+    return max(q, min(1e-3, qf))
+
+
+@numba.njit(cache=True, nogil=True)
 def _throttle_kernel(cp: FloatArray, c2: FloatArray, q_full: FloatArray, limit: float) -> FloatArray:
     out = q_full.copy()
-    l2 = limit * limit
     for i in range(cp.size):
-        qf = q_full[i]
-        vw = math.sqrt(qf * qf + c2[i])
-        if vw <= 0.0 or (cp[i] + qf) * qf / vw <= limit:
-            continue
-        # g(q) = (cp+q)^2 q^2 - L^2 (q^2 + c2) is increasing where surge is (module docs);
-        # Newton from q = L - cp (the root without cross current) inside the bracket [0, q_full].
-        lo, hi = 0.0, qf
-        q = min(max(limit - cp[i], 0.0), qf)
-        for _ in range(50):
-            a = cp[i] + q
-            g = a * a * q * q - l2 * (q * q + c2[i])
-            if g > 0.0:
-                hi = q
-            else:
-                lo = q
-            dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
-            step = q - g / dg if dg != 0.0 else -1.0
-            if not (lo <= step <= hi):
-                step = 0.5 * (lo + hi)
-            if abs(step - q) <= 1e-12 * limit:
-                q = step
-                break
-            q = step
-        # Land on the safe side of the root (surge <= limit up to round-off).
-        a = cp[i] + q
-        g = a * a * q * q - l2 * (q * q + c2[i])
-        if g > 0.0:
-            dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
-            q = q - (g / dg if dg > 0.0 else 0.0) - 1e-13 * limit
-            a = cp[i] + q
-            if q < lo or a * a * q * q - l2 * (q * q + c2[i]) > 0.0:
-                q = lo
-        # A following current alone faster than the limit: the root is q = 0 (pure drift,
-        # heading undefined).  Keep a minimal way on so the heading stays along the track and
-        # the surge (then ~ the current) is reported, and penalised, instead of 0/0.
-        out[i] = max(q, min(1e-3, qf))
+        out[i] = throttle_one(cp[i], c2[i], q_full[i], limit)
     return out
 
 
