@@ -101,6 +101,11 @@ def _params(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _report(exp: ExperimentResult, files: list[Path]) -> None:
+    for rec in exp.ok_records:  # finished, but the mission did not succeed: say why
+        r = rec.result or {}
+        if not r.get("success", True):
+            why = f"{r.get('collisions', 0)} collision samples" if r.get("collisions") else ""
+            print(f"  run {rec.index + 1} unsuccessful: {r.get('message', '')} {why}".rstrip())
     failed = exp.failed_records
     print(
         f"{exp.name}: {len(exp.records)}/{exp.n} runs recorded ({exp.n_resumed} resumed, "
@@ -108,7 +113,7 @@ def _report(exp: ExperimentResult, files: list[Path]) -> None:
     )
     for rec in failed[:5]:
         err = rec.error or {}
-        print(f"  run {rec.index}: {err.get('type')}: {err.get('message')}")
+        print(f"  run {rec.index + 1}: {err.get('type')}: {err.get('message')}")
     if len(failed) > 5:
         print(f"  ... and {len(failed) - 5} more (see runs.jsonl); rerun to retry them")
     if files:
