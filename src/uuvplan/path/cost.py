@@ -1,6 +1,7 @@
 """Local path cost of paper eq. (15), for a whole DE population in one vectorised pass.
 
-``C = T + T_ref * (w_flag * [any violation] + sum_i w_i P_i)``, where ``T`` is the
+``C = T + T_ref * (w_flag * [any violation] + w_collision * [land or obstacle contact]
++ sum_i w_i P_i)``, where ``T`` is the
 travel time of the motion model (:mod:`uuvplan.path.kinematics`), ``T_ref = D / V``
 the still-water straight-line time.  The ``P_i`` are dimensionless or
 physical violation measures:
@@ -24,7 +25,10 @@ physical violation measures:
     uncertainty radius.
 
 The flag term makes every feasible path cheaper than every infeasible one of
-similar length.  The graded terms give DE a slope towards feasibility.
+similar length.  The collision flag ranks collisions above kinematic excess:
+where the current beats the sway limit everywhere no path is feasible, and a
+path that breaks the limit but touches nothing must still beat one that grazes
+an obstacle to save some sway (the mission never flies a colliding plan).  The graded terms give DE a slope towards feasibility.
 Eq. (15)'s binary collision term ``Sigma_{M,Theta}`` is the flag, and the
 length fractions refine it.
 """
@@ -57,6 +61,7 @@ class CostWeights:
     """Penalty weights ``epsilon_1..4`` of eq. (15) (per unit of each measure, times ``T_ref``)."""
 
     flag: float = 1.0
+    collision: float = 10.0
     surge: float = 5.0
     sway: float = 5.0
     yaw_rate: float = 50.0
@@ -122,14 +127,34 @@ def _sagitta(points: FloatArray) -> FloatArray:
     return np.maximum(k[..., :-1], k[..., 1:])
 
 
+def obstacle_rate(problem: LegProblem, horizon: float, step: float = 10.0) -> float:
+    """Bound [m/s] of how fast any obstacle's clearance can change in time over ``[t0, t0 + horizon]``.
+
+    The largest centre speed plus radius growth on a ``step`` grid, times 1.5
+    for safety (the obstacles move smoothly).  Zero for static obstacles.
+    """
+    obs = problem.obstacles
+    if obs.count == 0:
+        return 0.0
+    t = problem.t0 + np.arange(0.0, max(horizon, step) + step, step)
+    cx, cy, r = obs.circles(t)
+    if cx.shape[0] < 2:
+        return 0.0
+    rate = np.hypot(np.diff(cx, axis=0), np.diff(cy, axis=0)) + np.abs(np.diff(r, axis=0))
+    return 1.5 * float(np.max(rate)) / step
+
+
 def path_penalties(
-    problem: LegProblem, points: FloatArray, motion: Motion, tighten: float = 0.0
+    problem: LegProblem, points: FloatArray, motion: Motion, tighten: float = 0.0, obstacle_rate: float = 0.0
 ) -> tuple[FloatArray, dict[str, FloatArray]]:
     """Travel time and eq. (15) violation measures of polylines ``points (..., n, 3)``.
 
     ``tighten`` shrinks the sway and yaw-rate limits by that fraction (the
     optimisation samples are coarser than the returned path, whose tangents
     differ slightly; the margin keeps the final path within the true limits).
+    ``obstacle_rate`` [m/s] bounds how fast an obstacle's clearance changes
+    in time (:func:`obstacle_rate`); it keeps the segment test conservative
+    for moving and growing obstacles.
     """
     ds = motion.ds
     dt = motion.dt
@@ -169,7 +194,9 @@ def path_penalties(
     pen["land"] = (np.where(near, ds, 0.0) + np.where(wet_ends, 0.0, ds)).sum(axis=-1) / safe_len
     if problem.obstacles.count:
         clear = problem.obstacles.clearance(motion.times, px, py)
-        hit = clear[..., :-1] + clear[..., 1:] <= need
+        # Clearance is 1-Lipschitz in position and `obstacle_rate`-Lipschitz in time, so
+        # between the samples it stays above (c0 + c1 - ds - rate * dt) / 2.
+        hit = clear[..., :-1] + clear[..., 1:] <= need + obstacle_rate * dt
         inside = (clear[..., :-1] < 0) | (clear[..., 1:] < 0)
         pen["obstacle"] = (np.where(hit, ds, 0.0) + np.where(inside, ds, 0.0)).sum(axis=-1) / safe_len
     else:
@@ -209,8 +236,10 @@ class PathCost:
     n_evaluations: int = 0
     fast: bool = True
     _fast: FastMotion | None = field(default=None, init=False, repr=False)
+    _obstacle_rate: float = field(default=0.0, init=False, repr=False)
 
     def __post_init__(self) -> None:
+        self._obstacle_rate = obstacle_rate(self.problem, 4.0 * self.t_ref)
         if self.fast and self.n_pass is None and supports(self.problem.current):
             self._fast = FastMotion(self.problem.current, self.problem.t0, 3.0 * self.t_ref)
 
@@ -227,13 +256,14 @@ class PathCost:
             motion = self._fast.motion(pts, p.speed, p.limits)
         else:
             motion = segment_motion(pts, p.t0, p.speed, p.current, p.limits, n_pass=self.n_pass)
-        time, pen = path_penalties(p, pts, motion, self.tighten)
+        time, pen = path_penalties(p, pts, motion, self.tighten, self._obstacle_rate)
         w = self.weights
         graded = sum(getattr(w, k) * pen[k] for k in PENALTY_KEYS)
         flag = np.zeros_like(time, dtype=bool)
         for v in pen.values():
             flag |= v > 0
-        cost = time + self.t_ref * (w.flag * flag + graded)
+        hit = (pen["land"] > 0) | (pen["obstacle"] > 0)
+        cost = time + self.t_ref * (w.flag * flag + w.collision * hit + graded)
         self.n_evaluations += int(np.prod(time.shape)) if time.shape else 1
         return Evaluation(cost, time, motion.ds.sum(axis=-1), pen, motion, pts)
 

@@ -160,6 +160,25 @@ def _violation_kind(cost: PathCost, x: FloatArray) -> str:
     return "hard"
 
 
+def _end_covered(problem: LegProblem, cost: PathCost, x: FloatArray) -> str:
+    """``"start"`` or ``"goal"`` when that end lies inside an obstacle when the best path is there, else ``""``.
+
+    A predicted obstacle's uncertainty disc grows with time and may swallow the
+    target station; no path can then be collision-free and a second DE run is
+    pointless.
+    """
+    obs = problem.obstacles
+    if obs.count == 0:
+        return ""
+    if float(obs.clearance(problem.t0, problem.start[0], problem.start[1])) < 0.0:
+        return "start"
+    ev = cost.evaluate(np.asarray(x)[None, :])
+    if float(ev.penalties["obstacle"][0]) <= 0.0:
+        return ""
+    t_end = float(ev.motion.times[0, -1])
+    return "goal" if float(obs.clearance(t_end, problem.goal[0], problem.goal[1])) < 0.0 else ""
+
+
 def _window_stop(params: DEPathParams, t_ref: float) -> Any:
     """DE callback: stop once the best cost improved by less than ``window_tol * T_ref`` in ``window`` generations.
 
@@ -400,7 +419,10 @@ def de_path(
     n_eval = res.n_evaluations
     history = [float(v) for v in res.history]
     best_x, best_c = res.x, float(res.cost)
-    if _violation_kind(cost, best_x) == "hard" and params.graph_fallback:
+    covered = _end_covered(problem, cost, best_x)
+    if covered:
+        notes.append(f"the {covered} lies inside an obstacle when the vehicle is there: no collision-free path")
+    if _violation_kind(cost, best_x) == "hard" and params.graph_fallback and not covered:
         # DE found no feasible point (strong cross currents against the sway limit, a maze of
         # land): seed a second run from a coarse lattice route, with the corridor around it --
         # but only when that route shows a feasible path exists (obstacles aside, which the
