@@ -149,15 +149,23 @@ def mission_legs(seeds: list[int]) -> None:
 
     def timed(kind, fn, problem, *args, **kwargs):  # type: ignore[no-untyped-def]
         c0 = time.thread_time()
-        res = fn(*args, **kwargs)
+        try:
+            res = fn(*args, **kwargs)
+        except Exception:
+            records.append({"kind": kind, "problem": problem, "result": None, "cpu": time.thread_time() - c0})
+            raise
         cpu = time.thread_time() - c0
         records.append({"kind": kind, "problem": problem, "result": res, "cpu": cpu})
         return res
 
-    loop.plan_path = lambda problem, *a, **k: timed("plan", real_plan, problem, problem, *a, **k)
+    def plan(problem, *a, **k):  # type: ignore[no-untyped-def]
+        method = k.get("method", a[0] if a else "de")
+        return timed("plan" if method == "de" else method, real_plan, problem, problem, *a, **k)
+
+    loop.plan_path = plan
     loop.refine_path = lambda prev, problem, *a, **k: timed("refine", real_refine, problem, prev, problem, *a, **k)
     print("== 4. mission legs (default scenario: coast, time-varying vortex field, obstacles, paper limits) ==")
-    print(f"{'seed':>4s} {'#':>3s} {'kind':6s} {'D km':>5s} {'t0 s':>7s} {'line':>9s} {'de':>9s} {'gain%':>6s} "
+    print(f"{'seed':>4s} {'#':>3s} {'kind':6s} {'D km':>5s} {'t0 s':>7s} {'line':>9s} {'planned':>9s} {'gain%':>6s} "
           f"{'feas':>4s} {'max sway':>8s} {'cpu s':>6s} {'evals':>6s}")
     per3km, cpu_all, summaries = [], [], []
     try:
@@ -171,6 +179,11 @@ def mission_legs(seeds: list[int]) -> None:
             plan_cpu = sum(r["cpu"] for r in records)
             for i, r in enumerate(records):
                 p, res = r["problem"], r["result"]
+                if res is None:
+                    print(f"{seed:4d} {i:3d} {r['kind']:6s} {p.distance / KM:5.2f} {p.t0:7.0f} "
+                          f"{'(failed: no route)':>36s} {r['cpu']:6.3f}")
+                    cpu_all.append(r["cpu"])
+                    continue
                 line = straight(p)
                 lt = f"{line.time:.1f}" + ("" if line.feasible else "*")
                 gain = 100.0 * (1.0 - res.time / line.time) if math.isfinite(line.time) else float("nan")
@@ -179,14 +192,15 @@ def mission_legs(seeds: list[int]) -> None:
                 print(f"{seed:4d} {i:3d} {r['kind']:6s} {d / KM:5.2f} {p.t0:7.0f} {lt:>9s} {res.time:9.1f} "
                       f"{gain:6.1f} {'yn'[not res.feasible]:>4s} {sway:8.3f} {r['cpu']:6.3f} {res.n_evaluations:6d}")
                 cpu_all.append(r["cpu"])
-                if r["kind"] == "plan" and d > 300.0:
+                if r["kind"] == "plan" and d > 300.0:  # de plans (not refinements, not graph)
                     per3km.append(r["cpu"] * 3000.0 / d)
             summaries.append(f"seed {seed}: {'SUCCESS' if result.success else 'FAILED'}, "
                              f"{len(records)} local plans, planning CPU {plan_cpu:.2f} s, "
                              f"mission wall {wall:.2f} s (process CPU {proc:.2f} s)")
     finally:
         loop.plan_path, loop.refine_path = real_plan, real_refine
-    print("(* straight line infeasible; gain = straight-line time saved by de; cpu = thread CPU of one plan)")
+    print("(* straight line infeasible; gain = straight-line time saved; kind: plan = de, refine = de warm-started,"
+          " graph = the mission's fallback for a plan that is not collision-free; cpu = thread CPU of one call)")
     for line_ in summaries:
         print(line_)
     if per3km:

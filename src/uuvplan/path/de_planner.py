@@ -456,6 +456,22 @@ def de_path(
         n_eval += k_eval
         if k_eval:
             notes.append(f"polished ({k_eval} evaluations)")
+        if detour is not None:
+            # Land in the way: the routes around it (water route, current-aware lattice route)
+            # mark basins DE may have left early (a wider or narrower loop, the other side of
+            # a vortex).  Polish each of them too and keep the best: a cheap multi-start.
+            c_guides = np.asarray(cost(detour), dtype=float)
+            n_eval += len(detour)
+            won = False
+            for g, cg in zip(detour, c_guides, strict=True):
+                if np.linalg.norm(g - best_x) < 0.05 * d:
+                    continue  # same basin as the DE result
+                gx, gc, k_eval = polish(cost, np.clip(g, lower, upper), float(cg), lower, upper, rng)
+                n_eval += k_eval
+                if gc < best_c:
+                    best_x, best_c, won = gx, gc, True
+            if won:
+                notes.append("a polished detour guide beat the DE result")
     fine = LegSpline(
         problem.start, problem.goal, params.n_ctrl,
         sample_count(float(cost.evaluate(best_x[None, :]).length[0]), params.final_spacing),
