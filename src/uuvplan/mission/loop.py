@@ -433,7 +433,7 @@ class Mission:
             path = refine_path(previous, problem, rng, params)
         elif path is None:
             path = plan_path(problem, method=self.options.local_method, rng=rng, params=params)
-        if not _collision_free(path):
+        if not self._safe(path, problem):
             path = self._safer_path(problem, path, rng, leg)
         cpu = time.perf_counter() - t0
         self.planning_time += cpu
@@ -461,26 +461,69 @@ class Mission:
         )
         return path
 
+    def _near_contact(self, obstacles: Any, pts: FloatArray, times: FloatArray, t_now: float) -> bool:
+        """Whether the path meets a known obstacle within the look-ahead horizon.
+
+        Predicted uncertainty circles grow with the prediction time, so a contact
+        far ahead is a poor reason to re-plan now: the vehicle senses again and
+        refines as it comes closer (paper Fig. 4).
+        """
+        if not obstacles.count:
+            return False
+        # Contact at the target itself cannot be avoided by any path (the station lies
+        # in an obstacle's uncertainty circle at arrival): fly on, re-check as it sharpens.
+        if np.isfinite(times[-1]) and float(obstacles.clearance(times[-1], pts[-1, 0], pts[-1, 1])) < 0:
+            return False
+        near = np.isfinite(times) & (times - t_now <= self.options.obstacle_horizon)
+        near &= np.linalg.norm(pts[:, :2] - pts[-1, :2], axis=1) > self.options.goal_zone
+        if not np.any(near):
+            return False
+        return bool(np.any(obstacles.clearance(times[near], pts[near, 0], pts[near, 1]) < 0))
+
+    def _safe(self, path: PathResult, problem: LegProblem) -> bool:
+        """A plan the vehicle may fly: clear of land, holdable, no near obstacle contact."""
+        if float(path.penalties.get("land", 0.0)) > 0 or not np.all(np.isfinite(path.times)):
+            return False
+        pts = np.asarray(path.points, dtype=float)
+        return not self._near_contact(problem.obstacles, pts, np.asarray(path.times, dtype=float), problem.t0)
+
     def _safer_path(
         self, problem: LegProblem, path: PathResult, rng: np.random.Generator, leg: int
     ) -> PathResult:
-        """A plan that touches land or an obstacle is never flown while another exists:
-        try a fresh plan, then the graph reference; else keep the least bad one."""
+        """A plan that touches land or an obstacle is never flown while another exists.
+
+        Tries a fresh plan (a refinement's warm start can trap it), then the graph
+        reference on the leg frozen at its start (steady current, obstacles swept
+        along their predicted tracks: fast Dijkstra, conservative), re-evaluated in
+        the real problem; else keeps the least bad plan.  Nothing is tried when the
+        vehicle is already inside an obstacle's uncertainty circle: every path
+        starts in contact there, and the next refinement will see it clear.
+        """
+        start = problem.start
+        inside = problem.obstacles.count and float(
+            problem.obstacles.clearance(problem.t0, start[0], start[1])
+        ) < 0
         candidates = [path]
-        for method in dict.fromkeys((self.options.local_method, "graph")):
-            try:
-                alt = plan_path(problem, method=method, rng=rng,
-                                params=self._path_params if method == self.options.local_method else None)
-            except UuvplanError as exc:  # e.g. the graph finds no water route
-                log.info("fallback %s failed: %s", method, exc)
-                continue
-            candidates.append(alt)
-            if _collision_free(alt):
-                break
-        best = min(candidates, key=lambda p: (not _collision_free(p), _collision_penalty(p), p.time))
+        if not inside:
+            attempts = []
+            if path.method != self.options.local_method:
+                attempts.append(lambda: plan_path(problem, method=self.options.local_method, rng=rng,
+                                                  params=self._path_params))
+            attempts.append(lambda: evaluate_path(problem, plan_path(_frozen_leg(problem), method="graph").points,
+                                                  method="graph"))
+            for attempt in attempts:
+                try:
+                    alt = attempt()
+                except UuvplanError as exc:  # e.g. the graph finds no water route
+                    log.info("fallback plan failed: %s", exc)
+                    continue
+                candidates.append(alt)
+                if self._safe(alt, problem):
+                    break
+        best = min(candidates, key=lambda p: (not self._safe(p, problem), _collision_penalty(p), p.time))
         self.events.append(
-            {"t": self.state.t, "event": "unsafe-plan", "leg": leg, "resolved": _collision_free(best),
-             "method": best.method}
+            {"t": self.state.t, "event": "unsafe-plan", "leg": leg, "resolved": self._safe(best, problem),
+             "method": best.method, "vehicle_in_obstacle_circle": bool(inside)}
         )
         return best
 
@@ -491,7 +534,7 @@ class Mission:
             return None
         st = self.state
         est_times, ok = traverse(pts, st.t, self.vehicle.speed, snap.current, self.vehicle.limits)
-        if snap.obstacles.count and np.any(snap.obstacles.clearance(est_times, pts[:, 0], pts[:, 1]) < 0):
+        if self._near_contact(snap.obstacles, pts, est_times, st.t):
             return "obstacle"
         target_xyz = np.asarray(snap.positions, dtype=float)[target]
         remaining = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
@@ -754,13 +797,25 @@ class Mission:
         }
 
 
+def _frozen_leg(problem: LegProblem) -> LegProblem:
+    """``problem`` with the current frozen at ``t0`` and obstacles swept along their
+    predicted tracks over the leg (static circles), for the fast steady graph search."""
+    import dataclasses
+
+    from uuvplan.env.obstacles import StaticCircles
+
+    at_time = getattr(problem.current, "at_time", None)
+    current = at_time(problem.t0) if callable(at_time) else problem.current
+    obstacles = problem.obstacles
+    if obstacles.count:
+        horizon = 1.5 * problem.distance / problem.speed
+        cx, cy, r = obstacles.circles(problem.t0 + np.linspace(0.0, horizon, 8))
+        obstacles = StaticCircles(cx.ravel(), cy.ravel(), r.ravel())
+    return dataclasses.replace(problem, current=current, obstacles=obstacles)
+
+
 def _collision_penalty(path: PathResult) -> float:
     return float(path.penalties.get("land", 0.0)) + float(path.penalties.get("obstacle", 0.0))
-
-
-def _collision_free(path: PathResult) -> bool:
-    """True when the planned path touches neither land nor a known obstacle."""
-    return _collision_penalty(path) == 0.0 and bool(np.all(np.isfinite(path.times)))
 
 
 def run_mission(

@@ -62,6 +62,14 @@ class MissionOptions:
     late_tolerance : float
         A leg counts as late when ``T_p > (1 + late_tolerance) T_ij`` (the
         paper's trigger is ``T_p > T_ij``: tolerance 0).
+    obstacle_horizon : float
+        Look-ahead [s]: a predicted obstacle contact sooner than this makes
+        the vehicle refine its path (later contacts are re-checked as the
+        vehicle comes closer and the prediction sharpens).
+    goal_zone : float
+        Radius [m] around the target in which predicted obstacle contacts do
+        not trigger refinements (no path can avoid an obstacle that covers the
+        target; the truth check still records real collisions).
     max_refinements_per_leg : int
         Upper bound on local refinements in one leg.
     target_move_fraction : float
@@ -94,6 +102,8 @@ class MissionOptions:
     drift_threshold: float = 0.05
     late_tolerance: float = 0.0
     spare_time_fraction: float = 0.10
+    obstacle_horizon: float = 600.0
+    goal_zone: float = 150.0
     max_refinements_per_leg: int = 6
     target_move_fraction: float = 0.2
     approach_distance: float = 400.0
@@ -106,7 +116,7 @@ class MissionOptions:
             raise ScenarioError(
                 f"leg_time_estimate: {self.leg_time_estimate!r} is not one of {', '.join(LEG_TIME_ESTIMATES)}"
             )
-        for name in ("check_interval", "exact_time_limit"):
+        for name in ("check_interval", "exact_time_limit", "obstacle_horizon"):
             if not getattr(self, name) > 0:
                 raise ScenarioError(f"{name}: must be > 0 s, got {getattr(self, name)}")
         for name in ("current_change_threshold", "drift_threshold", "late_tolerance", "target_move_fraction",
