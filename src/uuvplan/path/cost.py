@@ -35,9 +35,11 @@ length fractions refine it.
 
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -105,16 +107,27 @@ def land_distance(problem: LegProblem, x: FloatArray, y: FloatArray) -> FloatArr
     land = problem.land
     if land is None:
         return edge
+    dist = land_distance_table(land)
+    row, col, inside = land.cell_index(x, y)
+    d = np.where(inside, dist[row, col], -1.0)
+    return np.minimum(d, edge)
+
+
+def land_distance_table(land: LandMask) -> FloatArray:
+    """Per-cell lower bound [m] of the distance to land (cached per mask); -1 on land cells.
+
+    The Euclidean distance transform of the water cells (cell centres) minus
+    a cell diagonal, so the bound holds anywhere inside a cell.
+    """
     dist = _LAND_DIST.get(land)
     if dist is None:
         from scipy import ndimage
 
         cx, cy = land.cell_size
         dist = ndimage.distance_transform_edt(land.water, sampling=(cy, cx)) - float(np.hypot(cx, cy))
+        dist = np.ascontiguousarray(np.where(land.water, dist, -1.0), dtype=float)
         _LAND_DIST[land] = dist
-    row, col, inside = land.cell_index(x, y)
-    d = np.where(inside & land.water[row, col], dist[row, col], -1.0)
-    return np.minimum(d, edge)
+    return dist
 
 
 def _sagitta(points: FloatArray) -> FloatArray:
@@ -204,6 +217,134 @@ def path_penalties(
     return time, pen
 
 
+@numba.njit(cache=True, nogil=True)
+def _penalty_kernel(pts: FloatArray, ds: FloatArray, dt: FloatArray, times: FloatArray, surge: FloatArray,
+                    sway: FloatArray, heading: FloatArray, feasible: NDArray[np.bool_], clear: FloatArray,
+                    has_obs: bool, dist: FloatArray, has_land: bool, area: FloatArray, origin: FloatArray,
+                    cell: FloatArray,
+                    lim: FloatArray, has_lim: bool, obs_rate: float, out: FloatArray) -> None:
+    """:func:`path_penalties` for paths ``(P, n, 3)`` in one compiled loop; ``out (8, P)``.
+
+    Rows: time, length, then the penalties in :data:`PENALTY_KEYS` order.
+    ``lim`` = (surge_max, tightened sway_max, tightened yaw_rate_max); ``area``
+    = (xmin, ymin, xmax, ymax); ``origin`` the land raster's (xmin, ymin) and
+    ``cell`` its cell size (dx, dy) [m].
+    """
+    npath, n = pts.shape[0], pts.shape[1]
+    ny, nx = dist.shape
+    two_pi = 2.0 * math.pi
+    for p in range(npath):
+        t_tot = times[p, n - 1] - times[p, 0]
+        length = 0.0
+        for k in range(n - 1):
+            length += ds[p, k]
+        safe_t = max(t_tot, 1e-9)
+        safe_l = max(length, 1e-9)
+        e_surge = e_sway = e_yaw = e_inf = e_land = e_obs = 0.0
+        if has_lim:
+            for k in range(n - 1):
+                e_surge += max(surge[p, k] - lim[0] - LIMIT_TOL, 0.0) * dt[p, k]
+                e_sway += max(abs(sway[p, k]) - lim[1] - LIMIT_TOL, 0.0) * dt[p, k]
+            for k in range(n - 2):
+                d = heading[p, k + 1] - heading[p, k] + math.pi
+                d = d - two_pi * math.floor(d / two_pi) - math.pi
+                tau = 0.5 * (dt[p, k] + dt[p, k + 1])
+                yr = d / max(tau, 1e-9)
+                e_yaw += max(abs(yr) - lim[2] - LIMIT_TOL, 0.0) * tau
+        # Land distance of every sample (see land_distance), then the segment tests.
+        dl_prev = 0.0
+        cur_prev = 0.0  # sagitta estimate at the previous sample
+        for k in range(n):
+            x = pts[p, k, 0]
+            y = pts[p, k, 1]
+            edge = min(min(x - area[0], area[2] - x), min(y - area[1], area[3] - y))
+            if has_land:
+                col = math.floor((x - origin[0]) / cell[0])
+                row = math.floor((y - origin[1]) / cell[1])
+                if col >= 0 and col < nx and row >= 0 and row < ny:
+                    dl = dist[int(row), int(col)]
+                else:
+                    dl = -1.0
+                dl = min(dl, edge)
+            else:
+                dl = edge
+            # Curvature term |p_{k-1} - 2 p_k + p_{k+1}| / 4 at interior samples; the ends copy
+            # their neighbour (as _sagitta).
+            if n >= 3:
+                j = min(max(k, 1), n - 2)
+                ax = pts[p, j - 1, 0] - 2.0 * pts[p, j, 0] + pts[p, j + 1, 0]
+                ay = pts[p, j - 1, 1] - 2.0 * pts[p, j, 1] + pts[p, j + 1, 1]
+                cur = math.sqrt(ax * ax + ay * ay) / 4.0
+            else:
+                cur = 0.0
+            if k > 0:
+                seg = k - 1
+                need = ds[p, seg] + 2.0 * max(cur_prev, cur)
+                if dl_prev + dl <= need:
+                    e_land += ds[p, seg]
+                if not (dl_prev > 0.0 and dl > 0.0):
+                    e_land += ds[p, seg]
+                if has_obs:
+                    c0 = clear[p, seg]
+                    c1 = clear[p, seg + 1]
+                    if c0 + c1 <= need + obs_rate * dt[p, seg]:
+                        e_obs += ds[p, seg]
+                    if c0 < 0.0 or c1 < 0.0:
+                        e_obs += ds[p, seg]
+                if not feasible[p, seg]:
+                    e_inf += ds[p, seg]
+            dl_prev = dl
+            cur_prev = cur
+        out[0, p] = t_tot
+        out[1, p] = length
+        out[2, p] = e_surge / safe_t
+        out[3, p] = e_sway / safe_t
+        out[4, p] = e_yaw / safe_t
+        out[5, p] = e_inf / safe_l
+        out[6, p] = e_land / safe_l
+        out[7, p] = e_obs / safe_l
+
+
+def fast_penalties(
+    problem: LegProblem, points: FloatArray, motion: Motion, tighten: float = 0.0, obstacle_rate: float = 0.0
+) -> tuple[FloatArray, FloatArray, dict[str, FloatArray]]:
+    """:func:`path_penalties` (same measures) by one compiled loop; returns ``(time, length, penalties)``."""
+    pts = np.ascontiguousarray(points, dtype=float)
+    lead = pts.shape[:-2]
+    n = pts.shape[-2]
+    flat = pts.reshape(-1, n, 3)
+    npath = flat.shape[0]
+
+    def seg(a: FloatArray) -> FloatArray:
+        return np.ascontiguousarray(a, dtype=float).reshape(npath, n - 1)
+
+    land = problem.land
+    if land is not None:
+        dist = land_distance_table(land)
+        cell = np.asarray(land.cell_size, dtype=float)
+    else:
+        dist = np.zeros((1, 1))
+        cell = np.ones(2)
+    area = np.asarray(problem.area(), dtype=float)
+    origin = np.asarray(land.bounds[:2] if land is not None else area[:2], dtype=float)
+    lim = problem.limits
+    lims = np.zeros(3) if lim is None else np.array(
+        [lim.surge_max, (1.0 - tighten) * lim.sway_max, (1.0 - tighten) * lim.yaw_rate_max])
+    has_obs = problem.obstacles.count > 0
+    if has_obs:
+        clear = np.ascontiguousarray(
+            problem.obstacles.clearance(motion.times, pts[..., 0], pts[..., 1]), dtype=float).reshape(npath, n)
+    else:
+        clear = np.zeros((1, 1))
+    out = np.empty((8, npath))
+    _penalty_kernel(flat, seg(motion.ds), seg(motion.dt), np.ascontiguousarray(motion.times, dtype=float).reshape(npath, n),
+                    seg(motion.surge), seg(motion.sway), seg(motion.heading),
+                    np.ascontiguousarray(motion.feasible).reshape(npath, n - 1), clear, has_obs, dist,
+                    land is not None, area, origin, cell, lims, lim is not None, float(obstacle_rate), out)
+    pen = {k: out[2 + i].reshape(lead) for i, k in enumerate(PENALTY_KEYS)}
+    return out[0].reshape(lead), out[1].reshape(lead), pen
+
+
 @dataclass
 class PathCost:
     """Callable eq. (15) cost of decision vectors ``(pop, dim)`` for one leg.
@@ -256,7 +397,11 @@ class PathCost:
             motion = self._fast.motion(pts, p.speed, p.limits)
         else:
             motion = segment_motion(pts, p.t0, p.speed, p.current, p.limits, n_pass=self.n_pass)
-        time, pen = path_penalties(p, pts, motion, self.tighten, self._obstacle_rate)
+        if self.fast and pts.shape[-2] >= 2:
+            time, length, pen = fast_penalties(p, pts, motion, self.tighten, self._obstacle_rate)
+        else:
+            time, pen = path_penalties(p, pts, motion, self.tighten, self._obstacle_rate)
+            length = motion.ds.sum(axis=-1)
         w = self.weights
         graded = sum(getattr(w, k) * pen[k] for k in PENALTY_KEYS)
         flag = np.zeros_like(time, dtype=bool)
@@ -265,7 +410,7 @@ class PathCost:
         hit = (pen["land"] > 0) | (pen["obstacle"] > 0)
         cost = time + self.t_ref * (w.flag * flag + w.collision * hit + graded)
         self.n_evaluations += int(np.prod(time.shape)) if time.shape else 1
-        return Evaluation(cost, time, motion.ds.sum(axis=-1), pen, motion, pts)
+        return Evaluation(cost, time, length, pen, motion, pts)
 
     def __call__(self, x: FloatArray) -> FloatArray:
         """Cost ``(pop,)`` of decision vectors ``(pop, dim)`` [s-equivalent]."""
