@@ -39,6 +39,18 @@ def _montecarlo(n: int, workers: int, seed: int, out: Path, params: dict, statio
     return outcome, time.perf_counter() - t0
 
 
+#: Measured times differ from run to run by nature; every other field must be identical.
+TIMING_KEYS = {"cpu_time", "wall_time"}
+
+
+def _untimed(records: list, below: int | None = None) -> dict:
+    return {
+        r.index: {k: v for k, v in (r.result or {}).items() if k not in TIMING_KEYS}
+        for r in records
+        if below is None or r.index < below
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -70,9 +82,12 @@ def main(argv: list[str] | None = None) -> int:
             args.n, args.workers, args.seed, root / f"mc_w{args.workers}", params, args.stations
         )
         rpm_one, rpm_many = 60.0 * k / t_one, 60.0 * args.n / t_many
-        same = {r.index: r.result for r in one.experiment.records} == {
-            r.index: r.result for r in many.experiment.records if r.index < k
-        }
+        a, b = _untimed(one.experiment.records), _untimed(many.experiment.records, k)
+        same = a == b
+        for i in sorted(set(a) & set(b)):
+            diff = {key: (a[i][key], b[i].get(key)) for key in a[i] if a[i][key] != b[i].get(key)}
+            if diff:
+                print(f"run {i} differs between 1 and {args.workers} workers: {diff}")
         per100 = 100.0 * t_many / args.n
         print("\n## Monte Carlo throughput\n")
         print("| workers | runs | wall time (s) | runs / min |")
