@@ -102,7 +102,10 @@ class DEPathParams:
         below is itself free of kinematic, holding and land violations (so a
         feasible path exists), re-seed a second DE run from that coarse
         lattice route (:func:`uuvplan.path.graph_planner.graph_path` at
-        ``D / 25`` spacing, 16-connected).
+        ``D / 25`` spacing, 16-connected).  When the result still collides or
+        breaks a limit and that lattice route is collision-free where the
+        result is not (or feasible where it is not), the lattice route itself
+        is returned.
     lattice_seed : bool
         Seed the population with that coarse lattice route from the start (the
         current frozen at ``t0``; obstacles left to DE when they move).  This
@@ -419,6 +422,7 @@ def de_path(
     n_eval = res.n_evaluations
     history = [float(v) for v in res.history]
     best_x, best_c = res.x, float(res.cost)
+    lattice_path = None
     covered = _end_covered(problem, cost, best_x)
     if covered:
         notes.append(f"the {covered} lies inside an obstacle when the vehicle is there: no collision-free path")
@@ -432,6 +436,7 @@ def de_path(
         promising = False
         if seed is not None:
             check = evaluate_path(problem, seed, method="check")
+            lattice_path = (seed, check)
             promising = all(v <= 0.0 for k, v in check.penalties.items() if k != "obstacle")
         if seed is not None and promising:
             guide = spline.fit(seed)[None, :]
@@ -488,6 +493,28 @@ def de_path(
         control_points=spline.all_control_points(best_x),
         message="; ".join(notes),
     )
+    if lattice_path is not None and _rank(lattice_path[1]) < _rank(out):  # ties keep the spline
+        # The spline could not follow a winding detour (a coastline with several capes) but
+        # the lattice route is cleaner: return that polyline, resampled at final_spacing.
+        route = _resample(np.asarray(lattice_path[0], dtype=float), params.final_spacing)
+        out = evaluate_path(
+            problem, route, method="de", history=history, n_evaluations=n_eval,
+            message="; ".join([*notes, "returned the coarse lattice route (cleaner than the spline)"]),
+        )
     out.wall_time = time.perf_counter() - t_start
     out.population = res.population  # type: ignore[attr-defined]
     return out
+
+
+def _rank(r: PathResult) -> tuple[bool, bool]:
+    """Preference order of a fallback: collision-free first, then feasible."""
+    collides = r.penalties.get("land", 0.0) > 0 or r.penalties.get("obstacle", 0.0) > 0 or not np.isfinite(r.time)
+    return (bool(collides), not r.feasible)
+
+
+def _resample(points: FloatArray, spacing: float) -> FloatArray:
+    """The polyline with points inserted so that neighbours are at most ``spacing`` [m] apart."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    n_sub = np.maximum(1, np.ceil(seg / spacing)).astype(int)
+    parts = [points[k] + np.outer(np.arange(n) / n, points[k + 1] - points[k]) for k, n in enumerate(n_sub)]
+    return np.vstack([*parts, points[-1:]])
