@@ -188,6 +188,31 @@ def _current(t: float, x: float, y: float, k0: int, knot: float, cx: FloatArray,
 
 
 @numba.njit(cache=True, nogil=True)
+def _table_velocity(t: FloatArray, x: FloatArray, y: FloatArray, k0: int, knot: float, cx: FloatArray,
+                    cy: FloatArray, lrel: FloatArray, peak: FloatArray, radius: FloatArray, strength: FloatArray,
+                    u0: float, v0: float) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    u = np.empty(t.size)
+    v = np.empty(t.size)
+    ok = np.empty(t.size, dtype=np.bool_)
+    for i in range(t.size):
+        u[i], v[i], ok[i] = _current(t[i], x[i], y[i], k0, knot, cx, cy, lrel, peak, radius, strength, u0, v0)
+    return u, v, ok
+
+
+def table_velocity(table: VortexTable, t: FloatArray, x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Current ``(u, v)`` [m/s] of a tabulated field at times ``t`` [s] and points ``(x, y)`` [m] (1-D).
+
+    Raises ValueError for a time outside the table.
+    """
+    ta, xa, ya = (np.ascontiguousarray(np.ravel(a), dtype=float) for a in np.broadcast_arrays(t, x, y))
+    u, v, ok = _table_velocity(ta, xa, ya, table.k0, table.knot, table.cx, table.cy, table.lrel, table.peak,
+                               table.radius, table.strength, table.u0, table.v0)
+    if not ok.all():
+        raise ValueError("time outside the tabulated window")
+    return u, v
+
+
+@numba.njit(cache=True, nogil=True)
 def _march(pts: FloatArray, t0: float, speed: float, limit: float, k0: int, knot: float, cx: FloatArray,
            cy: FloatArray, lrel: FloatArray, peak: FloatArray, radius: FloatArray, strength: FloatArray,
            u0: float, v0: float, out: FloatArray, feas: NDArray[np.bool_], times: FloatArray,

@@ -1,0 +1,75 @@
+"""The compiled cost kernels agree with the reference numpy motion model and penalties."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uuvplan.env.currents import LambOseenVortex, UniformCurrent, VortexField
+from uuvplan.env.landmask import LandMask
+from uuvplan.env.obstacles import StaticCircles
+from uuvplan.path import LegProblem
+from uuvplan.path.bspline import LegSpline
+from uuvplan.path.cost import PathCost, fast_penalties, path_penalties
+from uuvplan.path.fastmotion import FastMotion, supports, table_velocity, vortex_table
+from uuvplan.path.kinematics import segment_motion
+
+BOUNDS = (0.0, 0.0, 6000.0, 4000.0)
+
+
+def vortex_field() -> VortexField:
+    return VortexField.random(np.random.default_rng(3), BOUNDS, 4, peak_speed=(0.4, 1.0), time_scale=3600.0)
+
+
+def population(problem: LegProblem, n_ctrl: int = 6, n: int = 80, pop: int = 20, seed: int = 0):
+    sp = LegSpline(problem.start, problem.goal, n_ctrl, n)
+    lo, hi = sp.corridor(0.4 * problem.distance, 0.1 * problem.distance)
+    x = lo + np.random.default_rng(seed).random((pop, sp.dim)) * (hi - lo)
+    return sp, x
+
+
+def test_table_reproduces_the_vortex_field():
+    field = vortex_field() + UniformCurrent(0.1, -0.05) + LambOseenVortex(3000, 2000, 400, 2000)
+    assert supports(field)
+    table = vortex_table(field, 100.0, 5000.0)
+    rng = np.random.default_rng(1)
+    t = rng.uniform(100.0, 5000.0, 500)
+    x = rng.uniform(0, 6000, 500)
+    y = rng.uniform(0, 4000, 500)
+    u, v = table_velocity(table, t, x, y)
+    ue, ve = field.velocity(t, x, y)
+    assert np.allclose(u, ue, atol=1e-9) and np.allclose(v, ve, atol=1e-9)
+    with pytest.raises(ValueError):
+        table_velocity(table, np.array([1e6]), np.array([0.0]), np.array([0.0]))
+
+
+def test_fast_march_matches_converged_time_march():
+    p = LegProblem([500, 500, 0], [5000, 3200, 20], t0=900.0, current=vortex_field(), bounds=BOUNDS)
+    sp, x = population(p, n=150)
+    pts = sp.samples(x)
+    fast = FastMotion(p.current, p.t0, horizon=100.0).motion(pts, p.speed, p.limits)  # window must widen
+    ref = segment_motion(pts, p.t0, p.speed, p.current, p.limits, tol=1e-6)
+    # one predictor step per segment: well under a second over an hour-long path
+    assert np.abs(fast.times - ref.times).max() < 1e-4 * (ref.times[:, -1] - p.t0).max()
+    for key in ("sway", "surge", "ground_speed", "water_speed"):
+        assert np.abs(getattr(fast, key) - getattr(ref, key)).max() < 5e-3, key
+    assert np.allclose(fast.ds, ref.ds)
+    assert np.array_equal(fast.feasible, ref.feasible)
+
+
+def test_penalty_kernel_matches_reference():
+    poly = np.array([[2500, 1200], [3200, 1200], [3200, 2600], [2500, 2600]])
+    land = LandMask.from_polygons([poly], BOUNDS, (400, 600))
+    obs = StaticCircles(np.array([1500.0, 4200.0]), np.array([800.0, 2800.0]), np.array([150.0, 200.0]))
+    p = LegProblem([500, 500, 0], [5500, 3500, 0], current=vortex_field(), land=land, obstacles=obs,
+                   bounds=BOUNDS)
+    sp, x = population(p, pop=40, seed=2)
+    cost = PathCost(p, sp)
+    ev = cost.evaluate(x)
+    t_ref, pen_ref = path_penalties(p, ev.points, ev.motion, cost.tighten, 0.3)
+    t_fast, length, pen = fast_penalties(p, ev.points, ev.motion, cost.tighten, 0.3)
+    assert np.allclose(t_fast, t_ref)
+    assert np.allclose(length, ev.motion.ds.sum(axis=-1))
+    for key, ref in pen_ref.items():
+        assert np.allclose(pen[key], ref, atol=1e-12), key
+    assert (pen["land"] > 0).any() and (pen["land"] == 0).any()  # the population exercises both branches
