@@ -23,9 +23,17 @@ Initial population:
   jittered copies;
 * the rest uniform in the box.
 
-If the run ends without a feasible path, a second run is seeded from a
-coarse lattice route (``graph_fallback``).  This happens with strong cross
-currents against the sway limit, or with land in a maze.
+After DE the best individual is polished (:func:`polish`, a small
+evolution strategy); with land in the way the detour guides are polished too
+and the best is kept.  If the result has a hard violation (land, obstacle,
+a segment that cannot be held, a kinematic excess above ``MARGINAL``), a
+second run is seeded from a coarse lattice route (``graph_fallback``), but
+only when that route is itself free of kinematic, holding and land
+violations: where the current beats the sway limit all along the leg, or
+the goal is inside a predicted obstacle disc at the arrival time, no
+feasible path exists and a second run would only double the cost.  When
+the spline still collides and the lattice route does not, the lattice
+route is returned.
 
 Sampling: the optimisation samples the spline every
 ``min(50 m, D / 60, smallest obstacle radius)``.  The cost's land and
