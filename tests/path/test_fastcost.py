@@ -73,3 +73,24 @@ def test_penalty_kernel_matches_reference():
     for key, ref in pen_ref.items():
         assert np.allclose(pen[key], ref, atol=1e-12), key
     assert (pen["land"] > 0).any() and (pen["land"] == 0).any()  # the population exercises both branches
+
+
+def test_obstacle_table_is_a_tight_lower_bound():
+    from uuvplan.env.obstacles import ObstacleUnion, PredictedObstacles
+    from uuvplan.path.cost import ObstacleTable, obstacle_rate
+
+    moving = PredictedObstacles(100.0, [2000.0, 4000.0], [1000.0, 3000.0], [0.3, -0.2], [0.1, -0.4],
+                                [0.2, 0.0], [0.0, 0.1], [60.0, 90.0], 0.3, 600.0, 0.5)
+    static = StaticCircles(np.array([1500.0]), np.array([2500.0]), np.array([150.0]))
+    p = LegProblem([500, 500, 0], [5500, 3500, 0], t0=100.0, obstacles=ObstacleUnion((moving, static)),
+                   bounds=BOUNDS)
+    sp, x = population(p, pop=10)
+    pts = sp.samples(x)
+    times = p.t0 + np.cumsum(np.full(pts.shape[:2], 30.0), axis=-1)  # up to ~2400 s: the table must widen
+    rate = obstacle_rate(p, 600.0)
+    assert rate > 0.5
+    table = ObstacleTable(p, 600.0, rate)
+    lower = table.clearance(times, pts)
+    exact = p.obstacles.clearance(times, pts[..., 0], pts[..., 1])
+    assert np.all(lower <= exact + 1e-9)
+    assert np.max(exact - lower) <= 0.5 * rate * table.step + 1e-6

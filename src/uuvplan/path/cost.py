@@ -305,10 +305,85 @@ def _penalty_kernel(pts: FloatArray, ds: FloatArray, dt: FloatArray, times: Floa
         out[7, p] = e_obs / safe_l
 
 
+@numba.njit(cache=True, nogil=True)
+def _clearance_kernel(times: FloatArray, pts: FloatArray, t_start: float, step: float, cx: FloatArray,
+                      cy: FloatArray, r: FloatArray, eps: float, out: FloatArray) -> bool:
+    """Lower bound of the obstacle clearance of samples ``pts (P, n, 3)`` at ``times (P, n)``; False off-grid."""
+    nk, nob = cx.shape
+    ok = True
+    for p in range(pts.shape[0]):
+        for k in range(pts.shape[1]):
+            s = (times[p, k] - t_start) / step
+            if not (s >= 0.0):
+                s = 0.0
+            j = math.floor(s)
+            if j >= nk - 1:
+                ok = False
+                j = nk - 2
+                s = float(nk - 1)
+            w = s - j
+            x = pts[p, k, 0]
+            y = pts[p, k, 1]
+            best = math.inf
+            for o in range(nob):
+                ox = cx[j, o] + w * (cx[j + 1, o] - cx[j, o])
+                oy = cy[j, o] + w * (cy[j + 1, o] - cy[j, o])
+                orad = r[j, o] + w * (r[j + 1, o] - r[j, o])
+                d = math.sqrt((x - ox) * (x - ox) + (y - oy) * (y - oy)) - orad
+                if d < best:
+                    best = d
+            out[p, k] = best - eps
+    return ok
+
+
+class ObstacleTable:
+    """Obstacle circles tabulated on a time grid, for a fast lower bound of the clearance.
+
+    Any :class:`~uuvplan.env.obstacles.ObstacleField` is sampled with
+    ``circles`` every ``step`` seconds over the leg's window (widened on
+    demand) and interpolated linearly.  Clearance is ``rate``-Lipschitz in
+    time (``rate`` from :func:`obstacle_rate`), so linear interpolation errs
+    by at most ``rate * step / 2``; that is subtracted, and the result is a
+    lower bound of the true clearance (exact for static obstacles).  The cost
+    tests stay conservative; the final path is checked with the field itself.
+    """
+
+    def __init__(self, problem: LegProblem, horizon: float, rate: float, step: float = 5.0) -> None:
+        self.obstacles = problem.obstacles
+        self.t0 = float(problem.t0)
+        self.step = float(step)
+        self.eps = 0.5 * float(rate) * self.step
+        self._build(horizon)
+
+    def _build(self, horizon: float) -> None:
+        self.horizon = max(float(horizon), 4.0 * self.step)
+        t = self.t0 + self.step * np.arange(math.ceil(self.horizon / self.step) + 2)
+        cx, cy, r = self.obstacles.circles(t)
+        self.cx, self.cy, self.r = (np.ascontiguousarray(a, dtype=float) for a in (cx, cy, r))
+
+    def clearance(self, times: FloatArray, points: FloatArray) -> FloatArray:
+        """Lower bound [m] of the clearance of ``points (P, n, 3)`` at ``times (P, n)``."""
+        tt = np.ascontiguousarray(times, dtype=float)
+        pp = np.ascontiguousarray(points, dtype=float)
+        out = np.empty(tt.shape)
+        while not _clearance_kernel(tt, pp, self.t0, self.step, self.cx, self.cy, self.r, self.eps, out):
+            finite = tt[np.isfinite(tt)]
+            need = (float(finite.max()) if finite.size else self.t0) - self.t0
+            if need > 1e7:  # hopeless paths (floor speed): use the last tabulated circles
+                break
+            self._build(max(2.0 * self.horizon, 1.2 * need))
+        return out
+
+
 def fast_penalties(
-    problem: LegProblem, points: FloatArray, motion: Motion, tighten: float = 0.0, obstacle_rate: float = 0.0
+    problem: LegProblem, points: FloatArray, motion: Motion, tighten: float = 0.0, obstacle_rate: float = 0.0,
+    obstacles: ObstacleTable | None = None,
 ) -> tuple[FloatArray, FloatArray, dict[str, FloatArray]]:
-    """:func:`path_penalties` (same measures) by one compiled loop; returns ``(time, length, penalties)``."""
+    """:func:`path_penalties` (same measures) by one compiled loop; returns ``(time, length, penalties)``.
+
+    With an ``obstacles`` table the clearance is its lower bound (conservative)
+    instead of the field's exact value.
+    """
     pts = np.ascontiguousarray(points, dtype=float)
     lead = pts.shape[:-2]
     n = pts.shape[-2]
@@ -331,7 +406,9 @@ def fast_penalties(
     lims = np.zeros(3) if lim is None else np.array(
         [lim.surge_max, (1.0 - tighten) * lim.sway_max, (1.0 - tighten) * lim.yaw_rate_max])
     has_obs = problem.obstacles.count > 0
-    if has_obs:
+    if has_obs and obstacles is not None:
+        clear = obstacles.clearance(np.reshape(motion.times, (npath, n)), flat)
+    elif has_obs:
         clear = np.ascontiguousarray(
             problem.obstacles.clearance(motion.times, pts[..., 0], pts[..., 1]), dtype=float).reshape(npath, n)
     else:
@@ -378,9 +455,12 @@ class PathCost:
     fast: bool = True
     _fast: FastMotion | None = field(default=None, init=False, repr=False)
     _obstacle_rate: float = field(default=0.0, init=False, repr=False)
+    _obstacles: ObstacleTable | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self._obstacle_rate = obstacle_rate(self.problem, 4.0 * self.t_ref)
+        if self.fast and self.problem.obstacles.count:
+            self._obstacles = ObstacleTable(self.problem, 3.0 * self.t_ref, self._obstacle_rate)
         if self.fast and self.n_pass is None and supports(self.problem.current):
             self._fast = FastMotion(self.problem.current, self.problem.t0, 3.0 * self.t_ref)
 
@@ -398,7 +478,8 @@ class PathCost:
         else:
             motion = segment_motion(pts, p.t0, p.speed, p.current, p.limits, n_pass=self.n_pass)
         if self.fast and pts.shape[-2] >= 2:
-            time, length, pen = fast_penalties(p, pts, motion, self.tighten, self._obstacle_rate)
+            time, length, pen = fast_penalties(p, pts, motion, self.tighten, self._obstacle_rate,
+                                               self._obstacles)
         else:
             time, pen = path_penalties(p, pts, motion, self.tighten, self._obstacle_rate)
             length = motion.ds.sum(axis=-1)
