@@ -180,7 +180,7 @@ class MissionConfig:
 
     time_budget: float = 14_400.0
     capture_radius: float = 50.0
-    reserve: float = 0.0
+    reserve: float = 360.0
 
 
 @dataclass(frozen=True)

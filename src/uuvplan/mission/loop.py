@@ -257,8 +257,12 @@ class Mission:
         """``C_R`` of the executed route on the scale of the first route problem."""
         if self._first_problem is None:
             return None
+        import dataclasses
+
         used = self.budget - self.state.remaining_time
-        return float(self._first_problem.cost_of(total_value, used))
+        # Against the whole battery (the first problem's budget had the reserve taken off).
+        problem = dataclasses.replace(self._first_problem, budget=self.budget)
+        return float(problem.cost_of(total_value, used))
 
     # ------------------------------------------------------------------ base layer
     def _route_problem(
@@ -402,9 +406,15 @@ class Mission:
     # ------------------------------------------------------------------ inner layer
     def _leg_problem(self, snap: Any, target_xyz: FloatArray) -> LegProblem:
         st = self.state
+        goal = np.asarray(target_xyz, dtype=float).copy()
+        if snap.land is not None and not bool(snap.land.is_water(goal[0], goal[1])):
+            # Sonar noise can put a sensor that sits next to the shore or the area's edge
+            # on land as heard; aim for the nearest water (within the capture radius).
+            gx, gy = snap.land.nearest_water(goal[0], goal[1])
+            goal[:2] = float(gx), float(gy)
         return LegProblem(
             start=st.position.copy(),
-            goal=np.asarray(target_xyz, dtype=float).copy(),
+            goal=goal,
             t0=st.t,
             speed=self.vehicle.speed,
             current=snap.current,
@@ -434,7 +444,7 @@ class Mission:
         elif path is None:
             path = plan_path(problem, method=self.options.local_method, rng=rng, params=params)
         if not self._safe(path, problem):
-            path = self._safer_path(problem, path, rng, leg)
+            path = self._safer_path(problem, path, rng, leg, previous)
         cpu = time.perf_counter() - t0
         self.planning_time += cpu
         self._charge(cpu)
@@ -460,6 +470,20 @@ class Mission:
             )
         )
         return path
+
+    def _goal_in_danger(self, snap: Any, path: PathResult, k: int, target: int) -> bool:
+        """Whether finishing this leg and then going to the goal no longer fits ``T_M``.
+
+        Estimated as the rest of the planned leg (its predicted duration) plus
+        the leg-time estimate from the target to the goal; the vehicle must keep
+        the reserve in hand (issue: the route always keeps enough time to reach
+        the goal from where the vehicle is).
+        """
+        st = self.state
+        rest = float(path.times[-1] - path.times[k]) * self.leg_time_factor
+        positions = np.asarray(snap.positions, dtype=float)[[target, self.goal]]
+        onward = float(self._leg_times(positions, snap, st.t)[0, 1])
+        return rest + onward > st.remaining_time - self.reserve
 
     def _near_contact(self, obstacles: Any, pts: FloatArray, times: FloatArray, t_now: float) -> bool:
         """Whether the path meets a known obstacle within the look-ahead horizon.
@@ -488,16 +512,23 @@ class Mission:
         return not self._near_contact(problem.obstacles, pts, np.asarray(path.times, dtype=float), problem.t0)
 
     def _safer_path(
-        self, problem: LegProblem, path: PathResult, rng: np.random.Generator, leg: int
+        self,
+        problem: LegProblem,
+        path: PathResult,
+        rng: np.random.Generator,
+        leg: int,
+        previous: PathResult | None,
     ) -> PathResult:
-        """A plan that touches land or an obstacle is never flown while another exists.
+        """A plan that touches land or a near obstacle is never flown while another exists.
 
         Tries a fresh plan (a refinement's warm start can trap it), then the graph
-        reference on the leg frozen at its start (steady current, obstacles swept
-        along their predicted tracks: fast Dijkstra, conservative), re-evaluated in
-        the real problem; else keeps the least bad plan.  Nothing is tried when the
-        vehicle is already inside an obstacle's uncertainty circle: every path
-        starts in contact there, and the next refinement will see it clear.
+        reference on the leg frozen at its start (steady current; obstacles swept
+        along their predicted tracks, then only where they are now): fast
+        Dijkstra, re-evaluated in the real problem.  Land is absolute, predicted
+        obstacles are not: a land-free plan always wins, and when no new plan is
+        land-free the vehicle keeps the path it is flying.  Nothing is tried when
+        the vehicle is already inside an obstacle's uncertainty circle (every
+        path starts in contact there; the next refinement sees it clear).
         """
         start = problem.start
         inside = problem.obstacles.count and float(
@@ -509,8 +540,9 @@ class Mission:
             if path.method != self.options.local_method:
                 attempts.append(lambda: plan_path(problem, method=self.options.local_method, rng=rng,
                                                   params=self._path_params))
-            attempts.append(lambda: evaluate_path(problem, plan_path(_frozen_leg(problem), method="graph").points,
-                                                  method="graph"))
+            for sweep in (True, False):
+                attempts.append(lambda sweep=sweep: evaluate_path(
+                    problem, plan_path(_frozen_leg(problem, sweep), method="graph").points, method="graph"))
             for attempt in attempts:
                 try:
                     alt = attempt()
@@ -520,10 +552,14 @@ class Mission:
                 candidates.append(alt)
                 if self._safe(alt, problem):
                     break
-        best = min(candidates, key=lambda p: (not self._safe(p, problem), _collision_penalty(p), p.time))
+        best = min(candidates, key=lambda p: (_on_land(p), not self._safe(p, problem),
+                                              _collision_penalty(p), p.time))
+        kept = False
+        if _on_land(best) and previous is not None and not _on_land(previous):
+            best, kept = previous, True
         self.events.append(
             {"t": self.state.t, "event": "unsafe-plan", "leg": leg, "resolved": self._safe(best, problem),
-             "method": best.method, "vehicle_in_obstacle_circle": bool(inside)}
+             "method": best.method, "kept_previous": kept, "vehicle_in_obstacle_circle": bool(inside)}
         )
         return best
 
@@ -586,6 +622,8 @@ class Mission:
                 reason = "approach"
             elif outcome == "target-died":
                 self.events.append({"t": st.t, "event": "target-died", "station": int(target)})
+                break
+            elif outcome == "abort-for-goal":
                 break
             else:
                 reason = outcome
@@ -656,6 +694,9 @@ class Mission:
             snap = self.world.snapshot(st.t, st.position)
             if not np.asarray(snap.alive, dtype=bool)[target]:
                 return "target-died"
+            if target != self.goal and self._goal_in_danger(snap, path, k0 + k, target):
+                self.events.append({"t": st.t, "event": "abort-for-goal", "station": int(target)})
+                return "abort-for-goal"
             if not watch:
                 continue
             reason = self._disturbance(path, k0 + k, snap, target)
@@ -720,7 +761,7 @@ class Mission:
         plan = self._plan
         assert plan is not None
         if not leg.reached:
-            return "missed-station"
+            return "safety" if self.events and self.events[-1]["event"] == "abort-for-goal" else "missed-station"
         if leg.actual_time > (1.0 + self.options.late_tolerance) * leg.expected_time:
             return "late-leg"
         snap = self.world.snapshot(st.t, st.position)
@@ -766,12 +807,13 @@ class Mission:
 
         Executed legs are longer than their estimates (curved paths, detours
         around obstacles, current effects the model misses): the factor is the
-        upper quartile of actual / estimated time over the legs flown so far,
+        ``leg_time_quantile`` (default: the upper quartile) of actual / estimated time over the
+        legs flown so far,
         so later routes keep the slack the vehicle has actually needed.
         """
         if not self.options.learn_leg_times or not self._leg_ratios:
             return 1.0
-        return max(1.0, float(np.quantile(self._leg_ratios, 0.75)))
+        return max(1.0, float(np.quantile(self._leg_ratios, self.options.leg_time_quantile)))
 
     def _charge(self, seconds: float) -> None:
         if self.options.charge_compute_time:
@@ -797,9 +839,14 @@ class Mission:
         }
 
 
-def _frozen_leg(problem: LegProblem) -> LegProblem:
-    """``problem`` with the current frozen at ``t0`` and obstacles swept along their
-    predicted tracks over the leg (static circles), for the fast steady graph search."""
+def _on_land(path: PathResult) -> bool:
+    return float(path.penalties.get("land", 0.0)) > 0 or not bool(np.all(np.isfinite(path.times)))
+
+
+def _frozen_leg(problem: LegProblem, sweep: bool = True) -> LegProblem:
+    """``problem`` with the current frozen at ``t0`` and the obstacles as static circles:
+    swept along their predicted tracks over the leg (``sweep``) or where they are at
+    ``t0``, for the fast steady graph search."""
     import dataclasses
 
     from uuvplan.env.obstacles import StaticCircles
@@ -808,8 +855,8 @@ def _frozen_leg(problem: LegProblem) -> LegProblem:
     current = at_time(problem.t0) if callable(at_time) else problem.current
     obstacles = problem.obstacles
     if obstacles.count:
-        horizon = 1.5 * problem.distance / problem.speed
-        cx, cy, r = obstacles.circles(problem.t0 + np.linspace(0.0, horizon, 8))
+        horizon = 1.5 * problem.distance / problem.speed if sweep else 0.0
+        cx, cy, r = obstacles.circles(problem.t0 + np.linspace(0.0, horizon, 8 if sweep else 1))
         obstacles = StaticCircles(cx.ravel(), cy.ravel(), r.ravel())
     return dataclasses.replace(problem, current=current, obstacles=obstacles)
 

@@ -82,7 +82,10 @@ class MissionOptions:
         segment when that is feasible, instead of a new B-spline.
     learn_leg_times : bool
         Correct the leg-time model by the ratio of actual to estimated leg
-        times observed so far (upper quartile, never below 1).
+        times observed so far (never below 1).
+    leg_time_quantile : float
+        Which quantile of the observed ratios is the correction (0.5: the
+        median; higher is more cautious and leaves more time unused).
     global_params, local_params : dict
         Extra planner parameters passed through to the planners.
     """
@@ -101,13 +104,14 @@ class MissionOptions:
     current_change_threshold: float = 0.10
     drift_threshold: float = 0.05
     late_tolerance: float = 0.0
-    spare_time_fraction: float = 0.10
+    spare_time_fraction: float = 0.05
     obstacle_horizon: float = 600.0
     goal_zone: float = 150.0
     max_refinements_per_leg: int = 6
     target_move_fraction: float = 0.2
     approach_distance: float = 400.0
     learn_leg_times: bool = True
+    leg_time_quantile: float = 0.75
     global_params: dict[str, Any] = field(default_factory=dict)
     local_params: dict[str, Any] = field(default_factory=dict)
 
@@ -127,6 +131,8 @@ class MissionOptions:
             raise ScenarioError(f"reserve: must be >= 0 s, got {self.reserve}")
         if self.capture_radius is not None and not self.capture_radius > 0:
             raise ScenarioError(f"capture_radius: must be > 0 m, got {self.capture_radius}")
+        if not 0.0 <= self.leg_time_quantile <= 1.0:
+            raise ScenarioError(f"leg_time_quantile: must be in [0, 1], got {self.leg_time_quantile}")
         if self.max_refinements_per_leg < 0:
             raise ScenarioError("max_refinements_per_leg: must be >= 0")
 
