@@ -32,12 +32,19 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--global", dest="global_method", default=None)
     ap.add_argument("--local", dest="local_method", default=None)
+    ap.add_argument("--estimate", dest="leg_time_estimate", default=None, choices=("distance", "land", "current"))
     args = ap.parse_args()
     scenario = default_scenario()
-    overrides = {k: v for k, v in (("global_method", args.global_method), ("local_method", args.local_method)) if v}
+    overrides = {
+        k: v
+        for k, v in (("global_method", args.global_method), ("local_method", args.local_method),
+                     ("leg_time_estimate", args.leg_time_estimate))
+        if v
+    }
     options: MissionOptions = options_from_scenario(scenario, **overrides)
     header = f"{'seed':>4} {'ok':>3} {'value':>6} {'visited':>7} {'replans':>7} {'refine':>6} {'residual s':>10} {'collis':>6} {'cpu s':>6} {'wall s':>6}"
-    print(f"default scenario ({scenario.coast.source}), global={options.global_method}, local={options.local_method}")
+    print(f"default scenario ({scenario.coast.source}), global={options.global_method}, "
+          f"local={options.local_method}, leg-time estimate={options.leg_time_estimate}")
     print(header)
     print("-" * len(header))
     rows = []

@@ -54,6 +54,8 @@ log = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
 
+#: Upper bound of the learned leg-time correction.
+MAX_LEG_TIME_FACTOR = 1.6
 #: Extra approach attempts allowed for the goal station (it must be reached).
 GOAL_APPROACH_ATTEMPTS = 10
 
@@ -813,7 +815,11 @@ class Mission:
         """
         if not self.options.learn_leg_times or not self._leg_ratios:
             return 1.0
-        return max(1.0, float(np.quantile(self._leg_ratios, self.options.leg_time_quantile)))
+        # Two prior legs "as estimated" keep one unlucky early leg from dominating; the cap
+        # keeps a run of bad legs from freezing the vehicle into heading home.
+        ratios = [1.0, 1.0, *self._leg_ratios]
+        q = float(np.quantile(ratios, self.options.leg_time_quantile))
+        return float(np.clip(q, 1.0, MAX_LEG_TIME_FACTOR))
 
     def _charge(self, seconds: float) -> None:
         if self.options.charge_compute_time:
