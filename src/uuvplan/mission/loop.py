@@ -171,6 +171,7 @@ class Mission:
         self._plan: _RoutePlan | None = None
         self._first_problem: RouteProblem | None = None
         self._leg_ratios: list[float] = []
+        self._reported_no_go: set[int] = set()
         self._speculation: _Speculation | None = None
         self._pool = ThreadPoolExecutor(max_workers=1) if self.options.concurrent else None
         self.done = False
@@ -275,6 +276,7 @@ class Mission:
         values = np.append(np.asarray(snap.values, dtype=float), 0.0)
         alive = np.asarray(snap.alive, dtype=bool)
         excluded = {i for i in range(self.n) if not alive[i] or i in self.state.missed}
+        excluded |= self._in_no_go_zone(positions[: self.n], t)
         excluded |= visited - {self.goal}
         excluded.discard(self.goal)
         travel = self._leg_times(positions, snap, t)
@@ -288,6 +290,21 @@ class Mission:
             excluded=frozenset(excluded),
         )
         return problem, travel
+
+    def _in_no_go_zone(self, positions: FloatArray, t: float) -> set[int]:
+        """Stations inside a charted static no-go zone (its uncertainty bound): the
+        vehicle cannot visit them without entering the zone, so the route skips them."""
+        static = getattr(self.world, "static_obstacles", None)
+        if static is None or not static.count:
+            return set()
+        clearance = static.predicted(t).clearance(t, positions[:, 0], positions[:, 1])
+        inside = {int(i) for i in np.flatnonzero(clearance < 0)} - {self.start, self.goal}
+        if inside - self._reported_no_go:
+            log.info("t=%.0f s: stations %s lie in static no-go zones; not routed",
+                     t, sorted(s + 1 for s in inside))
+            self.events.append({"t": t, "event": "station-in-no-go-zone", "stations": sorted(inside)})
+            self._reported_no_go |= inside
+        return inside
 
     def _solve_route(
         self, problem: RouteProblem, rng: np.random.Generator, warm: RouteResult | None
@@ -496,12 +513,17 @@ class Mission:
         """
         if not obstacles.count:
             return False
-        # Contact at the target itself cannot be avoided by any path (the station lies
-        # in an obstacle's uncertainty circle at arrival): fly on, re-check as it sharpens.
-        if np.isfinite(times[-1]) and float(obstacles.clearance(times[-1], pts[-1, 0], pts[-1, 1])) < 0:
-            return False
+        # Contact at the target itself cannot be avoided by any path (the station lies in
+        # an obstacle's uncertainty circle at arrival): ignore the contacts near the target,
+        # out to the covering circle's diameter, and re-check as the prediction sharpens.
+        zone = self.options.goal_zone
+        if np.isfinite(times[-1]):
+            cx, cy, r = obstacles.circles(times[-1])
+            covering = np.hypot(cx - pts[-1, 0], cy - pts[-1, 1]) < r
+            if np.any(covering):
+                zone = max(zone, 2.0 * float(np.max(r[covering])))
         near = np.isfinite(times) & (times - t_now <= self.options.obstacle_horizon)
-        near &= np.linalg.norm(pts[:, :2] - pts[-1, :2], axis=1) > self.options.goal_zone
+        near &= np.linalg.norm(pts[:, :2] - pts[-1, :2], axis=1) > zone
         if not np.any(near):
             return False
         return bool(np.any(obstacles.clearance(times[near], pts[near, 0], pts[near, 1]) < 0))

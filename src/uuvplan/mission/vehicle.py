@@ -48,7 +48,9 @@ def mission_setup(scenario: Any, seed: int | np.random.SeedSequence | None, worl
     earlier plan drew in another layer.
     """
     if isinstance(seed, np.random.SeedSequence):
-        root = seed
+        # A copy: spawning from the caller's object would advance its child counter, so
+        # the same SeedSequence passed twice would give two different missions.
+        root = np.random.SeedSequence(seed.entropy, spawn_key=seed.spawn_key, pool_size=seed.pool_size)
         seed_value: int | None = None
     else:
         seed_value = int(scenario.seed) if seed is None else int(seed)
