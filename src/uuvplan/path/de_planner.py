@@ -96,10 +96,11 @@ class DEPathParams:
         Stall tolerance relative to the still-water time ``D / V``: a generation
         that improves the best cost by less than ``rel_tol D / V`` seconds counts
         as stalled (replaces ``de.tol``); None keeps ``de.tol``.
-    window, window_tol : int or None, float
+    window, window_tol, window_tol_infeasible : int or None, float, float
         Also stop DE once the best cost improved by less than
-        ``window_tol * D / V`` seconds over the last ``window`` generations
-        (None: off).
+        ``window_tol * D / V`` seconds over the last ``window`` generations,
+        or by less than ``window_tol_infeasible * D / V`` while the best path
+        is still infeasible (None: off).
     polish : bool
         Refine the best individual locally after DE (:func:`polish`).  It also
         repairs a small kinematic excess (``MARGINAL``), so the second DE run
@@ -134,7 +135,8 @@ class DEPathParams:
     lattice_seed: bool = False
     polish: bool = True
     window: int | None = 25
-    window_tol: float = 2e-4
+    window_tol: float = 5e-4
+    window_tol_infeasible: float = 5e-4
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -146,6 +148,12 @@ class DEPathParams:
             "along_margin": self.along_margin,
             "final_spacing": self.final_spacing,
             "rel_tol": self.rel_tol,
+            "graph_fallback": self.graph_fallback,
+            "lattice_seed": self.lattice_seed,
+            "polish": self.polish,
+            "window": self.window,
+            "window_tol": self.window_tol,
+            "window_tol_infeasible": self.window_tol_infeasible,
         }
 
 
@@ -190,20 +198,30 @@ def _end_covered(problem: LegProblem, cost: PathCost, x: FloatArray) -> str:
     return "goal" if float(obs.clearance(t_end, problem.goal[0], problem.goal[1])) < 0.0 else ""
 
 
-def _window_stop(params: DEPathParams, t_ref: float) -> Any:
-    """DE callback: stop once the best cost improved by less than ``window_tol * T_ref`` in ``window`` generations.
+def _window_stop(params: DEPathParams, cost: PathCost) -> Any:
+    """DE callback: stop once the best cost improved by too little over ``window`` generations.
 
     The engine's stall test counts generations without a per-generation gain;
     a slow creep of small gains never trips it, although the total over many
-    generations is negligible.
+    generations is negligible.  "Too little" is ``window_tol * T_ref``, or
+    ``window_tol_infeasible * T_ref`` while the best path still breaks a
+    constraint (then DE only trims the excess of a path that is infeasible
+    anyway, typically a current stronger than the sway limit).
     """
     if params.window is None:
         return None
-    w, eps = int(params.window), float(params.window_tol) * t_ref
+    w = int(params.window)
+    eps = float(params.window_tol) * cost.t_ref
+    eps_bad = float(params.window_tol_infeasible) * cost.t_ref
 
     def stop(state: Any) -> bool:
         h = state.history
-        return len(h) > w and float(h[-1 - w] - h[-1]) < eps
+        if len(h) <= w:
+            return False
+        gain = float(h[-1 - w] - h[-1])
+        if gain < eps:
+            return True
+        return gain < eps_bad and bool(cost.evaluate(state.x[None, :]).violated[0])
 
     return stop
 
@@ -425,7 +443,7 @@ def de_path(
     if params.rel_tol is not None:
         de_params = replace(de_params, tol=params.rel_tol * cost.t_ref)
     init = initial_population(problem, spline, lower, upper, de_params.pop_size, rng, warm, detour)
-    stop = _window_stop(params, cost.t_ref)
+    stop = _window_stop(params, cost)
     res = minimize(cost, lower, upper, de_params, rng, init_population=init, callback=stop)
     n_eval = res.n_evaluations
     history = [float(v) for v in res.history]
