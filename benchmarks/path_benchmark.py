@@ -237,7 +237,7 @@ def main() -> None:
     print("== 2. vortex legs (paper limits: surge 2.7, |sway| 0.5 m/s, |yaw rate| 17 deg/s) ==")
     print(f"{'leg':28s} {'line':>9s} {'graph':>9s} {'de':>9s} {'de/graph':>8s} {'coll.free':>9s} "
           f"{'feasible':>8s} {'de cpu s':>8s} {'evals':>6s}")
-    ratios, per3km, eps = [], [], []
+    ratios, per3km, eps, ratios_ref_ok = [], [], [], []
     all_free = True
     for kind in kinds:
         for _ in range(per_kind):
@@ -249,6 +249,8 @@ def main() -> None:
             cpu = time.process_time() - c0
             ratio = de.time / g.time
             ratios.append(ratio)
+            if g.feasible:
+                ratios_ref_ok.append(ratio)
             per3km.append(cpu * 3000.0 / p.distance)
             eps.append(de.n_evaluations / cpu)
             free = collision_free(g) and collision_free(de)
@@ -262,6 +264,11 @@ def main() -> None:
           "cpu = process time of one de run)")
     print(f"de/graph: median {statistics.median(ratios):.4f} (target <= 1.02), worst {max(ratios):.4f} "
           f"(target <= 1.05), all collision-free: {all_free}")
+    if ratios_ref_ok:
+        # Where the graph path breaks a limit (it ignores yaw rate and only penalises sway), its
+        # time is no bound: a feasible de path may need a detour the reference skips.
+        print(f"de/graph where the graph path is feasible ({len(ratios_ref_ok)} legs): "
+              f"median {statistics.median(ratios_ref_ok):.4f}, worst {max(ratios_ref_ok):.4f}")
     print()
     print("== 3. de planning speed (shared machine: noisy) ==")
     print(f"median planning CPU time per 3 km leg: {statistics.median(per3km):.3f} s "
