@@ -172,6 +172,7 @@ class Mission:
         self._first_problem: RouteProblem | None = None
         self._leg_ratios: list[float] = []
         self._reported_no_go: set[int] = set()
+        self._blocked: dict[int, float] = {}  # station -> time until which an obstacle covers it
         self._speculation: _Speculation | None = None
         self._pool = ThreadPoolExecutor(max_workers=1) if self.options.concurrent else None
         self.done = False
@@ -277,6 +278,7 @@ class Mission:
         alive = np.asarray(snap.alive, dtype=bool)
         excluded = {i for i in range(self.n) if not alive[i] or i in self.state.missed}
         excluded |= self._in_no_go_zone(positions[: self.n], t)
+        excluded |= {i for i, until in self._blocked.items() if until > t}
         excluded |= visited - {self.goal}
         excluded.discard(self.goal)
         travel = self._leg_times(positions, snap, t)
@@ -490,6 +492,22 @@ class Mission:
         )
         return path
 
+    def _target_blocked(self, snap: Any, path: PathResult, k: int, target: int) -> bool:
+        """Whether a known obstacle covers the target when the vehicle would get there soon.
+
+        No path avoids an obstacle that covers the station itself, so the vehicle
+        leaves that station for now (it is skipped for ``obstacle_horizon`` seconds)
+        rather than fly into the obstacle.  The goal is never skipped.
+        """
+        if target == self.goal or not snap.obstacles.count:
+            return False
+        st = self.state
+        arrival = st.t + float(path.times[-1] - path.times[k])
+        if arrival - st.t > self.options.obstacle_horizon:
+            return False
+        xyz = np.asarray(snap.positions, dtype=float)[target]
+        return bool(float(snap.obstacles.clearance(arrival, xyz[0], xyz[1])) < 0)
+
     def _goal_in_danger(self, snap: Any, path: PathResult, k: int, target: int) -> bool:
         """Whether finishing this leg and then going to the goal no longer fits ``T_M``.
 
@@ -647,7 +665,7 @@ class Mission:
             elif outcome == "target-died":
                 self.events.append({"t": st.t, "event": "target-died", "station": int(target)})
                 break
-            elif outcome == "abort-for-goal":
+            elif outcome in ("abort-for-goal", "target-blocked"):
                 break
             else:
                 reason = outcome
@@ -667,7 +685,10 @@ class Mission:
             path = self._local_plan(leg_index, target, snap, "refine", reason, path)
             watch = True
         if not reached and target != self.goal:
-            st.missed.add(int(target))
+            if self.events and self.events[-1]["event"] == "target-blocked":
+                self._blocked[int(target)] = st.t + self.options.obstacle_horizon
+            else:
+                st.missed.add(int(target))
         record = LegRecord(
             index=leg_index,
             from_station=-1 if from_station is None else int(from_station),
@@ -706,6 +727,9 @@ class Mission:
                 # Cannot even start along this path in the true current.
                 self.events.append({"t": st.t, "event": "track-lost"})
                 return "track-lost"
+        if watch and self._target_blocked(self.world.snapshot(st.t, st.position), path, k0, target):
+            self.events.append({"t": st.t, "event": "target-blocked", "station": int(target)})
+            return "target-blocked"
         k = 0
         while k < last:
             t_check = times[k] + self.options.check_interval
@@ -718,6 +742,9 @@ class Mission:
             snap = self.world.snapshot(st.t, st.position)
             if not np.asarray(snap.alive, dtype=bool)[target]:
                 return "target-died"
+            if watch and self._target_blocked(snap, path, k0 + k, target):
+                self.events.append({"t": st.t, "event": "target-blocked", "station": int(target)})
+                return "target-blocked"
             if target != self.goal and self._goal_in_danger(snap, path, k0 + k, target):
                 self.events.append({"t": st.t, "event": "abort-for-goal", "station": int(target)})
                 return "abort-for-goal"
@@ -785,7 +812,8 @@ class Mission:
         plan = self._plan
         assert plan is not None
         if not leg.reached:
-            return "safety" if self.events and self.events[-1]["event"] == "abort-for-goal" else "missed-station"
+            last = self.events[-1]["event"] if self.events else ""
+            return {"abort-for-goal": "safety", "target-blocked": "target-blocked"}.get(last, "missed-station")
         if leg.actual_time > (1.0 + self.options.late_tolerance) * leg.expected_time:
             return "late-leg"
         snap = self.world.snapshot(st.t, st.position)
