@@ -563,8 +563,8 @@ class Mission:
     ) -> PathResult:
         """A plan that touches land or a near obstacle is never flown while another exists.
 
-        Tries a fresh plan (a refinement's warm start can trap it), then the graph
-        reference on the leg frozen at its start (steady current; obstacles swept
+        Tries a fresh plan (a refinement's warm start can trap it), then, for land
+        contact, the graph reference on the leg frozen at its start (steady current; obstacles swept
         along their predicted tracks, then only where they are now): fast
         Dijkstra, re-evaluated in the real problem.  Land is absolute, predicted
         obstacles are not: a land-free plan always wins, and when no new plan is
@@ -582,9 +582,13 @@ class Mission:
             if path.method != self.options.local_method:
                 attempts.append(lambda: plan_path(problem, method=self.options.local_method, rng=rng,
                                                   params=self._path_params))
-            for sweep in (True, False):
-                attempts.append(lambda sweep=sweep: evaluate_path(
-                    problem, plan_path(_frozen_leg(problem, sweep), method="graph").points, method="graph"))
+            if _on_land(path):
+                # The graph reference only for land (absolute); predicted obstacle contacts
+                # are left to a fresh plan and to the refinements as the prediction sharpens.
+                for sweep in (True, False):
+                    attempts.append(lambda sweep=sweep: evaluate_path(
+                        problem, plan_path(_frozen_leg(problem, sweep), method="graph").points,
+                        method="graph"))
             for attempt in attempts:
                 try:
                     alt = attempt()
