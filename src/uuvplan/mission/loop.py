@@ -852,7 +852,7 @@ class Mission:
     def _leg_times(self, positions: FloatArray, snap: Any, t: float) -> FloatArray:
         """Leg-time estimates [s] by the chosen model, times the learned correction."""
         travel = leg_time_matrix(
-            self.options.leg_time_estimate, positions, self.vehicle.speed,
+            self.options.leg_time_estimate, positions, self.vehicle.cruise_speed,
             land=snap.land, current=snap.current, t=t,
         )
         return travel * self.leg_time_factor

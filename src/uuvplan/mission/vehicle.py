@@ -19,6 +19,14 @@ class VehicleSpec:
     speed: float
     limits: VehicleLimits | None
 
+    @property
+    def cruise_speed(self) -> float:
+        """Still-water ground speed [m/s] for leg-time estimates: the through-water
+        speed, throttled to the surge limit (the inner layer's motion model)."""
+        if self.limits is None:
+            return self.speed
+        return min(self.speed, self.limits.surge_max)
+
 
 @dataclass(frozen=True)
 class MissionSetup:
