@@ -52,6 +52,8 @@ from uuvplan.errors import ScenarioError
 log = logging.getLogger(__name__)
 
 CURRENT_KINDS = ("vortex", "uniform", "none", "netcdf")
+ROUTE_METHODS = ("de", "de-ls", "exact")
+PATH_METHODS = ("de", "graph")
 OPEN_SEA = "open"
 CHART_SUFFIXES = (".png", ".jpg", ".jpeg")
 _MAX_STATIONS = 10_000
@@ -507,8 +509,16 @@ def validate(s: Scenario) -> None:
            f"must be below mission.time_budget ({m.time_budget} s), got {m.reserve}")
 
     p = s.planner
-    _check(p.global_method.strip() != "", "planner.global_method", "must name a route planner, e.g. 'de'")
-    _check(p.local_method.strip() != "", "planner.local_method", "must name a path planner, e.g. 'de'")
+    _check(p.global_method in ROUTE_METHODS, "planner.global_method",
+           f"must be one of {', '.join(ROUTE_METHODS)}, got {p.global_method!r}")
+    _check(p.local_method in PATH_METHODS, "planner.local_method",
+           f"must be one of {', '.join(PATH_METHODS)}, got {p.local_method!r}")
+    # Build the planners' parameter objects now, so a bad key or value fails at load time
+    # (with the field named) rather than when the mission starts.
+    from uuvplan.mission.planners import path_params, route_params
+
+    route_params(p.global_method, dict(p.global_params))
+    path_params(p.local_method, dict(p.local_params))
 
 
 def check_land(s: Scenario, land: LandMask) -> None:
@@ -571,7 +581,7 @@ def load_scenario(path: str | Path, *, check_water: bool = True) -> Scenario:
             data["current"] = {**current, "file": str((p.parent / current["file"]).resolve())}
     scenario = _parse(data)
     if check_water:
-        land, _ = build_land(scenario, np.random.default_rng(scenario.seed))
+        land, _ = build_land(scenario, world_rng(scenario.seed).spawn(4)[0])  # as build_world does
         check_land(scenario, land)
     return scenario
 
@@ -733,16 +743,23 @@ def build_network(
     )
 
 
+def world_rng(seed: int) -> np.random.Generator:
+    """The world's random stream for ``seed``: child 0 of ``SeedSequence(seed)``, the
+    stream :func:`uuvplan.mission.run_mission` builds its world from (its children 1
+    and 2 drive the two planning layers), so every command shows the same world."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(1)[0])
+
+
 def build_world(s: Scenario, rng: np.random.Generator | None = None) -> World:
     """The world of scenario ``s`` (the truth).
 
-    ``rng`` defaults to ``numpy.random.default_rng(s.seed)``.  It is split into
+    ``rng`` defaults to :func:`world_rng` of ``s.seed`` (the mission's world).  It is split into
     independent streams for the coast, the current, the network and the
     obstacles, so e.g. adding an obstacle leaves the stations where they were.
     Same seed, same world.
     """
     if rng is None:
-        rng = np.random.default_rng(s.seed)
+        rng = world_rng(s.seed)
     r_coast, r_current, r_network, r_obstacles = rng.spawn(4)
     land, anchor = build_land(s, r_coast)
     current = build_current(s, r_current, anchor)

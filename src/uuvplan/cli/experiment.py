@@ -12,6 +12,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from uuvplan.cli import common
 from uuvplan.experiments.runner import ExperimentError, ExperimentResult, parse_scheduler
 
 
@@ -58,7 +59,7 @@ def _common(p: argparse.ArgumentParser, n: int, out: str) -> None:
     from uuvplan.experiments.protocols import DEFAULT_SIGMA
 
     p.add_argument("--n", type=int, default=n, help=f"number of runs (default: {n})")
-    p.add_argument("--seed", type=int, default=1, help="experiment seed (default: 1)")
+    p.add_argument("--seed", type=common.seed, default=1, help="experiment seed (default: 1)")
     p.add_argument(
         "--out", type=Path, default=Path(out),
         help=f"output directory; an existing one is resumed (default: {out})",
@@ -80,6 +81,7 @@ def _common(p: argparse.ArgumentParser, n: int, out: str) -> None:
 
 
 def _check(args: argparse.Namespace) -> None:
+    common.output_dir(args.out)
     if args.n < 1:
         raise ExperimentError(f"--n {args.n}: the number of runs must be at least 1")
     if args.workers is not None and args.scheduler is not None:

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from uuvplan.cli import common
+
 GLOBAL_METHODS = ("de", "de-ls", "exact")
 LOCAL_METHODS = ("de", "graph")
 
@@ -20,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "writes mission.json, table1.csv/.md and the figures to --out.",
     )
     add_planner_options(p)
-    p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's seed)")
+    p.add_argument("--seed", type=common.seed, default=None, help="random seed (default: the scenario's seed)")
     p.add_argument("--out", type=Path, default=Path("mission_out"), help="output directory (default: mission_out)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--export", default="", metavar="FMT,...",
@@ -83,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         from uuvplan.export.formats import parse_formats
 
         parse_formats(formats)  # unknown names fail before the mission runs
+    common.output_dir(args.out)
     scenario, options = load_scenario_and_options(args)
     bar = _progress_bar(options, scenario, disabled=args.quiet)
     mission = Mission(scenario, args.seed, options=options, progress=bar.update if bar else None)

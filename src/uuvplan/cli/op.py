@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 
+from uuvplan.cli import common
 from uuvplan.optim.de import DEParams
 from uuvplan.route import ExactParams, plan_route, read_instance, route_planners
 from uuvplan.route.de_planner import DE_DEFAULTS, DELS_DEFAULTS, with_time_limit
@@ -19,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     s = opsub.add_parser("solve", help="solve a Tsiligirides/Chao .txt or OPLib .oplib file")
     s.add_argument("file", help="instance file (either format)")
     s.add_argument("--method", default="de-ls", choices=route_planners())
-    s.add_argument("--seed", type=int, default=0, help="random seed of the DE methods")
+    s.add_argument("--seed", type=common.seed, default=0, help="random seed of the DE methods")
     s.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="wall-clock limit in seconds")
     s.add_argument("--json", action="store_true", help="print one JSON object")

@@ -6,6 +6,8 @@ import argparse
 import json
 import math
 
+from uuvplan.cli import common
+
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add the `path` parser."""
@@ -14,7 +16,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     solve = psub.add_parser("solve", help="plan a leg described by a LEG.json file (docs/path.md)")
     solve.add_argument("leg", metavar="LEG.json", help="leg problem file")
     solve.add_argument("--method", default="de", help="planner: de (default) or graph")
-    solve.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    solve.add_argument("--seed", type=common.seed, default=0, help="random seed (default 0)")
     solve.add_argument("--json", action="store_true", help="print time, length, feasible, waypoints as JSON")
     solve.set_defaults(func=_solve)
     parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from uuvplan.cli import common
 from uuvplan.errors import ScenarioError
 
 if TYPE_CHECKING:
@@ -35,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = actions.add_parser("show", help="render the scenario's world to a PNG")
     p.add_argument("file", nargs="?", help="scenario file (default: the embedded default)")
-    p.add_argument("--seed", type=int, help="override the scenario's seed")
+    p.add_argument("--seed", type=common.seed, help="override the scenario's seed")
     p.add_argument("--t", type=float, default=0.0, metavar="SECONDS",
                    help="mission time to show [s] (default 0)")
     p.add_argument("--out", default="scenario.png", help="PNG to write (default: scenario.png)")

@@ -23,6 +23,8 @@ asymmetric (``current``).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -63,24 +65,36 @@ def current_times(
     current: CurrentField,
     t: float,
     samples: int = 40,
+    limits: Any = None,
 ) -> FloatArray:
-    """``land`` times corrected by the current along each straight leg at time ``t`` [s]."""
+    """``land`` times corrected by the current along each straight leg at time ``t`` [s].
+
+    ``speed`` is the through-water speed [m/s]; with ``limits`` the vehicle
+    throttles to the surge limit as in the inner layer's motion model.
+    """
     from uuvplan.path.kinematics import segment_motion
 
     p = np.asarray(positions, dtype=float)
-    base = land_times(p, speed, land)
+    cruise = cruise_speed(speed, limits)
+    base = land_times(p, cruise, land)
     n = p.shape[0]
     ii, jj = np.nonzero(~np.eye(n, dtype=bool))
     s = np.linspace(0.0, 1.0, samples)
     pts = p[ii, None, :] + s[None, :, None] * (p[jj] - p[ii])[:, None, :]
-    motion = segment_motion(pts, t, speed, current)
-    still = np.linalg.norm(p[jj] - p[ii], axis=-1) / float(speed)
+    motion = segment_motion(pts, t, speed, current, limits)
+    still = np.linalg.norm(p[jj] - p[ii], axis=-1) / cruise
     moving = motion.times[:, -1] - motion.times[:, 0]
     holdable = motion.feasible.all(axis=1) & np.isfinite(moving)
     ratio = np.where(holdable & (still > 0), moving / np.maximum(still, 1e-9), UNHOLDABLE_FACTOR)
     out = base.copy()
     out[ii, jj] = base[ii, jj] * ratio
     return out
+
+
+def cruise_speed(speed: float, limits: Any = None) -> float:
+    """Still-water ground speed [m/s]: ``speed`` throttled to ``limits.surge_max``."""
+    surge_max = getattr(limits, "surge_max", None)
+    return float(speed) if surge_max is None else min(float(speed), float(surge_max))
 
 
 def leg_time_matrix(
@@ -90,14 +104,20 @@ def leg_time_matrix(
     land: LandMask | None = None,
     current: CurrentField | None = None,
     t: float = 0.0,
+    limits: Any = None,
 ) -> FloatArray:
-    """Leg-time matrix [s] by the named model (see the module docstring)."""
+    """Leg-time matrix [s] by the named model (see the module docstring).
+
+    ``speed`` is the through-water speed [m/s]; ``limits`` (``VehicleLimits``)
+    throttles it to the surge limit, as the inner layer flies.
+    """
+    cruise = cruise_speed(speed, limits)
     if model == "distance" or land is None:
-        return distance_times(positions, speed)
+        return distance_times(positions, cruise)
     if model == "land":
-        return land_times(positions, speed, land)
+        return land_times(positions, cruise, land)
     if model == "current":
         if current is None:
-            return land_times(positions, speed, land)
-        return current_times(positions, speed, land, current, t)
+            return land_times(positions, cruise, land)
+        return current_times(positions, speed, land, current, t, limits=limits)
     raise ValueError(f"unknown leg-time model {model!r}")

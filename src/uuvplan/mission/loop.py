@@ -269,19 +269,28 @@ class Mission:
         return float(problem.cost_of(total_value, used))
 
     # ------------------------------------------------------------------ base layer
-    def _route_problem(
-        self, snap: Any, origin: FloatArray, budget: float, visited: set[int], t: float
-    ) -> tuple[RouteProblem, FloatArray]:
-        """The route problem from ``origin`` (virtual node ``n``) over the known network."""
-        positions = np.vstack([np.asarray(snap.positions, dtype=float), origin[None, :]])
-        values = np.append(np.asarray(snap.values, dtype=float), 0.0)
+    def _excluded(self, snap: Any, visited: set[int], t: float) -> frozenset[int]:
+        """Stations the route may not use at time ``t``: dead, missed, visited, in a
+        no-go zone, or covered by an obstacle for now (computed by the main thread)."""
         alive = np.asarray(snap.alive, dtype=bool)
         excluded = {i for i in range(self.n) if not alive[i] or i in self.state.missed}
-        excluded |= self._in_no_go_zone(positions[: self.n], t)
+        excluded |= self._in_no_go_zone(np.asarray(snap.positions, dtype=float), t)
         excluded |= {i for i, until in self._blocked.items() if until > t}
         excluded |= visited - {self.goal}
         excluded.discard(self.goal)
-        travel = self._leg_times(positions, snap, t)
+        return frozenset(excluded)
+
+    def _route_problem(
+        self, snap: Any, origin: FloatArray, budget: float, excluded: frozenset[int], t: float,
+        factor: float,
+    ) -> tuple[RouteProblem, FloatArray]:
+        """The route problem from ``origin`` (virtual node ``n``) over the known network.
+
+        Reads no mutable mission state (``excluded`` and ``factor`` are passed in),
+        so the concurrent base layer can build it in its worker thread."""
+        positions = np.vstack([np.asarray(snap.positions, dtype=float), origin[None, :]])
+        values = np.append(np.asarray(snap.values, dtype=float), 0.0)
+        travel = self._leg_times(positions, snap, t, factor)
         problem = RouteProblem(
             positions=positions,
             values=values,
@@ -289,7 +298,7 @@ class Mission:
             start=self.n,
             goal=self.goal,
             budget=max(budget, 0.0),
-            excluded=frozenset(excluded),
+            excluded=excluded,
         )
         return problem, travel
 
@@ -316,11 +325,11 @@ class Mission:
         )
 
     def _plan_route_job(
-        self, snap: Any, origin: FloatArray, budget: float, visited: set[int], t: float,
-        rng: np.random.Generator, warm: RouteResult | None,
+        self, snap: Any, origin: FloatArray, budget: float, excluded: frozenset[int], t: float,
+        rng: np.random.Generator, warm: RouteResult | None, factor: float,
     ) -> tuple[RouteResult, RouteProblem, FloatArray, float]:
         t0 = time.perf_counter()
-        problem, travel = self._route_problem(snap, origin, budget, visited, t)
+        problem, travel = self._route_problem(snap, origin, budget, excluded, t, factor)
         result = self._solve_route(problem, rng, warm)
         return result, problem, travel, time.perf_counter() - t0
 
@@ -336,7 +345,8 @@ class Mission:
             rng = np.random.default_rng(self._global_seeds.spawn(1)[0])
             warm = self._plan.result if self._plan is not None else None
             result, problem, travel, cpu = self._plan_route_job(
-                snap, st.position, budget, set(st.visited), st.t, rng, warm
+                snap, st.position, budget, self._excluded(snap, set(st.visited), st.t), st.t, rng,
+                warm, factor,
             )
             self._charge(cpu)
         else:
@@ -415,10 +425,11 @@ class Mission:
         predicted_budget = st.remaining_time - predicted_time
         rng = np.random.default_rng(self._global_seeds.spawn(1)[0])
         warm = self._plan.result if self._plan is not None else None
-        visited = set(st.visited) | {target}
+        t_arrival = st.t + predicted_time
+        excluded = self._excluded(snap, set(st.visited) | {target}, t_arrival)
         fut = self._pool.submit(
-            self._plan_route_job, snap, origin, predicted_budget - self.reserve, visited,
-            st.t + predicted_time, rng, warm,
+            self._plan_route_job, snap, origin, predicted_budget - self.reserve, excluded,
+            t_arrival, rng, warm, self.leg_time_factor,
         )
         self._speculation = _Speculation(
             target, st.t + predicted_time, predicted_budget, self.leg_time_factor, fut
@@ -849,13 +860,16 @@ class Mission:
         return any(alive[i] and i not in done for i in range(self.n))
 
     # ------------------------------------------------------------------ helpers
-    def _leg_times(self, positions: FloatArray, snap: Any, t: float) -> FloatArray:
-        """Leg-time estimates [s] by the chosen model, times the learned correction."""
+    def _leg_times(
+        self, positions: FloatArray, snap: Any, t: float, factor: float | None = None
+    ) -> FloatArray:
+        """Leg-time estimates [s] by the chosen model, times the learned correction
+        (``factor``; default: the current :attr:`leg_time_factor`)."""
         travel = leg_time_matrix(
-            self.options.leg_time_estimate, positions, self.vehicle.cruise_speed,
-            land=snap.land, current=snap.current, t=t,
+            self.options.leg_time_estimate, positions, self.vehicle.speed,
+            land=snap.land, current=snap.current, t=t, limits=self.vehicle.limits,
         )
-        return travel * self.leg_time_factor
+        return travel * (self.leg_time_factor if factor is None else factor)
 
     @property
     def leg_time_factor(self) -> float:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from uuvplan.errors import ScenarioError
+from uuvplan.errors import ScenarioError, UuvplanError
 from uuvplan.optim.de import DEParams
 
 _DE_KEYS = {f.name for f in dataclasses.fields(DEParams)}
@@ -32,7 +32,7 @@ def _de_params(params: dict[str, Any], where: str, base: DEParams | None = None)
     kwargs = {k: v for k, v in params.items() if k in _DE_KEYS}
     try:
         return dataclasses.replace(base, **kwargs) if base is not None else DEParams(**kwargs)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, UuvplanError) as exc:
         raise ScenarioError(f"{where}: {exc}") from None
 
 
@@ -44,7 +44,11 @@ def route_params(method: str, params: dict[str, Any]) -> Any:
     if method == "exact":
         from uuvplan.route import ExactParams
 
-        return ExactParams(**_split(params, ExactParams, where, _DE_KEYS)) if set(params) - _DE_KEYS else None
+        own = _split(params, ExactParams, where, _DE_KEYS)
+        try:
+            return ExactParams(**own) if own else None
+        except (TypeError, ValueError, UuvplanError) as exc:
+            raise ScenarioError(f"{where}: {exc}") from None
     _split(params, DEParams, where, set())
     return _de_params(params, where)
 
@@ -58,10 +62,17 @@ def path_params(method: str, params: dict[str, Any]) -> Any:
         from uuvplan.path import GraphParams
 
         own = _split(params, GraphParams, where, _DE_KEYS)
-        return GraphParams(**own) if own else None
+        try:
+            return GraphParams(**own) if own else None
+        except (TypeError, ValueError, UuvplanError) as exc:
+            raise ScenarioError(f"{where}: {exc}") from None
     from uuvplan.path import DEPathParams
 
     own = _split(params, DEPathParams, where, _DE_KEYS)
     own.pop("de", None)
     defaults = DEPathParams()
-    return DEPathParams(de=_de_params(params, where, defaults.de), **own)
+    de = _de_params(params, where, defaults.de)
+    try:
+        return DEPathParams(de=de, **own)
+    except (TypeError, ValueError, UuvplanError) as exc:
+        raise ScenarioError(f"{where}: {exc}") from None

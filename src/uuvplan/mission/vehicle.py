@@ -19,14 +19,6 @@ class VehicleSpec:
     speed: float
     limits: VehicleLimits | None
 
-    @property
-    def cruise_speed(self) -> float:
-        """Still-water ground speed [m/s] for leg-time estimates: the through-water
-        speed, throttled to the surge limit (the inner layer's motion model)."""
-        if self.limits is None:
-            return self.speed
-        return min(self.speed, self.limits.surge_max)
-
 
 @dataclass(frozen=True)
 class MissionSetup:
@@ -63,6 +55,8 @@ def mission_setup(scenario: Any, seed: int | np.random.SeedSequence | None, worl
     else:
         seed_value = int(scenario.seed) if seed is None else int(seed)
         root = np.random.SeedSequence(seed_value)
+    # Child 0 is the world: uuvplan.scenario.world_rng(seed) gives the same stream, so
+    # `uuvplan scenario show` draws the world that `uuvplan mission` flies.
     world_seq, global_seq, local_seq = root.spawn(3)
     if world is None:
         from uuvplan.scenario import build_world

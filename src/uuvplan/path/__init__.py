@@ -45,7 +45,9 @@ __all__ = [
 
 def _run_de(problem: LegProblem, rng: np.random.Generator | None, params: Any, warm_start: Any) -> PathResult:
     if rng is None:
-        rng = np.random.default_rng()
+        from uuvplan.errors import UuvplanError
+
+        raise UuvplanError("rng is required by the 'de' path planner: pass numpy.random.default_rng(seed)")
     if params is not None and not isinstance(params, DEPathParams):
         # A bare DEParams configures the engine only.
         params = DEPathParams(de=params)

@@ -37,8 +37,10 @@ log = logging.getLogger(__name__)
 DE_DEFAULTS = DEParams(pop_size=40, scale=0.7, crossover=0.9, strategy="paper",
                        max_generations=200)
 #: Memetic settings: the local search does most of the work, so fewer generations.
+# No wall-clock limit by default: a time limit that binds makes the result depend on the
+# machine's load, and the same seed must give the same route on any executor.
 DELS_DEFAULTS = DEParams(pop_size=20, scale=0.7, crossover=0.3, strategy="paper",
-                         max_generations=200, stall_generations=60, time_limit=5.0)
+                         max_generations=200, stall_generations=60)
 
 
 @dataclass(frozen=True)
