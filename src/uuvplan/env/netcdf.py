@@ -239,7 +239,8 @@ def load_currents(
     except FileNotFoundError as exc:
         raise DataFormatError(f"{path_s}: no such file") from exc
     except Exception as exc:
-        raise DataFormatError(f"{path_s}: not a readable NetCDF file ({exc})") from exc
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise DataFormatError(f"{path_s}: not a readable NetCDF file ({first[:200]})") from exc
     with ds:
         return _load(ds, path_s, _as_anchor(anchor), bounds, depth, depth_average, time_origin, mission_time, shape)
 
