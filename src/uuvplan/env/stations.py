@@ -132,15 +132,6 @@ def land_clearance(land: LandMask, x: ArrayLike, y: ArrayLike) -> FloatArray:
     return np.maximum(d, 0.0)
 
 
-def sample_drift_bounds(
-    rng: np.random.Generator, land: LandMask, anchors_xy: ArrayLike, sigma: float
-) -> FloatArray:
-    """Excursion radii ``|N(0, sigma^2)|`` [m] (eq. 3), clipped to the land clearance."""
-    a = np.asarray(anchors_xy, dtype=float).reshape(-1, 2)
-    raw = np.abs(rng.normal(0.0, sigma, a.shape[0])) if sigma > 0 else np.zeros(a.shape[0])
-    return np.minimum(raw, land_clearance(land, a[:, 0], a[:, 1]))
-
-
 def simulate_drift(
     rng: np.random.Generator,
     anchors_xy: ArrayLike,

@@ -157,11 +157,6 @@ class DEPathParams:
         }
 
 
-def _feasible(cost: PathCost, x: FloatArray) -> bool:
-    ev = cost.evaluate(np.asarray(x)[None, :])
-    return not bool(ev.violated[0])
-
-
 #: Largest kinematic violation (time-averaged excess, m/s or rad/s) a polish is trusted to repair.
 MARGINAL = {"surge": 0.05, "sway": 0.05, "yaw_rate": 0.02}
 
