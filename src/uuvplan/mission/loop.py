@@ -83,6 +83,7 @@ class _RoutePlan:
     remaining: list[int]  # stations still to visit, goal last
     expected: list[float]  # expected leg time T_ij for each remaining leg [s]
     factor: float = 1.0  # leg-time correction the plan was made with
+    goal_ratio: float = 1.0  # way-home correction of legs into the goal (see _update_goal_ratio)
     legs_done: int = 0
 
 
@@ -94,6 +95,7 @@ class _Speculation:
     predicted_arrival: float
     predicted_budget: float
     factor: float  # leg-time correction the background plan uses
+    goal_ratio: float  # way-home correction the background plan uses
     future: Future[tuple[RouteResult, RouteProblem, FloatArray, float]]
 
 
@@ -172,6 +174,7 @@ class Mission:
         self._first_problem: RouteProblem | None = None
         self._leg_ratios: list[float] = []
         self._reported_no_go: set[int] = set()
+        self._goal_ratio = 1.0  # way-home correction (see _update_goal_ratio)
         self._blocked: dict[int, float] = {}  # station -> time until which an obstacle covers it
         self._speculation: _Speculation | None = None
         self._pool = ThreadPoolExecutor(max_workers=1) if self.options.concurrent else None
@@ -282,7 +285,7 @@ class Mission:
 
     def _route_problem(
         self, snap: Any, origin: FloatArray, budget: float, excluded: frozenset[int], t: float,
-        factor: float,
+        factor: float, goal_ratio: float,
     ) -> tuple[RouteProblem, FloatArray]:
         """The route problem from ``origin`` (virtual node ``n``) over the known network.
 
@@ -290,7 +293,7 @@ class Mission:
         so the concurrent base layer can build it in its worker thread."""
         positions = np.vstack([np.asarray(snap.positions, dtype=float), origin[None, :]])
         values = np.append(np.asarray(snap.values, dtype=float), 0.0)
-        travel = self._leg_times(positions, snap, t, factor)
+        travel = self._leg_times(positions, snap, t, factor, goal_index=self.goal, goal_ratio=goal_ratio)
         problem = RouteProblem(
             positions=positions,
             values=values,
@@ -326,10 +329,10 @@ class Mission:
 
     def _plan_route_job(
         self, snap: Any, origin: FloatArray, budget: float, excluded: frozenset[int], t: float,
-        rng: np.random.Generator, warm: RouteResult | None, factor: float,
+        rng: np.random.Generator, warm: RouteResult | None, factor: float, goal_ratio: float,
     ) -> tuple[RouteResult, RouteProblem, FloatArray, float]:
         t0 = time.perf_counter()
-        problem, travel = self._route_problem(snap, origin, budget, excluded, t, factor)
+        problem, travel = self._route_problem(snap, origin, budget, excluded, t, factor, goal_ratio)
         result = self._solve_route(problem, rng, warm)
         return result, problem, travel, time.perf_counter() - t0
 
@@ -339,6 +342,7 @@ class Mission:
         """Make (or adopt a finished background) global plan from the vehicle's position."""
         st = self.state
         factor = self.leg_time_factor
+        goal_ratio = self._goal_ratio
         budget = st.remaining_time - self.reserve
         if adopted is None:
             snap = self.world.snapshot(st.t, st.position)
@@ -346,12 +350,13 @@ class Mission:
             warm = self._plan.result if self._plan is not None else None
             result, problem, travel, cpu = self._plan_route_job(
                 snap, st.position, budget, self._excluded(snap, set(st.visited), st.t), st.t, rng,
-                warm, factor,
+                warm, factor, goal_ratio,
             )
             self._charge(cpu)
         else:
             result, problem, travel, cpu = adopted.future.result()
             factor = adopted.factor
+            goal_ratio = adopted.goal_ratio
             reason = f"{reason} (concurrent)"
         self.planning_time += cpu
         if self._first_problem is None:
@@ -387,7 +392,7 @@ class Mission:
             exact_gap=exact_gap,
         )
         self.global_plans.append(record)
-        self._plan = _RoutePlan(record, result, list(stations), expected, factor=factor)
+        self._plan = _RoutePlan(record, result, list(stations), expected, factor=factor, goal_ratio=goal_ratio)
         log.info(
             "t=%.0f s: global plan %d (%s): %s, T_R=%.0f s, T_M=%.0f s, value %g",
             st.t, record.index, reason, "-".join(str(s + 1) for s in stations), record.route_time,
@@ -429,10 +434,10 @@ class Mission:
         excluded = self._excluded(snap, set(st.visited) | {target}, t_arrival)
         fut = self._pool.submit(
             self._plan_route_job, snap, origin, predicted_budget - self.reserve, excluded,
-            t_arrival, rng, warm, self.leg_time_factor,
+            t_arrival, rng, warm, self.leg_time_factor, self._goal_ratio,
         )
         self._speculation = _Speculation(
-            target, st.t + predicted_time, predicted_budget, self.leg_time_factor, fut
+            target, st.t + predicted_time, predicted_budget, self.leg_time_factor, self._goal_ratio, fut
         )
 
     # ------------------------------------------------------------------ inner layer
@@ -530,7 +535,7 @@ class Mission:
         st = self.state
         rest = float(path.times[-1] - path.times[k]) * self.leg_time_factor
         positions = np.asarray(snap.positions, dtype=float)[[target, self.goal]]
-        onward = float(self._leg_times(positions, snap, st.t)[0, 1])
+        onward = float(self._leg_times(positions, snap, st.t, goal_index=1)[0, 1])
         return rest + onward > st.remaining_time - self.reserve
 
     def _near_contact(self, obstacles: Any, pts: FloatArray, times: FloatArray, t_now: float) -> bool:
@@ -812,6 +817,7 @@ class Mission:
         if not leg.reached and leg.to_station == self.goal:
             self._finish("the goal station could not be reached")
             return
+        self._update_goal_ratio()
         reason = self._replan_reason(leg)
         if reason is None:
             return
@@ -839,7 +845,9 @@ class Mission:
         positions = np.vstack([np.asarray(snap.positions, dtype=float), st.position[None, :]])
         idx = np.asarray(route)
         # Same leg-time correction as the plan, so only the drift itself is compared.
-        travel = self._leg_times(positions[idx], snap, st.t) * (plan.factor / self.leg_time_factor)
+        travel = self._leg_times(
+            positions[idx], snap, st.t, plan.factor, goal_index=len(idx) - 1, goal_ratio=plan.goal_ratio
+        )
         now = float(sum(travel[i, i + 1] for i in range(len(route) - 1)))
         planned = float(sum(plan.expected))
         if now > st.remaining_time - self.reserve:
@@ -861,15 +869,55 @@ class Mission:
 
     # ------------------------------------------------------------------ helpers
     def _leg_times(
-        self, positions: FloatArray, snap: Any, t: float, factor: float | None = None
+        self, positions: FloatArray, snap: Any, t: float, factor: float | None = None,
+        goal_index: int | None = None, goal_ratio: float | None = None,
     ) -> FloatArray:
         """Leg-time estimates [s] by the chosen model, times the learned correction
-        (``factor``; default: the current :attr:`leg_time_factor`)."""
+        (``factor``; default: the current :attr:`leg_time_factor`); legs into
+        ``goal_index`` also get the way-home correction (see :meth:`_update_goal_ratio`)."""
         travel = leg_time_matrix(
             self.options.leg_time_estimate, positions, self.vehicle.speed,
             land=snap.land, current=snap.current, t=t, limits=self.vehicle.limits,
         )
-        return travel * (self.leg_time_factor if factor is None else factor)
+        travel = travel * (self.leg_time_factor if factor is None else factor)
+        ratio = self._goal_ratio if goal_ratio is None else goal_ratio
+        if goal_index is not None and ratio > 1.0:
+            travel[:, goal_index] *= ratio
+        return travel
+
+    def _update_goal_ratio(self) -> None:
+        """When time gets short, plan the way home with the inner layer and learn from it.
+
+        Straight or around-land estimates can badly underrate a leg through strong
+        current: the sway limit forces long detours.  Once the remaining battery
+        is within ``home_check_factor`` times the estimated way home, the vehicle
+        plans the path from where it is to the goal (not flown) after every
+        station; the ratio of its predicted time to the corrected estimate then
+        scales every leg into the goal.  Its compute time counts as planning.
+        """
+        st = self.state
+        snap = self.world.snapshot(st.t, st.position)
+        goal_xyz = np.asarray(snap.positions, dtype=float)[self.goal]
+        pair = np.vstack([st.position, goal_xyz])
+        estimate = float(self._leg_times(pair, snap, st.t, goal_ratio=1.0)[0, 1])
+        if estimate <= 0 or st.remaining_time > self.options.home_check_factor * estimate:
+            return
+        rng = np.random.default_rng(self._local_seeds.spawn(1)[0])
+        t0 = time.perf_counter()
+        try:
+            home = plan_path(self._leg_problem(snap, goal_xyz), method=self.options.local_method,
+                             rng=rng, params=self._path_params)
+        except UuvplanError as exc:  # keep the previous ratio
+            log.info("t=%.0f s: way-home plan failed: %s", st.t, exc)
+            return
+        finally:
+            cpu = time.perf_counter() - t0
+            self.planning_time += cpu
+            self._charge(cpu)
+        if np.isfinite(home.time):
+            self._goal_ratio = float(np.clip(home.time / estimate, 1.0, MAX_LEG_TIME_FACTOR))
+            self.events.append({"t": st.t, "event": "way-home", "time": float(home.time),
+                                "estimate": estimate, "ratio": self._goal_ratio})
 
     @property
     def leg_time_factor(self) -> float:

@@ -80,6 +80,10 @@ class MissionOptions:
         A final approach to a station that drifted (the vehicle missed it by
         more than the capture radius) shorter than this [m] flies the straight
         segment when that is feasible, instead of a new B-spline.
+    home_check_factor : float
+        Once the remaining battery time is within this factor of the estimated
+        way home, the inner layer plans the way home after every station and
+        its predicted time corrects the legs into the goal.
     learn_leg_times : bool
         Correct the leg-time model by the ratio of actual to estimated leg
         times observed so far (never below 1).
@@ -110,6 +114,7 @@ class MissionOptions:
     max_refinements_per_leg: int = 6
     target_move_fraction: float = 0.2
     approach_distance: float = 400.0
+    home_check_factor: float = 3.0
     learn_leg_times: bool = True
     leg_time_quantile: float = 0.75
     global_params: dict[str, Any] = field(default_factory=dict)
