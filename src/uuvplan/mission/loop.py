@@ -152,6 +152,11 @@ class Mission:
         self._progress = progress
         self._route_params = route_params(self.options.global_method, self.options.global_params)
         self._path_params = path_params(self.options.local_method, self.options.local_params)
+        # The way-home estimate needs a time, not a path to fly: a small, short DE run
+        # (its time can only be longer than the optimum's, so it errs on the safe side).
+        self._home_params = path_params(
+            self.options.local_method, {"pop_size": 16, "max_generations": 60, **self.options.local_params}
+        ) if self.options.local_method == "de" else self._path_params
         snap = self.world.snapshot(0.0)
         self.n = int(np.asarray(snap.values).size)
         self.start = int(snap.start)
@@ -906,7 +911,7 @@ class Mission:
         t0 = time.perf_counter()
         try:
             home = plan_path(self._leg_problem(snap, goal_xyz), method=self.options.local_method,
-                             rng=rng, params=self._path_params)
+                             rng=rng, params=self._home_params)
         except UuvplanError as exc:  # keep the previous ratio
             log.info("t=%.0f s: way-home plan failed: %s", st.t, exc)
             return
