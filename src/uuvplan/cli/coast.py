@@ -16,7 +16,7 @@ from uuvplan.env.coastline import (
 from uuvplan.errors import ScenarioError
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the `coast` parser with its `list`, `show` and `extract` actions."""
     p = sub.add_parser(
         "coast",

@@ -16,7 +16,7 @@ from uuvplan.cli import common
 from uuvplan.experiments.runner import ExperimentError, ExperimentResult, parse_scheduler
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``experiment`` parser with its ``trials`` and ``montecarlo`` sub-commands."""
     p = sub.add_parser(
         "experiment",

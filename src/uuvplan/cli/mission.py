@@ -12,7 +12,7 @@ GLOBAL_METHODS = ("de", "de-ls", "exact")
 LOCAL_METHODS = ("de", "graph")
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``mission`` parser."""
     p = sub.add_parser(
         "mission",
@@ -51,7 +51,7 @@ def add_planner_options(p: argparse.ArgumentParser) -> None:
                    help="solve each global route problem exactly too and report the DE gap")
 
 
-def load_scenario_and_options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+def load_scenario_and_options(args: argparse.Namespace):
     """Scenario and MissionOptions from the shared options (library calls only)."""
     from uuvplan.mission import options_from_scenario
     from uuvplan.scenario import default_scenario, load_scenario
@@ -122,7 +122,7 @@ class _Bar:
                          bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s [{elapsed}] {postfix}")
         self._last = 0
 
-    def update(self, p) -> None:  # type: ignore[no-untyped-def]
+    def update(self, p) -> None:
         used = round(p.budget - p.remaining_time)
         self._bar.update(max(0, min(used, self._bar.total) - self._last))
         self._last = max(self._last, min(used, self._bar.total))
@@ -132,7 +132,7 @@ class _Bar:
         self._bar.close()
 
 
-def _progress_bar(options, scenario, disabled: bool) -> _Bar | None:  # type: ignore[no-untyped-def]
+def _progress_bar(options, scenario, disabled: bool) -> _Bar | None:
     if disabled or not sys.stderr.isatty():
         return None
     from uuvplan.mission.vehicle import scenario_budget

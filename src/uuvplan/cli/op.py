@@ -13,7 +13,7 @@ from uuvplan.route import ExactParams, plan_route, read_instance, route_planners
 from uuvplan.route.de_planner import DE_DEFAULTS, DELS_DEFAULTS, with_time_limit
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``op`` parser and its ``solve`` sub-command."""
     p = sub.add_parser("op", help="orienteering benchmark instances (solve one file)")
     opsub = p.add_subparsers(dest="op_command", metavar="ACTION")

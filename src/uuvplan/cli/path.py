@@ -9,7 +9,7 @@ import math
 from uuvplan.cli import common
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the `path` parser."""
     parser = sub.add_parser("path", help="local path planning of one leg (inner layer)")
     psub = parser.add_subparsers(dest="path_command", metavar="ACTION")

@@ -135,7 +135,7 @@ def validate_coast_dict(data: Any, where: str = "coast") -> dict[str, Any]:
         arr = np.asarray(ring, dtype=float)
         if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 3:
             raise DataFormatError(f"{where}: polygons[{i}] must be >= 3 [lon, lat] pairs")
-    return data  # type: ignore[no-any-return]
+    return data
 
 
 def _resolve(name: str) -> tuple[str, dict[str, Any]]:

@@ -125,7 +125,7 @@ class LandMask:
     @property
     def shape(self) -> tuple[int, int]:
         """Raster shape ``(ny, nx)``."""
-        return self.water.shape  # type: ignore[return-value]
+        return self.water.shape
 
     @property
     def cell_size(self) -> tuple[float, float]:
@@ -309,7 +309,7 @@ class LandMask:
                 ~self.water, sampling=(dy, dx), return_indices=True
             )
             self._cache["edt"] = (idx[0], idx[1])
-        return self._cache["edt"]  # type: ignore[no-any-return]
+        return self._cache["edt"]
 
     def nearest_water(self, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Nearest water position to each point ``(x, y)`` [m].

@@ -109,7 +109,7 @@ def water_graph(mask: LandMask, resolution: float = 100.0) -> _Graph:
     key = ("graph", resolution)
     if key not in mask._cache:
         mask._cache[key] = _build_graph(mask, resolution)
-    return mask._cache[key]  # type: ignore[no-any-return]
+    return mask._cache[key]
 
 
 def _augmented(mask: LandMask, graph: _Graph, pts: FloatArray) -> Any:

@@ -229,7 +229,7 @@ class MissionResult:
     # -- serialisation ------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
-        return _plain(asdict(self))  # type: ignore[no-any-return]
+        return _plain(asdict(self))
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> MissionResult:
@@ -246,7 +246,7 @@ class MissionResult:
             data["legs"] = [_from_plain(LegRecord, g) for g in data["legs"]]
             data["visits"] = [_from_plain(VisitRecord, v) for v in data["visits"]]
             data["collisions"] = [_from_plain(CollisionRecord, c) for c in data["collisions"]]
-            return _from_plain(cls, data)  # type: ignore[no-any-return]
+            return _from_plain(cls, data)
         except (KeyError, TypeError) as exc:
             raise DataFormatError(f"not a uuvplan mission result: {exc}") from None
 

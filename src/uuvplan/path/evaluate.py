@@ -88,8 +88,8 @@ def evaluate_path(
     if p.shape[1] == 2:
         p = np.column_stack([p, np.zeros(len(p))])
     motion = segment_motion(p, problem.t0, problem.speed, problem.current, problem.limits, tol=tol)
-    _, pen = path_penalties(problem, p, motion)
-    pen = {k: float(v) for k, v in pen.items()}
+    _, raw = path_penalties(problem, p, motion)
+    pen: dict[str, float] = {k: float(v) for k, v in raw.items()}
     # Strict geometric checks replace the sampled ones of the optimisation cost.
     # (the cost's conservative clearance tests would flag paths that merely pass close).
     pen["land"] = _land_violation(problem, p)

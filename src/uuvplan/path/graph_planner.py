@@ -209,7 +209,7 @@ def _edge_weights(
     return w, dur
 
 
-def _motion_from(problem: LegProblem, pts: FloatArray, t_dep: FloatArray):  # type: ignore[no-untyped-def]
+def _motion_from(problem: LegProblem, pts: FloatArray, t_dep: FloatArray):
     """Motion along edges with individual departure times (vectorised fixed point)."""
     d = np.linalg.norm(np.diff(pts, axis=-2), axis=-1)
     cum = np.concatenate([np.zeros((*d.shape[:-1], 1)), np.cumsum(d, axis=-1)], axis=-1)

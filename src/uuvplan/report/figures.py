@@ -73,7 +73,7 @@ def plot_mission_map(result: MissionResult, world: Any, path: str | Path, t: flo
         ax.plot(traj[:, 1], traj[:, 2], color="tab:red", lw=0.8, alpha=0.8, zorder=6, label="executed")
     for order, visit in enumerate(result.visits):
         ax.annotate(
-            f"{order + 1}", visit.position[:2], xytext=(6, -10), textcoords="offset points",
+            f"{order + 1}", (visit.position[0], visit.position[1]), xytext=(6, -10), textcoords="offset points",
             fontsize=7, color="tab:red", zorder=7,
         )
     _km_axes(ax, bounds)

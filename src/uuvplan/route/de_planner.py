@@ -174,7 +174,7 @@ def _run(problem: RouteProblem, rng: np.random.Generator, params: DEParams,
     if local:
         polished, c = polish(best)
         if elite["route"] is not None and elite["cost"] <= float(problem.route_cost(best)):  # type: ignore[operator]
-            best = list(elite["route"])  # type: ignore[arg-type]
+            best = list(elite["route"])
         elif math.isfinite(c):
             best = polished
     history = res.history.tolist()
