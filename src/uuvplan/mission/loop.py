@@ -54,6 +54,8 @@ log = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
 
+#: Length [m] of an evasive run away from an obstacle no plan to the target avoids.
+EVASION_DISTANCE = 400.0
 #: Upper bound of the learned leg-time correction.
 MAX_LEG_TIME_FACTOR = 1.6
 #: Extra approach attempts allowed for the goal station (it must be reached).
@@ -624,11 +626,43 @@ class Mission:
         kept = False
         if _on_land(best) and previous is not None and not _on_land(previous):
             best, kept = previous, True
+        if not self._safe(best, problem) and not _on_land(best):
+            evasion = self._evasion(problem)
+            if evasion is not None:
+                best = evasion
         self.events.append(
             {"t": self.state.t, "event": "unsafe-plan", "leg": leg, "resolved": self._safe(best, problem),
              "method": best.method, "kept_previous": kept, "vehicle_in_obstacle_circle": bool(inside)}
         )
         return best
+
+    def _evasion(self, problem: LegProblem) -> PathResult | None:
+        """A short straight run away from the nearest known obstacle, when no plan to the
+        target avoids it: the vehicle gives way, then re-plans to the target from there.
+
+        Directions are tried from straight away from the obstacle's centre outwards
+        (up to 120 deg off); the run is ``EVASION_DISTANCE`` or twice the obstacle's
+        radius, whichever is longer, and must be clear of land and of near contacts.
+        """
+        obstacles = problem.obstacles
+        if not obstacles.count:
+            return None
+        start = problem.start
+        cx, cy, r = obstacles.circles(problem.t0)
+        gap = np.hypot(cx - start[0], cy - start[1]) - r
+        j = int(np.argmin(gap))
+        away = np.arctan2(start[1] - cy[j], start[0] - cx[j])
+        length = max(EVASION_DISTANCE, 2.0 * float(r[j]))
+        for turn in np.radians([0, 30, -30, 60, -60, 90, -90, 120, -120]):
+            end = start + length * np.array([np.cos(away + turn), np.sin(away + turn), 0.0])
+            pts = np.linspace(start, end, max(2, int(length // 10.0) + 2))
+            try:
+                candidate = evaluate_path(problem, pts, method="evasion")
+            except (UuvplanError, ValueError):
+                continue
+            if self._safe(candidate, problem):
+                return candidate
+        return None
 
     def _disturbance(self, path: PathResult, k: int, snap: Any, target: int) -> str | None:
         """Why the remaining path ``path.points[k:]`` must be refined, or ``None``."""
