@@ -728,7 +728,7 @@ class Mission:
                 break
             else:
                 reason = outcome
-                if refinements >= self.options.max_refinements_per_leg and outcome != "track-lost":
+                if refinements >= self.options.max_refinements_per_leg and outcome not in ("track-lost", "obstacle"):
                     # Enough refinements in this leg: follow the current path to its end.
                     watch = False
                     continue
@@ -808,6 +808,14 @@ class Mission:
                 self.events.append({"t": st.t, "event": "abort-for-goal", "station": int(target)})
                 return "abort-for-goal"
             if not watch:
+                # Out of refinements for current and drift, but obstacles stay safety-critical.
+                rest = pts[k:]
+                if rest.shape[0] > 1:
+                    est, _ = traverse(rest, st.t, self.vehicle.speed, snap.current, self.vehicle.limits)
+                    if self._near_contact(snap.obstacles, rest, est, st.t):
+                        self.events.append({"t": st.t, "event": "refine", "reason": "obstacle",
+                                            "station": int(target)})
+                        return "obstacle"
                 continue
             reason = self._disturbance(path, k0 + k, snap, target)
             if reason is not None:
