@@ -119,6 +119,15 @@ NO_OBSTACLES = StaticCircles(np.zeros(0), np.zeros(0), np.zeros(0))
 # --------------------------------------------------------------------------------------------
 # helpers
 # --------------------------------------------------------------------------------------------
+def _dump(obj: Any, tag: str, keys: tuple[str, ...]) -> dict[str, Any]:
+    """JSON-ready dict of ``obj``'s fields ``keys`` under type ``tag`` (inverse: :func:`_load`)."""
+    out: dict[str, Any] = {"type": tag}
+    for k in keys:
+        val = getattr(obj, k)
+        out[k] = val.tolist() if isinstance(val, np.ndarray) else val
+    return out
+
+
 def _load(cls: Any, data: dict[str, Any], keys: Sequence[str], **fixed: Any) -> Any:
     """Build ``cls(**{k: data[k]})``; bad data is a DataFormatError naming the class."""
     try:
@@ -492,11 +501,7 @@ class MovingObstacles(ObstacleField):
     )
 
     def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"type": "moving"}
-        for k in self._KEYS:
-            val = getattr(self, k)
-            out[k] = val.tolist() if isinstance(val, np.ndarray) else val
-        return out
+        return _dump(self, "moving", self._KEYS)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> MovingObstacles:
@@ -577,11 +582,7 @@ class PredictedObstacles(ObstacleField):
         return self
 
     def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"type": "predicted"}
-        for k in self._KEYS:
-            val = getattr(self, k)
-            out[k] = val.tolist() if isinstance(val, np.ndarray) else val
-        return out
+        return _dump(self, "predicted", self._KEYS)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PredictedObstacles:

@@ -10,6 +10,7 @@ switch of method.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any
 
 from uuvplan.errors import ScenarioError, UuvplanError
@@ -28,12 +29,19 @@ def _split(params: dict[str, Any], cls: type, where: str, extra_ok: set[str]) ->
     return {k: v for k, v in params.items() if k in names}
 
 
-def _de_params(params: dict[str, Any], where: str, base: DEParams | None = None) -> DEParams:
-    kwargs = {k: v for k, v in params.items() if k in _DE_KEYS}
+def _build(where: str, make: Callable[[], Any]) -> Any:
+    """``make()``, with a bad value reported as a ScenarioError naming the table."""
     try:
-        return dataclasses.replace(base, **kwargs) if base is not None else DEParams(**kwargs)
+        return make()
     except (TypeError, ValueError, UuvplanError) as exc:
         raise ScenarioError(f"{where}: {exc}") from None
+
+
+def _de_params(params: dict[str, Any], where: str, base: DEParams | None = None) -> DEParams:
+    kwargs = {k: v for k, v in params.items() if k in _DE_KEYS}
+    if base is not None:
+        return _build(where, lambda: dataclasses.replace(base, **kwargs))
+    return _build(where, lambda: DEParams(**kwargs))
 
 
 def route_params(method: str, params: dict[str, Any]) -> Any:
@@ -45,10 +53,7 @@ def route_params(method: str, params: dict[str, Any]) -> Any:
         from uuvplan.route import ExactParams
 
         own = _split(params, ExactParams, where, _DE_KEYS)
-        try:
-            return ExactParams(**own) if own else None
-        except (TypeError, ValueError, UuvplanError) as exc:
-            raise ScenarioError(f"{where}: {exc}") from None
+        return _build(where, lambda: ExactParams(**own)) if own else None
     _split(params, DEParams, where, set())
     return _de_params(params, where)
 
@@ -62,17 +67,10 @@ def path_params(method: str, params: dict[str, Any]) -> Any:
         from uuvplan.path import GraphParams
 
         own = _split(params, GraphParams, where, _DE_KEYS)
-        try:
-            return GraphParams(**own) if own else None
-        except (TypeError, ValueError, UuvplanError) as exc:
-            raise ScenarioError(f"{where}: {exc}") from None
+        return _build(where, lambda: GraphParams(**own)) if own else None
     from uuvplan.path import DEPathParams
 
     own = _split(params, DEPathParams, where, _DE_KEYS)
     own.pop("de", None)
-    defaults = DEPathParams()
-    de = _de_params(params, where, defaults.de)
-    try:
-        return DEPathParams(de=de, **own)
-    except (TypeError, ValueError, UuvplanError) as exc:
-        raise ScenarioError(f"{where}: {exc}") from None
+    de = _de_params(params, where, DEPathParams().de)
+    return _build(where, lambda: DEPathParams(de=de, **own))
