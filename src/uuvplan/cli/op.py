@@ -8,9 +8,7 @@ import json
 import numpy as np
 
 from uuvplan.cli import common
-from uuvplan.optim.de import DEParams
-from uuvplan.route import ExactParams, plan_route, read_instance, route_planners
-from uuvplan.route.de_planner import DE_DEFAULTS, DELS_DEFAULTS, with_time_limit
+from uuvplan.cli.mission import GLOBAL_METHODS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,7 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     opsub = p.add_subparsers(dest="op_command", metavar="ACTION")
     s = opsub.add_parser("solve", help="solve a Tsiligirides/Chao .txt or OPLib .oplib file")
     s.add_argument("file", help="instance file (either format)")
-    s.add_argument("--method", default="de-ls", choices=route_planners())
+    s.add_argument("--method", default="de-ls", choices=GLOBAL_METHODS)
     s.add_argument("--seed", type=common.seed, default=0, help="random seed of the DE methods")
     s.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="wall-clock limit in seconds")
@@ -29,6 +27,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _solve(args: argparse.Namespace) -> int:
+    # Imported here: `uuvplan --help` need not load scipy.optimize and numba.
+    from uuvplan.optim.de import DEParams
+    from uuvplan.route import ExactParams, plan_route, read_instance
+    from uuvplan.route.de_planner import DE_DEFAULTS, DELS_DEFAULTS, with_time_limit
+
     inst = read_instance(args.file)
     params: DEParams | ExactParams | None
     if args.method == "exact":
