@@ -121,3 +121,53 @@ def result() -> MissionResult:
 @pytest.fixture
 def result_no_anchor() -> MissionResult:
     return make_result(anchor=None)
+
+
+# -- real missions (shared by the viewer, export and report tests) ------------------------------
+#: Cheap planner settings: these tests check the outputs, not the plans' quality.
+FAST_OPTIONS = {
+    "global_params": {"pop_size": 20, "max_generations": 40},
+    "local_params": {"pop_size": 16, "max_generations": 25},
+}
+#: Seeds tried in order until the missions cover a re-plan from mid-leg (route node -1)
+#: and a station that dies during the mission (fast settings, default scenario).
+REAL_SEEDS = (1, 7, 8, 5, 2)
+
+
+def fly(seed: int, fast: bool = True):
+    """A default-scenario mission: ``(result, world, limits)``."""
+    from uuvplan.mission import Mission, MissionOptions
+    from uuvplan.scenario import default_scenario
+
+    options = MissionOptions(**FAST_OPTIONS) if fast else MissionOptions()
+    mission = Mission(default_scenario(), seed, options=options)
+    return mission.run(), mission.world, mission.vehicle.limits
+
+
+def has_midleg_replan(result) -> bool:
+    """A global plan made from the vehicle's position between stations."""
+    return any(g.route and g.route[0] < 0 for g in result.global_plans)
+
+
+def has_dead_station(result, world) -> bool:
+    """A station alive at the start and dead before the end of the mission."""
+    t_end = result.trajectory[-1][0]
+    return bool(np.any(np.asarray(world.alive(0.0), bool) & ~np.asarray(world.alive(t_end), bool)))
+
+
+@pytest.fixture(scope="session")
+def real_missions():
+    """Real missions (``[(seed, result, world, limits)]``), at most a few: together they hold
+    a re-plan from mid-leg and a station death; fails if none of REAL_SEEDS gives them."""
+    missions, need_mid, need_dead = [], True, True
+    for seed in REAL_SEEDS:
+        result, world, limits = fly(seed)
+        mid, dead = has_midleg_replan(result), has_dead_station(result, world)
+        if (need_mid and mid) or (need_dead and dead):
+            missions.append((seed, result, world, limits))
+            need_mid &= not mid
+            need_dead &= not dead
+        if not (need_mid or need_dead):
+            return missions
+    pytest.fail(f"no seed of {REAL_SEEDS} gives a {'mid-leg re-plan' if need_mid else 'station death'}"
+                " with the fast settings: add seeds to REAL_SEEDS")

@@ -8,7 +8,7 @@ def test_export_cli(result, tmp_path, capsys):
     result.save(src)
     assert main(["export", str(src), "--format", "qgc-wpl,geojson", "--out", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out.split()
-    assert out == [str(tmp_path / "o" / "res.waypoints"), str(tmp_path / "o" / "res.geojson")]
+    assert out == [str(tmp_path / "o" / n) for n in ("res.waypoints", "res.labels.csv", "res.geojson")]
     assert json.loads((tmp_path / "o" / "res.geojson").read_text())["type"] == "FeatureCollection"
 
 

@@ -1,4 +1,10 @@
-"""The self-contained mission viewer: data content, and a headless-Chromium check."""
+"""The self-contained mission viewer: data content, and headless-Chromium checks.
+
+The browser tests open the page as a user would and drive the time slider over every
+frame; any exception or console error on any frame fails them.  They run on a
+synthetic trace and on real missions (``real_missions`` in conftest.py: re-plans from
+the vehicle's position between stations, route node -1, and a station that dies).
+"""
 
 import json
 import re
@@ -71,6 +77,53 @@ def test_html_is_self_contained(result, tmp_path):
 
 
 BROWSER = find_chromium()
+def _errors(events):
+    """Exceptions and console / log errors among the DevTools events."""
+    return [e for e in events if e.get("method") == "Runtime.exceptionThrown"
+            or (e.get("method") == "Runtime.consoleAPICalled" and e["params"]["type"] in ("error", "assert"))
+            or (e.get("method") == "Log.entryAdded" and e["params"]["entry"]["level"] == "error")]
+
+
+def _open(b, path):
+    s = b.new_page()
+    for domain in ("Runtime", "Log", "Page", "Network"):
+        b.send(f"{domain}.enable", session=s)
+    b.send("Emulation.setDeviceMetricsOverride",
+           {"width": 1280, "height": 1000, "deviceScaleFactor": 1, "mobile": False}, s)
+    b.send("Page.navigate", {"url": path.as_uri()}, s)
+    b.wait_event("Page.loadEventFired")
+    assert b.evaluate(s, "document.body.dataset.ready") == "1"
+    return s
+
+
+# Moves the slider to every frame as a user would (an 'input' event); per frame it records
+# the frame the page says it drew, its clock and its "Now" table.  draw() sets the state at
+# its very end, so a frame that throws half way shows up as a stale frame number too.
+SCRUB_ALL = """(() => {
+  const slider = document.getElementById('slider'), out = [];
+  for (let k = 0; k < uuvplanViewer.nFrames; k++) {
+    slider.value = String(k);
+    slider.dispatchEvent(new Event('input'));
+    const rows = {};
+    for (const tr of document.querySelectorAll('#now tr')) rows[tr.cells[0].textContent] = tr.cells[1].textContent;
+    out.push({frame: uuvplanViewer.state.frame, draws: uuvplanViewer.state.drawCount,
+              clock: document.getElementById('clock').textContent, now: rows,
+              activeGlobal: uuvplanViewer.state.activeGlobal});
+  }
+  return out;
+})()"""
+
+
+def _scrub_every_frame(b, s, n_frames):
+    """Drive the slider over all frames; assert each drew without an error; return the states."""
+    states = b.evaluate(s, SCRUB_ALL)
+    assert len(states) == n_frames
+    stale = [k for k, st in enumerate(states) if st["frame"] != k]
+    assert stale == [], f"frames that did not finish drawing: {stale[:10]} ({len(stale)} of {n_frames})"
+    assert [st["draws"] for st in states] == sorted({st["draws"] for st in states})  # one draw per move
+    assert len({st["clock"] for st in states}) == n_frames  # the clock moves on every frame
+    assert _errors(b.events) == [], _errors(b.events)[:3]
+    return states
 
 
 @pytest.mark.browser
@@ -79,14 +132,7 @@ def test_viewer_in_headless_chromium(result, tmp_path):
     path = write_mission_html(result, _source(), tmp_path / "m.html", n_frames=60)
     b = Browser(BROWSER)
     try:
-        s = b.new_page()
-        for domain in ("Runtime", "Log", "Page", "Network"):
-            b.send(f"{domain}.enable", session=s)
-        b.send("Emulation.setDeviceMetricsOverride",
-               {"width": 1280, "height": 1000, "deviceScaleFactor": 1, "mobile": False}, s)
-        b.send("Page.navigate", {"url": path.as_uri()}, s)
-        b.wait_event("Page.loadEventFired")
-        assert b.evaluate(s, "document.body.dataset.ready") == "1"
+        s = _open(b, path)
         before = b.evaluate(s, "[JSON.stringify(uuvplanViewer.state), document.getElementById('map').toDataURL()]")
         # click the slider at 75 % of its width, as a user would
         rect = b.evaluate(s, "(() => { const r = document.getElementById('slider').getBoundingClientRect();"
@@ -115,11 +161,60 @@ def test_viewer_in_headless_chromium(result, tmp_path):
                       "new Promise(r => setTimeout(r, 600))")
         assert b.evaluate(s, "uuvplanViewer.state.frame") > 0
         b.evaluate(s, "document.getElementById('play').click()")
-        errors = [e for e in b.events if e.get("method") == "Runtime.exceptionThrown"
-                  or (e.get("method") == "Runtime.consoleAPICalled" and e["params"]["type"] == "error")
-                  or (e.get("method") == "Log.entryAdded" and e["params"]["entry"]["level"] == "error")]
-        assert errors == []
+        _scrub_every_frame(b, s, 60)
         urls = [e["params"]["request"]["url"] for e in b.events if e.get("method") == "Network.requestWillBeSent"]
         assert all(u.startswith(("file:", "data:")) for u in urls), urls
     finally:
         b.close()
+
+
+def _check_real_mission(result, world, tmp_path, n_frames=200):
+    """Every frame of a real mission's page draws without an error; plans from the vehicle's
+    position are drawn from where it was and labelled 'v' in the Now table."""
+    path = write_mission_html(result, world, tmp_path / "m.html", n_frames=n_frames)
+    data = json.loads(re.search(r'<script id="mission-data" type="application/json">(.*?)</script>',
+                                path.read_text(), re.S).group(1))
+    for g, rec in zip(data["global_plans"], sorted(result.global_plans, key=lambda p: p.t), strict=True):
+        traj = np.asarray(result.trajectory)
+        at_t = [np.interp(rec.t, traj[:, 0], traj[:, i]) for i in (1, 2)]
+        assert np.allclose(g["origin"], at_t, atol=0.1)
+    b = Browser(BROWSER)
+    try:
+        s = _open(b, path)
+        states = _scrub_every_frame(b, s, n_frames)
+    finally:
+        b.close()
+    t = np.asarray(data["frames"]["t"])
+    for k, st in enumerate(states):
+        active = [i for i, g in enumerate(data["global_plans"])
+                  if g["t"] <= t[k] and (g["t_end"] is None or t[k] < g["t_end"])]
+        assert st["activeGlobal"] == (active[-1] if active else -1)
+        if active:
+            plan = data["global_plans"][active[-1]]
+            labels = "-".join("v" if s < 0 else str(s + 1) for s in plan["route"])
+            assert st["now"]["route"] == labels
+    return data, states
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(BROWSER is None, reason="no chromium binary found (install Debian 'chromium')")
+def test_viewer_real_missions_every_frame(real_missions, tmp_path):
+    mid = dead = 0
+    for seed, result, world, _ in real_missions:
+        data, states = _check_real_mission(result, world, tmp_path / f"s{seed}")
+        mid += sum(1 for st in states if st["now"].get("route", "").startswith("v-"))
+        alive = np.asarray(data["frames"]["alive"])
+        dead += int((alive[0] == 1).sum() - (alive[-1] == 1).sum())
+    assert mid > 0, "no frame showed a re-plan from the vehicle's position"
+    assert dead > 0, "no station died in the missions shown"
+
+
+@pytest.mark.slow
+@pytest.mark.browser
+@pytest.mark.skipif(BROWSER is None, reason="no chromium binary found (install Debian 'chromium')")
+@pytest.mark.parametrize("seed", [1, 2, 5, 6, 8])
+def test_viewer_default_missions_every_frame(seed, tmp_path):
+    from .conftest import fly
+
+    result, world, _ = fly(seed, fast=False)
+    _check_real_mission(result, world, tmp_path)

@@ -23,7 +23,9 @@ from uuvplan.mission.result import MissionResult
 
 log = logging.getLogger(__name__)
 
-Writer = Callable[[MissionResult, Waypoints, Path], None]
+# A writer writes the file it is given and returns the extra files it wrote next to it
+# (a sidecar), or None.
+Writer = Callable[[MissionResult, Waypoints, Path], "list[Path] | None"]
 
 
 @dataclass(frozen=True)
@@ -108,17 +110,25 @@ def export_mission(
     Returns
     -------
     Path
-        The file written.
+        The file written (``qgc-wpl`` also writes its ``.labels.csv`` sidecar
+        next to it; :func:`export_many` lists it).
     """
+    return _export(result, fmt, path, tolerance, waypoints)[0]
+
+
+def _export(
+    result: MissionResult, fmt: str, path: str | Path, tolerance: float, waypoints: Waypoints | None
+) -> list[Path]:
+    """Write one format; the file asked for first, then any sidecar the writer added."""
     spec = get_format(fmt)
     if spec.geo:
         result_projection(result, spec.name)  # fail before thinning or touching the disk
     wp = waypoints if waypoints is not None else mission_waypoints(result, tolerance)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    spec.writer(result, wp, out)
+    extra = spec.writer(result, wp, out) or []
     log.info("wrote %s (%d waypoints, tolerance %g m) to %s", spec.name, len(wp), wp.tolerance, out)
-    return out
+    return [out, *extra]
 
 
 def export_many(
@@ -133,7 +143,8 @@ def export_many(
 
     ``out`` is a directory (files ``<stem><suffix>``) unless exactly one format
     is asked and ``out`` has a file suffix, in which case it is that file.
-    Every format name is validated before anything is written.
+    Every format name is validated before anything is written.  Returns every
+    file written, sidecars (the ``qgc-wpl`` labels) after their main file.
     """
     specs = parse_formats(formats)
     target = Path(out)
@@ -143,8 +154,8 @@ def export_many(
             result_projection(result, spec.name)
     wp = mission_waypoints(result, tolerance)
     if single_file:
-        return [export_mission(result, specs[0].name, target, waypoints=wp)]
-    return [
-        export_mission(result, spec.name, target / f"{stem}{spec.suffix}", waypoints=wp)
-        for spec in specs
-    ]
+        return _export(result, specs[0].name, target, tolerance, wp)
+    written: list[Path] = []
+    for spec in specs:
+        written += _export(result, spec.name, target / f"{stem}{spec.suffix}", tolerance, wp)
+    return written

@@ -7,6 +7,8 @@ the ellipsoid" read as height above the sea surface.  Features:
 * one ``LineString`` per global plan (``kind = "global-route"``), through the
   planned stations' recorded positions, with its time, reason, 1-based route
   and whether it was ``discarded`` (replaced by a later plan) or ``final``;
+  a plan made between stations (``from_vehicle``) starts at the vehicle's
+  position at its time ``t``, and its ``route`` lists the stations only;
 * the executed trajectory, thinned (``kind = "trajectory"``);
 * one ``Point`` per station (``kind = "station"``) with ``label`` (1-based),
   ``index`` (0-based), ``value``, ``visited``, ``drifting``, ``died``.
@@ -20,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from uuvplan.export.trace import result_projection, station_table
+from uuvplan.export.trace import result_projection, route_positions, station_table
 from uuvplan.export.waypoints import Waypoints
 from uuvplan.geo import LocalProjection
 from uuvplan.mission.result import MissionResult
@@ -39,19 +41,20 @@ def mission_geojson(result: MissionResult, wp: Waypoints) -> dict[str, Any]:
     features: list[dict[str, Any]] = []
     n_plans = len(result.global_plans)
     for k, plan in enumerate(result.global_plans):
-        route = [s for s in plan.route if 0 <= s < st.count]
-        if len(route) < 2:
+        xyz = route_positions(result, plan.route, plan.t, st)
+        if len(xyz) < 2:
             continue
         features.append(
             {
                 "type": "Feature",
-                "geometry": {"type": "LineString", "coordinates": _coords(proj, st.positions[route])},
+                "geometry": {"type": "LineString", "coordinates": _coords(proj, xyz)},
                 "properties": {
                     "kind": "global-route",
                     "index": plan.index,
                     "t": plan.t,
                     "reason": plan.reason,
-                    "route": [s + 1 for s in route],
+                    "route": [s + 1 for s in plan.route if 0 <= s < st.count],
+                    "from_vehicle": bool(plan.route and plan.route[0] < 0),
                     "value": plan.value,
                     "route_time": plan.route_time,
                     "final": k == n_plans - 1,

@@ -4,8 +4,11 @@ Depth convention: coordinates are ``lon,lat,alt`` with ``alt = -depth`` [m]
 and ``<altitudeMode>absolute</altitudeMode>`` (altitude relative to mean sea
 level), so the track is drawn below the sea surface; viewers that cannot
 show the sub-surface simply draw it at the surface.  The document holds the
-executed (thinned) trajectory, the final global route and one placemark per
-station (name = 1-based label, description = value and status).
+executed (thinned) trajectory, the *flown route* (the stations in the order
+they were visited, at the positions where they were met), a folder with every
+global plan (named by its number, reason, time and 1-based route; ``v`` is
+the vehicle's position for a re-plan made between stations) and one placemark
+per station (name = 1-based label, description = value and status).
 """
 
 from __future__ import annotations
@@ -15,7 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from uuvplan.export.trace import result_projection, station_table
+from uuvplan.export.trace import (
+    flown_route,
+    result_projection,
+    route_label,
+    route_positions,
+    station_table,
+)
 from uuvplan.export.waypoints import Waypoints
 from uuvplan.geo import LocalProjection
 from uuvplan.mission.result import MissionResult
@@ -54,17 +63,25 @@ def mission_kml(result: MissionResult, wp: Waypoints) -> ET.ElementTree:
     root = ET.Element(f"{{{KML_NS}}}kml")
     doc = _sub(root, "Document")
     _sub(doc, "name", f"uuvplan mission: {result.scenario_name}")
-    for sid, colour, width in (("trajectory", "ff0000ff", "3"), ("route", "ff00a5ff", "2")):
+    styles = (("trajectory", "ff0000ff", "3"), ("route", "ff00a5ff", "2"), ("plan", "8000a5ff", "1"))
+    for sid, colour, width in styles:
         style = _sub(doc, "Style")
         style.set("id", sid)
         ls = _sub(style, "LineStyle")
         _sub(ls, "color", colour)
         _sub(ls, "width", width)
     _line(doc, "executed trajectory", "trajectory", _coord_text(proj, wp.xyz))
+    visited, visit_xyz = flown_route(result)
+    if len(visited) >= 2:
+        _line(doc, f"flown route (stations {route_label(visited)})", "route", _coord_text(proj, visit_xyz))
     if result.global_plans:
-        route = [s for s in result.global_plans[-1].route if 0 <= s < st.count]
-        if len(route) >= 2:
-            _line(doc, "final global route", "route", _coord_text(proj, st.positions[route]))
+        plans = _sub(doc, "Folder")
+        _sub(plans, "name", "global plans")
+        for plan in result.global_plans:
+            xyz = route_positions(result, plan.route, plan.t, st)
+            if len(xyz) >= 2:
+                _line(plans, f"global plan {plan.index + 1} ({plan.reason}, t = {plan.t:.0f} s): "
+                      f"{route_label(plan.route)}", "plan", _coord_text(proj, xyz))
     folder = _sub(doc, "Folder")
     _sub(folder, "name", "stations")
     for i in range(st.count):

@@ -13,14 +13,17 @@ Conventions (ArduSub):
 * ``param1`` (hold time) is 0 s, ``param2`` the acceptance radius [m]
   (0: the autopilot's default, ``WPNAV_RADIUS``), ``param3`` 0, ``param4``
   (yaw) 0: ArduSub ignores it for pass-through waypoints.
-* the ``.wpl`` file starts with the home item (sequence 0, frame 0, at the
-  first trajectory point and altitude 0), as Mission Planner and QGC write it;
-  in the ``.plan`` file home is ``plannedHomePosition`` and the items are only
-  the waypoints.
+* the ``.waypoints`` (WPL) file starts with the home item (sequence 0, frame
+  0, at the first trajectory point and altitude 0), as Mission Planner and
+  QGC write it; in the ``.plan`` file home is ``plannedHomePosition`` and the
+  items are only the waypoints.
+* the WPL file holds nothing else (QGC rejects any line that is not 12
+  tab-separated fields); station labels go to a ``.labels.csv`` sidecar.
 """
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 from typing import Any
@@ -94,11 +97,13 @@ def write_qgc_plan(result: MissionResult, wp: Waypoints, path: Path, accept_radi
     path.write_text(json.dumps(plan, indent=2))
 
 
-def write_qgc_wpl(result: MissionResult, wp: Waypoints, path: Path, accept_radius: float = 0.0) -> None:
-    """Write a ``QGC WPL 110`` waypoint file (see the module docstring)."""
+def wpl_rows(result: MissionResult, wp: Waypoints, accept_radius: float = 0.0) -> list[tuple[Any, ...]]:
+    """The ``QGC WPL 110`` items: ``(seq, current, frame, command, p1..p4, lat, lon, alt, autocontinue)``.
+
+    Item 0 is home (frame 0, at the first waypoint, altitude 0 m), then one
+    ``MAV_CMD_NAV_WAYPOINT`` per waypoint in frame 3 with ``alt = -depth`` [m].
+    """
     lon, lat, alt = _geo_waypoints(result, wp, "qgc-wpl")
-    # seq current frame command p1 p2 p3 p4 lat lon alt autocontinue, tab separated;
-    # 8 decimals of a degree are ~1 mm, well inside the 1 m round-trip promise.
     rows: list[tuple[Any, ...]] = [
         (0, 1, MAV_FRAME_GLOBAL, MAV_CMD_NAV_WAYPOINT, 0, 0, 0, 0, lat[0], lon[0], 0.0, 1)
     ]
@@ -107,12 +112,35 @@ def write_qgc_wpl(result: MissionResult, wp: Waypoints, path: Path, accept_radiu
             (i + 1, 0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_WAYPOINT, 0, accept_radius, 0, 0,
              lat[i], lon[i], alt[i], 1)
         )
+    return rows
+
+
+def wpl_labels_path(path: Path) -> Path:
+    """The sidecar of a ``.waypoints`` file that names its station waypoints."""
+    return path.with_name(path.stem + ".labels.csv")
+
+
+def write_qgc_wpl(result: MissionResult, wp: Waypoints, path: Path, accept_radius: float = 0.0) -> list[Path]:
+    """Write a ``QGC WPL 110`` waypoint file and its labels sidecar (see the module docstring).
+
+    The ``.waypoints`` file holds only what QGroundControl reads: the header
+    line, then one line of exactly 12 tab-separated fields per item.  QGC's
+    reader rejects the whole file ("The mission file is corrupted") at the
+    first line that does not split into 12 fields, so comments are not
+    allowed; the 1-based station labels of the visit waypoints go to the
+    sidecar ``<stem>.labels.csv`` (columns ``seq, station, t``: WPL sequence
+    number, 1-based station label, mission time [s]).
+
+    Returns
+    -------
+    list of Path
+        The extra files written (the sidecar).
+    """
+    rows = wpl_rows(result, wp, accept_radius)
     lines = ["QGC WPL 110"]
-    labels = ["", *wp.labels()]
-    for row, label in zip(rows, labels, strict=True):
-        if label:
-            lines.append(f"# {label}")
-        seq, cur, frame, cmd, p1, p2, p3, p4, la, lo, al, ac = row
+    # seq current frame command p1 p2 p3 p4 lat lon alt autocontinue, tab separated;
+    # 8 decimals of a degree are ~1 mm, well inside the 1 m round-trip promise.
+    for seq, cur, frame, cmd, p1, p2, p3, p4, la, lo, al, ac in rows:
         lines.append(
             "\t".join(
                 [str(seq), str(cur), str(frame), str(cmd)]
@@ -121,3 +149,11 @@ def write_qgc_wpl(result: MissionResult, wp: Waypoints, path: Path, accept_radiu
             )
         )
     path.write_text("\n".join(lines) + "\n")
+    sidecar = wpl_labels_path(path)
+    with sidecar.open("w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(["seq", "station", "t"])
+        for i, s in enumerate(wp.station.tolist()):
+            if s >= 0:
+                out.writerow([i + 1, s + 1, f"{wp.t[i]:.3f}"])
+    return [sidecar]

@@ -166,3 +166,45 @@ def result_projection(result: MissionResult, fmt: str = "this format") -> LocalP
             "(set the scenario's anchor lon/lat, or use the 'moos' or 'csv-local' format)"
         )
     return LocalProjection(GeoAnchor.from_dict(result.anchor))
+
+
+def vehicle_position(result: MissionResult, t: float) -> FloatArray:
+    """Where the executed trajectory had the vehicle at mission time ``t`` [s]: ``(3,)`` [m]."""
+    from uuvplan.export.waypoints import trajectory_array
+
+    traj = trajectory_array(result)
+    return np.array([np.interp(t, traj[:, 0], traj[:, i]) for i in (1, 2, 3)])
+
+
+def route_positions(result: MissionResult, route: list[int], t: float, st: StationTable | None = None) -> FloatArray:
+    """The vertices ``(k, 3)`` [m] of a planned route made at time ``t`` [s].
+
+    Station nodes are the stations' recorded (anchor) positions; node ``-1``,
+    which the mission loop writes for a re-plan made between stations (from
+    the vehicle's own position), is the vehicle's position at ``t``.  Nodes
+    outside the table are dropped.
+    """
+    st = station_table(result) if st is None else st
+    rows = []
+    for s in route:
+        if s < 0:
+            rows.append(vehicle_position(result, t))
+        elif s < st.count:
+            rows.append(st.positions[s])
+    return np.array(rows, dtype=float).reshape(-1, 3)
+
+
+def route_label(route: list[int]) -> str:
+    """1-based station labels joined by ``-``; ``v`` marks the vehicle's position (node -1)."""
+    return "-".join("v" if s < 0 else str(s + 1) for s in route)
+
+
+def flown_route(result: MissionResult) -> tuple[list[int], FloatArray]:
+    """The route actually flown: visited stations in order and where each was visited.
+
+    Returns the 0-based station sequence (start and goal included) and the
+    true station positions ``(k, 3)`` [m] at the visits (``VisitRecord.position``).
+    """
+    stations = [int(v.station) for v in result.visits]
+    xyz = np.array([v.position for v in result.visits], dtype=float).reshape(-1, 3)
+    return stations, xyz

@@ -75,6 +75,22 @@
     return out;
   }
 
+  // A global route's vertices in frame k: node -1 is where the vehicle was when the
+  // plan was made (a re-plan from mid-leg), other nodes are stations where they are now.
+  function routePoints(g, pos) {
+    const out = [];
+    for (const s of g.route) {
+      const p = s < 0 ? g.origin : pos[s];
+      if (p) out.push(p);
+    }
+    return out;
+  }
+
+  // 1-based station labels of a route; "v" for the vehicle's position (as Table I).
+  function routeLabel(route) {
+    return route.map((s) => (s < 0 ? "v" : String(s + 1))).join("-");
+  }
+
   let current = 0;
   const state = { frame: 0, t: 0, vehicle: [0, 0], activeGlobal: -1, activeLocal: -1,
                   discardedGlobal: 0, discardedLocal: 0, drawCount: 0 };
@@ -128,7 +144,7 @@
     let activeG = -1, discG = 0;
     D.global_plans.forEach((g, gi) => {
       if (t < g.t) return;
-      const pts = g.route.map((s) => pos[s]);
+      const pts = routePoints(g, pos);
       const tEnd = g.t_end === null ? Infinity : g.t_end;
       if (t < tEnd) { activeG = gi; polyline(pts, "#000", 1.5, [8, 6], 1.0); }
       else { discG++; polyline(pts, "#f80", 1.5, [8, 6], 0.45); }
@@ -192,7 +208,7 @@
       ["time", fmtTime(t)],
       ["vehicle x, y, depth", veh.map((v) => v.toFixed(0)).join(", ") + " m"],
       ["global plan", g ? "#" + (activeG + 1) + " (" + g.reason + ")" : "-"],
-      ["route", g ? g.route.map((s) => s + 1).join("-") : "-"],
+      ["route", g ? routeLabel(g.route) : "-"],
       ["discarded plans", discG + " global, " + discL + " local"],
     ];
     for (const [a, b] of rows) {

@@ -150,13 +150,20 @@ def land_png(land: LandMask, max_side: int = 400) -> dict[str, Any]:
     }
 
 
-def _plan_intervals(result: MissionResult, t_stop: float) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+def _plan_intervals(
+    result: MissionResult, t_stop: float, traj: FloatArray
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     gp = sorted(result.global_plans, key=lambda g: g.t)
     global_plans = []
     for k, g in enumerate(gp):
         t_end = gp[k + 1].t if k + 1 < len(gp) else np.inf
+        # Route node -1 is the vehicle's own position when the plan was made (a re-plan
+        # from mid-leg); the page draws it there, every other node at the station's
+        # position in the frame shown.
+        origin = [float(np.interp(g.t, traj[:, 0], traj[:, i])) for i in (1, 2)]
         global_plans.append(
-            {"t": g.t, "t_end": t_end, "route": list(g.route), "reason": g.reason, "value": g.value}
+            {"t": g.t, "t_end": t_end, "route": [int(s) for s in g.route], "reason": g.reason,
+             "value": g.value, "origin": _r(origin, 1)}
         )
     lp = sorted(result.local_plans, key=lambda p: p.t0)
     local_plans = []
@@ -249,7 +256,7 @@ def mission_viewer_data(
             n_st = pos.shape[0]
     if n_st != st.count:
         log.warning("viewer: the world has %d stations, the trace %d", n_st, st.count)
-    global_plans, local_plans = _plan_intervals(result, t_stop)
+    global_plans, local_plans = _plan_intervals(result, t_stop, traj)
     keep = rdp_indices(traj[:, 1:4], 2.0)
     anchors = st.positions if st.count == n_st else np.asarray(frames["stations"][0], float)
     pad = max(0, n_st - st.count)
