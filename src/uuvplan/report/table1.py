@@ -6,6 +6,8 @@ import csv
 import io
 from pathlib import Path
 
+import numpy as np
+
 from uuvplan.mission.result import MissionResult
 
 _ORDINALS = ("First", "Second", "Third", "Fourth", "Fifth", "Sixth", "Seventh", "Eighth", "Ninth", "Tenth")
@@ -20,30 +22,68 @@ def _route_label(route: list[int]) -> str:
     return "-".join("v" if s < 0 else str(s + 1) for s in route)
 
 
-def table1_rows(result: MissionResult) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of Table I (strings), rows as in the paper plus route and gap rows."""
+#: One cell of Table I: a label or route (str), a number, or None where there is none.
+Cell = str | int | float | None
+
+
+def table1_values(result: MissionResult) -> tuple[list[str], list[list[Cell]]]:
+    """Header and rows of Table I as plain values (numbers stay numbers, SI units).
+
+    Rows (first cell the label, then one cell per global plan, then the final
+    resultant route): stations (1-based route, ``v`` = the vehicle's position),
+    ``T_R`` [s], ``T_M`` [s], total value, number of stations, ``C_R``, CPU
+    time [s], reason, and the exact optimum with its relative gap when the
+    exact reference ran.  Missing numbers are ``None``.
+    """
     header = ["Global Path"] + [_label(p.index) for p in result.global_plans] + ["Final Resultant Global Path"]
     gp = result.global_plans
-    final_cost = result.final_cost if result.final_cost is not None else float("nan")
-    rows = [
-        ["Stations"] + [_route_label(p.route) for p in gp] + [_route_label(result.visited_stations)],
-        ["Time (T_R) (sec)"] + [f"{p.route_time:,.0f}" for p in gp] + [f"{result.mission_time:,.0f}"],
-        ["Existent Time (T_M) (sec)"] + [f"{p.available_time:,.0f}" for p in gp] + [f"{result.budget:,.0f}"],
-        ["Total Value of Stations"] + [f"{p.value:g}" for p in gp] + [f"{result.total_value:g}"],
-        ["Number of Stations"] + [str(p.n_stations) for p in gp] + [str(len(result.visits))],
-        ["Cost (C_R)"] + [f"{p.cost:.3f}" for p in gp] + [f"{final_cost:.3f}"],
-        ["CPU Time (sec)"] + [f"{p.cpu_time:.3f}" for p in gp] + [f"{result.planning_cpu_time:.3f}"],
-        ["Reason"] + [p.reason for p in gp] + [result.message],
+    rows: list[list[Cell]] = [
+        ["Stations", *[_route_label(p.route) for p in gp], _route_label(result.visited_stations)],
+        ["Time (T_R) (sec)", *[float(p.route_time) for p in gp], float(result.mission_time)],
+        ["Existent Time (T_M) (sec)", *[float(p.available_time) for p in gp], float(result.budget)],
+        ["Total Value of Stations", *[float(p.value) for p in gp], float(result.total_value)],
+        ["Number of Stations", *[int(p.n_stations) for p in gp], len(result.visits)],
+        ["Cost (C_R)", *[float(p.cost) for p in gp],
+         None if result.final_cost is None else float(result.final_cost)],
+        ["CPU Time (sec)", *[float(p.cpu_time) for p in gp], float(result.planning_cpu_time)],
+        ["Reason", *[p.reason for p in gp], result.message],
     ]
     if any(p.exact_value is not None for p in gp):
-        rows.append(
-            ["Exact optimum (gap)"]
-            + [
-                "-" if p.exact_value is None else f"{p.exact_value:g} ({100 * (p.exact_gap or 0.0):.1f} %)"
-                for p in gp
-            ]
-            + ["-"]
-        )
+        rows.append(["Exact optimum", *[p.exact_value for p in gp], None])
+        rows.append(["Exact gap", *[p.exact_gap for p in gp], None])
+    return header, rows
+
+
+def _display(label: str, v: Cell) -> str:
+    """How Table I shows a value to a reader (thousands separators, fixed decimals)."""
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return "-"
+    if isinstance(v, str):
+        return v
+    if label.startswith(("Time", "Existent")):
+        return f"{v:,.0f}"
+    if label.startswith(("Cost", "CPU")):
+        return f"{v:.3f}"
+    return f"{v:g}"
+
+
+def table1_rows(result: MissionResult) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of Table I formatted for reading (markdown and the console)."""
+    header, values = table1_values(result)
+    rows: list[list[str]] = []
+    exact: list[Cell] | None = None
+    for row in values:
+        label = str(row[0])
+        if label == "Exact optimum":
+            exact = row[1:]
+            continue
+        if label == "Exact gap":
+            assert exact is not None
+            cells = ["-" if v is None else f"{v:g} ({100 * float(g or 0.0):.1f} %)"
+                     for v, g in zip(exact, row[1:], strict=True)]
+            rows.append(["Exact optimum (gap)", *cells])
+            continue
+        rows.append([label, *[_display(label, v) for v in row[1:]]])
     return header, rows
 
 
@@ -56,13 +96,21 @@ def table1_markdown(result: MissionResult) -> str:
 
 
 def table1_csv(result: MissionResult) -> str:
-    """Table I as CSV text."""
-    header, rows = table1_rows(result)
+    """Table I as CSV text: plain numbers (``.`` decimal point, no thousands separator,
+    full precision; an empty cell where there is none), SI units as in the row labels."""
+    header, rows = table1_values(result)
     buf = io.StringIO()
-    writer = csv.writer(buf)
+    writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(header)
-    writer.writerows(rows)
+    for row in rows:
+        writer.writerow([_csv_cell(v) for v in row])
     return buf.getvalue()
+
+
+def _csv_cell(v: Cell) -> str | int | float:
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return ""
+    return v
 
 
 def table1_console(result: MissionResult) -> str:
