@@ -1,13 +1,15 @@
-"""Sensor network (paper eq. 2-4): placement, drift bounds, deaths, noise, reproducibility."""
+"""Sensor network (paper eq. 2-4): placement, drift law and bounds, deaths, noise, reproducibility."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.stats import ks_2samp, kstest, rayleigh
 
-from uuvplan.env.currents import LambOseenVortex, UniformCurrent
+from uuvplan.env.currents import CurrentField, LambOseenVortex, UniformCurrent
 from uuvplan.env.landmask import LandMask
-from uuvplan.env.stations import SensorNetwork, land_clearance, simulate_drift
+from uuvplan.env.stations import SensorNetwork, drift_grid, land_clearance, simulate_drift
+from uuvplan.errors import ScenarioError
 
 BOUNDS = (0.0, 0.0, 10_000.0, 10_000.0)
 
@@ -75,12 +77,176 @@ def test_bounds_never_reach_land(network, land):
     assert land.is_water(rim_x, rim_y).all()
 
 
-def test_drift_follows_the_current():
-    # A steady east current, no mooring pull: the sensor ends at the east rim of its disc.
-    off = simulate_drift(np.random.default_rng(1), [[5000.0, 5000.0]], [300.0],
+# -- the drift's law (module docstring: a bounded OU offset, eq. 3-4) ---------------------------
+TAU = 1800.0
+
+
+class _Tide(CurrentField):
+    """A spatially uniform current that turns and changes strength over hours."""
+
+    def velocity(self, t, x, y):
+        t, _, _ = np.broadcast_arrays(np.asarray(t, float), np.asarray(x, float), np.asarray(y, float))
+        return 0.8 * np.sin(2 * np.pi * t / 7200.0), 0.3 * np.cos(2 * np.pi * t / 5000.0)
+
+
+def _reference(rng, n, bound, t, bias=(0.0, 0.0), tau=TAU):
+    """Offsets at 0 and ``t`` drawn from the exact two-time law, written independently.
+
+    The latent pair is Gaussian: ``z0 ~ N(m, I)``, ``z1 = m + rho (z0 - m) + sqrt(1 - rho^2) xi``
+    with ``rho = exp(-t / tau)`` (the OU correlation); each is mapped onto the disc by
+    sending the Rayleigh quantile of its radius to the same quantile of the radius of
+    ``N(0, B^2 I)`` truncated to ``|d| <= B`` (scipy's Rayleigh, not the module's formula).
+    """
+    m = np.asarray(bias, float)
+    rho = np.exp(-t / tau)
+    z0 = m + rng.normal(size=(n, 2))
+    z1 = m + rho * (z0 - m) + np.sqrt(1 - rho**2) * rng.normal(size=(n, 2))
+
+    def disc(z):
+        r = np.hypot(z[:, 0], z[:, 1])
+        radius = bound * rayleigh.ppf(rayleigh.cdf(r) * rayleigh.cdf(1.0))
+        return z / r[:, None] * radius[:, None]
+
+    return disc(z0), disc(z1)
+
+
+def _paired(seed, n, bound, dt, t_end, current, chunk=500, tau=TAU):
+    """simulate_drift for ``n`` sensors at one anchor: offsets at 0 and ``t_end`` (chunked for memory)."""
+    times = dt * np.arange(round(t_end / dt) + 1)
+    assert times[-1] == pytest.approx(t_end)
+    out = []
+    for c in range(0, n, chunk):
+        k = min(chunk, n - c)
+        off = simulate_drift(np.random.default_rng([seed, c]), np.full((k, 2), 5000.0),
+                             np.full(k, bound), times, current, mooring_time=tau)
+        out.append(off[[0, -1]])
+    both = np.concatenate(out, axis=1)
+    return both[0], both[1]
+
+
+def _features(d0, d1):
+    return {"x(1 h)": d1[:, 0], "y(1 h)": d1[:, 1],
+            "|d(1 h) - d(0)|": np.hypot(*(d1 - d0).T)}
+
+
+def _check_dt_independence(n):
+    runs = {dt: _paired(seed, n, 250.0, dt, 3600.0, _Tide())
+            for seed, dt in ((11, 0.6), (12, 6.0), (13, 60.0))}
+    for a, b in ((0.6, 6.0), (6.0, 60.0), (0.6, 60.0)):
+        fa, fb = _features(*runs[a]), _features(*runs[b])
+        for name in fa:
+            p = ks_2samp(fa[name], fb[name]).pvalue
+            assert p > 0.01, f"{name}: dt {a} s vs {b} s, KS p = {p:.3g}"
+
+
+def test_drift_at_one_hour_does_not_depend_on_the_time_step():
+    _check_dt_independence(400)
+
+
+@pytest.mark.slow
+def test_drift_at_one_hour_does_not_depend_on_the_time_step_many_paths():
+    _check_dt_independence(2000)
+    # The test has power: a spread 20 % wider (the issue's dt dependence was 3-10x) is found.
+    a = _features(*_paired(21, 2000, 250.0, 60.0, 3600.0, _Tide()))
+    b = _features(*_paired(22, 2000, 300.0, 60.0, 3600.0, _Tide()))
+    assert ks_2samp(a["x(1 h)"], b["x(1 h)"]).pvalue < 1e-3
+    assert ks_2samp(a["|d(1 h) - d(0)|"], b["|d(1 h) - d(0)|"]).pvalue < 1e-6
+
+
+@pytest.mark.parametrize("current", [None, UniformCurrent(0.4, -0.2)], ids=["still", "current"])
+def test_drift_has_the_exact_two_time_law(current):
+    # Steady conditions: the exact law is known in closed form (bias 0.5 tanh(|v| / 0.3) v / |v|).
+    n, bound = 1500, 300.0
+    if current is None:
+        bias = (0.0, 0.0)
+    else:
+        v = np.array([0.4, -0.2])
+        bias = 0.5 * np.tanh(np.hypot(*v) / 0.3) * v / np.hypot(*v)
+    got = _features(*_paired(31, n, bound, 60.0, 3600.0, current))
+    ref = _features(*_reference(np.random.default_rng(32), 20_000, bound, 3600.0, bias))
+    for name in got:
+        p = ks_2samp(got[name], ref[name]).pvalue
+        assert p > 0.01, f"{name}: KS p = {p:.3g}"
+
+
+def test_offset_in_still_water_is_eq4s_truncated_normal():
+    # Radius CDF of N(0, s^2 I) truncated to the disc |d| <= B, with s = B; direction uniform.
+    bound = 200.0
+    off = simulate_drift(np.random.default_rng(41), np.zeros((3000, 2)), np.full(3000, bound),
+                         [0.0, 5000.0])[-1]
+    r = np.hypot(off[:, 0], off[:, 1])
+    assert r.max() < bound
+    cdf = lambda x: (1 - np.exp(-(x**2) / (2 * bound**2))) / (1 - np.exp(-0.5))  # noqa: E731
+    assert kstest(r, cdf).pvalue > 0.01
+    assert kstest(np.arctan2(off[:, 1], off[:, 0]), "uniform", args=(-np.pi, 2 * np.pi)).pvalue > 0.01
+
+
+def test_drifting_sensors_are_rarely_at_their_bound(network):
+    # In the strong-current fixture (the issue measured 61-74 % at >= 99 % of the bound).
+    t = np.linspace(0.0, 20_000.0, 2001)
+    off = network.true_positions(t)[..., :2] - network.anchors[:, :2]
+    d = network.drifting & (network.bounds > 1.0)  # a disc clipped to nothing by land stays put
+    frac = np.mean(np.hypot(off[..., d, 0], off[..., d, 1]) >= 0.99 * network.bounds[d])
+    assert frac < 0.05
+
+
+def test_drift_follows_the_current_without_pinning():
+    # A strong steady east current: sensors sit downstream on average, yet spread over their disc.
+    bound, k = 300.0, 400
+    off = simulate_drift(np.random.default_rng(1), np.full((k, 2), 5000.0), np.full(k, bound),
+                         np.arange(0.0, 6 * 3600.0 + 1, 60.0), UniformCurrent(1.5, 0.0))
+    x, y = off[..., 0] / bound, off[..., 1] / bound
+    r = np.hypot(x, y)
+    # The exact law with the saturated bias (0.5 tanh(5) ~ 0.5): mean x/B 0.232, P(r >= 0.99 B) 2.4 %.
+    ref = _reference(np.random.default_rng(2), 200_000, 1.0, 0.0, (0.5 * np.tanh(5.0), 0.0))[0]
+    assert x.mean() == pytest.approx(ref[:, 0].mean(), abs=0.02)
+    assert abs(y.mean()) < 0.02
+    assert np.mean(r >= 0.99) < 0.04
+    assert x.std() > 0.4 and np.mean(x < 0) > 0.25  # still a spread, not a wall
+
+
+def test_infinite_mooring_time_keeps_the_initial_draw():
+    off = simulate_drift(np.random.default_rng(3), np.zeros((5, 2)), np.full(5, 100.0),
                          np.arange(0.0, 3600.0, 60.0), UniformCurrent(0.5, 0.0), mooring_time=np.inf)
-    assert off[-1, 0, 0] > 250.0
-    assert np.hypot(*off[-1, 0]) == pytest.approx(300.0)
+    np.testing.assert_array_equal(off, np.broadcast_to(off[0], off.shape))
+    assert np.all(np.hypot(off[0, :, 0], off[0, :, 1]) < 100.0)
+
+
+def test_drift_grid_covers_the_horizon():
+    g = drift_grid(21_600.0, 60.0)
+    assert g.size == 361 and g[0] == 0.0 and g[-1] == 21_600.0
+    g = drift_grid(100.0, 30.0)
+    np.testing.assert_array_equal(g, [0.0, 30.0, 60.0, 90.0, 120.0])
+    assert drift_grid(0.0, 60.0).tolist() == [0.0]
+
+
+@pytest.mark.parametrize(("kw", "field"), [
+    ({"dt": 1e-6}, "network.drift_dt"),              # 2 * 10^10 knots
+    ({"dt": 1e-300}, "network.drift_dt"),
+    ({"horizon": 1e300}, "network.drift_dt"),        # names the budget too
+    ({"horizon": 1e300}, "mission.time_budget"),
+    ({"dt": 0.0}, "network.drift_dt"),
+    ({"dt": float("nan")}, "network.drift_dt"),
+    ({"dt": float("inf")}, "network.drift_dt"),
+    ({"horizon": float("inf")}, "mission.time_budget"),
+    ({"horizon": -1.0}, "mission.time_budget"),
+    ({"mooring_time": 0.0}, "network.mooring_time"),
+])
+def test_unusable_drift_grid_is_a_one_line_error_naming_the_field(land, kw, field):
+    # Raised before anything sized by the grid is allocated (the issue: MemoryError here).
+    args = dict(horizon=21_600.0, dt=60.0) | kw
+    anchors = [[1000.0, 1000.0, 10.0], [1500.0, 1000.0, 10.0], [2000.0, 1000.0, 10.0]]
+    with pytest.raises(ScenarioError, match=field.replace(".", r"\.")) as err:
+        SensorNetwork.from_anchors(np.random.default_rng(0), anchors, [0, 5, 0], [0, 100, 0],
+                                   land=land, **args)
+    assert "\n" not in str(err.value)
+
+
+def test_drift_grid_limit_scales_with_the_stations(land):
+    # 10 000 stations on the default grid are fine; at 0.5 s they would need 8 GB.
+    assert drift_grid(21_600.0, 60.0, 10_000).size == 361
+    with pytest.raises(ScenarioError, match=r"network\.drift_dt"):
+        drift_grid(21_600.0, 0.5, 10_000)
 
 
 def test_start_and_goal_never_die_and_others_do(network):

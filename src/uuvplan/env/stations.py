@@ -7,21 +7,70 @@ Two kinds of station share one index space ``0 .. n-1`` (the paper numbers them
   ``x ~ U(xmin, xmax)``, ``y ~ U(ymin, ymax)``, ``z ~ U(0, depth_max)`` and
   resampled until they lie in water;
 * **drifting moored sensors** ``dS`` (eq. 3-4): a mooring anchor plus a
-  horizontal excursion bounded by a radius ``Bound^max ~ |N(0, sigma^2)|``.
-  The sensor is pushed by the local current ``v_c`` plus a random velocity
-  whose scale equals the current magnitude (the paper's ``U_R^C = |v_c|``), is
-  pulled back towards its anchor by its mooring (relaxation time
-  ``mooring_time``) and is projected back onto its disc whenever it would
-  leave it, so its position stays a (truncated) distribution inside the bound.
-  The bound is also clipped to the anchor's clearance from land, so the whole
-  disc lies in water and the sensor can never run aground.  The excursion is
-  horizontal because the current model is 2-D (paper Sec. II-B); the depth
-  stays the anchor's.
+  horizontal offset bounded by a radius ``Bound^max ~ |N(0, sigma^2)|``,
+  clipped to the anchor's clearance from land so the whole disc lies in water
+  and the sensor can never run aground.  The offset is horizontal because the
+  current model is 2-D (paper Sec. II-B); the depth stays the anchor's.
 
-The drift is integrated once, on a regular time grid over the mission horizon,
-and positions at any time are linear interpolations (a disc is convex, so the
-interpolated position is inside the bound too).  Before ``t = 0`` the network
-is at its ``t = 0`` state, after the horizon it stays at its last state.
+Drift model
+-----------
+Eq. (3)-(4) state *where* a drifting sensor is (a truncated normal around its
+anchor, shifted by the current: ``f = (dS + U_R^C) / |2 Bound^max|``) but not
+how it moves.  Here the offset of a sensor with bound ``B`` is
+
+    ``d(t) = T_B(z(t))``,
+
+where ``z(t)`` is a dimensionless 2-D Ornstein-Uhlenbeck process, one per
+axis, with unit stationary variance, correlation time ``tau =
+mooring_time`` and mean ``m(t)`` (the current's bias, below), and ``T_B``
+maps the plane onto the open disc of radius ``B``:
+
+    ``T_B(z) = s * r(|z|) * z / |z|``,  ``s = B``,
+    ``r(rho) = sqrt(-2 ln(1 - (1 - exp(-B^2 / 2 s^2)) (1 - exp(-rho^2 / 2))))``.
+
+``T_B`` keeps the direction and sends the radius's Rayleigh quantile to the
+same quantile of the radius of ``N(0, s^2 I)`` truncated to ``|d| <= B``, so for
+``m = 0`` the offset is *exactly* eq. (4)'s truncated normal (radius CDF
+``(1 - exp(-r^2 / 2 s^2)) / (1 - exp(-B^2 / 2 s^2))``, direction uniform) at
+every time.  ``z`` is sampled with the exact OU transition over a step
+``h`` (``a = exp(-h / tau)``)::
+
+    z' = a z + (1 - a) m_0 + (1 - tau (1 - a) / h) (m_1 - m_0) + sqrt(1 - a^2) xi,
+
+``xi ~ N(0, I)``, exact for a mean that varies linearly over the step
+(``m_0``, ``m_1``: its values at both ends), and the process starts from its
+stationary law ``N(m(0), I)``.  The law of the offsets at the grid times
+therefore does not depend on the time step ``dt`` (``network.drift_dt``): the
+step only sets how finely one realisation is resolved.  Positions between
+grid times are linear interpolations (inside the disc, which is convex).
+``mooring_time = inf`` freezes each sensor at its initial draw.
+
+The current enters as a bounded bias of the OU mean: ``m = 0.5 tanh(|v_c| /
+0.3 m/s) v_c / |v_c|`` with ``v_c`` the true current at the anchor.  A
+current shifts a sensor downstream (the mean offset is at most about
+``0.23 B``, in the direction of the current) and makes the downstream half
+likelier, but never pins it against its bound: a sensor spends 1.5 % of the
+time within 1 % of the rim in still water and at most 2.4 % in any current
+(a uniform disc: 2 %).
+
+Where this departs from the paper, and why:
+
+* the paper gives no dynamics; the OU process is the simplest stationary
+  Gaussian motion with a given law and correlation time, and the exact
+  transition makes the results independent of the time step;
+* eq. (4)'s ``sigma`` is the sigma of the bound draw; the normal here has
+  ``s = B``, the sensor's own (clipped) bound, so every sensor's distribution
+  has the same shape within its disc (the bounds average ``0.8 sigma``), a
+  sensor whose disc is clipped by land also moves less, and a network given
+  by explicit anchors and bounds needs no further parameter;
+* the bound is a disc ``|d| <= B``, not a bound per axis, since the land
+  clearance guarantees a disc;
+* the paper's ``f`` adds the current's speed ``U_R^C = |v_c| ~ N(0, 0.3)`` to
+  the offset (read: the distribution is shifted along the current); here the
+  shift is bounded (saturating ``tanh``, at most half a standard deviation
+  of ``z``), with the paper's 0.3 m/s as the speed scale, because a shift
+  of the offset itself by a speed-sized amount would push sensors onto their
+  bound in any current of note.
 
 Each station broadcasts its position.  What the vehicle hears for a drifting
 sensor carries sonar noise ``N(0, sonar_sigma^2)`` per axis, reproducible per
@@ -55,6 +104,16 @@ BoolArray = NDArray[np.bool_]
 
 #: Maximum rejection-sampling rounds before the land mask is declared unusable.
 _MAX_REJECTION_ROUNDS = 200
+#: Largest shift of the drift's OU mean by the current [OU standard deviations]; it keeps
+#: the time a sensor spends within 1 % of its bound below 2.4 % in any current.
+_MAX_BIAS = 0.5
+#: Speed scale [m/s] of the bias: the paper's ``U_R^C = |v_c| ~ N(0, 0.3)`` (eq. 3).
+_BIAS_SPEED = 0.3
+#: The bound ``B`` in standard deviations of the untruncated normal (``s = B``).
+_BOUND_IN_SIGMAS = 1.0
+#: Most drift knots, and most stored offset values (160 MB), of one network.
+_MAX_DRIFT_KNOTS = 1_000_000
+_MAX_DRIFT_VALUES = 20_000_000
 
 
 def _readonly(a: ArrayLike, dtype: Any = float) -> NDArray[Any]:
@@ -132,6 +191,63 @@ def land_clearance(land: LandMask, x: ArrayLike, y: ArrayLike) -> FloatArray:
     return np.maximum(d, 0.0)
 
 
+def drift_bias(current: CurrentField | None, t: ArrayLike, anchors_xy: ArrayLike) -> FloatArray:
+    """The current's bias ``m`` of the drift's OU mean, in OU standard deviations.
+
+    ``m = 0.5 tanh(|v_c| / 0.3 m/s) v_c / |v_c|`` with ``v_c`` the current at
+    the anchors (see the module docstring); a non-finite current counts as
+    none.
+
+    Parameters
+    ----------
+    current : CurrentField or None
+        The true current (None: still water).
+    t : array, shape (m,)
+        Times [s].
+    anchors_xy : array, shape (k, 2)
+        Mooring anchors [m].
+
+    Returns
+    -------
+    ndarray, shape (m, k, 2)
+        The bias (dimensionless), of norm below ``0.5``.
+    """
+    tt = np.asarray(t, dtype=float).reshape(-1)
+    a = np.asarray(anchors_xy, dtype=float).reshape(-1, 2)
+    out = np.zeros((tt.size, a.shape[0], 2))
+    if current is None or out.size == 0:
+        return out
+    u, v = current.velocity(tt[:, None], a[None, :, 0], a[None, :, 1])
+    u = np.broadcast_to(u, out.shape[:2])
+    v = np.broadcast_to(v, out.shape[:2])
+    with np.errstate(invalid="ignore", over="ignore"):
+        speed = np.hypot(u, v)
+        ok = np.isfinite(speed) & (speed > 0)
+        gain = np.where(ok, _MAX_BIAS * np.tanh(speed / _BIAS_SPEED) / np.where(ok, speed, 1.0), 0.0)
+        out[..., 0] = np.where(ok, u * gain, 0.0)
+        out[..., 1] = np.where(ok, v * gain, 0.0)
+    return out
+
+
+def _to_disc(z: FloatArray, bounds: FloatArray) -> FloatArray:
+    """The map ``T_B`` of the module docstring, in place: latent ``z`` (..., k, 2) -> offsets [m]."""
+    rho2 = z[..., 0] ** 2 + z[..., 1] ** 2
+    c = -np.expm1(-0.5 * _BOUND_IN_SIGMAS**2)
+    # Radius in units of s: the truncated normal's radius quantile of the Rayleigh quantile of rho.
+    r2 = -2.0 * np.log1p(c * np.expm1(-0.5 * rho2))
+    tiny = rho2 < 1e-24
+    # r / rho -> sqrt(c) as rho -> 0 (the map is smooth through the anchor).
+    ratio = np.where(tiny, np.sqrt(c), np.sqrt(r2 / np.where(tiny, 1.0, rho2)))
+    scale = bounds / _BOUND_IN_SIGMAS
+    z *= (ratio * scale)[..., None]
+    # Round-off only: the radius is below B by construction.
+    norm = np.hypot(z[..., 0], z[..., 1])
+    over = norm > bounds
+    if np.any(over):
+        z *= np.where(over, bounds / np.maximum(norm, 1e-300), 1.0)[..., None]
+    return z
+
+
 def simulate_drift(
     rng: np.random.Generator,
     anchors_xy: ArrayLike,
@@ -140,62 +256,98 @@ def simulate_drift(
     current: CurrentField | None = None,
     mooring_time: float = 1800.0,
 ) -> FloatArray:
-    """Integrate the horizontal excursion of drifting moored sensors (eq. 3-4).
+    """The horizontal offsets of drifting moored sensors on a time grid (eq. 3-4).
+
+    The bounded Ornstein-Uhlenbeck model of the module docstring: the law of
+    the offsets at the grid times does not depend on the grid's spacing.
 
     Parameters
     ----------
     rng : numpy.random.Generator
-        Random stream (initial offsets and the motion uncertainty).
+        Random stream (initial state and the OU innovations).
     anchors_xy : array, shape (k, 2)
         Mooring anchors [m].
     bounds : array, shape (k,)
-        Excursion radii [m].
+        Bound radii ``B`` [m] (> 0).
     times : array, shape (m,)
-        Increasing time grid [s].
+        Strictly increasing time grid [s].
     current : CurrentField or None
-        The true current that pushes the sensors (None: still water).
+        The true current, which biases the offsets downstream (None: still water).
     mooring_time : float
-        Relaxation time [s] of the mooring's pull towards the anchor
-        (``inf``: no pull).
+        Correlation time ``tau`` [s] of the offsets (> 0; ``inf``: each sensor
+        keeps its initial draw).
 
     Returns
     -------
     ndarray, shape (m, k, 2)
-        Offsets ``(dx, dy)`` [m] from the anchors, each of norm <= its bound.
+        Offsets ``(dx, dy)`` [m] from the anchors, each of norm < its bound.
     """
     a = np.asarray(anchors_xy, dtype=float).reshape(-1, 2)
     b = np.asarray(bounds, dtype=float).reshape(-1)
-    tt = np.asarray(times, dtype=float)
+    tt = np.asarray(times, dtype=float).reshape(-1)
+    tau = float(mooring_time)
+    if not tau > 0:
+        raise ValueError(f"mooring_time must be > 0 s, got {mooring_time}")
+    if tt.size > 1 and not np.all(np.diff(tt) > 0):
+        raise ValueError("drift time grid must be strictly increasing")
     k = a.shape[0]
-    out = np.zeros((tt.size, k, 2))
+    z = np.zeros((tt.size, k, 2))
     if k == 0 or tt.size == 0:
-        return out
+        return z
+    # The bias and the innovations in blocks of times, so no array beyond the result scales
+    # with the grid; only the recursion itself is a Python loop.
+    block = max(1, 1_000_000 // k)
+    m_prev = drift_bias(current, tt[:1], a)[0]
+    z[0] = m_prev + rng.normal(0.0, 1.0, (k, 2))
+    for i0 in range(1, tt.size, block):
+        i1 = min(i0 + block, tt.size)
+        m = drift_bias(current, tt[i0:i1], a)
+        x = ((tt[i0:i1] - tt[i0 - 1 : i1 - 1]) / tau)[:, None, None]
+        keep = np.exp(-x)
+        pull = -np.expm1(-x)  # 1 - a, accurate for short steps
+        # Weight of the mean's change over a step (exact for a linear change): x/2 - x^2/6 + ...
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ramp = np.where(x < 1e-4, x / 2.0 - x * x / 6.0, 1.0 - pull / x)
+        spread = np.sqrt(-np.expm1(-2.0 * x))
+        m_before = np.concatenate([m_prev[None], m[:-1]])
+        z[i0:i1] = (pull * m_before + ramp * (m - m_before)
+                    + spread * rng.normal(0.0, 1.0, (i1 - i0, k, 2)))
+        keep = keep[:, 0]
+        for j in range(i1 - i0):
+            z[i0 + j] += keep[j] * z[i0 + j - 1]
+        m_prev = m[-1]
+    return _to_disc(z, b)
 
-    def project(d: FloatArray) -> FloatArray:
-        norm = np.hypot(d[:, 0], d[:, 1])
-        scale = np.where(norm > b, b / np.maximum(norm, 1e-300), 1.0)
-        return d * scale[:, None]
 
-    # Initial state: the truncated normal of eq. (4), centred on the anchor.
-    d = project(rng.normal(0.0, 1.0, (k, 2)) * (0.5 * b)[:, None])
-    out[0] = d
-    pull = 0.0 if not np.isfinite(mooring_time) else 1.0 / mooring_time
-    for i in range(1, tt.size):
-        step = tt[i] - tt[i - 1]
-        x = a[:, 0] + d[:, 0]
-        y = a[:, 1] + d[:, 1]
-        if current is None:
-            u = np.zeros(k)
-            v = np.zeros(k)
-        else:
-            u, v = current.velocity(tt[i - 1], x, y)
-        speed = np.hypot(u, v)
-        # eq. (3): motion uncertainty of the same scale as the local current speed.
-        noise = speed[:, None] * rng.normal(0.0, 1.0, (k, 2))
-        vel = np.column_stack([u, v]) + noise - pull * d
-        d = project(d + vel * step)
-        out[i] = d
-    return out
+def drift_grid(horizon: float, dt: float, n_stations: int = 1) -> FloatArray:
+    """The drift's time grid ``0, dt, 2 dt, ...`` [s] up to (at least) ``horizon``.
+
+    Raises :class:`ScenarioError` naming ``network.drift_dt`` when ``dt`` is not
+    a positive finite number or when the grid would store more than
+    ``10^6`` knots or ``2 * 10^7`` offsets for ``n_stations`` stations
+    (the exact drift's law does not depend on ``dt``, so a coarser step loses
+    nothing but resolution), and naming ``mission.time_budget`` when the
+    horizon is not finite and >= 0.
+    """
+    dt = float(dt)
+    horizon = float(horizon)
+    if not (np.isfinite(dt) and dt > 0):
+        raise ScenarioError(f"network.drift_dt: must be a finite time step > 0 s, got {dt:g}")
+    if not (np.isfinite(horizon) and horizon >= 0):
+        raise ScenarioError(
+            f"mission.time_budget: the drift horizon must be finite and >= 0 s, got {horizon:g} s"
+        )
+    steps = np.ceil(horizon / dt - 1e-9)
+    limit = min(_MAX_DRIFT_KNOTS, _MAX_DRIFT_VALUES // (2 * max(int(n_stations), 1)))
+    if not steps + 1 <= limit:
+        dt_min = horizon / max(limit - 1, 1)
+        raise ScenarioError(
+            f"network.drift_dt: {dt:g} s makes {steps + 1:.3g} drift knots over the "
+            f"{horizon:g} s horizon for {n_stations} stations, more than {limit}; choose "
+            f"network.drift_dt >= {dt_min:.3g} s (the drift's law does not depend on it) "
+            "or a shorter mission.time_budget"
+        )
+    return dt * np.arange(int(steps) + 1, dtype=float)
 
 
 def sample_lifetimes(
@@ -313,11 +465,19 @@ class SensorNetwork:
 
         The bounds are clipped to each anchor's land clearance (so a drifting
         sensor never reaches land).  ``rng`` draws the drift, the lifetimes and
-        the noise seed, in that order.  Raises :class:`ScenarioError` when a
-        station is on land or outside the area.
+        the noise seed, in that order.  ``dt`` [s] is the spacing of the drift's
+        time grid over ``horizon`` [s]; the drift's law does not depend on it
+        (see the module docstring).  ``mooring_time`` [s] is the drift's
+        correlation time.  Raises :class:`ScenarioError` when a station is on
+        land or outside the area, when ``mooring_time`` is not > 0, or when
+        the grid is unusable or too large (see :func:`drift_grid`).
         """
         a = np.asarray(anchors, dtype=float).reshape(-1, 3)
         n = a.shape[0]
+        if not float(mooring_time) > 0:
+            raise ScenarioError(f"network.mooring_time: must be > 0 s (or inf), got {mooring_time}")
+        # Before anything is drawn or allocated: a tiny step or a huge horizon fails here, clearly.
+        times = drift_grid(horizon, dt, n)
         goal = n - 1 if goal is None else goal
         on_land = np.flatnonzero(~land.is_water(a[:, 0], a[:, 1]))
         if on_land.size:
@@ -329,7 +489,6 @@ class SensorNetwork:
         b = np.maximum(np.asarray(drift_bounds, dtype=float).reshape(n), 0.0)
         drifting = b > 0
         b = np.where(drifting, np.minimum(b, land_clearance(land, a[:, 0], a[:, 1])), 0.0)
-        times = np.arange(0.0, horizon + dt, dt)
         offsets = np.zeros((times.size, n, 2))
         idx = np.flatnonzero(drifting)
         offsets[:, idx] = simulate_drift(rng, a[idx, :2], b[idx], times, current, mooring_time)
