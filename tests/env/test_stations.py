@@ -221,7 +221,7 @@ def test_drift_grid_covers_the_horizon():
 
 
 @pytest.mark.parametrize(("kw", "field"), [
-    ({"dt": 1e-6}, "network.drift_dt"),              # 2 * 10^10 knots
+    ({"dt": 1e-6}, "network.drift_dt"),              # 2 * 10^10 steps
     ({"dt": 1e-300}, "network.drift_dt"),
     ({"horizon": 1e300}, "network.drift_dt"),        # names the budget too
     ({"horizon": 1e300}, "mission.time_budget"),
@@ -243,8 +243,11 @@ def test_unusable_drift_grid_is_a_one_line_error_naming_the_field(land, kw, fiel
 
 
 def test_drift_grid_limit_scales_with_the_stations(land):
-    # 10 000 stations on the default grid are fine; at 0.5 s they would need 8 GB.
+    # 10 000 stations on the default grid are fine; at 0.5 s they would need 7 GB.
     assert drift_grid(21_600.0, 60.0, 10_000).size == 361
+    assert drift_grid(21_600.0, 10.8, 10_000).size == 2001   # 2000 steps x 10 000: the limit
+    with pytest.raises(ScenarioError, match=r"network\.drift_dt"):
+        drift_grid(21_600.0, 10.79, 10_000)
     with pytest.raises(ScenarioError, match=r"network\.drift_dt"):
         drift_grid(21_600.0, 0.5, 10_000)
 

@@ -111,9 +111,10 @@ _MAX_BIAS = 0.5
 _BIAS_SPEED = 0.3
 #: The bound ``B`` in standard deviations of the untruncated normal (``s = B``).
 _BOUND_IN_SIGMAS = 1.0
-#: Most drift knots, and most stored offset values (160 MB), of one network.
-_MAX_DRIFT_KNOTS = 1_000_000
-_MAX_DRIFT_VALUES = 20_000_000
+#: Most drift time steps, and most steps x stations (offsets of 320 MB), of one network; the
+#: scenario's own limits (``uuvplan.scenario``) are within these, so they only guard direct use.
+_MAX_DRIFT_STEPS = 1_000_000
+_MAX_DRIFT_STATION_STEPS = 20_000_000
 
 
 def _readonly(a: ArrayLike, dtype: Any = float) -> NDArray[Any]:
@@ -323,11 +324,10 @@ def drift_grid(horizon: float, dt: float, n_stations: int = 1) -> FloatArray:
     """The drift's time grid ``0, dt, 2 dt, ...`` [s] up to (at least) ``horizon``.
 
     Raises :class:`ScenarioError` naming ``network.drift_dt`` when ``dt`` is not
-    a positive finite number or when the grid would store more than
-    ``10^6`` knots or ``2 * 10^7`` offsets for ``n_stations`` stations
-    (the exact drift's law does not depend on ``dt``, so a coarser step loses
-    nothing but resolution), and naming ``mission.time_budget`` when the
-    horizon is not finite and >= 0.
+    a positive finite number or when the grid would have more than ``10^6``
+    steps or ``2 * 10^7`` steps x ``n_stations`` (the exact drift's law does
+    not depend on ``dt``, so a coarser step loses nothing but resolution), and
+    naming ``mission.time_budget`` when the horizon is not finite and >= 0.
     """
     dt = float(dt)
     horizon = float(horizon)
@@ -338,14 +338,14 @@ def drift_grid(horizon: float, dt: float, n_stations: int = 1) -> FloatArray:
             f"mission.time_budget: the drift horizon must be finite and >= 0 s, got {horizon:g} s"
         )
     steps = np.ceil(horizon / dt - 1e-9)
-    limit = min(_MAX_DRIFT_KNOTS, _MAX_DRIFT_VALUES // (2 * max(int(n_stations), 1)))
-    if not steps + 1 <= limit:
-        dt_min = horizon / max(limit - 1, 1)
+    limit = min(_MAX_DRIFT_STEPS, _MAX_DRIFT_STATION_STEPS // max(int(n_stations), 1))
+    if not steps <= limit:
+        dt_min = horizon / max(limit, 1)
         raise ScenarioError(
-            f"network.drift_dt: {dt:g} s makes {steps + 1:.3g} drift knots over the "
-            f"{horizon:g} s horizon for {n_stations} stations, more than {limit}; choose "
-            f"network.drift_dt >= {dt_min:.3g} s (the drift's law does not depend on it) "
-            "or a shorter mission.time_budget"
+            f"network.drift_dt: {dt:g} s makes {steps:.3g} drift steps over the {horizon:g} s "
+            f"horizon for {n_stations} stations, more than {limit}; choose network.drift_dt "
+            f">= {dt_min:.3g} s (the drift's law does not depend on it) or a shorter "
+            "mission.time_budget"
         )
     return dt * np.arange(int(steps) + 1, dtype=float)
 
