@@ -29,6 +29,7 @@ import math
 import tomllib
 import types
 import typing
+import warnings
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -47,7 +48,7 @@ from uuvplan.env.obstacles import (
 )
 from uuvplan.env.stations import SensorNetwork
 from uuvplan.env.world import CURRENT_KNOWLEDGE, World
-from uuvplan.errors import ScenarioError
+from uuvplan.errors import ScenarioError, UuvplanWarning
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +58,21 @@ PATH_METHODS = ("de", "graph")
 OPEN_SEA = "open"
 CHART_SUFFIXES = (".png", ".jpg", ".jpeg")
 _MAX_STATIONS = 10_000
+#: Hard limits: beyond them a run cannot be meaningful or would not fit in memory/time.
+#: Precomputed time steps of the drift (network) and of the moving obstacles (a Python loop,
+#: about 0.2 ms a step): 50,000 steps is ~10 s of set-up; drift arrays steps x stations.
+_MAX_DRIFT_STEPS = 200_000
+_MAX_DRIFT_CELLS = 20_000_000
+_MAX_OBSTACLE_STEPS = 50_000
+_MAX_MAP_CELLS = 40_000_000
+#: Fastest ocean currents (tidal races such as Saltstraumen) are ~10 m/s.
+_MAX_CURRENT = 10.0
+#: Deepest ocean (Challenger Deep) ~ 11 km.
+_MAX_DEPTH = 11_000.0
+#: Largest integer a scenario may hold (TOML integers are 64-bit).
+_MAX_INT = 2**63 - 1
+#: Largest scenario file [characters]: 10,000 explicit stations take well under 1 MB.
+_MAX_FILE_CHARS = 4_000_000
 #: DE parameters shown in the default file (paper: ~200 iterations); see uuvplan.optim.de.DEParams.
 
 
@@ -299,6 +315,21 @@ def _type_name(value: Any) -> str:
             dict: "table"}.get(type(value), type(value).__name__)
 
 
+def _short(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters (a message stays one short line)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 200:
+        return f"an integer of {len(str(abs(value)))} digits"
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _plain_text(where: str, value: str) -> None:
+    """Reject control characters (NUL, newlines...): no path or name holds them."""
+    bad = next((ch for ch in value if ord(ch) < 32 or ord(ch) == 127), None)
+    if bad is not None:
+        raise ScenarioError(f"{where}: contains the control character {bad!r}; remove it")
+
+
 def _coerce(where: str, hint: Any, value: Any) -> Any:
     """Check ``value`` against the annotation ``hint``; ints are accepted for floats."""
     origin = typing.get_origin(hint)
@@ -307,27 +338,32 @@ def _coerce(where: str, hint: Any, value: Any) -> Any:
         return _coerce(where, args[0], value)
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ScenarioError(f"{where}: expected a number, got {_type_name(value)} {value!r}")
+            raise ScenarioError(f"{where}: expected a number, got {_type_name(value)} {_short(value)}")
+        if isinstance(value, int) and abs(value) > _MAX_INT:
+            raise ScenarioError(f"{where}: {_short(value)} is out of range; give a number of sensible size")
         return float(value)
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ScenarioError(f"{where}: expected an integer, got {_type_name(value)} {value!r}")
+            raise ScenarioError(f"{where}: expected an integer, got {_type_name(value)} {_short(value)}")
+        if abs(value) > _MAX_INT:
+            raise ScenarioError(f"{where}: {_short(value)} is out of the 64-bit integer range")
         return int(value)
     if hint is str:
         if not isinstance(value, str):
-            raise ScenarioError(f"{where}: expected a string, got {_type_name(value)} {value!r}")
+            raise ScenarioError(f"{where}: expected a string, got {_type_name(value)} {_short(value)}")
+        _plain_text(where, value)
         return value
     if hint is bool:
         if not isinstance(value, bool):
-            raise ScenarioError(f"{where}: expected true or false, got {_type_name(value)} {value!r}")
+            raise ScenarioError(f"{where}: expected true or false, got {_type_name(value)} {_short(value)}")
         return value
     if origin is dict:
         if not isinstance(value, dict):
-            raise ScenarioError(f"{where}: expected a table, got {_type_name(value)} {value!r}")
+            raise ScenarioError(f"{where}: expected a table, got {_type_name(value)} {_short(value)}")
         return dict(value)
     if origin is list:
         if not isinstance(value, list):
-            raise ScenarioError(f"{where}: expected an array, got {_type_name(value)} {value!r}")
+            raise ScenarioError(f"{where}: expected an array, got {_type_name(value)} {_short(value)}")
         (inner,) = typing.get_args(hint)
         return [_coerce(f"{where}[{i}]", inner, v) for i, v in enumerate(value)]
     raise TypeError(f"unsupported annotation {hint!r}")  # a bug here, not a user error
@@ -519,6 +555,162 @@ def validate(s: Scenario) -> None:
 
     route_params(p.global_method, dict(p.global_params))
     path_params(p.local_method, dict(p.local_params))
+    _check_limits(s)
+    _warn_implausible(s)
+
+
+#: Planner-table keys with their kind and closed range (a run outside cannot be meaningful or
+#: would not fit in memory: e.g. a population of 1e9, a sample spacing of 1 um).
+_PLANNER_RANGES: dict[str, tuple[str, float, float]] = {
+    "pop_size": ("int", 4, 5_000),
+    "max_generations": ("int", 1, 100_000),
+    "stall_generations": ("int", 1, 100_000),
+    "scale": ("float", 1e-6, 2.0),
+    "crossover": ("float", 0.0, 1.0),
+    "tol": ("float", 0.0, 1e6),
+    "time_limit": ("float", 1e-3, 1e6),
+    "mip_rel_gap": ("float", 0.0, 1.0),
+    "n_ctrl": ("int", 1, 64),
+    "sample_spacing": ("float", 1.0, 1e5),
+    "half_width": ("float", 1.0, 1e6),
+    "along_margin": ("float", 0.0, 1e6),
+    "final_spacing": ("float", 1.0, 1e4),
+    "rel_tol": ("float", 0.0, 1.0),
+    "window": ("int", 1, 100_000),
+    "window_tol": ("float", 0.0, 1.0),
+    "window_tol_infeasible": ("float", 0.0, 1.0),
+    "spacing": ("float", 1.0, 1e5),
+    "radius": ("int", 1, 5),
+    "n_sub": ("int", 1, 64),
+}
+#: Planner-table keys that are nested objects in Python and cannot be set from a file.
+_PLANNER_OBJECTS = ("de", "weights")
+
+
+def _check_planner_table(where: str, table: dict[str, Any]) -> None:
+    for key, value in table.items():
+        at = f"{where}.{key}"
+        if key in _PLANNER_OBJECTS:
+            raise ScenarioError(f"{at}: cannot be set in a scenario file; set its keys "
+                                "(pop_size, max_generations, ...) directly in the table")
+        if key not in _PLANNER_RANGES or value is None:
+            continue
+        kind, lo, hi = _PLANNER_RANGES[key]
+        if kind == "int":
+            ok = isinstance(value, int) and not isinstance(value, bool)
+            _check(ok, at, f"expected an integer, got {_short(value)}")
+        else:
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            _check(ok, at, f"expected a number, got {_short(value)}")
+            _check(math.isfinite(value), at, f"must be finite, got {value}")
+        _check(lo <= value <= hi, at, f"must be in {lo:g}..{hi:g}, got {_short(value)}")
+
+
+def _steps(horizon: float, dt: float) -> float:
+    return horizon / dt + 1.0
+
+
+def _check_limits(s: Scenario) -> None:
+    """Hard ranges beyond which a run is meaningless or cannot fit in memory or time."""
+    a, n, cur, o, v, m = s.area, s.network, s.current, s.obstacles, s.vehicle, s.mission
+    for where, text in (("name", s.name), ("coast.source", s.coast.source),
+                        ("current.file", cur.file), ("current.time_origin", cur.time_origin)):
+        _plain_text(where, text)
+    side = min(a.width, a.height)
+    _check(0.1 <= v.speed, "vehicle.speed", f"must be >= 0.1 m/s (a UUV), got {v.speed:g}")
+    for key in ("width", "height"):
+        _check(100.0 <= getattr(a, key) <= 1e6, f"area.{key}",
+               f"must be in 100..1e6 m (a UUV operating area), got {getattr(a, key):g}")
+    _check(a.depth <= _MAX_DEPTH, "area.depth", f"must be <= {_MAX_DEPTH:g} m (the deepest ocean), got {a.depth:g}")
+    _check(a.nx * a.ny <= _MAX_MAP_CELLS, "area.nx",
+           f"map of {a.nx} x {a.ny} cells is too large (at most {_MAX_MAP_CELLS:.0e} cells); lower area.nx/area.ny")
+    _check(n.value_max <= 1_000_000, "network.value_max", f"must be <= 1000000, got {_short(n.value_max)}")
+    for i, row in enumerate(n.stations):
+        if len(row) == 5:
+            _check(row[4] <= side, f"network.stations[{i}]",
+                   f"station {i + 1} bound {row[4]:g} m is larger than the area ({side:g} m)")
+    horizon = _horizon(s)
+    steps = _steps(horizon, n.drift_dt)
+    _check(steps <= _MAX_DRIFT_STEPS and steps * n.n_stations <= _MAX_DRIFT_CELLS, "network.drift_dt",
+           f"{n.drift_dt:g} s over 1.5 x mission.time_budget ({horizon:g} s) makes {steps:.3g} steps "
+           f"for {n.n_stations} stations (at most {_MAX_DRIFT_STEPS} steps and {_MAX_DRIFT_CELLS:.0e} "
+           "station-steps); raise network.drift_dt or lower mission.time_budget")
+    if o.moving_count:
+        steps = _steps(horizon, o.moving_dt)
+        _check(steps <= _MAX_OBSTACLE_STEPS, "obstacles.moving_dt",
+               f"{o.moving_dt:g} s over 1.5 x mission.time_budget ({horizon:g} s) makes {steps:.3g} steps "
+               f"(at most {_MAX_OBSTACLE_STEPS}); raise obstacles.moving_dt or lower mission.time_budget")
+    _check(cur.depth == -1.0 or 0.0 <= cur.depth <= _MAX_DEPTH, "current.depth",
+           f"must be a depth in 0..{_MAX_DEPTH:g} m, or -1 for the shallowest level, got {cur.depth:g}")
+    if cur.time_origin:
+        try:
+            np.datetime64(cur.time_origin, "s")
+        except ValueError:
+            raise ScenarioError(f"current.time_origin: {_short(cur.time_origin)} is not an ISO date-time; "
+                                "write e.g. '2024-01-01T00:00:00' or leave it empty") from None
+    if cur.kind == "vortex":
+        _check(cur.peak_speed_max <= _MAX_CURRENT, "current.peak_speed_max",
+               f"must be <= {_MAX_CURRENT:g} m/s (the fastest tidal races), got {cur.peak_speed_max:g}")
+        _check(cur.peak_speed_max < v.speed, "current.peak_speed_max",
+               f"{cur.peak_speed_max:g} m/s is not below vehicle.speed ({v.speed:g} m/s): the vehicle "
+               "cannot cross the vortex cores; lower the peak speed or raise vehicle.speed")
+    _check(o.moving_speed_sigma <= _MAX_CURRENT, "obstacles.moving_speed_sigma",
+           f"must be <= {_MAX_CURRENT:g} m/s, got {o.moving_speed_sigma:g}")
+    _check(o.current_uncertainty <= 10.0, "obstacles.current_uncertainty",
+           f"must be <= 10 (m of growth per m of drift), got {o.current_uncertainty:g}")
+    for kind in ("static", "moving"):
+        lo = getattr(o, f"{kind}_radius_min")
+        _check(lo < side / 2, f"obstacles.{kind}_radius_min",
+               f"{lo:g} m does not fit in the area ({side:g} m); use obstacles smaller than half the area")
+    for key in ("surge_max", "sway_max"):
+        _check(getattr(v, key) <= 30.0, f"vehicle.{key}", f"must be <= 30 m/s, got {getattr(v, key):g}")
+    _check(v.sonar_range <= 1e6, "vehicle.sonar_range", f"must be <= 1e6 m, got {v.sonar_range:g}")
+    _check(m.capture_radius < side / 2, "mission.capture_radius",
+           f"{m.capture_radius:g} m covers the area ({side:g} m): every station would count as visited; "
+           "use a radius well below half the area")
+    _check(m.time_budget >= 1.0, "mission.time_budget", f"must be >= 1 s, got {m.time_budget:g}")
+    _check_planner_table("planner.global_params", s.planner.global_params)
+    _check_planner_table("planner.local_params", s.planner.local_params)
+
+
+def _warn(where: str, message: str) -> None:
+    warnings.warn(f"{where}: {message}", UuvplanWarning, stacklevel=4)
+
+
+def _warn_implausible(s: Scenario) -> None:
+    """Warn (one line, naming the key) about values in range but outside what is plausible."""
+    a, n, cur, o, v, m = s.area, s.network, s.current, s.obstacles, s.vehicle, s.mission
+    side = min(a.width, a.height)
+    for key in ("width", "height"):
+        if not 500.0 <= getattr(a, key) <= 200_000.0:
+            _warn(f"area.{key}", f"{getattr(a, key):g} m is outside the plausible 500..200000 m")
+    if cur.kind == "vortex":
+        worst = (1.0 + cur.noise_max) * cur.peak_speed_max + math.hypot(cur.u, cur.v)
+        if worst >= v.speed:
+            _warn("current.peak_speed_max",
+                  f"with noise and background the current reaches {worst:.3g} m/s, not below "
+                  f"vehicle.speed ({v.speed:g} m/s); legs through vortex cores will be infeasible")
+        if cur.radius_max > max(a.width, a.height):
+            _warn("current.radius_max", f"{cur.radius_max:g} m is larger than the area")
+    if n.bound_sigma > side / 4:
+        _warn("network.bound_sigma", f"{n.bound_sigma:g} m is more than a quarter of the area ({side:g} m)")
+    if n.sonar_sigma > 1000.0:
+        _warn("network.sonar_sigma", f"{n.sonar_sigma:g} m is outside the plausible 0..1000 m")
+    for kind in ("static", "moving"):
+        hi = getattr(o, f"{kind}_radius_max")
+        if hi > side / 10:
+            _warn(f"obstacles.{kind}_radius_max", f"{hi:g} m is more than a tenth of the area ({side:g} m)")
+    if o.moving_speed_sigma >= v.speed:
+        _warn("obstacles.moving_speed_sigma",
+              f"{o.moving_speed_sigma:g} m/s is not below vehicle.speed ({v.speed:g} m/s)")
+    if not 0.3 <= v.speed <= 10.0:
+        _warn("vehicle.speed", f"{v.speed:g} m/s is outside the plausible 0.3..10 m/s of a UUV")
+    if v.surge_max > 2 * v.speed:
+        _warn("vehicle.surge_max", f"{v.surge_max:g} m/s is more than twice vehicle.speed ({v.speed:g} m/s)")
+    if m.capture_radius > 1000.0:
+        _warn("mission.capture_radius", f"{m.capture_radius:g} m is outside the plausible 0..1000 m")
+    if not 60.0 <= m.time_budget <= 7 * 86_400.0:
+        _warn("mission.time_budget", f"{m.time_budget:g} s is outside the plausible 60 s..7 days")
 
 
 def check_land(s: Scenario, land: LandMask) -> None:
@@ -561,22 +753,37 @@ def load_scenario(path: str | Path, *, check_water: bool = True) -> Scenario:
     """
     p = Path(path)
     try:
-        text = p.read_text("utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{p}: scenario file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{p}: cannot read the scenario file ({exc})") from None
+        if not p.is_file():
+            what = "not found" if not p.exists() else "is not a regular file"
+            raise ScenarioError(f"{p}: scenario file {what}; give the path of a .toml file")
+        if p.stat().st_size > _MAX_FILE_CHARS:
+            raise ScenarioError(f"{p}: {p.stat().st_size} bytes is too large for a scenario file "
+                                f"(at most {_MAX_FILE_CHARS}); list fewer stations")
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(f"{p}: cannot read the scenario file ({exc.strerror})") from None
+    try:
+        # TOML is UTF-8 (a byte-order mark, as some Windows editors write, is tolerated).
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{p}: not UTF-8 text (byte {raw[exc.start]:#04x} at offset {exc.start}); "
+                            "save the scenario file as UTF-8") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{p}: malformed TOML: {exc}") from None
+    except RecursionError:
+        # tomllib parses nested arrays/tables recursively; no scenario key nests deeply.
+        raise ScenarioError(f"{p}: arrays or tables nested too deeply; a scenario nests at most 3 levels") from None
     coast = data.get("coast")
     if isinstance(coast, dict) and isinstance(coast.get("source"), str):
+        _plain_text("coast.source", coast["source"])
         src = coast["source"]
         if src.lower().endswith(CHART_SUFFIXES) and not Path(src).is_absolute():
             data["coast"] = {**coast, "source": str((p.parent / src).resolve())}
     current = data.get("current")
     if isinstance(current, dict) and isinstance(current.get("file"), str) and current["file"]:
+        _plain_text("current.file", current["file"])
         if not Path(current["file"]).is_absolute():
             data["current"] = {**current, "file": str((p.parent / current["file"]).resolve())}
     scenario = _parse(data)
@@ -852,7 +1059,7 @@ def scenario_summary(s: Scenario, world: World | None = None) -> str:
                       f"{alive_end} alive at T_M")
     vort = "2..5 random" if c.n_vortices == 0 else str(c.n_vortices)
     cur = {"vortex": f"vortex ({vort} vortices)", "uniform": f"uniform ({c.u:g}, {c.v:g}) m/s",
-           "none": "none"}[c.kind]
+           "none": "none", "netcdf": f"netcdf ({c.file})"}.get(c.kind, c.kind)
     if world is not None and c.kind == "vortex":
         count = getattr(world.current, "count", None)
         if count is None and hasattr(world.current, "fields"):

@@ -54,6 +54,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     level = {0: logging.WARNING, 1: logging.INFO}.get(args.verbose, logging.DEBUG)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    from uuvplan.cli.common import show_warnings_as_lines
+
+    show_warnings_as_lines()
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

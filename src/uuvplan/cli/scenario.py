@@ -37,9 +37,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = actions.add_parser("show", help="render the scenario's world to a PNG")
     p.add_argument("file", nargs="?", help="scenario file (default: the embedded default)")
     p.add_argument("--seed", type=common.seed, help="override the scenario's seed")
-    p.add_argument("--t", type=float, default=0.0, metavar="SECONDS",
+    p.add_argument("--t", type=common.finite_float, default=0.0, metavar="SECONDS",
                    help="mission time to show [s] (default 0)")
-    p.add_argument("--out", default="scenario.png", help="PNG to write (default: scenario.png)")
+    p.add_argument("--out", type=common.png_output, default=Path("scenario.png"),
+                   help="PNG to write (default: scenario.png)")
     p.set_defaults(func=_show)
 
     p = actions.add_parser("check", help="validate a scenario file and print a summary")
@@ -78,12 +79,18 @@ def _show(args: argparse.Namespace) -> int:
 
     if not np.isfinite(args.t) or args.t < 0:
         raise ScenarioError(f"--t: must be a time >= 0 s, got {args.t}")
+    out = Path(args.out)
+    if out.is_dir():
+        raise ScenarioError(f"--out {out}: is a directory; give a .png file name")
     scenario = _load(args.file, args.seed)
+    if args.t > 1.5 * scenario.mission.time_budget:
+        raise ScenarioError(f"--t: {args.t:g} s is beyond the simulated horizon "
+                            f"(1.5 x mission.time_budget = {1.5 * scenario.mission.time_budget:g} s)")
     world = build_world(scenario)
     try:
-        path = render_scenario(world, args.out, t=args.t)
+        path = render_scenario(world, out, t=args.t)
     except OSError as exc:
-        raise ScenarioError(f"--out {args.out}: cannot write ({exc.strerror})") from None
+        raise ScenarioError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
     print(f"wrote {path}")
     return 0
 

@@ -32,6 +32,7 @@ import functools
 import json
 import logging
 import math
+import os
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -357,5 +358,14 @@ def write_coast(data: dict[str, Any], path: str | Path) -> Path:
     """Write a coast dictionary as compact JSON; returns the path."""
     path = Path(path)
     validate_coast_dict(data, str(path))
-    path.write_text(json.dumps(data, separators=(",", ":")) + "\n", encoding="utf-8")
+    # allow_nan=False: NaN/Infinity are not JSON (RFC 8259); the validated dict has none.
+    text = json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"
+    # Written beside the target and renamed, so a failed write never leaves half a file.
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise ScenarioError(f"--out {path}: cannot write the coast file ({exc.strerror or exc})") from None
     return path

@@ -224,7 +224,30 @@ def render_scenario(world: Any, path: str | Path, t: float = 0.0, *, title: str 
                      f"({int(world.network.drifting.sum())} drifting), t = {t:g} s", fontsize=10)
         fig.tight_layout()
         path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=dpi)
+        save_png_atomic(fig, path, dpi=dpi)
     finally:
         plt.close(fig)
+    return path
+
+
+def save_png_atomic(fig: Any, path: str | Path, dpi: int = 150, **kwargs: Any) -> Path:
+    """Save ``fig`` as a PNG at ``path`` (whatever its suffix) without ever leaving half a file.
+
+    The figure goes to a temporary file beside ``path`` and replaces it only
+    once written, so a failure (full disk, interrupted run) keeps the previous
+    figure intact.  Raises :class:`OSError` when the folder is not writable.
+    """
+    import os
+    import threading
+
+    path = Path(path)
+    # A hidden name unique to this process and thread, opened normally (the umask applies).
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            fig.savefig(fh, format="png", dpi=dpi, **kwargs)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return path
