@@ -104,7 +104,8 @@ def test_series_and_yaw_rate():
     m = segment_motion(pts, 0.0, 2.0, UniformCurrent(0, 0))
     series = kinematic_series(m)
     # Circle of radius 500 m at 2 m/s: yaw rate 2 / 500 rad/s.
-    assert np.allclose(series["yaw_rate"], 2.0 / 500.0, rtol=1e-3)
+    assert np.allclose(series["yaw_rate"][1:], 2.0 / 500.0, rtol=1e-3)
+    assert series["yaw_rate"][0] == 0.0  # no segment flown before: no junction
     assert set(series) >= {"t", "heading", "pitch", "surge", "sway", "yaw_rate"}
 
 

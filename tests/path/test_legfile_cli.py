@@ -94,7 +94,7 @@ def test_cli_json_output(tmp_path, capsys, method):
     assert wp[0, 0] == pytest.approx(100.0)
     assert np.allclose(wp[0, 1:], LEG["start"]) and np.allclose(wp[-1, 1:], LEG["goal"])
     assert np.all(np.linalg.norm(np.diff(wp[:, 1:], axis=0), axis=1) <= 20.0 + 1e-6)
-    assert wp[-1, 0] - wp[0, 0] == pytest.approx(out["time"], rel=1e-6)
+    assert wp[-1, 0] - wp[0, 0] == pytest.approx(out["time"], abs=1e-3)  # times printed to 1 ms
 
 
 def test_cli_text_output(tmp_path, capsys):

@@ -86,7 +86,9 @@ def test_favourable_vortex_beats_straight_line_and_respects_limits():
     p = vortex_problem(-3000.0)
     r = plan_path(p, "de", np.random.default_rng(3), FAST)
     line = straight(p)
-    assert r.feasible and line.feasible
+    # The straight line crosses the vortex's edge where the cross current beats the sway
+    # limit (track frame): it is not flyable, the planned path is, and it is faster.
+    assert r.feasible and not line.feasible and line.penalties["sway"] > 0
     assert r.time < 0.99 * line.time
     lim = p.limits
     k = r.kinematics

@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from uuvplan.errors import UuvplanError
 from uuvplan.mission.estimates import leg_time_matrix
+from uuvplan.mission.flight import FlightRecorder
 from uuvplan.mission.options import MissionOptions
 from uuvplan.mission.planners import path_params, route_params
 from uuvplan.mission.result import (
@@ -47,7 +48,10 @@ from uuvplan.mission.result import (
     VisitRecord,
 )
 from uuvplan.mission.vehicle import VehicleSpec, mission_setup
-from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path, refine_path, traverse
+from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path, refine_path
+from uuvplan.path.graph_planner import GraphParams
+from uuvplan.path.kinematics import segment_motion
+from uuvplan.path.problem import Entry
 from uuvplan.route import RouteProblem, RouteResult, plan_route
 
 log = logging.getLogger(__name__)
@@ -174,6 +178,9 @@ class Mission:
         self.state.visited.append(self.start)
         self.trajectory: list[list[float]] = [[0.0, *start_xyz.tolist()]]
         self.collisions: list[CollisionRecord] = []
+        # What was flown: kinematics, limit violations and the segment being flown (for the
+        # heading continuity of every new plan).
+        self.flight = FlightRecorder(self.vehicle.limits, self.vehicle.speed)
         self.events: list[dict[str, Any]] = []
         self.planning_time = 0.0
         self._t_wall0 = time.perf_counter()
@@ -238,6 +245,7 @@ class Mission:
         """The mission trace so far (complete once :attr:`done`)."""
         success = bool(
             self.done and self.reached_goal and self.state.remaining_time >= 0 and not self.collisions
+            and not self.flight.violations
         )
         total_value = float(sum(v.value for v in self.visits))
         anchor = getattr(self.world, "anchor", None)
@@ -265,6 +273,9 @@ class Mission:
             area_bounds=[] if bounds is None else [float(b) for b in bounds],
             final_cost=self._final_cost(total_value),
             events=self.events,
+            violations=list(self.flight.violations),
+            executed={k: list(v) for k, v in self.flight.series.items()},
+            limits=self.vehicle.limits.to_dict(),
         )
 
     def _final_cost(self, total_value: float) -> float | None:
@@ -466,6 +477,7 @@ class Mission:
             obstacles=snap.obstacles,
             limits=self.vehicle.limits,
             bounds=tuple(snap.land.bounds) if snap.land is not None else None,
+            entry=self.flight.entry,
         )
 
     def _local_plan(
@@ -489,6 +501,8 @@ class Mission:
             path = plan_path(problem, method=self.options.local_method, rng=rng, params=params)
         if not self._safe(path, problem):
             path = self._safer_path(problem, path, rng, leg, previous)
+        if not _flyable(path):
+            path = self._flyable_path(problem, path, rng, leg)
         cpu = time.perf_counter() - t0
         self.planning_time += cpu
         self._charge(cpu)
@@ -636,6 +650,45 @@ class Mission:
         )
         return best
 
+    def _flyable_path(
+        self, problem: LegProblem, path: PathResult, rng: np.random.Generator, leg: int
+    ) -> PathResult:
+        """The mission flies only plans within the vehicle's limits when one exists.
+
+        A plan that breaks a kinematic limit (surge, sway, yaw rate at a vertex
+        or at the junction, a track that cannot be held) is re-planned: a fresh
+        DE run with a larger budget, then the graph reference with the limits
+        as hard constraints (edges that break the sway or surge limit removed),
+        on the leg frozen at its start and re-evaluated in the real problem.
+        The first flyable and safe plan wins; otherwise the least violating one
+        is returned, and the caller drops the target (the goal: flies it, and
+        the flown violations are recorded).
+        """
+        attempts: list[Callable[[], PathResult]] = []
+        if self.options.local_method == "de":
+            strong = path_params("de", {**self.options.local_params, "pop_size": 40, "max_generations": 300})
+            attempts.append(lambda: plan_path(problem, method="de", rng=rng, params=strong))
+        d = max(problem.distance, 1.0)
+        hard = GraphParams(spacing=max(d / 40.0, 25.0), radius=3, n_sub=2, hard_limits=True)
+        attempts.append(lambda: evaluate_path(
+            problem, plan_path(_frozen_leg(problem, sweep=True), method="graph", params=hard).points,
+            method="graph"))
+        candidates = [path]
+        for attempt in attempts:
+            try:
+                alt = attempt()
+            except UuvplanError as exc:  # e.g. no lattice route within the limits
+                log.info("flyable re-plan failed: %s", exc)
+                continue
+            candidates.append(alt)
+            if _flyable(alt) and self._safe(alt, problem):
+                break
+        best = min(candidates, key=lambda c: (_on_land(c), not self._safe(c, problem), not _flyable(c),
+                                              _limit_excess(c), c.time))
+        self.events.append({"t": self.state.t, "event": "unflyable-plan", "leg": leg,
+                            "resolved": _flyable(best), "method": best.method})
+        return best
+
     def _evasion(self, problem: LegProblem) -> PathResult | None:
         """A short straight run away from the nearest known obstacle, when no plan to the
         target avoids it: the vehicle gives way, then re-plans to the target from there.
@@ -670,7 +723,8 @@ class Mission:
         if pts.shape[0] < 2:
             return None
         st = self.state
-        est_times, ok = traverse(pts, st.t, self.vehicle.speed, snap.current, self.vehicle.limits)
+        ahead = segment_motion(pts, st.t, self.vehicle.speed, snap.current, self.vehicle.limits, tol=1e-3)
+        est_times, ok = _pass_times(ahead)
         if self._near_contact(snap.obstacles, pts, est_times, st.t):
             return "obstacle"
         target_xyz = np.asarray(snap.positions, dtype=float)[target]
@@ -697,6 +751,10 @@ class Mission:
         from_station = st.station
         snap = self.world.snapshot(st.t, st.position)
         path = self._local_plan(leg_index, target, snap, "plan", "leg", None)
+        if target != self.goal and not _flyable(path):
+            # No plan within the vehicle's limits: leave this station (the route is re-planned).
+            self.events.append({"t": st.t, "event": "no-flyable-path", "station": int(target)})
+            return self._leg_record(leg_index, from_station, target, t_start, expected, 0, False)
         self._speculate(target, float(path.time))
         refinements = 0
         approach_left = GOAL_APPROACH_ATTEMPTS if target == self.goal else 2
@@ -742,14 +800,22 @@ class Mission:
                 self.events.append({"t": st.t, "event": "target-died", "station": int(target)})
                 break
             path = self._local_plan(leg_index, target, snap, "refine", reason, path)
+            if target != self.goal and not _flyable(path):
+                self.events.append({"t": st.t, "event": "no-flyable-path", "station": int(target)})
+                break
             watch = True
+        return self._leg_record(leg_index, from_station, target, t_start, expected, refinements, reached)
+
+    def _leg_record(self, index: int, from_station: int | None, target: int, t_start: float, expected: float,
+                    refinements: int, reached: bool) -> LegRecord:
+        st = self.state
         if not reached and target != self.goal:
             if self.events and self.events[-1]["event"] == "target-blocked":
                 self._blocked[int(target)] = st.t + self.options.obstacle_horizon
             else:
                 st.missed.add(int(target))
         record = LegRecord(
-            index=leg_index,
+            index=index,
             from_station=-1 if from_station is None else int(from_station),
             to_station=int(target),
             t_start=t_start,
@@ -776,7 +842,9 @@ class Mission:
         if pts.shape[0] < 2:
             st.position = pts[-1].copy()
             return "arrived"
-        times, ok = traverse(pts, st.t, self.vehicle.speed, self.world.current, self.vehicle.limits)
+        # The true motion along the plan (the same model the planner used, in the true current).
+        flown = segment_motion(pts, st.t, self.vehicle.speed, self.world.current, self.vehicle.limits, tol=1e-3)
+        times, ok = _pass_times(flown)
         n = pts.shape[0]
         last = n - 1
         if not np.all(ok):
@@ -794,7 +862,7 @@ class Mission:
             t_check = times[k] + self.options.check_interval
             k_next = int(np.searchsorted(times, t_check, side="left"))
             k_next = min(max(k_next, k + 1), last)
-            self._advance(pts[k : k_next + 1], times[k : k_next + 1])
+            self._advance(pts[k : k_next + 1], times[k : k_next + 1], flown, k)
             k = k_next
             if k >= last:
                 break
@@ -811,7 +879,8 @@ class Mission:
                 # Out of refinements for current and drift, but obstacles stay safety-critical.
                 rest = pts[k:]
                 if rest.shape[0] > 1:
-                    est, _ = traverse(rest, st.t, self.vehicle.speed, snap.current, self.vehicle.limits)
+                    est, _ = _pass_times(segment_motion(rest, st.t, self.vehicle.speed, snap.current,
+                                                        self.vehicle.limits, tol=1e-3))
                     if self._near_contact(snap.obstacles, rest, est, st.t):
                         self.events.append({"t": st.t, "event": "refine", "reason": "obstacle",
                                             "station": int(target)})
@@ -826,19 +895,16 @@ class Mission:
             return "track-lost"
         return "arrived"
 
-    def _advance(self, pts: FloatArray, times: FloatArray) -> None:
-        """Move the vehicle along executed samples; record trajectory and collisions."""
+    def _advance(self, pts: FloatArray, times: FloatArray, flown: Any, first: int) -> None:
+        """Move the vehicle along executed samples; record trajectory, kinematics, violations, contacts.
+
+        ``flown`` is the true motion of the plan being flown and ``first`` the
+        index of its segment that starts at ``pts[0]``.
+        """
         st = self.state
-        world = self.world
-        on_land = ~world.land.is_water(pts[:, 0], pts[:, 1])
-        clearance = world.obstacles.clearance(times, pts[:, 0], pts[:, 1])
+        self.collisions.extend(self.flight.contacts(self.world, pts, times))
+        self.flight.record(pts, times, flown, first, len(self.legs))
         for i in range(1, pts.shape[0]):
-            if on_land[i]:
-                self.collisions.append(CollisionRecord(float(times[i]), pts[i].tolist(), "land", 0.0))
-            elif clearance[i] < 0:
-                self.collisions.append(
-                    CollisionRecord(float(times[i]), pts[i].tolist(), "obstacle", float(-clearance[i]))
-                )
             self.trajectory.append([float(times[i]), *pts[i].tolist()])
         dt = float(times[-1] - st.t)
         st.t = float(times[-1])
@@ -881,7 +947,8 @@ class Mission:
         assert plan is not None
         if not leg.reached:
             last = self.events[-1]["event"] if self.events else ""
-            return {"abort-for-goal": "safety", "target-blocked": "target-blocked"}.get(last, "missed-station")
+            return {"abort-for-goal": "safety", "target-blocked": "target-blocked",
+                    "no-flyable-path": "no-flyable-path"}.get(last, "missed-station")
         if leg.actual_time > (1.0 + self.options.late_tolerance) * leg.expected_time:
             return "late-leg"
         snap = self.world.snapshot(st.t, st.position)
@@ -1006,6 +1073,32 @@ class Mission:
             "start": self.start,
             "goal": self.goal,
         }
+
+
+def _pass_times(motion: Any) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Sample times (``inf`` past the first segment that cannot be held) and per-sample holdability,
+    as :func:`uuvplan.path.traverse` returns them."""
+    ok = np.concatenate([motion.feasible[:1], motion.feasible])
+    times = np.array(motion.times, dtype=float)
+    bad = np.flatnonzero(~motion.feasible)
+    if bad.size:
+        times[bad[0] + 1 :] = np.inf
+    return times, ok
+
+
+#: Penalties of a plan that concern the vehicle's limits and the land (obstacle contacts
+#: predicted far ahead are the safety logic's business: they change as the prediction sharpens).
+FLYABLE_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land")
+
+
+def _flyable(path: PathResult) -> bool:
+    """Whether the vehicle can fly ``path`` within its limits (and off land)."""
+    return all(float(path.penalties.get(k, 0.0)) <= 0.0 for k in FLYABLE_KEYS) and bool(
+        np.all(np.isfinite(path.times)))
+
+
+def _limit_excess(path: PathResult) -> float:
+    return sum(float(path.penalties.get(k, 0.0)) for k in ("surge", "sway", "yaw_rate", "infeasible"))
 
 
 def _on_land(path: PathResult) -> bool:

@@ -2,7 +2,12 @@
 
 A :class:`MissionResult` records everything a mission did: every global plan
 (the columns of the paper's Table I), every local plan and refinement, the
-executed trajectory with time stamps, the visits, collisions and the outcome.
+executed trajectory with time stamps and its kinematics (the water-referenced
+body-frame velocities and turn rates of every executed segment, in the true
+current), every flown limit violation, the visits, collisions and the outcome.
+``success`` is a promise to a vehicle operator: the goal was reached with
+battery to spare, without a collision and without breaking a limit;
+:attr:`MissionResult.verdict` says which of these failed otherwise.
 Reports, tables, exports and experiments read nothing else.  Station indices
 are 0-based internally; the paper's 1-based labels appear only in reports.
 """
@@ -18,7 +23,9 @@ import numpy as np
 
 from uuvplan.errors import DataFormatError
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: Versions :meth:`MissionResult.from_dict` reads (version 1 has no flown kinematics).
+READABLE_VERSIONS = (1, 2)
 
 
 def _plain(value: Any) -> Any:
@@ -167,6 +174,27 @@ class CollisionRecord:
 
 
 @dataclass
+class ViolationRecord:
+    """A stretch of the executed trajectory that broke a kinematic limit.
+
+    Consecutive executed segments that break the same limit form one record:
+    from ``t_start`` to ``t_end`` [s], the worst ``value`` against ``limit``
+    (m/s for ``surge``, ``sway``, ``water_speed``; rad/s for ``yaw_rate``;
+    ``holding``: the vehicle could not hold the track, value = ground speed).
+    ``position`` [m] is where the worst value occurred.
+    """
+
+    quantity: str
+    t_start: float
+    t_end: float
+    value: float
+    limit: float
+    position: list[float]
+    leg: int
+    segments: int = 1
+
+
+@dataclass
 class MissionResult:
     """Everything a mission did (see the module docstring)."""
 
@@ -192,6 +220,10 @@ class MissionResult:
     anchor: dict[str, float] | None = None  # {"lon":, "lat":} of the local origin (SW corner)
     area_bounds: list[float] = field(default_factory=list)  # [xmin, ymin, xmax, ymax] m
     events: list[dict[str, Any]] = field(default_factory=list)
+    violations: list[ViolationRecord] = field(default_factory=list)
+    #: Per executed segment (:func:`uuvplan.path.kinematics.kinematic_series` keys, plus ``leg``).
+    executed: dict[str, list[float]] = field(default_factory=dict)
+    limits: dict[str, Any] = field(default_factory=dict)  # VehicleLimits.to_dict() of the vehicle
     schema_version: int = SCHEMA_VERSION
 
     # -- derived quantities -------------------------------------------------------------------
@@ -215,15 +247,44 @@ class MissionResult:
         """Time used [s]: budget minus residual time."""
         return self.budget - self.residual_time
 
+    @property
+    def verdict(self) -> str:
+        """``SUCCESS`` or what went wrong, e.g. ``GOAL REACHED WITH 3 LIMIT VIOLATIONS``.
+
+        Success requires all of: goal reached, residual time >= 0, no collision,
+        no flown limit violation.
+        """
+        if self.success:
+            return "SUCCESS"
+        problems = []
+        if self.collisions:
+            problems.append(f"{len(self.collisions)} COLLISION{'S' if len(self.collisions) != 1 else ''}")
+        if self.violations:
+            n = len(self.violations)
+            problems.append(f"{n} LIMIT VIOLATION{'S' if n != 1 else ''}")
+        if self.residual_time < 0:
+            problems.append("THE BATTERY EXHAUSTED")
+        if not self.reached_goal:
+            return "FAILED: GOAL NOT REACHED" + (" AND " + ", ".join(problems) if problems else "")
+        return "GOAL REACHED WITH " + (", ".join(problems) if problems else "AN UNKNOWN FAULT")
+
+    def violation_counts(self) -> dict[str, int]:
+        """Flown limit violations (records) per quantity."""
+        out: dict[str, int] = {}
+        for v in self.violations:
+            out[v.quantity] = out.get(v.quantity, 0) + 1
+        return out
+
     def summary(self) -> str:
         """One-line human summary."""
-        status = "SUCCESS" if self.success else "FAILED"
+        status = self.verdict
         route = "-".join(str(s + 1) for s in self.visited_stations)
         return (
             f"{status}: visited {len(self.visits)} stations ({route}), value {self.total_value:g}, "
             f"residual time {self.residual_time:.0f} s of {self.budget:.0f} s, "
             f"{self.n_global_replans} global re-plans, {self.n_local_refinements} local refinements, "
-            f"{len(self.collisions)} collisions, planning CPU {self.planning_cpu_time:.2f} s"
+            f"{len(self.collisions)} collisions, {len(self.violations)} limit violations, "
+            f"planning CPU {self.planning_cpu_time:.2f} s"
         )
 
     # -- serialisation ------------------------------------------------------------------------
@@ -237,10 +298,14 @@ class MissionResult:
         try:
             data = dict(data)
             version = data.get("schema_version", SCHEMA_VERSION)
-            if version != SCHEMA_VERSION:
+            if version not in READABLE_VERSIONS:
                 raise DataFormatError(
-                    f"mission result schema_version {version} is not supported (expected {SCHEMA_VERSION})"
+                    f"mission result schema_version {version} is not supported "
+                    f"(readable: {', '.join(map(str, READABLE_VERSIONS))})"
                 )
+            # Version 1 recorded no flown kinematics: its verdict stands as written.
+            data["schema_version"] = SCHEMA_VERSION
+            data["violations"] = [_from_plain(ViolationRecord, v) for v in data.get("violations", [])]
             data["global_plans"] = [_from_plain(GlobalPlanRecord, g) for g in data["global_plans"]]
             data["local_plans"] = [_from_plain(LocalPlanRecord, p) for p in data["local_plans"]]
             data["legs"] = [_from_plain(LegRecord, g) for g in data["legs"]]

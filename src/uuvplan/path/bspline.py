@@ -10,6 +10,13 @@ cannot help.  A control point's depth is interpolated linearly between the
 start and goal depths at its along-track fraction.  The kinematics still uses
 the 3-D tangent.
 
+Heading continuity: when the vehicle is already under way (a refinement, a
+leg that starts where the last one arrived), a fixed *lead* control point
+``start + L e`` along its track direction ``e`` follows the start.  A clamped
+spline leaves its first control point towards the second, so the path starts
+tangent to the segment being flown and turns from there; ``L`` sets how
+gently (:func:`lead_length`).
+
 The basis matrix ``B`` (n_samples, m + 2) is built once with
 ``scipy.interpolate.BSpline.design_matrix``.  The samples of a whole
 population are then one matrix product:
@@ -27,14 +34,36 @@ from scipy.interpolate import BSpline
 FloatArray = NDArray[np.float64]
 
 
-def clamped_basis(n_ctrl: int, n_samples: int, degree: int = 3) -> FloatArray:
-    """Dense basis matrix ``(n_samples, n_ctrl)`` of a clamped uniform B-spline on ``u in [0, 1]``."""
+def clamped_basis(n_ctrl: int, n_samples: int | ArrayLike, degree: int = 3) -> FloatArray:
+    """Dense basis matrix ``(n_u, n_ctrl)`` of a clamped uniform B-spline on ``u in [0, 1]``.
+
+    ``n_samples`` is a sample count (uniform ``u``) or the parameter values themselves.
+    """
     k = min(degree, n_ctrl - 1)
     n_inner = n_ctrl - k - 1
     inner = np.linspace(0.0, 1.0, n_inner + 2)[1:-1]
     knots = np.concatenate([np.zeros(k + 1), inner, np.ones(k + 1)])
-    u = np.linspace(0.0, 1.0, n_samples)
+    u = np.linspace(0.0, 1.0, n_samples) if np.ndim(n_samples) == 0 else np.asarray(n_samples, dtype=float)
     return BSpline.design_matrix(u, knots, k).toarray()
+
+
+def sample_parameters(n_ctrl_total: int, n_samples: int, length: float, dense: float | None,
+                      degree: int = 3) -> FloatArray:
+    """Spline parameters ``u`` of the samples: ``n_samples`` uniform, plus, with ``dense`` [m], the
+    first two knot spans sampled about every ``dense`` metres of an estimated arc ``length`` [m].
+
+    Heading continuity puts the sharpest turn of a plan right after the start
+    (the turn away from the entry direction); a turn-rate test on coarse samples
+    would under-rate it, so those spans get samples as fine as the final path's.
+    """
+    u = np.linspace(0.0, 1.0, n_samples)
+    if dense is None:
+        return u
+    k = min(degree, n_ctrl_total - 1)
+    n_spans = max(n_ctrl_total - k, 1)
+    u_end = min(2.0 / n_spans, 1.0)
+    n_dense = int(np.clip(np.ceil(u_end * length / max(dense, 1e-3)), 2, 400))
+    return np.unique(np.concatenate([u, np.linspace(0.0, u_end, n_dense + 1)]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,6 +80,11 @@ class LegSpline:
         Path samples (including both ends).
     degree : int
         Spline degree (3: cubic).
+    lead : array (3,) or None
+        A fixed control point right after the start (module docs); None: none.
+    dense_spacing : float or None
+        With a lead point: sample the first two knot spans about every this
+        many metres (:func:`sample_parameters`); None: uniform samples only.
     """
 
     start: FloatArray
@@ -58,6 +92,8 @@ class LegSpline:
     n_ctrl: int
     n_samples: int
     degree: int = 3
+    lead: FloatArray | None = None
+    dense_spacing: float | None = None
 
     def __post_init__(self) -> None:
         s = np.asarray(self.start, dtype=float)
@@ -70,11 +106,20 @@ class LegSpline:
         object.__setattr__(self, "_len", length)
         object.__setattr__(self, "_ea", e_a)
         object.__setattr__(self, "_ec", np.array([-e_a[1], e_a[0]]))
-        basis = clamped_basis(self.n_ctrl + 2, self.n_samples, self.degree)
+        n_fixed_front = 1 if self.lead is None else 2
+        n_total = self.n_ctrl + 1 + n_fixed_front
+        dense = self.dense_spacing if self.lead is not None else None
+        u = sample_parameters(n_total, self.n_samples, 1.4 * length, dense, self.degree)
+        object.__setattr__(self, "u", u)
+        basis = clamped_basis(n_total, u, self.degree)
         object.__setattr__(self, "basis", basis)
         fixed = np.outer(basis[:, 0], s) + np.outer(basis[:, -1], g)
+        if self.lead is not None:
+            lead = np.asarray(self.lead, dtype=float)
+            object.__setattr__(self, "lead", lead)
+            fixed = fixed + np.outer(basis[:, 1], lead)
         object.__setattr__(self, "_fixed", fixed)
-        object.__setattr__(self, "_binner", np.ascontiguousarray(basis[:, 1:-1]))
+        object.__setattr__(self, "_binner", np.ascontiguousarray(basis[:, n_fixed_front:-1]))
 
     @property
     def dim(self) -> int:
@@ -99,12 +144,14 @@ class LegSpline:
         return np.stack([px, py, pz], axis=-1)
 
     def all_control_points(self, x: ArrayLike) -> FloatArray:
-        """Control points including start and goal, ``(..., m + 2, 3)``."""
+        """Control points including start, lead (if any) and goal, ``(..., m + 2 [+ 1], 3)``."""
         inner = self.control_points(x)
-        lead = inner.shape[:-2]
-        s = np.broadcast_to(self.start, (*lead, 1, 3))
-        g = np.broadcast_to(self.goal, (*lead, 1, 3))
-        return np.concatenate([s, inner, g], axis=-2)
+        axes = inner.shape[:-2]
+        front = [np.broadcast_to(self.start, (*axes, 1, 3))]
+        if self.lead is not None:
+            front.append(np.broadcast_to(self.lead, (*axes, 1, 3)))
+        g = np.broadcast_to(self.goal, (*axes, 1, 3))
+        return np.concatenate([*front, inner, g], axis=-2)
 
     def samples(self, x: ArrayLike) -> FloatArray:
         """Path samples ``(..., n_samples, 3)`` [m]: one matmul for the whole population."""
@@ -133,7 +180,7 @@ class LegSpline:
         cum = np.concatenate([[0.0], np.cumsum(seg)])
         if cum[-1] <= 0:
             return self.encode(np.tile(self.start, (self.n_ctrl, 1)))
-        s = np.linspace(0.0, cum[-1], self.n_samples)
+        s = self.u * cum[-1]  # type: ignore[attr-defined]
         target = np.column_stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])])
         rhs = target - self._fixed[:, :2]  # type: ignore[attr-defined]
         inner, *_ = np.linalg.lstsq(self._binner, rhs, rcond=None)  # type: ignore[attr-defined]
@@ -164,6 +211,17 @@ class LegSpline:
         lower[1::2] = -half_width
         upper[1::2] = half_width
         return lower, upper
+
+
+def lead_length(leg_length: float, n_ctrl: int) -> float:
+    """Distance [m] of the lead control point from the start (module docs).
+
+    A third of the even control-point spacing ``D / (m + 1)``, within 40-150 m:
+    long enough that the turn away from the entry direction spreads over tens
+    of metres (well inside the yaw-rate limit at cruise speed), short enough
+    not to force a detour when the target lies behind the vehicle.
+    """
+    return float(np.clip(leg_length / (3.0 * (n_ctrl + 1)), 40.0, 150.0))
 
 
 def sample_count(path_length: float, spacing: float, minimum: int = 24, maximum: int = 1500) -> int:

@@ -9,7 +9,9 @@ physical violation measures:
 ``surge``, ``sway``
     Time-averaged excess over the limit [m/s]: ``int max(0, |v| - v_max) dt / T``.
 ``yaw_rate``
-    Time-averaged excess of ``|dpsi/dt|`` over its limit [rad/s].
+    Time-averaged excess of the turn rate over its limit [rad/s], at every
+    vertex and at the junction with the segment being flown when the plan
+    starts (``problem.entry``), all by :func:`~uuvplan.path.kinematics.turn_rate`.
 ``infeasible``
     Fraction of the path length on segments where the vehicle cannot hold the
     track (``|c_perp| >= V`` or ground speed <= 0).
@@ -47,7 +49,7 @@ from uuvplan.env.landmask import LandMask
 
 from .bspline import LegSpline
 from .fastmotion import FastMotion, supports
-from .kinematics import Motion, segment_motion, yaw_rates
+from .kinematics import Motion, segment_motion, turn_durations, turn_rates, turn_rate
 from .problem import LegProblem
 
 FloatArray = NDArray[np.float64]
@@ -182,13 +184,13 @@ def path_penalties(
         pen["surge"] = (ex * dt).sum(axis=-1) / safe_t
         ex = np.maximum(np.abs(motion.sway) - (1.0 - tighten) * lim.sway_max - LIMIT_TOL, 0.0)
         pen["sway"] = (ex * dt).sum(axis=-1) / safe_t
-        if ds.shape[-1] >= 2:
-            yr = yaw_rates(motion.heading, dt)
-            tau = 0.5 * (dt[..., :-1] + dt[..., 1:])
-            ex = np.maximum(np.abs(yr) - (1.0 - tighten) * lim.yaw_rate_max - LIMIT_TOL, 0.0)
-            pen["yaw_rate"] = (ex * tau).sum(axis=-1) / safe_t
-        else:
-            pen["yaw_rate"] = np.zeros_like(time)
+        entry = problem.entry
+        e_psi = None if entry is None else entry.heading
+        e_dt = None if entry is None else entry.segment_time
+        yr = turn_rates(motion.heading, dt, e_psi, 0.0 if e_dt is None else e_dt)
+        tau = turn_durations(dt, e_dt)
+        ex = np.maximum(np.abs(yr) - (1.0 - tighten) * lim.yaw_rate_max - LIMIT_TOL, 0.0)
+        pen["yaw_rate"] = (ex * tau).sum(axis=-1) / safe_t
     else:
         pen["surge"] = pen["sway"] = pen["yaw_rate"] = np.zeros_like(time)
     pen["infeasible"] = np.where(motion.feasible, 0.0, ds).sum(axis=-1) / safe_len
@@ -222,17 +224,18 @@ def _penalty_kernel(pts: FloatArray, ds: FloatArray, dt: FloatArray, times: Floa
                     sway: FloatArray, heading: FloatArray, feasible: NDArray[np.bool_], clear: FloatArray,
                     has_obs: bool, dist: FloatArray, has_land: bool, area: FloatArray, origin: FloatArray,
                     cell: FloatArray,
-                    lim: FloatArray, has_lim: bool, obs_rate: float, out: FloatArray) -> None:
+                    lim: FloatArray, has_lim: bool, obs_rate: float, entry: FloatArray, has_entry: bool,
+                    out: FloatArray) -> None:
     """:func:`path_penalties` for paths ``(P, n, 3)`` in one compiled loop; ``out (8, P)``.
 
     Rows: time, length, then the penalties in :data:`PENALTY_KEYS` order.
     ``lim`` = (surge_max, tightened sway_max, tightened yaw_rate_max); ``area``
     = (xmin, ymin, xmax, ymax); ``origin`` the land raster's (xmin, ymin) and
-    ``cell`` its cell size (dx, dy) [m].
+    ``cell`` its cell size (dx, dy) [m]; ``entry`` = (heading [rad], segment time [s]) of the
+    segment flown into the start (used when ``has_entry``).
     """
     npath, n = pts.shape[0], pts.shape[1]
     ny, nx = dist.shape
-    two_pi = 2.0 * math.pi
     for p in range(npath):
         t_tot = times[p, n - 1] - times[p, 0]
         length = 0.0
@@ -246,10 +249,12 @@ def _penalty_kernel(pts: FloatArray, ds: FloatArray, dt: FloatArray, times: Floa
                 e_surge += max(surge[p, k] - lim[0] - LIMIT_TOL, 0.0) * dt[p, k]
                 e_sway += max(abs(sway[p, k]) - lim[1] - LIMIT_TOL, 0.0) * dt[p, k]
             for k in range(n - 2):
-                d = heading[p, k + 1] - heading[p, k] + math.pi
-                d = d - two_pi * math.floor(d / two_pi) - math.pi
                 tau = 0.5 * (dt[p, k] + dt[p, k + 1])
-                yr = d / max(tau, 1e-9)
+                yr = turn_rate(heading[p, k], heading[p, k + 1], dt[p, k], dt[p, k + 1])
+                e_yaw += max(abs(yr) - lim[2] - LIMIT_TOL, 0.0) * tau
+            if has_entry and n >= 2:
+                tau = 0.5 * (entry[1] + dt[p, 0])
+                yr = turn_rate(entry[0], heading[p, 0], entry[1], dt[p, 0])
                 e_yaw += max(abs(yr) - lim[2] - LIMIT_TOL, 0.0) * tau
         # Land distance of every sample (see land_distance), then the segment tests.
         dl_prev = 0.0
@@ -414,10 +419,13 @@ def fast_penalties(
     else:
         clear = np.zeros((1, 1))
     out = np.empty((8, npath))
+    entry = problem.entry
+    entry_arr = np.zeros(2) if entry is None else np.array([entry.heading, entry.segment_time])
     _penalty_kernel(flat, seg(motion.ds), seg(motion.dt), np.ascontiguousarray(motion.times, dtype=float).reshape(npath, n),
                     seg(motion.surge), seg(motion.sway), seg(motion.heading),
                     np.ascontiguousarray(motion.feasible).reshape(npath, n - 1), clear, has_obs, dist,
-                    land is not None, area, origin, cell, lims, lim is not None, float(obstacle_rate), out)
+                    land is not None, area, origin, cell, lims, lim is not None, float(obstacle_rate),
+                    entry_arr, entry is not None, out)
     pen = {k: out[2 + i].reshape(lead) for i, k in enumerate(PENALTY_KEYS)}
     return out[0].reshape(lead), out[1].reshape(lead), pen
 
@@ -450,7 +458,7 @@ class PathCost:
     spline: LegSpline
     weights: CostWeights = field(default_factory=CostWeights)
     n_pass: int | None = None
-    tighten: float = 0.02
+    tighten: float = 0.05
     n_evaluations: int = 0
     fast: bool = True
     _fast: FastMotion | None = field(default=None, init=False, repr=False)

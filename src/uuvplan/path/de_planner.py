@@ -56,7 +56,7 @@ from uuvplan.env.currents import CurrentField
 from uuvplan.env.obstacles import NO_OBSTACLES, StaticCircles
 from uuvplan.optim.de import DEParams, minimize
 
-from .bspline import LegSpline, sample_count
+from .bspline import LegSpline, lead_length, sample_count
 from .cost import CostWeights, PathCost
 from .evaluate import evaluate_path
 from .kinematics import is_steady
@@ -298,6 +298,19 @@ def _coarse_route(problem: LegProblem, with_obstacles: bool = True) -> FloatArra
     return np.asarray(route.points)
 
 
+def lead_point(problem: LegProblem, n_ctrl: int) -> FloatArray | None:
+    """The spline's fixed lead control point along the entry direction, or None (from rest).
+
+    A plan that starts while the vehicle is under way leaves the start tangent
+    to the segment being flown (:mod:`uuvplan.path.bspline`).
+    """
+    if problem.entry is None:
+        return None
+    h = problem.entry.track_heading
+    length = lead_length(problem.distance, n_ctrl)
+    return problem.start + length * np.array([np.cos(h), np.sin(h), 0.0])
+
+
 def optimisation_spacing(problem: LegProblem, params: DEPathParams) -> float:
     """Sample spacing [m] of the optimisation (module docs)."""
     if params.sample_spacing is not None:
@@ -392,7 +405,9 @@ def de_path(
     d = max(problem.distance, 1.0)
     spacing = optimisation_spacing(problem, params)
     n_samples = sample_count(1.4 * d, spacing)
-    spline = LegSpline(problem.start, problem.goal, params.n_ctrl, n_samples)
+    lead = lead_point(problem, params.n_ctrl)
+    spline = LegSpline(problem.start, problem.goal, params.n_ctrl, n_samples, lead=lead,
+                       dense_spacing=params.final_spacing)
     half = params.half_width if params.half_width is not None else 0.6 * d
     along = params.along_margin if params.along_margin is not None else 0.1 * d
     lower, upper = spline.corridor(half, along)
@@ -500,7 +515,8 @@ def de_path(
                 notes.append("a polished detour guide beat the DE result")
     fine = LegSpline(
         problem.start, problem.goal, params.n_ctrl,
-        sample_count(float(cost.evaluate(best_x[None, :]).length[0]), params.final_spacing),
+        sample_count(float(cost.evaluate(best_x[None, :]).length[0]), params.final_spacing), lead=lead,
+        dense_spacing=params.final_spacing,
     )
     pts = fine.samples(best_x)
     notes.append(f"DE stop: {res.stop_reason} after {res.n_generations} generations")

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .cost import LIMIT_TOL, path_penalties
+from .cost import path_penalties
 from .kinematics import kinematic_series, segment_motion
 from .problem import LegProblem
 from .result import PathResult
@@ -98,13 +98,9 @@ def evaluate_path(
     bad = np.flatnonzero(~motion.feasible)
     if bad.size:
         times[bad[0] + 1 :] = np.inf
-    series = kinematic_series(motion)
-    if problem.limits is not None:
-        # The series' central-difference yaw rate may differ slightly from the cost's
-        # segment-to-segment one; count the reported series too, so `feasible` agrees with it.
-        ex = np.abs(series["yaw_rate"]) - problem.limits.yaw_rate_max - LIMIT_TOL
-        if np.any(ex > 0):
-            pen["yaw_rate"] = max(pen["yaw_rate"], float(np.max(ex)))
+    # The series are the very quantities the penalties were computed from (one yaw-rate
+    # definition, the junction with the flown segment included).
+    series = kinematic_series(motion, problem.entry)
     feasible = all(v <= 0.0 for v in pen.values()) and bool(np.isfinite(times[-1]))
     length = float(motion.ds.sum())
     return PathResult(

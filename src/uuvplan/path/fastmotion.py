@@ -53,7 +53,7 @@ from uuvplan.env.currents import (
     VortexField,
 )
 
-from .kinematics import SPEED_FLOOR_FRACTION, Motion, throttle_one
+from .kinematics import SPEED_FLOOR_FRACTION, Motion, body_velocity, frame_of
 from .problem import VehicleLimits
 
 FloatArray = NDArray[np.float64]
@@ -213,14 +213,14 @@ def table_velocity(table: VortexTable, t: FloatArray, x: FloatArray, y: FloatArr
 
 
 @numba.njit(cache=True, nogil=True)
-def _march(pts: FloatArray, t0: float, speed: float, limit: float, k0: int, knot: float, cx: FloatArray,
+def _march(pts: FloatArray, t0: float, speed: float, cap: float, crab: bool, k0: int, knot: float, cx: FloatArray,
            cy: FloatArray, lrel: FloatArray, peak: FloatArray, radius: FloatArray, strength: FloatArray,
            u0: float, v0: float, out: FloatArray, feas: NDArray[np.bool_], times: FloatArray,
            n_iter: int) -> bool:
-    """March every path of ``pts (P, n, 3)``; fills ``out (8, P, n-1)``, ``feas``, ``times``.
+    """March every path of ``pts (P, n, 3)``; fills ``out (9, P, n-1)``, ``feas``, ``times``.
 
-    ``out`` rows: ds, dt, ground speed, water speed, surge, sway, heading, pitch.
-    Returns False when a time left the table.
+    ``out`` rows: ds, dt, ground speed, water speed, surge, sway, heave, heading, pitch
+    (:func:`uuvplan.path.kinematics.body_velocity`).  Returns False when a time left the table.
     """
     npath, n = pts.shape[0], pts.shape[1]
     floor = SPEED_FLOOR_FRACTION * speed
@@ -241,41 +241,29 @@ def _march(pts: FloatArray, t0: float, speed: float, limit: float, k0: int, knot
             mx = 0.5 * (pts[p, k, 0] + pts[p, k + 1, 0])
             my = 0.5 * (pts[p, k, 1] + pts[p, k + 1, 1])
             s = s_prev
-            cu = cv = q = c2 = 0.0
-            disc = 0.0
+            vw = surge = sway = heave = psi = theta = 0.0
+            held = False
             for _ in range(n_iter):  # predictor (previous speed)[, corrector (own speed)]
                 tm = t + 0.5 * ds / max(s, floor)
                 cu, cv, ok = _current(tm, mx, my, k0, knot, cx, cy, lrel, peak, radius, strength, u0, v0)
                 if not ok:
                     inside = False
-                cp = cu * tx + cv * ty
-                c2 = max(cu * cu + cv * cv - cp * cp, 0.0)
-                disc = speed * speed - c2
-                q = math.sqrt(max(disc, 0.0))
-                if limit > 0.0:
-                    q = throttle_one(cp, c2, q, limit)
-                s = cp + q
+                s, vw, surge, sway, heave, psi, theta, held = body_velocity(tx, ty, tz, cu, cv, speed, cap, crab)
             dt = ds / max(s, floor)
             t += dt
             times[p, k + 1] = t
             s_prev = s
-            vw = math.sqrt(q * q + c2)
-            wx = s * tx - cu
-            wy = s * ty - cv
-            wz = s * tz
-            wh = math.sqrt(wx * wx + wy * wy)
             out[0, p, k] = ds
             out[1, p, k] = dt
             out[2, p, k] = s
             out[3, p, k] = vw
-            out[4, p, k] = s * q / vw if vw > 0.0 else 0.0
-            # sway = s (-t_x sin psi + t_y cos psi) with (cos psi, sin psi) = w_h / |w_h|
-            out[5, p, k] = s * (ty * wx - tx * wy) / wh if wh > 0.0 else 0.0
-            out[6, p, k] = math.atan2(wy, wx)
-            out[7, p, k] = math.atan2(-wz, wh)
-            feas[p, k] = (disc > 0.0) and (s > 0.0)
+            out[4, p, k] = surge
+            out[5, p, k] = sway
+            out[6, p, k] = heave
+            out[7, p, k] = psi
+            out[8, p, k] = theta
+            feas[p, k] = held
     return inside
-
 
 
 class FastMotion:
@@ -309,13 +297,13 @@ class FastMotion:
         lead = p.shape[:-2]
         flat = p.reshape(-1, p.shape[-2], 3)
         npath, n = flat.shape[0], flat.shape[1]
-        limit = -1.0 if limits is None else float(limits.surge_max)
+        cap, crab = frame_of(limits)
         while True:
             tb = self.table
-            out = np.empty((8, npath, n - 1))
+            out = np.empty((9, npath, n - 1))
             feas = np.empty((npath, n - 1), dtype=np.bool_)
             times = np.empty((npath, n))
-            inside = _march(flat, self.t0, float(speed), limit, tb.k0, tb.knot, tb.cx, tb.cy, tb.lrel, tb.peak,
+            inside = _march(flat, self.t0, float(speed), cap, crab, tb.k0, tb.knot, tb.cx, tb.cy, tb.lrel, tb.peak,
                             tb.radius, tb.strength, tb.u0, tb.v0, out, feas, times, self.n_iter)
             if inside or not np.all(np.isfinite(times)):
                 break
@@ -330,7 +318,8 @@ class FastMotion:
             water_speed=out[3].reshape(shp),
             surge=out[4].reshape(shp),
             sway=out[5].reshape(shp),
-            heading=out[6].reshape(shp),
-            pitch=out[7].reshape(shp),
+            heave=out[6].reshape(shp),
+            heading=out[7].reshape(shp),
+            pitch=out[8].reshape(shp),
             feasible=feas.reshape(shp),
         )

@@ -6,8 +6,8 @@ the start and the goal are nodes.  Edges join each node to all *primitive*
 offsets ``(i, j)`` with ``max(|i|, |j|) <= radius``.  ``radius = 2`` gives 16
 neighbours, ``radius = 3`` (default) 32.  The denser direction set cuts the
 lattice's direction-discretisation error.  An edge's time comes from the same
-crab-angle motion model as everything else (:func:`segment_motion`, with the
-surge throttle), evaluated on ``n_sub`` sub-segments.  That is the
+motion model as everything else (:func:`segment_motion`: water-referenced
+surge and sway in the vehicle's body frame), evaluated on ``n_sub`` sub-segments.  That is the
 uniform-current formula with the local current at each sub-segment's
 midpoint, so edge times depend on the direction.
 
@@ -80,6 +80,10 @@ class GraphParams:
         ``0.15 D + 100``.
     n_sub : int
         Sub-segments per edge for the current.
+    hard_limits : bool
+        Remove edges that break the sway or surge limit instead of penalising
+        them: the reference then only returns paths within the limits (turns
+        at the lattice vertices aside, which the final evaluation checks).
     """
 
     spacing: float | None = None
@@ -87,6 +91,7 @@ class GraphParams:
     half_width: float | None = None
     along_margin: float | None = None
     n_sub: int = 4
+    hard_limits: bool = False
 
 
 def neighbour_offsets(radius: int) -> list[tuple[int, int]]:
@@ -165,7 +170,7 @@ def _edge_geometry(lat: _Lattice, src: NDArray[np.intp], dst: NDArray[np.intp], 
 
 def _edge_weights(
     problem: LegProblem, lat: _Lattice, src: NDArray[np.intp], dst: NDArray[np.intp], t_dep: FloatArray | float,
-    n_sub: int,
+    n_sub: int, hard_limits: bool = False,
 ) -> tuple[FloatArray, FloatArray]:
     """(weight, duration) of edges; weight = inf for removed edges."""
     pts = _edge_geometry(lat, src, dst, n_sub)
@@ -184,6 +189,8 @@ def _edge_weights(
         ex = np.maximum(np.abs(m.sway) - lim.sway_max, 0.0) / lim.sway_max
         ex += np.maximum(m.surge - lim.surge_max - 1e-9, 0.0) / lim.surge_max
         w = w + 10.0 * (ex * m.dt).sum(axis=-1)
+        if hard_limits:
+            bad |= (ex > 0).any(axis=-1)
     # Land / area.
     length = np.linalg.norm(pts[:, -1, :2] - pts[:, 0, :2], axis=1)
     near = lat.land_dist.ravel()[src] <= length
@@ -236,7 +243,7 @@ def _solve_static(problem: LegProblem, lat: _Lattice, params: GraphParams) -> li
         src, dst = src[keep], dst[keep]
         if src.size == 0:
             continue
-        w, _ = _edge_weights(problem, lat, src, dst, problem.t0, params.n_sub)
+        w, _ = _edge_weights(problem, lat, src, dst, problem.t0, params.n_sub, params.hard_limits)
         fin = np.isfinite(w)
         rows.append(src[fin])
         cols.append(dst[fin])
@@ -279,7 +286,8 @@ def _solve_dynamic(problem: LegProblem, lat: _Lattice, params: GraphParams) -> l
         if dst.size == 0:
             continue
         src = np.full(dst.size, u, dtype=np.intp)
-        w, dur = _edge_weights(problem, lat, src, dst, np.full(dst.size, arrive[u]), params.n_sub)
+        w, dur = _edge_weights(problem, lat, src, dst, np.full(dst.size, arrive[u]), params.n_sub,
+                               params.hard_limits)
         new = cost_u + w
         better = new < best[dst]
         for v, c, t in zip(dst[better], new[better], arrive[u] + dur[better], strict=True):

@@ -1,59 +1,74 @@
-"""Motion of the vehicle along a given track in a current (DESIGN.md, paper eq. 11-12).
+"""The vehicle's motion along a given track in a current: one model for cost, checks and reports.
 
-Model (path following with a crab angle)
-----------------------------------------
-A path is a polyline of samples ``p_0 .. p_{n-1}`` [m]; each segment ``k`` is
+This module is the single statement of the kinematic model (paper Sec. III-A,
+eq. 11-14; DESIGN.md "Motion in a current").  The DE cost, the compiled
+population march (:mod:`uuvplan.path.fastmotion`), the strict evaluation of a
+finished path, the graph reference, the mission's execution checks and
+Fig. 10 all take surge, sway, heave, yaw rate and pitch rate from the
+functions here.
+
+Body frame and water-referenced velocities
+------------------------------------------
+A path is a polyline of samples ``p_0 .. p_{n-1}`` [m]; segment ``k`` is
 flown straight along its unit tangent ``t`` (3-D, z down).  The current
-``c = (u, v, 0)`` is horizontal.  The vehicle chooses its through-water
-velocity ``w`` (``|w| = V_w <= V``) so that the ground velocity ``g = w + c``
-stays on the track, ``g = s t``.  Solving ``|s t - c| = V_w``::
+``c = (u, v, 0)`` is horizontal.  The ground velocity is ``g = s t`` (``s``
+the ground speed), the water-referenced velocity ``w = g - c``, and the paper
+states surge, sway and heave as the components of ``w`` in the body frame
+{b}.  With ``c_par = c . t`` and ``c_perp = c - c_par t``:
 
-    c_par  = c . t          (3-D dot product: a vertical track sees less current)
-    c_perp^2 = |c|^2 - c_par^2
-    q = sqrt(V_w^2 - c_perp^2)        # water-relative speed along the track
-    s = c_par + q                      # ground speed
+``body_frame = "track"`` (default, the paper's reading: eq. 14 takes the
+heading ``psi`` from the path itself)
+    The body x axis is the track tangent, ``psi = atan2(t_y, t_x)``,
+    pitch ``theta = atan2(-t_z, |t_h|)``.  Then ``surge = w . t = s - c_par``,
+    ``sway = w . n = -c . n`` (``n`` the horizontal left normal, positive to
+    port) and ``heave = w . b_z = -c . b_z`` (``b_z`` the body z axis, down).
+    The vehicle may use ``|w| <= V``; the time-optimal choice on a given track
+    is closed-form::
 
-A segment is *holdable* only when ``c_perp^2 < V_w^2`` and ``s > 0``; other
-segments are infeasible.  They are flagged (``ok``/``feasible`` False), and
-the cost penalises them.  In the cost their time uses a floor speed
-(``SPEED_FLOOR_FRACTION * V``) so DE still sees a finite gradient.  Pitch and
-the vertical component: a 3-D tangent gets the same formula.  The vertical
-part of ``w`` is ``s t_z`` (the current has none), and the pitch is
-``atan2(-w_z, |w_h|)`` (nose up positive, z down).
+        q = min( sqrt(V^2 - |c_perp|^2), surge_max )     along-track water speed (= surge)
+        s = c_par + q                                    ground speed
 
-Body frame and surge throttle (a physics decision)
---------------------------------------------------
-Heading ``psi = atan2(w_y, w_x)`` [rad, counter-clockwise from east] is where
-the hull points: a vehicle without side-slip through the water moves along
-its body axis ``b = w / V_w``.  Surge and sway are the ground velocity along
-and across that axis, as a DVL measures them: ``surge = g . b = s q / V_w``,
-``sway = g . n`` with ``n = (-sin psi, cos psi, 0)`` (positive to port).  In
-still water at full speed the surge equals ``V = 2.82 m/s``, more than the
-paper's limit of 2.7 m/s.  So the vehicle **throttles**: its through-water
-speed on a segment is ``V_w = min(V, V*)``, where ``V*`` gives
-``surge = surge_max`` exactly.  Surge is monotone in ``q`` on the holdable
-region, so ``V*`` is the root of the quartic ``(c_par + q)^2 q^2 =
-L^2 (q^2 + c_perp^2)``.  We find it with safeguarded Newton steps from
-``q(V)``.  This is the time-optimal choice for a given track: the ground speed
-grows with ``q``, so the vehicle runs as fast as the limit allows.  Surge can
-still exceed the limit when a following current alone exceeds it; that is
-then a violation.  Every reported time uses the throttled speed, so
-``time`` and the kinematic series agree.  With ``limits=None`` there is no
-throttle (``V_w = V``).  That is the Zermelo setting of the analytic test
-cases.
+    A following current helps fully (1 m/s behind gives ``2.7 + 1`` m/s over
+    ground).  The sway is fixed by the track and the current: where
+    ``|c . n| > sway_max`` the track breaks the sway limit, whatever the
+    vehicle does.
+``body_frame = "crab"`` (torpedo-shaped vehicles without side-slip)
+    The hull points along ``w`` (heading ``psi = atan2(w_y, w_x)``), so
+    sway and heave are 0 by construction and ``surge = |w|``.  The vehicle
+    runs at ``|w| = V_c = min(V, surge_max)``, so ``q = sqrt(V_c^2 - |c_perp|^2)``
+    and ``s = c_par + q``.
+
+Without limits (``limits=None``, the Zermelo setting of the analytic cases)
+there is no surge cap: ``q = sqrt(V^2 - |c_perp|^2)`` in both frames.
+
+A segment is *holdable* when ``|c_perp| < V`` (``V_c`` for crab) and
+``s > 0``; other segments cannot be flown at all.  They are flagged
+(``feasible`` False) and, inside the cost only, timed at a floor speed
+(``SPEED_FLOOR_FRACTION * V``) so that DE still sees a finite gradient.
+
+Yaw and pitch rate (one definition everywhere)
+----------------------------------------------
+A polyline turns at its vertices.  The rate of a turn at the vertex between
+segments ``a`` and ``b`` is the wrapped heading change over the time between
+the segment mid-times, ``wrap(psi_b - psi_a) / ((dt_a + dt_b) / 2)``
+(:func:`turn_rate`).  The junction where a new plan takes over counts the
+same way: the last flown segment (:class:`Entry`) is segment ``a`` of the
+first vertex.  The cost, the strict checks, the mission's record of flown
+violations and Fig. 10 all use this rate; the series stamps the rate of a
+vertex at the vertex time.
 
 Time marching
 -------------
 ``dt_k = |p_{k+1} - p_k| / s_k``, with the current taken at the segment
 midpoint at the midpoint time ``(t_k + t_{k+1}) / 2`` (midpoint rule, second
 order).  That time depends on the earlier segments.  Instead of a Python loop
-over samples, we iterate a fixed point over all samples at once:
-start from ``t = t0 + arc / V``, evaluate the current at those times, recompute
-``t = t0 + cumsum(dt)``, and repeat.  A steady field needs exactly one pass.
-For a time-varying field the error shrinks by a factor ``~ T |dc/dt| / s``
-per pass, which is tiny for ocean currents that change over hours.
-:func:`traverse` iterates to a tolerance (exact execution in the mission
-loop).  The DE population cost uses a fixed two-pass predictor-corrector.
+over samples, :func:`segment_motion` iterates a fixed point over all samples
+at once: start from ``t = t0 + arc / V``, evaluate the current at those
+times, recompute ``t = t0 + cumsum(dt)``, and repeat.  A steady field needs
+exactly one pass.  For a time-varying field the error shrinks by a factor
+``~ T |dc/dt| / s`` per pass, which is tiny for ocean currents that change
+over hours.  :func:`traverse` iterates to a tolerance (exact execution in the
+mission loop).
 """
 
 from __future__ import annotations
@@ -67,13 +82,31 @@ from numpy.typing import ArrayLike, NDArray
 
 from uuvplan.env.currents import CurrentField, CurrentSum, LambOseenVortex, UniformCurrent
 
-from .problem import VehicleLimits
+from .problem import BODY_FRAMES, Entry, VehicleLimits
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 #: Ground-speed floor [fraction of V] used to time infeasible segments inside the cost only.
 SPEED_FLOOR_FRACTION = 0.05
+
+__all__ = [
+    "BODY_FRAMES",
+    "SPEED_FLOOR_FRACTION",
+    "Entry",
+    "Motion",
+    "body_motion",
+    "body_velocity",
+    "entry_of",
+    "is_steady",
+    "kinematic_series",
+    "segment_motion",
+    "traverse",
+    "turn_rate",
+    "turn_durations",
+    "turn_rates",
+    "wrap_angle",
+]
 
 
 def is_steady(current: CurrentField) -> bool:
@@ -97,82 +130,168 @@ class Motion:
     """Per-segment motion along one or many polylines (leading axes = population).
 
     All arrays have shape ``(..., n - 1)`` (segments) except ``times`` ``(..., n)``.
+    Velocities are water-referenced body-frame components (module docs).
     """
 
     ds: FloatArray  #: segment length [m]
-    dt: FloatArray  #: segment duration [s] (floor speed on infeasible segments)
+    dt: FloatArray  #: segment duration [s] (floor speed on segments that cannot be held)
     times: FloatArray  #: time at each sample [s]
-    ground_speed: FloatArray  #: s [m/s] (may be <= 0 where infeasible)
-    water_speed: FloatArray  #: V_w [m/s]
-    surge: FloatArray  #: [m/s]
-    sway: FloatArray  #: [m/s]
-    heading: FloatArray  #: psi [rad], counter-clockwise from east
-    pitch: FloatArray  #: theta [rad], nose up positive
+    ground_speed: FloatArray  #: s [m/s] (may be <= 0 where not holdable)
+    water_speed: FloatArray  #: |w| [m/s]
+    surge: FloatArray  #: w . body x [m/s]
+    sway: FloatArray  #: w . body y [m/s], positive to port
+    heave: FloatArray  #: w . body z [m/s], positive down
+    heading: FloatArray  #: body yaw psi [rad], counter-clockwise from east
+    pitch: FloatArray  #: body pitch theta [rad], nose up positive
     feasible: BoolArray  #: segment holdable in the current
 
 
 @numba.njit(cache=True, nogil=True)
-def throttle_one(cp: float, c2: float, qf: float, limit: float) -> float:
-    """Along-track water speed ``q`` of one segment under the surge throttle (module docs).
+def body_velocity(tx: float, ty: float, tz: float, cu: float, cv: float, speed: float, surge_cap: float,
+                  crab: bool) -> tuple[float, float, float, float, float, float, float, bool]:
+    """Time-optimal motion along unit tangent ``t`` in current ``(cu, cv)`` (module docs).
 
-    ``cp`` is ``c_par``, ``c2`` is ``c_perp^2``, ``qf`` the full-speed ``q(V)`` [m/s].
+    Parameters
+    ----------
+    tx, ty, tz : float
+        Unit track tangent (x east, y north, z down).
+    cu, cv : float
+        Current [m/s] east and north.
+    speed : float
+        Largest through-water speed ``V`` [m/s].
+    surge_cap : float
+        Surge limit [m/s]; ``<= 0`` for none.
+    crab : bool
+        Body frame ``"crab"`` (hull along ``w``) instead of ``"track"``.
+
+    Returns
+    -------
+    ground_speed, water_speed, surge, sway, heave [m/s], heading, pitch [rad], holdable
     """
-    l2 = limit * limit
-    vw = math.sqrt(qf * qf + c2)
-    if vw <= 0.0 or (cp + qf) * qf / vw <= limit:
-        return qf
-    # g(q) = (cp+q)^2 q^2 - L^2 (q^2 + c2) is increasing where surge is (module docs);
-    # Newton from q = L - cp (the root without cross current) inside the bracket [0, q_full].
-    lo, hi = 0.0, qf
-    q = min(max(limit - cp, 0.0), qf)
-    for _ in range(50):
-        a = cp + q
-        g = a * a * q * q - l2 * (q * q + c2)
-        if g > 0.0:
-            hi = q
-        else:
-            lo = q
-        dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
-        step = q - g / dg if dg != 0.0 else -1.0
-        if not (lo <= step <= hi):
-            step = 0.5 * (lo + hi)
-        if abs(step - q) <= 1e-12 * limit:
-            q = step
-            break
-        q = step
-    # Land on the safe side of the root (surge <= limit up to round-off).
-    a = cp + q
-    g = a * a * q * q - l2 * (q * q + c2)
-    if g > 0.0:
-        dg = 2.0 * a * q * q + 2.0 * a * a * q - 2.0 * l2 * q
-        q = q - (g / dg if dg > 0.0 else 0.0) - 1e-13 * limit
-        a = cp + q
-        if q < lo or a * a * q * q - l2 * (q * q + c2) > 0.0:
-            q = lo
-    # A following current alone faster than the limit: the root is q = 0 (pure drift,
-    # heading undefined).  Keep a minimal way on so the heading stays along the track and
-    # the surge (then ~ the current) is reported, and penalised, instead of 0/0.
-    return max(q, min(1e-3, qf))
+    cp = cu * tx + cv * ty
+    c2 = max(cu * cu + cv * cv - cp * cp, 0.0)
+    vmax = speed
+    if crab and surge_cap > 0.0:
+        vmax = min(speed, surge_cap)
+    disc = vmax * vmax - c2
+    q = math.sqrt(max(disc, 0.0))
+    if not crab and surge_cap > 0.0:
+        q = min(q, surge_cap)
+    s = cp + q
+    holdable = disc > 0.0 and s > 0.0
+    vw = math.sqrt(q * q + c2)
+    th = math.sqrt(tx * tx + ty * ty)
+    if crab:
+        wx = s * tx - cu
+        wy = s * ty - cv
+        wz = s * tz
+        wh = math.sqrt(wx * wx + wy * wy)
+        heading = math.atan2(wy, wx)
+        pitch = math.atan2(-wz, wh)
+        return s, vw, vw, 0.0, 0.0, heading, pitch, holdable
+    if th > 1e-12:
+        heading = math.atan2(ty, tx)
+        # sway = w . n with n = (-t_y, t_x, 0) / |t_h|; w . n = -c . n (g is along t)
+        sway = (cu * ty - cv * tx) / th
+        # heave = w . b_z with b_z = (-t_x t_z, -t_y t_z, |t_h|^2) / |t_h| (down, normal to t and n)
+        heave = tz * cp / th
+    else:  # a vertical track: the heading is undefined, take east; all current is across
+        heading = 0.0
+        sway = -cv
+        heave = cu
+    pitch = math.atan2(-tz, th)
+    return s, vw, q, sway, heave, heading, pitch, holdable
 
 
 @numba.njit(cache=True, nogil=True)
-def _throttle_kernel(cp: FloatArray, c2: FloatArray, q_full: FloatArray, limit: float) -> FloatArray:
-    out = q_full.copy()
-    for i in range(cp.size):
-        out[i] = throttle_one(cp[i], c2[i], q_full[i], limit)
+def _body_kernel(tx: FloatArray, ty: FloatArray, tz: FloatArray, cu: FloatArray, cv: FloatArray, speed: float,
+                 surge_cap: float, crab: bool, out: FloatArray, ok: BoolArray) -> None:
+    for i in range(tx.size):
+        s, vw, surge, sway, heave, psi, theta, held = body_velocity(
+            tx[i], ty[i], tz[i], cu[i], cv[i], speed, surge_cap, crab)
+        out[0, i] = s
+        out[1, i] = vw
+        out[2, i] = surge
+        out[3, i] = sway
+        out[4, i] = heave
+        out[5, i] = psi
+        out[6, i] = theta
+        ok[i] = held
+
+
+def frame_of(limits: VehicleLimits | None) -> tuple[float, bool]:
+    """(surge cap [m/s] or -1, crab?) of a vehicle's limits."""
+    if limits is None:
+        return -1.0, False
+    return float(limits.surge_max), limits.body_frame == "crab"
+
+
+def body_motion(
+    tangent: FloatArray, cu: FloatArray, cv: FloatArray, speed: float, limits: VehicleLimits | None
+) -> tuple[FloatArray, ...]:
+    """:func:`body_velocity` over arrays: tangents ``(..., 3)``, currents ``(...)``.
+
+    Returns ``(ground_speed, water_speed, surge, sway, heave, heading, pitch, holdable)``,
+    each of shape ``(...)``.
+    """
+    shape = np.shape(cu)
+    flat = [np.ascontiguousarray(np.broadcast_to(a, shape), dtype=float).ravel()
+            for a in (tangent[..., 0], tangent[..., 1], tangent[..., 2], cu, cv)]
+    out = np.empty((7, flat[0].size))
+    ok = np.empty(flat[0].size, dtype=np.bool_)
+    cap, crab = frame_of(limits)
+    _body_kernel(*flat, float(speed), cap, crab, out, ok)
+    return (*(out[j].reshape(shape) for j in range(7)), ok.reshape(shape))
+
+
+@numba.njit(cache=True, nogil=True)
+def wrap_angle(a: float) -> float:
+    """Angle [rad] wrapped to [-pi, pi)."""
+    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
+
+
+@numba.njit(cache=True, nogil=True)
+def turn_rate(angle_a: float, angle_b: float, dt_a: float, dt_b: float) -> float:
+    """Rate [rad/s] of the turn at the vertex from segment ``a`` into segment ``b`` (module docs)."""
+    return wrap_angle(angle_b - angle_a) / max(0.5 * (dt_a + dt_b), 1e-9)
+
+
+def turn_rates(
+    angle: FloatArray, dt: FloatArray, entry_angle: float | None = None, entry_dt: float = 0.0
+) -> FloatArray:
+    """Turn rate [rad/s] at the start vertex of every segment, shape ``(..., n_seg)``.
+
+    Element ``k > 0`` is :func:`turn_rate` from segment ``k - 1`` into ``k``;
+    element 0 is the junction from the segment flown before (``entry_angle``
+    [rad], ``entry_dt`` [s]), or 0 when there is none.  Works for yaw
+    (headings) and pitch alike.
+    """
+    a = np.asarray(angle, dtype=float)
+    d = np.asarray(dt, dtype=float)
+    out = np.zeros(a.shape)
+    if a.shape[-1] >= 2:
+        dpsi = np.diff(a, axis=-1)
+        dpsi = dpsi - 2.0 * np.pi * np.floor((dpsi + np.pi) / (2.0 * np.pi))
+        out[..., 1:] = dpsi / np.maximum(0.5 * (d[..., :-1] + d[..., 1:]), 1e-9)
+    if entry_angle is not None and a.shape[-1] >= 1:
+        dpsi = a[..., 0] - entry_angle
+        dpsi = dpsi - 2.0 * np.pi * np.floor((dpsi + np.pi) / (2.0 * np.pi))
+        out[..., 0] = dpsi / np.maximum(0.5 * (entry_dt + d[..., 0]), 1e-9)
     return out
 
 
-def _throttle_q(c_par: FloatArray, c_perp2: FloatArray, q_full: FloatArray, limit: float) -> FloatArray:
-    """Along-track water speed ``q`` that keeps surge at ``limit`` where full speed exceeds it."""
-    shape = q_full.shape
-    out = _throttle_kernel(
-        np.ascontiguousarray(c_par, dtype=np.float64).ravel(),
-        np.ascontiguousarray(c_perp2, dtype=np.float64).ravel(),
-        np.ascontiguousarray(q_full, dtype=np.float64).ravel(),
-        float(limit),
-    )
-    return out.reshape(shape)
+def turn_durations(dt: FloatArray, entry_dt: float | None = None) -> FloatArray:
+    """Time [s] each vertex's turn is spread over, ``(dt_a + dt_b) / 2``, aligned as :func:`turn_rates`.
+
+    Element 0 is 0 without an entry segment (no junction to count).
+    """
+    d = np.asarray(dt, dtype=float)
+    out = np.zeros(d.shape)
+    if d.shape[-1] >= 2:
+        out[..., 1:] = 0.5 * (d[..., :-1] + d[..., 1:])
+    if entry_dt is not None and d.shape[-1] >= 1:
+        out[..., 0] = 0.5 * (entry_dt + d[..., 0])
+    return out
 
 
 def segment_motion(
@@ -186,7 +305,7 @@ def segment_motion(
     times: ArrayLike | None = None,
     tol: float | None = None,
 ) -> Motion:
-    """Integrate the crab-angle motion model along polylines.
+    """Integrate the motion model along polylines (module docs).
 
     Parameters
     ----------
@@ -199,7 +318,7 @@ def segment_motion(
     current : CurrentField
         Horizontal current, evaluated at segment midpoints and midpoint times.
     limits : VehicleLimits or None
-        Enables the surge throttle (see module docs); None: ``V_w = V``.
+        The surge cap and the body frame; None: no cap (Zermelo setting).
     n_pass : int or None
         Fixed-point passes of the time march; None: 1 for a steady field,
         else 2 (predictor-corrector), or until ``tol`` if given.
@@ -219,7 +338,6 @@ def segment_motion(
     with np.errstate(invalid="ignore", divide="ignore"):
         tan = np.where(ds[..., None] > 1e-12, d / ds[..., None], 0.0)
     mid = 0.5 * (p[..., :-1, :] + p[..., 1:, :])
-    tx, ty, tz = tan[..., 0], tan[..., 1], tan[..., 2]
     steady = is_steady(current)
     if times is None:
         cum = np.concatenate([np.zeros((*ds.shape[:-1], 1)), np.cumsum(ds, axis=-1)], axis=-1)
@@ -236,30 +354,13 @@ def segment_motion(
     for _ in range(passes):
         tm = 0.5 * (t[..., :-1] + t[..., 1:])
         cu, cv = current.velocity(tm, mid[..., 0], mid[..., 1])
-        c_par = cu * tx + cv * ty
-        c_perp2 = np.maximum(cu * cu + cv * cv - c_par * c_par, 0.0)
-        disc = speed * speed - c_perp2
-        q = np.sqrt(np.maximum(disc, 0.0))
-        if limits is not None:
-            q = _throttle_q(c_par, c_perp2, q, limits.surge_max)
-        s = c_par + q
-        feasible = (disc > 0) & (s > 0)
+        s, vw, surge, sway, heave, heading, pitch, feasible = body_motion(tan, cu, cv, speed, limits)
         dt = ds / np.maximum(s, floor)
         t_new = t0 + np.concatenate([np.zeros((*ds.shape[:-1], 1)), np.cumsum(dt, axis=-1)], axis=-1)
         change = np.max(np.abs(t_new - t)) if t_new.size else 0.0
         t = t_new
         if tol is not None and change < tol:
             break
-    vw = np.sqrt(q * q + c_perp2)
-    # Through-water velocity w = s t - c (the current has no vertical part).
-    wx = s * tx - cu
-    wy = s * ty - cv
-    wz = s * tz
-    heading = np.arctan2(wy, wx)
-    pitch = np.arctan2(-wz, np.hypot(wx, wy))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        surge = np.where(vw > 0, s * q / vw, 0.0)
-    sway = s * (-tx * np.sin(heading) + ty * np.cos(heading))
     return Motion(
         ds=ds,
         dt=dt,
@@ -268,47 +369,57 @@ def segment_motion(
         water_speed=vw,
         surge=surge,
         sway=sway,
+        heave=heave,
         heading=heading,
         pitch=pitch,
         feasible=feasible,
     )
 
 
-def yaw_rates(heading: FloatArray, dt: FloatArray) -> FloatArray:
-    """Yaw rate [rad/s] between consecutive segments, shape ``(..., n_seg - 1)``.
+def kinematic_series(motion: Motion, entry: Entry | None = None) -> dict[str, FloatArray]:
+    """The Fig. 10 series of one path: exactly the quantities the constraint checks use.
 
-    The heading change (wrapped to (-pi, pi]) divided by the time between
-    the segment mid-times ``(dt_k + dt_{k+1}) / 2``.
-    """
-    dpsi = np.diff(heading, axis=-1)
-    dpsi = (dpsi + np.pi) % (2.0 * np.pi) - np.pi
-    tau = 0.5 * (dt[..., :-1] + dt[..., 1:])
-    return dpsi / np.maximum(tau, 1e-9)
-
-
-def kinematic_series(motion: Motion) -> dict[str, FloatArray]:
-    """The Fig. 10 series of one path, per segment, stamped at the segment mid-times.
-
-    Keys: ``t`` [s], ``heading``, ``pitch`` [rad], ``surge``, ``sway``,
-    ``water_speed``, ``ground_speed`` [m/s], ``yaw_rate`` [rad/s] (the yaw rate of
-    a segment is the central difference of the unwrapped heading over the mid-times).
+    Per segment, stamped at the segment mid-times ``t`` [s]: ``heading``,
+    ``pitch`` [rad], ``surge``, ``sway``, ``heave``, ``water_speed``,
+    ``ground_speed`` [m/s].  Per vertex, stamped at the start time ``t_turn``
+    [s] of each segment: ``yaw_rate`` and ``pitch_rate`` [rad/s] of the turn
+    into that segment (:func:`turn_rates`; element 0 is the junction from
+    ``entry``, 0 without one).
     """
     t = 0.5 * (motion.times[:-1] + motion.times[1:])
-    heading = np.unwrap(motion.heading)
-    if heading.size >= 2:
-        yaw = np.gradient(heading, t) if np.all(np.diff(t) > 0) else np.zeros_like(heading)
-    else:
-        yaw = np.zeros_like(heading)
+    e_psi = None if entry is None else entry.heading
+    e_th = None if entry is None else entry.pitch
+    e_dt = 0.0 if entry is None else entry.segment_time
     return {
         "t": t,
+        "t_turn": motion.times[:-1].copy(),
         "heading": motion.heading.copy(),
         "pitch": motion.pitch.copy(),
         "surge": motion.surge.copy(),
         "sway": motion.sway.copy(),
-        "yaw_rate": yaw,
+        "heave": motion.heave.copy(),
+        "yaw_rate": turn_rates(motion.heading, motion.dt, e_psi, e_dt),
+        "pitch_rate": turn_rates(motion.pitch, motion.dt, e_th, e_dt),
         "water_speed": motion.water_speed.copy(),
         "ground_speed": motion.ground_speed.copy(),
     }
+
+
+def entry_of(points: ArrayLike, motion: Motion) -> Entry | None:
+    """The :class:`Entry` a plan continuing from the end of ``points`` starts with (its last segment)."""
+    p = np.asarray(points, dtype=float)
+    if p.shape[0] < 2 or motion.ds.size == 0:
+        return None
+    k = int(np.flatnonzero(motion.ds > 1e-9)[-1]) if np.any(motion.ds > 1e-9) else -1
+    if k < 0:
+        return None
+    d = p[k + 1] - p[k]
+    return Entry(
+        track_heading=float(math.atan2(d[1], d[0])),
+        heading=float(motion.heading[k]),
+        pitch=float(motion.pitch[k]),
+        segment_time=float(motion.dt[k]),
+    )
 
 
 def traverse(
@@ -333,7 +444,7 @@ def traverse(
     current : CurrentField
         Current, evaluated where and when the vehicle is (fixed point to ``tol``).
     limits : VehicleLimits or None
-        Enables the surge throttle (module docs).
+        The surge cap and body frame (module docs).
     tol : float
         Time tolerance [s] of the march for time-varying currents.
 

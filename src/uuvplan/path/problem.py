@@ -24,6 +24,10 @@ FloatArray = NDArray[np.float64]
 #: Paper defaults (Sec. IV, Fig. 10): surge <= 2.7 m/s, |sway| <= 0.5 m/s, |yaw rate| <= 17 deg/s.
 PAPER_SPEED = 2.82
 
+#: Body-frame conventions of :mod:`uuvplan.path.kinematics`: ``"track"`` (the paper's: the body
+#: x axis along the track) and ``"crab"`` (hull along the through-water velocity, no side-slip).
+BODY_FRAMES = ("track", "crab")
+
 
 @dataclass(frozen=True)
 class VehicleLimits:
@@ -32,35 +36,88 @@ class VehicleLimits:
     Parameters
     ----------
     surge_max : float
-        Maximum body-frame surge (ground velocity along the heading) [m/s].
+        Maximum body-frame surge: the water-referenced velocity along the body x axis [m/s].
     sway_max : float
-        Maximum absolute body-frame sway (ground velocity across the heading) [m/s].
+        Maximum absolute body-frame sway: the water-referenced velocity across it [m/s].
     yaw_rate_max : float
         Maximum absolute yaw rate [rad/s] (paper: 17 deg/s).
+    body_frame : {"track", "crab"}
+        Where the body x axis points (:mod:`uuvplan.path.kinematics`): along the
+        track (the paper's reading, default) or along the through-water velocity.
     """
 
     surge_max: float = 2.7
     sway_max: float = 0.5
     yaw_rate_max: float = math.radians(17.0)
+    body_frame: str = "track"
 
     def __post_init__(self) -> None:
         for name in ("surge_max", "sway_max", "yaw_rate_max"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and value > 0 and math.isfinite(value)):
                 raise ScenarioError(f"limits.{name} must be a positive number, got {value!r}")
+        if self.body_frame not in BODY_FRAMES:
+            raise ScenarioError(
+                f"vehicle.body_frame must be one of {', '.join(BODY_FRAMES)}, got {self.body_frame!r}"
+            )
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (yaw rate in rad/s)."""
         return {
             "surge_max": self.surge_max,
             "sway_max": self.sway_max,
             "yaw_rate_max": self.yaw_rate_max,
+            "body_frame": self.body_frame,
         }
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> VehicleLimits:
         """Inverse of :meth:`to_dict`."""
-        return cls(float(data["surge_max"]), float(data["sway_max"]), float(data["yaw_rate_max"]))
+        return cls(float(data["surge_max"]), float(data["sway_max"]), float(data["yaw_rate_max"]),
+                   str(data.get("body_frame", "track")))
+
+
+@dataclass(frozen=True)
+class Entry:
+    """The segment the vehicle is flying when a plan starts (heading continuity at the junction).
+
+    Parameters
+    ----------
+    track_heading : float
+        Direction of the flown segment over ground [rad, counter-clockwise from east];
+        a new plan starts tangent to it.
+    heading : float
+        Body yaw on that segment [rad] (equal to ``track_heading`` in the ``track`` frame).
+    pitch : float
+        Body pitch on that segment [rad].
+    segment_time : float
+        Duration of that segment [s]; the junction's turn rate is taken over
+        the mean of it and the first new segment (:func:`uuvplan.path.kinematics.turn_rate`).
+    """
+
+    track_heading: float
+    heading: float
+    pitch: float = 0.0
+    segment_time: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("track_heading", "heading", "pitch", "segment_time"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value)):
+                raise ScenarioError(f"entry.{name} must be a finite number, got {value!r}")
+        if self.segment_time < 0:
+            raise ScenarioError(f"entry.segment_time must be >= 0 s, got {self.segment_time!r}")
+
+    def to_dict(self) -> dict[str, float]:
+        """JSON-ready dict (radians, seconds)."""
+        return {"track_heading": self.track_heading, "heading": self.heading, "pitch": self.pitch,
+                "segment_time": self.segment_time}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Entry:
+        """Inverse of :meth:`to_dict`."""
+        return cls(float(data["track_heading"]), float(data.get("heading", data["track_heading"])),
+                   float(data.get("pitch", 0.0)), float(data.get("segment_time", 0.0)))
 
 
 def _point(value: Any, name: str) -> FloatArray:
@@ -98,6 +155,10 @@ class LegProblem:
     bounds : tuple (xmin, ymin, xmax, ymax) or None
         Operating area [m]; control points and graph nodes stay inside. None:
         the land mask's bounds, or a box around the leg.
+    entry : Entry or None
+        The segment being flown when the plan starts: a plan starts tangent to
+        it and the turn at the junction counts against the yaw-rate limit.
+        None: the vehicle starts from rest (mission start), any heading.
     """
 
     start: FloatArray
@@ -109,6 +170,7 @@ class LegProblem:
     obstacles: ObstacleField = NO_OBSTACLES
     limits: VehicleLimits | None = field(default_factory=VehicleLimits)
     bounds: tuple[float, float, float, float] | None = None
+    entry: Entry | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _point(self.start, "start"))
@@ -144,6 +206,6 @@ class LegProblem:
         hi = np.maximum(self.start[:2], self.goal[:2]) + m
         return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
 
-    def with_start(self, start: Any, t0: float) -> LegProblem:
+    def with_start(self, start: Any, t0: float, entry: Entry | None = None) -> LegProblem:
         """The same leg re-posed from a new position ``start`` at time ``t0`` (for refinement)."""
-        return replace(self, start=np.asarray(start, dtype=float), t0=float(t0))
+        return replace(self, start=np.asarray(start, dtype=float), t0=float(t0), entry=entry)

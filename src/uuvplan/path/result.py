@@ -13,11 +13,14 @@ FloatArray = NDArray[np.float64]
 #: Names of the kinematic series (see :func:`uuvplan.path.kinematics.kinematic_series`).
 KINEMATIC_KEYS = (
     "t",
+    "t_turn",
     "heading",
     "pitch",
     "surge",
     "sway",
+    "heave",
     "yaw_rate",
+    "pitch_rate",
     "water_speed",
     "ground_speed",
 )
@@ -46,9 +49,11 @@ class PathResult:
         Violation measures (all 0.0 on a feasible path), see
         :mod:`uuvplan.path.cost`.
     kinematics : dict of ndarray
-        Series per path segment (Fig. 10): ``t`` (segment mid-time [s]),
-        ``heading`` and ``pitch`` [rad], ``surge``, ``sway``, ``water_speed``,
-        ``ground_speed`` [m/s], ``yaw_rate`` [rad/s].
+        Series per path segment (Fig. 10, :func:`uuvplan.path.kinematics.kinematic_series`):
+        ``t`` (segment mid-time [s]), ``heading`` and ``pitch`` [rad], the
+        water-referenced ``surge``, ``sway``, ``heave``, ``water_speed`` and the
+        ``ground_speed`` [m/s]; ``yaw_rate`` and ``pitch_rate`` [rad/s] of the turn
+        into each segment, stamped at ``t_turn`` (its start time [s]).
     history : list of float
         Best cost per generation (DE) or empty.
     n_evaluations : int

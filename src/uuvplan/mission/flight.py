@@ -1,0 +1,178 @@
+"""What the vehicle actually flew: executed kinematics, flown limit violations, swept contacts.
+
+The mission loop moves the vehicle along a plan in the true world
+(:meth:`uuvplan.mission.Mission._follow`); every executed stretch passes
+through a :class:`FlightRecorder`, which
+
+* records, per executed segment, the water-referenced body-frame velocities
+  and the turn rates computed by the one kinematic model
+  (:mod:`uuvplan.path.kinematics`) in the *true* current, the turn at every
+  junction where a new plan takes over included (the recorder carries the
+  last flown segment over from one plan to the next);
+* merges consecutive segments that break the same limit into one
+  :class:`~uuvplan.mission.result.ViolationRecord`;
+* tests contact continuously: land along each segment
+  (:meth:`uuvplan.env.landmask.LandMask.segment_is_clear`, every crossed
+  cell) and obstacles over each segment's time interval (a swept test of the
+  segment against every obstacle's zone).
+
+A mission's verdict is built from these records, never from what a plan
+promised.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uuvplan.mission.result import CollisionRecord, ViolationRecord
+from uuvplan.path.kinematics import Motion, turn_rate
+from uuvplan.path.problem import Entry, VehicleLimits
+
+FloatArray = NDArray[np.float64]
+
+#: Round-off allowance on a flown limit (the plan meets its limits to ~1e-9).
+FLOWN_TOL = 1e-6
+#: Segments shorter than this [m] carry no heading (a vertex repeated at a junction).
+MIN_SEGMENT = 1e-6
+#: Executed-series keys (per segment).
+EXECUTED_KEYS = ("t", "t_turn", "dt", "heading", "pitch", "surge", "sway", "heave", "yaw_rate",
+                 "pitch_rate", "water_speed", "ground_speed", "leg")
+
+
+def swept_obstacle_clearance(obstacles: Any, pts: FloatArray, times: FloatArray,
+                             spacing: float = 2.0) -> FloatArray:
+    """Lower bound [m] of the clearance of each segment ``pts[i] -> pts[i+1]`` over its time interval.
+
+    The vehicle moves linearly from ``pts[i]`` at ``times[i]`` to ``pts[i+1]``
+    at ``times[i+1]``.  Each segment is cut into pieces no longer than
+    ``spacing`` metres and no longer than the obstacles' time resolution; on a
+    piece of length ``l`` and duration ``tau`` the clearance cannot dip below
+    ``(c_a + c_b - l - rate * tau) / 2`` (clearance is 1-Lipschitz in position
+    and ``rate``-Lipschitz in time), which this returns as a minimum over the
+    pieces.  ``rate`` is the fastest change of any obstacle's zone (centre
+    speed plus radius growth) near those times.
+    """
+    n_seg = len(pts) - 1
+    if n_seg <= 0 or not obstacles.count:
+        return np.full(max(n_seg, 0), np.inf)
+    seg = np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1)
+    dur = np.diff(times)
+    n_sub = np.maximum(1, np.ceil(np.maximum(seg / spacing, dur / 2.0))).astype(int)
+    idx = np.repeat(np.arange(n_seg), n_sub)
+    first = np.cumsum(n_sub) - n_sub
+    f0 = (np.arange(idx.size) - np.repeat(first, n_sub)) / n_sub[idx]
+    f1 = f0 + 1.0 / n_sub[idx]
+    pa = pts[idx] + f0[:, None] * (pts[idx + 1] - pts[idx])
+    pb = pts[idx] + f1[:, None] * (pts[idx + 1] - pts[idx])
+    ta = times[idx] + f0 * dur[idx]
+    tb = times[idx] + f1 * dur[idx]
+    ca = obstacles.clearance(ta, pa[:, 0], pa[:, 1])
+    cb = obstacles.clearance(tb, pb[:, 0], pb[:, 1])
+    # Zone rate from the circles at the piece ends (the obstacles move smoothly; x1.5 margin).
+    cxa, cya, ra = obstacles.circles(ta)
+    cxb, cyb, rb = obstacles.circles(tb)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rate = (np.hypot(cxb - cxa, cyb - cya) + np.abs(rb - ra)) / np.maximum(tb - ta, 1e-9)[:, None]
+    rate = 1.5 * np.nanmax(np.atleast_2d(rate), axis=-1) if rate.size else np.zeros(idx.size)
+    length = seg[idx] / n_sub[idx]
+    bound = np.minimum(np.minimum(ca, cb), 0.5 * (ca + cb - length - rate * (tb - ta)))
+    out = np.full(n_seg, np.inf)
+    np.minimum.at(out, idx, bound)
+    return out
+
+
+@dataclass
+class FlightRecorder:
+    """Accumulates the executed segments of a mission (module docs).
+
+    Parameters
+    ----------
+    limits : VehicleLimits
+        The limits the verdict is judged against.
+    speed : float
+        Largest through-water speed ``V`` [m/s].
+    """
+
+    limits: VehicleLimits
+    speed: float
+    entry: Entry | None = None
+    series: dict[str, list[float]] = field(default_factory=lambda: {k: [] for k in EXECUTED_KEYS})
+    violations: list[ViolationRecord] = field(default_factory=list)
+    _open: dict[str, ViolationRecord] = field(default_factory=dict)
+
+    def record(self, pts: FloatArray, times: FloatArray, motion: Motion, first: int, leg: int) -> None:
+        """Record executed segments ``first .. first + len(pts) - 2`` of ``motion`` (flown along ``pts``).
+
+        ``pts`` and ``times`` are the executed samples (``len(pts) - 1``
+        segments); ``motion`` is the motion of the whole plan being flown, in
+        the true current, of which these segments are a consecutive part.
+        """
+        lim = self.limits
+        for i in range(len(pts) - 1):
+            j = first + i
+            ds = float(motion.ds[j])
+            if ds < MIN_SEGMENT:
+                continue
+            dt = float(times[i + 1] - times[i])
+            psi, theta = float(motion.heading[j]), float(motion.pitch[j])
+            e = self.entry
+            yaw = 0.0 if e is None else float(turn_rate(e.heading, psi, e.segment_time, dt))
+            pitch_rate = 0.0 if e is None else float(turn_rate(e.pitch, theta, e.segment_time, dt))
+            values = {
+                "t": 0.5 * float(times[i] + times[i + 1]), "t_turn": float(times[i]), "dt": dt,
+                "heading": psi, "pitch": theta, "surge": float(motion.surge[j]), "sway": float(motion.sway[j]),
+                "heave": float(motion.heave[j]), "yaw_rate": yaw, "pitch_rate": pitch_rate,
+                "water_speed": float(motion.water_speed[j]), "ground_speed": float(motion.ground_speed[j]),
+                "leg": float(leg),
+            }
+            for k, v in values.items():
+                self.series[k].append(v)
+            mid = (0.5 * (pts[i] + pts[i + 1])).tolist()
+            broken = {
+                "surge": (abs(values["surge"]), lim.surge_max),
+                "sway": (abs(values["sway"]), lim.sway_max),
+                "yaw_rate": (abs(yaw), lim.yaw_rate_max),
+                "water_speed": (values["water_speed"], self.speed),
+            }
+            if not bool(motion.feasible[j]):
+                broken["holding"] = (-values["ground_speed"], 0.0)
+            for name, (value, limit) in broken.items():
+                if value > limit + FLOWN_TOL * max(1.0, limit):
+                    self._extend(name, float(times[i]), float(times[i + 1]), value, limit, mid, leg)
+                else:
+                    self._open.pop(name, None)
+            d = pts[i + 1] - pts[i]
+            self.entry = Entry(math.atan2(float(d[1]), float(d[0])), psi, theta, dt)
+
+    def _extend(self, name: str, t0: float, t1: float, value: float, limit: float, where: list[float],
+                leg: int) -> None:
+        rec = self._open.get(name)
+        if rec is not None and rec.leg == leg and abs(rec.t_end - t0) < 1e-6:
+            rec.t_end = t1
+            rec.segments += 1
+            if value > rec.value:
+                rec.value, rec.position = value, where
+            return
+        rec = ViolationRecord(name, t0, t1, value, limit, where, leg)
+        self.violations.append(rec)
+        self._open[name] = rec
+
+    def contacts(self, world: Any, pts: FloatArray, times: FloatArray) -> list[CollisionRecord]:
+        """Land and obstacle contacts of the executed segments (continuous, module docs)."""
+        out: list[CollisionRecord] = []
+        if len(pts) < 2:
+            return out
+        clear_land = world.land.segment_is_clear(pts[:-1, :2], pts[1:, :2])
+        clear_obs = swept_obstacle_clearance(world.obstacles, pts, times)
+        for i in range(len(pts) - 1):
+            if not bool(clear_land[i]):
+                out.append(CollisionRecord(float(times[i + 1]), pts[i + 1].tolist(), "land", 0.0))
+            elif clear_obs[i] < 0:
+                out.append(CollisionRecord(float(times[i + 1]), pts[i + 1].tolist(), "obstacle",
+                                           float(-clear_obs[i])))
+        return out
