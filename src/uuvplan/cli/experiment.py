@@ -77,7 +77,8 @@ def _common(p: argparse.ArgumentParser, n: int, out: str) -> None:
         help=f"std of the network's Gaussian transformation [m] (default: {DEFAULT_SIGMA:g})",
     )  # fmt: skip
     add_planner_options(p)
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress (a bar on a terminal, else a line per finished run on stderr)")
 
 
 def _check(args: argparse.Namespace) -> None:

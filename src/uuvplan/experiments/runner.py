@@ -284,9 +284,9 @@ class RunStore:
                     f"{path}: not a uuvplan experiment file; use a new --out directory"
                 ) from None
             if stored.get("identity") != identity:
-                diff = _diff_keys(stored.get("identity", {}), identity)
+                diff = _describe_diff(stored.get("identity") or {}, identity)
                 raise ExperimentError(
-                    f"{self.out} holds a different experiment (differs in {', '.join(diff)}); "
+                    f"--out {self.out} holds a different experiment (differs in {diff}); "
                     "use a new --out directory or the same options"
                 )
             return
@@ -329,6 +329,7 @@ class RunStore:
 
 
 def _diff_keys(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[str]:
+    """Dotted paths of the keys whose values differ (nested dicts compared key by key)."""
     keys = []
     for k in sorted(set(a) | set(b)):
         va, vb = a.get(k), b.get(k)
@@ -336,7 +337,28 @@ def _diff_keys(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[s
             keys += _diff_keys(va, vb, f"{prefix}{k}.")
         elif va != vb:
             keys.append(f"{prefix}{k}")
-    return keys or ["format"]
+    return keys
+
+
+def _describe_diff(stored: dict[str, Any], new: dict[str, Any]) -> str:
+    """``seed 1 -> 2, params.sigma 500 -> 250`` (at most 4 keys, then ``and N more``)."""
+    keys = _diff_keys(stored, new)
+    if not keys:
+        return "its file format"
+
+    def at(d: Any, path: str) -> Any:
+        for part in path.split("."):
+            d = d.get(part) if isinstance(d, dict) else None
+        return d
+
+    def short(v: Any) -> str:
+        text = json.dumps(v)
+        return text if len(text) <= 30 else text[:27] + "..."
+
+    parts = [f"{k} {short(at(stored, k))} -> {short(at(new, k))}" for k in keys[:4]]
+    if len(keys) > 4:
+        parts.append(f"and {len(keys) - 4} more")
+    return ", ".join(parts)
 
 
 # -- executors -----------------------------------------------------------------------------------
@@ -414,6 +436,10 @@ def _dask_executor(kind: str, value: int | str) -> Iterator[Any]:
         from distributed import Client, LocalCluster
     except ImportError:
         raise ExperimentError("--scheduler needs Dask: pip install 'uuvplan[dask]'") from None
+    # distributed logs its INFO chatter (scheduler address, worker start-up) by default;
+    # keep it to warnings unless the user asked for debug output (-vv).
+    if logging.getLogger().getEffectiveLevel() > logging.DEBUG:
+        logging.getLogger("distributed").setLevel(logging.WARNING)
     cluster = None
     try:
         if kind == "local":
@@ -444,10 +470,16 @@ def _dask_executor(kind: str, value: int | str) -> Iterator[Any]:
 
 # -- progress ------------------------------------------------------------------------------------
 def _progress_bar(total: int, initial: int, desc: str, enabled: bool | None) -> Any:
+    """A tqdm bar on a terminal; one line per finished run when stderr is not a terminal
+    (batch logs, CI) and ``enabled`` is None; nothing when ``enabled`` is False."""
     from tqdm.auto import tqdm
 
     if enabled is None:
-        enabled = sys.stderr.isatty()
+        if not sys.stderr.isatty():
+            from uuvplan.report.progress import LineProgress
+
+            return LineProgress(total, initial, desc)
+        enabled = True
     return tqdm(
         total=total,
         initial=initial,
@@ -497,7 +529,8 @@ def run_experiment(
     executor : concurrent.futures.Executor, optional
         Use this executor instead (left open).
     progress : bool, optional
-        tqdm bar on stderr; None: only when stderr is a terminal.
+        True: a tqdm bar on stderr; False: nothing; None (default): the bar when stderr
+        is a terminal, else one line per finished run (for batch logs).
     stop_after : int, optional
         Stop after this many runs finished in this call (the rest stay pending on disk);
         for budgets and tests of resuming.
@@ -544,10 +577,13 @@ def run_experiment(
                     if not record.ok:
                         n_failed += 1
                         err = record.error or {}
+                        # Runs are numbered from 1 wherever a person reads them (the tables,
+                        # the CLI); runs.jsonl keeps the 0-based index of the seed stream.
                         log.warning(
-                            "%s run %d failed: %s: %s",
+                            "%s run %d of %d failed: %s: %s",
                             name,
-                            record.index,
+                            record.index + 1,
+                            n,
                             err.get("type"),
                             err.get("message"),
                         )

@@ -346,12 +346,13 @@ class MonteCarloSummary:
         return self.stats["exact_gap"].n
 
     def to_csv(self, path: str | Path | None = None) -> str:
-        """Per-run CSV (:data:`MONTECARLO_COLUMNS`), written to ``path`` if given."""
+        """Per-run CSV (:data:`MONTECARLO_COLUMNS`, ``run`` numbered from 1), written to ``path`` if given."""
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
         writer.writerow(MONTECARLO_COLUMNS)
         for r in self.rows:
-            writer.writerow([_csv(r.get(c)) for c in MONTECARLO_COLUMNS])
+            # runs are numbered from 1 for readers (as in Table II and Fig. 12)
+            writer.writerow([r["run"] + 1 if c == "run" else _csv(r.get(c)) for c in MONTECARLO_COLUMNS])
         text = buf.getvalue()
         if path is not None:
             Path(path).write_text(text)
