@@ -28,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--export", default="", metavar="FMT,...",
                    help="also export the mission: qgc-plan, qgc-wpl, geojson, kml, moos, csv")
     p.add_argument("--html", action="store_true", help="write the interactive viewer mission.html")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress (a bar on a terminal, else a line per leg on stderr)")
     p.set_defaults(func=run)
 
 
@@ -88,7 +89,12 @@ def run(args: argparse.Namespace) -> int:
     common.output_dir(args.out)
     scenario, options = load_scenario_and_options(args)
     bar = _progress_bar(options, scenario, disabled=args.quiet)
-    mission = Mission(scenario, args.seed, options=options, progress=bar.update if bar else None)
+    progress = bar.update if bar else None
+    if bar is None and not args.quiet:  # not a terminal (batch log, CI): a line per leg
+        from uuvplan.report.progress import mission_progress_lines
+
+        progress = mission_progress_lines()
+    mission = Mission(scenario, args.seed, options=options, progress=progress)
     try:
         result = mission.run()
     finally:
