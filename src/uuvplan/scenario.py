@@ -139,8 +139,8 @@ class CurrentConfig:
     n_vortices: int = 0
     radius_min: float = 500.0
     radius_max: float = 1500.0
-    peak_speed_min: float = 0.3
-    peak_speed_max: float = 1.0
+    peak_speed_min: float = 0.1
+    peak_speed_max: float = 0.3
     noise_min: float = 0.1
     noise_max: float = 0.8
     time_scale: float = 7200.0
@@ -185,6 +185,7 @@ class VehicleConfig:
     yaw_rate_max: float = 17.0
     sonar_range: float = 1500.0
     current_knowledge: str = "forecast"
+    body_frame: str = "track"
 
     @property
     def yaw_rate_max_rad(self) -> float:
@@ -530,6 +531,11 @@ def validate(s: Scenario) -> None:
     _non_negative("vehicle.sonar_range", v.sonar_range)
     _check(v.current_knowledge in CURRENT_KNOWLEDGE, "vehicle.current_knowledge",
            f"must be one of {', '.join(CURRENT_KNOWLEDGE)}, got {v.current_knowledge!r}")
+    from uuvplan.path.problem import BODY_FRAMES
+
+    _check(v.body_frame in BODY_FRAMES, "vehicle.body_frame",
+           f"must be one of {', '.join(BODY_FRAMES)} (track: the paper's body axis along the path; "
+           f"crab: hull along the through-water velocity), got {v.body_frame!r}")
 
     for key in ("u", "v"):
         bg = getattr(cur, key)
@@ -738,8 +744,19 @@ def default_scenario() -> Scenario:
     return _parse(tomllib.loads(default_scenario_text()))
 
 
+def shipped_scenarios() -> list[str]:
+    """Names of the scenarios shipped with the package (``--scenario NAME`` loads one)."""
+    folder = resources.files("uuvplan").joinpath("data/scenarios")
+    return sorted(f.name.removesuffix(".toml") for f in folder.iterdir() if f.name.endswith(".toml"))
+
+
+def shipped_scenario_text(name: str) -> str:
+    """The text of a shipped scenario (see :func:`shipped_scenarios`)."""
+    return resources.files("uuvplan").joinpath(f"data/scenarios/{name}.toml").read_text("utf-8")
+
+
 def load_scenario(path: str | Path, *, check_water: bool = True) -> Scenario:
-    """Read and validate a scenario file.
+    """Read and validate a scenario file, or a shipped scenario by name (:func:`shipped_scenarios`).
 
     A relative chart path in ``coast.source`` is resolved against the file's
     folder.  With ``check_water`` the land mask is built to check that
@@ -752,6 +769,8 @@ def load_scenario(path: str | Path, *, check_water: bool = True) -> Scenario:
         types or bad values; the message names the field.
     """
     p = Path(path)
+    if not p.exists() and str(path) in shipped_scenarios():
+        return _parse(tomllib.loads(shipped_scenario_text(str(path))))
     try:
         if not p.is_file():
             what = "not found" if not p.exists() else "is not a regular file"

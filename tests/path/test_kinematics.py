@@ -117,3 +117,69 @@ def test_population_is_vectorised():
     for i in range(5):
         one = segment_motion(pop[i], 0.0, 2.82, field, VehicleLimits())
         assert np.allclose(one.times, m.times[i])
+
+
+# -- the water-referenced body frame (DESIGN.md "Motion in a current") -----------------------
+def _independent_body(points, times, cu, cv):
+    """Surge, sway of each segment from first principles: w = g - c in the track's frame."""
+    d = np.diff(points, axis=0)
+    g = d / np.diff(times)[:, None]
+    w = g - np.column_stack([cu, cv, np.zeros_like(cu)])
+    t = d / np.linalg.norm(d, axis=1)[:, None]
+    th = np.hypot(t[:, 0], t[:, 1])
+    n = np.column_stack([-t[:, 1] / th, t[:, 0] / th, np.zeros_like(th)])
+    return np.einsum("ij,ij->i", w, t), np.einsum("ij,ij->i", w, n), np.linalg.norm(w, axis=1)
+
+
+def test_following_current_helps_fully_in_the_track_frame():
+    # 1 m/s behind the vehicle: surge 2.7 through the water, 3.7 m/s over ground.
+    pts = line([0, 0, 0], [3700, 0, 0], 38)
+    times, ok = traverse(pts, 0.0, 2.82, UniformCurrent(1.0, 0.0), VehicleLimits())
+    assert ok.all()
+    assert times[-1] == pytest.approx(3700 / 3.7, rel=1e-12)
+
+
+@pytest.mark.parametrize("cross", [0.3, -0.45, 0.8])
+def test_track_frame_surge_sway_are_water_referenced(cross):
+    pts = line([0, 0, 0], [2000, 1000, 0], 31)
+    cur = UniformCurrent(0.2, cross)
+    m = segment_motion(pts, 0.0, 2.82, cur, VehicleLimits())
+    u, v = cur.velocity(0.0, np.zeros(30), np.zeros(30))
+    surge, sway, wmag = _independent_body(pts, m.times, u, v)
+    assert np.allclose(m.surge, surge, rtol=1e-9)
+    assert np.allclose(m.sway, sway, rtol=1e-9, atol=1e-12)
+    assert np.allclose(m.water_speed, wmag, rtol=1e-9)
+    assert np.all(m.water_speed <= 2.82 + 1e-12) and np.all(m.surge <= 2.7 + 1e-12)
+    # The heading is the track's: sway is the cross current (to port positive), flown or not.
+    t = np.array([2, 1]) / math.sqrt(5)
+    assert np.allclose(m.sway, -(-0.2 * t[1] + cross * t[0]))
+    assert np.allclose(m.heading, math.atan2(1, 2))
+
+
+def test_crab_frame_has_no_sway_and_runs_at_the_surge_limit():
+    pts = line([0, 0, 0], [0, 3000, 0], 31)
+    lim = VehicleLimits(body_frame="crab")
+    m = segment_motion(pts, 0.0, 2.82, UniformCurrent(0.6, 0.0), lim)
+    assert np.allclose(m.sway, 0.0) and np.allclose(m.surge, 2.7) and np.allclose(m.water_speed, 2.7)
+    # Ground speed: sqrt(2.7^2 - 0.6^2) along the track; the hull points up-current.
+    assert np.allclose(m.ground_speed, math.sqrt(2.7**2 - 0.36))
+    assert np.all(m.heading > math.pi / 2)
+    track = segment_motion(pts, 0.0, 2.82, UniformCurrent(0.6, 0.0), VehicleLimits())
+    assert np.allclose(np.abs(track.sway), 0.6)  # the track frame would break the 0.5 limit
+
+
+def test_turn_rate_is_one_definition_with_the_junction():
+    from uuvplan.path.kinematics import turn_rate, turn_rates
+    from uuvplan.path.problem import Entry
+
+    # A 30 deg kink between two 10 m segments at 2.7 m/s: 30 deg over 10 / 2.7 s.
+    pts = np.array([[0, 0, 0], [10, 0, 0], [10 + 10 * math.cos(math.radians(30)), 5, 0]], float)
+    m = segment_motion(pts, 0.0, 2.7, UniformCurrent(0, 0))
+    series = kinematic_series(m)
+    assert math.degrees(series["yaw_rate"][1]) == pytest.approx(30 * 2.7 / 10, rel=1e-9)
+    assert turn_rate(0.0, math.radians(30), 10 / 2.7, 10 / 2.7) == pytest.approx(series["yaw_rate"][1])
+    # The junction with the segment flown before counts the same way.
+    e = Entry(track_heading=math.pi, heading=math.pi, segment_time=10 / 2.7)
+    with_entry = kinematic_series(m, e)
+    assert abs(math.degrees(with_entry["yaw_rate"][0])) == pytest.approx(180 * 2.7 / 10, rel=1e-9)
+    assert np.allclose(turn_rates(m.heading, m.dt, e.heading, e.segment_time), with_entry["yaw_rate"])

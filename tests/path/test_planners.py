@@ -166,3 +166,60 @@ def test_kinematic_limits_none_disables_throttle():
     assert straight(p).time == pytest.approx(1000.0)
     p2 = replace(p, limits=VehicleLimits())
     assert straight(p2).time == pytest.approx(2820 / 2.7)
+
+
+# -- flyable plans under the water-referenced limits ---------------------------------------
+def _within_limits(r: PathResult, p: LegProblem) -> bool:
+    k, lim = r.kinematics, p.limits
+    return bool(np.all(k["surge"] <= lim.surge_max + 1e-6) and np.all(np.abs(k["sway"]) <= lim.sway_max + 1e-6)
+                and np.all(np.abs(k["yaw_rate"]) <= lim.yaw_rate_max + 1e-6)
+                and np.all(k["water_speed"] <= p.speed + 1e-9))
+
+
+def test_following_current_leg_takes_distance_over_surge_plus_current():
+    p = LegProblem([0, 0, 0], [4000, 1500, 0], current=UniformCurrent(1.0 * 4000 / math.hypot(4000, 1500),
+                                                                       1.0 * 1500 / math.hypot(4000, 1500)))
+    r = plan_path(p, "de", np.random.default_rng(5), FAST)
+    assert r.feasible
+    assert r.time == pytest.approx(p.distance / 3.7, rel=5e-3)
+
+
+def test_moderate_cross_current_is_flyable():
+    p = LegProblem([0, 0, 0], [3000, 0, 0], current=UniformCurrent(0.0, 0.4))
+    assert straight(p).feasible
+    r = plan_path(p, "de", np.random.default_rng(6), FAST)
+    assert r.feasible and _within_limits(r, p)
+
+
+@pytest.mark.parametrize("method", ["de", "graph"])
+def test_strong_cross_current_is_never_flown_silently(method):
+    # 0.8 m/s straight across the leg: the straight track breaks the 0.5 m/s sway limit.
+    p = LegProblem([0, 0, 0], [3000, 0, 0], current=UniformCurrent(0.0, 0.8), bounds=(-2000, -3000, 5000, 3000))
+    line = straight(p)
+    assert not line.feasible and line.penalties["sway"] > 0
+    params = FAST if method == "de" else GraphParams(spacing=100.0, radius=3, hard_limits=True)
+    try:
+        r = plan_path(p, method, np.random.default_rng(7), params)
+    except Exception as exc:  # the hard-limit graph may prove there is no route within the limits
+        assert "no water route" in str(exc)
+        return
+    # Either the planner says so, or what it returns really is within the limits.
+    assert r.feasible == _within_limits(r, p) or not r.feasible
+    if r.feasible:
+        times, ok = traverse(r.points, p.t0, p.speed, p.current, p.limits)
+        assert ok.all()
+
+
+def test_plan_under_way_starts_along_the_flown_track():
+    from uuvplan.path.problem import Entry
+
+    heading = math.radians(150.0)  # flying away from the goal
+    p = LegProblem([0, 0, 0], [2500, 0, 0], current=UniformCurrent(0.1, -0.1),
+                   entry=Entry(heading, heading, 0.0, 3.7))
+    r = plan_path(p, "de", np.random.default_rng(8), FAST)
+    assert r.feasible and _within_limits(r, p)
+    first = r.points[1] - r.points[0]
+    assert abs(math.atan2(first[1], first[0]) - heading) < math.radians(10)
+    # Without the entry, the straight line would be optimal -- and a 150 deg kink at the start.
+    kinked = evaluate_path(p, straight(p).points, method="line")
+    assert not kinked.feasible and kinked.penalties["yaw_rate"] > 0

@@ -240,7 +240,7 @@ class VortexField(CurrentField):
         n_vortices: int | None = None,
         *,
         radius: tuple[float, float] | None = None,
-        peak_speed: tuple[float, float] = (0.3, 1.0),
+        peak_speed: tuple[float, float] = (0.1, 0.3),
         noise: tuple[float, float] = (0.1, 0.8),
         time_scale: float = 7200.0,
         n_modes: int = 4,
@@ -261,9 +261,11 @@ class VortexField(CurrentField):
             shorter side of the area (500-1500 m on the paper's 10 km field).
         peak_speed : (float, float)
             Range [m/s] of each vortex's mean peak tangential speed (uniform).
-            The default 0.3-1.0 m/s is a realistic strong coastal current and
-            stays below the vehicle's 2.82 m/s through-water speed even at
-            ``(1 + noise)`` times the mean (<= 1.8 m/s per vortex).
+            The default 0.1-0.3 m/s is the rotational speed of typical coastal
+            eddies (a few tenths of a m/s; docs/currents.md) and keeps a
+            vortex within ``(1 + noise) * 0.3 <= 0.54`` m/s, near the paper's
+            0.5 m/s sway limit.  0.3-1.0 m/s (the ``strong-current``
+            scenario) is a strong tidal current.
         noise : (float, float)
             Range of the per-vortex noise level (uniform), the paper's 0.1-0.8.
         time_scale : float

@@ -51,7 +51,7 @@ from uuvplan.mission.vehicle import VehicleSpec, mission_setup
 from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path, refine_path
 from uuvplan.path.graph_planner import GraphParams
 from uuvplan.path.kinematics import segment_motion
-from uuvplan.path.problem import Entry
+from uuvplan.path.maneuvers import turn_radius, turn_then_run
 from uuvplan.route import RouteProblem, RouteResult, plan_route
 
 log = logging.getLogger(__name__)
@@ -60,6 +60,8 @@ FloatArray = NDArray[np.float64]
 
 #: Length [m] of an evasive run away from an obstacle no plan to the target avoids.
 EVASION_DISTANCE = 400.0
+#: Current [m/s] allowed for in the ground speed of an evasive turn (its arc radius).
+EVASION_CURRENT_ALLOWANCE = 1.0
 #: Upper bound of the learned leg-time correction.
 MAX_LEG_TIME_FACTOR = 1.6
 #: Extra approach attempts allowed for the goal station (it must be reached).
@@ -695,7 +697,9 @@ class Mission:
 
         Directions are tried from straight away from the obstacle's centre outwards
         (up to 120 deg off); the run is ``EVASION_DISTANCE`` or twice the obstacle's
-        radius, whichever is longer, and must be clear of land and of near contacts.
+        radius, whichever is longer, after an arc from the flown track direction
+        (:func:`uuvplan.path.maneuvers.turn_then_run`), and must be clear of land
+        and of near contacts; a run within the vehicle's limits is preferred.
         """
         obstacles = problem.obstacles
         if not obstacles.count:
@@ -706,16 +710,23 @@ class Mission:
         j = int(np.argmin(gap))
         away = np.arctan2(start[1] - cy[j], start[0] - cx[j])
         length = max(EVASION_DISTANCE, 2.0 * float(r[j]))
+        lim = self.vehicle.limits
+        # The run starts along the flown track and turns on an arc well inside the yaw limit.
+        radius = turn_radius(lim.yaw_rate_max, lim.surge_max + EVASION_CURRENT_ALLOWANCE)
+        entry = problem.entry
+        heading = None if entry is None else entry.track_heading
+        fallback = None
         for turn in np.radians([0, 30, -30, 60, -60, 90, -90, 120, -120]):
-            end = start + length * np.array([np.cos(away + turn), np.sin(away + turn), 0.0])
-            pts = np.linspace(start, end, max(2, int(length // 10.0) + 2))
+            pts = turn_then_run(start, heading, float(away + turn), length, radius)
             try:
                 candidate = evaluate_path(problem, pts, method="evasion")
             except (UuvplanError, ValueError):
                 continue
             if self._safe(candidate, problem):
-                return candidate
-        return None
+                if _flyable(candidate):
+                    return candidate
+                fallback = fallback or candidate
+        return fallback
 
     def _disturbance(self, path: PathResult, k: int, snap: Any, target: int) -> str | None:
         """Why the remaining path ``path.points[k:]`` must be refined, or ``None``."""

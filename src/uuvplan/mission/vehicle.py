@@ -63,7 +63,8 @@ def mission_setup(scenario: Any, seed: int | np.random.SeedSequence | None, worl
 
         world = build_world(scenario, np.random.default_rng(world_seq))
     v = scenario.vehicle
-    limits = VehicleLimits(surge_max=v.surge_max, sway_max=v.sway_max, yaw_rate_max=v.yaw_rate_max_rad)
+    limits = VehicleLimits(surge_max=v.surge_max, sway_max=v.sway_max, yaw_rate_max=v.yaw_rate_max_rad,
+                           body_frame=v.body_frame)
     return MissionSetup(
         world=world,
         vehicle=VehicleSpec(speed=float(v.speed), limits=limits),

@@ -102,8 +102,8 @@ __all__ = [
     "kinematic_series",
     "segment_motion",
     "traverse",
-    "turn_rate",
     "turn_durations",
+    "turn_rate",
     "turn_rates",
     "wrap_angle",
 ]

@@ -87,34 +87,56 @@ def plot_mission_map(result: MissionResult, world: Any, path: str | Path, t: flo
 
 
 def plot_kinematics(result: MissionResult, limits: Any, path: str | Path) -> Path:
-    """Fig. 10: surge, sway and yaw rate along the executed local paths, with the limits."""
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
-    names = [("surge", "surge [m/s]", 1.0), ("sway", "sway [m/s]", 1.0), ("yaw_rate", "yaw rate [deg/s]", 180 / np.pi)]
-    for lp in result.local_plans:
-        if not lp.kinematics or not lp.times:
-            continue
-        times = np.asarray(lp.times, dtype=float)
-        for ax, (key, _, scale) in zip(axes, names, strict=True):
-            series = np.asarray(lp.kinematics.get(key, []), dtype=float) * scale
-            if series.size == 0:
+    """Fig. 10: what was flown, against the limits the verdict is judged by.
+
+    The executed series of the mission trace (``result.executed``: the
+    water-referenced surge and sway, the turn rate at every vertex and
+    junction, the through-water speed, all from the one kinematic model in
+    the true current) are exactly the quantities the flown-violation check
+    uses.  Limits are dashed red; every flown violation is shaded.  A trace
+    without executed series (schema version 1) falls back to the planned
+    paths' series.
+    """
+    lim = dict(result.limits) if result.limits else (limits.to_dict() if limits is not None else {})
+    speed_limit = max((float(v) for v in result.executed.get("water_speed", [])), default=0.0)
+    panels = [
+        ("surge", "surge [m/s]", 1.0, (None, lim.get("surge_max"))),
+        ("sway", "sway [m/s]", 1.0, (-lim["sway_max"], lim["sway_max"]) if "sway_max" in lim else (None, None)),
+        ("yaw_rate", "yaw rate [deg/s]", 180.0 / np.pi,
+         tuple(np.degrees([-lim["yaw_rate_max"], lim["yaw_rate_max"]])) if "yaw_rate_max" in lim else (None, None)),
+        ("water_speed", "through-water speed [m/s]", 1.0, (None, None)),
+    ]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 9), sharex=True)
+    ex = result.executed
+    if ex.get("t"):
+        for ax, (key, _, scale, _) in zip(axes, panels, strict=True):
+            tkey = "t_turn" if key == "yaw_rate" else "t"
+            ax.plot(np.asarray(ex[tkey]), np.asarray(ex[key]) * scale, lw=0.7, color="black")
+        title = "Flown: water-referenced surge, sway, yaw rate (red dashed: limits; shaded: flown violations)"
+    else:
+        for lp in result.local_plans:
+            if not lp.kinematics or not lp.times:
                 continue
-            tt = times[: series.size] if series.size <= times.size else np.linspace(times[0], times[-1], series.size)
-            ax.plot(tt, series, lw=0.8, color="tab:green" if lp.kind == "refine" else "black")
-    if limits is not None:
-        lim = {
-            "surge": (None, limits.surge_max),
-            "sway": (-limits.sway_max, limits.sway_max),
-            "yaw_rate": (-np.degrees(limits.yaw_rate_max), np.degrees(limits.yaw_rate_max)),
-        }
-        for ax, (key, _, _) in zip(axes, names, strict=True):
-            for v in lim[key]:
-                if v is not None:
-                    ax.axhline(v, color="tab:red", ls="--", lw=1)
-    for ax, (_, label, _) in zip(axes, names, strict=True):
+            for ax, (key, _, scale, _) in zip(axes, panels, strict=True):
+                series = np.asarray(lp.kinematics.get(key, []), dtype=float) * scale
+                tt = np.asarray(lp.kinematics.get("t", []), dtype=float)
+                if series.size and series.size == tt.size:
+                    ax.plot(tt, series, lw=0.8, color="tab:green" if lp.kind == "refine" else "black")
+        title = "Planned local paths (this trace has no flown kinematics)"
+    for ax, (key, label, _, bounds) in zip(axes, panels, strict=True):
+        for v in bounds:
+            if v is not None:
+                ax.axhline(float(v), color="tab:red", ls="--", lw=1)
+        for rec in result.violations:
+            if rec.quantity == key or (key == "water_speed" and rec.quantity == "holding"):
+                ax.axvspan(rec.t_start, max(rec.t_end, rec.t_start + 1.0), color="tab:red", alpha=0.25, lw=0)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
+    if speed_limit:
+        axes[-1].set_ylim(bottom=0.0)
     axes[-1].set_xlabel("mission time [s]")
-    axes[0].set_title("Local paths: surge, sway and yaw rate (red dashed: limits; green: refinements)")
+    n = len(result.violations)
+    axes[0].set_title(f"{title}; {n} flown violation{'s' if n != 1 else ''}", fontsize=9)
     return _save(fig, path)
 
 
