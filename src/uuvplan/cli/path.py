@@ -35,11 +35,11 @@ def _solve(args: argparse.Namespace) -> int:
         wps = result.waypoints(20.0)
         out = {
             "time": time,
-            "length": result.length,
+            "length": result.length if math.isfinite(result.length) else None,
             "feasible": result.feasible,
             "waypoints": [[None if not math.isfinite(v) else round(float(v), 3) for v in row] for row in wps],
         }
-        print(json.dumps(out))
+        print(json.dumps(out, allow_nan=False))  # strict JSON (RFC 8259): non-finite values are null
     else:
         print(f"method:    {result.method}")
         print(f"time:      {result.time:.1f} s")
