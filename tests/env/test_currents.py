@@ -98,7 +98,7 @@ def test_random_defaults():
         counts.add(f.count)
         assert np.all((f.noise >= 0.1) & (f.noise <= 0.8))
         peak = PEAK_FACTOR * np.abs(f.strength) / f.radius
-        assert np.all((peak >= 0.3) & (peak <= 1.0))
+        assert np.all((peak >= 0.1 - 1e-12) & (peak <= 0.3 + 1e-12))  # coastal eddies (docs/currents.md)
     assert counts == {2, 3, 4, 5}
     f = VortexField.random(np.random.default_rng(0), BOUNDS, n_vortices=4)
     x, y = np.meshgrid(np.linspace(0, 10_000, 101), np.linspace(0, 10_000, 101))
