@@ -1,11 +1,22 @@
-"""Write a mission's report: the trace, Table I and the figures (paper Fig. 8-11)."""
+"""Write a mission's report: the trace, Table I and the figures (paper Fig. 8-11).
+
+:func:`write_mission_report` is what ``uuvplan mission`` writes after flying;
+:func:`rebuild_report` writes everything again from a saved ``mission.json``
+without re-flying it (``uuvplan report``): the world is rebuilt from the
+scenario and the trace's seed (the mission's world depends on nothing else)
+and checked against the stations the trace recorded.
+"""
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from uuvplan.errors import ScenarioError
 from uuvplan.mission.result import MissionResult
 from uuvplan.report.table1 import write_table1
 
@@ -22,6 +33,7 @@ def write_mission_report(
     *,
     figures: bool = True,
     limits: Any = None,
+    save_trace: bool = True,
 ) -> list[Path]:
     """Write ``mission.json``, ``table1.csv``, ``table1.md`` and the figures to ``out_dir``.
 
@@ -37,6 +49,8 @@ def write_mission_report(
         Also draw the PNG figures.
     limits : VehicleLimits, optional
         Kinematic limits drawn in Fig. 10.
+    save_trace : bool
+        Also write ``mission.json`` (False when rebuilding from it).
 
     Returns
     -------
@@ -47,13 +61,122 @@ def write_mission_report(
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    mission_json = out / "mission.json"
-    result.save(mission_json)
-    written = [mission_json, *write_table1(result, out)]
+    written: list[Path] = []
+    if save_trace:
+        mission_json = out / "mission.json"
+        result.save(mission_json)
+        written.append(mission_json)
+    written += write_table1(result, out)
     if figures:
         written.append(fig.plot_mission_map(result, world, out / FIGURES[0]))
         written.append(fig.plot_kinematics(result, limits, out / FIGURES[1]))
         written.append(fig.plot_convergence(result, out / FIGURES[2]))
         written.append(fig.plot_leg_in_current(result, world, out / FIGURES[3]))
     log.info("report written to %s", out)
+    return written
+
+
+def default_export_formats(result: MissionResult) -> list[str]:
+    """Every export format the result supports: the geo-referenced ones need its anchor."""
+    from uuvplan.export.formats import EXPORT_FORMATS
+
+    if result.anchor:
+        return [name for name in EXPORT_FORMATS if name != "csv-local"]
+    return [name for name, spec in EXPORT_FORMATS.items() if not spec.geo]
+
+
+def rebuild_world(result: MissionResult, scenario: Any = None) -> tuple[Any, Any]:
+    """The world a saved mission flew in, and the vehicle's kinematic limits.
+
+    Parameters
+    ----------
+    result : MissionResult
+        The saved trace (its ``seed`` and ``scenario_name`` are used).
+    scenario : Scenario, optional
+        The scenario it was flown in (default: the embedded default scenario).
+
+    Returns
+    -------
+    (World, VehicleLimits)
+
+    Raises
+    ------
+    ScenarioError
+        The trace has no integer seed, names another scenario, or the rebuilt
+        world's stations are not the ones the trace recorded.
+    """
+    from uuvplan.mission.vehicle import mission_setup
+    from uuvplan.scenario import default_scenario
+
+    scenario = default_scenario() if scenario is None else scenario
+    if result.seed is None:
+        raise ScenarioError(
+            "the mission result has no integer seed (flown from a SeedSequence), so its world "
+            "cannot be rebuilt; use --no-figures (the viewer then draws the trace alone)"
+        )
+    if result.scenario_name != scenario.name:
+        raise ScenarioError(
+            f"the mission was flown in scenario '{result.scenario_name}', not '{scenario.name}'; "
+            "give its file with --scenario FILE"
+        )
+    setup = mission_setup(scenario, int(result.seed))
+    recorded = np.asarray((result.stations or {}).get("anchors", []), dtype=float)
+    rebuilt = np.asarray(setup.world.snapshot(0.0).anchors, dtype=float)
+    # the whole world (current, obstacles, drift) comes from the same seed stream, so the
+    # stations are a fingerprint of it
+    if recorded.shape != rebuilt.shape or not np.allclose(recorded, rebuilt, rtol=0.0, atol=1e-6):
+        raise ScenarioError(
+            f"scenario '{scenario.name}' with seed {result.seed} does not rebuild this mission's "
+            "stations; give the scenario file it was flown in with --scenario "
+            "(and --currents FILE.nc if it used one)"
+        )
+    return setup.world, setup.vehicle.limits
+
+
+def rebuild_report(
+    result: MissionResult,
+    out_dir: str | Path,
+    *,
+    scenario: Any = None,
+    figures: bool = True,
+    formats: Sequence[str] | None = None,
+    html: bool = True,
+) -> list[Path]:
+    """Write Table I, the figures, the exports and the viewer of a saved mission.
+
+    Parameters
+    ----------
+    result : MissionResult
+        The saved trace (``MissionResult.load("mission.json")``).
+    out_dir : path
+        Output directory (created); ``mission.json`` itself is not rewritten.
+    scenario : Scenario, optional
+        The scenario the mission was flown in (default: the embedded default).
+    figures : bool
+        Draw the PNG figures (they need the rebuilt world).
+    formats : sequence of str, optional
+        Export formats (default: :func:`default_export_formats`; empty: none).
+    html : bool
+        Write the interactive viewer ``mission.html``.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from uuvplan.export.formats import export_many, parse_formats
+    from uuvplan.report.viewer import write_mission_html
+
+    fmts = default_export_formats(result) if formats is None else list(formats)
+    if fmts:
+        parse_formats(fmts)  # unknown names fail before anything is written
+    world = limits = None
+    if figures or (html and result.seed is not None):
+        world, limits = rebuild_world(result, scenario)
+    out = Path(out_dir)
+    written = write_mission_report(result, world, out, figures=figures, limits=limits, save_trace=False)
+    if fmts:
+        written += export_many(result, fmts, out)
+    if html:
+        written.append(write_mission_html(result, world, out / "mission.html"))
     return written

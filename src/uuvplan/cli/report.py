@@ -1,0 +1,60 @@
+"""``uuvplan report``: rebuild a saved mission's report without re-flying it."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from uuvplan.cli import common
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``report`` parser."""
+    p = sub.add_parser(
+        "report",
+        help="rebuild the figures, Table I, the exports and the viewer from a saved mission.json",
+        description="Rebuild everything `uuvplan mission` writes from a saved mission result, "
+        "without re-flying it: Table I (table1.csv/.md), the figures, the exports and the "
+        "interactive viewer. The world (coast, current, obstacles) is rebuilt from the scenario "
+        "and the result's seed and checked against the stations the result recorded.",
+    )
+    p.add_argument("result", type=Path, help="mission result JSON (uuvplan mission --out DIR writes DIR/mission.json)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output directory (default: the directory of RESULT)")
+    p.add_argument("--scenario", type=Path, default=None,
+                   help="scenario TOML the mission was flown in (default: the embedded default)")
+    p.add_argument("--currents", type=Path, default=None, metavar="FILE.nc",
+                   help="the NetCDF currents the mission was flown with (uuvplan mission --currents)")
+    p.add_argument("--export", default=None, metavar="FMT,...",
+                   help="export formats, or 'none' (default: every format the result supports: "
+                   "qgc-plan, qgc-wpl, geojson, kml, moos, csv; moos, csv-local without an anchor)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-html", action="store_true", help="skip the interactive viewer mission.html")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load the result and the scenario, rebuild the report, list the files written."""
+    from uuvplan.mission.result import MissionResult
+    from uuvplan.report.mission_report import rebuild_report
+
+    formats = None
+    if args.export is not None:
+        from uuvplan.export.formats import parse_formats
+
+        names = [] if args.export.strip().lower() == "none" else args.export.split(",")
+        formats = [f.name for f in parse_formats(names)] if names else []
+    out = common.output_dir(args.out if args.out is not None else args.result.parent)
+    result = MissionResult.load(args.result)
+    scenario = None
+    if args.scenario is not None or args.currents is not None:
+        from uuvplan.scenario import default_scenario, load_scenario
+
+        scenario = default_scenario() if args.scenario is None else load_scenario(args.scenario)
+        if args.currents is not None:
+            scenario = scenario.with_currents_file(args.currents)
+    written = rebuild_report(result, out, scenario=scenario, figures=not args.no_figures,
+                             formats=formats, html=not args.no_html)
+    print(result.summary())
+    print(f"wrote {len(written)} files to {out}/: " + ", ".join(p.name for p in written))
+    return 0
