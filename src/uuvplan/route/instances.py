@@ -20,6 +20,7 @@ files raise :class:`~uuvplan.errors.DataFormatError` naming the file and line.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,9 +42,25 @@ class OPInstance:
     problem: RouteProblem
 
 
+#: Largest instance (nodes): the distance matrix is nodes^2 doubles (5000: 200 MB).
+MAX_NODES = 5000
+#: Largest |coordinate|, score or budget: squared distances stay far from overflow.
+MAX_VALUE = 1e15
+#: A decimal number as the formats write it (ASCII digits; no '_', 'inf', 'nan' or hex,
+#: which Python's float() would accept).
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+_INTEGER = re.compile(r"[+-]?[0-9]+")
+
+
 def _lines(path: Path) -> list[tuple[int, str]]:
     try:
-        text = path.read_text(encoding="utf-8", errors="replace")
+        if not path.is_file():
+            raise DataFormatError(f"{path}: {'no such file' if not path.exists() else 'not a regular file'}")
+        if path.stat().st_size > 50_000_000:
+            raise DataFormatError(f"{path}: larger than 50 MB; not an orienteering instance")
+        text = path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataFormatError(f"{path}: not UTF-8 text (offset {exc.start}); save it as UTF-8") from None
     except OSError as exc:
         raise DataFormatError(f"{path}: cannot read the file ({exc.strerror})") from exc
     return [(k + 1, ln.strip()) for k, ln in enumerate(text.splitlines()) if ln.strip()]
@@ -53,13 +70,19 @@ def _floats(path: Path, lineno: int, line: str, count: int, what: str) -> list[f
     parts = line.split()
     if len(parts) < count:
         raise DataFormatError(f"{path}:{lineno}: expected {what}, got {line[:60]!r}")
-    try:
-        vals = [float(p) for p in parts[:count]]
-    except ValueError:
-        raise DataFormatError(f"{path}:{lineno}: expected numbers ({what}), got {line[:60]!r}") from None
-    if not all(math.isfinite(v) for v in vals):
-        raise DataFormatError(f"{path}:{lineno}: numbers must be finite, got {line[:60]!r}")
+    if not all(_NUMBER.fullmatch(p) for p in parts[:count]):
+        raise DataFormatError(f"{path}:{lineno}: expected numbers ({what}), got {line[:60]!r}")
+    vals = [float(p) for p in parts[:count]]
+    if not all(math.isfinite(v) and abs(v) <= MAX_VALUE for v in vals):
+        raise DataFormatError(f"{path}:{lineno}: numbers must be finite and within +-{MAX_VALUE:g}, "
+                              f"got {line[:60]!r}")
     return vals
+
+
+def _node_id(path: Path, lineno: int, line: str, value: float) -> int:
+    if value != int(value):
+        raise DataFormatError(f"{path}:{lineno}: node id must be an integer, got {line[:60]!r}")
+    return int(value)
 
 
 def read_tsiligirides(path: str | Path) -> OPInstance:
@@ -72,6 +95,8 @@ def read_tsiligirides(path: str | Path) -> OPInstance:
     tmax = _floats(path, ln0, first, 1, "'Tmax P'")[0]
     if tmax < 0:
         raise DataFormatError(f"{path}:{ln0}: Tmax must be >= 0, got {tmax}")
+    if len(lines) - 1 > MAX_NODES:
+        raise DataFormatError(f"{path}:{lines[-1][0]}: {len(lines) - 1} nodes; at most {MAX_NODES}")
     rows = [_floats(path, k, line, 3, "'x y score'") for k, line in lines[1:]]
     if len(rows) < 2:
         raise DataFormatError(f"{path}:{lines[-1][0]}: expected a start and an end node line")
@@ -127,29 +152,27 @@ def read_oplib(path: str | Path) -> OPInstance:
             continue
         if section == "NODE_COORD_SECTION":
             v = _floats(path, k, line, 3, "'id x y'")
-            if v[0] != int(v[0]):
-                raise DataFormatError(f"{path}:{k}: node id must be an integer, got {line[:60]!r}")
-            coords[int(v[0])] = (v[1], v[2])
+            coords[_node_id(path, k, line, v[0])] = (v[1], v[2])
         elif section == "NODE_SCORE_SECTION":
             v = _floats(path, k, line, 2, "'id score'")
             if v[1] < 0:
                 raise DataFormatError(f"{path}:{k}: score must be >= 0, got {v[1]}")
-            scores[int(v[0])] = v[1]
+            scores[_node_id(path, k, line, v[0])] = v[1]
         else:
             v = _floats(path, k, line, 1, "a depot id or -1")
             if v[0] != -1:
-                depots.append(int(v[0]))
+                depots.append(_node_id(path, k, line, v[0]))
     for key in ("DIMENSION", "COST_LIMIT"):
         if key not in header:
             raise DataFormatError(f"{path}:{last}: missing header '{key} : ...'")
-    try:
-        dim = int(header["DIMENSION"][1])
-    except ValueError:
-        raise DataFormatError(f"{path}:{header['DIMENSION'][0]}: DIMENSION must be an integer") from None
-    try:
-        limit = float(header["COST_LIMIT"][1])
-    except ValueError:
-        raise DataFormatError(f"{path}:{header['COST_LIMIT'][0]}: COST_LIMIT must be a number") from None
+    dline, dtext = header["DIMENSION"]
+    if not _INTEGER.fullmatch(dtext) or not 2 <= int(dtext) <= MAX_NODES:
+        raise DataFormatError(f"{path}:{dline}: DIMENSION must be an integer in 2..{MAX_NODES}, got {dtext[:30]!r}")
+    dim = int(dtext)
+    cline, ctext = header["COST_LIMIT"]
+    if not _NUMBER.fullmatch(ctext) or not 0 <= float(ctext) <= MAX_VALUE:
+        raise DataFormatError(f"{path}:{cline}: COST_LIMIT must be a number in 0..{MAX_VALUE:g}, got {ctext[:30]!r}")
+    limit = float(ctext)
     kline, kind = header.get("EDGE_WEIGHT_TYPE", (last, "EUC_2D"))
     kind = kind.upper()
     if kind not in ("EUC_2D", "CEIL_2D", "ATT"):
