@@ -4,12 +4,17 @@ Runs ``uuvplan.mission.run_mission`` on the embedded default scenario (the
 paper's settings: 20 stations, 10 x 10 x 1 km, 14,400 s, 2.82 m/s) for
 ``--seeds`` seeds in this one process (one core) and prints one row per
 mission and a summary next to the paper's means (MATLAB, per mission).  The
-first mission also pays numba's JIT compilation (cached on disk afterwards);
-the median wall time is the figure for the issue's <= 5 s target.
+first mission also pays numba's JIT compilation (cached on disk afterwards).
+
+A mission counts as a success only as its verdict does: goal reached, residual
+>= 0, no collision and no flown limit violation.  Per seed it prints the flown
+violations by kind (surge / sway / yaw rate / through-water speed / holding)
+and how many stations were left because no flyable path to them existed.
+``--scenario strong-current`` flies the shipped strong-current world.
 
 Usage::
 
-    python benchmarks/mission_benchmark.py [--seeds 10] [--global de] [--local de]
+    python benchmarks/mission_benchmark.py [--seeds 10] [--scenario NAME|FILE] [--global de] [--local de]
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import statistics
 import time
 
 from uuvplan.mission import MissionOptions, options_from_scenario, run_mission
-from uuvplan.scenario import default_scenario
+from uuvplan.scenario import default_scenario, load_scenario
 
 #: Paper Table II means over 30 trials (its M +- SE row is shifted by a column; these are
 #: the per-column means of its 30 rows).
@@ -33,8 +38,9 @@ def main() -> None:
     ap.add_argument("--global", dest="global_method", default=None)
     ap.add_argument("--local", dest="local_method", default=None)
     ap.add_argument("--estimate", dest="leg_time_estimate", default=None, choices=("distance", "land", "current"))
+    ap.add_argument("--scenario", default=None, help="a shipped scenario name or a .toml file (default: embedded)")
     args = ap.parse_args()
-    scenario = default_scenario()
+    scenario = default_scenario() if args.scenario is None else load_scenario(args.scenario)
     overrides = {
         k: v
         for k, v in (("global_method", args.global_method), ("local_method", args.local_method),
@@ -42,8 +48,9 @@ def main() -> None:
         if v
     }
     options: MissionOptions = options_from_scenario(scenario, **overrides)
-    header = f"{'seed':>4} {'ok':>3} {'value':>6} {'visited':>7} {'replans':>7} {'refine':>6} {'residual s':>10} {'collis':>6} {'cpu s':>6} {'wall s':>6}"
-    print(f"default scenario ({scenario.coast.source}), global={options.global_method}, "
+    header = (f"{'seed':>4} {'ok':>3} {'value':>6} {'visited':>7} {'replans':>7} {'refine':>6} {'residual s':>10} "
+              f"{'collis':>6} {'violations (su/sw/yaw/V/hold)':>29} {'left':>4} {'cpu s':>6} {'wall s':>6}")
+    print(f"scenario {scenario.name} ({scenario.coast.source}), global={options.global_method}, "
           f"local={options.local_method}, leg-time estimate={options.leg_time_estimate}")
     print(header)
     print("-" * len(header))
@@ -53,10 +60,13 @@ def main() -> None:
         r = run_mission(scenario, seed=seed, options=options)
         wall = time.perf_counter() - t0
         rows.append((r, wall))
+        vc = r.violation_counts()
+        kinds = "/".join(str(vc.get(k, 0)) for k in ("surge", "sway", "yaw_rate", "water_speed", "holding"))
+        left = sum(1 for e in r.events if e.get("event") == "no-flyable-path")
         print(
             f"{seed:>4} {'yes' if r.success else 'NO':>3} {r.total_value:>6g} {len(r.visits):>7} "
             f"{r.n_global_replans:>7} {r.n_local_refinements:>6} {r.residual_time:>10.0f} "
-            f"{len(r.collisions):>6} {r.planning_cpu_time:>6.2f} {wall:>6.2f}",
+            f"{len(r.collisions):>6} {kinds:>29} {left:>4} {r.planning_cpu_time:>6.2f} {wall:>6.2f}",
             flush=True,
         )
     res = [r for r, _ in rows]
@@ -75,9 +85,10 @@ def main() -> None:
     print(f"{'CPU s':>12} {mean([r.planning_cpu_time for r in res]):>12.2f} {PAPER['cpu']:>12.0f}")
     print()
     print(
-        f"summary: {ok}/{len(res)} missions reached the goal with residual >= 0 and no collision; "
-        f"collisions total {sum(len(r.collisions) for r in res)}; "
-        f"median wall {statistics.median(walls):.2f} s per mission (target <= 5 s), "
+        f"summary: {ok}/{len(res)} missions succeeded (goal, residual >= 0, no collision, no flown limit "
+        f"violation); collisions total {sum(len(r.collisions) for r in res)}; flown violations total "
+        f"{sum(len(r.violations) for r in res)} in {sum(bool(r.violations) for r in res)} missions; "
+        f"median wall {statistics.median(walls):.2f} s per mission, "
         f"first {walls[0]:.2f} s (includes JIT compilation)"
     )
 
