@@ -879,6 +879,7 @@ def build_current(s: Scenario, rng: np.random.Generator, anchor: Any = None) -> 
             depth=None if c.depth < 0 else c.depth, depth_average=c.depth_average,
             time_origin=c.time_origin or None, mission_time=s.mission.time_budget,
         )
+        _check_file_current(s, field_)
     else:
         n = None if c.n_vortices == 0 else c.n_vortices
         field_ = VortexField.random(
@@ -892,6 +893,17 @@ def build_current(s: Scenario, rng: np.random.Generator, anchor: Any = None) -> 
     if c.u or c.v:
         field_ = field_ + background
     return field_
+
+
+def _check_file_current(s: Scenario, grid: Any) -> None:
+    """A file's current must leave the vehicle headway: where the water alone outruns it,
+    no leg through that water can be held, and the planners would search in vain."""
+    speed = np.hypot(np.asarray(grid.u, dtype=float), np.asarray(grid.v, dtype=float))
+    speed = speed[np.isfinite(speed)]
+    worst = float(speed.max()) + math.hypot(s.current.u, s.current.v) if speed.size else 0.0
+    _check(worst < s.vehicle.speed, "current.file",
+           f"the current reaches {worst:.3g} m/s, not below vehicle.speed ({s.vehicle.speed:g} m/s); "
+           "the vehicle could not hold its legs: use another file or a faster vehicle")
 
 
 def _with_current_land(land: LandMask, current: CurrentField) -> LandMask:

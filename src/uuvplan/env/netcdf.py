@@ -39,6 +39,14 @@ from uuvplan.geo import GeoAnchor, LocalProjection
 
 log = logging.getLogger(__name__)
 
+#: Fastest ocean currents (tidal races such as Saltstraumen) ~10 m/s: a larger value is corrupt.
+MAX_SPEED = 10.0
+#: Largest velocity grid read into memory (times x lat x lon values per component).
+MAX_VALUES = 50_000_000
+#: Smallest share of the operating area's nodes with data (the rest is land).
+MIN_WATER_FRACTION = 0.01
+_TIME_UNITS_PLAIN = ("s", "sec", "second", "seconds")
+
 U_STANDARD = ("eastward_sea_water_velocity", "surface_eastward_sea_water_velocity", "baroclinic_eastward_sea_water_velocity")
 V_STANDARD = ("northward_sea_water_velocity", "surface_northward_sea_water_velocity", "baroclinic_northward_sea_water_velocity")
 NAME_PAIRS = (("u", "v"), ("uo", "vo"), ("water_u", "water_v"), ("U", "V"), ("ucur", "vcur"))
@@ -135,8 +143,19 @@ def _coord(ds: Any, dim: str, path: str) -> FloatArray:
     return np.asarray(ds[dim].values)
 
 
+def _space_coord(ds: Any, dim: str, path: str) -> FloatArray:
+    """A spatial coordinate as finite floats (strings, NaN and inf are errors)."""
+    vals = _coord(ds, dim, path)
+    if not np.issubdtype(vals.dtype, np.number) or np.issubdtype(vals.dtype, np.complexfloating):
+        raise DataFormatError(f"{path}: coordinate {dim!r} must be numbers, got {vals.dtype} values")
+    vals = vals.astype(float)
+    if not np.all(np.isfinite(vals)):
+        raise DataFormatError(f"{path}: coordinate {dim!r} has NaN or infinite values; every node needs a position")
+    return vals
+
+
 def _metres(ds: Any, dim: str, path: str) -> FloatArray:
-    vals = _coord(ds, dim, path).astype(float)
+    vals = _space_coord(ds, dim, path)
     units = str(ds[dim].attrs.get("units", "m")).strip().lower()
     if units in ("m", "meter", "meters", "metre", "metres"):
         return vals
@@ -177,15 +196,32 @@ def _resample(values: FloatArray, sy: FloatArray, sx: FloatArray, qy: FloatArray
     return np.where(np.isnan(values[:, ni, nj]), np.nan, out)
 
 
-def _seconds(times: FloatArray, origin: Any, path: str) -> FloatArray:
+def _seconds(times: FloatArray, origin: Any, path: str, units: Any = None) -> FloatArray:
     """Times [s since mission start] from decoded datetimes or plain seconds."""
     if np.issubdtype(times.dtype, np.datetime64):
         t = times.astype("datetime64[ns]")
-        t0 = t[0] if origin is None else np.datetime64(origin, "ns")
+        if np.any(np.isnat(t)):
+            raise DataFormatError(f"{path}: the time coordinate has missing (NaT) values; every step needs a time")
+        try:
+            t0 = t[0] if origin is None else np.datetime64(origin, "ns")
+        except (ValueError, TypeError, OverflowError):
+            raise DataFormatError(f"current.time_origin: {str(origin)[:40]!r} is not an ISO date-time; "
+                                  "write e.g. '2024-01-01T00:00:00'") from None
+        if np.isnat(t0):
+            raise DataFormatError("current.time_origin: NaT is not a date-time; write e.g. '2024-01-01T00:00:00'")
         return (t - t0) / np.timedelta64(1, "s")
+    if not np.issubdtype(times.dtype, np.number) or np.issubdtype(times.dtype, np.complexfloating):
+        raise DataFormatError(f"{path}: the time coordinate must be numbers or CF date-times, got {times.dtype} values")
+    if units is not None and str(units).strip().lower() not in _TIME_UNITS_PLAIN:
+        # xarray decodes CF units ('seconds since 2024-01-01'); anything left over is not understood.
+        raise DataFormatError(f"{path}: time units {str(units)[:40]!r} are not understood; "
+                              "use CF units such as 'seconds since 2024-01-01 00:00:00'")
     if origin is not None:
         raise DataFormatError(f"{path}: time has no CF calendar units ('seconds since ...'), so time_origin cannot be used")
-    return times.astype(float)
+    out = times.astype(float)
+    if not np.all(np.isfinite(out)):
+        raise DataFormatError(f"{path}: the time coordinate has NaN or infinite values")
+    return out
 
 
 def load_currents(
@@ -283,7 +319,7 @@ def _load(
     # -- depth ---------------------------------------------------------------------------------
     if "depth" in roles:
         zdim = roles["depth"]
-        z = np.abs(_coord(ds, zdim, path).astype(float)) if zdim in ds.variables else np.arange(u.sizes[zdim], dtype=float)
+        z = np.abs(_space_coord(ds, zdim, path)) if zdim in ds.variables else np.arange(u.sizes[zdim], dtype=float)
         if depth_average and z.size > 1:
             zs = np.sort(z)
             # Layer boundaries at level mid-points; the top one never above the surface.
@@ -302,7 +338,7 @@ def _load(
     # -- time ----------------------------------------------------------------------------------
     if "time" in roles:
         tdim = roles["time"]
-        times = _seconds(_coord(ds, tdim, path), time_origin, path)
+        times = _seconds(_coord(ds, tdim, path), time_origin, path, ds[tdim].attrs.get("units"))
     else:
         tdim = None
         times = np.zeros(1)
@@ -312,6 +348,9 @@ def _load(
     # Size-1 dimensions we could not classify are squeezed away.
     extra = [d for d in u.dims if d not in order]
     u, v = u.isel({d: 0 for d in extra}), v.isel({d: 0 for d in extra})
+    if u.size > MAX_VALUES:
+        raise DataFormatError(f"{path}: {u.size} velocity values per component is too many (at most {MAX_VALUES}); "
+                              "cut the file to the area and mission time (e.g. with ncks or xarray)")
     uu = np.asarray(u.transpose(*order).values, dtype=float)
     vv = np.asarray(v.transpose(*order).values, dtype=float)
     if times.size > 1:
@@ -332,8 +371,8 @@ def _load(
         times, uu, vv = times[lo:hi], uu[lo:hi], vv[lo:hi]
 
     # -- space ---------------------------------------------------------------------------------
-    sy = _coord(ds, ydim, path).astype(float)
-    sx = _coord(ds, xdim, path).astype(float)
+    sy = _space_coord(ds, ydim, path)
+    sx = _space_coord(ds, xdim, path)
     if not geographic:
         sy, sx = _metres(ds, ydim, path), _metres(ds, xdim, path)
     if sy.size > 1 and sy[0] > sy[-1]:
@@ -361,10 +400,21 @@ def _load(
             f"{path}: the grid ({what} {sx[0]:g}..{sx[-1]:g}, {sy[0]:g}..{sy[-1]:g}) does not cover the operating area "
             f"({what} {qx.min():g}..{qx.max():g}, {qy.min():g}..{qy.max():g}); check anchor and bounds"
         )
+    for name, arr in ((uvar.name, uu), (vvar.name, vv)):
+        if np.any(np.isinf(arr)):
+            raise DataFormatError(f"{path}: variable {name!r} has infinite values; mark land with NaN or _FillValue")
     ug = _resample(uu, sy, sx, qy, qx)
     vg = _resample(vv, sy, sx, qy, qx)
     if np.all(np.isnan(ug)):
         raise DataFormatError(f"{path}: every velocity value over the operating area is missing (all land?)")
+    water = np.isfinite(ug) & np.isfinite(vg)
+    if water.mean() < MIN_WATER_FRACTION:
+        raise DataFormatError(f"{path}: only {100 * water.mean():.2g} % of the operating area has velocity data "
+                              f"(at least {100 * MIN_WATER_FRACTION:g} %); check the file's coverage and fill values")
+    speed = float(np.hypot(ug[water], vg[water]).max())
+    if speed > MAX_SPEED:
+        raise DataFormatError(f"{path}: current speed reaches {speed:.3g} m/s over the area (more than "
+                              f"{MAX_SPEED:g} m/s, faster than any ocean current); check the units and fill values")
     log.info("loaded currents from %s: %d times, grid %d x %d", path, times.size, ny, nx)
     return GriddedCurrent(times, gx[0], gy[:, 0], ug, vg)
 
