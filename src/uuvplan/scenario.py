@@ -1002,6 +1002,9 @@ def build_world(s: Scenario, rng: np.random.Generator | None = None) -> World:
     land, anchor = build_land(s, r_coast)
     current = build_current(s, r_current, anchor)
     land = _with_current_land(land, current)
+    _check(land.water_fraction >= 0.01, "coast.source",
+           f"only {100 * land.water_fraction:.2g} % of the area is water (with the current's land); "
+           "stations and obstacles need water: choose another coast, chart or area")
     network = build_network(s, r_network, land, current)
     static, moving = build_obstacles(s, r_obstacles, land, current)
     return World(

@@ -100,6 +100,7 @@ def _check(args: argparse.Namespace) -> int:
 
     scenario = _load(args.file)
     world = build_world(scenario)
+    summary = scenario_summary(scenario, world)  # before "ok": a failure must not follow it
     print(f"{args.file}: ok")
-    print(scenario_summary(scenario, world))
+    print(summary)
     return 0

@@ -50,6 +50,10 @@ MAX_FIT_PIXELS = 200_000
 MIN_BLUENESS = 0.02
 #: Minimum RGB distance between cluster centres for a usable two-colour image.
 MIN_CONTRAST = 0.1
+#: Largest chart image [pixels] (its RGB copy takes 24 bytes a pixel: 600 MB at the limit).
+MAX_PIXELS = 25_000_000
+#: Smallest share of water pixels for a usable chart (stations and obstacles need water).
+MIN_WATER_FRACTION = 0.01
 
 
 def _read_rgb(path: Path) -> NDArray[np.float64]:
@@ -57,10 +61,21 @@ def _read_rgb(path: Path) -> NDArray[np.float64]:
 
     try:
         with Image.open(path) as img:
+            # The header's size is checked before decoding: a small file may claim 40000 x 40000.
+            w, h = img.size
+            if w * h > MAX_PIXELS:
+                raise DataFormatError(f"{path}: chart image of {w} x {h} pixels is too large "
+                                      f"(at most {MAX_PIXELS:.0e} pixels); scale it down")
+            if img.format not in ("PNG", "JPEG"):
+                raise DataFormatError(f"{path}: a {img.format} image; the chart must be a PNG or JPEG")
             rgb = np.asarray(img.convert("RGB"), dtype=float) / 255.0
     except FileNotFoundError as exc:
         raise DataFormatError(f"{path}: no such chart image") from exc
-    except (UnidentifiedImageError, OSError, ValueError) as exc:
+    except Image.DecompressionBombError as exc:  # PIL's own guard, at open, for huge headers
+        raise DataFormatError(f"{path}: chart image is too large (at most {MAX_PIXELS:.0e} pixels); "
+                              "scale it down") from exc
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
+        # PIL raises SyntaxError for some corrupt PNG chunks, OSError for truncated data.
         raise DataFormatError(f"{path}: not a readable PNG/JPEG chart image") from exc
     if rgb.ndim != 3 or min(rgb.shape[:2]) < 2:
         raise DataFormatError(f"{path}: chart image must be at least 2 x 2 pixels")
@@ -146,6 +161,9 @@ def landmask_from_chart(
     is_water = water_clusters(centres, counts)
     log.debug("chart %s: centres %s, water clusters %s", path, centres.round(3), is_water)
     water = is_water[labels].reshape(h, w)[::-1]  # image row 0 is north
+    if water.mean() < MIN_WATER_FRACTION:
+        raise DataFormatError(f"{path}: only {100 * water.mean():.2g} % of the chart is water "
+                              f"(at least {100 * MIN_WATER_FRACTION:g} %); use a chart of a sea area")
     mask = LandMask(water, tuple(bounds))  # type: ignore[arg-type]
     if shape is not None and tuple(shape) != (h, w):
         mask = mask.resample(shape)
