@@ -7,12 +7,15 @@ Run ``python benchmarks/path_benchmark.py [--seed N] [--quick]``.  It prints thr
    kinematic limits (Zermelo's problem has none).  Target: ``de`` within 1 %.
    The optima are recomputed in closed form by
    :mod:`uuvplan.path.testflows`, so ``--data`` is not needed.
+   DE is not seeded with the straight line (the uniform-current optimum).
 2. Vortex legs (2-5 km, seeded): single Lamb-Oseen vortex across the leg,
    counter-rotating pairs, five random vortices, and the same with an island
-   or a peninsula in the way.  The paper's limits apply.  Columns: straight
-   line time (``inf``/``*`` when infeasible), ``graph`` reference, ``de``,
-   ratio ``de / graph``, collision-free flags.  Targets: median ratio <= 1.02,
-   worst <= 1.05, every path collision-free.
+   or a peninsula in the way; peak speeds around the 0.5 m/s sway limit, so
+   the limits bind.  The paper's limits apply, and the ``graph`` reference
+   keeps them as hard constraints (``GraphParams(hard_limits=True)``).
+   Columns: straight line time (``*`` when infeasible), reference, ``de``,
+   ratio ``de / graph``, collision-free and feasibility flags.  Targets where
+   both are feasible: median ratio <= 1.02, worst <= 1.05.
 3. ``de`` planning time per 3 km leg (median over the set of the process
    CPU time, scaled by ``3 km / D``) and cost evaluations per CPU second.  On
    a shared machine these numbers are still noisy.
@@ -37,12 +40,18 @@ import numpy as np
 
 from uuvplan.env.currents import CurrentSum, LambOseenVortex, UniformCurrent
 from uuvplan.env.landmask import LandMask
-from uuvplan.path import LegProblem, plan_path
+from uuvplan.path import DEPathParams, GraphParams, LegProblem, plan_path
 from uuvplan.path.evaluate import evaluate_path
 from uuvplan.path.testflows import LinearShearCurrent, shear_time, uniform_time
 
 V = 2.82
 KM = 1000.0
+
+
+#: Analytic cases: DE is not handed the straight line (the optimum in a uniform current).
+UNSEEDED = DEPathParams(straight_seed=False)
+#: The reference of section 2 keeps the mission's limits as hard constraints.
+HARD_GRAPH = GraphParams(hard_limits=True)
 
 
 def analytic_rows(rng: np.random.Generator) -> list[tuple[str, float, float, float]]:
@@ -54,7 +63,7 @@ def analytic_rows(rng: np.random.Generator) -> list[tuple[str, float, float, flo
         start, goal = [a[0] * KM, a[1] * KM, 0.0], [b[0] * KM, b[1] * KM, 0.0]
         p = LegProblem(start, goal, speed=V, current=UniformCurrent(u, v), limits=None)
         ref = uniform_time(start, goal, u, v, V)
-        de = plan_path(p, "de", rng)
+        de = plan_path(p, "de", rng, UNSEEDED)
         g = plan_path(p, "graph")
         rows.append((f"uniform {a}->{b} w={w}", ref, de.time, g.time))
     shear = [((0, 0), (4, 1), 0.5), ((0, 0), (0, 2), 0.4), ((0, 1), (-3, 1), 0.3)]
@@ -63,7 +72,7 @@ def analytic_rows(rng: np.random.Generator) -> list[tuple[str, float, float, flo
         s = rate * V / KM
         p = LegProblem(start, goal, speed=V, current=LinearShearCurrent(s), limits=None)
         ref = shear_time(start, goal, s, V)
-        de = plan_path(p, "de", rng)
+        de = plan_path(p, "de", rng, UNSEEDED)
         g = plan_path(p, "graph")
         rows.append((f"shear {a}->{b} a={rate}", ref, de.time, g.time))
     return rows
@@ -94,19 +103,19 @@ def make_leg(kind: str, rng: np.random.Generator) -> tuple[str, LegProblem]:
     polys = []
     if kind in ("single", "single+island"):
         c = at(rng.uniform(0.35, 0.65) * d, rng.uniform(-0.15, 0.15) * d)
-        fields.append(vortex(*c, rng.uniform(300, 700), rng.choice([-1, 1]) * rng.uniform(0.5, 1.0)))
+        fields.append(vortex(*c, rng.uniform(300, 700), rng.choice([-1, 1]) * rng.uniform(0.3, 0.6)))
     if kind == "pair":
         a0 = rng.uniform(0.35, 0.65) * d
         sep = rng.uniform(500, 900)
         r = rng.uniform(300, 500)
-        peak = rng.uniform(0.5, 0.9)
+        peak = rng.uniform(0.25, 0.5)
         sense = rng.choice([-1, 1])
         fields.append(vortex(*at(a0, sep / 2), r, sense * peak))
         fields.append(vortex(*at(a0, -sep / 2), r, -sense * peak))
     if kind in ("random5", "random5+peninsula"):
         for _ in range(5):
             c = at(rng.uniform(0.0, 1.0) * d, rng.uniform(-0.4, 0.4) * d)
-            fields.append(vortex(*c, rng.uniform(250, 700), rng.choice([-1, 1]) * rng.uniform(0.3, 0.8)))
+            fields.append(vortex(*c, rng.uniform(250, 700), rng.choice([-1, 1]) * rng.uniform(0.15, 0.4)))
     if kind == "single+island":
         polys.append(polygon_circle(*at(rng.uniform(0.3, 0.7) * d, rng.uniform(-100, 100)), rng.uniform(200, 400)))
     if kind == "random5+peninsula":
@@ -234,22 +243,35 @@ def main() -> None:
     kinds = ["single", "pair", "random5", "single+island", "random5+peninsula"]
     per_kind = 2 if args.quick else 4
     print()
-    print("== 2. vortex legs (paper limits: surge 2.7, |sway| 0.5 m/s, |yaw rate| 17 deg/s) ==")
+    print("== 2. vortex legs (paper limits: surge 2.7, |sway| 0.5 m/s, |yaw rate| 17 deg/s; "
+          "reference: graph with the limits as hard constraints) ==")
     print(f"{'leg':28s} {'line':>9s} {'graph':>9s} {'de':>9s} {'de/graph':>8s} {'coll.free':>9s} "
           f"{'feasible':>8s} {'de cpu s':>8s} {'evals':>6s}")
     ratios, per3km, eps, ratios_ref_ok = [], [], [], []
+    n_de_feasible = n_graph_feasible = n_legs = 0
     all_free = True
     for kind in kinds:
         for _ in range(per_kind):
             name, p = make_leg(kind, leg_rng)
+            n_legs += 1
             line = straight(p)
-            g = plan_path(p, "graph")
+            try:
+                g = plan_path(p, "graph", params=HARD_GRAPH)
+            except Exception:  # no lattice route within the limits
+                g = None
             c0 = time.process_time()
             de = plan_path(p, "de", rng)
             cpu = time.process_time() - c0
+            if g is None:
+                print(f"{name:28s} {'':>9s} {'none':>9s} {de.time:9.1f} {'':>8s} {'-/' + 'yn'[not collision_free(de)]:>9s} "
+                      f"{'-/' + 'yn'[not de.feasible]:>8s} {cpu:8.3f} {de.n_evaluations:6d}")
+                n_de_feasible += de.feasible
+                continue
             ratio = de.time / g.time
             ratios.append(ratio)
-            if g.feasible:
+            n_de_feasible += de.feasible
+            n_graph_feasible += g.feasible
+            if g.feasible and de.feasible:
                 ratios_ref_ok.append(ratio)
             per3km.append(cpu * 3000.0 / p.distance)
             eps.append(de.n_evaluations / cpu)
@@ -262,13 +284,14 @@ def main() -> None:
                   f"{feas:>8s} {cpu:8.3f} {de.n_evaluations:6d}")
     print("(* straight line infeasible: land, obstacle or a kinematic limit; flags graph/de; "
           "cpu = process time of one de run)")
-    print(f"de/graph: median {statistics.median(ratios):.4f} (target <= 1.02), worst {max(ratios):.4f} "
-          f"(target <= 1.05), all collision-free: {all_free}")
+    print(f"feasible (within every limit): de {n_de_feasible}/{n_legs}, graph reference {n_graph_feasible}/{n_legs}")
+    if ratios:
+        print(f"de/graph over all legs with a reference: median {statistics.median(ratios):.4f}, "
+              f"worst {max(ratios):.4f}; all collision-free: {all_free}")
     if ratios_ref_ok:
-        # Where the graph path breaks a limit (it ignores yaw rate and only penalises sway), its
-        # time is no bound: a feasible de path may need a detour the reference skips.
-        print(f"de/graph where the graph path is feasible ({len(ratios_ref_ok)} legs): "
-              f"median {statistics.median(ratios_ref_ok):.4f}, worst {max(ratios_ref_ok):.4f}")
+        print(f"de/graph where both are feasible ({len(ratios_ref_ok)} legs): "
+              f"median {statistics.median(ratios_ref_ok):.4f} (target <= 1.02), worst {max(ratios_ref_ok):.4f} "
+              "(target <= 1.05)")
     print()
     print("== 3. de planning speed (shared machine: noisy) ==")
     print(f"median planning CPU time per 3 km leg: {statistics.median(per3km):.3f} s "

@@ -101,6 +101,11 @@ class DEPathParams:
         ``window_tol * D / V`` seconds over the last ``window`` generations,
         or by less than ``window_tol_infeasible * D / V`` while the best path
         is still infeasible (None: off).
+    straight_seed : bool
+        Seed the population with the straight leg and smooth bulges of it
+        (module docs).  Off, DE starts from guides and uniform samples only:
+        benchmarks use that where the straight line is the known optimum, so
+        that DE must find it rather than be handed it.
     polish : bool
         Refine the best individual locally after DE (:func:`polish`).  It also
         repairs a small kinematic excess (``MARGINAL``), so the second DE run
@@ -133,6 +138,7 @@ class DEPathParams:
     rel_tol: float | None = 2e-5
     graph_fallback: bool = True
     lattice_seed: bool = False
+    straight_seed: bool = True
     polish: bool = True
     window: int | None = 25
     window_tol: float = 5e-4
@@ -150,6 +156,7 @@ class DEPathParams:
             "rel_tol": self.rel_tol,
             "graph_fallback": self.graph_fallback,
             "lattice_seed": self.lattice_seed,
+            "straight_seed": self.straight_seed,
             "polish": self.polish,
             "window": self.window,
             "window_tol": self.window_tol,
@@ -353,23 +360,28 @@ def initial_population(
     rng: np.random.Generator,
     warm: FloatArray | None,
     detour: FloatArray | None,
+    straight: bool = True,
 ) -> FloatArray:
     """Seed individuals (see module docs); the engine fills the rest uniformly."""
     d = max(spline.leg_length, 1.0)
     m = spline.n_ctrl
     base = spline.straight()
-    seeds = [base]
-    shape = np.sin(np.pi * np.arange(1, m + 1) / (m + 1))
-    for amp in (0.1, -0.1, 0.25, -0.25):
-        x = base.copy()
-        x[1::2] = amp * d * shape
-        seeds.append(x)
+    seeds = []
+    if straight:
+        seeds.append(base)
+        shape = np.sin(np.pi * np.arange(1, m + 1) / (m + 1))
+        for amp in (0.1, -0.1, 0.25, -0.25):
+            x = base.copy()
+            x[1::2] = amp * d * shape
+            seeds.append(x)
     guides = [g for g in (detour, warm) if g is not None]
     for g in guides:
         for row in np.atleast_2d(g):
             seeds.append(row)
             for _ in range(max(1, pop_size // (4 * len(guides)))):
                 seeds.append(row + rng.normal(0.0, 0.03 * d, size=row.shape))
+    if not seeds:
+        return np.empty((0, lower.size))
     pop = np.clip(np.asarray(seeds), lower, upper)
     return pop[:pop_size]
 
@@ -452,7 +464,8 @@ def de_path(
     de_params = params.de
     if params.rel_tol is not None:
         de_params = replace(de_params, tol=params.rel_tol * cost.t_ref)
-    init = initial_population(problem, spline, lower, upper, de_params.pop_size, rng, warm, detour)
+    init = initial_population(problem, spline, lower, upper, de_params.pop_size, rng, warm, detour,
+                              params.straight_seed)
     stop = _window_stop(params, cost)
     res = minimize(cost, lower, upper, de_params, rng, init_population=init, callback=stop)
     n_eval = res.n_evaluations
@@ -479,7 +492,8 @@ def de_path(
             margin = 0.1 * d
             lower = np.minimum(lower, guide[0] - margin)
             upper = np.maximum(upper, guide[0] + margin)
-            init = initial_population(problem, spline, lower, upper, de_params.pop_size, rng, guide, detour)
+            init = initial_population(problem, spline, lower, upper, de_params.pop_size, rng, guide, detour,
+                                      params.straight_seed)
             init = np.vstack([best_x[None, :], init])[: de_params.pop_size]
             res2 = minimize(cost, lower, upper, de_params, rng, init_population=init, callback=stop)
             n_eval += res2.n_evaluations
