@@ -33,7 +33,9 @@ COMMAND_MODULES: tuple[str, ...] = (
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every registered sub-command."""
-    parser = argparse.ArgumentParser(
+    from uuvplan.cli.common import Parser  # one-line usage errors, in every sub-command
+
+    parser = Parser(
         prog="uuvplan",
         description="Hierarchical DE-based mission and motion planning for a UUV "
         "collecting data from an underwater wireless sensor network.",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import typing
 import warnings
 from pathlib import Path
 from typing import Any, TextIO
@@ -13,6 +14,14 @@ from uuvplan.errors import UuvplanError, UuvplanWarning
 
 #: Largest seed accepted on the command line (numpy seeds are unbounded; 64 bits is plenty).
 MAX_SEED = 2**63 - 1
+
+
+class Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose usage errors are one line ``error: ...`` (exit status 2),
+    like every other user mistake; ``--help`` still shows the usage."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
 
 
 def seed(text: str) -> int:

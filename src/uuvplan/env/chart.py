@@ -65,14 +65,14 @@ def _read_rgb(path: Path) -> NDArray[np.float64]:
             w, h = img.size
             if w * h > MAX_PIXELS:
                 raise DataFormatError(f"{path}: chart image of {w} x {h} pixels is too large "
-                                      f"(at most {MAX_PIXELS:.0e} pixels); scale it down")
+                                      f"(at most {MAX_PIXELS:,} pixels); scale it down")
             if img.format not in ("PNG", "JPEG"):
                 raise DataFormatError(f"{path}: a {img.format} image; the chart must be a PNG or JPEG")
             rgb = np.asarray(img.convert("RGB"), dtype=float) / 255.0
     except FileNotFoundError as exc:
         raise DataFormatError(f"{path}: no such chart image") from exc
     except Image.DecompressionBombError as exc:  # PIL's own guard, at open, for huge headers
-        raise DataFormatError(f"{path}: chart image is too large (at most {MAX_PIXELS:.0e} pixels); "
+        raise DataFormatError(f"{path}: chart image is too large (at most {MAX_PIXELS:,} pixels); "
                               "scale it down") from exc
     except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
         # PIL raises SyntaxError for some corrupt PNG chunks, OSError for truncated data.
