@@ -30,7 +30,8 @@ value; our default is :data:`DEFAULT_SIGMA`).  Each trial record (:func:`trial_r
 ``cpu_time``
     Planning CPU time of the mission [s] (both layers).
 ``success``
-    The mission loop's verdict (goal reached in time, no collision).
+    The mission loop's verdict (goal reached in time, no collision, no flown limit
+    violation); ``limit_violations`` counts the flown violation records.
 
 Monte Carlo (Fig. 12)
 ---------------------
@@ -199,6 +200,7 @@ def trial_record(index: int, result: Any) -> dict[str, Any]:
         "wall_time": float(result.wall_time),
         "local_refinements": int(result.n_local_refinements),
         "collisions": len(result.collisions),
+        "limit_violations": len(getattr(result, "violations", [])),
         "n_stations": len(result.stations.get("values", [])) if result.stations else None,
         "route": [int(s) + 1 for s in result.visited_stations],  # 1-based, as the paper
         "message": str(result.message),
@@ -252,6 +254,7 @@ def montecarlo_record(index: int, result: Any, n_stations: int, speed: float) ->
         "global_replans": int(result.n_global_replans),
         "local_refinements": int(result.n_local_refinements),
         "collisions": len(result.collisions),
+        "limit_violations": len(getattr(result, "violations", [])),
         "exact_gap": None if first is None or first.exact_gap is None else float(first.exact_gap),
         "cpu_time": float(result.planning_cpu_time),
         "wall_time": float(result.wall_time),
