@@ -277,7 +277,7 @@ class Mission:
             events=self.events,
             violations=list(self.flight.violations),
             executed={k: list(v) for k, v in self.flight.series.items()},
-            limits=self.vehicle.limits.to_dict(),
+            limits={**self.vehicle.limits.to_dict(), "speed": float(self.vehicle.speed)},
         )
 
     def _final_cost(self, total_value: float) -> float | None:

@@ -223,7 +223,7 @@ class MissionResult:
     violations: list[ViolationRecord] = field(default_factory=list)
     #: Per executed segment (:func:`uuvplan.path.kinematics.kinematic_series` keys, plus ``leg``).
     executed: dict[str, list[float]] = field(default_factory=dict)
-    limits: dict[str, Any] = field(default_factory=dict)  # VehicleLimits.to_dict() of the vehicle
+    limits: dict[str, Any] = field(default_factory=dict)  # VehicleLimits.to_dict() plus "speed" V [m/s]
     schema_version: int = SCHEMA_VERSION
 
     # -- derived quantities -------------------------------------------------------------------

@@ -98,13 +98,12 @@ def plot_kinematics(result: MissionResult, limits: Any, path: str | Path) -> Pat
     paths' series.
     """
     lim = dict(result.limits) if result.limits else (limits.to_dict() if limits is not None else {})
-    speed_limit = max((float(v) for v in result.executed.get("water_speed", [])), default=0.0)
     panels = [
         ("surge", "surge [m/s]", 1.0, (None, lim.get("surge_max"))),
         ("sway", "sway [m/s]", 1.0, (-lim["sway_max"], lim["sway_max"]) if "sway_max" in lim else (None, None)),
         ("yaw_rate", "yaw rate [deg/s]", 180.0 / np.pi,
          tuple(np.degrees([-lim["yaw_rate_max"], lim["yaw_rate_max"]])) if "yaw_rate_max" in lim else (None, None)),
-        ("water_speed", "through-water speed [m/s]", 1.0, (None, None)),
+        ("water_speed", "through-water speed [m/s]", 1.0, (None, lim.get("speed"))),
     ]
     fig, axes = plt.subplots(len(panels), 1, figsize=(9, 9), sharex=True)
     ex = result.executed
@@ -132,8 +131,7 @@ def plot_kinematics(result: MissionResult, limits: Any, path: str | Path) -> Pat
                 ax.axvspan(rec.t_start, max(rec.t_end, rec.t_start + 1.0), color="tab:red", alpha=0.25, lw=0)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    if speed_limit:
-        axes[-1].set_ylim(bottom=0.0)
+    axes[-1].set_ylim(bottom=0.0)
     axes[-1].set_xlabel("mission time [s]")
     n = len(result.violations)
     axes[0].set_title(f"{title}; {n} flown violation{'s' if n != 1 else ''}", fontsize=9)
