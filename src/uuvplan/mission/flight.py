@@ -13,8 +13,9 @@ through a :class:`FlightRecorder`, which
   :class:`~uuvplan.mission.result.ViolationRecord`;
 * tests contact continuously: land along each segment
   (:meth:`uuvplan.env.landmask.LandMask.segment_is_clear`, every crossed
-  cell) and obstacles over each segment's time interval (a swept test of the
-  segment against every obstacle's zone).
+  cell) and obstacles over each segment's time interval
+  (:func:`uuvplan.env.obstacles.swept_clearance`: the exact minimum over the
+  interval, never above it).
 
 A mission's verdict is built from these records, never from what a plan
 promised.
@@ -29,6 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from uuvplan.env.obstacles import swept_clearance
 from uuvplan.mission.result import CollisionRecord, ViolationRecord
 from uuvplan.path.kinematics import Motion, turn_rate
 from uuvplan.path.problem import Entry, VehicleLimits
@@ -42,48 +44,6 @@ MIN_SEGMENT = 1e-6
 #: Executed-series keys (per segment).
 EXECUTED_KEYS = ("t", "t_turn", "dt", "heading", "pitch", "surge", "sway", "heave", "yaw_rate",
                  "pitch_rate", "water_speed", "ground_speed", "leg")
-
-
-def swept_obstacle_clearance(obstacles: Any, pts: FloatArray, times: FloatArray,
-                             spacing: float = 2.0) -> FloatArray:
-    """Lower bound [m] of the clearance of each segment ``pts[i] -> pts[i+1]`` over its time interval.
-
-    The vehicle moves linearly from ``pts[i]`` at ``times[i]`` to ``pts[i+1]``
-    at ``times[i+1]``.  Each segment is cut into pieces no longer than
-    ``spacing`` metres and no longer than the obstacles' time resolution; on a
-    piece of length ``l`` and duration ``tau`` the clearance cannot dip below
-    ``(c_a + c_b - l - rate * tau) / 2`` (clearance is 1-Lipschitz in position
-    and ``rate``-Lipschitz in time), which this returns as a minimum over the
-    pieces.  ``rate`` is the fastest change of any obstacle's zone (centre
-    speed plus radius growth) near those times.
-    """
-    n_seg = len(pts) - 1
-    if n_seg <= 0 or not obstacles.count:
-        return np.full(max(n_seg, 0), np.inf)
-    seg = np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1)
-    dur = np.diff(times)
-    n_sub = np.maximum(1, np.ceil(np.maximum(seg / spacing, dur / 2.0))).astype(int)
-    idx = np.repeat(np.arange(n_seg), n_sub)
-    first = np.cumsum(n_sub) - n_sub
-    f0 = (np.arange(idx.size) - np.repeat(first, n_sub)) / n_sub[idx]
-    f1 = f0 + 1.0 / n_sub[idx]
-    pa = pts[idx] + f0[:, None] * (pts[idx + 1] - pts[idx])
-    pb = pts[idx] + f1[:, None] * (pts[idx + 1] - pts[idx])
-    ta = times[idx] + f0 * dur[idx]
-    tb = times[idx] + f1 * dur[idx]
-    ca = obstacles.clearance(ta, pa[:, 0], pa[:, 1])
-    cb = obstacles.clearance(tb, pb[:, 0], pb[:, 1])
-    # Zone rate from the circles at the piece ends (the obstacles move smoothly; x1.5 margin).
-    cxa, cya, ra = obstacles.circles(ta)
-    cxb, cyb, rb = obstacles.circles(tb)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rate = (np.hypot(cxb - cxa, cyb - cya) + np.abs(rb - ra)) / np.maximum(tb - ta, 1e-9)[:, None]
-    rate = 1.5 * np.nanmax(np.atleast_2d(rate), axis=-1) if rate.size else np.zeros(idx.size)
-    length = seg[idx] / n_sub[idx]
-    bound = np.minimum(np.minimum(ca, cb), 0.5 * (ca + cb - length - rate * (tb - ta)))
-    out = np.full(n_seg, np.inf)
-    np.minimum.at(out, idx, bound)
-    return out
 
 
 @dataclass
@@ -168,7 +128,11 @@ class FlightRecorder:
         if len(pts) < 2:
             return out
         clear_land = world.land.segment_is_clear(pts[:-1, :2], pts[1:, :2])
-        clear_obs = swept_obstacle_clearance(world.obstacles, pts, times)
+        if world.obstacles.count:
+            clear_obs = swept_clearance(world.obstacles, times[:-1], pts[:-1, 0], pts[:-1, 1],
+                                        times[1:], pts[1:, 0], pts[1:, 1])
+        else:
+            clear_obs = np.full(len(pts) - 1, np.inf)
         for i in range(len(pts) - 1):
             if not bool(clear_land[i]):
                 out.append(CollisionRecord(float(times[i + 1]), pts[i + 1].tolist(), "land", 0.0))

@@ -1,0 +1,53 @@
+"""The flight recorder: flown violations from the one kinematic model, swept contacts."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+from uuvplan.env.currents import UniformCurrent
+from uuvplan.env.landmask import LandMask
+from uuvplan.env.obstacles import StaticCircles
+from uuvplan.mission.flight import FlightRecorder
+from uuvplan.path import VehicleLimits
+from uuvplan.path.kinematics import segment_motion
+
+
+def _fly(rec: FlightRecorder, pts: np.ndarray, current, t0: float = 0.0) -> None:
+    m = segment_motion(pts, t0, 2.82, current, rec.limits, tol=1e-6)
+    rec.record(pts, m.times, m, 0, leg=0)
+
+
+def test_cross_current_stretch_is_one_sway_violation():
+    rec = FlightRecorder(VehicleLimits(), 2.82)
+    pts = np.column_stack([np.linspace(0, 1000, 101), np.zeros(101), np.zeros(101)])
+    _fly(rec, pts, UniformCurrent(0.0, 0.7))
+    assert len(rec.violations) == 1
+    v = rec.violations[0]
+    assert v.quantity == "sway" and v.segments == 100 and abs(v.value - 0.7) < 1e-9
+    assert len(rec.series["sway"]) == 100
+
+
+def test_kink_at_a_plan_junction_is_counted():
+    rec = FlightRecorder(VehicleLimits(), 2.82)
+    east = np.column_stack([np.linspace(0, 100, 11), np.zeros(11), np.zeros(11)])
+    _fly(rec, east, UniformCurrent(0, 0))
+    assert not rec.violations
+    # The next plan leaves northwards from the last point: a 90 deg turn over ~3.7 s.
+    north = np.column_stack([np.full(11, 100.0), np.linspace(0, 100, 11), np.zeros(11)])
+    _fly(rec, north, UniformCurrent(0, 0), t0=100 / 2.7)
+    assert [v.quantity for v in rec.violations] == ["yaw_rate"]
+    assert abs(math.degrees(rec.violations[0].value) - 90 * 2.7 / 10) < 1e-6
+
+
+def test_obstacle_crossed_between_clear_samples_is_a_contact():
+    land = LandMask(np.ones((10, 10), dtype=bool), (-1000.0, -1000.0, 2000.0, 1000.0))
+    world = SimpleNamespace(land=land, obstacles=StaticCircles([500.0], [0.0], [20.0]))
+    rec = FlightRecorder(VehicleLimits(), 2.82)
+    # Two samples 1 km apart, both far from the 20 m disc that sits on the segment.
+    pts = np.array([[0.0, 0.0, 0.0], [1000.0, 0.0, 0.0]])
+    contacts = rec.contacts(world, pts, np.array([0.0, 370.0]))
+    assert [c.kind for c in contacts] == ["obstacle"]
+    assert contacts[0].depth > 19.0
