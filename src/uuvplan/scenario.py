@@ -559,6 +559,8 @@ def validate(s: Scenario) -> None:
     # (with the field named) rather than when the mission starts.
     from uuvplan.mission.planners import path_params, route_params
 
+    _check_planner_table("planner.global_params", p.global_params)  # before the planners' own checks
+    _check_planner_table("planner.local_params", p.local_params)
     route_params(p.global_method, dict(p.global_params))
     path_params(p.local_method, dict(p.local_params))
     _check_limits(s)
@@ -675,8 +677,6 @@ def _check_limits(s: Scenario) -> None:
            f"{m.capture_radius:g} m covers the area ({side:g} m): every station would count as visited; "
            "use a radius well below half the area")
     _check(m.time_budget >= 1.0, "mission.time_budget", f"must be >= 1 s, got {m.time_budget:g}")
-    _check_planner_table("planner.global_params", s.planner.global_params)
-    _check_planner_table("planner.local_params", s.planner.local_params)
 
 
 def _warn(where: str, message: str) -> None:

@@ -70,7 +70,7 @@ def _floats(path: Path, lineno: int, line: str, count: int, what: str) -> list[f
     parts = line.split()
     if len(parts) < count:
         raise DataFormatError(f"{path}:{lineno}: expected {what}, got {line[:60]!r}")
-    if not all(_NUMBER.fullmatch(p) for p in parts[:count]):
+    if not all(_NUMBER.fullmatch(p) for p in parts):  # extra columns too: a data line is numbers
         raise DataFormatError(f"{path}:{lineno}: expected numbers ({what}), got {line[:60]!r}")
     vals = [float(p) for p in parts[:count]]
     if not all(math.isfinite(v) and abs(v) <= MAX_VALUE for v in vals):
