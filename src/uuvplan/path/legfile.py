@@ -22,7 +22,7 @@ from .problem import PAPER_SPEED, LegProblem, VehicleLimits
 
 #: Land raster cell [m] for a leg file's polygons (at most 1000 cells a side).
 LAND_CELL = 10.0
-#: Ranges outside which a leg cannot be meaningful or would not fit in memory (see docs/path.md).
+#: Ranges outside which a leg cannot be meaningful or would not fit in memory.
 MAX_COORD = 1e7  # |x|, |y| [m] (a UUV leg is at most ~1000 km)
 MAX_SPAN = 1e6  # bounds width and height [m]
 MIN_SPAN = 10.0  # bounds width and height [m]
