@@ -505,6 +505,39 @@ def test_bad_chart_is_one_line_error(tmp_path, capsys, make, field):
     assert_one_line_error(rc, err, field)
 
 
+# -- coast files (uuvplan coast show FILE.json) --------------------------------------------------
+def _coast(**changes: Any) -> str:
+    from uuvplan.env.coastline import FORMAT
+
+    data = {"format": FORMAT, "name": "mine", "anchor": {"lon": 148.78, "lat": -20.35},
+            "size": [10_000.0, 10_000.0], "polygons": [[[148.8, -20.3], [148.81, -20.3], [148.81, -20.31]]],
+            **changes}
+    return json.dumps(data)
+
+
+COAST_CASES: list[tuple[str, str | bytes, str]] = [
+    ("size-string", _coast(size=["a", 5]), "'size'"),
+    ("size-null", _coast(size=None), "'size'"),
+    ("size-huge", _coast(size=[1e300, 1e300]), "'size'"),
+    ("anchor-lat-100", _coast(anchor={"lon": 0, "lat": 100}), "lat"),
+    ("anchor-list", _coast(anchor=[1, 2]), "'anchor'"),
+    ("ragged-ring", _coast(polygons=[[[1, 2], [3]]]), "polygons[0]"),
+    ("nan-ring", _coast(polygons=[[[1, 2], [3, 4], [5, float("nan")]]]), "polygons[0]"),
+    ("polygons-dict", _coast(polygons={"a": 1}), "'polygons'"),
+    ("utf16", _coast().encode("utf-16"), "UTF-8"),
+    ("deep", '{"format": ' + "[" * 50_000 + "]" * 50_000 + "}", "nested too deeply"),
+    ("truncated", _coast()[:40], "JSON"),
+]
+
+
+@pytest.mark.parametrize(("content", "field"), [c[1:] for c in COAST_CASES], ids=[c[0] for c in COAST_CASES])
+def test_bad_coast_file_is_one_line_error(tmp_path, capsys, content, field):
+    path = _write(tmp_path / "mine.json", content)
+    rc, _, err = run(capsys, ["coast", "show", str(path), "--out", str(tmp_path / "c.png")])
+    assert_one_line_error(rc, err, field)
+    assert not (tmp_path / "c.png").exists()
+
+
 # -- command-line options ----------------------------------------------------------------------
 OPTION_CASES: list[tuple[str, list[str], str]] = [
     ("show-out-txt", ["scenario", "show", "--out", "x.txt"], "--out"),

@@ -113,11 +113,18 @@ def read_coast_file(path: str | Path) -> dict[str, Any]:
     """Read and validate a coast JSON file (shipped or made by :func:`extract_coast`)."""
     path = Path(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        if path.is_file() and path.stat().st_size > 100_000_000:
+            raise DataFormatError(f"{path}: larger than 100 MB; not a coast file")
+        data = json.loads(path.read_bytes().decode("utf-8-sig"))
     except FileNotFoundError as exc:
         raise DataFormatError(f"{path}: no such coast file") from exc
+    except UnicodeDecodeError:
+        raise DataFormatError(f"{path}: not UTF-8 text; a coast file is UTF-8 JSON") from None
+    except RecursionError:
+        raise DataFormatError(f"{path}: arrays nested too deeply; not a coast file") from None
     except (OSError, ValueError) as exc:
-        raise DataFormatError(f"{path}: not a readable JSON coast file ({exc})") from exc
+        first = str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__
+        raise DataFormatError(f"{path}: not a readable JSON coast file ({first})") from None
     return validate_coast_dict(data, str(path))
 
 
@@ -128,13 +135,25 @@ def validate_coast_dict(data: Any, where: str = "coast") -> dict[str, Any]:
     for key in ("name", "anchor", "size", "polygons"):
         if key not in data:
             raise DataFormatError(f"{where}: missing key {key!r}")
-    GeoAnchor.from_dict(data["anchor"])
+    if not isinstance(data["anchor"], dict):
+        raise DataFormatError(f"{where}: 'anchor' must be an object {{lon, lat}} in degrees")
+    try:
+        GeoAnchor.from_dict(data["anchor"])
+    except ScenarioError as exc:
+        raise DataFormatError(f"{where}: {exc}") from None
     size = data["size"]
-    if not (isinstance(size, list) and len(size) == 2 and all(float(v) > 0 for v in size)):
-        raise DataFormatError(f"{where}: 'size' must be [width_m, height_m] > 0")
+    ok = (isinstance(size, list) and len(size) == 2
+          and all(isinstance(v, int | float) and not isinstance(v, bool) and 100 <= v <= 1e6 for v in size))
+    if not ok:
+        raise DataFormatError(f"{where}: 'size' must be [width_m, height_m], each 100..1e6 m")
+    if not isinstance(data["polygons"], list):
+        raise DataFormatError(f"{where}: 'polygons' must be a list of [lon, lat] rings")
     for i, ring in enumerate(data["polygons"]):
-        arr = np.asarray(ring, dtype=float)
-        if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 3:
+        try:
+            arr = np.asarray(ring, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            raise DataFormatError(f"{where}: polygons[{i}] must be >= 3 [lon, lat] pairs of numbers") from None
+        if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 3 or not np.all(np.isfinite(arr)):
             raise DataFormatError(f"{where}: polygons[{i}] must be >= 3 [lon, lat] pairs")
     return data
 
