@@ -50,7 +50,7 @@ def clamped_basis(n_ctrl: int, n_samples: int | ArrayLike, degree: int = 3) -> F
 def sample_parameters(n_ctrl_total: int, n_samples: int, length: float, dense: float | None,
                       degree: int = 3) -> FloatArray:
     """Spline parameters ``u`` of the samples: ``n_samples`` uniform, plus, with ``dense`` [m], the
-    first two knot spans sampled about every ``dense`` metres of an estimated arc ``length`` [m].
+    first knot span sampled about every ``dense`` metres of an estimated arc ``length`` [m].
 
     Heading continuity puts the sharpest turn of a plan right after the start
     (the turn away from the entry direction); a turn-rate test on coarse samples
@@ -61,7 +61,7 @@ def sample_parameters(n_ctrl_total: int, n_samples: int, length: float, dense: f
         return u
     k = min(degree, n_ctrl_total - 1)
     n_spans = max(n_ctrl_total - k, 1)
-    u_end = min(2.0 / n_spans, 1.0)
+    u_end = min(1.0 / n_spans, 1.0)
     n_dense = int(np.clip(np.ceil(u_end * length / max(dense, 1e-3)), 2, 400))
     return np.unique(np.concatenate([u, np.linspace(0.0, u_end, n_dense + 1)]))
 
@@ -83,7 +83,7 @@ class LegSpline:
     lead : array (3,) or None
         A fixed control point right after the start (module docs); None: none.
     dense_spacing : float or None
-        With a lead point: sample the first two knot spans about every this
+        With a lead point: sample the first knot span about every this
         many metres (:func:`sample_parameters`); None: uniform samples only.
     """
 
