@@ -199,13 +199,8 @@ class LandMask:
         cell diagonal from the centre-to-centre distance transform.
         """
         if "land_dist" not in self._cache:
-            from scipy import ndimage
-
             dx, dy = self._cell
-            if self.water.all():
-                dist = np.full(self.shape, np.inf)
-            else:
-                dist = ndimage.distance_transform_edt(self.water, sampling=(dy, dx))
+            dist = np.full(self.shape, np.inf) if self.water.all() else self.distance_to_land()
             self._cache["land_dist"] = np.asarray(dist, dtype=float) - float(np.hypot(dx, dy))
         row, col, inside = self.cell_index(x, y)
         xmin, ymin, xmax, ymax = self.bounds
@@ -297,6 +292,33 @@ class LandMask:
         y = np.stack([pa[..., 1], qa[..., 1]], axis=-1)
         return ~self.path_touches_land(x, y)
 
+    def distance_to_land(self, outside_is_land: bool = False) -> FloatArray:
+        """Distance [m] from each cell centre to the nearest land cell centre, shape ``(ny, nx)``.
+
+        The Euclidean distance transform of :attr:`water` with the cell size as
+        sampling (0 on land), computed once per mask and returned read-only.
+        With ``outside_is_land`` the ring of cells just outside the area counts
+        as land too.  The same array as
+        ``scipy.ndimage.distance_transform_edt(water, sampling=(dy, dx))``
+        (of ``water`` padded by one land cell, cropped back, with
+        ``outside_is_land``), so callers may share it instead of recomputing it.
+        """
+        key = ("distance_to_land", bool(outside_is_land))
+        dist = self._cache.get(key)
+        if dist is None:
+            from scipy import ndimage
+
+            dx, dy = self._cell
+            if outside_is_land:
+                water = np.pad(self.water, 1, constant_values=False)
+                dist = ndimage.distance_transform_edt(water, sampling=(dy, dx))[1:-1, 1:-1]
+            else:
+                dist = ndimage.distance_transform_edt(self.water, sampling=(dy, dx))
+            dist = np.ascontiguousarray(dist, dtype=float)
+            dist.setflags(write=False)
+            dist = self._cache.setdefault(key, dist)
+        return dist
+
     # -- nearest water ------------------------------------------------------------------------
     def _nearest_water_index(self) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
         if "edt" not in self._cache:
@@ -377,17 +399,20 @@ class LandMask:
         return LandMask(self.water[np.ix_(rows, cols)], self.bounds)
 
     # -- water-only routing (see uuvplan.env.waterways) -----------------------------------------
-    def water_distances(self, points_xy: ArrayLike, resolution: float = 100.0) -> FloatArray:
+    def water_distances(
+        self, points_xy: ArrayLike, resolution: float = 100.0, cache: bool | None = None
+    ) -> FloatArray:
         """Shortest water-only distances between points [m], shape ``(n, n)``.
 
         Exact straight-line distance where the straight segment is clear, else
         the shortest route on a 16-connected water graph of ``resolution`` [m]
         spacing whose edges are all clear on this mask; ``inf`` if unreachable.
-        See :func:`uuvplan.env.waterways.water_distances`.
+        Per-point distance fields are cached on the mask (``cache``; see
+        :func:`uuvplan.env.waterways.water_distances`).
         """
         from uuvplan.env.waterways import water_distances
 
-        return water_distances(self, points_xy, resolution)
+        return water_distances(self, points_xy, resolution, cache=cache)
 
     def water_path(self, p: ArrayLike, q: ArrayLike, resolution: float = 100.0) -> FloatArray:
         """A short water-only polyline ``(m, 2)`` [m] from ``p`` to ``q``.

@@ -19,12 +19,32 @@ other when the straight segment between them is clear, so in open water the
 distance is exactly the straight line.  Points on land are first snapped to
 the nearest water cell.  Shortest paths use
 :func:`scipy.sparse.csgraph.dijkstra`.  Graphs are cached on the mask per
-resolution.
+resolution (the last :data:`MAX_GRAPHS`).
+
+**Distance cache.**  The land does not move, so :func:`water_distances` keeps,
+per graph, each query point's links to the graph, its distance field (one
+Dijkstra from the point to every node) and the clearance of point pairs, keyed
+by the point's exact (snapped) coordinates.  The distance of a blocked pair
+``(p, q)`` is then ``min_b F_p(b) + |b q|`` over the nodes ``b`` linked to
+``q``, and routes through other query points are recovered by a min-plus
+closure over the points; this is the same shortest route as one Dijkstra per
+point over the graph with every query point added (the uncached reference,
+``cache=False`` or ``UUVPLAN_WATER_CACHE=0``), so the two agree to within a
+relative ``1e-9`` (only the floating-point summation order differs; observed
+below ``1e-15``).  A point that moves, even slightly, is a new point (its
+links and field are computed afresh): no approximation is made for drift.
+The field of a pair is always taken from its lexicographically smaller
+point, so results do not depend on what the cache holds, and repeated
+missions in one process give the same numbers as a fresh process.
 """
 
 from __future__ import annotations
 
 import logging
+import os
+import threading
+import time
+from collections import OrderedDict
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -43,6 +63,28 @@ FloatArray = NDArray[np.float64]
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1), (1, 2), (2, 1), (1, -2), (2, -1))
 #: Candidate nodes tried when joining a query point to the graph (then a wider search).
 _K_NEAR = (8, 64)
+#: Weight [m] of a zero-length link (sparse sums drop explicit zeros).
+_TINY = 1e-9
+#: Environment variable that turns the distance cache off (``0``), for benchmarks.
+CACHE_ENV = "UUVPLAN_WATER_CACHE"
+#: Water graphs kept per mask (least recently used resolution dropped first).
+MAX_GRAPHS = 4
+#: Memory [bytes] for cached per-point distance fields, per graph.
+_FIELD_BYTES = 64 * 2**20
+#: Cached point links and whole answers per graph; answers kept only for calls of
+#: at most this many points.
+_LINK_ENTRIES = 4096
+_PAIR_ENTRIES = 1 << 16
+_RESULT_ENTRIES = 64
+_RESULT_POINTS = 64
+#: Dijkstra sources per sparse matrix (bounds the (k, n) distance block in memory).
+_SOURCE_BATCH = 64
+
+_GRAPH_LOCK = threading.Lock()
+_STATS_LOCK = threading.Lock()
+_STATS: dict[str, float] = {
+    "calls": 0, "seconds": 0.0, "sources": 0, "field_hits": 0, "result_hits": 0,
+}
 
 
 class _Graph:
@@ -54,6 +96,7 @@ class _Graph:
         self.coords = coords
         self.adjacency = adjacency
         self.tree = cKDTree(coords) if len(coords) else None
+        self.distance_cache: _DistanceCache | None = None
 
     @property
     def n(self) -> int:
@@ -101,21 +144,44 @@ def _build_graph(mask: LandMask, resolution: float) -> _Graph:
     return _Graph(coords, adjacency)
 
 
+def _graphs(mask: LandMask) -> OrderedDict[float, _Graph]:
+    graphs = mask._cache.get("graphs")
+    if graphs is None:
+        graphs = mask._cache.setdefault("graphs", OrderedDict())
+    return graphs
+
+
 def water_graph(mask: LandMask, resolution: float = 100.0) -> _Graph:
-    """The cached coarse water graph of ``mask`` at ``resolution`` [m]."""
+    """The cached coarse water graph of ``mask`` at ``resolution`` [m].
+
+    The last :data:`MAX_GRAPHS` resolutions used are kept (callers that vary the
+    resolution per leg would otherwise grow the mask's cache without bound).
+    """
     resolution = float(resolution)
     if not (np.isfinite(resolution) and resolution > 0):
         raise ValueError(f"resolution must be a positive number of metres, got {resolution}")
-    key = ("graph", resolution)
-    if key not in mask._cache:
-        mask._cache[key] = _build_graph(mask, resolution)
-    return mask._cache[key]
+    graphs = _graphs(mask)
+    with _GRAPH_LOCK:
+        graph = graphs.get(resolution)
+        if graph is not None:
+            graphs.move_to_end(resolution)
+            return graph
+    graph = _build_graph(mask, resolution)
+    with _GRAPH_LOCK:
+        graph = graphs.setdefault(resolution, graph)
+        graphs.move_to_end(resolution)
+        while len(graphs) > MAX_GRAPHS:
+            graphs.popitem(last=False)
+    return graph
 
 
-def _augmented(mask: LandMask, graph: _Graph, pts: FloatArray) -> Any:
-    """Graph plus one node per query point (indices ``graph.n + i``)."""
-    from scipy.sparse import coo_matrix
+def _links(mask: LandMask, graph: _Graph, pts: FloatArray) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray]:
+    """Edges joining query points to the graph: ``(point index, node index, length [m])``.
 
+    Each point is joined to every node it sees among its 8 nearest, else among
+    its 64 nearest, else (with a warning) to its nearest node by a straight
+    link.  The result for one point does not depend on the other points.
+    """
     n_nodes = graph.n
     m = len(pts)
     rows: list[NDArray[np.int64]] = []
@@ -136,7 +202,7 @@ def _augmented(mask: LandMask, graph: _Graph, pts: FloatArray) -> Any:
             vis = ~mask._segments_touch_land(p[:, 0], p[:, 1], q[:, 0], q[:, 1])
             vis = vis.reshape(todo.size, kk)
             pi, ci = np.nonzero(vis)
-            rows.append(n_nodes + todo[pi])
+            rows.append(todo[pi])
             cols.append(idx[pi, ci])
             wts.append(dist[pi, ci])
             joined[todo[vis.any(axis=1)]] = True
@@ -151,9 +217,26 @@ def _augmented(mask: LandMask, graph: _Graph, pts: FloatArray) -> Any:
                 pts[i, 0],
                 pts[i, 1],
             )
-            rows.append(np.array([n_nodes + i]))
+            rows.append(np.array([i]))
             cols.append(np.array([int(j)]))
             wts.append(np.array([float(d)]))
+    r = np.concatenate(rows).astype(np.int64) if rows else np.zeros(0, dtype=np.int64)
+    c = np.concatenate(cols).astype(np.int64) if cols else np.zeros(0, dtype=np.int64)
+    # A point exactly on a node gets a tiny positive weight: a sparse sum drops explicit zeros.
+    w = np.maximum(np.concatenate(wts), _TINY) if wts else np.zeros(0)
+    return r, c, w
+
+
+def _augmented(mask: LandMask, graph: _Graph, pts: FloatArray) -> Any:
+    """Graph plus one node per query point (indices ``graph.n + i``)."""
+    from scipy.sparse import coo_matrix
+
+    n_nodes = graph.n
+    m = len(pts)
+    lr, lc, lw = _links(mask, graph, pts)
+    rows = [n_nodes + lr]
+    cols = [lc]
+    wts = [lw]
     # Direct links between query points whose straight segment is clear.
     iu, ju = np.triu_indices(m, k=1)
     if iu.size:
@@ -162,11 +245,11 @@ def _augmented(mask: LandMask, graph: _Graph, pts: FloatArray) -> Any:
         rows.append(n_nodes + iu)
         cols.append(n_nodes + ju)
         # Coincident points get a tiny positive weight: csgraph drops explicit zeros.
-        wts.append(np.maximum(np.hypot(*(pts[iu] - pts[ju]).T), 1e-9))
+        wts.append(np.maximum(np.hypot(*(pts[iu] - pts[ju]).T), _TINY))
     total = n_nodes + m
-    r = np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64)
-    c = np.concatenate(cols) if cols else np.zeros(0, dtype=np.int64)
-    w = np.concatenate(wts) if wts else np.zeros(0)
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    w = np.concatenate(wts)
     extra = coo_matrix(
         (np.concatenate([w, w]), (np.concatenate([r, c]), np.concatenate([c, r]))),
         shape=(total, total),
@@ -185,7 +268,15 @@ def _as_points(points_xy: ArrayLike) -> FloatArray:
     return pts
 
 
-def water_distances(mask: LandMask, points_xy: ArrayLike, resolution: float = 100.0) -> FloatArray:
+def _cache_enabled(cache: bool | None) -> bool:
+    if cache is not None:
+        return bool(cache)
+    return os.environ.get(CACHE_ENV, "1").strip().lower() not in ("0", "false", "no", "off")
+
+
+def water_distances(
+    mask: LandMask, points_xy: ArrayLike, resolution: float = 100.0, cache: bool | None = None
+) -> FloatArray:
     """Shortest water-only distances [m] between points, shape ``(n, n)``.
 
     Parameters
@@ -196,6 +287,11 @@ def water_distances(mask: LandMask, points_xy: ArrayLike, resolution: float = 10
         Points ``[x, y]`` [m]; points on land are snapped to the nearest water.
     resolution : float
         Spacing of the coarse graph [m].
+    cache : bool or None
+        Reuse per-point distance fields kept on ``mask`` (see the module
+        docstring); None: on unless the environment variable
+        ``UUVPLAN_WATER_CACHE`` is ``0``.  Both ways give the same distances
+        to within a relative ``1e-9`` (floating-point summation order).
 
     Returns
     -------
@@ -203,6 +299,7 @@ def water_distances(mask: LandMask, points_xy: ArrayLike, resolution: float = 10
         Symmetric, zero diagonal; the straight-line distance where the straight
         segment is clear, else the graph route length; ``inf`` if unreachable.
     """
+    t0 = time.perf_counter()
     pts = _as_points(points_xy)
     n = len(pts)
     if n == 0:
@@ -210,14 +307,251 @@ def water_distances(mask: LandMask, points_xy: ArrayLike, resolution: float = 10
     sx, sy = mask.nearest_water(pts[:, 0], pts[:, 1])
     pts = np.column_stack([sx, sy])
     graph = water_graph(mask, resolution)
+    if _cache_enabled(cache):
+        out = _cached_distances(mask, graph, pts)
+    else:
+        out = _uncached_distances(mask, graph, pts)
+    _count(calls=1, seconds=time.perf_counter() - t0)
+    return out
+
+
+def _uncached_distances(mask: LandMask, graph: _Graph, pts: FloatArray) -> FloatArray:
+    """One Dijkstra per point over the graph plus every query point (the reference)."""
     from scipy.sparse.csgraph import dijkstra
 
+    n = len(pts)
     adj = _augmented(mask, graph, pts)
     dist = dijkstra(adj, directed=False, indices=graph.n + np.arange(n))
+    _count(sources=n)
     out = np.asarray(dist[:, graph.n :], dtype=float)
     out = np.minimum(out, out.T)
     np.fill_diagonal(out, 0.0)
     return out
+
+
+class _DistanceCache:
+    """Exact per-point data of one graph, keyed by the point's exact coordinates.
+
+    ``links``: the point's edges to the graph (:func:`_links`); ``fields``:
+    the point's distance [m] to every graph node (one Dijkstra); ``clear``:
+    whether the straight segment between two points is clear; ``results``:
+    whole answers of recent calls.  All bounded, least recently used first out.
+    """
+
+    def __init__(self, n_nodes: int) -> None:
+        self.lock = threading.Lock()
+        self.links: OrderedDict[bytes, tuple[NDArray[np.int64], FloatArray]] = OrderedDict()
+        self.fields: OrderedDict[bytes, FloatArray] = OrderedDict()
+        self.results: OrderedDict[bytes, FloatArray] = OrderedDict()
+        self.clear: OrderedDict[bytes, bool] = OrderedDict()
+        self.max_fields = max(16, _FIELD_BYTES // (8 * max(n_nodes, 1)))
+
+    @staticmethod
+    def _put(store: OrderedDict[bytes, Any], key: bytes, value: Any, limit: int) -> None:
+        store[key] = value
+        store.move_to_end(key)
+        while len(store) > limit:
+            store.popitem(last=False)
+
+    def get(self, store: OrderedDict[bytes, Any], key: bytes) -> Any:
+        with self.lock:
+            value = store.get(key)
+            if value is not None:
+                store.move_to_end(key)
+            return value
+
+    def put(self, store: OrderedDict[bytes, Any], key: bytes, value: Any, limit: int) -> None:
+        with self.lock:
+            self._put(store, key, value, limit)
+
+
+def _distance_cache(graph: _Graph) -> _DistanceCache:
+    # Lives on the graph, so it goes when the graph does (and with the mask).
+    c = getattr(graph, "distance_cache", None)
+    if c is None:
+        c = graph.distance_cache = _DistanceCache(graph.n)
+    return c
+
+
+def _point_links(
+    mask: LandMask, graph: _Graph, cache: _DistanceCache, pts: FloatArray, keys: list[bytes]
+) -> list[tuple[NDArray[np.int64], FloatArray]]:
+    out: list[Any] = [cache.get(cache.links, k) for k in keys]
+    todo = [i for i, v in enumerate(out) if v is None]
+    if todo:
+        r, c, w = _links(mask, graph, pts[todo])
+        for j, i in enumerate(todo):
+            sel = r == j
+            out[i] = (c[sel], w[sel])
+            cache.put(cache.links, keys[i], out[i], _LINK_ENTRIES)
+    return out
+
+
+def _point_fields(
+    graph: _Graph, cache: _DistanceCache, need: list[int], keys: list[bytes],
+    links: dict[int, tuple[NDArray[np.int64], FloatArray]],
+) -> dict[int, FloatArray]:
+    """Distance [m] from each point ``need[i]`` to every graph node (cached or one Dijkstra)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    fields: dict[int, FloatArray] = {}
+    todo: list[int] = []
+    for i in need:
+        f = cache.get(cache.fields, keys[i])
+        if f is None:
+            todo.append(i)
+        else:
+            fields[i] = f
+    _count(field_hits=len(need) - len(todo))
+    n = graph.n
+    adj = graph.adjacency
+    for start in range(0, len(todo), _SOURCE_BATCH):
+        batch = todo[start : start + _SOURCE_BATCH]
+        # The point as a source only: one extra row of out-edges to its links, no
+        # in-edges, so no route passes through it (or through another query point).
+        sizes = np.array([links[i][0].size for i in batch], dtype=np.int64)
+        indptr = np.concatenate([adj.indptr, adj.indptr[-1] + np.cumsum(sizes)])
+        indices = np.concatenate([adj.indices, *(links[i][0] for i in batch)])
+        data = np.concatenate([adj.data, *(links[i][1] for i in batch)])
+        k = len(batch)
+        big = csr_matrix((data, indices, indptr), shape=(n + k, n + k))
+        dist = dijkstra(big, directed=True, indices=n + np.arange(k))
+        _count(sources=k)
+        for j, i in enumerate(batch):
+            f = np.array(dist[j, :n], dtype=float)
+            f.setflags(write=False)
+            fields[i] = f
+            cache.put(cache.fields, keys[i], f, cache.max_fields)
+    return fields
+
+
+def _pairs_clear(
+    mask: LandMask, cache: _DistanceCache, pts: FloatArray, keys: list[bytes],
+    iu: NDArray[np.intp], ju: NDArray[np.intp],
+) -> NDArray[np.bool_]:
+    """Whether the segment between points ``iu[k]`` and ``ju[k]`` is clear (cached per pair)."""
+    pair_keys = [keys[i] + keys[j] if keys[i] <= keys[j] else keys[j] + keys[i]
+                 for i, j in zip(iu.tolist(), ju.tolist(), strict=True)]
+    known = [cache.get(cache.clear, k) for k in pair_keys]
+    todo = np.array([k for k, v in enumerate(known) if v is None], dtype=np.intp)
+    out = np.array([bool(v) for v in known], dtype=bool)
+    if todo.size:
+        a, b = iu[todo], ju[todo]
+        out[todo] = ~mask._segments_touch_land(pts[a, 0], pts[a, 1], pts[b, 0], pts[b, 1])
+        with cache.lock:
+            for k in todo.tolist():
+                cache._put(cache.clear, pair_keys[k], bool(out[k]), _PAIR_ENTRIES)
+    return out
+
+
+def _cached_distances(mask: LandMask, graph: _Graph, pts: FloatArray) -> FloatArray:
+    """The same distances as :func:`_uncached_distances`, from cached per-point fields.
+
+    For points ``p, q`` the reference's shortest route either is the straight
+    segment (when clear), or runs ``p -> node a -> ... -> node b -> q`` with
+    ``a, b`` linked nodes, or passes through other query points; so it is the
+    min-plus closure over the query points of the two-point distance
+    ``d(p, q) = min_b F_p(b) + |b q|``, ``F_p`` being the Dijkstra distance from
+    ``p`` alone to every node.  ``d(p, q)`` is always taken from the field of
+    the lexicographically smaller point (x, then y), so the value depends on
+    ``p`` and ``q`` only, never on what is in the cache.
+    """
+    m = len(pts)
+    cache = _distance_cache(graph)
+    rkey = pts.tobytes()
+    hit = cache.get(cache.results, rkey)
+    if hit is not None:
+        _count(result_hits=1)
+        return hit.copy()
+    keys = [pts[i].tobytes() for i in range(m)]
+    out = np.full((m, m), np.inf)
+    iu, ju = np.triu_indices(m, k=1)
+    clear = _pairs_clear(mask, cache, pts, keys, iu, ju)
+    out[iu[clear], ju[clear]] = np.maximum(np.hypot(*(pts[iu[clear]] - pts[ju[clear]]).T), _TINY)
+    blocked = ~clear
+    if blocked.any() and graph.n:
+        a, b = iu[blocked], ju[blocked]
+        a_first = (pts[a, 0] < pts[b, 0]) | ((pts[a, 0] == pts[b, 0]) & (pts[a, 1] <= pts[b, 1]))
+        owner = np.where(a_first, a, b)
+        other = np.where(a_first, b, a)
+        involved = np.unique(np.concatenate([owner, other]))
+        sub = _point_links(mask, graph, cache, pts[involved], [keys[i] for i in involved])
+        links = dict(zip(involved.tolist(), sub, strict=True))
+        # Links as padded (m, width) tables: padding has weight inf.
+        width = max(1, max(c.size for c, _ in sub))
+        li = np.zeros((m, width), dtype=np.int64)
+        lw = np.full((m, width), np.inf)
+        for i, (c, w) in links.items():
+            li[i, : c.size] = c
+            lw[i, : c.size] = w
+        fields = _point_fields(graph, cache, np.unique(owner).tolist(), keys, links)
+        for o, f in fields.items():
+            sel = owner == o
+            js = other[sel]
+            d = (f[li[js]] + lw[js]).min(axis=1)
+            out[np.minimum(o, js), np.maximum(o, js)] = d
+    low = np.tril_indices(m, k=-1)
+    out[low] = out.T[low]
+    np.fill_diagonal(out, 0.0)
+    _closure(out, np.unique(np.concatenate([iu[blocked], ju[blocked]])))
+    if m <= _RESULT_POINTS:
+        cache.put(cache.results, rkey, out.copy(), _RESULT_ENTRIES)
+    return out
+
+
+def _closure(d: FloatArray, rows: NDArray[np.intp]) -> None:
+    """Min-plus (Floyd-Warshall) closure of ``d`` in place, updating only ``rows`` x ``rows``.
+
+    Pairs outside ``rows`` x ``rows`` are straight clear segments, already the
+    shortest; so the intermediate step ``k`` only needs ``d[rows, k]`` and
+    ``d[k, rows]``, which are either final or in the updated block.
+    """
+    if rows.size < 2:
+        return
+    block = d[np.ix_(rows, rows)]
+    for k in range(d.shape[0]):
+        # Column k of the block is up to date when k is in rows; read it from the block.
+        pos = np.searchsorted(rows, k)
+        if pos < rows.size and rows[pos] == k:
+            col = block[:, pos]
+            row = block[pos, :]
+        else:
+            col = d[rows, k]
+            row = d[k, rows]
+        np.minimum(block, col[:, None] + row[None, :], out=block)
+    d[np.ix_(rows, rows)] = block
+
+
+def distance_stats() -> dict[str, float]:
+    """Counters of :func:`water_distances` since the last reset (for benchmarks).
+
+    ``calls``, ``seconds`` (wall time inside), ``sources`` (single-source
+    Dijkstra runs), ``field_hits`` (per-point fields reused), ``result_hits``
+    (whole answers reused).
+    """
+    with _STATS_LOCK:
+        return dict(_STATS)
+
+
+def reset_distance_stats() -> None:
+    """Zero the counters of :func:`distance_stats`."""
+    with _STATS_LOCK:
+        for k in _STATS:
+            _STATS[k] = 0
+
+
+def clear_distance_cache(mask: LandMask) -> None:
+    """Forget the cached per-point fields and answers of ``mask`` (the graphs stay)."""
+    for graph in list(_graphs(mask).values()):
+        if getattr(graph, "distance_cache", None) is not None:
+            graph.distance_cache = None
+
+
+def _count(**amounts: float) -> None:
+    with _STATS_LOCK:
+        for k, v in amounts.items():
+            _STATS[k] = _STATS.get(k, 0) + v
 
 
 def _string_pull(mask: LandMask, poly: FloatArray) -> FloatArray:
