@@ -762,6 +762,62 @@ def test_random_bytes_never_crash_a_reader(tmp_path_factory, blob):
             reader(path)
 
 
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+@given(st.integers(2, 12), st.integers(2, 12), st.integers(0, 2**32 - 1), st.sampled_from([2, 3]))
+def test_random_charts_give_a_mask_or_one_line_error(tmp_path, h, w, seed, k):
+    from PIL import Image
+
+    from uuvplan.env.chart import landmask_from_chart
+
+    rng = np.random.default_rng(seed)
+    img = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+    path = tmp_path / f"c{seed}.png"
+    Image.fromarray(img).save(path)
+    try:
+        mask = landmask_from_chart(path, (0.0, 0.0, 1000.0, 1000.0), np.random.default_rng(0), k=k)
+    except DataFormatError as exc:
+        assert str(exc) and "\n" not in str(exc)
+        return
+    assert mask.water.shape == (h, w) and mask.water.mean() >= 0.01
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+@given(st.sampled_from(["u", "lon", "lat", "time"]), st.integers(0, 10**6),
+       st.sampled_from([np.nan, np.inf, -np.inf, 1e30, -1e30, 0.0, 3.0, 1e-30]))
+def test_netcdf_value_mutations_give_a_field_or_one_line_error(tmp_path, where, index, value):
+    xr = pytest.importorskip("xarray")
+    pytest.importorskip("netCDF4")
+    from uuvplan.env.netcdf import load_currents
+
+    lon = np.linspace(9.99, 10.16, 8)
+    lat = np.linspace(53.99, 54.1, 7)
+    times = np.arange(3) * 1800.0
+    u = np.full((3, 7, 8), 0.2)
+    coords = {"time": times.copy(), "lon": lon.copy(), "lat": lat.copy()}
+    if where == "u":
+        u.flat[index % u.size] = value
+    else:
+        coords[where][index % coords[where].size] = value
+    ds = xr.Dataset(
+        {"u": (("time", "lat", "lon"), u, {"units": "m/s"}), "v": (("time", "lat", "lon"), np.zeros_like(u), {"units": "m/s"})},
+        coords={"time": ("time", coords["time"], {"units": "s"}),
+                "lat": ("lat", coords["lat"], {"units": "degrees_north"}),
+                "lon": ("lon", coords["lon"], {"units": "degrees_east"})},
+    )
+    path = tmp_path / f"m{index}.nc"
+    ds.to_netcdf(path)
+    try:
+        grid = load_currents(path, anchor=(10.0, 54.0), bounds=(0.0, 0.0, 5000.0, 5000.0), mission_time=3600.0)
+    except DataFormatError as exc:
+        assert str(exc) and "\n" not in str(exc)
+        return
+    speed = np.hypot(grid.u, grid.v)
+    assert np.all(np.isnan(speed) | (speed <= 10.0)) and np.isfinite(speed).mean() >= 0.01
+    assert np.all(np.isfinite(grid.times)) and np.all(np.isfinite(grid.x)) and np.all(np.isfinite(grid.y))
+
+
 # -- the slow sweep: every case in a subprocess with a hard timeout ----------------------------
 def _subprocess(argv: list[str], cwd: Path, timeout: float = 120.0) -> tuple[int, str, str]:
     try:
