@@ -6,11 +6,22 @@ paper's donor mutation (eq. 17-18) and crossover (eq. 19), each vector
 decoded into a feasible route and scored by ``C_R``
 (:mod:`uuvplan.route.problem`).
 
-``de-ls`` adds route improvement (:mod:`uuvplan.route.local_search`): after
-every generation the best individual and a few random ones are decoded and
-improved by 2-opt / or-opt / insert / swap / drop-and-refill; the improved
-routes go into an elite archive (the result) and are written back into the
-population as keys (Lamarckian) when their decoding is not worse.
+``de-ls`` is a memetic algorithm in two phases.  (1) The same DE over
+priority vectors, shorter, where after every generation the best and two
+random individuals are decoded, improved by the compiled local search
+(2-opt, or-opt, add, replace; :mod:`uuvplan.route.ils`) and written back as
+keys (Lamarckian).  (2) An iterated local search (:func:`uuvplan.route.ils._ils`)
+from the best distinct routes of the final population (and a warm start's
+route): kicks that remove a chain of stations, random stations, or add
+random stations and drop the worst by value per saved time, each followed
+by a randomised refill and the local search, with record-to-record
+acceptance and restarts from the best route of the start.  Both phases
+stop at the value's upper bound (every station that fits on its own).
+Design after Kobeaga, Merino & Lozano (2018, EA4OP: add / drop / 2-opt)
+and the iterated local search of Vansteenwegen et al. (2009); see
+:mod:`uuvplan.route.ils` for the references.  Every random choice comes from
+the caller's ``numpy.random.Generator`` (the compiled search takes a seed
+drawn from it).
 """
 
 from __future__ import annotations
@@ -18,7 +29,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,21 +37,73 @@ from numpy.typing import NDArray
 from uuvplan.errors import UuvplanError
 from uuvplan.optim.de import DEParams, minimize
 from uuvplan.route.decode import decode_population, encode_route
-from uuvplan.route.local_search import improve_route
+from uuvplan.route.ils import _ils
+from uuvplan.route.local_search import improve_routes
 from uuvplan.route.problem import RouteProblem, RouteResult
 
-__all__ = ["DELS_DEFAULTS", "DE_DEFAULTS", "plan_de", "plan_de_ls"]
+__all__ = ["DELS_DEFAULTS", "DE_DEFAULTS", "DELSParams", "plan_de", "plan_de_ls", "with_time_limit"]
 
 log = logging.getLogger(__name__)
 
 #: Paper settings: 200 generations (Sec. V, Fig. 11).
 DE_DEFAULTS = DEParams(pop_size=40, scale=0.7, crossover=0.9, strategy="paper",
                        max_generations=200)
-#: Memetic settings: the local search does most of the work, so fewer generations.
+#: DE phase of ``de-ls``: the local search does most of the work, so a short run.
 # No wall-clock limit by default: a time limit that binds makes the result depend on the
 # machine's load, and the same seed must give the same route on any executor.
-DELS_DEFAULTS = DEParams(pop_size=20, scale=0.7, crossover=0.3, strategy="paper",
-                         max_generations=200, stall_generations=60)
+DELS_DE_DEFAULTS = DEParams(pop_size=20, scale=0.7, crossover=0.3, strategy="paper",
+                            max_generations=30, stall_generations=10)
+
+
+@dataclass(frozen=True)
+class DELSParams:
+    """Settings of the memetic planner ``de-ls``.
+
+    Parameters
+    ----------
+    de : DEParams
+        The DE phase (its ``time_limit`` [s], if any, bounds the whole run).
+    starts : int
+        Distinct routes of the final DE population the iterated local search
+        starts from.
+    kicks : int
+        Most kicks (perturbation + local search) per start.
+    stall : int
+        A start ends after this many kicks in a row without a better route.
+    restart : int
+        Kicks without improvement after which the search returns to the
+        start's best route.
+    strength : float
+        Largest share of the route one kick removes or adds, in (0, 1].
+    accept : float
+        Record-to-record tolerance: a trial within this share of the start's
+        best value becomes the current route, in [0, 1).
+    """
+
+    de: DEParams = field(default_factory=lambda: DELS_DE_DEFAULTS)
+    starts: int = 4
+    kicks: int = 1500
+    stall: int = 800
+    restart: int = 300
+    strength: float = 0.3
+    accept: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.de, DEParams):
+            raise UuvplanError(f"de must be DEParams, got {type(self.de).__name__}")
+        for name in ("starts", "kicks", "stall", "restart"):
+            v = getattr(self, name)
+            if int(v) != v or v < (1 if name != "kicks" else 0):
+                raise UuvplanError(f"{name} must be an integer >= {1 if name != 'kicks' else 0}, "
+                                   f"got {v!r}")
+        if not 0.0 < self.strength <= 1.0:
+            raise UuvplanError(f"strength must be in (0, 1], got {self.strength!r}")
+        if not 0.0 <= self.accept < 1.0:
+            raise UuvplanError(f"accept must be in [0, 1), got {self.accept!r}")
+
+
+#: Memetic settings (``de-ls``).
+DELS_DEFAULTS = DELSParams()
 
 
 @dataclass(frozen=True)
@@ -103,9 +166,8 @@ def _initial(setup: _Setup, warm_start: RouteResult | None, pop_size: int,
     return init, x0
 
 
-def _run(problem: RouteProblem, rng: np.random.Generator, params: DEParams,
-         warm_start: RouteResult | None, method: str, local: bool) -> RouteResult:
-    t0 = time.perf_counter()
+def _prepare(problem: RouteProblem, method: str, t0: float) -> _Setup | RouteResult:
+    """The setup, or the final result when there is nothing to search."""
     setup = _setup(problem)
     if isinstance(setup, RouteResult):
         setup.method = method
@@ -115,78 +177,151 @@ def _run(problem: RouteProblem, rng: np.random.Generator, params: DEParams,
         res = _finish(problem, setup.base.tolist(), method, message="no candidate station")
         res.wall_time = time.perf_counter() - t0
         return res
-    s = setup
+    return setup
+
+
+def _run(problem: RouteProblem, rng: np.random.Generator, params: DEParams,
+         warm_start: RouteResult | None, method: str) -> RouteResult:
+    """The paper's DE (``de``)."""
+    t0 = time.perf_counter()
+    s = _prepare(problem, method, t0)
+    if isinstance(s, RouteResult):
+        return s
     m = s.cand.shape[0]
 
     def cost(keys: NDArray[np.float64]) -> NDArray[np.float64]:
         _, _, times, vals = decode_population(keys, s.cand, s.tt, s.base, problem.budget, s.values)
         return problem.cost_of(vals, times)
 
-    elite: dict[str, object] = {"route": None, "cost": math.inf}
-    seen: set[tuple[int, ...]] = set()
-    n_ls = [0]
-
-    def polish(route: list[int]) -> tuple[list[int], float]:
-        key = tuple(route)
-        if key in seen:
-            return route, math.inf
-        seen.add(key)
-        better, t = improve_route(route, s.cand, s.tt, s.values, problem.budget)
-        n_ls[0] += 1
-        c = float(problem.cost_of(problem.route_value(better), t))
-        if c < elite["cost"]:  # type: ignore[operator]
-            elite["route"], elite["cost"] = better, c
-        return better, c
-
-    def refine(pop: NDArray[np.float64], costs: NDArray[np.float64], g: np.random.Generator):
-        order = np.argsort(costs, kind="stable")
-        picks = [int(order[0])] + [int(i) for i in g.choice(pop.shape[0], size=2, replace=False)]
-        routes, lengths, _, _ = decode_population(pop[picks], s.cand, s.tt, s.base,
-                                                  problem.budget, s.values)
-        for q, i in enumerate(picks):
-            route = routes[q, : lengths[q]].tolist()
-            better, c = polish(route)
-            if not math.isfinite(c):
-                continue
-            keys = encode_route(better, s.cand, pop[i])
-            c_keys = float(cost(keys[None, :])[0])
-            if c_keys <= costs[i]:
-                pop[i], costs[i] = keys, c_keys
-        kick(g)
-        return pop, costs
-
-    def kick(g: np.random.Generator) -> None:
-        # iterated-local-search step on the elite: drop 1-3 random stations, re-optimise
-        route = elite["route"]
-        if route is None or len(route) <= 3:  # type: ignore[arg-type]
-            return
-        inner = list(route[1:-1])  # type: ignore[index]
-        k = int(g.integers(1, min(3, len(inner)) + 1))
-        drop = set(g.choice(inner, size=k, replace=False).tolist())
-        polish([route[0], *[v for v in inner if v not in drop], route[-1]])  # type: ignore[index]
-
     init, x0 = _initial(s, warm_start, params.pop_size, rng)
-    res = minimize(cost, np.zeros(m), np.ones(m), params, rng, init_population=init, x0=x0,
-                   refine=refine if local else None)
+    res = minimize(cost, np.zeros(m), np.ones(m), params, rng, init_population=init, x0=x0)
     routes, lengths, _, _ = decode_population(res.x[None, :], s.cand, s.tt, s.base,
                                               problem.budget, s.values)
     best = routes[0, : lengths[0]].tolist()
-    if local:
-        polished, c = polish(best)
-        if elite["route"] is not None and elite["cost"] <= float(problem.route_cost(best)):  # type: ignore[operator]
-            best = list(elite["route"])
-        elif math.isfinite(c):
-            best = polished
     history = res.history.tolist()
     out = _finish(problem, best, method, history=history,
                   n_evaluations=res.n_evaluations, population=res.population.copy(),
                   population_stations=s.cand.tolist(),
-                  message=f"DE stopped: {res.stop_reason} after {res.n_generations} generations"
-                  + (f", {n_ls[0]} local searches" if local else ""))
+                  message=f"DE stopped: {res.stop_reason} after {res.n_generations} generations")
     if history and out.cost < history[-1]:
         out.history = [*history, out.cost]
     out.wall_time = time.perf_counter() - t0
     return out
+
+
+def _value_bound(problem: RouteProblem, s: _Setup, allowed: NDArray[np.int64]) -> float:
+    """Upper bound of a route's value: start, goal and every station that fits on its own."""
+    tt = s.tt
+    alone = tt[problem.start, allowed] + tt[allowed, problem.goal]
+    ub = float(s.values[allowed[alone <= problem.budget]].sum()) + float(s.values[problem.start])
+    if problem.goal != problem.start:
+        ub += float(s.values[problem.goal])
+    return ub
+
+
+def _distinct(routes: NDArray[np.int64], lengths: NDArray[np.int64], costs: NDArray[np.float64],
+              k: int) -> list[int]:
+    """Indices of the ``k`` best rows with distinct station sets (best first)."""
+    picked: list[int] = []
+    seen: set[frozenset[int]] = set()
+    for i in np.argsort(costs, kind="stable").tolist():
+        key = frozenset(routes[i, : lengths[i]].tolist())
+        if key in seen:
+            continue
+        seen.add(key)
+        picked.append(int(i))
+        if len(picked) == k:
+            break
+    return picked
+
+
+def _run_memetic(problem: RouteProblem, rng: np.random.Generator, params: DELSParams,
+                 warm_start: RouteResult | None) -> RouteResult:
+    """The memetic planner (``de-ls``), see the module docstring."""
+    method = "de-ls"
+    t0 = time.perf_counter()
+    s = _prepare(problem, method, t0)
+    if isinstance(s, RouteResult):
+        return s
+    m = s.cand.shape[0]
+    budget = problem.budget
+    closed = problem.start == problem.goal
+    # stations a route may hold: the candidates and those of a triangle-breaking base path
+    allowed = np.concatenate([s.cand, s.base[1:-1]]).astype(np.int64)
+    ub = _value_bound(problem, s, allowed)
+    cap = s.base.shape[0] + allowed.shape[0] + 2
+    tol = 1e-9 * (1.0 + abs(ub))
+
+    def cost(keys: NDArray[np.float64]) -> NDArray[np.float64]:
+        _, _, times, vals = decode_population(keys, s.cand, s.tt, s.base, budget, s.values)
+        return problem.cost_of(vals, times)
+
+    def improve(keys: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64],
+                                                    NDArray[np.float64]]:
+        routes, lengths, _, _ = decode_population(keys, s.cand, s.tt, s.base, budget, s.values)
+        padded = np.full((routes.shape[0], cap), -1, dtype=np.int64)
+        padded[:, : routes.shape[1]] = routes
+        return improve_routes(padded, lengths, allowed, s.tt, s.values, budget)
+
+    top = {"value": -math.inf}
+    n_ls = [0]
+
+    def refine(pop: NDArray[np.float64], costs: NDArray[np.float64], g: np.random.Generator):
+        # Lamarckian step: improve the best and two random individuals, write them back
+        picks = [int(np.argmin(costs))] + [int(i) for i in g.choice(pop.shape[0], size=2,
+                                                                    replace=False)]
+        routes, lengths, _ = improve(pop[picks])
+        n_ls[0] += len(picks)
+        for q, i in enumerate(picks):
+            route = routes[q, : lengths[q]].tolist()
+            top["value"] = max(top["value"], problem.route_value(route))
+            keys = encode_route(route, s.cand, pop[i])
+            c_keys = float(cost(keys[None, :])[0])
+            if c_keys <= costs[i]:
+                pop[i], costs[i] = keys, c_keys
+        return pop, costs
+
+    def reached(_state: object) -> bool:
+        return bool(top["value"] >= ub - tol)
+
+    init, x0 = _initial(s, warm_start, params.de.pop_size, rng)
+    res = minimize(cost, np.zeros(m), np.ones(m), params.de, rng, init_population=init, x0=x0,
+                   refine=refine, callback=reached)
+
+    # iterated local search from the best distinct routes of the population
+    routes, lengths, _, _ = decode_population(res.population, s.cand, s.tt, s.base, budget,
+                                              s.values)
+    rows = _distinct(routes, lengths, res.costs, params.starts)
+    starts = np.full((len(rows) + 1, cap), -1, dtype=np.int64)
+    starts[: len(rows), : routes.shape[1]] = routes[rows]
+    start_len = np.zeros(len(rows) + 1, dtype=np.int64)
+    start_len[: len(rows)] = lengths[rows]
+    if warm_start is not None and warm_start.route and problem.check_route(warm_start.route) is None:
+        # the previous plan, when it is still valid, is a start of its own
+        starts[-1, : len(warm_start.route)] = warm_start.route
+        start_len[-1] = len(warm_start.route)
+    else:
+        starts, start_len = starts[:-1], start_len[:-1]
+    out = np.full(cap, -1, dtype=np.int64)
+    seed = int(rng.integers(1, 2**62))
+    kicks = params.kicks
+    if params.de.time_limit is not None and time.perf_counter() - t0 >= params.de.time_limit:
+        kicks = 0
+    nr, _, _, n_kicks = _ils(starts, start_len, allowed, s.tt, s.values, budget, closed, ub,
+                             kicks, params.stall, params.restart, params.strength,
+                             params.accept, seed, out)
+    best = out[:nr].tolist()
+    history = res.history.tolist()
+    result = _finish(problem, best, method, history=history,
+                     n_evaluations=res.n_evaluations, population=res.population.copy(),
+                     population_stations=s.cand.tolist(),
+                     message=f"DE stopped: {res.stop_reason} after {res.n_generations} generations, "
+                     f"{n_ls[0]} local searches; {n_kicks} kicks from {len(start_len)} starts"
+                     + (", upper bound reached" if problem.route_value(best) >= ub - tol else ""))
+    if history and result.cost < history[-1]:
+        result.history = [*history, result.cost]
+    result.wall_time = time.perf_counter() - t0
+    return result
 
 
 def _params(params: DEParams | None, defaults: DEParams) -> DEParams:
@@ -200,16 +335,33 @@ def _params(params: DEParams | None, defaults: DEParams) -> DEParams:
 def plan_de(problem: RouteProblem, rng: np.random.Generator, params: DEParams | None = None,
             warm_start: RouteResult | None = None) -> RouteResult:
     """Paper-faithful DE route planner (``de``); see the module docstring."""
-    return _run(problem, rng, _params(params, DE_DEFAULTS), warm_start, "de", local=False)
+    return _run(problem, rng, _params(params, DE_DEFAULTS), warm_start, "de")
 
 
-def plan_de_ls(problem: RouteProblem, rng: np.random.Generator, params: DEParams | None = None,
+def plan_de_ls(problem: RouteProblem, rng: np.random.Generator,
+               params: DELSParams | DEParams | None = None,
                warm_start: RouteResult | None = None) -> RouteResult:
-    """Memetic DE route planner (``de-ls``); see the module docstring."""
-    p = _params(params, DELS_DEFAULTS)
-    return _run(problem, rng, p, warm_start, "de-ls", local=True)
+    """Memetic route planner (``de-ls``); see the module docstring.
+
+    ``params`` may be :class:`DELSParams` or, for the DE phase only,
+    :class:`~uuvplan.optim.de.DEParams` (the other settings keep their defaults).
+    """
+    if params is None:
+        p = DELS_DEFAULTS
+    elif isinstance(params, DELSParams):
+        p = params
+    elif isinstance(params, DEParams):
+        p = replace(DELS_DEFAULTS, de=params)
+    else:
+        raise UuvplanError("params for 'de-ls' must be DELSParams or DEParams, "
+                           f"got {type(params).__name__}")
+    return _run_memetic(problem, rng, p, warm_start)
 
 
-def with_time_limit(params: DEParams, seconds: float | None) -> DEParams:
-    """Copy of ``params`` with a wall-clock limit [s]."""
-    return params if seconds is None else replace(params, time_limit=float(seconds))
+def with_time_limit(params: DEParams | DELSParams, seconds: float | None) -> DEParams | DELSParams:
+    """Copy of ``params`` with a wall-clock limit [s] (``de-ls``: on its DE phase)."""
+    if seconds is None:
+        return params
+    if isinstance(params, DELSParams):
+        return replace(params, de=replace(params.de, time_limit=float(seconds)))
+    return replace(params, time_limit=float(seconds))

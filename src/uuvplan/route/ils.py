@@ -1,0 +1,613 @@
+"""Compiled route search of the memetic planner ``de-ls`` (numba kernels).
+
+A route is an ``int64`` array ``r[0:nr]`` (start first, goal last; a closed
+tour lists the depot twice), its membership mask ``inr`` and its time ``t``.
+Every move below computes the exact change of the route time (prefix sums
+of the forward and backward leg times make 2-opt exact for asymmetric
+times), so every route the search keeps is feasible.
+
+Neighbourhoods, after the operators of the best orienteering heuristics:
+
+* order: 2-opt and or-opt (chains of 1-3 stations, both orientations), the
+  tour improvement of EA4OP (Kobeaga, Merino & Lozano 2018, "An efficient
+  evolutionary algorithm for the orienteering problem", Comput. Oper. Res.
+  90) and of the ILS of Vansteenwegen et al. (2009, "Iterated local search
+  for the team orienteering problem with time windows", Comput. Oper. Res.
+  36);
+* selection: *add* (insert the most valuable station that fits at its
+  cheapest position), *replace* (1-1 exchange of a route station for an
+  outside one of more value, or of equal value for a shorter route; the
+  "replace" move of Gendreau, Laporte & Semet 1998), *drop* (EA4OP: remove
+  the station of least value per saved time until the budget holds);
+* perturbation (iterated local search): remove a chain of consecutive
+  stations (the "shake" of Vansteenwegen et al. 2009), remove random
+  stations, or add random outside stations regardless of the budget and
+  then drop by value/saving (EA4OP's add-drop); the removed stations are
+  tabu while the route is refilled;
+* acceptance: record-to-record travel (Dueck 1993) around the best route of
+  the current start (a trial within ``accept`` of it becomes the current
+  route), and a return to that best route after ``restart`` kicks without
+  improvement.
+
+Randomness comes from a splitmix64 stream (Steele, Lea & Flood 2014) whose
+seed the caller draws from its ``numpy.random.Generator``; the kernels hold
+no global random state, so concurrent planners (threads) do not interfere
+and a seed gives the same route on every machine.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__: list[str] = []
+
+_EPS = 1e-9
+
+
+# --------------------------------------------------------------------------- random stream
+
+
+@njit(cache=True)
+def _next(state):  # pragma: no cover - compiled
+    state[0] += np.uint64(0x9E3779B97F4A7C15)
+    z = state[0]
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def _rand(state):  # pragma: no cover
+    """Uniform in [0, 1)."""
+    return float(_next(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def _randint(state, n):  # pragma: no cover
+    """Uniform integer in [0, n) (n >= 1)."""
+    k = int(_rand(state) * n)
+    return k if k < n else n - 1
+
+
+# --------------------------------------------------------------------------- basics
+
+
+@njit(cache=True)
+def _time(r, nr, tt):  # pragma: no cover
+    t = 0.0
+    for k in range(nr - 1):
+        t += tt[r[k], r[k + 1]]
+    return t
+
+
+@njit(cache=True)
+def _value(r, nr, val, closed):  # pragma: no cover
+    v = 0.0
+    for k in range(nr):
+        v += val[r[k]]
+    if closed:
+        v -= val[r[0]]
+    return v
+
+
+@njit(cache=True)
+def _insert_at(r, nr, pos, c):  # pragma: no cover
+    """Insert ``c`` after position ``pos``."""
+    for k in range(nr, pos + 1, -1):
+        r[k] = r[k - 1]
+    r[pos + 1] = c
+    return nr + 1
+
+
+@njit(cache=True)
+def _remove_at(r, nr, i):  # pragma: no cover
+    for k in range(i, nr - 1):
+        r[k] = r[k + 1]
+    return nr - 1
+
+
+@njit(cache=True)
+def _best_insertion(r, nr, c, tt):  # pragma: no cover
+    best = np.inf
+    pos = -1
+    for p in range(nr - 1):
+        d = tt[r[p], c] + tt[c, r[p + 1]] - tt[r[p], r[p + 1]]
+        if d < best:
+            best = d
+            pos = p
+    return pos, best
+
+
+# --------------------------------------------------------------------------- order moves
+
+
+@njit(cache=True)
+def _prefix(r, nr, tt, fwd, bwd):  # pragma: no cover
+    fwd[0] = 0.0
+    bwd[0] = 0.0
+    for k in range(nr - 1):
+        fwd[k + 1] = fwd[k] + tt[r[k], r[k + 1]]
+        bwd[k + 1] = bwd[k] + tt[r[k + 1], r[k]]
+
+
+@njit(cache=True)
+def _two_opt(r, nr, tt, fwd, bwd):  # pragma: no cover
+    """2-opt (segment reversal) to a local optimum; True if the route changed.
+
+    Exact for asymmetric times through the prefix sums.  The scan goes on
+    after a move instead of starting over and ends after a full pass
+    without one.
+    """
+    changed = False
+    improved = True
+    while improved:
+        improved = False
+        _prefix(r, nr, tt, fwd, bwd)
+        for i in range(1, nr - 2):
+            j = i + 1
+            while j < nr - 1:
+                a = r[i - 1]
+                ri = r[i]
+                rj = r[j]
+                b = r[j + 1]
+                old = tt[a, ri] + (fwd[j] - fwd[i]) + tt[rj, b]
+                new = tt[a, rj] + (bwd[j] - bwd[i]) + tt[ri, b]
+                if new < old - _EPS * (1.0 + old):
+                    x, y = i, j
+                    while x < y:
+                        r[x], r[y] = r[y], r[x]
+                        x += 1
+                        y -= 1
+                    _prefix(r, nr, tt, fwd, bwd)
+                    improved = True
+                    changed = True
+                j += 1
+    return changed
+
+
+@njit(cache=True)
+def _or_opt(r, nr, tt, buf):  # pragma: no cover
+    """Move a chain of 1-3 stations elsewhere (either orientation); True if changed.
+
+    Best insertion point per chain; the scan goes on after a move and ends
+    after a full pass without one.
+    """
+    changed = False
+    improved = True
+    while improved:
+        improved = False
+        for seg in range(1, 4):
+            i = 1
+            while i + seg - 1 < nr - 1:
+                j = i + seg - 1
+                a = r[i - 1]
+                b = r[j + 1]
+                si = r[i]
+                sj = r[j]
+                inner = 0.0
+                inner_rev = 0.0
+                for k in range(i, j):
+                    inner += tt[r[k], r[k + 1]]
+                    inner_rev += tt[r[k + 1], r[k]]
+                removal = tt[a, si] + inner + tt[sj, b] - tt[a, b]
+                best = removal - _EPS * (1.0 + abs(removal))
+                bp = -1
+                brev = False
+                for p in range(nr - 1):
+                    if p >= i - 1 and p <= j:
+                        continue  # the edge touches the chain
+                    u = r[p]
+                    v = r[p + 1]
+                    base = tt[u, v]
+                    add = tt[u, si] + inner + tt[sj, v] - base
+                    if add < best:
+                        best = add
+                        bp = p
+                        brev = False
+                    if seg > 1:
+                        add = tt[u, sj] + inner_rev + tt[si, v] - base
+                        if add < best:
+                            best = add
+                            bp = p
+                            brev = True
+                if bp >= 0:
+                    m = 0
+                    for k in range(nr):
+                        if k >= i and k <= j:
+                            continue
+                        buf[m] = r[k]
+                        m += 1
+                        if k == bp:
+                            if brev:
+                                for s in range(j, i - 1, -1):
+                                    buf[m] = r[s]
+                                    m += 1
+                            else:
+                                for s in range(i, j + 1):
+                                    buf[m] = r[s]
+                                    m += 1
+                    for k in range(nr):
+                        r[k] = buf[k]
+                    improved = True
+                    changed = True
+                i += 1
+    return changed
+
+
+@njit(cache=True)
+def _tsp_opt(r, nr, tt, fwd, bwd, buf):  # pragma: no cover
+    """2-opt and or-opt until neither shortens the route."""
+    while True:
+        a = _two_opt(r, nr, tt, fwd, bwd)
+        b = _or_opt(r, nr, tt, buf)
+        if not b:
+            return a or b
+
+
+# --------------------------------------------------------------------------- selection moves
+
+
+@njit(cache=True)
+def _add(r, nr, inr, allowed, tt, val, budget, t, tabu, noise, state):  # pragma: no cover
+    """Insert stations while one fits.
+
+    ``noise == 0``: the most valuable station that fits (ties: the cheapest
+    insertion); ``noise > 0``: the best ratio value / (added time) times a
+    random factor in [1 - noise, 1] (a randomised greedy, as in GRASP).
+    """
+    while True:
+        bc = -1
+        bp = -1
+        bs = -np.inf
+        bd = np.inf
+        for q in range(allowed.shape[0]):
+            c = allowed[q]
+            if inr[c] or tabu[c]:
+                continue
+            pos, d = _best_insertion(r, nr, c, tt)
+            if pos < 0 or not t + d <= budget:
+                continue
+            if noise > 0.0:
+                s = (val[c] + 1e-12) / max(d, 1e-9) * (1.0 - noise * _rand(state))
+            else:
+                s = val[c]
+            if s > bs or (s == bs and d < bd):
+                bc, bp, bs, bd = c, pos, s, d
+        if bc < 0:
+            return nr, t
+        nr = _insert_at(r, nr, bp, bc)
+        inr[bc] = True
+        t += bd
+
+
+@njit(cache=True)
+def _replace(r, nr, inr, allowed, tt, val, budget, t):  # pragma: no cover
+    """Best 1-1 exchange of a route station for an outside one.
+
+    Improving means more value within the budget, or the same value in less
+    time.  The cheapest insertion of the incoming station into the route
+    without the outgoing one is the best of the three cheapest insertion
+    edges of the current route that do not touch the outgoing station, or
+    the new edge that closes its gap.  Returns (nr, t, changed).
+    """
+    bdv = 0.0
+    bt = t
+    bi = -1
+    bj = -1
+    bpos = -1  # insertion edge index in the current route, -2: the closing edge
+    for q in range(allowed.shape[0]):
+        c = allowed[q]
+        if inr[c]:
+            continue
+        e1 = -1
+        e2 = -1
+        e3 = -1
+        d1 = np.inf
+        d2 = np.inf
+        d3 = np.inf
+        for p in range(nr - 1):
+            d = tt[r[p], c] + tt[c, r[p + 1]] - tt[r[p], r[p + 1]]
+            if d < d1:
+                e3, d3 = e2, d2
+                e2, d2 = e1, d1
+                e1, d1 = p, d
+            elif d < d2:
+                e3, d3 = e2, d2
+                e2, d2 = p, d
+            elif d < d3:
+                e3, d3 = p, d
+        for i in range(1, nr - 1):
+            s = r[i]
+            dv = val[c] - val[s]
+            if dv < bdv - _EPS:
+                continue
+            a = r[i - 1]
+            b = r[i + 1]
+            saving = tt[a, s] + tt[s, b] - tt[a, b]
+            ins = tt[a, c] + tt[c, b] - tt[a, b]
+            pos = -2
+            if e1 >= 0 and e1 != i - 1 and e1 != i:
+                if d1 < ins:
+                    ins, pos = d1, e1
+            elif e2 >= 0 and e2 != i - 1 and e2 != i:
+                if d2 < ins:
+                    ins, pos = d2, e2
+            elif e3 >= 0 and d3 < ins:
+                ins, pos = d3, e3
+            nt = t - saving + ins
+            if not nt <= budget:
+                continue
+            if dv > bdv + _EPS or (dv > bdv - _EPS and nt < bt - _EPS * (1.0 + bt)):
+                if dv > _EPS or nt < t - _EPS * (1.0 + t):
+                    bdv, bt, bi, bj, bpos = dv, nt, i, c, pos
+    if bi < 0:
+        return nr, t, False
+    s = r[bi]
+    if bpos == -2:
+        r[bi] = bj
+    else:
+        nr = _remove_at(r, nr, bi)
+        p = bpos if bpos < bi else bpos - 1
+        nr = _insert_at(r, nr, p, bj)
+    inr[s] = False
+    inr[bj] = True
+    return nr, _time(r, nr, tt), True
+
+
+@njit(cache=True)
+def _drop(r, nr, inr, tt, val, budget, t, keep):  # pragma: no cover
+    """Remove the station of least value per saved time until the budget holds.
+
+    Stations with ``keep`` set are never removed.  Returns (nr, t); ``t`` may
+    still exceed the budget when nothing removable saves time.
+    """
+    while not t <= budget:
+        bi = -1
+        br = np.inf
+        for i in range(1, nr - 1):
+            s = r[i]
+            if keep[s]:
+                continue
+            saving = tt[r[i - 1], s] + tt[s, r[i + 1]] - tt[r[i - 1], r[i + 1]]
+            if not saving > 0.0:
+                continue
+            ratio = val[s] / saving
+            if ratio < br:
+                br = ratio
+                bi = i
+        if bi < 0:
+            return nr, t
+        inr[r[bi]] = False
+        nr = _remove_at(r, nr, bi)
+        t = _time(r, nr, tt)
+    return nr, t
+
+
+@njit(cache=True)
+def _local_search(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, state,
+                  ordered):  # pragma: no cover
+    """Add and replace moves, then order moves, until none improves; returns (nr, t).
+
+    The order moves (the costly scans) run only once the selection moves are
+    stuck, and the loop ends when they no longer shorten the route;
+    ``ordered`` says the route is already 2-opt / or-opt optimal.
+    """
+    if not ordered:
+        _tsp_opt(r, nr, tt, fwd, bwd, buf)
+    t = _time(r, nr, tt)
+    for _ in range(10 * (allowed.shape[0] + 2)):
+        nr, t = _add(r, nr, inr, allowed, tt, val, budget, t, tabu, 0.0, state)
+        nr, t, ok = _replace(r, nr, inr, allowed, tt, val, budget, t)
+        if ok:
+            continue
+        if not _tsp_opt(r, nr, tt, fwd, bwd, buf):
+            break
+        t = _time(r, nr, tt)
+    return nr, _time(r, nr, tt)
+
+
+# --------------------------------------------------------------------------- perturbation
+
+
+@njit(cache=True)
+def _perturb(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, keep, state,
+             strength):  # pragma: no cover
+    """One ILS kick followed by a refill; returns (nr, t).  ``keep`` must be all False."""
+    inner = nr - 2
+    for k in range(tabu.shape[0]):
+        tabu[k] = False
+    kind = _randint(state, 3)
+    if inner < 1:
+        kind = 2
+    if kind == 0:
+        # remove a chain of consecutive stations
+        ln = 1 + _randint(state, max(1, min(inner, int(strength * inner) + 1)))
+        start = 1 + _randint(state, inner - ln + 1)
+        for _ in range(ln):
+            s = r[start]
+            if keep[s]:
+                start += 1
+                if start >= nr - 1:
+                    break
+                continue
+            inr[s] = False
+            tabu[s] = True
+            nr = _remove_at(r, nr, start)
+            if start >= nr - 1:
+                break
+    elif kind == 1:
+        # remove random stations
+        ln = 1 + _randint(state, max(1, min(inner, int(strength * inner) + 1)))
+        for _ in range(ln):
+            if nr <= 2:
+                break
+            i = 1 + _randint(state, nr - 2)
+            s = r[i]
+            if keep[s]:
+                continue
+            inr[s] = False
+            tabu[s] = True
+            nr = _remove_at(r, nr, i)
+    else:
+        # add random outside stations regardless of the budget, then drop
+        n_out = 0
+        for q in range(allowed.shape[0]):
+            if not inr[allowed[q]]:
+                n_out += 1
+        if n_out > 0:
+            ln = 1 + _randint(state, max(1, min(n_out, int(strength * (inner + 2)) + 1)))
+            for _ in range(ln):
+                c = allowed[_randint(state, allowed.shape[0])]
+                if inr[c]:
+                    continue
+                at, d = _best_insertion(r, nr, c, tt)
+                if at < 0 or not d < np.inf:
+                    continue
+                nr = _insert_at(r, nr, at, c)
+                inr[c] = True
+                keep[c] = True  # the new stations stay; the old ones make room
+            _tsp_opt(r, nr, tt, fwd, bwd, buf)
+            t = _time(r, nr, tt)
+            nr, t = _drop(r, nr, inr, tt, val, budget, t, keep)
+            for q in range(allowed.shape[0]):
+                keep[allowed[q]] = False
+            if not t <= budget:
+                return nr, t
+    _tsp_opt(r, nr, tt, fwd, bwd, buf)
+    t = _time(r, nr, tt)
+    n0 = nr
+    nr, t = _add(r, nr, inr, allowed, tt, val, budget, t, tabu, 0.5, state)
+    for k in range(tabu.shape[0]):
+        tabu[k] = False
+    if nr == n0:
+        return _local_search(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, state, True)
+    return _local_search(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, state, False)
+
+
+@njit(cache=True)
+def _better(v, t, bv, bt):  # pragma: no cover
+    return v > bv + _EPS * (1.0 + abs(bv)) or (v > bv - _EPS * (1.0 + abs(bv))
+                                               and t < bt - _EPS * (1.0 + bt))
+
+
+@njit(cache=True)
+def _ils(routes, lengths, allowed, tt, val, budget, closed, ub, iters, stall_max,
+         restart, strength, accept, seed, out):  # pragma: no cover
+    """Iterated local search from every given start route; best route into ``out``.
+
+    Each start (row of ``routes``, ``lengths[s]`` entries, feasible) gets a
+    local search and then at most ``iters`` kicks, fewer once ``stall_max``
+    kicks in a row did not improve its best route, or once a route reaches
+    the upper bound ``ub`` of the value.  ``strength`` is the largest share
+    of the route a kick removes or adds; ``accept`` the record-to-record
+    tolerance (a share of the value).  Returns (length, time, value, kicks).
+    """
+    n = tt.shape[0]
+    cap = out.shape[0]
+    state = np.empty(1, dtype=np.uint64)
+    state[0] = np.uint64(seed)
+    fwd = np.zeros(cap + 1)
+    bwd = np.zeros(cap + 1)
+    buf = np.empty(cap + 1, dtype=np.int64)
+    tabu = np.zeros(n, dtype=np.bool_)
+    keep = np.zeros(n, dtype=np.bool_)
+    cur = np.empty(cap, dtype=np.int64)
+    trial = np.empty(cap, dtype=np.int64)
+    inr_cur = np.zeros(n, dtype=np.bool_)
+    inr_tr = np.zeros(n, dtype=np.bool_)
+    best_n = 0
+    best_t = 1e300
+    best_v = -1e300
+    total = 0
+    for s in range(routes.shape[0]):
+        nr = lengths[s]
+        for k in range(n):
+            inr_cur[k] = False
+        for k in range(nr):
+            cur[k] = routes[s, k]
+            inr_cur[cur[k]] = True
+        nr, t = _local_search(cur, nr, inr_cur, allowed, tt, val, budget, fwd, bwd, buf, tabu, state,
+                              False)
+        v = _value(cur, nr, val, closed)
+        cn, ct, cv = nr, t, v
+        if _better(v, t, best_v, best_t):
+            best_n, best_t, best_v = nr, t, v
+            for k in range(nr):
+                out[k] = cur[k]
+        # local best of this start, for restarts
+        lb = np.empty(cap, dtype=np.int64)
+        ln, lt, lv = cn, ct, cv
+        for k in range(cn):
+            lb[k] = cur[k]
+        stall = 0
+        since = 0
+        for _ in range(iters):
+            if best_v >= ub - _EPS * (1.0 + abs(ub)):
+                break
+            total += 1
+            for k in range(cn):
+                trial[k] = cur[k]
+            for k in range(n):
+                inr_tr[k] = inr_cur[k]
+            tn, tt_ = _perturb(trial, cn, inr_tr, allowed, tt, val, budget, fwd, bwd, buf, tabu,
+                               keep, state, strength)
+            if not tt_ <= budget:
+                stall += 1
+                continue
+            tv = _value(trial, tn, val, closed)
+            if _better(tv, tt_, lv, lt):
+                ln, lt, lv = tn, tt_, tv
+                for k in range(tn):
+                    lb[k] = trial[k]
+                stall = 0
+                since = 0
+                if _better(tv, tt_, best_v, best_t):
+                    best_n, best_t, best_v = tn, tt_, tv
+                    for k in range(tn):
+                        out[k] = trial[k]
+            else:
+                stall += 1
+                since += 1
+            if tv >= cv - _EPS * (1.0 + abs(cv)) or tv >= lv * (1.0 - accept):
+                cn, ct, cv = tn, tt_, tv
+                for k in range(tn):
+                    cur[k] = trial[k]
+                for k in range(n):
+                    inr_cur[k] = inr_tr[k]
+            if since >= restart:
+                since = 0
+                cn, ct, cv = ln, lt, lv
+                for k in range(n):
+                    inr_cur[k] = False
+                for k in range(ln):
+                    cur[k] = lb[k]
+                    inr_cur[cur[k]] = True
+            if stall >= stall_max:
+                break
+    return best_n, best_t, best_v, total
+
+
+@njit(cache=True)
+def _improve(routes, lengths, allowed, tt, val, budget, seed):  # pragma: no cover
+    """Local search (no kicks) on every row of ``routes`` in place; returns the times."""
+    n = tt.shape[0]
+    cap = routes.shape[1]
+    state = np.empty(1, dtype=np.uint64)
+    state[0] = np.uint64(seed)
+    fwd = np.zeros(cap + 1)
+    bwd = np.zeros(cap + 1)
+    buf = np.empty(cap + 1, dtype=np.int64)
+    tabu = np.zeros(n, dtype=np.bool_)
+    inr = np.zeros(n, dtype=np.bool_)
+    times = np.zeros(routes.shape[0])
+    for s in range(routes.shape[0]):
+        for k in range(n):
+            inr[k] = False
+        for k in range(lengths[s]):
+            inr[routes[s, k]] = True
+        nr, t = _local_search(routes[s], lengths[s], inr, allowed, tt, val, budget, fwd, bwd, buf,
+                              tabu, state, False)
+        lengths[s] = nr
+        times[s] = t
+    return times
