@@ -48,9 +48,10 @@ def clamped_basis(n_ctrl: int, n_samples: int | ArrayLike, degree: int = 3) -> F
 
 
 def sample_parameters(n_ctrl_total: int, n_samples: int, length: float, dense: float | None,
-                      degree: int = 3) -> FloatArray:
+                      degree: int = 3, dense_spans: int = 1) -> FloatArray:
     """Spline parameters ``u`` of the samples: ``n_samples`` uniform, plus, with ``dense`` [m], the
-    first knot span sampled about every ``dense`` metres of an estimated arc ``length`` [m].
+    first ``dense_spans`` knot spans sampled about every ``dense`` metres of an estimated arc
+    ``length`` [m].
 
     Heading continuity puts the sharpest turn of a plan right after the start
     (the turn away from the entry direction); a turn-rate test on coarse samples
@@ -61,7 +62,7 @@ def sample_parameters(n_ctrl_total: int, n_samples: int, length: float, dense: f
         return u
     k = min(degree, n_ctrl_total - 1)
     n_spans = max(n_ctrl_total - k, 1)
-    u_end = min(1.0 / n_spans, 1.0)
+    u_end = min(dense_spans / n_spans, 1.0)
     n_dense = int(np.clip(np.ceil(u_end * length / max(dense, 1e-3)), 2, 400))
     return np.unique(np.concatenate([u, np.linspace(0.0, u_end, n_dense + 1)]))
 
@@ -83,8 +84,10 @@ class LegSpline:
     lead : array (3,) or None
         A fixed control point right after the start (module docs); None: none.
     dense_spacing : float or None
-        With a lead point: sample the first knot span about every this
-        many metres (:func:`sample_parameters`); None: uniform samples only.
+        With a lead point: sample the first knot span (two when the vehicle
+        must turn more than 60 deg towards the goal: the turn then reaches
+        into the second) about every this many metres
+        (:func:`sample_parameters`); None: uniform samples only.
     """
 
     start: FloatArray
@@ -109,7 +112,12 @@ class LegSpline:
         n_fixed_front = 1 if self.lead is None else 2
         n_total = self.n_ctrl + 1 + n_fixed_front
         dense = self.dense_spacing if self.lead is not None else None
-        u = sample_parameters(n_total, self.n_samples, 1.4 * length, dense, self.degree)
+        spans = 1
+        if self.lead is not None:
+            e = np.asarray(self.lead, dtype=float)[:2] - s[:2]
+            cos_turn = float(np.dot(e, d)) / max(float(np.linalg.norm(e)) * length, 1e-12)
+            spans = 2 if cos_turn < 0.5 else 1
+        u = sample_parameters(n_total, self.n_samples, 1.4 * length, dense, self.degree, spans)
         object.__setattr__(self, "u", u)
         basis = clamped_basis(n_total, u, self.degree)
         object.__setattr__(self, "basis", basis)

@@ -418,10 +418,9 @@ def de_path(
     spacing = optimisation_spacing(problem, params)
     n_samples = sample_count(1.4 * d, spacing)
     lead = lead_point(problem, params.n_ctrl)
-    # The turn away from the entry direction is judged on samples twice as far apart as the
-    # returned path's (the cost's 5 % limit margin covers the difference).
+    # The turn away from the entry direction is judged on samples as fine as the returned path's.
     spline = LegSpline(problem.start, problem.goal, params.n_ctrl, n_samples, lead=lead,
-                       dense_spacing=2.0 * params.final_spacing)
+                       dense_spacing=params.final_spacing)
     half = params.half_width if params.half_width is not None else 0.6 * d
     along = params.along_margin if params.along_margin is not None else 0.1 * d
     lower, upper = spline.corridor(half, along)
