@@ -76,6 +76,11 @@ def main() -> None:
     def mean(xs: list[float]) -> float:
         return statistics.fmean(xs) if xs else float("nan")
 
+    n_plans = sum(len(r.local_plans) for r in res)
+    unflyable = [e for r in res for e in r.events if e.get("event") == "unflyable-plan"]
+    unresolved = sum(1 for e in unflyable if not e.get("resolved"))
+    print(f"local plans {n_plans}: {n_plans - len(unflyable)} flyable at the first try, {len(unflyable)} re-planned "
+          f"for a limit, of which {unresolved} found no flyable path (station left, or the goal flown anyway)")
     print()
     print(f"{'':>12} {'ours (mean)':>12} {'paper (mean)':>12}")
     print(f"{'value':>12} {mean([r.total_value for r in res]):>12.1f} {PAPER['value']:>12.1f}")
