@@ -9,6 +9,7 @@ import numpy as np
 
 from uuvplan.cli import common
 from uuvplan.cli.mission import GLOBAL_METHODS
+from uuvplan.errors import UuvplanError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,14 +28,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _solve(args: argparse.Namespace) -> int:
-    # Imported here: `uuvplan --help` need not load scipy.optimize and numba.
-    from uuvplan.optim.de import DEParams
-    from uuvplan.route import ExactParams, plan_route, read_instance
+    # Imported here: `uuvplan --help` need not load numba; scipy.optimize only for exact.
+    from typing import Any
+
+    from uuvplan.route import plan_route, read_instance
     from uuvplan.route.de_planner import DE_DEFAULTS, DELS_DEFAULTS, with_time_limit
 
+    if args.time_limit is not None and not args.time_limit > 0:
+        raise UuvplanError(f"--time-limit must be > 0 s, got {args.time_limit}")
     inst = read_instance(args.file)
-    params: DEParams | ExactParams | None
+    params: Any
     if args.method == "exact":
+        from uuvplan.route.exact import ExactParams
+
         params = ExactParams() if args.time_limit is None else ExactParams(time_limit=args.time_limit)
     else:
         params = with_time_limit(DE_DEFAULTS if args.method == "de" else DELS_DEFAULTS,

@@ -3,6 +3,9 @@
 ``plan_route(problem, method)`` with methods ``"de"`` (paper-faithful DE over
 priority vectors), ``"de-ls"`` (memetic DE with route local search) and
 ``"exact"`` (MILP with HiGHS, optimum or bound and gap).
+
+The exact solver (and with it ``scipy.optimize``) is imported on first use,
+so that a DE run starts fast.
 """
 
 from __future__ import annotations
@@ -13,12 +16,12 @@ from typing import Any
 import numpy as np
 
 from uuvplan.errors import UuvplanError
-from uuvplan.route.de_planner import plan_de, plan_de_ls
-from uuvplan.route.exact import ExactParams, plan_exact
+from uuvplan.route.de_planner import DELSParams, plan_de, plan_de_ls
 from uuvplan.route.instances import OPInstance, read_instance, read_oplib, read_tsiligirides
 from uuvplan.route.problem import RouteProblem, RouteResult
 
 __all__ = [
+    "DELSParams",
     "ExactParams",
     "OPInstance",
     "RouteProblem",
@@ -30,10 +33,25 @@ __all__ = [
     "route_planners",
 ]
 
+def _plan_exact(*args: Any) -> RouteResult:
+    from uuvplan.route.exact import plan_exact
+
+    return plan_exact(*args)
+
+
+def __getattr__(name: str) -> Any:
+    # ExactParams lives with the MILP model; importing it loads scipy.optimize
+    if name == "ExactParams":
+        from uuvplan.route.exact import ExactParams
+
+        return ExactParams
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 _PLANNERS: dict[str, Callable[..., RouteResult]] = {
     "de": plan_de,
     "de-ls": plan_de_ls,
-    "exact": plan_exact,
+    "exact": _plan_exact,
 }
 
 
@@ -59,7 +77,7 @@ def plan_route(
         ``"de"``, ``"de-ls"`` or ``"exact"``.
     rng : numpy.random.Generator
         Required by the DE methods (ignored by ``exact``).
-    params : DEParams or ExactParams, optional
+    params : DEParams, DELSParams or ExactParams, optional
         Method settings (``None``: the method's defaults).
     warm_start : RouteResult, optional
         A previous result (re-planning): DE methods reuse its population and
