@@ -116,3 +116,23 @@ def test_nearest_water_and_coarsen() -> None:
     assert mask.coarsen(10, "any").water.all()
     with pytest.raises(ValueError, match="divide"):
         mask.coarsen(3)
+
+
+def test_distance_to_land_is_the_brute_force_distance_between_cell_centres() -> None:
+    rng = np.random.default_rng(9)
+    water = rng.random((12, 17)) > 0.2
+    mask = LandMask(water, (0.0, 0.0, 34.0, 18.0))  # cells of 2 m x 1.5 m
+    dx, dy = mask.cell_size
+    ry, rx = np.nonzero(~water)
+    gy, gx = np.mgrid[0:12, 0:17]
+    brute = np.min(np.hypot((gx[..., None] - rx) * dx, (gy[..., None] - ry) * dy), axis=-1)
+    np.testing.assert_allclose(mask.distance_to_land(), brute, rtol=1e-12, atol=1e-12)
+    # The ring just outside the area as land too: rows/columns -1 and n.
+    ring_y = np.concatenate([np.full(19, -1), np.full(19, 12), np.arange(12), np.arange(12)])
+    ring_x = np.concatenate([np.arange(-1, 18), np.arange(-1, 18), np.full(12, -1), np.full(12, 17)])
+    ry2, rx2 = np.concatenate([ry, ring_y]), np.concatenate([rx, ring_x])
+    brute2 = np.min(np.hypot((gx[..., None] - rx2) * dx, (gy[..., None] - ry2) * dy), axis=-1)
+    np.testing.assert_allclose(mask.distance_to_land(outside_is_land=True), brute2, rtol=1e-12, atol=1e-12)
+    # Computed once, read-only.
+    assert mask.distance_to_land() is mask.distance_to_land()
+    assert not mask.distance_to_land().flags.writeable

@@ -8,7 +8,11 @@ Three models, selected by :attr:`MissionOptions.leg_time_estimate`:
     The horizontal part is the shortest water-only route around land
     (:meth:`LandMask.water_distances` on a coarse grid), combined with the
     depth change as ``sqrt(d_water^2 + dz^2)``: the vehicle can change depth
-    while it goes around an island.
+    while it goes around an island.  The land does not move, so the water
+    distances reuse per-point distance fields cached on the mask for the whole
+    mission (and later missions on the same coast); the cached estimate equals
+    the uncached one to within a relative ``1e-9`` (summation order only,
+    see :mod:`uuvplan.env.waterways`; ``UUVPLAN_WATER_CACHE=0`` turns it off).
 ``current``
     ``land``, scaled by the ratio of still-water to current-aware time along
     the straight leg: the crab-angle motion model (:func:`uuvplan.path.traverse`)
