@@ -159,3 +159,28 @@ def test_current_from_dict_all_types():
         np.testing.assert_allclose(g.velocity(50.0, x, x[::-1]), f.velocity(50.0, x, x[::-1]))
     with pytest.raises(DataFormatError):
         current_from_dict({"type": "tide"})
+
+
+def test_fields_declare_steadiness_and_freeze_member_by_member():
+    from uuvplan.env.currents import CurrentSum, FrozenCurrent, UniformCurrent
+
+    vf = VortexField.random(np.random.default_rng(1), BOUNDS, n_vortices=3)
+    total = CurrentSum((vf, UniformCurrent(0.1, 0.0)))
+    assert not total.is_steady() and UniformCurrent().is_steady()
+    frozen = total.at_time(500.0)
+    # A uniform background no longer hides the vortices from the nowcast (issue 10).
+    assert frozen is not total and frozen.is_steady()
+    x, y = np.array([2000.0, 7000.0]), np.array([3000.0, 6000.0])
+    for t in (0.0, 9000.0):
+        assert np.allclose(frozen.velocity(t, x, y), total.velocity(500.0, x, y))
+
+    class Odd(UniformCurrent.__mro__[1]):  # a user's field with only velocity()
+        def velocity(self, t, x, y):
+            t = np.broadcast_to(np.asarray(t, float), np.shape(x))
+            return 0.001 * t, np.zeros(np.shape(x))
+
+    f = Odd().at_time(100.0)
+    assert isinstance(f, FrozenCurrent) and f.is_steady()
+    assert np.allclose(f.velocity(5000.0, x, y)[0], 0.1)
+    with pytest.raises(Exception, match="cannot be serialised"):
+        Odd().to_dict()

@@ -23,7 +23,14 @@ FloatArray = NDArray[np.float64]
 
 
 class CurrentField(abc.ABC):
-    """A horizontal current ``(u, v)`` [m/s] as a function of time and position."""
+    """A horizontal current ``(u, v)`` [m/s] as a function of time and position.
+
+    Subclasses implement :meth:`velocity`.  The optional behaviour has
+    declared defaults, so callers never probe for it by name:
+    :meth:`is_steady` (False: always safe), :meth:`at_time` (the field frozen
+    at a time, a :class:`FrozenCurrent` unless a subclass knows better) and
+    :meth:`to_dict` (a clear error unless the field is serialisable).
+    """
 
     @abc.abstractmethod
     def velocity(self, t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -40,6 +47,33 @@ class CurrentField(abc.ABC):
 
     def __add__(self, other: CurrentField) -> CurrentSum:
         return CurrentSum((self, other))
+
+    def is_steady(self) -> bool:
+        """True when the field is known not to depend on time (default: False, always safe)."""
+        return False
+
+    def at_time(self, t: float) -> CurrentField:
+        """The field frozen at time ``t`` [s] (a steady snapshot, e.g. a nowcast)."""
+        return self if self.is_steady() else FrozenCurrent(self, float(t))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (see :func:`current_from_dict`); not every field can be written."""
+        raise DataFormatError(f"{type(self).__name__} cannot be serialised; use a gridded or analytic current")
+
+
+class FrozenCurrent(CurrentField):
+    """``base`` frozen at time ``t`` [s]: steady, the base field's velocity at that time everywhere."""
+
+    def __init__(self, base: CurrentField, t: float) -> None:
+        self.base, self.t = base, float(t)
+
+    def velocity(self, t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        ta, xa, ya = _broadcast(t, x, y)
+        return self.base.velocity(np.full(ta.shape, self.t), xa, ya)
+
+    def is_steady(self) -> bool:
+        """Always True."""
+        return True
 
 
 def _broadcast(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -59,6 +93,10 @@ class UniformCurrent(CurrentField):
     def velocity(self, t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
         ta, _, _ = _broadcast(t, x, y)
         return np.full(ta.shape, float(self.u)), np.full(ta.shape, float(self.v))
+
+    def is_steady(self) -> bool:
+        """Always True."""
+        return True
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (see :func:`current_from_dict`)."""
@@ -120,6 +158,10 @@ class LambOseenVortex(CurrentField):
         _, xa, ya = _broadcast(t, x, y)
         return lamb_oseen_velocity(xa, ya, self.x, self.y, self.radius, self.strength)
 
+    def is_steady(self) -> bool:
+        """Always True."""
+        return True
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (see :func:`current_from_dict`)."""
         return {"type": "lamb_oseen", "x": self.x, "y": self.y, "radius": self.radius, "strength": self.strength}
@@ -141,9 +183,17 @@ class CurrentSum(CurrentField):
             v += fv
         return u, v
 
+    def is_steady(self) -> bool:
+        """True when every member is steady."""
+        return all(f.is_steady() for f in self.fields)
+
+    def at_time(self, t: float) -> CurrentField:
+        """Every member frozen at ``t`` [s] (a uniform background stays as it is)."""
+        return self if self.is_steady() else CurrentSum(tuple(f.at_time(t) for f in self.fields))
+
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (every member must have ``to_dict``)."""
-        return {"type": "sum", "fields": [f.to_dict() for f in self.fields]}  # type: ignore[attr-defined]
+        """JSON-ready dict (every member must be serialisable)."""
+        return {"type": "sum", "fields": [f.to_dict() for f in self.fields]}
 
 
 # --------------------------------------------------------------------------------------------
@@ -356,6 +406,10 @@ class VortexField(CurrentField):
         cx, cy, rad, strength = self.parameters(ta)
         u, v = lamb_oseen_velocity(xa[..., None], ya[..., None], cx, cy, rad, strength)
         return u.sum(axis=-1), v.sum(axis=-1)
+
+    def is_steady(self) -> bool:
+        """True only without vortices (the parameters vary in time)."""
+        return self.count == 0
 
     def at_time(self, t: float) -> CurrentSum:
         """The field frozen at time ``t`` [s]: a steady :class:`CurrentSum` of vortices."""

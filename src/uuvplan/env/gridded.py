@@ -209,6 +209,10 @@ class GriddedCurrent(CurrentField):
         return np.where(keep, out[0], 0.0), np.where(keep, out[1], 0.0)
 
     # -- serialisation ------------------------------------------------------------------------
+    def is_steady(self) -> bool:
+        """True for a single time node."""
+        return self.times.size == 1
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (NaN land nodes as ``null``)."""
 

@@ -13,8 +13,8 @@ function of time, fixed by the seed that built it).
 * the current estimate: ``"forecast"`` (default) gives the vehicle the field
   model itself (the paper's planners evaluate the modelled, time-varying
   current ahead of the vehicle); ``"nowcast"`` freezes the field as measured
-  at ``t`` (needs a field with ``at_time``, e.g. ``VortexField``; others are
-  steady and are passed as they are);
+  at ``t`` (:meth:`CurrentField.at_time`: a vortex field's vortices frozen,
+  a sum frozen member by member, steady fields as they are);
 * the land mask (known from the chart);
 * obstacles: static no-go zones are charted, so always known, with the
   prediction a vehicle can make from ``t`` (``predicted(t)``); moving obstacles
@@ -265,9 +265,7 @@ class World:
     def current_estimate(self, t: float) -> CurrentField:
         """The vehicle's current estimate at time ``t`` (see ``current_knowledge``)."""
         if self.current_knowledge == "nowcast":
-            at_time = getattr(self.current, "at_time", None)
-            if callable(at_time):
-                return at_time(float(t))
+            return self.current.at_time(float(t))
         return self.current
 
     def sensed_moving(self, t: float, vehicle_xyz: ArrayLike | None) -> NDArray[np.intp]:

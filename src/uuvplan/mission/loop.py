@@ -1124,8 +1124,7 @@ def _frozen_leg(problem: LegProblem, sweep: bool = True) -> LegProblem:
 
     from uuvplan.env.obstacles import StaticCircles
 
-    at_time = getattr(problem.current, "at_time", None)
-    current = at_time(problem.t0) if callable(at_time) else problem.current
+    current = problem.current.at_time(problem.t0)
     obstacles = problem.obstacles
     if obstacles.count:
         horizon = 1.5 * problem.distance / problem.speed if sweep else 0.0

@@ -52,14 +52,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uuvplan.env.currents import CurrentField
 from uuvplan.env.obstacles import NO_OBSTACLES, StaticCircles
 from uuvplan.optim.de import DEParams, minimize
 
 from .bspline import LegSpline, lead_length, sample_count
 from .cost import CostWeights, PathCost
 from .evaluate import evaluate_path
-from .kinematics import is_steady
 from .problem import LegProblem
 from .result import PathResult
 
@@ -267,19 +265,6 @@ def polish(
     return x, fx, n_eval
 
 
-class _Frozen(CurrentField):
-    """The current frozen at one time (a steady snapshot for the coarse seed route)."""
-
-    steady = True
-
-    def __init__(self, base: CurrentField, t: float) -> None:
-        self.base, self.t = base, float(t)
-
-    def velocity(self, t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        tt, xx, yy = np.broadcast_arrays(np.asarray(t, float), np.asarray(x, float), np.asarray(y, float))
-        return self.base.velocity(np.full(tt.shape, self.t), xx, yy)
-
-
 def _coarse_route(problem: LegProblem, with_obstacles: bool = True) -> FloatArray | None:
     """A cheap current-aware seed: the ``graph`` planner on a coarse 16-connected lattice.
 
@@ -295,7 +280,7 @@ def _coarse_route(problem: LegProblem, with_obstacles: bool = True) -> FloatArra
     steady_obstacles = problem.obstacles.count == 0 or isinstance(problem.obstacles, StaticCircles)
     seed_problem = replace(
         problem,
-        current=problem.current if is_steady(problem.current) else _Frozen(problem.current, problem.t0),
+        current=problem.current.at_time(problem.t0),
         obstacles=problem.obstacles if (with_obstacles and steady_obstacles) else NO_OBSTACLES,
     )
     try:

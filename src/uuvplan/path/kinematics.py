@@ -80,7 +80,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uuvplan.env.currents import CurrentField, CurrentSum, LambOseenVortex, UniformCurrent
+from uuvplan.env.currents import CurrentField
 
 from .problem import BODY_FRAMES, Entry, VehicleLimits
 
@@ -110,19 +110,8 @@ __all__ = [
 
 
 def is_steady(current: CurrentField) -> bool:
-    """True when ``current`` is known not to depend on time (one marching pass suffices).
-
-    Recognises the steady core fields and sums of them, and any field with a
-    truthy ``steady`` attribute.  Unknown fields count as time-varying,
-    which is always safe.
-    """
-    if getattr(current, "steady", False):
-        return True
-    if isinstance(current, UniformCurrent | LambOseenVortex):
-        return True
-    if isinstance(current, CurrentSum):
-        return all(is_steady(f) for f in current.fields)
-    return False
+    """True when ``current`` declares that it does not depend on time (one marching pass suffices)."""
+    return bool(current.is_steady())
 
 
 @dataclass

@@ -27,7 +27,9 @@ class LinearShearCurrent(CurrentField):
     a: float
     y0: float = 0.0
     u0: float = 0.0
-    steady = True
+    def is_steady(self) -> bool:
+        """Always True."""
+        return True
 
     def velocity(self, t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
         _, _, ya = _broadcast(t, x, y)
