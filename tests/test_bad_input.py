@@ -141,6 +141,8 @@ SCENARIO_CASES: list[tuple[str, str | bytes, str]] = [
     ("vortex-1e6", toml({"current.peak_speed_max": 1e6}), "current.peak_speed_max"),
     ("vortex-beats-vehicle", toml({"current.peak_speed_min": 8.0, "current.peak_speed_max": 8.0}),
      "current.peak_speed_max"),
+    ("vortex-noisy-beats-vehicle", toml({"current.peak_speed_max": 2.0}), "current.peak_speed_max"),  # 1.8 x 2
+    ("vortex-plus-background", toml({"current.peak_speed_max": 1.2, "current.u": 0.8}), "current.peak_speed_max"),
     ("capture-20km", toml({"mission.capture_radius": 20_000.0}), "mission.capture_radius"),
     ("speed-1e-9", toml({"vehicle.speed": 1e-9}), "vehicle.speed"),
     ("speed-100", toml({"vehicle.speed": 100.0}), "vehicle.speed"),
@@ -221,7 +223,6 @@ def test_valid_mutation_still_passes(tmp_path, capsys):
          "mission.time_budget"),
         ({"vehicle.speed": 0.2, "current.peak_speed_max": 0.1, "current.peak_speed_min": 0.05},
          "vehicle.speed"),
-        ({"current.peak_speed_max": 2.0}, "current.peak_speed_max"),  # 1.8 x 2.0 m/s > 2.82 m/s
         ({"obstacles.static_radius_max": 2000.0}, "obstacles.static_radius_max"),
     ],
 )

@@ -659,9 +659,13 @@ def _check_limits(s: Scenario) -> None:
     if cur.kind == "vortex":
         _check(cur.peak_speed_max <= _MAX_CURRENT, "current.peak_speed_max",
                f"must be <= {_MAX_CURRENT:g} m/s (the fastest tidal races), got {cur.peak_speed_max:g}")
-        _check(cur.peak_speed_max < v.speed, "current.peak_speed_max",
-               f"{cur.peak_speed_max:g} m/s is not below vehicle.speed ({v.speed:g} m/s): the vehicle "
-               "cannot cross the vortex cores; lower the peak speed or raise vehicle.speed")
+        # The noise scales a vortex's peak by up to (1 + noise) (VortexField.random); where the
+        # water alone outruns the vehicle no leg can be held and the planners search in vain.
+        worst = (1.0 + cur.noise_max) * cur.peak_speed_max + math.hypot(cur.u, cur.v)
+        _check(worst < v.speed, "current.peak_speed_max",
+               f"{cur.peak_speed_max:g} m/s with noise (x {1 + cur.noise_max:g}) and background reaches "
+               f"{worst:.3g} m/s, not below vehicle.speed ({v.speed:g} m/s): the vehicle could not cross "
+               "the vortex cores; lower the peak speed or current.noise_max, or raise vehicle.speed")
     _check(o.moving_speed_sigma <= _MAX_CURRENT, "obstacles.moving_speed_sigma",
            f"must be <= {_MAX_CURRENT:g} m/s, got {o.moving_speed_sigma:g}")
     _check(o.current_uncertainty <= 10.0, "obstacles.current_uncertainty",
@@ -691,11 +695,6 @@ def _warn_implausible(s: Scenario) -> None:
         if not 500.0 <= getattr(a, key) <= 200_000.0:
             _warn(f"area.{key}", f"{getattr(a, key):g} m is outside the plausible 500..200000 m")
     if cur.kind == "vortex":
-        worst = (1.0 + cur.noise_max) * cur.peak_speed_max + math.hypot(cur.u, cur.v)
-        if worst >= v.speed:
-            _warn("current.peak_speed_max",
-                  f"with noise and background the current reaches {worst:.3g} m/s, not below "
-                  f"vehicle.speed ({v.speed:g} m/s); legs through vortex cores will be infeasible")
         if cur.radius_max > max(a.width, a.height):
             _warn("current.radius_max", f"{cur.radius_max:g} m is larger than the area")
     if n.bound_sigma > side / 4:
