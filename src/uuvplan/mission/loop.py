@@ -23,6 +23,7 @@ the same machinery as one from a station.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import logging
 import time
@@ -625,9 +626,7 @@ class Mission:
                 # The graph reference only for land (absolute); predicted obstacle contacts
                 # are left to a fresh plan and to the refinements as the prediction sharpens.
                 for sweep in (True, False):
-                    attempts.append(lambda sweep=sweep: evaluate_path(
-                        problem, plan_path(_frozen_leg(problem, sweep), method="graph").points,
-                        method="graph"))
+                    attempts.append(functools.partial(_graph_reference, problem, sweep))
             for attempt in attempts:
                 try:
                     alt = attempt()
@@ -672,9 +671,7 @@ class Mission:
             attempts.append(lambda: plan_path(problem, method="de", rng=rng, params=strong))
         d = max(problem.distance, 1.0)
         hard = GraphParams(spacing=max(d / 40.0, 25.0), radius=3, n_sub=2, hard_limits=True)
-        attempts.append(lambda: evaluate_path(
-            problem, plan_path(_frozen_leg(problem, sweep=True), method="graph", params=hard).points,
-            method="graph"))
+        attempts.append(functools.partial(_graph_reference, problem, True, hard))
         candidates = [path]
         for attempt in attempts:
             try:
@@ -1131,6 +1128,12 @@ def _frozen_leg(problem: LegProblem, sweep: bool = True) -> LegProblem:
         cx, cy, r = obstacles.circles(problem.t0 + np.linspace(0.0, horizon, 8 if sweep else 1))
         obstacles = StaticCircles(cx.ravel(), cy.ravel(), r.ravel())
     return dataclasses.replace(problem, current=current, obstacles=obstacles)
+
+
+def _graph_reference(problem: LegProblem, sweep: bool, params: GraphParams | None = None) -> PathResult:
+    """The graph planner on ``problem`` frozen at its start (:func:`_frozen_leg`), evaluated in ``problem``."""
+    return evaluate_path(problem, plan_path(_frozen_leg(problem, sweep), method="graph", params=params).points,
+                         method="graph")
 
 
 def _collision_penalty(path: PathResult) -> float:

@@ -14,10 +14,10 @@ from uuvplan.path import VehicleLimits
 
 @dataclass(frozen=True)
 class VehicleSpec:
-    """Through-water speed [m/s] and kinematic limits (``None``: unchecked)."""
+    """Through-water speed [m/s] and kinematic limits (every flown segment is judged by them)."""
 
     speed: float
-    limits: VehicleLimits | None
+    limits: VehicleLimits
 
 
 @dataclass(frozen=True)

@@ -43,7 +43,10 @@ def clamped_basis(n_ctrl: int, n_samples: int | ArrayLike, degree: int = 3) -> F
     n_inner = n_ctrl - k - 1
     inner = np.linspace(0.0, 1.0, n_inner + 2)[1:-1]
     knots = np.concatenate([np.zeros(k + 1), inner, np.ones(k + 1)])
-    u = np.linspace(0.0, 1.0, n_samples) if np.ndim(n_samples) == 0 else np.asarray(n_samples, dtype=float)
+    if np.ndim(n_samples) == 0:
+        u = np.linspace(0.0, 1.0, int(n_samples))  # type: ignore[arg-type]
+    else:
+        u = np.asarray(n_samples, dtype=float)
     return BSpline.design_matrix(u, knots, k).toarray()
 
 
@@ -137,7 +140,7 @@ class LegSpline:
     @property
     def leg_length(self) -> float:
         """Horizontal start-goal distance [m]."""
-        return self._len  # type: ignore[attr-defined,no-any-return]
+        return self._len  # type: ignore[attr-defined]
 
     def control_points(self, x: ArrayLike) -> FloatArray:
         """Interior control points ``(..., m, 3)`` [m] from decision vectors ``(..., 2 m)``."""
@@ -164,7 +167,7 @@ class LegSpline:
     def samples(self, x: ArrayLike) -> FloatArray:
         """Path samples ``(..., n_samples, 3)`` [m]: one matmul for the whole population."""
         inner = self.control_points(x)
-        return np.matmul(self._binner, inner) + self._fixed  # type: ignore[attr-defined,no-any-return]
+        return np.matmul(self._binner, inner) + self._fixed  # type: ignore[attr-defined]
 
     def encode(self, points: ArrayLike) -> FloatArray:
         """Leg-frame coordinates ``(..., 2 k)`` of points ``(..., k, >=2)`` (inverse of the decoding)."""

@@ -175,7 +175,7 @@ def _edge_weights(
     """(weight, duration) of edges; weight = inf for removed edges."""
     pts = _edge_geometry(lat, src, dst, n_sub)
     if np.isscalar(t_dep):
-        m = segment_motion(pts, float(t_dep), problem.speed, problem.current, problem.limits)
+        m = segment_motion(pts, float(t_dep), problem.speed, problem.current, problem.limits)  # type: ignore[arg-type]
         times = m.times
     else:
         # Per-edge departure times: shift a march started at 0 (time enters via the current).

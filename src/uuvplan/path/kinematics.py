@@ -229,7 +229,8 @@ def body_motion(
     out = np.empty((7, flat[0].size))
     ok = np.empty(flat[0].size, dtype=np.bool_)
     cap, crab = frame_of(limits)
-    _body_kernel(*flat, float(speed), cap, crab, out, ok)
+    tx, ty, tz, cu_f, cv_f = flat
+    _body_kernel(tx, ty, tz, cu_f, cv_f, float(speed), cap, crab, out, ok)
     return (*(out[j].reshape(shape) for j in range(7)), ok.reshape(shape))
 
 
@@ -343,7 +344,8 @@ def segment_motion(
     for _ in range(passes):
         tm = 0.5 * (t[..., :-1] + t[..., 1:])
         cu, cv = current.velocity(tm, mid[..., 0], mid[..., 1])
-        s, vw, surge, sway, heave, heading, pitch, feasible = body_motion(tan, cu, cv, speed, limits)
+        s, vw, surge, sway, heave, heading, pitch, held = body_motion(tan, cu, cv, speed, limits)
+        feasible = held.astype(bool)
         dt = ds / np.maximum(s, floor)
         t_new = t0 + np.concatenate([np.zeros((*ds.shape[:-1], 1)), np.cumsum(dt, axis=-1)], axis=-1)
         change = np.max(np.abs(t_new - t)) if t_new.size else 0.0
