@@ -657,31 +657,35 @@ class Mission:
         """The mission flies only plans within the vehicle's limits when one exists.
 
         A plan that breaks a kinematic limit (surge, sway, yaw rate at a vertex
-        or at the junction, a track that cannot be held) is re-planned: a fresh
-        DE run with a larger budget, then the graph reference with the limits
-        as hard constraints (edges that break the sway or surge limit removed),
-        on the leg frozen at its start and re-evaluated in the real problem.
-        The first flyable and safe plan wins; otherwise the least violating one
-        is returned, and the caller drops the target (the goal: flies it, and
-        the flown violations are recorded).
+        or at the junction, a track that cannot be held) is re-planned.  First
+        the graph reference with the limits as hard constraints (edges that
+        break the sway or surge limit removed) on the leg frozen at its start,
+        re-evaluated in the real problem: a fast existence test.  When the
+        lattice has no route within the limits, no flyable path is assumed to
+        exist (the time-varying current changes little over a leg) and nothing
+        more is tried.  Otherwise DE runs again, warm-started from that route
+        (a larger budget when the route itself is not flyable, e.g. a kink at
+        the junction).  The best flyable and safe plan wins; otherwise the
+        least violating one is returned, and the caller drops the target (the
+        goal: flies it, and the flown violations are recorded).
         """
-        attempts: list[Callable[[], PathResult]] = []
-        if self.options.local_method == "de":
-            strong = path_params("de", {**self.options.local_params, "pop_size": 40, "max_generations": 300})
-            attempts.append(lambda: plan_path(problem, method="de", rng=rng, params=strong))
         d = max(problem.distance, 1.0)
         hard = GraphParams(spacing=max(d / 40.0, 25.0), radius=3, n_sub=2, hard_limits=True)
-        attempts.append(functools.partial(_graph_reference, problem, True, hard))
         candidates = [path]
-        for attempt in attempts:
-            try:
-                alt = attempt()
-            except UuvplanError as exc:  # e.g. no lattice route within the limits
-                log.info("flyable re-plan failed: %s", exc)
-                continue
-            candidates.append(alt)
-            if _flyable(alt) and self._safe(alt, problem):
-                break
+        try:
+            lattice: PathResult | None = _graph_reference(problem, True, hard)
+        except UuvplanError as exc:  # no lattice route within the limits
+            log.info("t=%.0f s: no route within the limits: %s", self.state.t, exc)
+            lattice = None
+        if lattice is not None:
+            candidates.append(lattice)
+            if self.options.local_method == "de":
+                budget = {} if _flyable(lattice) else {"pop_size": 40, "max_generations": 300}
+                params = path_params("de", {**self.options.local_params, **budget})
+                try:
+                    candidates.append(plan_path(problem, method="de", rng=rng, params=params, warm_start=lattice))
+                except UuvplanError as exc:
+                    log.info("flyable re-plan failed: %s", exc)
         best = min(candidates, key=lambda c: (_on_land(c), not self._safe(c, problem), not _flyable(c),
                                               _limit_excess(c), c.time))
         self.events.append({"t": self.state.t, "event": "unflyable-plan", "leg": leg,
