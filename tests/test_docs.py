@@ -16,9 +16,10 @@ cluster daemons and commands that need a running cluster or a missing extra.
 
 Sizes: by default experiments are cut to a couple of runs (:data:`SMALL`); set
 ``UUVPLAN_DOCS_FULL=1`` to run every block exactly as written (long: 30 trials,
-100 Monte Carlo runs).  Documents that fly missions or experiments are marked
-slow (``pytest -m slow tests/test_docs.py``); the others, and the checks that the
-skip and size rules still match the docs, run in the default suite.
+100 Monte Carlo runs).  Running every block is slow (``pytest -m slow
+tests/test_docs.py``, several minutes); the default suite runs the quick python
+blocks (:data:`QUICK`) and checks that every block's tag is known, every python
+block compiles and the skip and size rules still match the docs.
 """
 
 from __future__ import annotations
@@ -40,8 +41,9 @@ PYTHON = {"python", "py"}
 NOT_RUN = {"text", "json", "toml"}
 FULL = os.environ.get("UUVPLAN_DOCS_FULL", "") not in ("", "0")
 
-#: Documents that fly missions or run experiments (minutes): slow.
-SLOW = {"README.md", "docs/experiments.md", "docs/export.md"}
+#: Documents whose python blocks take a second or two: the default suite runs them (the
+#: others fly missions, run experiments, build 50-station worlds or write NetCDF files).
+QUICK = ("docs/coast.md", "docs/path.md", "docs/route.md")
 
 
 def _has(module: str) -> bool:
@@ -145,8 +147,15 @@ def _provide_inputs(doc: str, cwd: Path) -> None:
                        time_origin="2024-05-01T00:00:00")
 
 
-def run_doc(doc: str, cwd: Path) -> list[str]:
-    """Run every block of ``doc`` in ``cwd``; returns what was skipped (for the log)."""
+#: Shell lines cheap enough to run in the default suite, as set-up for the python blocks.
+QUICK_SHELL = r"^uuvplan (scenario (init|check)|coast list)\b"
+
+
+def run_doc(doc: str, cwd: Path, python_only: bool = False) -> list[str]:
+    """Run every block of ``doc`` in ``cwd``; returns what was skipped (for the log).
+
+    ``python_only``: the python blocks, and of the shell lines only :data:`QUICK_SHELL`.
+    """
     for name in ("tests", "examples"):
         (cwd / name).symlink_to(ROOT / name, target_is_directory=True)
     _provide_inputs(doc, cwd)
@@ -166,6 +175,8 @@ def run_doc(doc: str, cwd: Path) -> list[str]:
             assert proc.returncode == 0, f"{where}: python block failed:\n{proc.stderr[-3000:]}"
         elif block.lang in SHELL:
             for line in shell_lines(block.text):
+                if python_only and not re.search(QUICK_SHELL, line):
+                    continue
                 cmd, why = prepare(line)
                 if cmd is None:
                     skipped.append(f"{where}: {line} ({why})")
@@ -213,12 +224,24 @@ def test_shipped_example_leg_is_the_documented_one():
     assert json.loads(blocks[-1].text) == json.loads((ROOT / "examples" / "leg.json").read_text())
 
 
-@pytest.mark.parametrize(
-    "doc", [pytest.param(d, marks=[pytest.mark.slow] if d in SLOW else []) for d in DOCS]
-)
-def test_doc_snippets_run(doc, tmp_path, capsys):
+def _needs_extra(doc: str) -> None:
     if doc == "docs/currents.md" and not (_has("xarray") and _has("netCDF4")):
         pytest.skip("needs the netcdf extra")
+
+
+@pytest.mark.parametrize("doc", QUICK)
+def test_doc_python_snippets_run(doc, tmp_path):
+    """The quick part, in the default suite: the python blocks of the :data:`QUICK`
+    documents (with the cheap shell lines they build on)."""
+    _needs_extra(doc)
+    run_doc(doc, tmp_path, python_only=True)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("doc", DOCS)
+def test_doc_snippets_run(doc, tmp_path, capsys):
+    """Every block of every document, shell commands included (minutes)."""
+    _needs_extra(doc)
     skipped = run_doc(doc, tmp_path)
     with capsys.disabled():
         for s in skipped:

@@ -1,15 +1,16 @@
 """Read the parts of a :class:`MissionResult` that exports and the viewer share.
 
-The trace's ``stations`` dict is written by the mission loop; this module is
-the one place that interprets it (initial positions, values, drifting flags,
-deaths), tolerant of the spellings the loop may use, and that turns the
-result's ``anchor`` into a :class:`~uuvplan.geo.LocalProjection`.
+The trace's ``stations`` dict is written by the mission loop
+(``anchors``, ``positions``, ``drift_bounds``, ``values``, ``drifting``,
+``start``, ``goal``); this module is the one place that interprets it
+(anchor positions, values, drifting flags, deaths from the trace's
+``target-died`` events), and that turns the result's ``anchor`` into a
+:class:`~uuvplan.geo.LocalProjection`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -67,41 +68,10 @@ class StationTable:
         return np.isfinite(self.visit_time)
 
 
-def _first(data: dict[str, Any], *keys: str) -> Any:
-    for key in keys:
-        if key in data and data[key] is not None:
-            return data[key]
-    return None
-
-
-def _death_times(died: Any, n: int) -> FloatArray:
-    """Accept ``{idx: t}``, ``[[idx, t], ...]``, ``[{"station":, "t":}, ...]`` or ``[idx, ...]``."""
-    out = np.full(n, np.nan)
-    if not died:
-        return out
-    items: list[tuple[Any, Any]]
-    if isinstance(died, dict):
-        items = list(died.items())
-    else:
-        items = []
-        for entry in died:
-            if isinstance(entry, dict):
-                items.append((entry.get("station"), entry.get("t", 0.0)))
-            elif isinstance(entry, list | tuple):
-                items.append((entry[0], entry[1] if len(entry) > 1 else 0.0))
-            else:
-                items.append((entry, 0.0))
-    for idx, t in items:
-        i = int(idx)
-        if 0 <= i < n:
-            out[i] = float(t) if t is not None else 0.0
-    return out
-
-
 def station_table(result: MissionResult) -> StationTable:
-    """Interpret ``result.stations`` (and ``visits``) as a :class:`StationTable`."""
+    """Interpret ``result.stations`` (and ``visits``, ``events``) as a :class:`StationTable`."""
     data = result.stations or {}
-    raw = _first(data, "anchors", "positions", "initial_positions")
+    raw = data.get("anchors")
     if raw is None:
         positions = np.zeros((0, 3))
     else:
@@ -111,41 +81,39 @@ def station_table(result: MissionResult) -> StationTable:
             raise DataFormatError("mission result: stations 'anchors' must be rows [x, y, z]") from None
         if positions.size == 0:
             positions = np.zeros((0, 3))
-        if positions.ndim == 2 and positions.shape[1] == 2:
-            positions = np.column_stack([positions, np.zeros(len(positions))])
         if positions.ndim != 2 or positions.shape[1] != 3:
             raise DataFormatError("mission result: stations 'anchors' must be rows [x, y, z]")
     n = positions.shape[0]
 
-    def vector(key: tuple[str, ...], default: float) -> FloatArray:
-        value = _first(data, *key)
+    def vector(key: str, default: float) -> FloatArray:
+        value = data.get(key)
         if value is None:
             return np.full(n, default)
-        arr = np.asarray(value, dtype=float).reshape(-1)
-        if arr.size == 1:
-            return np.full(n, float(arr[0]))
+        try:
+            arr = np.asarray(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise DataFormatError(f"mission result: stations '{key}' must be numbers") from None
         if arr.size != n:
-            raise DataFormatError(f"mission result: stations '{key[0]}' needs {n} entries, got {arr.size}")
+            raise DataFormatError(f"mission result: stations '{key}' needs {n} entries, got {arr.size}")
         return arr
 
-    values = vector(("values", "value"), 0.0)
-    drifting = vector(("drifting",), 0.0).astype(bool)
-    radius = vector(("drift_bounds", "drift_radius", "bounds", "drift_bound"), 0.0)
+    values = vector("values", 0.0)
+    drifting = vector("drifting", 0.0).astype(bool)
+    radius = vector("drift_bounds", 0.0)
     radius = np.where(drifting & np.isfinite(radius), radius, 0.0)
     visit_time = np.full(n, np.nan)
     for visit in result.visits:
         if 0 <= visit.station < n and not np.isfinite(visit_time[visit.station]):
             visit_time[visit.station] = visit.t
-    death = _death_times(_first(data, "died", "dead", "deaths"), n)
-    # the mission loop logs the deaths it observes as events ("target-died", station, t)
+    # the trace holds the deaths the vehicle saw: "target-died" events (station, t)
+    death = np.full(n, np.nan)
     for ev in result.events or []:
-        if isinstance(ev, dict) and str(ev.get("event", "")).endswith("died") and "station" in ev:
-            i = int(ev["station"])
-            if 0 <= i < n and not death[i] <= float(ev.get("t", 0.0)):
-                death[i] = float(ev.get("t", 0.0))
-    start = int(_first(data, "start") or 0)
-    goal_raw = _first(data, "goal")
-    goal = int(goal_raw) if goal_raw is not None else max(n - 1, 0)
+        if isinstance(ev, dict) and ev.get("event") == "target-died" and "station" in ev:
+            i, t = int(ev["station"]), float(ev.get("t", 0.0))
+            if 0 <= i < n and not death[i] <= t:
+                death[i] = t
+    start = int(data.get("start", 0))
+    goal = int(data["goal"]) if data.get("goal") is not None else max(n - 1, 0)
     return StationTable(
         positions=positions,
         values=values,
