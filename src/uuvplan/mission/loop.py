@@ -752,7 +752,8 @@ class Mission:
         if not np.all(ok):
             return "current"
         lim = self.vehicle.limits
-        if path.feasible and (np.any(np.abs(ahead.sway) > lim.sway_max) or np.any(ahead.surge > lim.surge_max + 1e-9)):
+        if path.feasible and (np.any(np.abs(ahead.sway) > lim.sway_max + 1e-6)
+                              or np.any(ahead.surge > lim.surge_max + 1e-6)):
             # The current as now known pushes the rest of a flyable plan over a limit.
             return "current"
         if planned > 0 and abs(predicted - planned) > self.options.current_change_threshold * planned:
