@@ -51,3 +51,14 @@ def test_obstacle_crossed_between_clear_samples_is_a_contact():
     contacts = rec.contacts(world, pts, np.array([0.0, 370.0]))
     assert [c.kind for c in contacts] == ["obstacle"]
     assert contacts[0].depth > 19.0
+
+
+def test_leg_outcomes_drive_the_replan_reason():
+    from uuvplan.mission.loop import REPLAN_REASON
+    from uuvplan.mission.result import LegOutcome, LegRecord
+
+    assert REPLAN_REASON[LegOutcome.NO_FLYABLE_PATH] == "no-flyable-path"
+    assert REPLAN_REASON[LegOutcome.ABORT_FOR_GOAL] == "safety"
+    assert LegOutcome("target-blocked") is LegOutcome.TARGET_BLOCKED
+    leg = LegRecord(0, 0, 3, 0.0, 10.0, 9.0, 10.0, 0, False, LegOutcome.NO_FLYABLE_PATH.value)
+    assert LegOutcome(leg.outcome) in REPLAN_REASON

@@ -43,6 +43,7 @@ from uuvplan.mission.planners import path_params, route_params
 from uuvplan.mission.result import (
     CollisionRecord,
     GlobalPlanRecord,
+    LegOutcome,
     LegRecord,
     LocalPlanRecord,
     MissionResult,
@@ -67,6 +68,14 @@ EVASION_CURRENT_ALLOWANCE = 1.0
 MAX_LEG_TIME_FACTOR = 1.6
 #: Extra approach attempts allowed for the goal station (it must be reached).
 GOAL_APPROACH_ATTEMPTS = 10
+
+
+#: Re-plan reason of a leg that did not reach its target (others: ``missed-station``).
+REPLAN_REASON = {
+    LegOutcome.ABORT_FOR_GOAL: "safety",
+    LegOutcome.TARGET_BLOCKED: "target-blocked",
+    LegOutcome.NO_FLYABLE_PATH: "no-flyable-path",
+}
 
 
 @dataclass(frozen=True)
@@ -771,22 +780,23 @@ class Mission:
         if target != self.goal and not _flyable(path):
             # No plan within the vehicle's limits: leave this station (the route is re-planned).
             self.events.append({"t": st.t, "event": "no-flyable-path", "station": int(target)})
-            return self._leg_record(leg_index, from_station, target, t_start, expected, 0, False)
+            return self._leg_record(leg_index, from_station, target, t_start, expected, 0,
+                                    LegOutcome.NO_FLYABLE_PATH)
         self._speculate(target, float(path.time))
         refinements = 0
         approach_left = GOAL_APPROACH_ATTEMPTS if target == self.goal else 2
         # Hard stop on re-planning within one leg (refinements + approaches + track losses).
         attempts_left = self.options.max_refinements_per_leg + approach_left + 4
         watch = True
-        reached = False
         st.station = None
+        result = LegOutcome.MISSED
         while True:
             outcome = self._follow(path, target, watch)
             if outcome == "arrived":
                 true_xyz = np.asarray(self.world.true_station_position(target, st.t), dtype=float)
                 miss = float(np.linalg.norm(true_xyz - st.position))
                 if miss <= self.capture_radius:
-                    reached = True
+                    result = LegOutcome.REACHED
                     value = float(np.asarray(self.world.snapshot(st.t, st.position).values)[target])
                     self.visits.append(VisitRecord(int(target), st.t, true_xyz.tolist(), miss, value))
                     st.visited.append(int(target))
@@ -798,8 +808,10 @@ class Mission:
                 reason = "approach"
             elif outcome == "target-died":
                 self.events.append({"t": st.t, "event": "target-died", "station": int(target)})
+                result = LegOutcome.TARGET_DIED
                 break
             elif outcome in ("abort-for-goal", "target-blocked"):
+                result = LegOutcome(outcome)
                 break
             else:
                 reason = outcome
@@ -810,24 +822,28 @@ class Mission:
             attempts_left -= 1
             if attempts_left < 0:
                 self.events.append({"t": st.t, "event": "leg-abandoned", "station": int(target)})
+                result = LegOutcome.ABANDONED
                 break
             refinements += 1
             snap = self.world.snapshot(st.t, st.position)
             if not np.asarray(snap.alive, dtype=bool)[target]:
                 self.events.append({"t": st.t, "event": "target-died", "station": int(target)})
+                result = LegOutcome.TARGET_DIED
                 break
             path = self._local_plan(leg_index, target, snap, "refine", reason, path)
             if target != self.goal and not _flyable(path):
                 self.events.append({"t": st.t, "event": "no-flyable-path", "station": int(target)})
+                result = LegOutcome.NO_FLYABLE_PATH
                 break
             watch = True
-        return self._leg_record(leg_index, from_station, target, t_start, expected, refinements, reached)
+        return self._leg_record(leg_index, from_station, target, t_start, expected, refinements, result)
 
     def _leg_record(self, index: int, from_station: int | None, target: int, t_start: float, expected: float,
-                    refinements: int, reached: bool) -> LegRecord:
+                    refinements: int, outcome: LegOutcome) -> LegRecord:
         st = self.state
+        reached = outcome is LegOutcome.REACHED
         if not reached and target != self.goal:
-            if self.events and self.events[-1]["event"] == "target-blocked":
+            if outcome is LegOutcome.TARGET_BLOCKED:
                 self._blocked[int(target)] = st.t + self.options.obstacle_horizon
             else:
                 st.missed.add(int(target))
@@ -841,6 +857,7 @@ class Mission:
             actual_time=float(st.t - t_start),
             refinements=refinements,
             reached=reached,
+            outcome=outcome.value,
         )
         self.legs.append(record)
         return record
@@ -963,9 +980,7 @@ class Mission:
         plan = self._plan
         assert plan is not None
         if not leg.reached:
-            last = self.events[-1]["event"] if self.events else ""
-            return {"abort-for-goal": "safety", "target-blocked": "target-blocked",
-                    "no-flyable-path": "no-flyable-path"}.get(last, "missed-station")
+            return REPLAN_REASON.get(LegOutcome(leg.outcome), "missed-station")
         if leg.actual_time > (1.0 + self.options.late_tolerance) * leg.expected_time:
             return "late-leg"
         snap = self.world.snapshot(st.t, st.position)

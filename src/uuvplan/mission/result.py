@@ -14,6 +14,7 @@ are 0-based internally; the paper's 1-based labels appear only in reports.
 
 from __future__ import annotations
 
+import enum
 import json
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -148,9 +149,21 @@ class VisitRecord:
     value: float
 
 
+class LegOutcome(enum.StrEnum):
+    """How a leg ended (:attr:`LegRecord.outcome`)."""
+
+    REACHED = "reached"  #: the target was visited
+    MISSED = "missed"  #: the path ended outside the capture radius and the approaches ran out
+    TARGET_DIED = "target-died"  #: the target station left the network
+    TARGET_BLOCKED = "target-blocked"  #: an obstacle covers the target when the vehicle would get there
+    ABORT_FOR_GOAL = "abort-for-goal"  #: finishing the leg would no longer leave time for the goal
+    NO_FLYABLE_PATH = "no-flyable-path"  #: no path within the vehicle's limits
+    ABANDONED = "abandoned"  #: the leg's re-planning budget ran out
+
+
 @dataclass
 class LegRecord:
-    """One executed leg: expected ``T_ij`` versus actual ``T_p`` [s]."""
+    """One executed leg: expected ``T_ij`` versus actual ``T_p`` [s], and how it ended."""
 
     index: int
     from_station: int
@@ -161,6 +174,7 @@ class LegRecord:
     actual_time: float
     refinements: int
     reached: bool
+    outcome: str = LegOutcome.REACHED.value  # a LegOutcome value
 
 
 @dataclass
@@ -308,7 +322,9 @@ class MissionResult:
             data["violations"] = [_from_plain(ViolationRecord, v) for v in data.get("violations", [])]
             data["global_plans"] = [_from_plain(GlobalPlanRecord, g) for g in data["global_plans"]]
             data["local_plans"] = [_from_plain(LocalPlanRecord, p) for p in data["local_plans"]]
-            data["legs"] = [_from_plain(LegRecord, g) for g in data["legs"]]
+            # Version 1 legs carry no outcome: only whether the target was reached.
+            data["legs"] = [_from_plain(LegRecord, {"outcome": "reached" if g.get("reached") else "missed", **g})
+                            for g in data["legs"]]
             data["visits"] = [_from_plain(VisitRecord, v) for v in data["visits"]]
             data["collisions"] = [_from_plain(CollisionRecord, c) for c in data["collisions"]]
             return _from_plain(cls, data)
