@@ -216,3 +216,15 @@ def test_graphs_per_mask_are_bounded() -> None:
         waterways.water_graph(mask, res)
     assert len(mask._cache["graphs"]) == waterways.MAX_GRAPHS
     assert waterways.water_graph(mask, 150.0) is waterways.water_graph(mask, 150.0)
+
+
+def test_large_calls_go_uncached(monkeypatch: pytest.MonkeyPatch) -> None:
+    mask = coastline.load_coast("whitsunday").mask
+    pts = water_points(mask, np.random.default_rng(6), 5)
+    waterways.water_graph(mask, 200.0)
+    monkeypatch.setattr(waterways, "_CACHED_POINTS", 4)
+    waterways.reset_distance_stats()
+    big = mask.water_distances(pts, 200.0)
+    assert waterways.distance_stats()["sources"] == len(pts)
+    monkeypatch.setattr(waterways, "_CACHED_POINTS", 400)
+    assert_same_distances(big, mask.water_distances(pts, 200.0))

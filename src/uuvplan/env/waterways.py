@@ -77,6 +77,9 @@ _LINK_ENTRIES = 4096
 _PAIR_ENTRIES = 1 << 16
 _RESULT_ENTRIES = 64
 _RESULT_POINTS = 64
+#: Calls with more points go uncached: the closure over the points costs O(n^3),
+#: about what n Dijkstra runs cost at this size.
+_CACHED_POINTS = 400
 #: Dijkstra sources per sparse matrix (bounds the (k, n) distance block in memory).
 _SOURCE_BATCH = 64
 
@@ -290,7 +293,8 @@ def water_distances(
     cache : bool or None
         Reuse per-point distance fields kept on ``mask`` (see the module
         docstring); None: on unless the environment variable
-        ``UUVPLAN_WATER_CACHE`` is ``0``.  Both ways give the same distances
+        ``UUVPLAN_WATER_CACHE`` is ``0``.  Calls of more than 400 points
+        always go uncached.  Both ways give the same distances
         to within a relative ``1e-9`` (floating-point summation order).
 
     Returns
@@ -307,7 +311,7 @@ def water_distances(
     sx, sy = mask.nearest_water(pts[:, 0], pts[:, 1])
     pts = np.column_stack([sx, sy])
     graph = water_graph(mask, resolution)
-    if _cache_enabled(cache):
+    if _cache_enabled(cache) and n <= _CACHED_POINTS:
         out = _cached_distances(mask, graph, pts)
     else:
         out = _uncached_distances(mask, graph, pts)
@@ -431,6 +435,8 @@ def _pairs_clear(
     iu: NDArray[np.intp], ju: NDArray[np.intp],
 ) -> NDArray[np.bool_]:
     """Whether the segment between points ``iu[k]`` and ``ju[k]`` is clear (cached per pair)."""
+    if iu.size > _PAIR_ENTRIES // 4:  # more pairs than the cache would keep
+        return ~mask._segments_touch_land(pts[iu, 0], pts[iu, 1], pts[ju, 0], pts[ju, 1])
     pair_keys = [keys[i] + keys[j] if keys[i] <= keys[j] else keys[j] + keys[i]
                  for i, j in zip(iu.tolist(), ju.tolist(), strict=True)]
     known = [cache.get(cache.clear, k) for k in pair_keys]
