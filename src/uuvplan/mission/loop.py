@@ -669,7 +669,8 @@ class Mission:
         or at the junction, a track that cannot be held) is re-planned.  First
         the graph reference with the limits as hard constraints (edges that
         break the sway or surge limit removed) on the leg frozen at its start,
-        re-evaluated in the real problem: a fast existence test.  When the
+        without obstacles, re-evaluated in the real problem: a fast existence
+        test (obstacles are left to DE and the refinements).  When the
         lattice has no route within the limits, no flyable path is assumed to
         exist (the time-varying current changes little over a leg) and nothing
         more is tried.  Otherwise DE runs again, warm-started from that route
@@ -682,7 +683,7 @@ class Mission:
         hard = GraphParams(spacing=max(d / 40.0, 25.0), radius=3, n_sub=2, hard_limits=True)
         candidates = [path]
         try:
-            lattice: PathResult | None = _graph_reference(problem, True, hard)
+            lattice: PathResult | None = _graph_reference(problem, None, hard)
         except UuvplanError as exc:  # no lattice route within the limits
             log.info("t=%.0f s: no route within the limits: %s", self.state.t, exc)
             lattice = None
@@ -1154,10 +1155,18 @@ def _frozen_leg(problem: LegProblem, sweep: bool = True) -> LegProblem:
     return dataclasses.replace(problem, current=current, obstacles=obstacles)
 
 
-def _graph_reference(problem: LegProblem, sweep: bool, params: GraphParams | None = None) -> PathResult:
-    """The graph planner on ``problem`` frozen at its start (:func:`_frozen_leg`), evaluated in ``problem``."""
-    return evaluate_path(problem, plan_path(_frozen_leg(problem, sweep), method="graph", params=params).points,
-                         method="graph")
+def _graph_reference(problem: LegProblem, sweep: bool | None, params: GraphParams | None = None) -> PathResult:
+    """The graph planner on ``problem`` frozen at its start (:func:`_frozen_leg`), evaluated in ``problem``.
+
+    ``sweep=None`` leaves the obstacles out of the lattice (an existence test of a path
+    within the limits; obstacles are the refinements' business)."""
+    import dataclasses
+
+    from uuvplan.env.obstacles import NO_OBSTACLES
+
+    frozen = (_frozen_leg(problem, sweep) if sweep is not None
+              else dataclasses.replace(problem, current=problem.current.at_time(problem.t0), obstacles=NO_OBSTACLES))
+    return evaluate_path(problem, plan_path(frozen, method="graph", params=params).points, method="graph")
 
 
 def _collision_penalty(path: PathResult) -> float:
