@@ -10,12 +10,14 @@ decoded into a feasible route and scored by ``C_R``
 priority vectors, shorter, where after every generation the best and two
 random individuals are decoded, improved by the compiled local search
 (2-opt, or-opt, add, replace; :mod:`uuvplan.route.ils`) and written back as
-keys (Lamarckian).  (2) An iterated local search (:func:`uuvplan.route.ils._ils`)
+keys (Lamarckian).  (2) Parallel iterated local searches (:func:`uuvplan.route.ils._ils`)
 from the best distinct routes of the final population (and a warm start's
-route): kicks that remove a chain of stations, random stations, or add
-random stations and drop the worst by value per saved time, each followed
-by a randomised refill and the local search, with record-to-record
-acceptance and restarts from the best route of the start.  Both phases
+route), taking turns: kicks that remove a chain of stations, remove random
+stations, add random stations, or add a chain of another search's best
+route (path relinking), the added stations staying while those of least
+value per saved time make room; each followed by a randomised refill and
+the local search, with record-to-record acceptance and restarts from the
+search's best route.  Both phases
 stop at the value's upper bound (every station that fits on its own).
 Design after Kobeaga, Merino & Lozano (2018, EA4OP: add / drop / 2-opt)
 and the iterated local search of Vansteenwegen et al. (2009); see
@@ -65,7 +67,8 @@ class DELSParams:
         The DE phase (its ``time_limit`` [s], if any, bounds the whole run).
     starts : int
         Distinct routes of the final DE population the iterated local search
-        starts from.
+        starts from (they run side by side and relink, see
+        :func:`uuvplan.route.ils._ils`).
     kicks : int
         Most kicks (perturbation + local search) per start.
     stall : int
@@ -82,8 +85,8 @@ class DELSParams:
 
     de: DEParams = field(default_factory=lambda: DELS_DE_DEFAULTS)
     starts: int = 4
-    kicks: int = 1500
-    stall: int = 800
+    kicks: int = 1000
+    stall: int = 600
     restart: int = 300
     strength: float = 0.3
     accept: float = 0.05

@@ -412,13 +412,21 @@ def _local_search(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, sta
 
 @njit(cache=True)
 def _perturb(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, keep, state,
-             strength):  # pragma: no cover
-    """One ILS kick followed by a refill; returns (nr, t).  ``keep`` must be all False."""
+             strength, guide, ng):  # pragma: no cover
+    """One ILS kick followed by a refill; returns (nr, t).  ``keep`` must be all False.
+
+    Kinds: remove a chain, remove random stations, add random outside
+    stations, and (with a guide route ``guide[:ng]``, ``ng > 2``) add a chain
+    of the guide - a step of path relinking towards another elite route
+    (Glover, Laguna & Marti 2000) that moves whole pieces of tour between
+    the parallel searches.  Added stations stay while the stations of least
+    value per saved time make room (EA4OP's drop).
+    """
     inner = nr - 2
     for k in range(tabu.shape[0]):
         tabu[k] = False
-    kind = _randint(state, 3)
-    if inner < 1:
+    kind = _randint(state, 4 if ng > 2 else 3)
+    if inner < 1 and kind < 2:
         kind = 2
     if kind == 0:
         # remove a chain of consecutive stations
@@ -426,11 +434,6 @@ def _perturb(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, keep, st
         start = 1 + _randint(state, inner - ln + 1)
         for _ in range(ln):
             s = r[start]
-            if keep[s]:
-                start += 1
-                if start >= nr - 1:
-                    break
-                continue
             inr[s] = False
             tabu[s] = True
             nr = _remove_at(r, nr, start)
@@ -444,19 +447,14 @@ def _perturb(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, keep, st
                 break
             i = 1 + _randint(state, nr - 2)
             s = r[i]
-            if keep[s]:
-                continue
             inr[s] = False
             tabu[s] = True
             nr = _remove_at(r, nr, i)
     else:
-        # add random outside stations regardless of the budget, then drop
-        n_out = 0
-        for q in range(allowed.shape[0]):
-            if not inr[allowed[q]]:
-                n_out += 1
-        if n_out > 0:
-            ln = 1 + _randint(state, max(1, min(n_out, int(strength * (inner + 2)) + 1)))
+        added = 0
+        if kind == 2:
+            # add random outside stations regardless of the budget
+            ln = 1 + _randint(state, max(1, int(strength * (inner + 2)) + 1))
             for _ in range(ln):
                 c = allowed[_randint(state, allowed.shape[0])]
                 if inr[c]:
@@ -467,6 +465,24 @@ def _perturb(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, keep, st
                 nr = _insert_at(r, nr, at, c)
                 inr[c] = True
                 keep[c] = True  # the new stations stay; the old ones make room
+                added += 1
+        else:
+            # add a chain of the guide route
+            gin = ng - 2
+            ln = 1 + _randint(state, max(1, min(gin, int(strength * gin) + 1)))
+            start = 1 + _randint(state, gin - ln + 1)
+            for k in range(start, start + ln):
+                c = guide[k]
+                if inr[c]:
+                    continue
+                at, d = _best_insertion(r, nr, c, tt)
+                if at < 0 or not d < np.inf:
+                    continue
+                nr = _insert_at(r, nr, at, c)
+                inr[c] = True
+                keep[c] = True
+                added += 1
+        if added > 0:
             _tsp_opt(r, nr, tt, fwd, bwd, buf)
             t = _time(r, nr, tt)
             nr, t = _drop(r, nr, inr, tt, val, budget, t, keep)
@@ -494,17 +510,22 @@ def _better(v, t, bv, bt):  # pragma: no cover
 @njit(cache=True)
 def _ils(routes, lengths, allowed, tt, val, budget, closed, ub, iters, stall_max,
          restart, strength, accept, seed, out):  # pragma: no cover
-    """Iterated local search from every given start route; best route into ``out``.
+    """Parallel iterated local searches from the given start routes; best route into ``out``.
 
-    Each start (row of ``routes``, ``lengths[s]`` entries, feasible) gets a
-    local search and then at most ``iters`` kicks, fewer once ``stall_max``
-    kicks in a row did not improve its best route, or once a route reaches
-    the upper bound ``ub`` of the value.  ``strength`` is the largest share
-    of the route a kick removes or adds; ``accept`` the record-to-record
-    tolerance (a share of the value).  Returns (length, time, value, kicks).
+    Every start (row of ``routes``, ``lengths[s]`` entries, feasible) gets a
+    local search and then up to ``iters`` kicks; the starts take turns, one
+    kick each, and a kick may pull a chain of another start's best route
+    into the route (path relinking).  A start stops after ``stall_max``
+    kicks in a row without a better best route; all stop once a route
+    reaches the upper bound ``ub`` of the value.  ``strength`` is the
+    largest share of the route a kick removes or adds; ``accept`` the
+    record-to-record tolerance (a share of the start's best value); after
+    ``restart`` kicks without improvement a start returns to its best
+    route.  Returns (length, time, value, kicks).
     """
     n = tt.shape[0]
     cap = out.shape[0]
+    ns = routes.shape[0]
     state = np.empty(1, dtype=np.uint64)
     state[0] = np.uint64(seed)
     fwd = np.zeros(cap + 1)
@@ -512,79 +533,89 @@ def _ils(routes, lengths, allowed, tt, val, budget, closed, ub, iters, stall_max
     buf = np.empty(cap + 1, dtype=np.int64)
     tabu = np.zeros(n, dtype=np.bool_)
     keep = np.zeros(n, dtype=np.bool_)
-    cur = np.empty(cap, dtype=np.int64)
     trial = np.empty(cap, dtype=np.int64)
-    inr_cur = np.zeros(n, dtype=np.bool_)
     inr_tr = np.zeros(n, dtype=np.bool_)
+    cur = np.empty((ns, cap), dtype=np.int64)
+    inr_cur = np.zeros((ns, n), dtype=np.bool_)
+    cn = np.zeros(ns, dtype=np.int64)
+    ct = np.zeros(ns)
+    cv = np.zeros(ns)
+    lb = np.empty((ns, cap), dtype=np.int64)  # best route of every start
+    ln = np.zeros(ns, dtype=np.int64)
+    lt = np.zeros(ns)
+    lv = np.zeros(ns)
+    stall = np.zeros(ns, dtype=np.int64)
+    since = np.zeros(ns, dtype=np.int64)
     best_n = 0
     best_t = 1e300
     best_v = -1e300
-    total = 0
-    for s in range(routes.shape[0]):
+    for s in range(ns):
         nr = lengths[s]
-        for k in range(n):
-            inr_cur[k] = False
         for k in range(nr):
-            cur[k] = routes[s, k]
-            inr_cur[cur[k]] = True
-        nr, t = _local_search(cur, nr, inr_cur, allowed, tt, val, budget, fwd, bwd, buf, tabu, state,
-                              False)
-        v = _value(cur, nr, val, closed)
-        cn, ct, cv = nr, t, v
+            cur[s, k] = routes[s, k]
+            inr_cur[s, cur[s, k]] = True
+        nr, t = _local_search(cur[s], nr, inr_cur[s], allowed, tt, val, budget, fwd, bwd, buf, tabu,
+                              state, False)
+        v = _value(cur[s], nr, val, closed)
+        cn[s], ct[s], cv[s] = nr, t, v
+        ln[s], lt[s], lv[s] = nr, t, v
+        for k in range(nr):
+            lb[s, k] = cur[s, k]
         if _better(v, t, best_v, best_t):
             best_n, best_t, best_v = nr, t, v
             for k in range(nr):
-                out[k] = cur[k]
-        # local best of this start, for restarts
-        lb = np.empty(cap, dtype=np.int64)
-        ln, lt, lv = cn, ct, cv
-        for k in range(cn):
-            lb[k] = cur[k]
-        stall = 0
-        since = 0
-        for _ in range(iters):
-            if best_v >= ub - _EPS * (1.0 + abs(ub)):
-                break
+                out[k] = cur[s, k]
+    total = 0
+    for _ in range(iters):
+        active = 0
+        for s in range(ns):
+            if stall[s] >= stall_max or best_v >= ub - _EPS * (1.0 + abs(ub)):
+                continue
+            active += 1
             total += 1
-            for k in range(cn):
-                trial[k] = cur[k]
+            m = cn[s]
+            for k in range(m):
+                trial[k] = cur[s, k]
             for k in range(n):
-                inr_tr[k] = inr_cur[k]
-            tn, tt_ = _perturb(trial, cn, inr_tr, allowed, tt, val, budget, fwd, bwd, buf, tabu,
-                               keep, state, strength)
+                inr_tr[k] = inr_cur[s, k]
+            g = s
+            if ns > 1:
+                g = (s + 1 + _randint(state, ns - 1)) % ns
+            tn, tt_ = _perturb(trial, m, inr_tr, allowed, tt, val, budget, fwd, bwd, buf, tabu,
+                               keep, state, strength, lb[g], ln[g] if g != s else 0)
             if not tt_ <= budget:
-                stall += 1
+                stall[s] += 1
                 continue
             tv = _value(trial, tn, val, closed)
-            if _better(tv, tt_, lv, lt):
-                ln, lt, lv = tn, tt_, tv
+            if _better(tv, tt_, lv[s], lt[s]):
+                ln[s], lt[s], lv[s] = tn, tt_, tv
                 for k in range(tn):
-                    lb[k] = trial[k]
-                stall = 0
-                since = 0
+                    lb[s, k] = trial[k]
+                stall[s] = 0
+                since[s] = 0
                 if _better(tv, tt_, best_v, best_t):
                     best_n, best_t, best_v = tn, tt_, tv
                     for k in range(tn):
                         out[k] = trial[k]
             else:
-                stall += 1
-                since += 1
-            if tv >= cv - _EPS * (1.0 + abs(cv)) or tv >= lv * (1.0 - accept):
-                cn, ct, cv = tn, tt_, tv
+                stall[s] += 1
+                since[s] += 1
+            if tv >= cv[s] - _EPS * (1.0 + abs(cv[s])) or tv >= lv[s] * (1.0 - accept):
+                cn[s], ct[s], cv[s] = tn, tt_, tv
                 for k in range(tn):
-                    cur[k] = trial[k]
+                    cur[s, k] = trial[k]
                 for k in range(n):
-                    inr_cur[k] = inr_tr[k]
-            if since >= restart:
-                since = 0
-                cn, ct, cv = ln, lt, lv
+                    inr_cur[s, k] = inr_tr[k]
+            if since[s] >= restart:
+                since[s] = 0
+                cn[s], ct[s], cv[s] = ln[s], lt[s], lv[s]
                 for k in range(n):
-                    inr_cur[k] = False
-                for k in range(ln):
-                    cur[k] = lb[k]
-                    inr_cur[cur[k]] = True
-            if stall >= stall_max:
-                break
+                    inr_cur[s, k] = False
+                for k in range(ln[s]):
+                    cur[s, k] = lb[s, k]
+                    inr_cur[s, cur[s, k]] = True
+        if active == 0:
+            break
     return best_n, best_t, best_v, total
 
 
