@@ -33,3 +33,14 @@ def test_export_cli_no_anchor(result_no_anchor, tmp_path, capsys):
     assert main(["export", str(src), "-f", "kml", "-o", str(tmp_path)]) == 2
     assert "anchor" in capsys.readouterr().err
     assert main(["export", str(src), "-f", "moos", "-o", str(tmp_path / "x.bhv")]) == 0
+
+
+def test_export_warns_once_that_depths_are_synthetic(result, tmp_path, caplog):
+    from uuvplan.export import export_many, export_mission
+
+    with caplog.at_level("WARNING", logger="uuvplan.export.formats"):
+        export_many(result, "kml,csv,qgc-wpl", tmp_path)
+        export_mission(result, "geojson", tmp_path / "m.geojson")
+    msgs = [r.getMessage() for r in caplog.records]
+    assert len(msgs) == 2 and all("depths are synthetic" in m and "bathymetry" in m for m in msgs)
+    assert all("\n" not in m for m in msgs)

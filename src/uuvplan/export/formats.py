@@ -83,6 +83,22 @@ def parse_formats(spec: str | Iterable[str]) -> list[ExportFormat]:
     return out
 
 
+def warn_synthetic_depths(wp: Waypoints) -> None:
+    """Say, in one log line, that the exported depths come from no seabed.
+
+    The scenarios have no bathymetry yet: station depths are drawn in the
+    area's depth range, so the waypoints may lie deeper than the real water
+    (tens of metres in a coastal passage).  A vehicle must not fly them as
+    they are.
+    """
+    if len(wp):
+        log.warning(
+            "export: depths are synthetic (%.0f-%.0f m; the scenario has no bathymetry): "
+            "check them against a chart before a vehicle flies them",
+            float(wp.xyz[:, 2].min()), float(wp.xyz[:, 2].max()),
+        )
+
+
 def export_mission(
     result: MissionResult,
     fmt: str,
@@ -113,7 +129,12 @@ def export_mission(
         The file written (``qgc-wpl`` also writes its ``.labels.csv`` sidecar
         next to it; :func:`export_many` lists it).
     """
-    return _export(result, fmt, path, tolerance, waypoints)[0]
+    spec = get_format(fmt)
+    if spec.geo:
+        result_projection(result, spec.name)  # fail before thinning or touching the disk
+    wp = waypoints if waypoints is not None else mission_waypoints(result, tolerance)
+    warn_synthetic_depths(wp)
+    return _export(result, fmt, path, tolerance, wp)[0]
 
 
 def _export(
@@ -153,6 +174,7 @@ def export_many(
         if spec.geo:
             result_projection(result, spec.name)
     wp = mission_waypoints(result, tolerance)
+    warn_synthetic_depths(wp)
     if single_file:
         return _export(result, specs[0].name, target, tolerance, wp)
     written: list[Path] = []
