@@ -8,7 +8,9 @@ which are alive, the true obstacle discs and the vehicle's 98 % uncertainty
 circles, and the current on a coarse grid; plans are stored once with the
 interval in which they are valid, and the page shows them as in the paper's
 Fig. 9: a global route from its planning time until the next one (then
-faded orange, "discarded"), a local path until the next local plan (then
+faded orange, "discarded"; a route re-planned between stations, whose first
+node is -1, starts where the vehicle was at its planning time), a local path
+until the next local plan (then
 faded grey if a refinement of the same leg replaced it, otherwise kept thin
 as an executed leg).  Hovering a station shows its 1-based label, value and
 status (visited / alive or dead / drifting or fixed).
