@@ -207,3 +207,93 @@ def test_cli_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     bad.write_text("15 1\n0 0 0\n1 one 2\n")
     assert main(["op", "solve", str(bad)]) == 2
     assert ":3:" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- de-ls quality
+
+
+def greedy_ratio(p: RouteProblem) -> float:
+    """Independent baseline: repeatedly insert the station of best value per added time."""
+    route = [p.start, p.goal]
+    tt = p.travel_time
+    vals = p.effective_values
+    free = set(p.candidates.tolist())
+    while True:
+        best = None
+        for c in free:
+            for k in range(len(route) - 1):
+                d = tt[route[k], c] + tt[c, route[k + 1]] - tt[route[k], route[k + 1]]
+                if p.route_time(route) + d <= p.budget:
+                    score = vals[c] / max(d, 1e-12)
+                    if best is None or score > best[0]:
+                        best = (score, c, k)
+        if best is None:
+            return p.route_value(route)
+        route.insert(best[2] + 1, best[1])
+        free.discard(best[1])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_de_ls_beats_greedy_and_stays_feasible(seed: int) -> None:
+    p = random_problem(100 + seed, n=30, asym=seed % 2 == 1, budget_frac=0.3 + 0.1 * seed,
+                       n_excl=2, n_vis=2)
+    r = plan_route(p, "de-ls", np.random.default_rng(seed))
+    assert r.feasible and p.check_route(r.route) is None
+    assert r.time <= p.budget and r.time == pytest.approx(p.route_time(r.route))
+    assert not set(r.route) & (p.excluded | p.visited)
+    assert r.value >= greedy_ratio(p)
+
+
+@pytest.mark.parametrize("name", ["tsiligirides_problem_2_budget_15.txt",
+                                  "tsiligirides_problem_2_budget_20.txt",
+                                  "tsiligirides_problem_1_budget_15.txt"])
+def test_de_ls_reaches_the_milp_optimum(name: str) -> None:
+    p = read_instance(DATA / name).problem
+    opt = plan_route(p, "exact", params=ExactParams(time_limit=30))
+    assert opt.gap == 0.0
+    for seed in (1, 2):
+        r = plan_route(p, "de-ls", np.random.default_rng(seed))
+        assert p.check_route(r.route) is None
+        assert r.value == opt.value
+
+
+def test_de_ls_closed_tour_reaches_the_milp_optimum() -> None:
+    inst = read_instance(DATA / "att48-gen1-50.oplib")
+    pr = inst.problem
+    sub = np.arange(14)
+    gen2 = 1.0 + (7141 * np.arange(14) + 73) % 100  # OPLib gen2 scores, file ids 1..14
+    p = RouteProblem(pr.positions[sub], gen2, pr.travel_time[np.ix_(sub, sub)], 0, 0, 2500.0)
+    opt = plan_route(p, "exact", params=ExactParams(time_limit=30))
+    r = plan_route(p, "de-ls", np.random.default_rng(3))
+    assert r.route[0] == r.route[-1] == 0 and p.check_route(r.route) is None
+    assert r.value == opt.value
+
+
+def test_de_ls_is_reproducible_and_takes_params() -> None:
+    from uuvplan.route import DELSParams
+
+    p = random_problem(7, n=25, budget_frac=0.4)
+    a = plan_route(p, "de-ls", np.random.default_rng(5))
+    b = plan_route(p, "de-ls", np.random.default_rng(5))
+    assert a.route == b.route
+    small = DELSParams(de=FAST, starts=2, kicks=50, stall=20, restart=10)
+    c = plan_route(p, "de-ls", np.random.default_rng(5), small)
+    d = plan_route(p, "de-ls", np.random.default_rng(5), FAST)  # DE settings only
+    assert c.feasible and d.feasible
+    for bad in ({"starts": 0}, {"kicks": -1}, {"strength": 0.0}, {"accept": 1.0}):
+        with pytest.raises(UuvplanError, match=next(iter(bad))):
+            DELSParams(**bad)  # type: ignore[arg-type]
+    with pytest.raises(UuvplanError, match="DELSParams"):
+        plan_route(p, "de-ls", np.random.default_rng(0), ExactParams())
+
+
+def test_de_ls_warm_start_keeps_a_valid_plan() -> None:
+    p = random_problem(11, n=20, budget_frac=0.5)
+    first = plan_route(p, "de-ls", np.random.default_rng(0))
+    again = plan_route(p, "de-ls", np.random.default_rng(1), warm_start=first)
+    assert again.value >= first.value and p.check_route(again.route) is None
+
+
+def test_cli_rejects_bad_time_limit(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["op", "solve", str(DATA / "tsiligirides_problem_2_budget_15.txt"), "--time-limit", "0"])
+    assert rc == 2 and "--time-limit" in capsys.readouterr().err
