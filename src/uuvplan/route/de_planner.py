@@ -252,7 +252,12 @@ def _run_memetic(problem: RouteProblem, rng: np.random.Generator, params: DELSPa
     # stations a route may hold: the candidates and those of a triangle-breaking base path
     allowed = np.concatenate([s.cand, s.base[1:-1]]).astype(np.int64)
     ub = _value_bound(problem, s, allowed)
-    cap = s.base.shape[0] + allowed.shape[0] + 2
+    # a station that does not fit on its own never fits: leave it out of every scan (the
+    # base path's stations stay, whatever their times, so the start routes remain valid)
+    alone = s.tt[problem.start, allowed] + s.tt[allowed, problem.goal]
+    fits = (alone <= budget) | np.isin(allowed, s.base[1:-1])
+    allowed = allowed[fits]
+    cap = 2 * s.base.shape[0] + m + 2  # room for any decoded route and any route of allowed
     tol = 1e-9 * (1.0 + abs(ub))
 
     def cost(keys: NDArray[np.float64]) -> NDArray[np.float64]:
