@@ -16,14 +16,17 @@ Neighbourhoods, after the operators of the best orienteering heuristics:
   36);
 * selection: *add* (insert the most valuable station that fits at its
   cheapest position), *replace* (1-1 exchange of a route station for an
-  outside one of more value, or of equal value for a shorter route; the
-  "replace" move of Gendreau, Laporte & Semet 1998), *drop* (EA4OP: remove
-  the station of least value per saved time until the budget holds);
+  outside one of more value, or of equal value for a shorter route), *drop*
+  (EA4OP: remove the station of least value per saved time until the
+  budget holds);
 * perturbation (iterated local search): remove a chain of consecutive
   stations (the "shake" of Vansteenwegen et al. 2009), remove random
-  stations, or add random outside stations regardless of the budget and
-  then drop by value/saving (EA4OP's add-drop); the removed stations are
-  tabu while the route is refilled;
+  stations, add random outside stations regardless of the budget, or add
+  a chain of another search's best route (path relinking, Glover, Laguna &
+  Marti 2000, "Fundamentals of scatter search and path relinking", Control
+  Cybern. 29); added stations stay while the others are dropped by value
+  per saved time (EA4OP's add-drop); removed stations are tabu while the
+  route is refilled by a randomised value/time greedy (as in GRASP);
 * acceptance: record-to-record travel (Dueck 1993) around the best route of
   the current start (a trial within ``accept`` of it becomes the current
   route), and a return to that best route after ``restart`` kicks without
