@@ -60,6 +60,8 @@ FloatArray = NDArray[np.float64]
 
 #: Default node budget of the lattice.
 MAX_NODES = 20000
+#: Largest number of lattice nodes on either side of the leg and beyond its ends.
+MAX_SIDE = 150
 
 
 @dataclass(frozen=True)
@@ -122,8 +124,9 @@ class _Lattice:
             h0 = max(float(np.clip(d / 120.0, 10.0, 60.0)), math.sqrt(2 * w * (d + 2 * m) / MAX_NODES))
         self.na_leg = max(1, math.ceil(d / h0))
         self.h = d / self.na_leg
-        self.kc = max(1, math.ceil(w / self.h))
-        self.ka = max(0, math.ceil(m / self.h))
+        # A very short leg has a tiny spacing: bound the lattice's width in nodes, not metres.
+        self.kc = min(max(1, math.ceil(w / self.h)), MAX_SIDE)
+        self.ka = min(max(0, math.ceil(m / self.h)), MAX_SIDE)
         self.na = self.na_leg + 2 * self.ka + 1
         self.nc = 2 * self.kc + 1
         s, g = problem.start, problem.goal

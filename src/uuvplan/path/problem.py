@@ -177,8 +177,8 @@ class LegProblem:
         object.__setattr__(self, "goal", _point(self.goal, "goal"))
         if not (math.isfinite(self.t0)):
             raise ScenarioError(f"t0 must be a finite time in seconds, got {self.t0!r}")
-        if not (self.speed > 0 and math.isfinite(self.speed)):
-            raise ScenarioError(f"speed must be a positive through-water speed in m/s, got {self.speed!r}")
+        if not (0.01 <= self.speed <= 100.0):
+            raise ScenarioError(f"speed must be a through-water speed in 0.01-100 m/s, got {self.speed!r}")
         if self.bounds is not None:
             b = tuple(float(v) for v in self.bounds)
             if len(b) != 4 or not (b[2] > b[0] and b[3] > b[1]):
