@@ -773,7 +773,8 @@ def load_scenario(path: str | Path, *, check_water: bool = True) -> Scenario:
     try:
         if not p.is_file():
             what = "not found" if not p.exists() else "is not a regular file"
-            raise ScenarioError(f"{p}: scenario file {what}; give the path of a .toml file")
+            raise ScenarioError(f"{p}: scenario file {what}; give the path of a .toml file or a shipped "
+                                f"scenario name ({', '.join(shipped_scenarios())})")
         if p.stat().st_size > _MAX_FILE_CHARS:
             raise ScenarioError(f"{p}: {p.stat().st_size} bytes is too large for a scenario file "
                                 f"(at most {_MAX_FILE_CHARS}); list fewer stations")
