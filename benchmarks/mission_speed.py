@@ -14,7 +14,8 @@ mission`` process; the water graph itself stays built in both modes), unless
 ``--keep-cache``.  One untimed mission first warms numba's cache and builds
 the graph.
 
-Prints per mission: verdict, value, visits, wall seconds, and the water
+Prints per mission: verdict, value, visits, wall and process CPU seconds
+(CPU is steadier on a shared machine), and the water
 distances' calls, seconds inside, and Dijkstra sources; then per mode the
 median wall, the median water-distance seconds and counts, and whether the
 two modes made the same decisions (same visits, value, success and re-plans
@@ -74,14 +75,14 @@ def _fly(scenario: Any, seed: int, options: MissionOptions, mode: str, keep: boo
     if mode == "on+edt":
         gp.ndimage = _SharedEdt()  # type: ignore[assignment]
     try:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = run_mission(scenario, seed=seed, options=options)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
         gp.ndimage = nd
     st = waterways.distance_stats()
     return {
-        "seed": seed, "mode": mode, "wall": wall, "success": r.success, "value": r.total_value,
+        "seed": seed, "mode": mode, "wall": wall, "cpu": cpu, "success": r.success, "value": r.total_value,
         "visits": tuple(r.visited_stations), "replans": r.n_global_replans,
         "residual": r.residual_time, "wd_calls": int(st["calls"]), "wd_seconds": st["seconds"],
         "wd_sources": int(st["sources"]),
@@ -105,7 +106,7 @@ def main() -> None:
           f"seeds {args.first_seed}..{args.first_seed + args.seeds - 1}, cache between missions: "
           f"{'kept' if args.keep_cache else 'cleared'}")
     _fly(scenario, args.first_seed, options, "on", args.keep_cache)  # warm-up: numba, graph
-    header = (f"{'seed':>4} {'mode':>6} {'ok':>3} {'value':>6} {'visited':>7} {'replans':>7} {'wall s':>7} "
+    header = (f"{'seed':>4} {'mode':>6} {'ok':>3} {'value':>6} {'visited':>7} {'replans':>7} {'wall s':>7} {'cpu s':>6} "
               f"{'wd calls':>8} {'wd s':>6} {'dijkstra':>8}")
     print(header)
     print("-" * len(header))
@@ -116,11 +117,11 @@ def main() -> None:
             row = _fly(scenario, seed, options, mode, args.keep_cache)
             rows.append(row)
             print(f"{seed:>4} {mode:>6} {'yes' if row['success'] else 'NO':>3} "
-                  f"{row['value']:>6g} {len(row['visits']):>7} {row['replans']:>7} {row['wall']:>7.2f} "
+                  f"{row['value']:>6g} {len(row['visits']):>7} {row['replans']:>7} {row['wall']:>7.2f} {row['cpu']:>6.2f} "
                   f"{row['wd_calls']:>8} {row['wd_seconds']:>6.2f} {row['wd_sources']:>8}", flush=True)
     os.environ.pop(waterways.CACHE_ENV, None)
     print()
-    print(f"{'mode':>6} {'missions':>8} {'success':>7} {'value':>7} {'median wall s':>13} "
+    print(f"{'mode':>6} {'missions':>8} {'success':>7} {'value':>7} {'median wall s':>13} {'median cpu s':>12} "
           f"{'median wd s':>11} {'wd calls/mission':>16} {'dijkstra/mission':>16} {'s/call (ms)':>11}")
     for mode in modes:
         sel = [r for r in rows if r["mode"] == mode]
@@ -128,7 +129,7 @@ def main() -> None:
         wd = statistics.median(r["wd_seconds"] for r in sel)
         print(f"{mode:>6} {len(sel):>8} {sum(r['success'] for r in sel):>7} "
               f"{sum(r['value'] for r in sel):>7g} {statistics.median(r['wall'] for r in sel):>13.2f} "
-              f"{wd:>11.3f} {calls:>16g} {statistics.median(r['wd_sources'] for r in sel):>16g} "
+              f"{statistics.median(r['cpu'] for r in sel):>12.2f} {wd:>11.3f} {calls:>16g} {statistics.median(r['wd_sources'] for r in sel):>16g} "
               f"{1000 * sum(r['wd_seconds'] for r in sel) / max(1, sum(r['wd_calls'] for r in sel)):>11.2f}")
     keys = ("success", "value", "visits", "replans")
     by = {(r["seed"], r["mode"]): r for r in rows}

@@ -212,10 +212,13 @@ def test_open_sea_and_no_graph() -> None:
 
 def test_graphs_per_mask_are_bounded() -> None:
     mask = LandMask.all_water((0.0, 0.0, 1000.0, 1000.0), (20, 20))
-    for res in (100.0, 110.0, 120.0, 130.0, 140.0, 150.0):
-        waterways.water_graph(mask, res)
+    first = waterways.water_graph(mask, 100.0)
+    for k in range(waterways.MAX_GRAPHS + 2):
+        waterways.water_graph(mask, 101.0 + k)
+        waterways.water_graph(mask, 100.0)  # used all along: stays
     assert len(mask._cache["graphs"]) == waterways.MAX_GRAPHS
-    assert waterways.water_graph(mask, 150.0) is waterways.water_graph(mask, 150.0)
+    assert waterways.water_graph(mask, 100.0) is first
+    assert 101.0 not in mask._cache["graphs"]
 
 
 def test_large_calls_go_uncached(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -68,7 +68,7 @@ _TINY = 1e-9
 #: Environment variable that turns the distance cache off (``0``), for benchmarks.
 CACHE_ENV = "UUVPLAN_WATER_CACHE"
 #: Water graphs kept per mask (least recently used resolution dropped first).
-MAX_GRAPHS = 4
+MAX_GRAPHS = 8
 #: Memory [bytes] for cached per-point distance fields, per graph.
 _FIELD_BYTES = 64 * 2**20
 #: Cached point links and whole answers per graph; answers kept only for calls of
