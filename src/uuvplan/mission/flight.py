@@ -32,15 +32,13 @@ from numpy.typing import NDArray
 
 from uuvplan.env.obstacles import swept_clearance
 from uuvplan.mission.result import CollisionRecord, ViolationRecord
-from uuvplan.path.kinematics import Motion, turn_rate
+from uuvplan.path.kinematics import MIN_SEGMENT, Motion, turn_rate
 from uuvplan.path.problem import Entry, VehicleLimits
 
 FloatArray = NDArray[np.float64]
 
 #: Round-off allowance on a flown limit (the plan meets its limits to ~1e-9).
 FLOWN_TOL = 1e-6
-#: Segments shorter than this [m] carry no heading (a vertex repeated at a junction).
-MIN_SEGMENT = 1e-6
 #: Executed-series keys (per segment).
 EXECUTED_KEYS = ("t", "t_turn", "dt", "heading", "pitch", "surge", "sway", "heave", "yaw_rate",
                  "pitch_rate", "water_speed", "ground_speed", "leg")
@@ -107,7 +105,8 @@ class FlightRecorder:
                 else:
                     self._open.pop(name, None)
             d = pts[i + 1] - pts[i]
-            self.entry = Entry(math.atan2(float(d[1]), float(d[0])), psi, theta, dt)
+            if math.isfinite(psi) and math.isfinite(theta) and math.isfinite(dt) and math.hypot(d[0], d[1]) > 0:
+                self.entry = Entry(math.atan2(float(d[1]), float(d[0])), psi, theta, dt)
 
     def _extend(self, name: str, t0: float, t1: float, value: float, limit: float, where: list[float],
                 leg: int) -> None:

@@ -765,7 +765,7 @@ class Mission:
         if path.feasible and (np.any(np.abs(ahead.sway) > lim.sway_max + 1e-6)
                               or np.any(ahead.surge > lim.surge_max + 1e-6)):
             # The current as now known pushes the rest of a flyable plan over a limit.
-            return "current"
+            return "limit"
         if planned > 0 and abs(predicted - planned) > self.options.current_change_threshold * planned:
             return "current"
         return None
@@ -816,7 +816,8 @@ class Mission:
                 break
             else:
                 reason = outcome
-                if refinements >= self.options.max_refinements_per_leg and outcome not in ("track-lost", "obstacle"):
+                if refinements >= self.options.max_refinements_per_leg and outcome not in (
+                        "track-lost", "obstacle", "limit"):
                     # Enough refinements in this leg: follow the current path to its end.
                     watch = False
                     continue
@@ -871,9 +872,12 @@ class Mission:
         """
         st = self.state
         pts = np.asarray(path.points, dtype=float)
-        # Start from the sample nearest to the vehicle (a refined path starts there).
+        # Start from the sample nearest to the vehicle (a refined path starts there); should the
+        # vehicle not sit on it, the way there is flown (and recorded) too.
         k0 = int(np.argmin(np.linalg.norm(pts - st.position, axis=1)))
         pts = pts[k0:]
+        if float(np.linalg.norm(pts[0] - st.position)) > 1e-6:
+            pts = np.vstack([st.position[None, :], pts])
         if pts.shape[0] < 2:
             st.position = pts[-1].copy()
             return "arrived"

@@ -67,7 +67,15 @@ def sample_parameters(n_ctrl_total: int, n_samples: int, length: float, dense: f
     n_spans = max(n_ctrl_total - k, 1)
     u_end = min(dense_spans / n_spans, 1.0)
     n_dense = int(np.clip(np.ceil(u_end * length / max(dense, 1e-3)), 2, 400))
-    return np.unique(np.concatenate([u, np.linspace(0.0, u_end, n_dense + 1)]))
+    merged = np.unique(np.concatenate([u, np.linspace(0.0, u_end, n_dense + 1)]))
+    # Two grids meet at values one bit apart: a near-zero segment has no heading of its own.
+    keep = np.concatenate([[True], np.diff(merged) > 1e-9])
+    keep[-1] = True
+    if not keep[-2] and merged.size > 1:
+        keep[-2] = True
+        keep[-1] = merged[-1] - merged[-2] > 1e-9
+        merged[-2] = 1.0 if not keep[-1] else merged[-2]
+    return merged[keep]
 
 
 @dataclass(frozen=True, eq=False)
@@ -230,9 +238,12 @@ def lead_length(leg_length: float, n_ctrl: int) -> float:
     A third of the even control-point spacing ``D / (m + 1)``, within 40-150 m:
     long enough that the turn away from the entry direction spreads over tens
     of metres (well inside the yaw-rate limit at cruise speed), short enough
-    not to force a detour when the target lies behind the vehicle.
+    not to force a detour when the target lies behind the vehicle.  On a leg
+    so short that 40 m would pass the first interior control point, at most
+    half the even spacing (the lead must not make the path backtrack).
     """
-    return float(np.clip(leg_length / (3.0 * (n_ctrl + 1)), 40.0, 150.0))
+    spacing = leg_length / (n_ctrl + 1)
+    return float(min(np.clip(spacing / 3.0, 40.0, 150.0), 0.5 * spacing))
 
 
 def sample_count(path_length: float, spacing: float, minimum: int = 24, maximum: int = 1500) -> int:

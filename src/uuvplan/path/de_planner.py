@@ -57,7 +57,7 @@ from uuvplan.optim.de import DEParams, minimize
 
 from .bspline import LegSpline, lead_length, sample_count
 from .cost import CostWeights, PathCost
-from .evaluate import evaluate_path
+from .evaluate import evaluate_path, resample
 from .problem import LegProblem
 from .result import PathResult
 
@@ -533,7 +533,7 @@ def de_path(
     if lattice_path is not None and _rank(lattice_path[1]) < _rank(out):  # ties keep the spline
         # The spline could not follow a winding detour (a coastline with several capes) but
         # the lattice route is cleaner: return that polyline, resampled at final_spacing.
-        route = _resample(np.asarray(lattice_path[0], dtype=float), params.final_spacing)
+        route = resample(np.asarray(lattice_path[0], dtype=float), params.final_spacing)
         out = evaluate_path(
             problem, route, method="de", history=history, n_evaluations=n_eval,
             message="; ".join([*notes, "returned the coarse lattice route (cleaner than the spline)"]),
@@ -547,11 +547,3 @@ def _rank(r: PathResult) -> tuple[bool, bool]:
     """Preference order of a fallback: collision-free first, then feasible."""
     collides = r.penalties.get("land", 0.0) > 0 or r.penalties.get("obstacle", 0.0) > 0 or not np.isfinite(r.time)
     return (bool(collides), not r.feasible)
-
-
-def _resample(points: FloatArray, spacing: float) -> FloatArray:
-    """The polyline with points inserted so that neighbours are at most ``spacing`` [m] apart."""
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    n_sub = np.maximum(1, np.ceil(seg / spacing)).astype(int)
-    parts = [points[k] + np.outer(np.arange(n) / n, points[k + 1] - points[k]) for k, n in enumerate(n_sub)]
-    return np.vstack([*parts, points[-1:]])

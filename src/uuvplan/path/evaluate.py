@@ -36,6 +36,28 @@ def densify(points: FloatArray, times: FloatArray, spacing: float) -> tuple[Floa
     return np.vstack([p, points[-1:]]), np.append(t, times[-1])
 
 
+def resample(points: FloatArray, spacing: float) -> FloatArray:
+    """The polyline with points inserted so that neighbours are at most ``spacing`` [m] apart.
+
+    Every plan is judged and flown at the same resolution: a polyline's turn
+    rate is the heading change at a vertex over the time of its neighbouring
+    segments, so a corner between two long segments would otherwise read as a
+    slow turn.
+    """
+    p = np.asarray(points, dtype=float)
+    if len(p) < 2:
+        return p.copy()
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 1e-9])  # repeated vertices carry no heading
+    p = p[keep]
+    if len(p) < 2:
+        return p.copy()
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    n_sub = np.maximum(1, np.ceil(seg / spacing - 1e-9)).astype(int)
+    parts = [p[k] + np.outer(np.arange(n) / n, p[k + 1] - p[k]) for k, n in enumerate(n_sub)]
+    return np.vstack([*parts, p[-1:]])
+
+
 def _obstacle_violation(problem: LegProblem, points: FloatArray, times: FloatArray) -> float:
     obs = problem.obstacles
     if obs.count == 0 or len(points) < 2:

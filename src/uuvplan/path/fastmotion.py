@@ -27,9 +27,10 @@ Time march
 Unlike the vectorised fixed-point march of
 :func:`~uuvplan.path.kinematics.segment_motion`, the kernel marches along
 each path: segment ``k`` is timed at its midpoint time predicted from the
-previous segment's ground speed and corrected once with its own speed.  One
-predictor-corrector step per segment resolves the implicit midpoint rule to
-far below a second for ocean currents (they change over hours), the same
+previous segment's ground speed (``n_iter = 1``, the default; ``n_iter = 2``
+corrects it once with the segment's own speed).  The predictor alone resolves
+the implicit midpoint rule to far below a second for ocean currents (they
+change over hours), the same
 model the final :func:`~uuvplan.path.kinematics.traverse` integrates to 1 ms.
 The returned path's reported time always comes from that exact evaluation in
 the true field.
@@ -53,7 +54,7 @@ from uuvplan.env.currents import (
     VortexField,
 )
 
-from .kinematics import SPEED_FLOOR_FRACTION, Motion, body_velocity, frame_of
+from .kinematics import MIN_SEGMENT, SPEED_FLOOR_FRACTION, Motion, body_velocity, frame_of
 from .problem import VehicleLimits
 
 FloatArray = NDArray[np.float64]
@@ -229,15 +230,24 @@ def _march(pts: FloatArray, t0: float, speed: float, cap: float, crab: bool, k0:
         t = t0
         times[p, 0] = t0
         s_prev = speed
+        tx, ty, tz = 1.0, 0.0, 0.0
         for k in range(n - 1):
             dx = pts[p, k + 1, 0] - pts[p, k, 0]
             dy = pts[p, k + 1, 1] - pts[p, k, 1]
             dz = pts[p, k + 1, 2] - pts[p, k, 2]
             ds = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if ds > 1e-12:
+            if ds > MIN_SEGMENT:
                 tx, ty, tz = dx / ds, dy / ds, dz / ds
-            else:
-                tx, ty, tz = 0.0, 0.0, 0.0
+            elif k == 0:  # a repeated sample keeps the direction of its neighbour (kinematics)
+                tx, ty, tz = 1.0, 0.0, 0.0
+                for j in range(1, n - 1):
+                    ex = pts[p, j + 1, 0] - pts[p, j, 0]
+                    ey = pts[p, j + 1, 1] - pts[p, j, 1]
+                    ez = pts[p, j + 1, 2] - pts[p, j, 2]
+                    el = math.sqrt(ex * ex + ey * ey + ez * ez)
+                    if el > MIN_SEGMENT:
+                        tx, ty, tz = ex / el, ey / el, ez / el
+                        break
             mx = 0.5 * (pts[p, k, 0] + pts[p, k + 1, 0])
             my = 0.5 * (pts[p, k, 1] + pts[p, k + 1, 1])
             s = s_prev

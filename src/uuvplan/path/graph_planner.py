@@ -49,7 +49,7 @@ from scipy.sparse.csgraph import dijkstra
 from uuvplan.env.obstacles import StaticCircles
 from uuvplan.errors import InfeasibleProblemError
 
-from .evaluate import evaluate_path
+from .evaluate import evaluate_path, resample
 from .kinematics import is_steady, segment_motion
 from .problem import LegProblem
 from .result import PathResult
@@ -82,6 +82,10 @@ class GraphParams:
         ``0.15 D + 100``.
     n_sub : int
         Sub-segments per edge for the current.
+    final_spacing : float
+        The lattice route is resampled to segments of at most this length [m]
+        before it is evaluated (and flown): its corners are judged against the
+        yaw-rate limit at the resolution of every other plan.
     hard_limits : bool
         Remove edges that break the sway or surge limit instead of penalising
         them: the reference then only returns paths within the limits (turns
@@ -93,6 +97,7 @@ class GraphParams:
     half_width: float | None = None
     along_margin: float | None = None
     n_sub: int = 4
+    final_spacing: float = 10.0
     hard_limits: bool = False
 
 
@@ -334,6 +339,7 @@ def graph_path(problem: LegProblem, params: GraphParams | None = None) -> PathRe
     pts = lat.xyz(np.asarray(nodes, dtype=np.intp))
     pts[0] = problem.start
     pts[-1] = problem.goal
+    pts = resample(pts, params.final_spacing)
     mode = "steady csgraph" if steady else "time-dependent heap"
     return evaluate_path(
         problem,

@@ -89,6 +89,8 @@ BoolArray = NDArray[np.bool_]
 
 #: Ground-speed floor [fraction of V] used to time infeasible segments inside the cost only.
 SPEED_FLOOR_FRACTION = 0.05
+#: Segments shorter than this [m] carry no direction of their own (a repeated sample).
+MIN_SEGMENT = 1e-6
 
 __all__ = [
     "BODY_FRAMES",
@@ -184,10 +186,10 @@ def body_velocity(tx: float, ty: float, tz: float, cu: float, cv: float, speed: 
         sway = (cu * ty - cv * tx) / th
         # heave = w . b_z with b_z = (-t_x t_z, -t_y t_z, |t_h|^2) / |t_h| (down, normal to t and n)
         heave = tz * cp / th
-    else:  # a vertical track: the heading is undefined, take east; all current is across
+    else:  # a vertical track: the heading is undefined, take east (n north, b_z = (-t_z, 0, 0))
         heading = 0.0
         sway = -cv
-        heave = cu
+        heave = tz * cu
     pitch = math.atan2(-tz, th)
     return s, vw, q, sway, heave, heading, pitch, holdable
 
@@ -326,7 +328,15 @@ def segment_motion(
     d = np.diff(p, axis=-2)
     ds = np.sqrt(np.einsum("...i,...i->...", d, d))
     with np.errstate(invalid="ignore", divide="ignore"):
-        tan = np.where(ds[..., None] > 1e-12, d / ds[..., None], 0.0)
+        tan = np.where(ds[..., None] > MIN_SEGMENT, d / ds[..., None], 0.0)
+    if ds.size and not np.all(ds > MIN_SEGMENT):
+        # A (near) repeated sample has no direction of its own: it keeps the one before, so it
+        # adds no turn (and a repeated first sample takes the next segment's).
+        seg = np.arange(ds.shape[-1])
+        idx = np.maximum.accumulate(np.where(ds > MIN_SEGMENT, seg, 0), axis=-1)
+        first = np.argmax(ds > MIN_SEGMENT, axis=-1)[..., None]
+        idx = np.where(np.cumsum(ds > MIN_SEGMENT, axis=-1) == 0, first, idx)
+        tan = np.take_along_axis(tan, idx[..., None], axis=-2)
     mid = 0.5 * (p[..., :-1, :] + p[..., 1:, :])
     steady = is_steady(current)
     if times is None:

@@ -38,8 +38,8 @@ def turn_then_run(
     """
     p = np.asarray(start, dtype=float).copy()
     pts = [p.copy()]
-    if heading is not None:
-        turn = (direction - heading + math.pi) % (2.0 * math.pi) - math.pi
+    turn = 0.0 if heading is None else (direction - heading + math.pi) % (2.0 * math.pi) - math.pi
+    if heading is not None and abs(turn) > 1e-9:  # no arc (and no repeated point) when straight on
         n_arc = max(1, math.ceil(abs(turn) * radius / step))
         dpsi = turn / n_arc
         chord = 2.0 * radius * math.sin(abs(dpsi) / 2.0)
