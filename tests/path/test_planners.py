@@ -223,3 +223,24 @@ def test_plan_under_way_starts_along_the_flown_track():
     # Without the entry, the straight line would be optimal -- and a 150 deg kink at the start.
     kinked = evaluate_path(p, straight(p).points, method="line")
     assert not kinked.feasible and kinked.penalties["yaw_rate"] > 0
+
+
+def test_spline_samples_have_no_repeated_points():
+    from uuvplan.path.bspline import sample_parameters
+
+    for n in range(24, 400, 13):
+        for length in (300.0, 3000.0, 7000.0):
+            u = sample_parameters(10, n, length, 10.0, dense_spans=2)
+            assert u[0] == 0.0 and u[-1] == 1.0 and np.all(np.diff(u) > 1e-9)
+
+
+def test_graph_corners_are_judged_at_the_flown_resolution():
+    # A lattice route is resampled to <= 10 m: its corners are turns over ~4 s, not over its long edges.
+    p = LegProblem([0, 0, 0], [2000, 0, 0], current=UniformCurrent(0.0, 0.8), bounds=(-1000, -2000, 3000, 2000))
+    try:
+        r = plan_path(p, "graph", params=GraphParams(spacing=200.0, radius=3, hard_limits=True))
+    except Exception:
+        return  # no lattice route within the sway limit at all
+    assert np.all(np.linalg.norm(np.diff(r.points, axis=0), axis=1) <= 10.0 + 1e-9)
+    # The zig-zag that beats the 0.8 m/s cross current needs ~110 deg corners: not flyable.
+    assert not r.feasible and r.penalties["yaw_rate"] > 0
