@@ -32,6 +32,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -222,22 +223,6 @@ def _value_bound(problem: RouteProblem, s: _Setup, allowed: NDArray[np.int64]) -
     return ub
 
 
-def _distinct(routes: NDArray[np.int64], lengths: NDArray[np.int64], costs: NDArray[np.float64],
-              k: int) -> list[int]:
-    """Indices of the ``k`` best rows with distinct station sets (best first)."""
-    picked: list[int] = []
-    seen: set[frozenset[int]] = set()
-    for i in np.argsort(costs, kind="stable").tolist():
-        key = frozenset(routes[i, : lengths[i]].tolist())
-        if key in seen:
-            continue
-        seen.add(key)
-        picked.append(int(i))
-        if len(picked) == k:
-            break
-    return picked
-
-
 def _run_memetic(problem: RouteProblem, rng: np.random.Generator, params: DELSParams,
                  warm_start: RouteResult | None) -> RouteResult:
     """The memetic planner (``de-ls``), see the module docstring."""
@@ -271,7 +256,7 @@ def _run_memetic(problem: RouteProblem, rng: np.random.Generator, params: DELSPa
         padded[:, : routes.shape[1]] = routes
         return improve_routes(padded, lengths, allowed, s.tt, s.values, budget)
 
-    top = {"value": -math.inf}
+    top: dict[str, Any] = {"value": -math.inf, "cost": math.inf, "route": None}
     n_ls = [0]
 
     def refine(pop: NDArray[np.float64], costs: NDArray[np.float64], g: np.random.Generator):
@@ -282,7 +267,9 @@ def _run_memetic(problem: RouteProblem, rng: np.random.Generator, params: DELSPa
         n_ls[0] += len(picks)
         for q, i in enumerate(picks):
             route = routes[q, : lengths[q]].tolist()
-            top["value"] = max(top["value"], problem.route_value(route))
+            c_route = float(problem.route_cost(route))
+            if c_route < top["cost"]:
+                top["value"], top["cost"], top["route"] = problem.route_value(route), c_route, route
             keys = encode_route(route, s.cand, pop[i])
             c_keys = float(cost(keys[None, :])[0])
             if c_keys <= costs[i]:
@@ -296,10 +283,13 @@ def _run_memetic(problem: RouteProblem, rng: np.random.Generator, params: DELSPa
     res = minimize(cost, np.zeros(m), np.ones(m), params.de, rng, init_population=init, x0=x0,
                    refine=refine, callback=reached)
 
-    # iterated local search from the best distinct routes of the population
-    routes, lengths, _, _ = decode_population(res.population, s.cand, s.tt, s.base, budget,
-                                              s.values)
-    rows = _distinct(routes, lengths, res.costs, params.starts)
+    # iterated local searches from fresh random priority vectors, not from the DE
+    # population: it has converged around its best by now, and a start in that basin
+    # draws the others into it through the relinking kicks (measured on the OPLib sets:
+    # fewer runs at the best known score); the DE's best route competes at the end
+    keys = rng.random((params.starts, m))
+    routes, lengths, _, _ = decode_population(keys, s.cand, s.tt, s.base, budget, s.values)
+    rows = list(range(keys.shape[0]))
     starts = np.full((len(rows) + 1, cap), -1, dtype=np.int64)
     starts[: len(rows), : routes.shape[1]] = routes[rows]
     start_len = np.zeros(len(rows) + 1, dtype=np.int64)
@@ -319,6 +309,8 @@ def _run_memetic(problem: RouteProblem, rng: np.random.Generator, params: DELSPa
                              kicks, params.stall, params.restart, params.strength,
                              params.accept, seed, out)
     best = out[:nr].tolist()
+    if top["route"] is not None and top["cost"] < problem.route_cost(best):
+        best = list(top["route"])
     history = res.history.tolist()
     result = _finish(problem, best, method, history=history,
                      n_evaluations=res.n_evaluations, population=res.population.copy(),
