@@ -11,13 +11,13 @@ priority vectors, shorter, where after every generation the best and two
 random individuals are decoded, improved by the compiled local search
 (2-opt, or-opt, add, replace; :mod:`uuvplan.route.ils`) and written back as
 keys (Lamarckian).  (2) Parallel iterated local searches (:func:`uuvplan.route.ils._ils`)
-from the best distinct routes of the final population (and a warm start's
+from routes decoded from fresh random priority vectors (and a warm start's
 route), taking turns: kicks that remove a chain of stations, remove random
 stations, add random stations, or add a chain of another search's best
 route (path relinking), the added stations staying while those of least
 value per saved time make room; each followed by a randomised refill and
 the local search, with record-to-record acceptance and restarts from the
-search's best route.  Both phases
+search's best route; the DE's best route competes at the end.  Both phases
 stop at the value's upper bound (every station that fits on its own).
 Design after Kobeaga, Merino & Lozano (2018, EA4OP: add / drop / 2-opt)
 and the iterated local search of Vansteenwegen et al. (2009); see
@@ -67,8 +67,8 @@ class DELSParams:
     de : DEParams
         The DE phase (its ``time_limit`` [s], if any, bounds the whole run).
     starts : int
-        Distinct routes of the final DE population the iterated local search
-        starts from (they run side by side and relink, see
+        Parallel iterated local searches, each from a route decoded from a
+        fresh random priority vector (they take turns and relink, see
         :func:`uuvplan.route.ils._ils`).
     kicks : int
         Most kicks (perturbation + local search) per start.
