@@ -510,7 +510,15 @@ class Mission:
         if path is None and previous is not None and self.options.local_method == "de":
             path = refine_path(previous, problem, rng, params)
         elif path is None:
-            path = plan_path(problem, method=self.options.local_method, rng=rng, params=params)
+            try:
+                path = plan_path(problem, method=self.options.local_method, rng=rng, params=params)
+            except UuvplanError as exc:
+                # E.g. the graph finds no water route: the straight leg stands in, is found
+                # unsafe or unflyable below, and the station is left (or the goal flown honestly).
+                log.info("t=%.0f s: %s planner failed: %s", self.state.t, self.options.local_method, exc)
+                self.events.append({"t": self.state.t, "event": "planner-failed", "leg": leg, "message": str(exc)})
+                straight = np.linspace(problem.start, problem.goal, max(2, int(problem.distance // 10.0) + 2))
+                path = evaluate_path(problem, straight, method="straight")
         if not self._safe(path, problem):
             path = self._safer_path(problem, path, rng, leg, previous)
         if not _flyable(path):
