@@ -399,6 +399,82 @@ def de_path(
     """
     t_start = time.perf_counter()
     params = params or DEPathParams()
+    if _turn_to_goal(problem) > TURN_FIRST_ANGLE:
+        turned = _turn_first(problem, rng, params, warm_start)
+        if turned is not None and turned.feasible:
+            return turned
+        direct = _de_path(problem, rng, params, warm_start, t_start)
+        if turned is None or _rank(direct) <= _rank(turned):
+            return direct
+        return turned
+    return _de_path(problem, rng, params, warm_start, t_start)
+
+
+#: Entry turns towards the goal above this [rad] start with an arc (:func:`_turn_first`).
+TURN_FIRST_ANGLE = np.radians(100.0)
+#: Current [m/s] allowed for in the ground speed of that arc (its radius).
+TURN_CURRENT_ALLOWANCE = 1.0
+
+
+def _turn_to_goal(problem: LegProblem) -> float:
+    """How far [rad] the vehicle must turn from its entry direction to head for the goal (0 from rest)."""
+    if problem.entry is None:
+        return 0.0
+    d = problem.goal[:2] - problem.start[:2]
+    if float(np.hypot(*d)) < 1e-9:
+        return 0.0
+    turn = np.arctan2(d[1], d[0]) - problem.entry.track_heading
+    return float(abs((turn + np.pi) % (2.0 * np.pi) - np.pi))
+
+
+def _turn_first(
+    problem: LegProblem, rng: np.random.Generator, params: DEPathParams, warm_start: Any
+) -> PathResult | None:
+    """A plan that first turns round on an arc, then follows a spline from the arc's end.
+
+    When the goal lies behind the vehicle, a spline from the start (which must
+    leave tangent to the entry direction) has to fold back on itself, and DE
+    rarely finds a fold within the yaw-rate limit.  An arc of radius
+    ``2 (surge_max + 1 m/s) / yaw_rate_max`` (half the limit at the fastest
+    likely ground speed) turns the vehicle towards the goal; the rest is an
+    ordinary leg from there, posed with the arc's last segment as its entry.
+    The whole path is evaluated in the original problem.  None when the arc
+    cannot be flown (it leaves the water, or a track cannot be held).
+    """
+    from .kinematics import entry_of, segment_motion
+    from .maneuvers import turn_radius, turn_then_run
+
+    assert problem.entry is not None
+    lim = problem.limits
+    radius = turn_radius(lim.yaw_rate_max, lim.surge_max + TURN_CURRENT_ALLOWANCE) if lim is not None else 25.0
+    d = problem.goal[:2] - problem.start[:2]
+    bearing = float(np.arctan2(d[1], d[0]))
+    arc = turn_then_run(problem.start, problem.entry.track_heading, bearing, 10.0, radius, step=5.0)
+    arc[:, 2] = problem.start[2]
+    motion = segment_motion(arc, problem.t0, problem.speed, problem.current, problem.limits, tol=1e-3)
+    if not bool(np.all(motion.feasible)) or np.linalg.norm(arc[-1, :2] - problem.goal[:2]) < 2.0 * radius:
+        return None
+    if problem.land is not None and bool(problem.land.path_touches_land(arc[:, 0], arc[:, 1])):
+        return None
+    entry = entry_of(arc, motion)
+    rest = replace(problem, start=arc[-1], t0=float(motion.times[-1]), entry=entry)
+    tail = _de_path(rest, rng, params, warm_start, time.perf_counter())
+    pts = np.vstack([arc[:-1], tail.points])
+    out = evaluate_path(problem, pts, method="de", history=tail.history, n_evaluations=tail.n_evaluations,
+                        wall_time=tail.wall_time, control_points=tail.control_points,
+                        message=f"turned on a {radius:.0f} m arc first; {tail.message}")
+    out.population = getattr(tail, "population", None)  # type: ignore[attr-defined]
+    return out
+
+
+def _de_path(
+    problem: LegProblem,
+    rng: np.random.Generator,
+    params: DEPathParams,
+    warm_start: PathResult | ArrayLike | None,
+    t_start: float,
+) -> PathResult:
+    """:func:`de_path` without the turn-first arc."""
     d = max(problem.distance, 1.0)
     spacing = optimisation_spacing(problem, params)
     n_samples = sample_count(1.4 * d, spacing)
