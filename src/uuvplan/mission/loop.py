@@ -522,7 +522,7 @@ class Mission:
         if not self._safe(path, problem):
             path = self._safer_path(problem, path, rng, leg, previous)
         if not _flyable(path):
-            path = self._flyable_path(problem, path, rng, leg)
+            path = self._flyable_path(problem, path, rng, leg, must_reach=target == self.goal)
         cpu = time.perf_counter() - t0
         self.planning_time += cpu
         self._charge(cpu)
@@ -669,7 +669,7 @@ class Mission:
         return best
 
     def _flyable_path(
-        self, problem: LegProblem, path: PathResult, rng: np.random.Generator, leg: int
+        self, problem: LegProblem, path: PathResult, rng: np.random.Generator, leg: int, must_reach: bool = False
     ) -> PathResult:
         """The mission flies only plans within the vehicle's limits when one exists.
 
@@ -683,7 +683,8 @@ class Mission:
         exist (the time-varying current changes little over a leg) and nothing
         more is tried.  Otherwise DE runs again, warm-started from that route
         (a larger budget when the route itself is not flyable, e.g. a kink at
-        the junction).  The best flyable and safe plan wins; otherwise the
+        the junction; the goal gets that run even without a lattice route).
+        The best flyable and safe plan wins; otherwise the
         least violating one is returned, and the caller drops the target (the
         goal: flies it, and the flown violations are recorded).
         """
@@ -697,13 +698,15 @@ class Mission:
             lattice = None
         if lattice is not None:
             candidates.append(lattice)
-            if self.options.local_method == "de":
-                budget = {} if _flyable(lattice) else {"pop_size": 40, "max_generations": 300}
-                params = path_params("de", {**self.options.local_params, **budget})
-                try:
-                    candidates.append(plan_path(problem, method="de", rng=rng, params=params, warm_start=lattice))
-                except UuvplanError as exc:
-                    log.info("flyable re-plan failed: %s", exc)
+        if self.options.local_method == "de" and (lattice is not None or must_reach):
+            # The goal must be reached: it gets the large DE budget even when the lattice found
+            # no route within the limits (a least-violating plan is better than none).
+            budget = {} if lattice is not None and _flyable(lattice) else {"pop_size": 40, "max_generations": 300}
+            params = path_params("de", {**self.options.local_params, **budget})
+            try:
+                candidates.append(plan_path(problem, method="de", rng=rng, params=params, warm_start=lattice))
+            except UuvplanError as exc:
+                log.info("flyable re-plan failed: %s", exc)
         best = min(candidates, key=lambda c: (_on_land(c), not self._safe(c, problem), not _flyable(c),
                                               _limit_excess(c), c.time))
         self.events.append({"t": self.state.t, "event": "unflyable-plan", "leg": leg,
