@@ -49,7 +49,7 @@ from uuvplan.env.landmask import LandMask
 
 from .bspline import LegSpline
 from .fastmotion import FastMotion, supports
-from .kinematics import Motion, segment_motion, turn_durations, turn_rates, turn_rate
+from .kinematics import Motion, segment_motion, turn_durations, turn_rate, turn_rates
 from .problem import LegProblem
 
 FloatArray = NDArray[np.float64]
