@@ -204,10 +204,12 @@ def test_strong_cross_current_is_never_flown_silently(method):
         assert "no water route" in str(exc)
         return
     # Either the planner says so, or what it returns really is within the limits.
-    assert r.feasible == _within_limits(r, p) or not r.feasible
     if r.feasible:
-        times, ok = traverse(r.points, p.t0, p.speed, p.current, p.limits)
+        assert _within_limits(r, p)
+        _, ok = traverse(r.points, p.t0, p.speed, p.current, p.limits)
         assert ok.all()
+    else:
+        assert any(r.penalties[k] > 0 for k in ("sway", "yaw_rate", "infeasible"))
 
 
 def test_plan_under_way_starts_along_the_flown_track():
