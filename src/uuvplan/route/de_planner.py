@@ -85,7 +85,7 @@ class DELSParams:
     """
 
     de: DEParams = field(default_factory=lambda: DELS_DE_DEFAULTS)
-    starts: int = 4
+    starts: int = 5
     kicks: int = 1000
     stall: int = 600
     restart: int = 300

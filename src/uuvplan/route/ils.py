@@ -493,13 +493,14 @@ def _perturb(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, keep, st
                 keep[allowed[q]] = False
             if not t <= budget:
                 return nr, t
-    _tsp_opt(r, nr, tt, fwd, bwd, buf)
+    if kind >= 2:
+        _tsp_opt(r, nr, tt, fwd, bwd, buf)
     t = _time(r, nr, tt)
     n0 = nr
     nr, t = _add(r, nr, inr, allowed, tt, val, budget, t, tabu, 0.5, state)
     for k in range(tabu.shape[0]):
         tabu[k] = False
-    if nr == n0:
+    if nr == n0 and kind >= 2:
         return _local_search(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, state, True)
     return _local_search(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, state, False)
 
