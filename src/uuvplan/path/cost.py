@@ -123,10 +123,8 @@ def land_distance_table(land: LandMask) -> FloatArray:
     """
     dist = _LAND_DIST.get(land)
     if dist is None:
-        from scipy import ndimage
-
         cx, cy = land.cell_size
-        dist = ndimage.distance_transform_edt(land.water, sampling=(cy, cx)) - float(np.hypot(cx, cy))
+        dist = land.distance_to_land() - float(np.hypot(cx, cy))
         dist = np.ascontiguousarray(np.where(land.water, dist, -1.0), dtype=float)
         _LAND_DIST[land] = dist
     return dist

@@ -42,7 +42,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -156,7 +155,7 @@ class _Lattice:
         # are clear without a cell-by-cell test.
         if problem.land is not None:
             cell = problem.land.cell_size
-            dist = ndimage.distance_transform_edt(problem.land.water, sampling=(cell[1], cell[0]))
+            dist = problem.land.distance_to_land()  # computed once per mask
             row, col, inside = problem.land.cell_index(self.x, self.y)
             self.land_dist = np.where(inside, dist[row, col], 0.0) - math.hypot(*cell)
         else:
