@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from uuvplan.cli import common
 
@@ -89,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     common.output_dir(args.out)
     scenario, options = load_scenario_and_options(args)
     bar = _progress_bar(options, scenario, disabled=args.quiet)
-    progress = bar.update if bar else None
+    progress: Callable[[Any], None] | None = bar.update if bar else None
     if bar is None and not args.quiet:  # not a terminal (batch log, CI): a line per leg
         from uuvplan.report.progress import mission_progress_lines
 

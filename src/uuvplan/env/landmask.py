@@ -277,7 +277,7 @@ class LandMask:
         hit = self._segments_touch_land(
             xf[:, :-1].ravel(), yf[:, :-1].ravel(), xf[:, 1:].ravel(), yf[:, 1:].ravel()
         )
-        return hit.reshape(xf.shape[0], n - 1).any(axis=1).reshape(lead)
+        return np.asarray(hit.reshape(xf.shape[0], n - 1).any(axis=1).reshape(lead), dtype=bool)
 
     def segment_is_clear(self, p: ArrayLike, q: ArrayLike) -> BoolArray:
         """True where the straight segment ``p -> q`` stays in water.
@@ -386,7 +386,7 @@ class LandMask:
             water = blocks.mean(axis=(1, 3)) >= 0.5
         else:
             raise ValueError(f"coarsen rule must be 'all', 'any' or 'majority', got {rule!r}")
-        return LandMask(water, self.bounds)
+        return LandMask(np.asarray(water, dtype=bool), self.bounds)
 
     def resample(self, shape: tuple[int, int]) -> LandMask:
         """Nearest-neighbour resampling to ``shape = (ny, nx)`` over the same bounds."""

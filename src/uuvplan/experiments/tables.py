@@ -132,7 +132,7 @@ class ColumnStats:
     median: float = math.nan
     maximum: float = math.nan
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, float | None]:
         """JSON-ready dictionary (NaN -> None)."""
         return {
             k: (None if isinstance(v, float) and math.isnan(v) else v)

@@ -413,6 +413,7 @@ def minimize(
     idx = np.arange(npop)
 
     def state() -> DEResult:
+        assert costs is not None  # evaluated before the first generation
         return DEResult(
             x=pop[best].copy(),
             cost=float(costs[best]),
