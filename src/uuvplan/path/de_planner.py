@@ -294,13 +294,25 @@ def lead_point(problem: LegProblem, n_ctrl: int) -> FloatArray | None:
     """The spline's fixed lead control point along the entry direction, or None (from rest).
 
     A plan that starts while the vehicle is under way leaves the start tangent
-    to the segment being flown (:mod:`uuvplan.path.bspline`).
+    to the segment being flown (:mod:`uuvplan.path.bspline`).  The lead is
+    halved (up to four times) while the run to it would touch land or leave
+    the area.
     """
     if problem.entry is None:
         return None
     h = problem.entry.track_heading
+    e = np.array([np.cos(h), np.sin(h), 0.0])
     length = lead_length(problem.distance, n_ctrl)
-    return problem.start + length * np.array([np.cos(h), np.sin(h), 0.0])
+    xmin, ymin, xmax, ymax = problem.area()
+    # Heading for the coast: a shorter lead, so the spline can turn away before the shore.
+    for _ in range(4):
+        lead = problem.start + length * e
+        inside = xmin <= lead[0] <= xmax and ymin <= lead[1] <= ymax
+        line = np.linspace(problem.start[:2], lead[:2], 8)
+        if inside and (problem.land is None or not bool(problem.land.path_touches_land(line[:, 0], line[:, 1]))):
+            return lead
+        length *= 0.5
+    return problem.start + length * e
 
 
 def optimisation_spacing(problem: LegProblem, params: DEPathParams) -> float:
@@ -438,23 +450,36 @@ def _turn_first(
     ``2 (surge_max + 1 m/s) / yaw_rate_max`` (half the limit at the fastest
     likely ground speed) turns the vehicle towards the goal; the rest is an
     ordinary leg from there, posed with the arc's last segment as its entry.
-    The whole path is evaluated in the original problem.  None when the arc
-    cannot be flown (it leaves the water, or a track cannot be held).
+    The arc turns the short way, else the long way (a coast on the short
+    side), then both at half the radius.  The whole path is evaluated in the
+    original problem.  None when no arc can be flown (each leaves the water or
+    the area, or a track cannot be held).
     """
     from .kinematics import entry_of, segment_motion
     from .maneuvers import turn_radius, turn_then_run
 
     assert problem.entry is not None
     lim = problem.limits
-    radius = turn_radius(lim.yaw_rate_max, lim.surge_max + TURN_CURRENT_ALLOWANCE) if lim is not None else 25.0
+    base_radius = turn_radius(lim.yaw_rate_max, lim.surge_max + TURN_CURRENT_ALLOWANCE) if lim is not None else 25.0
     d = problem.goal[:2] - problem.start[:2]
     bearing = float(np.arctan2(d[1], d[0]))
-    arc = turn_then_run(problem.start, problem.entry.track_heading, bearing, 10.0, radius, step=5.0)
-    arc[:, 2] = problem.start[2]
-    motion = segment_motion(arc, problem.t0, problem.speed, problem.current, problem.limits, tol=1e-3)
-    if not bool(np.all(motion.feasible)) or np.linalg.norm(arc[-1, :2] - problem.goal[:2]) < 2.0 * radius:
-        return None
-    if problem.land is not None and bool(problem.land.path_touches_land(arc[:, 0], arc[:, 1])):
+    # The short way round, else the other way (a coast on that side); then both on a tighter arc
+    # (at the yaw limit for a 1 m/s following current: near a shore the room is short).
+    for radius, long_way in ((base_radius, False), (base_radius, True), (base_radius / 2, False),
+                             (base_radius / 2, True)):
+        arc = turn_then_run(problem.start, problem.entry.track_heading, bearing, 10.0, radius, step=5.0,
+                            long_way=long_way)
+        arc[:, 2] = problem.start[2]
+        motion = segment_motion(arc, problem.t0, problem.speed, problem.current, problem.limits, tol=1e-3)
+        if not bool(np.all(motion.feasible)) or np.linalg.norm(arc[-1, :2] - problem.goal[:2]) < 2.0 * radius:
+            continue
+        xmin, ymin, xmax, ymax = problem.area()
+        if np.any((arc[:, 0] < xmin) | (arc[:, 0] > xmax) | (arc[:, 1] < ymin) | (arc[:, 1] > ymax)):
+            continue
+        if problem.land is not None and bool(problem.land.path_touches_land(arc[:, 0], arc[:, 1])):
+            continue
+        break
+    else:
         return None
     entry = entry_of(arc, motion)
     rest = replace(problem, start=arc[-1], t0=float(motion.times[-1]), entry=entry)

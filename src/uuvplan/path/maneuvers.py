@@ -28,17 +28,20 @@ def turn_then_run(
     length: float,
     radius: float,
     step: float = 10.0,
+    long_way: bool = False,
 ) -> FloatArray:
     """Samples ``(n, 3)`` [m] of an arc from ``heading`` to ``direction`` [rad] and a straight run.
 
-    The arc turns the short way with ``radius`` [m], sampled every ``step``
-    metres at most; the straight part is ``length`` [m] long.  Without a
+    The arc turns the short way (``long_way``: the other way round) with
+    ``radius`` [m], sampled every ``step`` metres at most; the straight part is ``length`` [m] long.  Without a
     ``heading`` (the vehicle at rest) the run is straight from ``start``.
     Depth stays at the start's.
     """
     p = np.asarray(start, dtype=float).copy()
     pts = [p.copy()]
     turn = 0.0 if heading is None else (direction - heading + math.pi) % (2.0 * math.pi) - math.pi
+    if long_way and abs(turn) > 1e-9:
+        turn -= math.copysign(2.0 * math.pi, turn)
     if heading is not None and abs(turn) > 1e-9:  # no arc (and no repeated point) when straight on
         n_arc = max(1, math.ceil(abs(turn) * radius / step))
         dpsi = turn / n_arc
