@@ -212,7 +212,7 @@ def _grid_knots(
     seg = np.repeat(np.arange(ta.size, dtype=np.intp), n)
     first = np.repeat(np.cumsum(n) - n, n)
     k = lo.astype(np.int64)[seg] + (np.arange(seg.size) - first)
-    return seg, origin + k * step
+    return seg, np.asarray(origin + k * step, dtype=float)
 
 
 def _frozen(value: Any, ndim: int | None = None) -> FloatArray:
@@ -450,6 +450,8 @@ class MovingObstacles(ObstacleField):
     confidence: float = 0.98
     land: LandMask | None = field(default=None, repr=False)
     current: CurrentField | None = field(default=None, repr=False)
+    _predictions: dict[float, Any] = field(init=False, repr=False, compare=False)
+    _lock: threading.Lock = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # A few recent predictions: the mission asks for the same t_now repeatedly.
@@ -934,6 +936,7 @@ class PredictedTracks(ObstacleField):
     growth: float
     confidence: float = 0.98
     forecaster: _Forecaster | None = field(default=None, repr=False)
+    _lock: threading.Lock = field(init=False, repr=False, compare=False)
 
     _KEYS = ("t_now", "grid_t0", "dt", "t_end", "x", "y", "sigma", "radius", "growth", "confidence")
 
@@ -976,7 +979,8 @@ class PredictedTracks(ObstacleField):
         g = None if ground is None else np.asarray(ground, dtype=float).reshape(-1, 2)
         fc = _Forecaster(float(t_now), p, v, float(speed_sigma), float(time_scale), land, current, g)
         zero = np.zeros((1, p.shape[0]))
-        return cls(t_now, grid_t0, dt, t_end, p[None, :, 0], p[None, :, 1], zero, radius, growth, confidence, fc)
+        return cls(t_now, grid_t0, dt, t_end, p[None, :, 0], p[None, :, 1], zero, np.asarray(radius, dtype=float),
+                   growth, confidence, fc)
 
     @property
     def count(self) -> int:
