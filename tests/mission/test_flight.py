@@ -62,3 +62,17 @@ def test_leg_outcomes_drive_the_replan_reason():
     assert LegOutcome("target-blocked") is LegOutcome.TARGET_BLOCKED
     leg = LegRecord(0, 0, 3, 0.0, 10.0, 9.0, 10.0, 0, False, LegOutcome.NO_FLYABLE_PATH.value)
     assert LegOutcome(leg.outcome) in REPLAN_REASON
+
+
+def test_every_station_death_reaches_the_trace(small_scenario, fast):
+    from uuvplan.export.trace import station_table
+    from uuvplan.mission import Mission, MissionResult
+
+    m = Mission(small_scenario(network={"n_stations": 8, "start": 1, "goal": 8, "mean_lifetime": 2000.0}), 2,
+                options=fast)
+    result = m.run()
+    truth = np.asarray(m.world.network.death_times, dtype=float)
+    table = station_table(MissionResult.from_dict(result.to_dict()))
+    died = truth <= result.mission_time
+    assert died.any()  # the scenario is chosen so that stations die during the mission
+    assert np.allclose(table.death_time[died], truth[died]) and np.all(np.isnan(table.death_time[~died]))

@@ -2,9 +2,10 @@
 
 The trace's ``stations`` dict is written by the mission loop
 (``anchors``, ``positions``, ``drift_bounds``, ``values``, ``drifting``,
-``start``, ``goal``); this module is the one place that interprets it
-(anchor positions, values, drifting flags, deaths from the trace's
-``target-died`` events), and that turns the result's ``anchor`` into a
+``death_times``, ``start``, ``goal``); this module is the one place that interprets it
+(anchor positions, values, drifting flags, death times: the truth's
+``death_times`` of schema 2, else the ``target-died`` events of version 1),
+and that turns the result's ``anchor`` into a
 :class:`~uuvplan.geo.LocalProjection`.
 """
 
@@ -105,9 +106,15 @@ def station_table(result: MissionResult) -> StationTable:
     for visit in result.visits:
         if 0 <= visit.station < n and not np.isfinite(visit_time[visit.station]):
             visit_time[visit.station] = visit.t
-    # the trace holds the deaths the vehicle saw: "target-died" events (station, t)
     death = np.full(n, np.nan)
-    for ev in result.events or []:
+    if "death_times" in data:  # schema 2: the truth's death time of every station
+        dt = np.array([float(v) for v in data["death_times"]], dtype=float)
+        if dt.size != n:
+            raise DataFormatError(f"mission result: stations 'death_times' needs {n} entries, got {dt.size}")
+        death = np.where(dt <= result.mission_time, dt, np.nan)
+    # version 1 traces hold only the deaths the vehicle saw: "target-died" events (station, t)
+    seen = [] if "death_times" in data else (result.events or [])
+    for ev in seen:
         if isinstance(ev, dict) and ev.get("event") == "target-died" and "station" in ev:
             i, t = int(ev["station"]), float(ev.get("t", 0.0))
             if 0 <= i < n and not death[i] <= t:

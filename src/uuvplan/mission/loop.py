@@ -1111,8 +1111,12 @@ class Mission:
         log.info("t=%.0f s: mission ends: %s", self.state.t, message)
 
     def _station_summary(self, snap: Any) -> dict[str, Any]:
-        """The network as first broadcast: positions, anchors, drift bounds, values."""
+        """The network as first broadcast (positions, anchors, drift bounds, values), and the
+        truth's death time [s] of every station (``inf``: never), so that every death, not only
+        those of a target the vehicle saw, reaches the trace."""
+        deaths = np.asarray(self.world.network.death_times, dtype=float)
         return {
+            "death_times": [float(d) for d in deaths],
             "positions": np.asarray(snap.positions, dtype=float).tolist(),
             "anchors": np.asarray(snap.anchors, dtype=float).tolist(),
             "drift_bounds": np.asarray(snap.bounds, dtype=float).tolist(),
