@@ -53,8 +53,6 @@ from uuvplan.errors import ScenarioError, UuvplanWarning
 log = logging.getLogger(__name__)
 
 CURRENT_KINDS = ("vortex", "uniform", "none", "netcdf")
-ROUTE_METHODS = ("de", "de-ls", "exact")
-PATH_METHODS = ("de", "graph")
 OPEN_SEA = "open"
 CHART_SUFFIXES = (".png", ".jpg", ".jpeg")
 _MAX_STATIONS = 10_000
@@ -551,10 +549,12 @@ def validate(s: Scenario) -> None:
            f"must be below mission.time_budget ({m.time_budget} s), got {m.reserve}")
 
     p = s.planner
-    _check(p.global_method in ROUTE_METHODS, "planner.global_method",
-           f"must be one of {', '.join(ROUTE_METHODS)}, got {p.global_method!r}")
-    _check(p.local_method in PATH_METHODS, "planner.local_method",
-           f"must be one of {', '.join(PATH_METHODS)}, got {p.local_method!r}")
+    from uuvplan.registry import planner_names
+
+    _check(p.global_method in planner_names("route"), "planner.global_method",
+           f"must be one of {', '.join(planner_names('route'))}, got {p.global_method!r}")
+    _check(p.local_method in planner_names("path"), "planner.local_method",
+           f"must be one of {', '.join(planner_names('path'))}, got {p.local_method!r}")
     # Build the planners' parameter objects now, so a bad key or value fails at load time
     # (with the field named) rather than when the mission starts.
     from uuvplan.mission.planners import path_params, route_params

@@ -9,9 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from uuvplan.cli import common
-
-GLOBAL_METHODS = ("de", "de-ls", "exact")
-LOCAL_METHODS = ("de", "graph")
+from uuvplan.registry import planner_names
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,9 +38,9 @@ def add_planner_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", type=Path, default=None, help="scenario TOML file, or a shipped scenario name (strong-current); default: the embedded paper defaults")
     p.add_argument("--currents", type=Path, default=None, metavar="FILE.nc",
                    help="CF NetCDF ocean-model currents instead of the scenario's analytic field")
-    p.add_argument("--global", dest="global_method", choices=GLOBAL_METHODS, default=None,
+    p.add_argument("--global", dest="global_method", choices=planner_names("route"), default=None,
                    help="base-layer route planner (default: the scenario's, else de)")
-    p.add_argument("--local", dest="local_method", choices=LOCAL_METHODS, default=None,
+    p.add_argument("--local", dest="local_method", choices=planner_names("path"), default=None,
                    help="inner-layer path planner (default: the scenario's, else de)")
     p.add_argument("--estimate", dest="leg_time_estimate", choices=("distance", "land", "current"),
                    default=None, help="leg-time estimate of the base layer (default: land)")

@@ -8,8 +8,8 @@ import json
 import numpy as np
 
 from uuvplan.cli import common
-from uuvplan.cli.mission import GLOBAL_METHODS
 from uuvplan.errors import UuvplanError
+from uuvplan.registry import planner_names
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,7 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     opsub = p.add_subparsers(dest="op_command", metavar="ACTION")
     s = opsub.add_parser("solve", help="solve a Tsiligirides/Chao .txt or OPLib .oplib file")
     s.add_argument("file", help="instance file (either format)")
-    s.add_argument("--method", default="de-ls", choices=GLOBAL_METHODS)
+    s.add_argument("--method", default="de-ls", choices=planner_names("route"))
     s.add_argument("--seed", type=common.seed, default=0, help="random seed of the DE methods")
     s.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="wall-clock limit in seconds")

@@ -54,6 +54,7 @@ from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path, refin
 from uuvplan.path.graph_planner import GraphParams
 from uuvplan.path.kinematics import segment_motion
 from uuvplan.path.maneuvers import turn_radius, turn_then_run
+from uuvplan.registry import planner_spec
 from uuvplan.route import RouteProblem, RouteResult, plan_route
 
 log = logging.getLogger(__name__)
@@ -168,6 +169,8 @@ class Mission:
             self.options.capture_radius if self.options.capture_radius is not None else setup.capture_radius
         )
         self._progress = progress
+        self._local_spec = planner_spec("path", self.options.local_method)
+        planner_spec("route", self.options.global_method)  # an unknown name fails before the mission
         self._route_params = route_params(self.options.global_method, self.options.global_params)
         self._path_params = path_params(self.options.local_method, self.options.local_params)
         # The way-home estimate needs a time, not a path to fly: a small, short DE run
@@ -509,6 +512,9 @@ class Mission:
                 path = candidate
         if path is None and previous is not None and self.options.local_method == "de":
             path = refine_path(previous, problem, rng, params)
+        elif path is None and previous is not None and self._local_spec.refines:
+            # A registered planner that can re-plan warm: it gets the path being flown.
+            path = plan_path(problem, method=self.options.local_method, rng=rng, params=params, warm_start=previous)
         elif path is None:
             try:
                 path = plan_path(problem, method=self.options.local_method, rng=rng, params=params)

@@ -44,11 +44,26 @@ def _de_params(params: dict[str, Any], where: str, base: DEParams | None = None)
     return _build(where, lambda: DEParams(**kwargs))
 
 
+def _registered_params(layer: str, method: str, params: dict[str, Any], where: str) -> Any:
+    """Settings of a planner registered beyond the built-in ones: its own params class."""
+    from uuvplan.registry import planner_spec
+
+    cls = planner_spec(layer, method).params_type()
+    if cls is None:
+        raise ScenarioError(f"{where}: the {method!r} planner takes no settings; leave the table empty")
+    if not dataclasses.is_dataclass(cls):
+        return _build(where, lambda: cls(**params))
+    own = _split(params, cls, where, set())
+    return _build(where, lambda: cls(**own))
+
+
 def route_params(method: str, params: dict[str, Any]) -> Any:
     """Parameter object for route planner ``method`` from a flat dict (``None``: defaults)."""
     if not params:
         return None
     where = "planner.global_params"
+    if method not in ("de", "de-ls", "exact"):
+        return _registered_params("route", method, params, where)
     if method == "exact":
         from uuvplan.route import ExactParams
 
@@ -63,6 +78,8 @@ def path_params(method: str, params: dict[str, Any]) -> Any:
     if not params:
         return None
     where = "planner.local_params"
+    if method not in ("de", "graph"):
+        return _registered_params("path", method, params, where)
     if method == "graph":
         from uuvplan.path import GraphParams
 

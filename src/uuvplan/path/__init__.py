@@ -15,7 +15,6 @@ Public API
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -58,12 +57,11 @@ def _run_graph(problem: LegProblem, rng: np.random.Generator | None, params: Any
     return graph_path(problem, params if isinstance(params, GraphParams) else None)
 
 
-_PLANNERS: dict[str, Callable[..., PathResult]] = {"de": _run_de, "graph": _run_graph}
-
-
 def path_planners() -> list[str]:
-    """Names accepted by :func:`plan_path`."""
-    return list(_PLANNERS)
+    """Names accepted by :func:`plan_path` (the ``path`` layer of :mod:`uuvplan.registry`)."""
+    from uuvplan.registry import planner_names
+
+    return planner_names("path")
 
 
 def plan_path(
@@ -93,9 +91,10 @@ def plan_path(
     PathResult
     """
     from uuvplan.errors import UuvplanError
+    from uuvplan.registry import planner_spec
 
-    try:
-        planner = _PLANNERS[method]
-    except KeyError:
-        raise UuvplanError(f"unknown path planner {method!r}; choose one of {path_planners()}") from None
-    return planner(problem, rng, params, warm_start)
+    spec = planner_spec("path", method)
+    if spec.needs_rng and rng is None:
+        raise UuvplanError(f"rng is required by the {method!r} path planner: pass numpy.random.default_rng(seed)")
+    result: PathResult = spec.planner()(problem, rng, params, warm_start)
+    return result

@@ -10,13 +10,12 @@ so that a DE run starts fast.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from uuvplan.errors import UuvplanError
-from uuvplan.route.de_planner import DELSParams, plan_de, plan_de_ls
+from uuvplan.route.de_planner import DELSParams
 from uuvplan.route.instances import OPInstance, read_instance, read_oplib, read_tsiligirides
 from uuvplan.route.problem import RouteProblem, RouteResult
 
@@ -33,12 +32,6 @@ __all__ = [
     "route_planners",
 ]
 
-def _plan_exact(*args: Any) -> RouteResult:
-    from uuvplan.route.exact import plan_exact
-
-    return plan_exact(*args)
-
-
 def __getattr__(name: str) -> Any:
     # ExactParams lives with the MILP model; importing it loads scipy.optimize
     if name == "ExactParams":
@@ -48,16 +41,11 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-_PLANNERS: dict[str, Callable[..., RouteResult]] = {
-    "de": plan_de,
-    "de-ls": plan_de_ls,
-    "exact": _plan_exact,
-}
-
-
 def route_planners() -> list[str]:
-    """Names accepted by :func:`plan_route`."""
-    return list(_PLANNERS)
+    """Names accepted by :func:`plan_route` (the ``route`` layer of :mod:`uuvplan.registry`)."""
+    from uuvplan.registry import planner_names
+
+    return planner_names("route")
 
 
 def plan_route(
@@ -90,8 +78,10 @@ def plan_route(
         (start -> goal over budget) gives ``feasible=False``, an empty route,
         ``time`` = the minimum time needed and a message.
     """
-    if method not in _PLANNERS:
-        raise UuvplanError(f"method {method!r} is unknown; use one of {route_planners()}")
-    if method != "exact" and rng is None:
-        raise UuvplanError("rng is required for DE route planners: pass numpy.random.default_rng(seed)")
-    return _PLANNERS[method](problem, rng, params, warm_start)
+    from uuvplan.registry import planner_spec
+
+    spec = planner_spec("route", method)
+    if spec.needs_rng and rng is None:
+        raise UuvplanError(f"rng is required by the {method!r} route planner: pass numpy.random.default_rng(seed)")
+    result: RouteResult = spec.planner()(problem, rng, params, warm_start)
+    return result
