@@ -52,7 +52,7 @@ from uuvplan.mission.result import (
 from uuvplan.mission.vehicle import VehicleSpec, mission_setup
 from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path, refine_path
 from uuvplan.path.graph_planner import GraphParams
-from uuvplan.path.kinematics import segment_motion
+from uuvplan.path.kinematics import pass_times, segment_motion
 from uuvplan.path.maneuvers import turn_radius, turn_then_run
 from uuvplan.registry import planner_spec
 from uuvplan.route import RouteProblem, RouteResult, plan_route
@@ -763,7 +763,7 @@ class Mission:
             return None
         st = self.state
         ahead = segment_motion(pts, st.t, self.vehicle.speed, snap.current, self.vehicle.limits, tol=1e-3)
-        est_times, ok = _pass_times(ahead)
+        est_times, ok = pass_times(ahead)
         if self._near_contact(snap.obstacles, pts, est_times, st.t):
             return "obstacle"
         target_xyz = np.asarray(snap.positions, dtype=float)[target]
@@ -900,7 +900,7 @@ class Mission:
             return "arrived"
         # The true motion along the plan (the same model the planner used, in the true current).
         flown = segment_motion(pts, st.t, self.vehicle.speed, self.world.current, self.vehicle.limits, tol=1e-3)
-        times, ok = _pass_times(flown)
+        times, ok = pass_times(flown)
         n = pts.shape[0]
         last = n - 1
         if not np.all(ok):
@@ -935,7 +935,7 @@ class Mission:
                 # Out of refinements for current and drift, but obstacles stay safety-critical.
                 rest = pts[k:]
                 if rest.shape[0] > 1:
-                    est, _ = _pass_times(segment_motion(rest, st.t, self.vehicle.speed, snap.current,
+                    est, _ = pass_times(segment_motion(rest, st.t, self.vehicle.speed, snap.current,
                                                         self.vehicle.limits, tol=1e-3))
                     if self._near_contact(snap.obstacles, rest, est, st.t):
                         self.events.append({"t": st.t, "event": "refine", "reason": "obstacle",
@@ -1133,17 +1133,6 @@ class Mission:
         }
 
 
-def _pass_times(motion: Any) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Sample times (``inf`` past the first segment that cannot be held) and per-sample holdability,
-    as :func:`uuvplan.path.traverse` returns them."""
-    ok = np.concatenate([motion.feasible[:1], motion.feasible])
-    times = np.array(motion.times, dtype=float)
-    bad = np.flatnonzero(~motion.feasible)
-    if bad.size:
-        times[bad[0] + 1 :] = np.inf
-    return times, ok
-
-
 #: Penalties of a plan that concern the vehicle's limits and the land (obstacle contacts
 #: predicted far ahead are the safety logic's business: they change as the prediction sharpens).
 FLYABLE_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land")
@@ -1163,17 +1152,19 @@ def _on_land(path: PathResult) -> bool:
     return float(path.penalties.get("land", 0.0)) > 0 or not bool(np.all(np.isfinite(path.times)))
 
 
-def _frozen_leg(problem: LegProblem, sweep: bool = True) -> LegProblem:
+def _frozen_leg(problem: LegProblem, sweep: bool | None = True) -> LegProblem:
     """``problem`` with the current frozen at ``t0`` and the obstacles as static circles:
-    swept along their predicted tracks over the leg (``sweep``) or where they are at
-    ``t0``, for the fast steady graph search."""
+    swept along their predicted tracks over the leg (``sweep``), where they are at
+    ``t0`` (False), or left out (None), for the fast steady graph search."""
     import dataclasses
 
-    from uuvplan.env.obstacles import StaticCircles
+    from uuvplan.env.obstacles import NO_OBSTACLES, StaticCircles
 
     current = problem.current.at_time(problem.t0)
     obstacles = problem.obstacles
-    if obstacles.count:
+    if sweep is None:
+        obstacles = NO_OBSTACLES
+    elif obstacles.count:
         horizon = 1.5 * problem.distance / problem.speed if sweep else 0.0
         cx, cy, r = obstacles.circles(problem.t0 + np.linspace(0.0, horizon, 8 if sweep else 1))
         obstacles = StaticCircles(cx.ravel(), cy.ravel(), r.ravel())
@@ -1185,12 +1176,7 @@ def _graph_reference(problem: LegProblem, sweep: bool | None, params: GraphParam
 
     ``sweep=None`` leaves the obstacles out of the lattice (an existence test of a path
     within the limits; obstacles are the refinements' business)."""
-    import dataclasses
-
-    from uuvplan.env.obstacles import NO_OBSTACLES
-
-    frozen = (_frozen_leg(problem, sweep) if sweep is not None
-              else dataclasses.replace(problem, current=problem.current.at_time(problem.t0), obstacles=NO_OBSTACLES))
+    frozen = _frozen_leg(problem, sweep)
     return evaluate_path(problem, plan_path(frozen, method="graph", params=params).points, method="graph")
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .cost import path_penalties
-from .kinematics import kinematic_series, segment_motion
+from .kinematics import kinematic_series, pass_times, segment_motion
 from .problem import LegProblem
 from .result import PathResult
 
@@ -116,10 +116,7 @@ def evaluate_path(
     # (the cost's conservative clearance tests would flag paths that merely pass close).
     pen["land"] = _land_violation(problem, p)
     pen["obstacle"] = _obstacle_violation(problem, p, motion.times)
-    times = motion.times.copy()
-    bad = np.flatnonzero(~motion.feasible)
-    if bad.size:
-        times[bad[0] + 1 :] = np.inf
+    times, _ = pass_times(motion)
     # The series are the very quantities the penalties were computed from (one yaw-rate
     # definition, the junction with the flown segment included).
     series = kinematic_series(motion, problem.entry)

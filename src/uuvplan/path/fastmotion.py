@@ -214,6 +214,18 @@ def table_velocity(table: VortexTable, t: FloatArray, x: FloatArray, y: FloatArr
 
 
 @numba.njit(cache=True, nogil=True)
+def _segment(pts: FloatArray, p: int, k: int) -> tuple[float, float, float, float]:
+    """Length [m] and unit direction of segment ``k`` of path ``p`` (zero direction if degenerate)."""
+    dx = pts[p, k + 1, 0] - pts[p, k, 0]
+    dy = pts[p, k + 1, 1] - pts[p, k, 1]
+    dz = pts[p, k + 1, 2] - pts[p, k, 2]
+    ds = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if ds > 0.0:
+        return ds, dx / ds, dy / ds, dz / ds
+    return ds, 0.0, 0.0, 0.0
+
+
+@numba.njit(cache=True, nogil=True)
 def _march(pts: FloatArray, t0: float, speed: float, cap: float, crab: bool, k0: int, knot: float, cx: FloatArray,
            cy: FloatArray, lrel: FloatArray, peak: FloatArray, radius: FloatArray, strength: FloatArray,
            u0: float, v0: float, out: FloatArray, feas: NDArray[np.bool_], times: FloatArray,
@@ -232,21 +244,14 @@ def _march(pts: FloatArray, t0: float, speed: float, cap: float, crab: bool, k0:
         s_prev = speed
         tx, ty, tz = 1.0, 0.0, 0.0
         for k in range(n - 1):
-            dx = pts[p, k + 1, 0] - pts[p, k, 0]
-            dy = pts[p, k + 1, 1] - pts[p, k, 1]
-            dz = pts[p, k + 1, 2] - pts[p, k, 2]
-            ds = math.sqrt(dx * dx + dy * dy + dz * dz)
+            ds, ux, uy, uz = _segment(pts, p, k)
             if ds > MIN_SEGMENT:
-                tx, ty, tz = dx / ds, dy / ds, dz / ds
+                tx, ty, tz = ux, uy, uz
             elif k == 0:  # a repeated sample keeps the direction of its neighbour (kinematics)
-                tx, ty, tz = 1.0, 0.0, 0.0
                 for j in range(1, n - 1):
-                    ex = pts[p, j + 1, 0] - pts[p, j, 0]
-                    ey = pts[p, j + 1, 1] - pts[p, j, 1]
-                    ez = pts[p, j + 1, 2] - pts[p, j, 2]
-                    el = math.sqrt(ex * ex + ey * ey + ez * ez)
+                    el, ux, uy, uz = _segment(pts, p, j)
                     if el > MIN_SEGMENT:
-                        tx, ty, tz = ex / el, ey / el, ez / el
+                        tx, ty, tz = ux, uy, uz
                         break
             mx = 0.5 * (pts[p, k, 0] + pts[p, k + 1, 0])
             my = 0.5 * (pts[p, k, 1] + pts[p, k + 1, 1])

@@ -102,6 +102,7 @@ __all__ = [
     "entry_of",
     "is_steady",
     "kinematic_series",
+    "pass_times",
     "segment_motion",
     "traverse",
     "turn_durations",
@@ -465,10 +466,15 @@ def traverse(
         p = np.column_stack([p, np.zeros(len(p))])
     if len(p) < 2:
         return np.full(len(p), float(t0)), np.ones(len(p), dtype=bool)
-    m = segment_motion(p, t0, speed, current, limits, tol=tol)
-    ok = np.concatenate([m.feasible[:1], m.feasible])
-    times = m.times.copy()
-    bad = np.flatnonzero(~m.feasible)
+    return pass_times(segment_motion(p, t0, speed, current, limits, tol=tol))
+
+
+def pass_times(motion: Motion) -> tuple[FloatArray, BoolArray]:
+    """Sample times of one path's ``motion`` with ``inf`` from the first sample it cannot reach
+    (a segment that cannot be held), and per-sample holdability, as :func:`traverse` returns them."""
+    ok = np.concatenate([motion.feasible[:1], motion.feasible])
+    times = np.array(motion.times, dtype=float)
+    bad = np.flatnonzero(~motion.feasible)
     if bad.size:
         times[bad[0] + 1 :] = np.inf
     return times, ok
