@@ -36,13 +36,18 @@ clamps to the nearest bound; ``"random"`` redraws the offending component
 uniformly in the box; ``"none"`` leaves trials unbounded (the cost function
 must then cope).
 
-Stopping
---------
-The run stops at the first of: ``max_generations``; ``time_limit`` seconds of
-wall time; ``stall_generations`` generations in a row without the best cost
-improving by more than ``tol``; a population cost spread
-``max(costs) - min(costs) <= tol`` (only when ``tol > 0``); a callback
-returning ``True``.  ``DEResult.stop_reason`` says which.
+Iterating and stopping
+----------------------
+:class:`DifferentialEvolution` holds the whole run state (:class:`DEState`)
+and runs one generation per ``next()`` (after scipy's
+``DifferentialEvolutionSolver``); the stop criteria are separate small
+objects (:mod:`uuvplan.optim.stop`).  :func:`minimize` is the loop over it
+with the criteria of :class:`DEParams`: the run stops at the first of
+``max_generations``; ``time_limit`` seconds of wall time (tested after every
+generation and before the first); ``stall_generations`` generations in a
+row without the best cost improving by more than ``tol``; a population cost
+spread ``max(costs) - min(costs) <= tol`` (only when ``tol > 0``); a
+callback returning ``True``.  ``DEResult.stop_reason`` says which.
 """
 
 from __future__ import annotations
@@ -57,13 +62,24 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uuvplan.errors import UuvplanError
+from uuvplan.optim.stop import (
+    AnyOf,
+    Converged,
+    MaxGenerations,
+    Stall,
+    StopCriterion,
+    TimeLimit,
+)
 
 __all__ = [
     "STRATEGIES",
     "CostFunction",
     "DEParams",
     "DEResult",
+    "DEState",
+    "DifferentialEvolution",
     "minimize",
+    "stop_criterion",
 ]
 
 log = logging.getLogger(__name__)
@@ -321,6 +337,232 @@ def _check_bounds(lower: ArrayLike, upper: ArrayLike) -> tuple[FloatArray, Float
 
 # --------------------------------------------------------------------------- engine
 
+#: ``refine(population, costs, rng) -> (population, costs) | None``.
+RefineFunction = Callable[[FloatArray, FloatArray, np.random.Generator],
+                          "tuple[FloatArray, FloatArray] | None"]
+
+
+def stop_criterion(params: DEParams) -> StopCriterion:
+    """The stop criteria that :class:`DEParams` describes, as one :class:`~uuvplan.optim.stop.AnyOf`.
+
+    Order (it decides the reason when several fire after the same
+    generation): stall, converged (only when ``tol > 0``), max generations,
+    time limit.
+    """
+    crit: list[StopCriterion] = []
+    if params.stall_generations is not None:
+        crit.append(Stall(int(params.stall_generations), float(params.tol)))
+    if params.tol > 0:
+        crit.append(Converged(float(params.tol)))
+    crit.append(MaxGenerations(int(params.max_generations)))
+    if params.time_limit is not None:
+        crit.append(TimeLimit(float(params.time_limit)))
+    return AnyOf(*crit)
+
+
+@dataclass
+class DEState:
+    """The whole state of a :class:`DifferentialEvolution` run between generations.
+
+    Attributes
+    ----------
+    population, costs : ndarray (pop, dim), (pop,)
+        Current population and its costs.
+    best : int
+        Row of the best individual.
+    history : list of float
+        Best cost after the initial evaluation and after every generation.
+    generation : int
+        Generations run.
+    n_evaluations : int
+        Individuals evaluated.
+    t_start : float
+        ``time.perf_counter()`` when the solver was created [s].
+    stop_reason : str or None
+        Why the run stopped; ``None`` while it may go on.
+    """
+
+    population: FloatArray
+    costs: FloatArray
+    best: int
+    history: list[float]
+    generation: int = 0
+    n_evaluations: int = 0
+    t_start: float = 0.0
+    stop_reason: str | None = None
+
+    @property
+    def elapsed(self) -> float:
+        """Wall time since the solver was created [s]."""
+        return time.perf_counter() - self.t_start
+
+    @property
+    def x(self) -> FloatArray:
+        """The best individual (a view; copy it to keep it)."""
+        return self.population[self.best]
+
+    @property
+    def cost(self) -> float:
+        """The best cost."""
+        return float(self.costs[self.best])
+
+
+class DifferentialEvolution:
+    """Differential Evolution as an iterator: one generation per :func:`next`.
+
+    ``DifferentialEvolution(cost, lower, upper, params, rng)`` draws and
+    evaluates the initial population; every ``next(solver)`` runs one
+    generation (mutation, crossover, bounds, evaluation, greedy selection,
+    the optional ``refine`` hook), then tests the stop criterion, and
+    returns the live :class:`DEState` (read it, do not mutate it).  Once the
+    criterion has fired, ``next`` raises ``StopIteration``; :meth:`stop`
+    ends a run from outside (e.g. a caller's own test) with a reason of its
+    choosing.  :meth:`result` gives the :class:`DEResult` at any point.
+
+    Parameters
+    ----------
+    cost, lower, upper, params, rng, init_population, x0, refine
+        As in :func:`minimize`.
+    stop : StopCriterion, optional
+        Replaces the criteria ``params`` describes (default
+        :func:`stop_criterion` of ``params``); tested after the initial
+        evaluation and after every generation.
+
+    Examples
+    --------
+    >>> solver = DifferentialEvolution(cost, lo, hi, DEParams(), rng)  # doctest: +SKIP
+    >>> for state in solver:  # doctest: +SKIP
+    ...     print(state.generation, state.cost)
+    """
+
+    def __init__(
+        self,
+        cost: CostFunction,
+        lower: ArrayLike,
+        upper: ArrayLike,
+        params: DEParams | None = None,
+        rng: np.random.Generator | None = None,
+        *,
+        init_population: ArrayLike | None = None,
+        x0: ArrayLike | None = None,
+        refine: RefineFunction | None = None,
+        stop: StopCriterion | None = None,
+    ) -> None:
+        t_start = time.perf_counter()
+        params = DEParams() if params is None else params
+        if rng is None:
+            raise UuvplanError("rng is required: pass numpy.random.default_rng(seed)")
+        lo, hi = _check_bounds(lower, upper)
+        self.cost_function = cost
+        self.params = params
+        self.rng = rng
+        self.lower, self.upper = lo, hi
+        self.refine = refine
+        self.criterion: StopCriterion = stop_criterion(params) if stop is None else stop
+        self._strategy: StrategyFunction = (
+            STRATEGIES[params.strategy] if isinstance(params.strategy, str) else params.strategy
+        )
+        # eq. 19 of the paper: one forced crossover index for the whole population
+        self._shared_k = params.strategy == "paper"
+        dim, npop = lo.size, int(params.pop_size)
+        self._idx = np.arange(npop)
+
+        pop = lo + rng.random((npop, dim)) * (hi - lo)
+        costs: FloatArray | None = None
+        n_eval = 0
+        if init_population is not None:
+            init = np.atleast_2d(np.asarray(init_population, dtype=float))
+            if init.ndim != 2 or init.shape[1] != dim:
+                raise UuvplanError(
+                    f"init_population must have shape (m, {dim}), got {np.shape(init_population)}"
+                )
+            init = _apply_bounds(init, lo, hi, "clip", rng)
+            if init.shape[0] > npop:
+                c_init = _evaluate(cost, init)
+                n_eval += init.shape[0]
+                keep = np.argsort(c_init, kind="stable")[:npop]
+                pop, costs = init[keep].copy(), c_init[keep]
+            else:
+                pop[: init.shape[0]] = init
+        if x0 is not None:
+            x0a = np.asarray(x0, dtype=float).reshape(-1)
+            if x0a.size != dim:
+                raise UuvplanError(f"x0 must have {dim} entries, got {x0a.size}")
+            pop[0] = np.clip(x0a, lo, hi)
+            costs = None  # row 0 changed: re-evaluate
+        if costs is None:
+            costs = _evaluate(cost, pop)
+            n_eval += npop
+        best = int(np.argmin(costs))
+        self.state = DEState(population=pop, costs=costs, best=best, history=[float(costs[best])],
+                             generation=0, n_evaluations=n_eval, t_start=t_start)
+        self.state.stop_reason = self.criterion(self.state)
+
+    def __iter__(self) -> DifferentialEvolution:
+        return self
+
+    def __next__(self) -> DEState:
+        st = self.state
+        if st.stop_reason is not None:
+            raise StopIteration
+        self.step()
+        st.stop_reason = self.criterion(st)
+        return st
+
+    def step(self) -> DEState:
+        """Run one generation whatever the stop criterion says; returns the state."""
+        st, rng, params = self.state, self.rng, self.params
+        pop, costs = st.population, st.costs
+        npop, dim = pop.shape
+        mutant = np.asarray(self._strategy(pop, costs, st.best, float(params.scale), rng),
+                            dtype=float)
+        cross = rng.random((npop, dim)) <= params.crossover
+        if self._shared_k:
+            cross[:, int(rng.integers(dim))] = True
+        else:
+            cross[self._idx, rng.integers(dim, size=npop)] = True
+        trial = _apply_bounds(np.where(cross, mutant, pop), self.lower, self.upper,
+                              params.boundary, rng)
+        c_trial = _evaluate(self.cost_function, trial)
+        st.n_evaluations += npop
+        better = c_trial <= costs
+        pop = np.where(better[:, None], trial, pop)
+        costs = np.where(better, c_trial, costs)
+        if self.refine is not None:
+            out = self.refine(pop, costs, rng)
+            if out is not None:
+                pop = np.asarray(out[0], dtype=float)
+                costs = np.asarray(out[1], dtype=float)
+        st.population, st.costs = pop, costs
+        st.generation += 1
+        st.best = int(np.argmin(costs))
+        st.history.append(float(costs[st.best]))
+        return st
+
+    def stop(self, reason: str) -> None:
+        """End the run now with ``reason`` (later ``next`` calls raise ``StopIteration``)."""
+        self.state.stop_reason = str(reason)
+
+    @property
+    def stopped(self) -> bool:
+        """Whether the run has ended."""
+        return self.state.stop_reason is not None
+
+    def result(self, copy: bool = True) -> DEResult:
+        """The outcome so far as a :class:`DEResult` (population copied unless ``copy=False``)."""
+        st = self.state
+        return DEResult(
+            x=st.population[st.best].copy(),
+            cost=float(st.costs[st.best]),
+            population=st.population.copy() if copy else st.population,
+            costs=st.costs.copy() if copy else st.costs,
+            history=np.asarray(st.history),
+            n_evaluations=st.n_evaluations,
+            n_generations=st.generation,
+            wall_time=st.elapsed,
+            stop_reason=st.stop_reason or "max_generations",
+        )
+
 
 def minimize(
     cost: CostFunction,
@@ -332,10 +574,12 @@ def minimize(
     init_population: ArrayLike | None = None,
     x0: ArrayLike | None = None,
     callback: Callable[[DEResult], bool | None] | None = None,
-    refine: Callable[[FloatArray, FloatArray, np.random.Generator], tuple[FloatArray, FloatArray] | None]
-    | None = None,
+    refine: RefineFunction | None = None,
 ) -> DEResult:
     """Minimise ``cost`` over the box ``[lower, upper]`` by Differential Evolution.
+
+    A thin loop over :class:`DifferentialEvolution` with the stop criteria of
+    ``params`` (:func:`stop_criterion`) and an optional callback.
 
     Parameters
     ----------
@@ -357,7 +601,9 @@ def minimize(
     callback : callable, optional
         ``callback(state: DEResult) -> bool | None`` after every generation
         (``state`` holds the current best, population and history; do not
-        mutate it).  Returning ``True`` stops the run.
+        mutate it).  Returning ``True`` stops the run (reason
+        ``"callback"``, which wins over a criterion firing at the same
+        generation).
     refine : callable, optional
         Lamarckian hook ``refine(population, costs, rng) -> (population,
         costs) | None`` after every generation (e.g. a local search that
@@ -367,110 +613,14 @@ def minimize(
     -------
     DEResult
     """
-    t_start = time.perf_counter()
-    params = DEParams() if params is None else params
-    if rng is None:
-        raise UuvplanError("rng is required: pass numpy.random.default_rng(seed)")
-    lo, hi = _check_bounds(lower, upper)
-    dim, npop = lo.size, int(params.pop_size)
-    strategy: StrategyFunction = (
-        STRATEGIES[params.strategy] if isinstance(params.strategy, str) else params.strategy
-    )
-    shared_k = params.strategy == "paper"
-
-    pop = lo + rng.random((npop, dim)) * (hi - lo)
-    costs: FloatArray | None = None
-    n_eval = 0
-    if init_population is not None:
-        init = np.atleast_2d(np.asarray(init_population, dtype=float))
-        if init.ndim != 2 or init.shape[1] != dim:
-            raise UuvplanError(
-                f"init_population must have shape (m, {dim}), got {np.shape(init_population)}"
-            )
-        init = _apply_bounds(init, lo, hi, "clip", rng)
-        if init.shape[0] > npop:
-            c_init = _evaluate(cost, init)
-            n_eval += init.shape[0]
-            keep = np.argsort(c_init, kind="stable")[:npop]
-            pop, costs = init[keep].copy(), c_init[keep]
-        else:
-            pop[: init.shape[0]] = init
-    if x0 is not None:
-        x0a = np.asarray(x0, dtype=float).reshape(-1)
-        if x0a.size != dim:
-            raise UuvplanError(f"x0 must have {dim} entries, got {x0a.size}")
-        pop[0] = np.clip(x0a, lo, hi)
-        costs = None  # row 0 changed: re-evaluate
-    if costs is None:
-        costs = _evaluate(cost, pop)
-        n_eval += npop
-
-    best = int(np.argmin(costs))
-    history = [float(costs[best])]
-    stall = 0
-    stop_reason = "max_generations"
-    gen = 0
-    idx = np.arange(npop)
-
-    def state() -> DEResult:
-        assert costs is not None  # evaluated before the first generation
-        return DEResult(
-            x=pop[best].copy(),
-            cost=float(costs[best]),
-            population=pop,
-            costs=costs,
-            history=np.asarray(history),
-            n_evaluations=n_eval,
-            n_generations=gen,
-            wall_time=time.perf_counter() - t_start,
-            stop_reason=stop_reason,
-        )
-
-    while gen < params.max_generations:
-        if params.time_limit is not None and time.perf_counter() - t_start >= params.time_limit:
-            stop_reason = "time_limit"
-            break
-        mutant = np.asarray(strategy(pop, costs, best, float(params.scale), rng), dtype=float)
-        cross = rng.random((npop, dim)) <= params.crossover
-        if shared_k:
-            cross[:, int(rng.integers(dim))] = True  # eq. 19, one k for the population
-        else:
-            cross[idx, rng.integers(dim, size=npop)] = True
-        trial = _apply_bounds(np.where(cross, mutant, pop), lo, hi, params.boundary, rng)
-        c_trial = _evaluate(cost, trial)
-        n_eval += npop
-        better = c_trial <= costs
-        pop = np.where(better[:, None], trial, pop)
-        costs = np.where(better, c_trial, costs)
-        if refine is not None:
-            out = refine(pop, costs, rng)
-            if out is not None:
-                pop = np.asarray(out[0], dtype=float)
-                costs = np.asarray(out[1], dtype=float)
-        gen += 1
-        prev = history[-1]
-        best = int(np.argmin(costs))
-        history.append(float(costs[best]))
-        if prev - history[-1] > params.tol:
-            stall = 0
-        else:
-            stall += 1
-        if callback is not None and callback(state()):
-            stop_reason = "callback"
-            break
-        if params.stall_generations is not None and stall >= params.stall_generations:
-            stop_reason = "stall"
-            break
-        if params.tol > 0 and float(np.max(costs) - np.min(costs)) <= params.tol:
-            stop_reason = "converged"
-            break
-
-    result = state()
-    result.population = pop.copy()
-    result.costs = costs.copy()
-    result.stop_reason = stop_reason
+    solver = DifferentialEvolution(cost, lower, upper, params, rng, init_population=init_population,
+                                   x0=x0, refine=refine)
+    for _ in solver:
+        if callback is not None and callback(solver.result(copy=False)):
+            solver.stop("callback")
+    result = solver.result()
     log.debug(
         "DE stopped (%s) after %d generations, %d evaluations, best %.6g",
-        stop_reason, gen, n_eval, result.cost,
+        result.stop_reason, result.n_generations, result.n_evaluations, result.cost,
     )
     return result

@@ -32,19 +32,19 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from uuvplan.errors import UuvplanError
-from uuvplan.optim.de import DEParams, minimize
+from uuvplan.optim.de import DEParams, DifferentialEvolution, minimize
 from uuvplan.route.decode import decode_population, encode_route
 from uuvplan.route.ils import _ils
 from uuvplan.route.local_search import improve_routes
 from uuvplan.route.problem import RouteProblem, RouteResult
 
-__all__ = ["DELS_DEFAULTS", "DE_DEFAULTS", "DELSParams", "plan_de", "plan_de_ls", "with_time_limit"]
+__all__ = ["DELS_DEFAULTS", "DE_DEFAULTS", "DELSParams", "MemeticSearch", "plan_de", "plan_de_ls",
+           "with_time_limit"]
 
 log = logging.getLogger(__name__)
 
@@ -223,105 +223,182 @@ def _value_bound(problem: RouteProblem, s: _Setup, allowed: NDArray[np.int64]) -
     return ub
 
 
-def _run_memetic(problem: RouteProblem, rng: np.random.Generator, params: DELSParams,
-                 warm_start: RouteResult | None) -> RouteResult:
-    """The memetic planner (``de-ls``), see the module docstring."""
+class MemeticSearch:
+    """One run of the memetic planner ``de-ls`` with its state held explicitly.
+
+    The phases of the module docstring as steps: the constructor prepares
+    the problem (the candidate and allowed stations, the value's upper bound
+    ``ub``, the route capacity) and the DE solver of phase 1
+    (:class:`~uuvplan.optim.de.DifferentialEvolution`, not yet run);
+    :meth:`de_step` runs one DE generation with its Lamarckian refinement,
+    :meth:`ils` the iterated local searches of phase 2, and :meth:`result`
+    builds the :class:`RouteResult`.  :meth:`run` does all three.  The best
+    route the refinement met (``top_route``, ``top_value``, ``top_cost``)
+    and the count of local searches (``n_local_searches``) are attributes,
+    as is ``done`` (nothing to search: ``early`` holds the result).
+
+    Every random draw comes from ``rng``, in the same order as one call of
+    :func:`plan_de_ls`; the same seed gives the same route.
+    """
+
     method = "de-ls"
-    t0 = time.perf_counter()
-    s = _prepare(problem, method, t0)
-    if isinstance(s, RouteResult):
-        return s
-    m = s.cand.shape[0]
-    budget = problem.budget
-    closed = problem.start == problem.goal
-    # stations a route may hold: the candidates and those of a triangle-breaking base path
-    allowed = np.concatenate([s.cand, s.base[1:-1]]).astype(np.int64)
-    ub = _value_bound(problem, s, allowed)
-    # a station that does not fit on its own never fits: leave it out of every scan (the
-    # base path's stations stay, whatever their times, so the start routes remain valid)
-    alone = s.tt[problem.start, allowed] + s.tt[allowed, problem.goal]
-    fits = (alone <= budget) | np.isin(allowed, s.base[1:-1])
-    allowed = allowed[fits]
-    cap = 2 * s.base.shape[0] + m + 2  # room for any decoded route and any route of allowed
-    tol = 1e-9 * (1.0 + abs(ub))
 
-    def cost(keys: NDArray[np.float64]) -> NDArray[np.float64]:
-        _, _, times, vals = decode_population(keys, s.cand, s.tt, s.base, budget, s.values)
-        return problem.cost_of(vals, times)
+    def __init__(self, problem: RouteProblem, rng: np.random.Generator, params: DELSParams,
+                 warm_start: RouteResult | None = None) -> None:
+        self.t0 = time.perf_counter()
+        self.problem, self.rng, self.params, self.warm_start = problem, rng, params, warm_start
+        self.top_value, self.top_cost = -math.inf, math.inf
+        self.top_route: list[int] | None = None
+        self.n_local_searches = 0
+        self.ils_route: list[int] | None = None
+        self.n_kicks = 0
+        self.n_starts = 0
+        prepared = _prepare(problem, self.method, self.t0)
+        self.early: RouteResult | None = prepared if isinstance(prepared, RouteResult) else None
+        if self.early is not None:
+            return
+        assert isinstance(prepared, _Setup)
+        s = self.setup = prepared
+        self.m = s.cand.shape[0]
+        budget = problem.budget
+        # stations a route may hold: the candidates and those of a triangle-breaking base path
+        allowed = np.concatenate([s.cand, s.base[1:-1]]).astype(np.int64)
+        self.ub = _value_bound(problem, s, allowed)
+        # a station that does not fit on its own never fits: leave it out of every scan (the
+        # base path's stations stay, whatever their times, so the start routes remain valid)
+        alone = s.tt[problem.start, allowed] + s.tt[allowed, problem.goal]
+        fits = (alone <= budget) | np.isin(allowed, s.base[1:-1])
+        self.allowed = allowed[fits]
+        self.cap = 2 * s.base.shape[0] + self.m + 2  # any decoded route and any route of allowed
+        self.tol = 1e-9 * (1.0 + abs(self.ub))
+        init, x0 = _initial(s, warm_start, params.de.pop_size, rng)
+        self.de = DifferentialEvolution(self._cost, np.zeros(self.m), np.ones(self.m), params.de,
+                                        rng, init_population=init, x0=x0, refine=self._refine)
 
-    def improve(keys: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64],
-                                                    NDArray[np.float64]]:
-        routes, lengths, _, _ = decode_population(keys, s.cand, s.tt, s.base, budget, s.values)
-        padded = np.full((routes.shape[0], cap), -1, dtype=np.int64)
+    @property
+    def done(self) -> bool:
+        """True when there is nothing to search (see ``early``)."""
+        return self.early is not None
+
+    # ------------------------------------------------------------------ phase 1: memetic DE
+
+    def _cost(self, keys: NDArray[np.float64]) -> NDArray[np.float64]:
+        s = self.setup
+        _, _, times, vals = decode_population(keys, s.cand, s.tt, s.base, self.problem.budget,
+                                              s.values)
+        return self.problem.cost_of(vals, times)
+
+    def _improve(self, keys: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64],
+                                                           NDArray[np.float64]]:
+        s = self.setup
+        routes, lengths, _, _ = decode_population(keys, s.cand, s.tt, s.base, self.problem.budget,
+                                                  s.values)
+        padded = np.full((routes.shape[0], self.cap), -1, dtype=np.int64)
         padded[:, : routes.shape[1]] = routes
-        return improve_routes(padded, lengths, allowed, s.tt, s.values, budget)
+        return improve_routes(padded, lengths, self.allowed, s.tt, s.values, self.problem.budget)
 
-    top: dict[str, Any] = {"value": -math.inf, "cost": math.inf, "route": None}
-    n_ls = [0]
-
-    def refine(pop: NDArray[np.float64], costs: NDArray[np.float64], g: np.random.Generator):
+    def _refine(self, pop: NDArray[np.float64], costs: NDArray[np.float64],
+                g: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         # Lamarckian step: improve the best and two random individuals, write them back
+        problem = self.problem
         picks = [int(np.argmin(costs))] + [int(i) for i in g.choice(pop.shape[0], size=2,
                                                                     replace=False)]
-        routes, lengths, _ = improve(pop[picks])
-        n_ls[0] += len(picks)
+        routes, lengths, _ = self._improve(pop[picks])
+        self.n_local_searches += len(picks)
         for q, i in enumerate(picks):
             route = routes[q, : lengths[q]].tolist()
             c_route = float(problem.route_cost(route))
-            if c_route < top["cost"]:
-                top["value"], top["cost"], top["route"] = problem.route_value(route), c_route, route
-            keys = encode_route(route, s.cand, pop[i])
-            c_keys = float(cost(keys[None, :])[0])
+            if c_route < self.top_cost:
+                self.top_value, self.top_cost, self.top_route = (problem.route_value(route),
+                                                                 c_route, route)
+            keys = encode_route(route, self.setup.cand, pop[i])
+            c_keys = float(self._cost(keys[None, :])[0])
             if c_keys <= costs[i]:
                 pop[i], costs[i] = keys, c_keys
         return pop, costs
 
-    def reached(_state: object) -> bool:
-        return bool(top["value"] >= ub - tol)
+    @property
+    def bound_reached(self) -> bool:
+        """Whether the refinement met a route of the value's upper bound."""
+        return bool(self.top_value >= self.ub - self.tol)
 
-    init, x0 = _initial(s, warm_start, params.de.pop_size, rng)
-    res = minimize(cost, np.zeros(m), np.ones(m), params.de, rng, init_population=init, x0=x0,
-                   refine=refine, callback=reached)
+    def de_step(self) -> bool:
+        """One DE generation; False once phase 1 is over (its criteria or the upper bound)."""
+        if self.de.stopped:
+            return False
+        next(self.de, None)
+        if self.bound_reached:
+            self.de.stop("upper bound")
+        return not self.de.stopped
 
-    # iterated local searches from fresh random priority vectors, not from the DE
-    # population: it has converged around its best by now, and a start in that basin
-    # draws the others into it through the relinking kicks (measured on the OPLib sets:
-    # fewer runs at the best known score); the DE's best route competes at the end
-    keys = rng.random((params.starts, m))
-    routes, lengths, _, _ = decode_population(keys, s.cand, s.tt, s.base, budget, s.values)
-    rows = list(range(keys.shape[0]))
-    starts = np.full((len(rows) + 1, cap), -1, dtype=np.int64)
-    starts[: len(rows), : routes.shape[1]] = routes[rows]
-    start_len = np.zeros(len(rows) + 1, dtype=np.int64)
-    start_len[: len(rows)] = lengths[rows]
-    if warm_start is not None and warm_start.route and problem.check_route(warm_start.route) is None:
-        # the previous plan, when it is still valid, is a start of its own
-        starts[-1, : len(warm_start.route)] = warm_start.route
-        start_len[-1] = len(warm_start.route)
-    else:
-        starts, start_len = starts[:-1], start_len[:-1]
-    out = np.full(cap, -1, dtype=np.int64)
-    seed = int(rng.integers(1, 2**62))
-    kicks = params.kicks
-    if params.de.time_limit is not None and time.perf_counter() - t0 >= params.de.time_limit:
-        kicks = 0
-    nr, _, _, n_kicks = _ils(starts, start_len, allowed, s.tt, s.values, budget, closed, ub,
-                             kicks, params.stall, params.restart, params.strength,
-                             params.accept, seed, out)
-    best = out[:nr].tolist()
-    if top["route"] is not None and top["cost"] < problem.route_cost(best):
-        best = list(top["route"])
-    history = res.history.tolist()
-    result = _finish(problem, best, method, history=history,
-                     n_evaluations=res.n_evaluations, population=res.population.copy(),
-                     population_stations=s.cand.tolist(),
-                     message=f"DE stopped: {res.stop_reason} after {res.n_generations} generations, "
-                     f"{n_ls[0]} local searches; {n_kicks} kicks from {len(start_len)} starts"
-                     + (", upper bound reached" if problem.route_value(best) >= ub - tol else ""))
-    if history and result.cost < history[-1]:
-        result.history = [*history, result.cost]
-    result.wall_time = time.perf_counter() - t0
-    return result
+    # ------------------------------------------------------------------ phase 2: ILS
+
+    def ils(self) -> list[int]:
+        """The parallel iterated local searches; returns their best route."""
+        problem, s, rng, params = self.problem, self.setup, self.rng, self.params
+        budget = problem.budget
+        # iterated local searches from fresh random priority vectors, not from the DE
+        # population: it has converged around its best by now, and a start in that basin
+        # draws the others into it through the relinking kicks (measured on the OPLib sets:
+        # fewer runs at the best known score); the DE's best route competes at the end
+        keys = rng.random((params.starts, self.m))
+        routes, lengths, _, _ = decode_population(keys, s.cand, s.tt, s.base, budget, s.values)
+        rows = list(range(keys.shape[0]))
+        starts = np.full((len(rows) + 1, self.cap), -1, dtype=np.int64)
+        starts[: len(rows), : routes.shape[1]] = routes[rows]
+        start_len = np.zeros(len(rows) + 1, dtype=np.int64)
+        start_len[: len(rows)] = lengths[rows]
+        warm = self.warm_start
+        if warm is not None and warm.route and problem.check_route(warm.route) is None:
+            # the previous plan, when it is still valid, is a start of its own
+            starts[-1, : len(warm.route)] = warm.route
+            start_len[-1] = len(warm.route)
+        else:
+            starts, start_len = starts[:-1], start_len[:-1]
+        out = np.full(self.cap, -1, dtype=np.int64)
+        seed = int(rng.integers(1, 2**62))
+        kicks = params.kicks
+        if params.de.time_limit is not None and time.perf_counter() - self.t0 >= params.de.time_limit:
+            kicks = 0
+        nr, _, _, self.n_kicks = _ils(starts, start_len, self.allowed, s.tt, s.values, budget,
+                                      problem.start == problem.goal, self.ub, kicks, params.stall,
+                                      params.restart, params.strength, params.accept, seed, out)
+        self.n_starts = len(start_len)
+        self.ils_route = out[:nr].tolist()
+        return self.ils_route
+
+    # ------------------------------------------------------------------ result
+
+    def result(self) -> RouteResult:
+        """The better of the ILS route and the DE phase's best route, as a result."""
+        if self.early is not None:
+            return self.early
+        problem = self.problem
+        best = list(self.ils_route) if self.ils_route is not None else [problem.start, problem.goal]
+        if self.top_route is not None and self.top_cost < problem.route_cost(best):
+            best = list(self.top_route)
+        res = self.de.result()
+        history = res.history.tolist()
+        result = _finish(
+            problem, best, self.method, history=history, n_evaluations=res.n_evaluations,
+            population=res.population, population_stations=self.setup.cand.tolist(),
+            message=f"DE stopped: {res.stop_reason} after {res.n_generations} generations, "
+            f"{self.n_local_searches} local searches; {self.n_kicks} kicks from {self.n_starts} "
+            "starts" + (", upper bound reached" if problem.route_value(best) >= self.ub - self.tol
+                        else ""))
+        if history and result.cost < history[-1]:
+            result.history = [*history, result.cost]
+        result.wall_time = time.perf_counter() - self.t0
+        return result
+
+    def run(self) -> RouteResult:
+        """Both phases and the result."""
+        if self.early is not None:
+            return self.early
+        while self.de_step():
+            pass
+        self.ils()
+        return self.result()
 
 
 def _params(params: DEParams | None, defaults: DEParams) -> DEParams:
@@ -355,7 +432,7 @@ def plan_de_ls(problem: RouteProblem, rng: np.random.Generator,
     else:
         raise UuvplanError("params for 'de-ls' must be DELSParams or DEParams, "
                            f"got {type(params).__name__}")
-    return _run_memetic(problem, rng, p, warm_start)
+    return MemeticSearch(problem, rng, p, warm_start).run()
 
 
 def with_time_limit(params: DEParams | DELSParams, seconds: float | None) -> DEParams | DELSParams:
