@@ -76,6 +76,11 @@ def _common(p: argparse.ArgumentParser, n: int, out: str) -> None:
         "--sigma", type=float, default=DEFAULT_SIGMA, metavar="M",
         help=f"std of the network's Gaussian transformation [m] (default: {DEFAULT_SIGMA:g})",
     )  # fmt: skip
+    p.add_argument(
+        "--timeout", type=common.finite_float, default=None, metavar="SECONDS",
+        help="wall-clock budget of one run; a run past it is stopped and recorded as a "
+        "timeout run (retried on resume)",
+    )  # fmt: skip
     add_planner_options(p)
     p.add_argument("--quiet", action="store_true",
                    help="no progress (a bar on a terminal, else a line per finished run on stderr)")
@@ -93,6 +98,8 @@ def _check(args: argparse.Namespace) -> None:
         parse_scheduler(args.scheduler)
     if not args.sigma >= 0 or args.sigma == float("inf"):
         raise ExperimentError(f"--sigma {args.sigma}: must be a finite distance >= 0 m")
+    if args.timeout is not None and not args.timeout > 0:
+        raise ExperimentError(f"--timeout {args.timeout:g}: give a number of seconds > 0")
 
 
 def _params(args: argparse.Namespace) -> dict[str, Any]:
@@ -112,11 +119,12 @@ def _report(exp: ExperimentResult, files: list[Path]) -> None:
     failed = exp.failed_records
     print(
         f"{exp.name}: {len(exp.records)}/{exp.n} runs recorded ({exp.n_resumed} resumed, "
-        f"{exp.n_executed} run now) in {exp.wall_time:.1f} s; {len(failed)} raised"
+        f"{exp.n_executed} run now) in {exp.wall_time:.1f} s; {len(failed)} raised or timed out"
     )
     for rec in failed[:5]:
         err = rec.error or {}
-        print(f"  run {rec.index + 1}: {err.get('type')}: {err.get('message')}")
+        what = "timed out" if rec.status == "timeout" else f"{err.get('type')}:"
+        print(f"  run {rec.index + 1}: {what} {err.get('message')}")
     if len(failed) > 5:
         print(f"  ... and {len(failed) - 5} more (see runs.jsonl); rerun to retry them")
     if files:
@@ -131,7 +139,7 @@ def run_trials_cmd(args: argparse.Namespace) -> int:
     _check(args)
     outcome = run_trials(
         args.n, args.seed, params=_params(args), out=args.out, workers=args.workers,
-        scheduler=args.scheduler, progress=False if args.quiet else None,
+        scheduler=args.scheduler, progress=False if args.quiet else None, timeout=args.timeout,
     )  # fmt: skip
     print(outcome.table.to_markdown())
     print(compare_with_paper(outcome.table))
@@ -149,6 +157,7 @@ def run_montecarlo_cmd(args: argparse.Namespace) -> int:
     outcome = run_montecarlo(
         args.n, args.seed, stations=stations, params=_params(args), out=args.out,
         workers=args.workers, scheduler=args.scheduler, progress=False if args.quiet else None,
+        timeout=args.timeout,
     )  # fmt: skip
     print(outcome.summary.to_markdown())
     _report(outcome.experiment, outcome.files)

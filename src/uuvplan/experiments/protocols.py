@@ -342,17 +342,20 @@ def run_trials(
     progress: bool | None = None,
     stop_after: int | None = None,
     run_fn: RunFunction = trial_run,
+    timeout: float | None = None,
 ) -> TrialsOutcome:
     """The Table II protocol: ``n`` trials, Table II written to ``out`` (when given).
 
     ``params`` comes from :func:`experiment_params` (default: the default scenario and
-    planners).  ``run_fn`` replaces the mission (tests).  Resumes from ``out``; see
-    :func:`~uuvplan.experiments.runner.run_experiment` for the other arguments.
+    planners).  ``run_fn`` replaces the mission (tests).  ``timeout`` is the wall-clock
+    budget of one run [s] (a run past it is recorded with status ``timeout``).  Resumes
+    from ``out``; see :func:`~uuvplan.experiments.runner.run_experiment` for the other
+    arguments.
     """
     params = experiment_params() if params is None else params
     exp = run_experiment(
         run_fn, n, seed, params, name="trials", out=out, workers=workers,
-        scheduler=scheduler, progress=progress, stop_after=stop_after,
+        scheduler=scheduler, progress=progress, stop_after=stop_after, timeout=timeout,
     )  # fmt: skip
     table = table2(exp.results, n_runs=n)
     files = write_table2(table, out) if out is not None else []
@@ -371,6 +374,7 @@ def run_montecarlo(
     progress: bool | None = None,
     stop_after: int | None = None,
     run_fn: RunFunction = montecarlo_run,
+    timeout: float | None = None,
 ) -> MonteCarloOutcome:
     """The Fig. 12 protocol: ``n`` runs with station counts uniform in ``stations``.
 
@@ -380,13 +384,19 @@ def run_montecarlo(
     lo, hi = parse_station_range(stations)
     params = dict(experiment_params() if params is None else params)
     if run_fn is montecarlo_run:
+        from uuvplan.errors import ScenarioError
         from uuvplan.scenario import Scenario
 
-        with_station_count(Scenario.from_dict(params["scenario"]), lo)  # fail fast
+        base = Scenario.from_dict(params["scenario"])
+        for count in (lo, hi):  # fail fast, here, not once per run in the workers
+            try:
+                with_station_count(base, count)
+            except ScenarioError as exc:
+                raise ExperimentError(f"--stations {lo}-{hi}: {exc}") from None
     params["stations"] = [lo, hi]
     exp = run_experiment(
         run_fn, n, seed, params, name="montecarlo", out=out, workers=workers,
-        scheduler=scheduler, progress=progress, stop_after=stop_after,
+        scheduler=scheduler, progress=progress, stop_after=stop_after, timeout=timeout,
     )  # fmt: skip
     summary = montecarlo_summary(exp.results, n_runs=n)
     files = write_montecarlo(summary, out) if out is not None else []

@@ -25,25 +25,40 @@ On-disk layout (``out`` directory)
   larger ``n`` extends an experiment, a smaller one reports its first runs.
 * ``runs.jsonl``: one JSON object per finished run (see :class:`RunRecord`), appended as
   runs finish, in completion order.  Only the parent process writes it: each line is
-  written with a single ``os.write`` on an ``O_APPEND`` descriptor followed by ``fsync``,
-  so a crash can at worst leave one truncated *last* line, which the loader ignores (that
-  run is simply redone).  When a run index occurs several times, the last line wins.
+  written whole (one ``os.write`` on an ``O_APPEND`` descriptor, repeated until every byte
+  is out) and ``fsync``-ed before the next run is stored, so a crash can at worst leave
+  one truncated *last* line.  A resume detects it, cuts it off the file (with a warning)
+  and redoes that run.  When a run index occurs several times, the last line wins.
+* ``experiment.lock``: an advisory ``fcntl.flock`` lock held by the process that runs or
+  resumes the experiment, so two resumes into one directory cannot duplicate or lose runs:
+  the second is refused with :class:`ExperimentLocked`.
 
-Resuming: runs whose last record is ``ok`` are skipped; runs recorded as ``failed``
-(the run function raised, or its worker died) are retried, so a transient failure
-heals on the next invocation while a deterministic one is recorded again.
+Resuming: runs whose last record is ``ok`` (with a ``result`` dict) are skipped; runs
+recorded as ``failed`` or ``timeout`` (the run function raised, its worker died, it ran
+past ``timeout``), and records that are malformed (``ok`` without a result, a wrong
+type), are retried, so a transient failure heals on the next invocation while a
+deterministic one is recorded again.
+
+Process hygiene: pool workers die with the process that started them (a watchdog on its
+pid, and ``PR_SET_PDEATHSIG`` on Linux), and the forkserver exits once they are gone, so a
+``kill -9`` of the parent leaves no process behind.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
+import errno
 import json
 import logging
 import math
 import multiprocessing
 import os
 import re
+import select
+import signal
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -60,11 +75,26 @@ log = logging.getLogger(__name__)
 
 RUNS_FILE = "runs.jsonl"
 EXPERIMENT_FILE = "experiment.json"
+LOCK_FILE = "experiment.lock"
 FORMAT_VERSION = 1
+
+#: Largest ``experiment.json`` read [bytes]: it holds a scenario dict, never megabytes.
+MAX_EXPERIMENT_FILE = 16 * 2**20
+
+#: Record statuses; every status but ``ok`` is an error run (retried on resume).
+STATUSES = ("ok", "failed", "timeout")
 
 
 class ExperimentError(UuvplanError):
     """An experiment that cannot start: bad options, a mismatching ``--out``, no Dask."""
+
+
+class ExperimentLocked(ExperimentError):
+    """Another process holds the experiment directory's lock (it is running or resuming)."""
+
+
+class RunTimeout(BaseException):  # not Exception: no ``except Exception`` in a run swallows it
+    """Raised inside a run that exceeds its wall-clock budget (see ``timeout``)."""
 
 
 # -- run specification and record ------------------------------------------------------------
@@ -133,8 +163,8 @@ class RunRecord:
 
     @property
     def ok(self) -> bool:
-        """True when the run finished without raising."""
-        return self.status == "ok"
+        """True when the run finished without raising and returned its result dict."""
+        return self.status == "ok" and isinstance(self.result, dict)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
@@ -149,14 +179,44 @@ class RunRecord:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RunRecord:
-        """Inverse of :meth:`to_dict` (KeyError/TypeError on a malformed dict)."""
+        """Inverse of :meth:`to_dict`.
+
+        Raises ``ValueError`` when ``data`` has no usable run index (not a dict, ``index``
+        missing or not an integer >= 0).  Any other defect (an unknown status, ``ok``
+        without a result dict, a non-dict error, a wrong ``wall_time``) gives a
+        ``failed`` record that says what was wrong, so the run is redone, never counted
+        as finished.
+        """
+        if not isinstance(data, dict):
+            raise ValueError(f"a run record is a JSON object, not {type(data).__name__}")
+        index = data.get("index")
+        if type(index) is not int or index < 0:  # bool and float are not run indices
+            raise ValueError(f"run record index {index!r} is not an integer >= 0")
+        status, result, error = data.get("status"), data.get("result"), data.get("error")
+        wall = data.get("wall_time", 0.0)
+        key = data.get("spawn_key", [])
+        problem = None
+        if status not in STATUSES:
+            problem = f"unknown status {str(status)[:40]!r}"
+        elif status == "ok" and not isinstance(result, dict):
+            problem = f"status ok but result is {type(result).__name__}, not a dict"
+        elif status != "ok" and error is not None and not isinstance(error, dict):
+            problem = f"error is {type(error).__name__}, not a dict"
+        if type(wall) not in (int, float) or not math.isfinite(wall):
+            wall = 0.0
+        if not (isinstance(key, list) and all(type(k) is int for k in key)):
+            key = []
+        if problem is not None:
+            return cls(index, "failed", error={"type": "MalformedRecord", "message": problem,
+                                               "traceback": ""},
+                       wall_time=float(wall), spawn_key=key)  # fmt: skip
         return cls(
-            index=int(data["index"]),
-            status=str(data["status"]),
-            result=data.get("result"),
-            error=data.get("error"),
-            wall_time=float(data.get("wall_time", 0.0)),
-            spawn_key=list(data.get("spawn_key", [])),
+            index=index,
+            status=status,
+            result=result if status == "ok" else None,
+            error={str(k): str(v) for k, v in error.items()} if isinstance(error, dict) else None,
+            wall_time=float(wall),
+            spawn_key=key,
         )
 
 
@@ -216,23 +276,59 @@ def make_run_specs(
     return [RunSpec(i, common, ss) for i, ss in enumerate(children)]
 
 
-def execute_run(fn: Callable[[RunSpec], dict[str, Any]], spec: RunSpec) -> dict[str, Any]:
+def execute_run(
+    fn: Callable[[RunSpec], dict[str, Any]], spec: RunSpec, timeout: float | None = None
+) -> dict[str, Any]:
     """Run ``fn(spec)`` and return its :class:`RunRecord` as a dict; never raises.
 
     Executed on the worker: an exception inside the run becomes a ``failed`` record with
-    its type, message and traceback, so one bad run never stops the others.
+    its type, message and traceback, so one bad run never stops the others.  With
+    ``timeout`` [s] (wall clock), a run still going after that long is stopped by
+    ``SIGALRM`` and recorded with status ``timeout``.  The alarm needs the main thread of
+    a POSIX process (the local pool's workers and ``workers=1`` from a script or the CLI);
+    elsewhere (Dask's worker threads) the budget is not enforced and a warning says so.
     """
     start = time.perf_counter()
     try:
-        result = fn(spec)
+        with _alarm(timeout):
+            result = fn(spec)
         if not isinstance(result, dict):
             raise TypeError(f"run function returned {type(result).__name__}, expected dict")
         record = RunRecord(spec.index, "ok", result=_jsonable(result))
+    except RunTimeout:
+        record = RunRecord(spec.index, "timeout", error={
+            "type": "Timeout",
+            "message": f"the run took longer than --timeout {timeout:g} s and was stopped",
+            "traceback": "",
+        })  # fmt: skip
     except Exception as exc:
         record = RunRecord(spec.index, "failed", error=_error_dict(exc))
     record.wall_time = time.perf_counter() - start
     record.spawn_key = list(spec.seed.spawn_key)
     return record.to_dict()
+
+
+@contextmanager
+def _alarm(timeout: float | None) -> Iterator[None]:
+    """Raise :class:`RunTimeout` in this thread after ``timeout`` seconds of wall clock."""
+    if timeout is None:
+        yield
+        return
+    if not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
+        log.warning("--timeout is not enforced here (not the main thread of a POSIX process)")
+        yield
+        return
+
+    def expire(signum: int, frame: Any) -> None:
+        raise RunTimeout
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, float(timeout))
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 def _error_dict(exc: BaseException) -> dict[str, str]:
@@ -270,19 +366,66 @@ class RunStore:
         """Path of ``runs.jsonl``."""
         return self.out / RUNS_FILE
 
+    @property
+    def lock_path(self) -> Path:
+        """Path of ``experiment.lock``."""
+        return self.out / LOCK_FILE
+
+    @contextmanager
+    def lock(self) -> Iterator[None]:
+        """Hold the directory's exclusive lock (``fcntl.flock``) while the block runs.
+
+        Raises
+        ------
+        ExperimentLocked
+            Another process holds it (it is running or resuming this experiment).
+        """
+        self._mkdir()
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: no lock, as before
+            yield
+            return
+        try:
+            # O_CLOEXEC (Python's default): workers and the forkserver never inherit it.
+            fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise ExperimentError(f"--out {self.out}: cannot create {LOCK_FILE} ({exc.strerror})") from None
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                    raise ExperimentError(f"--out {self.out}: cannot lock {LOCK_FILE} ({exc.strerror})") from None
+                holder = os.pread(fd, 64, 0).decode("ascii", "replace").strip()
+                who = f" (pid {holder})" if holder.isdigit() else ""
+                raise ExperimentLocked(
+                    f"--out {self.out}: another uuvplan process{who} is running this experiment; "
+                    "wait for it to finish, or use another --out"
+                ) from None
+            # The holder's pid, for the message above (informative only: the lock is the flock).
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+            yield
+        finally:
+            os.close(fd)  # releases the lock
+
+    def _mkdir(self) -> None:
+        try:
+            self.out.mkdir(parents=True, exist_ok=True)
+        except (FileExistsError, NotADirectoryError):
+            raise ExperimentError(f"--out {self.out}: a file is in the way; give a directory") from None
+        except OSError as exc:
+            raise ExperimentError(f"--out {self.out}: cannot create it ({exc.strerror})") from None
+
     def open(self, identity: dict[str, Any]) -> None:
         """Create the directory, or check that an existing one holds the same experiment."""
-        self.out.mkdir(parents=True, exist_ok=True)
+        self._mkdir()
         path = self.out / EXPERIMENT_FILE
         # Compare what JSON keeps (tuples become lists; inf stays inf: a scenario may hold it).
         identity = json.loads(json.dumps(_jsonable(identity, strict=False)))
-        if path.exists():
-            try:
-                stored = json.loads(path.read_text())
-            except json.JSONDecodeError:
-                raise ExperimentError(
-                    f"{path}: not a uuvplan experiment file; use a new --out directory"
-                ) from None
+        if path.exists() or path.is_symlink():
+            stored = read_experiment_file(path)
             if stored.get("identity") != identity:
                 diff = _describe_diff(stored.get("identity") or {}, identity)
                 raise ExperimentError(
@@ -298,34 +441,85 @@ class RunStore:
         tmp.write_text(json.dumps({"format": FORMAT_VERSION, "identity": identity}, indent=1))
         os.replace(tmp, path)
 
-    def load(self) -> dict[int, RunRecord]:
-        """Latest record per run index; a malformed line (a crash mid-write) is skipped."""
+    def load(self, repair: bool = False) -> dict[int, RunRecord]:
+        """Latest record per run index.
+
+        A last line without its newline (a crash mid-write) is not a record: with
+        ``repair`` (the lock held) it is cut off the file, so the redone run's line starts
+        on a line of its own.  Other unreadable lines are skipped with a warning; a line
+        that names its run but is malformed counts as a failed run (see
+        :meth:`RunRecord.from_dict`).
+        """
         records: dict[int, RunRecord] = {}
-        if not self.runs_path.exists():
+        path = self.runs_path
+        if not path.exists():
             return records
-        with self.runs_path.open("rb") as fh:
-            for lineno, raw in enumerate(fh, start=1):
-                if not raw.strip():
-                    continue
-                try:
-                    rec = RunRecord.from_dict(json.loads(raw))
-                except (ValueError, KeyError, TypeError):
-                    log.warning("%s:%d: unreadable run record skipped", self.runs_path, lineno)
-                    continue
-                records[rec.index] = rec
+        if not path.is_file():
+            raise ExperimentError(f"{path}: not a regular file; use a new --out directory")
+        data = path.read_bytes()
+        end = len(data)
+        if data and not data.endswith(b"\n"):
+            end = data.rfind(b"\n") + 1
+            log.warning("%s: the last line is truncated (an interrupted write); that run is redone",
+                        path)  # fmt: skip
+            if repair:
+                with path.open("r+b") as fh:
+                    fh.truncate(end)
+                    fh.flush()
+                    os.fsync(fh.fileno())
+        for lineno, raw in enumerate(data[:end].split(b"\n"), start=1):
+            if not raw.strip():
+                continue
+            try:
+                rec = RunRecord.from_dict(json.loads(raw.decode("utf-8")))
+            except (ValueError, RecursionError):  # JSONDecodeError, UnicodeDecodeError included
+                log.warning("%s:%d: unreadable run record skipped", path, lineno)
+                continue
+            records[rec.index] = rec
         return records
 
     def append(self, record: RunRecord) -> None:
-        """Append one record as one line: a single write on an O_APPEND fd, then fsync."""
+        """Append one record as one whole line (write until done, then fsync).
+
+        ``O_APPEND`` puts every write at the end of the file; a regular file takes the
+        whole line in one ``write`` except on a full disk, where the loop either finishes
+        the line or raises (the partial line is then cut off on the next resume).
+        """
         line = (json.dumps(record.to_dict(), allow_nan=False) + "\n").encode()
-        fd = os.open(self.runs_path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         try:
-            written = os.write(fd, line)
-            if written != len(line):  # regular files never short-write short of disk full
-                raise OSError(f"short write to {self.runs_path} ({written} of {len(line)} bytes)")
+            fd = os.open(self.runs_path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise ExperimentError(f"{self.runs_path}: cannot write ({exc.strerror})") from None
+        try:
+            view = memoryview(line)
+            while view:
+                written = os.write(fd, view)
+                view = view[written:]
             os.fsync(fd)
+        except OSError as exc:
+            raise ExperimentError(f"{self.runs_path}: cannot write ({exc.strerror})") from None
         finally:
             os.close(fd)
+
+
+def read_experiment_file(path: Path) -> dict[str, Any]:
+    """``experiment.json`` as a dict with a dict ``identity``; ExperimentError otherwise."""
+    bad = f"{path}: not a uuvplan experiment file; use a new --out directory"
+    try:
+        if not path.is_file():
+            raise ExperimentError(f"{path}: not a regular file; use a new --out directory")
+        if path.stat().st_size > MAX_EXPERIMENT_FILE:
+            raise ExperimentError(bad)
+        stored = json.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise ExperimentError(f"{path}: no such file; run the experiment first") from None
+    except OSError as exc:
+        raise ExperimentError(f"{path}: cannot read ({exc.strerror})") from None
+    except (ValueError, RecursionError):  # not UTF-8, not JSON, nested too deep
+        raise ExperimentError(bad) from None
+    if not isinstance(stored, dict) or not isinstance(stored.get("identity"), dict):
+        raise ExperimentError(bad)
+    return stored
 
 
 def _diff_keys(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[str]:
@@ -420,7 +614,12 @@ def open_executor(workers: int | None = None, scheduler: str | None = None) -> I
         yield _SerialExecutor()
         return
     method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-    pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context(method))
+    context = multiprocessing.get_context(method)
+    if method == "forkserver":
+        _forkserver_dies_with_parent(context)
+    pool = cf.ProcessPoolExecutor(
+        max_workers=n, mp_context=context, initializer=_worker_init, initargs=(os.getpid(),)
+    )
     try:
         yield pool
     except BaseException:
@@ -428,6 +627,79 @@ def open_executor(workers: int | None = None, scheduler: str | None = None) -> I
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
+
+
+#: ``prctl`` option: the signal the kernel sends a process when its parent dies (Linux).
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """Ask the kernel to SIGKILL this process when its parent (thread) dies (Linux only)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    except (OSError, AttributeError):  # no libc prctl: the pid watchdog below still works
+        pass
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Pool worker start-up: exit as soon as ``parent_pid`` (the experiment's process) dies.
+
+    A pool worker blocks reading its call queue, whose write end the other workers hold
+    too, so it never sees EOF when the parent is killed: without this it lives on, and the
+    forkserver with it (every worker holds the forkserver's alive pipe).  Two guards:
+    ``PR_SET_PDEATHSIG`` (the kernel kills the worker when its direct parent dies: the
+    forkserver, or the experiment's process with ``spawn``) and a daemon thread that waits
+    on a pidfd of ``parent_pid`` (or polls it) and ends the process when it is gone.
+    """
+    _die_with_parent()
+    try:
+        os.kill(parent_pid, 0)
+    except ProcessLookupError:
+        os._exit(70)
+    except PermissionError:
+        pass
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True,
+                     name="uuvplan-parent-watch").start()  # fmt: skip
+
+
+def _watch_parent(pid: int) -> None:
+    try:
+        fd = os.pidfd_open(pid)  # Linux >= 5.3: readable once the process has exited
+    except (AttributeError, OSError):
+        fd = None
+    if fd is not None:
+        select.select([fd], [], [])
+        os._exit(70)
+    while True:
+        time.sleep(0.5)
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            os._exit(70)
+        except PermissionError:
+            pass
+
+
+def _forkserver_dies_with_parent(context: Any) -> None:
+    """Have the forkserver (started on the first pool) killed when this process dies.
+
+    The forkserver is a per-process singleton; it imports its preload modules at start, so
+    :mod:`uuvplan.experiments._deathsig` sets ``PR_SET_PDEATHSIG`` there.  The kernel ties
+    that signal to the *thread* that started the forkserver, so only the main thread, which
+    lives as long as the process, arms it; from other threads the workers' own guards
+    (:func:`_worker_init`) still end them, and the forkserver exits once they are gone.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    from multiprocessing import forkserver
+
+    preload = list(getattr(forkserver._forkserver, "_preload_modules", ["__main__"]))
+    module = "uuvplan.experiments._deathsig"
+    if module not in preload:
+        context.set_forkserver_preload([*preload, module])
 
 
 @contextmanager
@@ -506,6 +778,7 @@ def run_experiment(
     progress: bool | None = None,
     stop_after: int | None = None,
     on_record: Callable[[RunRecord], None] | None = None,
+    timeout: float | None = None,
 ) -> ExperimentResult:
     """Run (or resume) ``n`` runs of ``fn`` and return every run's record.
 
@@ -536,6 +809,9 @@ def run_experiment(
         for budgets and tests of resuming.
     on_record : callable, optional
         Called in this process with every new record, in completion order.
+    timeout : float, optional
+        Wall-clock budget of one run [s]; a run that exceeds it is stopped and recorded
+        with status ``timeout`` (see :func:`execute_run`).  Not part of the identity.
 
     Returns
     -------
@@ -544,16 +820,46 @@ def run_experiment(
     Raises
     ------
     ExperimentError
-        Bad ``n`` / ``workers`` / ``scheduler``, or an ``out`` that holds a different experiment.
+        Bad ``n`` / ``workers`` / ``scheduler`` / ``timeout``, or an ``out`` that holds a
+        different experiment.
+    ExperimentLocked
+        Another process is running or resuming the experiment in ``out``.
     """
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
+        raise ExperimentError(f"--timeout {timeout}: give a number of seconds > 0")
+    make_run_specs(n, seed, params)  # bad n fails before anything is created
+    if out is None:
+        return _run_experiment(fn, n, seed, params, name, None, workers, scheduler, executor,
+                               progress, stop_after, on_record, timeout)  # fmt: skip
+    store = RunStore(out)
+    with store.lock():
+        return _run_experiment(fn, n, seed, params, name, store, workers, scheduler, executor,
+                               progress, stop_after, on_record, timeout)  # fmt: skip
+
+
+def _run_experiment(
+    fn: Callable[[RunSpec], dict[str, Any]],
+    n: int,
+    seed: int,
+    params: dict[str, Any] | None,
+    name: str,
+    store: RunStore | None,
+    workers: int | None,
+    scheduler: str | None,
+    executor: cf.Executor | None,
+    progress: bool | None,
+    stop_after: int | None,
+    on_record: Callable[[RunRecord], None] | None,
+    timeout: float | None,
+) -> ExperimentResult:
     t_start = time.perf_counter()
+    out = store.out if store is not None else None
     params = dict(params or {})
     specs = make_run_specs(n, seed, params)
-    store = RunStore(out) if out is not None else None
     done: dict[int, RunRecord] = {}
     if store is not None:
         store.open({"name": name, "seed": seed, "params": params})
-        done = {i: r for i, r in store.load().items() if i < n}
+        done = {i: r for i, r in store.load(repair=True).items() if i < n}
     resumed = {i for i, r in done.items() if r.ok}
     pending = [s for s in specs if s.index not in resumed]
     if resumed:
@@ -569,7 +875,7 @@ def run_experiment(
         if pending:
             ctx = _borrowed(executor) if executor is not None else open_executor(workers, scheduler)
             with ctx as ex:
-                for record in _execute_all(ex, fn, pending):
+                for record in _execute_all(ex, fn, pending, timeout):
                     if store is not None:
                         store.append(record)
                     done[record.index] = record
@@ -614,14 +920,17 @@ def _borrowed(executor: cf.Executor) -> Iterator[cf.Executor]:
 
 
 def _execute_all(
-    ex: cf.Executor, fn: Callable[[RunSpec], dict[str, Any]], specs: Sequence[RunSpec]
+    ex: cf.Executor,
+    fn: Callable[[RunSpec], dict[str, Any]],
+    specs: Sequence[RunSpec],
+    timeout: float | None = None,
 ) -> Iterable[RunRecord]:
     """Submit every spec; yield records as runs complete (a dead worker -> a failed record)."""
     if isinstance(ex, _SerialExecutor):  # one at a time, so each record is stored at once
         for spec in specs:
-            yield RunRecord.from_dict(execute_run(fn, spec))
+            yield RunRecord.from_dict(execute_run(fn, spec, timeout))
         return
-    futures = {ex.submit(execute_run, fn, spec): spec for spec in specs}
+    futures = {ex.submit(execute_run, fn, spec, timeout): spec for spec in specs}
     try:
         for fut in cf.as_completed(futures):
             spec = futures[fut]
@@ -643,13 +952,7 @@ def _execute_all(
 def load_experiment(out: str | Path, n: int | None = None) -> ExperimentResult:
     """Read an experiment directory written by :func:`run_experiment` (no runs executed)."""
     store = RunStore(out)
-    path = store.out / EXPERIMENT_FILE
-    try:
-        identity = json.loads(path.read_text())["identity"]
-    except FileNotFoundError:
-        raise ExperimentError(f"{path}: no such file; run the experiment first") from None
-    except (json.JSONDecodeError, KeyError, TypeError):
-        raise ExperimentError(f"{path}: not a uuvplan experiment file") from None
+    identity = read_experiment_file(store.out / EXPERIMENT_FILE)["identity"]
     records = store.load()
     if n is not None:
         records = {i: r for i, r in records.items() if i < n}
