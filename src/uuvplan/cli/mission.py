@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import signal
 import sys
-from collections.abc import Callable
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +35,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--html", action="store_true", help="write the interactive viewer mission.html")
     p.add_argument("--quiet", action="store_true",
                    help="no progress (a bar on a terminal, else a line per leg on stderr)")
+    p.add_argument("--timeout", type=common.finite_float, default=None, metavar="SECONDS",
+                   help="wall-clock budget: stop between legs once it is spent (exit status "
+                   f"{TIMEOUT_EXIT}, the partial trace in OUT/mission.json)")
     p.set_defaults(func=run)
+
+
+#: Exit status of a mission stopped by ``--timeout`` (that of coreutils' ``timeout``).
+TIMEOUT_EXIT = 124
+
+
+class _Deadline(BaseException):  # a stop, not an error: no ``except Exception`` swallows it
+    """The ``--timeout`` budget is spent (``between_legs``: raised after a leg ended)."""
+
+    def __init__(self, between_legs: bool) -> None:
+        super().__init__()
+        self.between_legs = between_legs
 
 
 def add_planner_options(p: argparse.ArgumentParser) -> None:
@@ -94,9 +114,17 @@ def run(args: argparse.Namespace) -> int:
         from uuvplan.report.progress import mission_progress_lines
 
         progress = mission_progress_lines()
-    mission = Mission(scenario, args.seed, options=options, progress=progress)
+    if args.timeout is not None and not args.timeout > 0:
+        from uuvplan.errors import UuvplanError
+
+        raise UuvplanError(f"--timeout {args.timeout:g}: give a number of seconds > 0")
+    deadline = None if args.timeout is None else time.monotonic() + args.timeout
+    mission = Mission(scenario, args.seed, options=options, progress=_watch_deadline(progress, deadline))
     try:
-        result = mission.run()
+        with _hard_stop(args.timeout):
+            result = mission.run()
+    except _Deadline as stop:
+        return _timed_out(args, mission, stop.between_legs)
     finally:
         if bar:
             bar.close()
@@ -116,6 +144,65 @@ def run(args: argparse.Namespace) -> int:
     print(result.summary())
     print(f"wrote {len(written)} files to {args.out}/: " + ", ".join(p.name for p in written))
     return 0 if result.success else 1
+
+
+def _watch_deadline(
+    progress: Callable[[Any], None] | None, deadline: float | None
+) -> Callable[[Any], None] | None:
+    """The progress callback, which also stops the mission once ``deadline`` has passed.
+
+    ``Mission`` calls it once a leg has ended, so the stop falls between legs and the trace
+    so far is consistent; ``Mission.run`` still closes its planning thread on the way out.
+    """
+    if deadline is None:
+        return progress
+
+    def call(p: Any) -> None:
+        if progress is not None:
+            progress(p)
+        if time.monotonic() >= deadline and not p.done:
+            raise _Deadline(between_legs=True)
+
+    return call
+
+
+@contextmanager
+def _hard_stop(timeout: float | None) -> Iterator[None]:
+    """Backstop for a single leg (or the first plan) that never ends: ``SIGALRM`` a grace
+    period after the budget (10 %, at least 5 s) stops the mission wherever it is."""
+    if timeout is None or not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def expire(signum: int, frame: Any) -> None:
+        raise _Deadline(between_legs=False)
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, timeout + max(5.0, 0.1 * timeout))
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def _timed_out(args: argparse.Namespace, mission: Any, between_legs: bool) -> int:
+    """Say that ``--timeout`` stopped the mission (one line), keep the trace if consistent."""
+    legs = len(mission.legs)
+    where = f"after {legs} leg{'s' if legs != 1 else ''}" if between_legs else f"during leg {legs + 1} (it ran past the grace period)"
+    saved = ""
+    if between_legs:
+        result = mission.result()
+        result = dataclasses.replace(
+            result, message=f"stopped by --timeout {args.timeout:g} s {where}", success=False
+        )
+        args.out.mkdir(parents=True, exist_ok=True)
+        path = args.out / "mission.json"
+        result.save(path)
+        saved = f"; the partial trace is in {path}"
+    print(f"error: --timeout {args.timeout:g} s: the mission was stopped {where}, "
+          f"before it ended{saved}", file=sys.stderr)  # fmt: skip
+    return TIMEOUT_EXIT
 
 
 class _Bar:
