@@ -1,0 +1,173 @@
+"""The mission's inner layer: the leg problem, its plan or refinement, and the way home.
+
+Every plan starts where the vehicle is, at the mission time, in the world as
+the vehicle knows it (a snapshot), and carries the segment being flown
+(``LegProblem.entry``) so that the new plan continues the vehicle's heading.
+A plan the vehicle may not fly goes through the fallbacks of
+:class:`~uuvplan.mission.safety.LegSafety` before it is used.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uuvplan.errors import UuvplanError
+from uuvplan.mission.options import MissionOptions
+from uuvplan.mission.planners import path_params
+from uuvplan.mission.result import LocalPlanRecord
+from uuvplan.mission.safety import LegSafety, flyable
+from uuvplan.mission.state import EventKind, EventLog, VehicleState
+from uuvplan.mission.vehicle import VehicleSpec
+from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path, refine_path
+from uuvplan.path.problem import Entry
+from uuvplan.registry import planner_spec
+
+log = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+
+#: Sample spacing [m] of a straight stand-in leg.
+STRAIGHT_SPACING = 10.0
+
+
+def straight_points(problem: LegProblem) -> FloatArray:
+    """Samples of the straight leg from start to goal, about ``STRAIGHT_SPACING`` apart."""
+    return np.linspace(problem.start, problem.goal, max(2, int(problem.distance // STRAIGHT_SPACING) + 2))
+
+
+class InnerLayer:
+    """Local planning for one mission.
+
+    Parameters
+    ----------
+    options : MissionOptions
+        The local planner, its parameters and the approach distance.
+    vehicle : VehicleSpec
+        Speed and limits.
+    seeds : numpy.random.SeedSequence
+        Parent of every plan's seed (one child per plan, in order).
+    events : EventLog
+        Where planner failures and fallbacks are recorded.
+    charge : callable
+        Charges compute time [s] to the mission clock (when the options say so).
+    """
+
+    def __init__(self, options: MissionOptions, vehicle: VehicleSpec, seeds: np.random.SeedSequence,
+                 events: EventLog, charge: Callable[[float], None]) -> None:
+        self.options = options
+        self.vehicle = vehicle
+        self.seeds = seeds
+        self.events = events
+        self.charge = charge
+        self.spec = planner_spec("path", options.local_method)
+        self.params = path_params(options.local_method, options.local_params)
+        # The way-home estimate needs a time, not a path to fly: a small, short DE run
+        # (its time can only be longer than the optimum's, so it errs on the safe side).
+        self.home_params = path_params(
+            options.local_method, {"pop_size": 16, "max_generations": 60, **options.local_params}
+        ) if options.local_method == "de" else self.params
+        self.safety = LegSafety(options, vehicle.limits, self.params, events)
+        self.records: list[LocalPlanRecord] = []
+        self.cpu_time = 0.0
+
+    def leg_problem(self, snap: Any, st: VehicleState, target_xyz: FloatArray, entry: Entry | None) -> LegProblem:
+        """The leg from the vehicle's position to ``target_xyz`` [m] in the world as known."""
+        goal = np.asarray(target_xyz, dtype=float).copy()
+        if snap.land is not None and not bool(snap.land.is_water(goal[0], goal[1])):
+            # Sonar noise can put a sensor that sits next to the shore or the area's edge
+            # on land as heard; aim for the nearest water (within the capture radius).
+            gx, gy = snap.land.nearest_water(goal[0], goal[1])
+            goal[:2] = float(gx), float(gy)
+        return LegProblem(
+            start=st.position.copy(),
+            goal=goal,
+            t0=st.t,
+            speed=self.vehicle.speed,
+            current=snap.current,
+            land=snap.land,
+            obstacles=snap.obstacles,
+            limits=self.vehicle.limits,
+            bounds=tuple(snap.land.bounds) if snap.land is not None else None,
+            entry=entry,
+        )
+
+    def plan(self, st: VehicleState, leg: int, target: int, goal: int, snap: Any, kind: str, reason: str,
+             previous: PathResult | None, entry: Entry | None) -> PathResult:
+        """Plan (``previous`` None) or refine the path to station ``target``, recorded as
+        a :class:`LocalPlanRecord` of ``kind`` (``"plan"``/``"refine"``) and ``reason``."""
+        problem = self.leg_problem(snap, st, np.asarray(snap.positions, dtype=float)[target], entry)
+        rng = np.random.default_rng(self.seeds.spawn(1)[0])
+        params = self.params
+        method = self.options.local_method
+        t0 = time.perf_counter()
+        path = None
+        if reason == "approach" and problem.distance <= self.options.approach_distance:
+            # A short final correction: the straight segment, when it is safe and holdable,
+            # beats a B-spline squeezed into a few hundred metres.
+            candidate = evaluate_path(problem, straight_points(problem), method="straight")
+            if candidate.feasible:
+                path = candidate
+        if path is None and previous is not None and method == "de":
+            path = refine_path(previous, problem, rng, params)
+        elif path is None and previous is not None and self.spec.refines:
+            # A registered planner that can re-plan warm: it gets the path being flown.
+            path = plan_path(problem, method=method, rng=rng, params=params, warm_start=previous)
+        elif path is None:
+            try:
+                path = plan_path(problem, method=method, rng=rng, params=params)
+            except UuvplanError as exc:
+                # E.g. the graph finds no water route: the straight leg stands in, is found
+                # unsafe or unflyable below, and the station is left (or the goal flown honestly).
+                log.info("t=%.0f s: %s planner failed: %s", st.t, method, exc)
+                self.events.add(EventKind.PLANNER_FAILED, st.t, leg=leg, message=str(exc))
+                path = evaluate_path(problem, straight_points(problem), method="straight")
+        if not self.safety.is_safe(path, problem):
+            path = self.safety.safer_path(problem, path, rng, leg, previous)
+        if not flyable(path):
+            path = self.safety.flyable_path(problem, path, rng, leg, must_reach=target == goal)
+        cpu = time.perf_counter() - t0
+        self.cpu_time += cpu
+        self.charge(cpu)
+        self.records.append(
+            LocalPlanRecord(
+                leg=leg,
+                from_station=-1 if st.station is None else int(st.station),
+                to_station=int(target),
+                t0=st.t,
+                kind=kind,
+                reason=str(reason),
+                points=np.asarray(path.points).tolist(),
+                times=np.asarray(path.times).tolist(),
+                time=float(path.time),
+                length=float(path.length),
+                feasible=bool(path.feasible),
+                penalties={k: float(v) for k, v in path.penalties.items()},
+                kinematics={k: np.asarray(v).tolist() for k, v in path.kinematics.items()},
+                history=[float(h) for h in path.history],
+                cpu_time=float(cpu),
+                method=path.method,
+            )
+        )
+        return path
+
+    def way_home(self, st: VehicleState, snap: Any, goal_xyz: FloatArray, entry: Entry | None) -> PathResult | None:
+        """A quick plan from the vehicle to the goal (not flown: its time teaches the goal
+        ratio); ``None`` when the planner fails.  Its compute time counts as planning."""
+        rng = np.random.default_rng(self.seeds.spawn(1)[0])
+        t0 = time.perf_counter()
+        try:
+            return plan_path(self.leg_problem(snap, st, goal_xyz, entry), method=self.options.local_method,
+                             rng=rng, params=self.home_params)
+        except UuvplanError as exc:
+            log.info("t=%.0f s: way-home plan failed: %s", st.t, exc)
+            return None
+        finally:
+            cpu = time.perf_counter() - t0
+            self.cpu_time += cpu
+            self.charge(cpu)

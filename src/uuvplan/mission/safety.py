@@ -1,0 +1,301 @@
+"""Safety of the inner layer: which plans the vehicle may fly, and what to fly instead.
+
+A plan is **safe** when it is clear of land, holdable in the current and meets
+no known obstacle within the look-ahead horizon; it is **flyable** when it is
+within the vehicle's surge, sway and yaw-rate limits (and off land).  The
+mission never flies an unsafe or unflyable plan while another exists:
+
+* :meth:`LegSafety.safer_path`: a fresh plan, then the graph reference on the
+  leg frozen at its start (land only), then an evasive run away from the
+  nearest obstacle;
+* :meth:`LegSafety.flyable_path`: an existence test (the hard-limit graph
+  lattice, obstacles left out) and a DE re-plan warm-started from it;
+* :meth:`LegSafety.target_blocked`: a target covered by an obstacle at
+  arrival is left for now (no path avoids it).
+
+These are our additions to the paper, whose loop assumes every plan is
+flyable (Sec. III-C).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import logging
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uuvplan.errors import UuvplanError
+from uuvplan.mission.options import MissionOptions
+from uuvplan.mission.planners import path_params
+from uuvplan.mission.state import EventKind, EventLog
+from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path
+from uuvplan.path.graph_planner import GraphParams
+from uuvplan.path.kinematics import VehicleLimits
+from uuvplan.path.maneuvers import turn_radius, turn_then_run
+
+log = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+
+#: Length [m] of an evasive run away from an obstacle no plan to the target avoids.
+EVASION_DISTANCE = 400.0
+#: Current [m/s] allowed for in the ground speed of an evasive turn (its arc radius).
+EVASION_CURRENT_ALLOWANCE = 1.0
+#: Penalties of a plan that concern the vehicle's limits and the land (obstacle contacts
+#: predicted far ahead are the safety logic's business: they change as the prediction sharpens).
+FLYABLE_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land")
+#: Headings [deg] off straight-away-from-the-obstacle an evasive run tries, in order.
+EVASION_TURNS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120)
+
+
+def flyable(path: PathResult) -> bool:
+    """Whether the vehicle can fly ``path`` within its limits (and off land)."""
+    return all(float(path.penalties.get(k, 0.0)) <= 0.0 for k in FLYABLE_KEYS) and bool(
+        np.all(np.isfinite(path.times)))
+
+
+def limit_excess(path: PathResult) -> float:
+    """Sum of the plan's limit penalties (0 for a flyable plan)."""
+    return sum(float(path.penalties.get(k, 0.0)) for k in ("surge", "sway", "yaw_rate", "infeasible"))
+
+
+def on_land(path: PathResult) -> bool:
+    """Whether the plan touches land or cannot be held (an infinite pass time)."""
+    return float(path.penalties.get("land", 0.0)) > 0 or not bool(np.all(np.isfinite(path.times)))
+
+
+def collision_penalty(path: PathResult) -> float:
+    """The plan's land and obstacle penalties."""
+    return float(path.penalties.get("land", 0.0)) + float(path.penalties.get("obstacle", 0.0))
+
+
+def frozen_leg(problem: LegProblem, sweep: bool | None = True) -> LegProblem:
+    """``problem`` with the current frozen at ``t0`` and the obstacles as static circles:
+    swept along their predicted tracks over the leg (``sweep``), where they are at
+    ``t0`` (False), or left out (None), for the fast steady graph search."""
+    from uuvplan.env.obstacles import NO_OBSTACLES, StaticCircles
+
+    current = problem.current.at_time(problem.t0)
+    obstacles = problem.obstacles
+    if sweep is None:
+        obstacles = NO_OBSTACLES
+    elif obstacles.count:
+        horizon = 1.5 * problem.distance / problem.speed if sweep else 0.0
+        cx, cy, r = obstacles.circles(problem.t0 + np.linspace(0.0, horizon, 8 if sweep else 1))
+        obstacles = StaticCircles(cx.ravel(), cy.ravel(), r.ravel())
+    return dataclasses.replace(problem, current=current, obstacles=obstacles)
+
+
+def graph_reference(problem: LegProblem, sweep: bool | None, params: GraphParams | None = None) -> PathResult:
+    """The graph planner on ``problem`` frozen at its start (:func:`frozen_leg`), evaluated in ``problem``.
+
+    ``sweep=None`` leaves the obstacles out of the lattice (an existence test of a path
+    within the limits; obstacles are the refinements' business)."""
+    frozen = frozen_leg(problem, sweep)
+    return evaluate_path(problem, plan_path(frozen, method="graph", params=params).points, method="graph")
+
+
+def near_contact(obstacles: Any, pts: FloatArray, times: FloatArray, t_now: float, goal_zone: float,
+                 horizon: float) -> bool:
+    """Whether the path meets a known obstacle within the look-ahead ``horizon`` [s].
+
+    Predicted uncertainty circles grow with the prediction time, so a contact
+    far ahead is a poor reason to re-plan now: the vehicle senses again and
+    refines as it comes closer (paper Fig. 4).  Contacts within ``goal_zone``
+    [m] of the path's end are ignored, out to the diameter of a circle that
+    covers the end: no path avoids an obstacle at the target itself.
+    """
+    if not obstacles.count:
+        return False
+    zone = goal_zone
+    if np.isfinite(times[-1]):
+        cx, cy, r = obstacles.circles(times[-1])
+        covering = np.hypot(cx - pts[-1, 0], cy - pts[-1, 1]) < r
+        if np.any(covering):
+            zone = max(zone, 2.0 * float(np.max(r[covering])))
+    near = np.isfinite(times) & (times - t_now <= horizon)
+    near &= np.linalg.norm(pts[:, :2] - pts[-1, :2], axis=1) > zone
+    if not np.any(near):
+        return False
+    return bool(np.any(obstacles.clearance(times[near], pts[near, 0], pts[near, 1]) < 0))
+
+
+class LegSafety:
+    """The safety checks and fallbacks of one mission's inner layer.
+
+    Parameters
+    ----------
+    options : MissionOptions
+        Thresholds (``goal_zone``, ``obstacle_horizon``) and the local planner.
+    limits : VehicleLimits
+        The vehicle's limits (for the evasive arc).
+    params : object
+        The local planner's parameters.
+    events : EventLog
+        Where the fallbacks are recorded.
+    """
+
+    def __init__(self, options: MissionOptions, limits: VehicleLimits, params: Any, events: EventLog) -> None:
+        self.options = options
+        self.limits = limits
+        self.params = params
+        self.events = events
+
+    def near_contact(self, obstacles: Any, pts: FloatArray, times: FloatArray, t_now: float) -> bool:
+        """:func:`near_contact` with the mission's goal zone and look-ahead horizon."""
+        return near_contact(obstacles, pts, times, t_now, self.options.goal_zone, self.options.obstacle_horizon)
+
+    def is_safe(self, path: PathResult, problem: LegProblem) -> bool:
+        """A plan the vehicle may fly: clear of land, holdable, no near obstacle contact."""
+        if float(path.penalties.get("land", 0.0)) > 0 or not np.all(np.isfinite(path.times)):
+            return False
+        pts = np.asarray(path.points, dtype=float)
+        return not self.near_contact(problem.obstacles, pts, np.asarray(path.times, dtype=float), problem.t0)
+
+    def target_blocked(self, obstacles: Any, target_xyz: FloatArray, t_now: float, time_to_go: float) -> bool:
+        """Whether a known obstacle covers the target when the vehicle would get there soon.
+
+        No path avoids an obstacle that covers the station itself, so the vehicle
+        leaves that station for now (it is skipped for ``obstacle_horizon`` seconds)
+        rather than fly into the obstacle.  The caller never asks for the goal.
+        """
+        if not obstacles.count:
+            return False
+        arrival = t_now + time_to_go
+        if arrival - t_now > self.options.obstacle_horizon:
+            return False
+        return bool(float(obstacles.clearance(arrival, target_xyz[0], target_xyz[1])) < 0)
+
+    def safer_path(
+        self, problem: LegProblem, path: PathResult, rng: np.random.Generator, leg: int,
+        previous: PathResult | None,
+    ) -> PathResult:
+        """A plan that touches land or a near obstacle is never flown while another exists.
+
+        Tries a fresh plan (a refinement's warm start can trap it), then, for land
+        contact, the graph reference on the leg frozen at its start (steady current; obstacles swept
+        along their predicted tracks, then only where they are now): fast
+        Dijkstra, re-evaluated in the real problem.  Land is absolute, predicted
+        obstacles are not: a land-free plan always wins, and when no new plan is
+        land-free the vehicle keeps the path it is flying.  Nothing is tried when
+        the vehicle is already inside an obstacle's uncertainty circle (every
+        path starts in contact there; the next refinement sees it clear).
+        """
+        start = problem.start
+        inside = problem.obstacles.count and float(
+            problem.obstacles.clearance(problem.t0, start[0], start[1])
+        ) < 0
+        candidates = [path]
+        if not inside:
+            attempts = []
+            if path.method != self.options.local_method:
+                attempts.append(lambda: plan_path(problem, method=self.options.local_method, rng=rng,
+                                                  params=self.params))
+            if on_land(path):
+                # The graph reference only for land (absolute); predicted obstacle contacts
+                # are left to a fresh plan and to the refinements as the prediction sharpens.
+                for sweep in (True, False):
+                    attempts.append(functools.partial(graph_reference, problem, sweep))
+            for attempt in attempts:
+                try:
+                    alt = attempt()
+                except UuvplanError as exc:  # e.g. the graph finds no water route
+                    log.info("fallback plan failed: %s", exc)
+                    continue
+                candidates.append(alt)
+                if self.is_safe(alt, problem):
+                    break
+        best = min(candidates, key=lambda p: (on_land(p), not self.is_safe(p, problem),
+                                              collision_penalty(p), p.time))
+        kept = False
+        if on_land(best) and previous is not None and not on_land(previous):
+            best, kept = previous, True
+        if not self.is_safe(best, problem) and not on_land(best):
+            evasion = self.evasion(problem)
+            if evasion is not None:
+                best = evasion
+        self.events.add(EventKind.UNSAFE_PLAN, problem.t0, leg=leg, resolved=self.is_safe(best, problem),
+                        method=best.method, kept_previous=kept, vehicle_in_obstacle_circle=bool(inside))
+        return best
+
+    def flyable_path(
+        self, problem: LegProblem, path: PathResult, rng: np.random.Generator, leg: int, must_reach: bool = False
+    ) -> PathResult:
+        """The mission flies only plans within the vehicle's limits when one exists.
+
+        A plan that breaks a kinematic limit (surge, sway, yaw rate at a vertex
+        or at the junction, a track that cannot be held) is re-planned.  First
+        the graph reference with the limits as hard constraints (edges that
+        break the sway or surge limit removed) on the leg frozen at its start,
+        without obstacles, re-evaluated in the real problem: a fast existence
+        test (obstacles are left to DE and the refinements).  When the
+        lattice has no route within the limits, no flyable path is assumed to
+        exist (the time-varying current changes little over a leg) and nothing
+        more is tried.  Otherwise DE runs again, warm-started from that route
+        (a larger budget when the route itself is not flyable, e.g. a kink at
+        the junction; the goal (``must_reach``) gets that run even without a
+        lattice route).  The best flyable and safe plan wins; otherwise the
+        least violating one is returned, and the caller drops the target (the
+        goal: flies it, and the flown violations are recorded).
+        """
+        d = max(problem.distance, 1.0)
+        hard = GraphParams(spacing=max(d / 40.0, 25.0), radius=3, n_sub=2, hard_limits=True)
+        candidates = [path]
+        try:
+            lattice: PathResult | None = graph_reference(problem, None, hard)
+        except UuvplanError as exc:  # no lattice route within the limits
+            log.info("t=%.0f s: no route within the limits: %s", problem.t0, exc)
+            lattice = None
+        if lattice is not None:
+            candidates.append(lattice)
+        if self.options.local_method == "de" and (lattice is not None or must_reach):
+            # A least-violating plan is better than none for the goal.
+            budget = {} if lattice is not None and flyable(lattice) else {"pop_size": 40, "max_generations": 300}
+            params = path_params("de", {**self.options.local_params, **budget})
+            try:
+                candidates.append(plan_path(problem, method="de", rng=rng, params=params, warm_start=lattice))
+            except UuvplanError as exc:
+                log.info("flyable re-plan failed: %s", exc)
+        best = min(candidates, key=lambda c: (on_land(c), not self.is_safe(c, problem), not flyable(c),
+                                              limit_excess(c), c.time))
+        self.events.add(EventKind.UNFLYABLE_PLAN, problem.t0, leg=leg, resolved=flyable(best), method=best.method)
+        return best
+
+    def evasion(self, problem: LegProblem) -> PathResult | None:
+        """A short straight run away from the nearest known obstacle, when no plan to the
+        target avoids it: the vehicle gives way, then re-plans to the target from there.
+
+        Directions are tried from straight away from the obstacle's centre outwards
+        (up to 120 deg off); the run is ``EVASION_DISTANCE`` or twice the obstacle's
+        radius, whichever is longer, after an arc from the flown track direction
+        (:func:`uuvplan.path.maneuvers.turn_then_run`), and must be clear of land
+        and of near contacts; a run within the vehicle's limits is preferred.
+        """
+        obstacles = problem.obstacles
+        if not obstacles.count:
+            return None
+        start = problem.start
+        cx, cy, r = obstacles.circles(problem.t0)
+        gap = np.hypot(cx - start[0], cy - start[1]) - r
+        j = int(np.argmin(gap))
+        away = np.arctan2(start[1] - cy[j], start[0] - cx[j])
+        length = max(EVASION_DISTANCE, 2.0 * float(r[j]))
+        # The run starts along the flown track and turns on an arc well inside the yaw limit.
+        radius = turn_radius(self.limits.yaw_rate_max, self.limits.surge_max + EVASION_CURRENT_ALLOWANCE)
+        entry = problem.entry
+        heading = None if entry is None else entry.track_heading
+        fallback = None
+        for turn in np.radians(EVASION_TURNS_DEG):
+            pts = turn_then_run(start, heading, float(away + turn), length, radius)
+            try:
+                candidate = evaluate_path(problem, pts, method="evasion")
+            except (UuvplanError, ValueError):
+                continue
+            if self.is_safe(candidate, problem):
+                if flyable(candidate):
+                    return candidate
+                fallback = fallback or candidate
+        return fallback

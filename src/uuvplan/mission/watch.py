@@ -1,0 +1,146 @@
+"""Watching a leg while it is flown: the checks made every ``check_interval`` seconds.
+
+At each check the vehicle senses the world again (a new snapshot) and stops
+following the plan when the target died, an obstacle covers the target at
+arrival, finishing the leg would no longer leave time for the goal, or the
+rest of the path must be refined (:func:`~uuvplan.mission.triggers.refine_reason`).
+Once a leg is out of refinements (``watch=False``) only the safety-critical
+checks remain: target death, goal danger and obstacle contact.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uuvplan.mission.legtime import LegTimeModel
+from uuvplan.mission.options import MissionOptions
+from uuvplan.mission.safety import LegSafety
+from uuvplan.mission.state import EventKind, EventLog, FollowOutcome, VehicleState
+from uuvplan.mission.triggers import PathReview, goal_in_danger, refine_reason
+from uuvplan.mission.vehicle import VehicleSpec
+from uuvplan.path import PathResult
+from uuvplan.path.kinematics import pass_times, segment_motion
+
+FloatArray = NDArray[np.float64]
+
+
+class LegWatch:
+    """The checks of one leg towards ``target``.
+
+    Parameters
+    ----------
+    world : World
+        The truth (its snapshots are what the vehicle senses).
+    state : VehicleState
+        The vehicle (read only).
+    vehicle : VehicleSpec
+        Speed and limits.
+    options : MissionOptions
+        Thresholds.
+    safety : LegSafety
+        Obstacle checks.
+    leg_times : LegTimeModel
+        For the way onward to the goal.
+    reserve : float
+        Time kept in hand [s].
+    goal, target : int
+        Goal and target station.
+    capture_radius : float
+        A station counts as visited within this distance [m].
+    events : EventLog
+        Where the reasons to stop are recorded.
+    """
+
+    def __init__(self, world: Any, state: VehicleState, vehicle: VehicleSpec, options: MissionOptions,
+                 safety: LegSafety, leg_times: LegTimeModel, reserve: float, goal: int, target: int,
+                 capture_radius: float, events: EventLog) -> None:
+        self.world = world
+        self.state = state
+        self.vehicle = vehicle
+        self.options = options
+        self.safety = safety
+        self.leg_times = leg_times
+        self.reserve = reserve
+        self.goal = goal
+        self.target = target
+        self.capture_radius = capture_radius
+        self.events = events
+
+    def before_start(self, path: PathResult, k0: int, watch: bool) -> FollowOutcome | None:
+        """The check before following ``path`` from its sample ``k0``: the target blocked."""
+        if watch and self._blocked(self._snapshot(), path, k0):
+            return self._stop(FollowOutcome.TARGET_BLOCKED)
+        return None
+
+    def at_check(self, path: PathResult, k: int, rest: FloatArray, watch: bool) -> FollowOutcome | None:
+        """The check at sample ``k`` of ``path``; ``rest`` is the rest of the path as flown."""
+        st = self.state
+        snap = self._snapshot()
+        if not np.asarray(snap.alive, dtype=bool)[self.target]:
+            return FollowOutcome.TARGET_DIED
+        if watch and self._blocked(snap, path, k):
+            return self._stop(FollowOutcome.TARGET_BLOCKED)
+        if self.target != self.goal and self._goal_in_danger(snap, path, k):
+            return self._stop(FollowOutcome.ABORT_FOR_GOAL)
+        if not watch:
+            # Out of refinements for current and drift, but obstacles stay safety-critical.
+            if rest.shape[0] > 1:
+                est, _ = pass_times(segment_motion(rest, st.t, self.vehicle.speed, snap.current,
+                                                   self.vehicle.limits, tol=1e-3))
+                if self.safety.near_contact(snap.obstacles, rest, est, st.t):
+                    return self._refine(FollowOutcome.OBSTACLE)
+            return None
+        reason = self._disturbance(path, k, snap)
+        return None if reason is None else self._refine(reason)
+
+    # ------------------------------------------------------------------ the checks
+    def _snapshot(self) -> Any:
+        return self.world.snapshot(self.state.t, self.state.position)
+
+    def _stop(self, outcome: FollowOutcome) -> FollowOutcome:
+        self.events.add(EventKind(outcome.value), self.state.t, station=int(self.target))
+        return outcome
+
+    def _refine(self, reason: FollowOutcome) -> FollowOutcome:
+        self.events.add(EventKind.REFINE, self.state.t, reason=reason, station=int(self.target))
+        return reason
+
+    def _blocked(self, snap: Any, path: PathResult, k: int) -> bool:
+        if self.target == self.goal:
+            return False
+        xyz = np.asarray(snap.positions, dtype=float)[self.target]
+        return self.safety.target_blocked(snap.obstacles, xyz, self.state.t, float(path.times[-1] - path.times[k]))
+
+    def _goal_in_danger(self, snap: Any, path: PathResult, k: int) -> bool:
+        """Finishing this leg (its predicted rest, corrected) and then going to the goal
+        (the leg-time estimate) must leave the reserve in hand."""
+        st = self.state
+        rest = float(path.times[-1] - path.times[k]) * self.leg_times.factor
+        positions = np.asarray(snap.positions, dtype=float)[[self.target, self.goal]]
+        onward = float(self.leg_times.matrix(positions, snap, st.t, goal_index=1)[0, 1])
+        return goal_in_danger(rest, onward, st.remaining_time, self.reserve)
+
+    def _disturbance(self, path: PathResult, k: int, snap: Any) -> FollowOutcome | None:
+        """Why the remaining path ``path.points[k:]`` must be refined, or ``None``."""
+        pts = np.asarray(path.points, dtype=float)[k:]
+        if pts.shape[0] < 2:
+            return None
+        st = self.state
+        lim = self.vehicle.limits
+        ahead = segment_motion(pts, st.t, self.vehicle.speed, snap.current, lim, tol=1e-3)
+        est_times, ok = pass_times(ahead)
+        target_xyz = np.asarray(snap.positions, dtype=float)[self.target]
+        review = PathReview(
+            near_contact=self.safety.near_contact(snap.obstacles, pts, est_times, st.t),
+            target_offset=float(np.linalg.norm(target_xyz - pts[-1])),
+            remaining_length=float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1))),
+            holdable=bool(np.all(ok)),
+            limit_broken=bool(path.feasible and (np.any(np.abs(ahead.sway) > lim.sway_max + 1e-6)
+                                                 or np.any(ahead.surge > lim.surge_max + 1e-6))),
+            planned_time=float(path.times[-1] - path.times[k]),
+            predicted_time=float(est_times[-1] - est_times[0]),
+        )
+        return refine_reason(review, self.options, self.capture_radius)
