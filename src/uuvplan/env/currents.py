@@ -10,6 +10,7 @@ sample).  Fields are immutable and cheap to evaluate at any time in any order.
 from __future__ import annotations
 
 import abc
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -207,6 +208,8 @@ _PARAMS = ("x", "y", "radius", "speed")
 
 #: Spacing [s] of the knots at which the parameter processes are evaluated exactly.
 NOISE_KNOT = 30.0
+#: Single times whose vortex parameters a field keeps (a bounded cache; cleared when full).
+SCALAR_CACHE_SIZE = 8192
 
 
 def _smooth_noise(t: FloatArray, omega: FloatArray, phase: FloatArray) -> FloatArray:
@@ -258,6 +261,11 @@ class VortexField(CurrentField):
     omega: FloatArray
     phase: FloatArray
     wander: float = 0.5
+    # Parameters at single times [s]: obstacle forecasts and the vehicle's motion step
+    # through the same grid of times again and again (not part of the field's value).
+    _at_scalar: dict[float, tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = dataclasses.field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "wander", float(self.wander))
@@ -365,6 +373,11 @@ class VortexField(CurrentField):
         Each result has shape ``np.shape(t) + (n,)``.
         """
         ta = np.asarray(t, dtype=float)
+        if ta.ndim == 0:
+            key = float(ta)
+            hit = self._at_scalar.get(key)
+            if hit is not None:
+                return hit
         h = self._noise(ta)
         amp = self.noise[:, None] * h  # (..., n, 4)
         cx = self.x + self.wander * self.radius * amp[..., 0]
@@ -372,6 +385,12 @@ class VortexField(CurrentField):
         lrel = 1.0 + amp[..., 2]
         rad = self.radius * lrel
         strength = self.strength * (1.0 + amp[..., 3]) * lrel
+        if ta.ndim == 0:
+            for arr in (cx, cy, rad, strength):
+                arr.setflags(write=False)
+            if len(self._at_scalar) >= SCALAR_CACHE_SIZE:
+                self._at_scalar.clear()
+            self._at_scalar[key] = (cx, cy, rad, strength)
         return cx, cy, rad, strength
 
     def _noise(self, ta: FloatArray) -> FloatArray:

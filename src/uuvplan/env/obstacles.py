@@ -41,6 +41,10 @@ _GENERIC_SWEEP_STEP = 5.0
 _SWEEP_BLOCK = 250_000
 
 
+#: Knots a lazily extended forecast computes ahead of the latest query.
+FORECAST_CHUNK = 8
+
+
 class ObstacleField(abc.ABC):
     """A set of circular no-go zones whose centres and radii depend on time."""
 
@@ -1014,7 +1018,10 @@ class PredictedTracks(ObstacleField):
             have = self.x.shape[0]
             if have >= m or self.forecaster is None:
                 return
-            m = max(m, min(self.n_knots, have + 64))  # extend in chunks: queries creep forward
+            # Extend in small chunks: queries creep forward, and a forecast is often dropped
+            # after a few queries (a new snapshot predicts afresh), so steps made far ahead
+            # are mostly wasted.  The steps do not depend on the chunking.
+            m = max(m, min(self.n_knots, have + FORECAST_CHUNK))
             fc = self.forecaster
             rows = []
             times = self.knot_times(np.arange(have - 1, m))
