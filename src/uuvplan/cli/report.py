@@ -53,8 +53,13 @@ def run(args: argparse.Namespace) -> int:
         scenario = default_scenario() if args.scenario is None else load_scenario(args.scenario)
         if args.currents is not None:
             scenario = scenario.with_currents_file(args.currents)
-    written = rebuild_report(result, out, scenario=scenario, figures=not args.no_figures,
-                             formats=formats, html=not args.no_html)
+    try:
+        written = rebuild_report(result, out, scenario=scenario, figures=not args.no_figures,
+                                 formats=formats, html=not args.no_html)
+    except OSError as exc:  # the report writers' own files: full disk, no permission
+        from uuvplan.jsonio import output_error
+
+        raise output_error(Path(exc.filename) if exc.filename else out, exc) from None
     print(result.summary())
     print(f"wrote {len(written)} files to {out}/: " + ", ".join(p.name for p in written))
     return 0

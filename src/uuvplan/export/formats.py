@@ -19,6 +19,7 @@ from uuvplan.errors import ScenarioError
 from uuvplan.export import geojson, kml, mavlink, moos, tabular
 from uuvplan.export.trace import result_projection
 from uuvplan.export.waypoints import DEFAULT_TOLERANCE, Waypoints, mission_waypoints
+from uuvplan.jsonio import OutputError, output_error, prepare_parent
 from uuvplan.mission.result import MissionResult
 
 log = logging.getLogger(__name__)
@@ -146,10 +147,29 @@ def _export(
         result_projection(result, spec.name)  # fail before thinning or touching the disk
     wp = waypoints if waypoints is not None else mission_waypoints(result, tolerance)
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    extra = spec.writer(result, wp, out) or []
+    if _is_dir(out):
+        raise OutputError(f"{out}: is a directory; give a file name for the {spec.name} export")
+    prepare_parent(out)
+    try:
+        extra = spec.writer(result, wp, out) or []
+    except OSError as exc:  # a writer that writes the file itself: full disk, no permission
+        raise output_error(out, exc) from None
     log.info("wrote %s (%d waypoints, tolerance %g m) to %s", spec.name, len(wp), wp.tolerance, out)
     return [out, *extra]
+
+
+def _is_dir(path: Path) -> bool:
+    try:
+        return path.is_dir()
+    except OSError:  # a name too long, a loop of links: the writer says so in one line
+        return False
+
+
+def _exists(path: Path) -> bool:
+    try:
+        return path.exists()
+    except OSError:
+        return False
 
 
 def export_many(
@@ -163,13 +183,17 @@ def export_many(
     """Write several formats.
 
     ``out`` is a directory (files ``<stem><suffix>``) unless exactly one format
-    is asked and ``out`` has a file suffix, in which case it is that file.
+    is asked and ``out`` has a file suffix (or exists and is not a directory), in which
+    case it is that file.  A path that cannot be written (a file in the way of its
+    directory, no permission, a full device) is a one-line
+    :class:`~uuvplan.jsonio.OutputError`.
     Every format name is validated before anything is written.  Returns every
     file written, sidecars (the ``qgc-wpl`` labels) after their main file.
     """
     specs = parse_formats(formats)
     target = Path(out)
-    single_file = len(specs) == 1 and target.suffix != "" and not target.is_dir()
+    # One format and a file name (a suffix, or an existing non-directory such as /dev/full).
+    single_file = len(specs) == 1 and not _is_dir(target) and (target.suffix != "" or _exists(target))
     for spec in specs:
         if spec.geo:
             result_projection(result, spec.name)

@@ -16,20 +16,19 @@ the ellipsoid" read as height above the sea surface.  Features:
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uuvplan.export.trace import result_projection, route_positions, station_table
+from uuvplan.export.trace import lonlat, result_projection, route_positions, station_table
 from uuvplan.export.waypoints import Waypoints
 from uuvplan.geo import LocalProjection
 from uuvplan.mission.result import MissionResult
 
 
 def _coords(proj: LocalProjection, xyz: np.ndarray) -> list[list[float]]:
-    lon, lat = proj.to_lonlat(xyz[:, 0], xyz[:, 1])
+    lon, lat = lonlat(proj, xyz, "geojson")
     return [[round(float(a), 9), round(float(b), 9), round(-float(z), 3)]
             for a, b, z in zip(lon, lat, xyz[:, 2], strict=True)]
 
@@ -101,5 +100,8 @@ def mission_geojson(result: MissionResult, wp: Waypoints) -> dict[str, Any]:
 
 
 def write_geojson(result: MissionResult, wp: Waypoints, path: Path) -> None:
-    """Write :func:`mission_geojson` to ``path``."""
-    path.write_text(json.dumps(mission_geojson(result, wp), indent=1))
+    """Write :func:`mission_geojson` to ``path`` (strict JSON: a non-finite number anywhere
+    is a one-line error, never ``NaN`` in the file)."""
+    from uuvplan.jsonio import write_json
+
+    write_json(path, mission_geojson(result, wp), indent=1)

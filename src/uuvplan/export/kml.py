@@ -20,6 +20,7 @@ import numpy as np
 
 from uuvplan.export.trace import (
     flown_route,
+    lonlat,
     result_projection,
     route_label,
     route_positions,
@@ -33,7 +34,7 @@ KML_NS = "http://www.opengis.net/kml/2.2"
 
 
 def _coord_text(proj: LocalProjection, xyz: np.ndarray) -> str:
-    lon, lat = proj.to_lonlat(xyz[:, 0], xyz[:, 1])
+    lon, lat = lonlat(proj, xyz, "kml")
     return " ".join(
         f"{a:.9f},{b:.9f},{-z:.3f}" for a, b, z in zip(lon, lat, xyz[:, 2], strict=True)
     )
@@ -101,6 +102,9 @@ def mission_kml(result: MissionResult, wp: Waypoints) -> ET.ElementTree:
 
 def write_kml(result: MissionResult, wp: Waypoints, path: Path) -> None:
     """Write :func:`mission_kml` to ``path``."""
+    from uuvplan.jsonio import write_bytes
+
     tree = mission_kml(result, wp)
     ET.indent(tree)
-    tree.write(path, encoding="utf-8", xml_declaration=True)
+    # Serialised in memory first, so the file is written whole or not at all.
+    write_bytes(path, ET.tostring(tree.getroot(), encoding="utf-8", xml_declaration=True))

@@ -143,6 +143,23 @@ def result_projection(result: MissionResult, fmt: str = "this format") -> LocalP
     return LocalProjection(GeoAnchor.from_dict(result.anchor))
 
 
+def lonlat(proj: LocalProjection, xyz: FloatArray, what: str = "export") -> tuple[FloatArray, FloatArray]:
+    """``lon, lat`` [deg] of the local points ``xyz`` [m]; DataFormatError where a point
+    does not map to a finite place on the globe (GeoJSON and KML must not carry NaN)."""
+    xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
+    if not np.isfinite(xyz).all():
+        raise DataFormatError(f"{what}: the mission result holds a non-finite coordinate")
+    lon, lat = proj.to_lonlat(xyz[:, 0], xyz[:, 1])
+    ok = np.isfinite(lon) & np.isfinite(lat) & (np.abs(lat) <= 90.0) & (np.abs(lon) <= 540.0)
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        raise DataFormatError(
+            f"{what}: local point ({xyz[i, 0]:.6g}, {xyz[i, 1]:.6g}) m maps to no place on the "
+            "globe from the result's anchor; the mission result's coordinates are corrupt"
+        )
+    return lon, lat
+
+
 def vehicle_position(result: MissionResult, t: float) -> FloatArray:
     """Where the executed trajectory had the vehicle at mission time ``t`` [s]: ``(3,)`` [m]."""
     from uuvplan.export.waypoints import trajectory_array

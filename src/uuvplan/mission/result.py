@@ -44,14 +44,6 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _from_plain(cls: type, data: dict[str, Any]) -> Any:
-    names = {f.name for f in fields(cls)}
-    unknown = set(data) - names
-    if unknown:
-        raise DataFormatError(f"{cls.__name__}: unknown keys {sorted(unknown)}")
-    return cls(**data)
-
-
 @dataclass
 class GlobalPlanRecord:
     """One global (base-layer) plan: a column of Table I.
@@ -307,29 +299,34 @@ class MissionResult:
         return _plain(asdict(self))
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> MissionResult:
-        """Inverse of :meth:`to_dict`; raises DataFormatError on a malformed dict."""
-        try:
-            data = dict(data)
+    def from_dict(cls, data: dict[str, Any], name: str = "mission result") -> MissionResult:
+        """Inverse of :meth:`to_dict`; raises DataFormatError on a malformed dict.
+
+        Every field is checked against the strict schema of :mod:`uuvplan.export.reader`
+        (types, ranges, row lengths, existing station indices) first; ``name`` (the file)
+        prefixes the one-line message.
+        """
+        from uuvplan.export.reader import check_mission_dict
+
+        if isinstance(data, dict):
             version = data.get("schema_version", SCHEMA_VERSION)
             if version not in READABLE_VERSIONS:
                 raise DataFormatError(
-                    f"mission result schema_version {version} is not supported "
+                    f"{name}: schema_version {str(version)[:20]} is not supported "
                     f"(readable: {', '.join(map(str, READABLE_VERSIONS))})"
                 )
-            # Version 1 recorded no flown kinematics: its verdict stands as written.
-            data["schema_version"] = SCHEMA_VERSION
-            data["violations"] = [_from_plain(ViolationRecord, v) for v in data.get("violations", [])]
-            data["global_plans"] = [_from_plain(GlobalPlanRecord, g) for g in data["global_plans"]]
-            data["local_plans"] = [_from_plain(LocalPlanRecord, p) for p in data["local_plans"]]
-            # Version 1 legs carry no outcome: only whether the target was reached.
-            data["legs"] = [_from_plain(LegRecord, {"outcome": "reached" if g.get("reached") else "missed", **g})
-                            for g in data["legs"]]
-            data["visits"] = [_from_plain(VisitRecord, v) for v in data["visits"]]
-            data["collisions"] = [_from_plain(CollisionRecord, c) for c in data["collisions"]]
-            return _from_plain(cls, data)
-        except (KeyError, TypeError) as exc:
-            raise DataFormatError(f"not a uuvplan mission result: {exc}") from None
+        data = check_mission_dict(data, name, _required_keys())
+        # Version 1 recorded no flown kinematics: its verdict stands as written.
+        data["schema_version"] = SCHEMA_VERSION
+        data["violations"] = [ViolationRecord(**v) for v in data.get("violations", [])]
+        data["global_plans"] = [GlobalPlanRecord(**g) for g in data["global_plans"]]
+        data["local_plans"] = [LocalPlanRecord(**p) for p in data["local_plans"]]
+        # Version 1 legs carry no outcome: only whether the target was reached.
+        data["legs"] = [LegRecord(**{"outcome": "reached" if g.get("reached") else "missed", **g})
+                        for g in data["legs"]]
+        data["visits"] = [VisitRecord(**v) for v in data["visits"]]
+        data["collisions"] = [CollisionRecord(**c) for c in data["collisions"]]
+        return cls(**data)
 
     def save(self, path: str | Path) -> None:
         """Write the result as JSON to ``path``."""
@@ -337,14 +334,24 @@ class MissionResult:
 
     @classmethod
     def load(cls, path: str | Path) -> MissionResult:
-        """Read a result written by :meth:`save` (DataFormatError if malformed)."""
-        p = Path(path)
-        try:
-            data = json.loads(p.read_text())
-        except FileNotFoundError:
-            raise DataFormatError(f"{p}: no such file") from None
-        except json.JSONDecodeError as exc:
-            raise DataFormatError(f"{p}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
-        if not isinstance(data, dict):
-            raise DataFormatError(f"{p}: not a uuvplan mission result")
-        return cls.from_dict(data)
+        """Read a result written by :meth:`save` (DataFormatError if malformed).
+
+        The file is read strictly (:func:`uuvplan.export.reader.read_mission_file`: UTF-8,
+        RFC 8259 JSON, bounded size and nesting) and checked field by field.
+        """
+        from uuvplan.export.reader import read_mission_file
+
+        return cls.from_dict(read_mission_file(path), name=str(path))
+
+
+def _required_keys() -> dict[str, set[str]]:
+    """Keys without a default, per record dataclass and ``MissionResult`` (the schema's
+    required keys come from the classes, so a new field cannot be forgotten)."""
+    from dataclasses import MISSING
+
+    classes = (GlobalPlanRecord, LocalPlanRecord, LegRecord, VisitRecord, CollisionRecord,
+               ViolationRecord, MissionResult)  # fmt: skip
+    return {
+        c.__name__: {f.name for f in fields(c) if f.default is MISSING and f.default_factory is MISSING}
+        for c in classes
+    }
