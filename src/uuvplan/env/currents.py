@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -61,6 +62,11 @@ class CurrentField(abc.ABC):
         """JSON-ready dict (see :func:`current_from_dict`); not every field can be written."""
         raise DataFormatError(f"{type(self).__name__} cannot be serialised; use a gridded or analytic current")
 
+    def vortex_terms(self, knot_times: FloatArray) -> list[VortexTerms] | None:
+        """This field as Lamb-Oseen vortices plus a uniform part on ``knot_times`` [s]
+        (see :func:`vortex_table`), or ``None`` when it is not such a sum (the default)."""
+        return None
+
 
 class FrozenCurrent(CurrentField):
     """``base`` frozen at time ``t`` [s]: steady, the base field's velocity at that time everywhere."""
@@ -75,6 +81,86 @@ class FrozenCurrent(CurrentField):
     def is_steady(self) -> bool:
         """Always True."""
         return True
+
+
+@dataclass(frozen=True)
+class VortexTerms:
+    """Part of a field as Lamb-Oseen vortices on time knots (see :class:`VortexTable`).
+
+    ``cx, cy, lrel, peak`` have shape ``(n_knots, m)``, ``radius`` and ``strength``
+    ``(m,)``; ``u0, v0`` [m/s] is a uniform part.
+    """
+
+    cx: FloatArray
+    cy: FloatArray
+    lrel: FloatArray
+    peak: FloatArray
+    radius: FloatArray
+    strength: FloatArray
+    u0: float = 0.0
+    v0: float = 0.0
+
+    @classmethod
+    def empty(cls, n_knots: int, u0: float = 0.0, v0: float = 0.0) -> VortexTerms:
+        """No vortex, only the uniform part ``(u0, v0)`` [m/s]."""
+        z = np.zeros((n_knots, 0))
+        return cls(z, z, z, z, np.zeros(0), np.zeros(0), u0, v0)
+
+
+@dataclass(frozen=True)
+class VortexTable:
+    """A sum of Lamb-Oseen vortices plus a uniform part, tabulated on time knots.
+
+    ``cx, cy, lrel, peak`` have shape ``(n_knots, n)``: centre [m], relative
+    radius and relative strength factor at ``t_k = (k0 + k) * knot`` [s];
+    ``radius`` and ``strength`` ``(n,)`` are the mean core radius [m] and
+    strength [m^2/s]; ``u0, v0`` [m/s] the uniform part.  Between knots the
+    parameters are linear in time, exactly as :class:`VortexField` evaluates
+    them, so the table's current is the field's own (to round-off); the
+    compiled kernels of the inner layer read it
+    (:func:`uuvplan.path._kernels.current_at`).
+    """
+
+    k0: int
+    knot: float
+    cx: FloatArray
+    cy: FloatArray
+    lrel: FloatArray
+    peak: FloatArray
+    radius: FloatArray
+    strength: FloatArray
+    u0: float
+    v0: float
+
+    @property
+    def t_end(self) -> float:
+        """Last time [s] the table covers."""
+        return (self.k0 + self.cx.shape[0] - 1) * self.knot
+
+
+def vortex_table(current: CurrentField, t_lo: float, t_hi: float) -> VortexTable | None:
+    """Tabulate ``current`` over ``[t_lo, t_hi]`` [s] on the knots ``k * NOISE_KNOT``;
+    ``None`` when the field is not a sum of vortices and uniform currents."""
+    knot = float(NOISE_KNOT)
+    k0 = math.floor(t_lo / knot)
+    k1 = math.floor(t_hi / knot) + 1
+    kt = np.arange(k0, k1 + 1, dtype=float) * knot
+    terms = current.vortex_terms(kt)
+    if terms is None:
+        return None
+    u0 = v0 = 0.0
+    for term in terms:
+        u0 += term.u0
+        v0 += term.v0
+    names = ("cx", "cy", "lrel", "peak", "radius", "strength")
+    with_vortices = [term for term in terms if term.radius.size]
+    if with_vortices:
+        arrays = {k: np.ascontiguousarray(np.concatenate([getattr(t, k) for t in with_vortices], axis=-1),
+                                          dtype=float) for k in names}
+    else:
+        arrays = {k: np.zeros((kt.size, 0)) for k in ("cx", "cy", "lrel", "peak")}
+        arrays["radius"] = arrays["strength"] = np.zeros(0)
+    return VortexTable(k0=k0, knot=knot, u0=u0, v0=v0, **arrays)
 
 
 def _broadcast(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -102,6 +188,10 @@ class UniformCurrent(CurrentField):
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (see :func:`current_from_dict`)."""
         return {"type": "uniform", "u": float(self.u), "v": float(self.v)}
+
+    def vortex_terms(self, knot_times: FloatArray) -> list[VortexTerms] | None:
+        """The uniform part of a vortex table."""
+        return [VortexTerms.empty(knot_times.size, float(self.u), float(self.v))]
 
 
 def lamb_oseen_velocity(
@@ -167,6 +257,12 @@ class LambOseenVortex(CurrentField):
         """JSON-ready dict (see :func:`current_from_dict`)."""
         return {"type": "lamb_oseen", "x": self.x, "y": self.y, "radius": self.radius, "strength": self.strength}
 
+    def vortex_terms(self, knot_times: FloatArray) -> list[VortexTerms] | None:
+        """One steady vortex."""
+        nk = knot_times.size
+        return [VortexTerms(np.full((nk, 1), float(self.x)), np.full((nk, 1), float(self.y)), np.ones((nk, 1)),
+                            np.ones((nk, 1)), np.array([float(self.radius)]), np.array([float(self.strength)]))]
+
 
 @dataclass(frozen=True)
 class CurrentSum(CurrentField):
@@ -195,6 +291,16 @@ class CurrentSum(CurrentField):
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (every member must be serialisable)."""
         return {"type": "sum", "fields": [f.to_dict() for f in self.fields]}
+
+    def vortex_terms(self, knot_times: FloatArray) -> list[VortexTerms] | None:
+        """The members' terms, in order; ``None`` when one member is not a vortex sum."""
+        out: list[VortexTerms] = []
+        for f in self.fields:
+            terms = f.vortex_terms(knot_times)
+            if terms is None:
+                return None
+            out += terms
+        return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -482,6 +588,17 @@ class VortexField(CurrentField):
             "phase": self.phase.tolist(),
             "wander": self.wander,
         }
+
+    def vortex_terms(self, knot_times: FloatArray) -> list[VortexTerms] | None:
+        """The vortices' parameters at the knots, as relative radius and peak-speed factors."""
+        if not self.count:
+            return []
+        cx, cy, rad, s = self.parameters(knot_times)
+        lrel = rad / self.radius
+        mean_s = np.where(self.strength != 0.0, self.strength, 1.0)
+        peak = np.where(self.strength != 0.0, s / (mean_s * lrel), 1.0)
+        return [VortexTerms(cx, cy, lrel, peak, np.asarray(self.radius, dtype=float),
+                            np.asarray(self.strength, dtype=float))]
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> VortexField:

@@ -41,23 +41,21 @@ import math
 import weakref
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from uuvplan.env.landmask import LandMask
 
+from ._kernels import LIMIT_TOL, clearance_kernel, penalty_kernel
 from .bspline import LegSpline
 from .fastmotion import FastMotion, supports
-from .kinematics import Motion, segment_motion, turn_durations, turn_rate, turn_rates
+from .kinematics import Motion, segment_motion, turn_durations, turn_rates
 from .problem import LegProblem
 
 FloatArray = NDArray[np.float64]
 
 PENALTY_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land", "obstacle")
 
-#: Round-off tolerance on the kinematic limits (the surge throttle lands exactly on the limit).
-LIMIT_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -217,128 +215,6 @@ def path_penalties(
     return time, pen
 
 
-@numba.njit(cache=True, nogil=True)
-def _penalty_kernel(pts: FloatArray, ds: FloatArray, dt: FloatArray, times: FloatArray, surge: FloatArray,
-                    sway: FloatArray, heading: FloatArray, feasible: NDArray[np.bool_], clear: FloatArray,
-                    has_obs: bool, dist: FloatArray, has_land: bool, area: FloatArray, origin: FloatArray,
-                    cell: FloatArray,
-                    lim: FloatArray, has_lim: bool, obs_rate: float, entry: FloatArray, has_entry: bool,
-                    out: FloatArray) -> None:
-    """:func:`path_penalties` for paths ``(P, n, 3)`` in one compiled loop; ``out (8, P)``.
-
-    Rows: time, length, then the penalties in :data:`PENALTY_KEYS` order.
-    ``lim`` = (surge_max, tightened sway_max, tightened yaw_rate_max); ``area``
-    = (xmin, ymin, xmax, ymax); ``origin`` the land raster's (xmin, ymin) and
-    ``cell`` its cell size (dx, dy) [m]; ``entry`` = (heading [rad], segment time [s]) of the
-    segment flown into the start (used when ``has_entry``).
-    """
-    npath, n = pts.shape[0], pts.shape[1]
-    ny, nx = dist.shape
-    for p in range(npath):
-        t_tot = times[p, n - 1] - times[p, 0]
-        length = 0.0
-        for k in range(n - 1):
-            length += ds[p, k]
-        safe_t = max(t_tot, 1e-9)
-        safe_l = max(length, 1e-9)
-        e_surge = e_sway = e_yaw = e_inf = e_land = e_obs = 0.0
-        if has_lim:
-            for k in range(n - 1):
-                e_surge += max(surge[p, k] - lim[0] - LIMIT_TOL, 0.0) * dt[p, k]
-                e_sway += max(abs(sway[p, k]) - lim[1] - LIMIT_TOL, 0.0) * dt[p, k]
-            for k in range(n - 2):
-                tau = 0.5 * (dt[p, k] + dt[p, k + 1])
-                yr = turn_rate(heading[p, k], heading[p, k + 1], dt[p, k], dt[p, k + 1])
-                e_yaw += max(abs(yr) - lim[2] - LIMIT_TOL, 0.0) * tau
-            if has_entry and n >= 2:
-                tau = 0.5 * (entry[1] + dt[p, 0])
-                yr = turn_rate(entry[0], heading[p, 0], entry[1], dt[p, 0])
-                e_yaw += max(abs(yr) - lim[2] - LIMIT_TOL, 0.0) * tau
-        # Land distance of every sample (see land_distance), then the segment tests.
-        dl_prev = 0.0
-        cur_prev = 0.0  # sagitta estimate at the previous sample
-        for k in range(n):
-            x = pts[p, k, 0]
-            y = pts[p, k, 1]
-            edge = min(min(x - area[0], area[2] - x), min(y - area[1], area[3] - y))
-            if has_land:
-                col = math.floor((x - origin[0]) / cell[0])
-                row = math.floor((y - origin[1]) / cell[1])
-                if col >= 0 and col < nx and row >= 0 and row < ny:
-                    dl = dist[int(row), int(col)]
-                else:
-                    dl = -1.0
-                dl = min(dl, edge)
-            else:
-                dl = edge
-            # Curvature term |p_{k-1} - 2 p_k + p_{k+1}| / 4 at interior samples; the ends copy
-            # their neighbour (as _sagitta).
-            if n >= 3:
-                j = min(max(k, 1), n - 2)
-                ax = pts[p, j - 1, 0] - 2.0 * pts[p, j, 0] + pts[p, j + 1, 0]
-                ay = pts[p, j - 1, 1] - 2.0 * pts[p, j, 1] + pts[p, j + 1, 1]
-                cur = math.sqrt(ax * ax + ay * ay) / 4.0
-            else:
-                cur = 0.0
-            if k > 0:
-                seg = k - 1
-                need = ds[p, seg] + 2.0 * max(cur_prev, cur)
-                if dl_prev + dl <= need:
-                    e_land += ds[p, seg]
-                if not (dl_prev > 0.0 and dl > 0.0):
-                    e_land += ds[p, seg]
-                if has_obs:
-                    c0 = clear[p, seg]
-                    c1 = clear[p, seg + 1]
-                    if c0 + c1 <= need + obs_rate * dt[p, seg]:
-                        e_obs += ds[p, seg]
-                    if c0 < 0.0 or c1 < 0.0:
-                        e_obs += ds[p, seg]
-                if not feasible[p, seg]:
-                    e_inf += ds[p, seg]
-            dl_prev = dl
-            cur_prev = cur
-        out[0, p] = t_tot
-        out[1, p] = length
-        out[2, p] = e_surge / safe_t
-        out[3, p] = e_sway / safe_t
-        out[4, p] = e_yaw / safe_t
-        out[5, p] = e_inf / safe_l
-        out[6, p] = e_land / safe_l
-        out[7, p] = e_obs / safe_l
-
-
-@numba.njit(cache=True, nogil=True)
-def _clearance_kernel(times: FloatArray, pts: FloatArray, t_start: float, step: float, cx: FloatArray,
-                      cy: FloatArray, r: FloatArray, eps: float, out: FloatArray) -> bool:
-    """Lower bound of the obstacle clearance of samples ``pts (P, n, 3)`` at ``times (P, n)``; False off-grid."""
-    nk, nob = cx.shape
-    ok = True
-    for p in range(pts.shape[0]):
-        for k in range(pts.shape[1]):
-            s = (times[p, k] - t_start) / step
-            if not (s >= 0.0):
-                s = 0.0
-            j = math.floor(s)
-            if j >= nk - 1:
-                ok = False
-                j = nk - 2
-                s = float(nk - 1)
-            w = s - j
-            x = pts[p, k, 0]
-            y = pts[p, k, 1]
-            best = math.inf
-            for o in range(nob):
-                ox = cx[j, o] + w * (cx[j + 1, o] - cx[j, o])
-                oy = cy[j, o] + w * (cy[j + 1, o] - cy[j, o])
-                orad = r[j, o] + w * (r[j + 1, o] - r[j, o])
-                d = math.sqrt((x - ox) * (x - ox) + (y - oy) * (y - oy)) - orad
-                if d < best:
-                    best = d
-            out[p, k] = best - eps
-    return ok
-
-
 class ObstacleTable:
     """Obstacle circles tabulated on a time grid, for a fast lower bound of the clearance.
 
@@ -369,7 +245,7 @@ class ObstacleTable:
         tt = np.ascontiguousarray(times, dtype=float)
         pp = np.ascontiguousarray(points, dtype=float)
         out = np.empty(tt.shape)
-        while not _clearance_kernel(tt, pp, self.t0, self.step, self.cx, self.cy, self.r, self.eps, out):
+        while not clearance_kernel(tt, pp, self.t0, self.step, self.cx, self.cy, self.r, self.eps, out):
             finite = tt[np.isfinite(tt)]
             need = (float(finite.max()) if finite.size else self.t0) - self.t0
             if need > 1e7:  # hopeless paths (floor speed): use the last tabulated circles
@@ -419,7 +295,7 @@ def fast_penalties(
     out = np.empty((8, npath))
     entry = problem.entry
     entry_arr = np.zeros(2) if entry is None else np.array([entry.heading, entry.segment_time])
-    _penalty_kernel(flat, seg(motion.ds), seg(motion.dt), np.ascontiguousarray(motion.times, dtype=float).reshape(npath, n),
+    penalty_kernel(flat, seg(motion.ds), seg(motion.dt), np.ascontiguousarray(motion.times, dtype=float).reshape(npath, n),
                     seg(motion.surge), seg(motion.sway), seg(motion.heading),
                     np.ascontiguousarray(motion.feasible).reshape(npath, n - 1), clear, has_obs, dist,
                     land is not None, area, origin, cell, lims, lim is not None, float(obstacle_rate),

@@ -76,21 +76,24 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uuvplan.env.currents import CurrentField
 
+from ._kernels import (
+    MIN_SEGMENT,
+    SPEED_FLOOR_FRACTION,
+    body_kernel,
+    body_velocity,
+    turn_rate,
+    wrap_angle,
+)
 from .problem import BODY_FRAMES, Entry, VehicleLimits
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-#: Ground-speed floor [fraction of V] used to time infeasible segments inside the cost only.
-SPEED_FLOOR_FRACTION = 0.05
-#: Segments shorter than this [m] carry no direction of their own (a repeated sample).
-MIN_SEGMENT = 1e-6
 
 __all__ = [
     "BODY_FRAMES",
@@ -138,79 +141,6 @@ class Motion:
     feasible: BoolArray  #: segment holdable in the current
 
 
-@numba.njit(cache=True, nogil=True)
-def body_velocity(tx: float, ty: float, tz: float, cu: float, cv: float, speed: float, surge_cap: float,
-                  crab: bool) -> tuple[float, float, float, float, float, float, float, bool]:
-    """Time-optimal motion along unit tangent ``t`` in current ``(cu, cv)`` (module docs).
-
-    Parameters
-    ----------
-    tx, ty, tz : float
-        Unit track tangent (x east, y north, z down).
-    cu, cv : float
-        Current [m/s] east and north.
-    speed : float
-        Largest through-water speed ``V`` [m/s].
-    surge_cap : float
-        Surge limit [m/s]; ``<= 0`` for none.
-    crab : bool
-        Body frame ``"crab"`` (hull along ``w``) instead of ``"track"``.
-
-    Returns
-    -------
-    ground_speed, water_speed, surge, sway, heave [m/s], heading, pitch [rad], holdable
-    """
-    cp = cu * tx + cv * ty
-    c2 = max(cu * cu + cv * cv - cp * cp, 0.0)
-    vmax = speed
-    if crab and surge_cap > 0.0:
-        vmax = min(speed, surge_cap)
-    disc = vmax * vmax - c2
-    q = math.sqrt(max(disc, 0.0))
-    if not crab and surge_cap > 0.0:
-        q = min(q, surge_cap)
-    s = cp + q
-    holdable = disc > 0.0 and s > 0.0
-    vw = math.sqrt(q * q + c2)
-    th = math.sqrt(tx * tx + ty * ty)
-    if crab:
-        wx = s * tx - cu
-        wy = s * ty - cv
-        wz = s * tz
-        wh = math.sqrt(wx * wx + wy * wy)
-        heading = math.atan2(wy, wx)
-        pitch = math.atan2(-wz, wh)
-        return s, vw, vw, 0.0, 0.0, heading, pitch, holdable
-    if th > 1e-12:
-        heading = math.atan2(ty, tx)
-        # sway = w . n with n = (-t_y, t_x, 0) / |t_h|; w . n = -c . n (g is along t)
-        sway = (cu * ty - cv * tx) / th
-        # heave = w . b_z with b_z = (-t_x t_z, -t_y t_z, |t_h|^2) / |t_h| (down, normal to t and n)
-        heave = tz * cp / th
-    else:  # a vertical track: the heading is undefined, take east (n north, b_z = (-t_z, 0, 0))
-        heading = 0.0
-        sway = -cv
-        heave = tz * cu
-    pitch = math.atan2(-tz, th)
-    return s, vw, q, sway, heave, heading, pitch, holdable
-
-
-@numba.njit(cache=True, nogil=True)
-def _body_kernel(tx: FloatArray, ty: FloatArray, tz: FloatArray, cu: FloatArray, cv: FloatArray, speed: float,
-                 surge_cap: float, crab: bool, out: FloatArray, ok: BoolArray) -> None:
-    for i in range(tx.size):
-        s, vw, surge, sway, heave, psi, theta, held = body_velocity(
-            tx[i], ty[i], tz[i], cu[i], cv[i], speed, surge_cap, crab)
-        out[0, i] = s
-        out[1, i] = vw
-        out[2, i] = surge
-        out[3, i] = sway
-        out[4, i] = heave
-        out[5, i] = psi
-        out[6, i] = theta
-        ok[i] = held
-
-
 def frame_of(limits: VehicleLimits | None) -> tuple[float, bool]:
     """(surge cap [m/s] or -1, crab?) of a vehicle's limits."""
     if limits is None:
@@ -233,20 +163,8 @@ def body_motion(
     ok = np.empty(flat[0].size, dtype=np.bool_)
     cap, crab = frame_of(limits)
     tx, ty, tz, cu_f, cv_f = flat
-    _body_kernel(tx, ty, tz, cu_f, cv_f, float(speed), cap, crab, out, ok)
+    body_kernel(tx, ty, tz, cu_f, cv_f, float(speed), cap, crab, out, ok)
     return (*(out[j].reshape(shape) for j in range(7)), ok.reshape(shape))
-
-
-@numba.njit(cache=True, nogil=True)
-def wrap_angle(a: float) -> float:
-    """Angle [rad] wrapped to [-pi, pi)."""
-    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
-
-
-@numba.njit(cache=True, nogil=True)
-def turn_rate(angle_a: float, angle_b: float, dt_a: float, dt_b: float) -> float:
-    """Rate [rad/s] of the turn at the vertex from segment ``a`` into segment ``b`` (module docs)."""
-    return wrap_angle(angle_b - angle_a) / max(0.5 * (dt_a + dt_b), 1e-9)
 
 
 def turn_rates(

@@ -1,0 +1,359 @@
+"""The compiled formulas of the inner layer, in one place (numba, ``cache=True``).
+
+* the motion model: :func:`body_velocity` (time-optimal motion along a track in a
+  current, water-referenced surge/sway/heave; :mod:`uuvplan.path.kinematics` has
+  the model and its documentation) and :func:`turn_rate` (the one yaw-rate rule);
+* the vortex current of a tabulated field (:func:`current_at`, see
+  :class:`uuvplan.env.currents.VortexTable`) and the march of a whole DE
+  population through it (:func:`march`, :mod:`uuvplan.path.fastmotion`);
+* the path cost's penalties (:func:`penalty_kernel`) and the obstacle clearance
+  lower bound (:func:`clearance_kernel`) of :mod:`uuvplan.path.cost`.
+
+The modules named above hold the Python API, the documentation of each model
+and the numpy versions used over arrays; tests compare the two.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+#: Ground-speed floor [fraction of V] used to time infeasible segments inside the cost only.
+SPEED_FLOOR_FRACTION = 0.05
+#: Segments shorter than this [m] carry no direction of their own (a repeated sample).
+MIN_SEGMENT = 1e-6
+#: Round-off tolerance on the kinematic limits (the surge throttle lands exactly on the limit).
+LIMIT_TOL = 1e-6
+
+
+@numba.njit(cache=True, nogil=True)
+def body_velocity(tx: float, ty: float, tz: float, cu: float, cv: float, speed: float, surge_cap: float,
+                  crab: bool) -> tuple[float, float, float, float, float, float, float, bool]:
+    """Time-optimal motion along unit tangent ``t`` in current ``(cu, cv)`` (:mod:`uuvplan.path.kinematics`).
+
+    Parameters
+    ----------
+    tx, ty, tz : float
+        Unit track tangent (x east, y north, z down).
+    cu, cv : float
+        Current [m/s] east and north.
+    speed : float
+        Largest through-water speed ``V`` [m/s].
+    surge_cap : float
+        Surge limit [m/s]; ``<= 0`` for none.
+    crab : bool
+        Body frame ``"crab"`` (hull along ``w``) instead of ``"track"``.
+
+    Returns
+    -------
+    ground_speed, water_speed, surge, sway, heave [m/s], heading, pitch [rad], holdable
+    """
+    cp = cu * tx + cv * ty
+    c2 = max(cu * cu + cv * cv - cp * cp, 0.0)
+    vmax = speed
+    if crab and surge_cap > 0.0:
+        vmax = min(speed, surge_cap)
+    disc = vmax * vmax - c2
+    q = math.sqrt(max(disc, 0.0))
+    if not crab and surge_cap > 0.0:
+        q = min(q, surge_cap)
+    s = cp + q
+    holdable = disc > 0.0 and s > 0.0
+    vw = math.sqrt(q * q + c2)
+    th = math.sqrt(tx * tx + ty * ty)
+    if crab:
+        wx = s * tx - cu
+        wy = s * ty - cv
+        wz = s * tz
+        wh = math.sqrt(wx * wx + wy * wy)
+        heading = math.atan2(wy, wx)
+        pitch = math.atan2(-wz, wh)
+        return s, vw, vw, 0.0, 0.0, heading, pitch, holdable
+    if th > 1e-12:
+        heading = math.atan2(ty, tx)
+        # sway = w . n with n = (-t_y, t_x, 0) / |t_h|; w . n = -c . n (g is along t)
+        sway = (cu * ty - cv * tx) / th
+        # heave = w . b_z with b_z = (-t_x t_z, -t_y t_z, |t_h|^2) / |t_h| (down, normal to t and n)
+        heave = tz * cp / th
+    else:  # a vertical track: the heading is undefined, take east (n north, b_z = (-t_z, 0, 0))
+        heading = 0.0
+        sway = -cv
+        heave = tz * cu
+    pitch = math.atan2(-tz, th)
+    return s, vw, q, sway, heave, heading, pitch, holdable
+
+
+@numba.njit(cache=True, nogil=True)
+def body_kernel(tx: FloatArray, ty: FloatArray, tz: FloatArray, cu: FloatArray, cv: FloatArray, speed: float,
+                 surge_cap: float, crab: bool, out: FloatArray, ok: BoolArray) -> None:
+    for i in range(tx.size):
+        s, vw, surge, sway, heave, psi, theta, held = body_velocity(
+            tx[i], ty[i], tz[i], cu[i], cv[i], speed, surge_cap, crab)
+        out[0, i] = s
+        out[1, i] = vw
+        out[2, i] = surge
+        out[3, i] = sway
+        out[4, i] = heave
+        out[5, i] = psi
+        out[6, i] = theta
+        ok[i] = held
+
+
+@numba.njit(cache=True, nogil=True)
+def wrap_angle(a: float) -> float:
+    """Angle [rad] wrapped to [-pi, pi)."""
+    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
+
+
+@numba.njit(cache=True, nogil=True)
+def turn_rate(angle_a: float, angle_b: float, dt_a: float, dt_b: float) -> float:
+    """Rate [rad/s] of the turn at the vertex from segment ``a`` into segment ``b`` (:mod:`uuvplan.path.kinematics`)."""
+    return wrap_angle(angle_b - angle_a) / max(0.5 * (dt_a + dt_b), 1e-9)
+
+
+@numba.njit(cache=True, nogil=True)
+def current_at(t: float, x: float, y: float, k0: int, knot: float, cx: FloatArray, cy: FloatArray,
+             lrel: FloatArray, peak: FloatArray, radius: FloatArray, strength: FloatArray,
+             u0: float, v0: float) -> tuple[float, float, bool]:
+    s = t / knot
+    kf = math.floor(s)
+    j = int(kf) - k0
+    nk = cx.shape[0]
+    ok = True
+    if j < 0:
+        j, w, ok = 0, 0.0, False
+    elif j >= nk - 1:
+        j, w, ok = nk - 2, 1.0, False
+    else:
+        w = s - kf
+    u, v = u0, v0
+    two_pi = 2.0 * math.pi
+    for i in range(radius.size):
+        x0 = cx[j, i] + w * (cx[j + 1, i] - cx[j, i])
+        y0 = cy[j, i] + w * (cy[j + 1, i] - cy[j, i])
+        lr = lrel[j, i] + w * (lrel[j + 1, i] - lrel[j, i])
+        pk = peak[j, i] + w * (peak[j + 1, i] - peak[j, i])
+        rad = radius[i] * lr
+        st = strength[i] * pk * lr
+        dx = x - x0
+        dy = y - y0
+        r2 = dx * dx + dy * dy
+        l2 = rad * rad
+        if r2 > 40.0 * l2:
+            factor = 1.0 / r2  # exp(-40) < 5e-18: the core term is below round-off
+        elif r2 > 1e-12 * l2:
+            factor = -math.expm1(-r2 / l2) / r2
+        else:
+            factor = 1.0 / l2
+        k = st * factor / two_pi
+        u -= k * dy
+        v += k * dx
+    return u, v, ok
+
+
+@numba.njit(cache=True, nogil=True)
+def table_velocity_kernel(t: FloatArray, x: FloatArray, y: FloatArray, k0: int, knot: float, cx: FloatArray,
+                    cy: FloatArray, lrel: FloatArray, peak: FloatArray, radius: FloatArray, strength: FloatArray,
+                    u0: float, v0: float) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    u = np.empty(t.size)
+    v = np.empty(t.size)
+    ok = np.empty(t.size, dtype=np.bool_)
+    for i in range(t.size):
+        u[i], v[i], ok[i] = current_at(t[i], x[i], y[i], k0, knot, cx, cy, lrel, peak, radius, strength, u0, v0)
+    return u, v, ok
+
+
+@numba.njit(cache=True, nogil=True)
+def segment(pts: FloatArray, p: int, k: int) -> tuple[float, float, float, float]:
+    """Length [m] and unit direction of segment ``k`` of path ``p`` (zero direction if degenerate)."""
+    dx = pts[p, k + 1, 0] - pts[p, k, 0]
+    dy = pts[p, k + 1, 1] - pts[p, k, 1]
+    dz = pts[p, k + 1, 2] - pts[p, k, 2]
+    ds = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if ds > 0.0:
+        return ds, dx / ds, dy / ds, dz / ds
+    return ds, 0.0, 0.0, 0.0
+
+
+@numba.njit(cache=True, nogil=True)
+def march(pts: FloatArray, t0: float, speed: float, cap: float, crab: bool, k0: int, knot: float, cx: FloatArray,
+           cy: FloatArray, lrel: FloatArray, peak: FloatArray, radius: FloatArray, strength: FloatArray,
+           u0: float, v0: float, out: FloatArray, feas: NDArray[np.bool_], times: FloatArray,
+           n_iter: int) -> bool:
+    """March every path of ``pts (P, n, 3)``; fills ``out (9, P, n-1)``, ``feas``, ``times``.
+
+    ``out`` rows: ds, dt, ground speed, water speed, surge, sway, heave, heading, pitch
+    (:func:`uuvplan.path.kinematics.body_velocity`).  Returns False when a time left the table.
+    """
+    npath, n = pts.shape[0], pts.shape[1]
+    floor = SPEED_FLOOR_FRACTION * speed
+    inside = True
+    for p in range(npath):
+        t = t0
+        times[p, 0] = t0
+        s_prev = speed
+        tx, ty, tz = 1.0, 0.0, 0.0
+        for k in range(n - 1):
+            ds, ux, uy, uz = segment(pts, p, k)
+            if ds > MIN_SEGMENT:
+                tx, ty, tz = ux, uy, uz
+            elif k == 0:  # a repeated sample keeps the direction of its neighbour (kinematics)
+                for j in range(1, n - 1):
+                    el, ux, uy, uz = segment(pts, p, j)
+                    if el > MIN_SEGMENT:
+                        tx, ty, tz = ux, uy, uz
+                        break
+            mx = 0.5 * (pts[p, k, 0] + pts[p, k + 1, 0])
+            my = 0.5 * (pts[p, k, 1] + pts[p, k + 1, 1])
+            s = s_prev
+            vw = surge = sway = heave = psi = theta = 0.0
+            held = False
+            for _ in range(n_iter):  # predictor (previous speed)[, corrector (own speed)]
+                tm = t + 0.5 * ds / max(s, floor)
+                cu, cv, ok = current_at(tm, mx, my, k0, knot, cx, cy, lrel, peak, radius, strength, u0, v0)
+                if not ok:
+                    inside = False
+                s, vw, surge, sway, heave, psi, theta, held = body_velocity(tx, ty, tz, cu, cv, speed, cap, crab)
+            dt = ds / max(s, floor)
+            t += dt
+            times[p, k + 1] = t
+            s_prev = s
+            out[0, p, k] = ds
+            out[1, p, k] = dt
+            out[2, p, k] = s
+            out[3, p, k] = vw
+            out[4, p, k] = surge
+            out[5, p, k] = sway
+            out[6, p, k] = heave
+            out[7, p, k] = psi
+            out[8, p, k] = theta
+            feas[p, k] = held
+    return inside
+
+
+@numba.njit(cache=True, nogil=True)
+def penalty_kernel(pts: FloatArray, ds: FloatArray, dt: FloatArray, times: FloatArray, surge: FloatArray,
+                    sway: FloatArray, heading: FloatArray, feasible: NDArray[np.bool_], clear: FloatArray,
+                    has_obs: bool, dist: FloatArray, has_land: bool, area: FloatArray, origin: FloatArray,
+                    cell: FloatArray,
+                    lim: FloatArray, has_lim: bool, obs_rate: float, entry: FloatArray, has_entry: bool,
+                    out: FloatArray) -> None:
+    """:func:`path_penalties` for paths ``(P, n, 3)`` in one compiled loop; ``out (8, P)``.
+
+    Rows: time, length, then the penalties in :data:`PENALTY_KEYS` order.
+    ``lim`` = (surge_max, tightened sway_max, tightened yaw_rate_max); ``area``
+    = (xmin, ymin, xmax, ymax); ``origin`` the land raster's (xmin, ymin) and
+    ``cell`` its cell size (dx, dy) [m]; ``entry`` = (heading [rad], segment time [s]) of the
+    segment flown into the start (used when ``has_entry``).
+    """
+    npath, n = pts.shape[0], pts.shape[1]
+    ny, nx = dist.shape
+    for p in range(npath):
+        t_tot = times[p, n - 1] - times[p, 0]
+        length = 0.0
+        for k in range(n - 1):
+            length += ds[p, k]
+        safe_t = max(t_tot, 1e-9)
+        safe_l = max(length, 1e-9)
+        e_surge = e_sway = e_yaw = e_inf = e_land = e_obs = 0.0
+        if has_lim:
+            for k in range(n - 1):
+                e_surge += max(surge[p, k] - lim[0] - LIMIT_TOL, 0.0) * dt[p, k]
+                e_sway += max(abs(sway[p, k]) - lim[1] - LIMIT_TOL, 0.0) * dt[p, k]
+            for k in range(n - 2):
+                tau = 0.5 * (dt[p, k] + dt[p, k + 1])
+                yr = turn_rate(heading[p, k], heading[p, k + 1], dt[p, k], dt[p, k + 1])
+                e_yaw += max(abs(yr) - lim[2] - LIMIT_TOL, 0.0) * tau
+            if has_entry and n >= 2:
+                tau = 0.5 * (entry[1] + dt[p, 0])
+                yr = turn_rate(entry[0], heading[p, 0], entry[1], dt[p, 0])
+                e_yaw += max(abs(yr) - lim[2] - LIMIT_TOL, 0.0) * tau
+        # Land distance of every sample (see land_distance), then the segment tests.
+        dl_prev = 0.0
+        cur_prev = 0.0  # sagitta estimate at the previous sample
+        for k in range(n):
+            x = pts[p, k, 0]
+            y = pts[p, k, 1]
+            edge = min(min(x - area[0], area[2] - x), min(y - area[1], area[3] - y))
+            if has_land:
+                col = math.floor((x - origin[0]) / cell[0])
+                row = math.floor((y - origin[1]) / cell[1])
+                if col >= 0 and col < nx and row >= 0 and row < ny:
+                    dl = dist[int(row), int(col)]
+                else:
+                    dl = -1.0
+                dl = min(dl, edge)
+            else:
+                dl = edge
+            # Curvature term |p_{k-1} - 2 p_k + p_{k+1}| / 4 at interior samples; the ends copy
+            # their neighbour (as _sagitta).
+            if n >= 3:
+                j = min(max(k, 1), n - 2)
+                ax = pts[p, j - 1, 0] - 2.0 * pts[p, j, 0] + pts[p, j + 1, 0]
+                ay = pts[p, j - 1, 1] - 2.0 * pts[p, j, 1] + pts[p, j + 1, 1]
+                cur = math.sqrt(ax * ax + ay * ay) / 4.0
+            else:
+                cur = 0.0
+            if k > 0:
+                seg = k - 1
+                need = ds[p, seg] + 2.0 * max(cur_prev, cur)
+                if dl_prev + dl <= need:
+                    e_land += ds[p, seg]
+                if not (dl_prev > 0.0 and dl > 0.0):
+                    e_land += ds[p, seg]
+                if has_obs:
+                    c0 = clear[p, seg]
+                    c1 = clear[p, seg + 1]
+                    if c0 + c1 <= need + obs_rate * dt[p, seg]:
+                        e_obs += ds[p, seg]
+                    if c0 < 0.0 or c1 < 0.0:
+                        e_obs += ds[p, seg]
+                if not feasible[p, seg]:
+                    e_inf += ds[p, seg]
+            dl_prev = dl
+            cur_prev = cur
+        out[0, p] = t_tot
+        out[1, p] = length
+        out[2, p] = e_surge / safe_t
+        out[3, p] = e_sway / safe_t
+        out[4, p] = e_yaw / safe_t
+        out[5, p] = e_inf / safe_l
+        out[6, p] = e_land / safe_l
+        out[7, p] = e_obs / safe_l
+
+
+@numba.njit(cache=True, nogil=True)
+def clearance_kernel(times: FloatArray, pts: FloatArray, t_start: float, step: float, cx: FloatArray,
+                      cy: FloatArray, r: FloatArray, eps: float, out: FloatArray) -> bool:
+    """Lower bound of the obstacle clearance of samples ``pts (P, n, 3)`` at ``times (P, n)``; False off-grid."""
+    nk, nob = cx.shape
+    ok = True
+    for p in range(pts.shape[0]):
+        for k in range(pts.shape[1]):
+            s = (times[p, k] - t_start) / step
+            if not (s >= 0.0):
+                s = 0.0
+            j = math.floor(s)
+            if j >= nk - 1:
+                ok = False
+                j = nk - 2
+                s = float(nk - 1)
+            w = s - j
+            x = pts[p, k, 0]
+            y = pts[p, k, 1]
+            best = math.inf
+            for o in range(nob):
+                ox = cx[j, o] + w * (cx[j + 1, o] - cx[j, o])
+                oy = cy[j, o] + w * (cy[j + 1, o] - cy[j, o])
+                orad = r[j, o] + w * (r[j + 1, o] - r[j, o])
+                d = math.sqrt((x - ox) * (x - ox) + (y - oy) * (y - oy)) - orad
+                if d < best:
+                    best = d
+            out[p, k] = best - eps
+    return ok
