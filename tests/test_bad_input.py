@@ -133,23 +133,23 @@ SCENARIO_CASES: list[tuple[str, str | bytes, str]] = [
     ("budget-1e7", toml({"mission.time_budget": 1e7}), "network.drift_dt"),
     ("budget-inf", toml({"mission.time_budget": math.inf}), "mission.time_budget"),
     ("budget-nan", toml({"mission.time_budget": math.nan}), "mission.time_budget"),
-    ("nul-in-file", toml({"current.kind": "netcdf", "current.file": "a\x00b.nc"}), "current.file"),
+    ("nul-in-file", toml({"current.kind": "netcdf", "current.netcdf.file": "a\x00b.nc"}), "current.netcdf.file"),
     ("nul-in-source", toml({"coast.source": "x\x00.png"}), "coast.source"),
     ("newline-in-name", toml({"name": "a\nb"}), "name"),
     ("nested-arrays", _DEFAULT_TEXT.replace("stations = []", "stations = " + "[" * 5000 + "]" * 5000),
      "nested too deeply"),
-    ("vortex-1e6", toml({"current.peak_speed_max": 1e6}), "current.peak_speed_max"),
-    ("vortex-beats-vehicle", toml({"current.peak_speed_min": 8.0, "current.peak_speed_max": 8.0}),
-     "current.peak_speed_max"),
-    ("vortex-noisy-beats-vehicle", toml({"current.peak_speed_max": 2.0}), "current.peak_speed_max"),  # 1.8 x 2
-    ("vortex-plus-background", toml({"current.peak_speed_max": 1.2, "current.u": 0.8}), "current.peak_speed_max"),
+    ("vortex-1e6", toml({"current.vortex.peak_speed_max": 1e6}), "current.vortex.peak_speed_max"),
+    ("vortex-beats-vehicle", toml({"current.vortex.peak_speed_min": 8.0, "current.vortex.peak_speed_max": 8.0}),
+     "current.vortex.peak_speed_max"),
+    ("vortex-noisy-beats-vehicle", toml({"current.vortex.peak_speed_max": 2.0}), "current.vortex.peak_speed_max"),  # 1.8 x 2
+    ("vortex-plus-background", toml({"current.vortex.peak_speed_max": 1.2, "current.vortex.u": 0.8}), "current.vortex.peak_speed_max"),
     ("capture-20km", toml({"mission.capture_radius": 20_000.0}), "mission.capture_radius"),
     ("speed-1e-9", toml({"vehicle.speed": 1e-9}), "vehicle.speed"),
     ("speed-100", toml({"vehicle.speed": 100.0}), "vehicle.speed"),
     ("area-1m", toml({"area.width": 1.0, "area.height": 1.0}), "area.width"),
     ("area-1e308", toml({"area.width": 1e308, "area.height": 1e308}), "area.width"),
     ("map-huge", toml({"area.nx": 20_000, "area.ny": 20_000}), "area.nx"),
-    ("depth-1e300", toml({"current.depth": -1e300}), "current.depth"),
+    ("depth-1e300", toml({"current.netcdf.depth": -1e300}), "current.netcdf.depth"),
     ("obstacle-1e5", toml({"obstacles.static_radius_min": 1e5, "obstacles.static_radius_max": 1e5}),
      "obstacles.static_radius_min"),
     ("pop-1e9", toml({"planner.global_params": {"pop_size": 10**9}}), "planner.global_params.pop_size"),
@@ -171,7 +171,7 @@ SCENARIO_CASES: list[tuple[str, str | bytes, str]] = [
     ("bool-for-int", toml({"network.n_stations": True}), "network.n_stations"),
     ("unknown-key", toml({"vehicle.colour": "red"}), "vehicle.colour"),
     ("unknown-section", toml({"boat.x": 1}), "boat"),
-    ("time-origin-garbage", toml({"current.time_origin": "yesterday"}), "current.time_origin"),
+    ("time-origin-garbage", toml({"current.netcdf.time_origin": "yesterday"}), "current.netcdf.time_origin"),
     ("utf16", _DEFAULT_TEXT.encode("utf-16"), "UTF-8"),
     ("latin1", _DEFAULT_TEXT.replace("paper-default", "caf\u00e9").encode("latin-1"), "UTF-8"),
     ("binary", bytes(range(256)) * 4, "UTF-8"),
@@ -221,7 +221,7 @@ def test_valid_mutation_still_passes(tmp_path, capsys):
         ({"mission.capture_radius": 2000.0}, "mission.capture_radius"),
         ({"mission.time_budget": 30 * 86_400.0, "network.drift_dt": 600.0, "obstacles.moving_dt": 600.0},
          "mission.time_budget"),
-        ({"vehicle.speed": 0.2, "current.peak_speed_max": 0.1, "current.peak_speed_min": 0.05},
+        ({"vehicle.speed": 0.2, "current.vortex.peak_speed_max": 0.1, "current.vortex.peak_speed_min": 0.05},
          "vehicle.speed"),
         ({"obstacles.static_radius_max": 2000.0}, "obstacles.static_radius_max"),
     ],
@@ -424,7 +424,7 @@ NC_CASES: list[tuple[str, dict[str, Any], str]] = [
      "bananas"),
     ("nat-time", {"mutate": _nat}, "NaT"),
     ("2x2-patch", {"mutate": _patch_only}, "velocity data"),
-    ("5-m-s", {"u": 5.0}, "current.file"),
+    ("5-m-s", {"u": 5.0}, "current.netcdf.file"),
     ("1e30-m-s", {"u": 1e30}, "1e+30 m/s"),
 ]
 
@@ -432,7 +432,7 @@ NC_CASES: list[tuple[str, dict[str, Any], str]] = [
 def _nc_scenario(tmp_path: Path, nc: Path, **extra: Any) -> Path:
     data = tomllib.loads(default_scenario_text())
     data["area"]["nx"] = data["area"]["ny"] = 200
-    data["current"].update({"kind": "netcdf", "file": str(nc), **extra})
+    data["current"].update({"kind": "netcdf", "netcdf": {"file": str(nc), **extra}})
     return _write(tmp_path / "nc.toml", tomli_w.dumps(data))
 
 
@@ -450,7 +450,7 @@ def test_netcdf_scenario_check_and_bad_origin(tmp_path, capsys, nc_world):
     assert rc == 0 and err == ""
     assert out.splitlines()[0].endswith(": ok") and f"netcdf ({nc})" in out
     rc, _, err = run(capsys, ["scenario", "check", str(_nc_scenario(tmp_path, nc, time_origin="never"))])
-    assert_one_line_error(rc, err, "current.time_origin")
+    assert_one_line_error(rc, err, "current.netcdf.time_origin")
     text = tmp_path / "text.nc"
     text.write_text("not netcdf")
     rc, _, err = run(capsys, ["scenario", "check", str(_nc_scenario(tmp_path, text))])
@@ -849,9 +849,9 @@ def test_sweep_in_subprocess(tmp_path, kind, content, field):
 @pytest.mark.slow
 def test_vortex_faster_than_the_vehicle_fails_fast_in_mission(tmp_path):
     """Issue 13's hang: an 8 m/s vortex ran `uuvplan mission` > 300 s; now a scenario error."""
-    path = _write(tmp_path / "v8.toml", toml({"current.peak_speed_min": 8.0, "current.peak_speed_max": 8.0}))
+    path = _write(tmp_path / "v8.toml", toml({"current.vortex.peak_speed_min": 8.0, "current.vortex.peak_speed_max": 8.0}))
     rc, _, err = _subprocess(["mission", "--scenario", str(path), "--out", "o"], tmp_path, timeout=60)
-    assert_one_line_error(rc, err, "current.peak_speed_max")
+    assert_one_line_error(rc, err, "current.vortex.peak_speed_max")
 
 
 @pytest.mark.slow

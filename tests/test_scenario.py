@@ -35,7 +35,7 @@ def test_default_has_the_paper_values():
     assert s.vehicle.yaw_rate_max == 17.0
     assert s.vehicle.yaw_rate_max_rad == pytest.approx(np.radians(17.0))
     assert s.mission.time_budget == 14_400.0
-    assert (s.current.noise_min, s.current.noise_max) == (0.1, 0.8)
+    assert s.current.kind == "vortex" and (s.current.vortex.noise_min, s.current.vortex.noise_max) == (0.1, 0.8)
     assert s.planner.global_params == {} and s.planner.local_params == {}  # planners' own defaults
 
 
@@ -123,9 +123,9 @@ BAD_VALUES = [
     ("network.mean_lifetime", "0.0", "network.mean_lifetime"),
     ("network.n_stations", '"twenty"', "network.n_stations"),
     ("current.kind", '"tornado"', "current.kind"),
-    ("current.noise_max", "1.5", "current.noise_max"),
-    ("current.radius_max", "10.0", "current.radius_max"),
-    ("current.u", "5.0", "current.u"),
+    ("current.vortex.noise_max", "1.5", "current.vortex.noise_max"),
+    ("current.vortex.radius_max", "10.0", "current.vortex.radius_max"),
+    ("current.vortex.u", "5.0", "current.vortex.u"),
     ("obstacles.moving_count", "-1", "obstacles.moving_count"),
     ("obstacles.confidence", "1.0", "obstacles.confidence"),
     ("vehicle.speed", "0.0", "vehicle.speed"),
@@ -167,7 +167,7 @@ def test_bad_explicit_stations_name_the_row(tmp_path, rows, message):
 
 
 def _with_text(text: str, section_key: str, value: str) -> str:
-    section, key = section_key.split(".")
+    section, key = section_key.rsplit(".", 1)
     out, current = [], None
     for line in text.splitlines():
         stripped = line.strip()
@@ -232,3 +232,132 @@ def test_perturb_network_moves_stations_in_water(small):
     assert again == trial
     w2 = perturb_network(base, np.random.default_rng(5), 300.0)
     assert w2.network.n == 20 and not np.array_equal(w2.network.anchors, base.network.anchors)
+
+
+# -- [current]: kind + one sub-table per kind; the flat form of uuvplan <= 0.3 ---------------------
+_FLAT_CURRENT = """
+[current]
+kind = "vortex"
+n_vortices = 3
+peak_speed_max = 0.25
+file = ""
+depth = -1.0
+depth_average = false
+time_origin = ""
+u = 0.1
+v = 0.0
+"""
+
+
+def _replace_current(text: str, table: str) -> str:
+    head, _, rest = text.partition("[current]")
+    return head + table.strip() + "\n\n[obstacles]" + rest.partition("[obstacles]")[2]
+
+
+def test_flat_current_reads_as_its_kinds_table(tmp_path):
+    flat = load_scenario(_write(tmp_path, _replace_current(default_scenario_text(), _FLAT_CURRENT)))
+    new = default_scenario().replace(current={"vortex": {"n_vortices": 3, "peak_speed_max": 0.25, "u": 0.1}})
+    assert flat.current == new.current
+    assert flat.current.vortex.n_vortices == 3 and flat.current.vortex.u == 0.1
+    # write_scenario writes the new form, which reads back to the same scenario
+    back = load_scenario(write_scenario(flat, tmp_path / "back.toml"))
+    assert back == flat
+    assert "[current.vortex]" in (tmp_path / "back.toml").read_text()
+
+
+@pytest.mark.parametrize(("table", "message"), [
+    ('kind = "uniform"\nn_vortices = 3', r"current\.n_vortices: belongs to current kind vortex, not to the selected kind 'uniform'"),
+    ('kind = "vortex"\nfile = "x.nc"', r"current\.file: belongs to current kind netcdf"),
+    ('kind = "none"\nu = 0.3', r"current\.u: belongs to current kind vortex / uniform / netcdf"),
+    ('kind = "vortex"\nbogus = 1', r"current\.bogus: unknown key"),
+    ('kind = "vortex"\nn_vortices = 2\n[current.vortex]\nn_vortices = 3', r"current\.n_vortices: given both flat and in \[current\.vortex\]"),
+    ('kind = "vortex"\n[current.vortex]\nfile = "x.nc"', r"current\.vortex\.file: unknown key"),
+    ('kind = "tornado"', r"current\.kind: must be one of vortex, uniform, none, netcdf"),
+    ('kind = "netcdf"', r"current\.netcdf\.file: kind = 'netcdf' needs the path"),
+])
+def test_current_table_mistakes_name_the_key(tmp_path, table, message):
+    text = _replace_current(default_scenario_text(), "[current]\n" + table)
+    with pytest.raises(ScenarioError, match=message) as info:
+        load_scenario(_write(tmp_path, text), check_water=False)
+    assert "\n" not in str(info.value)
+
+
+def test_current_kinds_build_the_same_field_as_before():
+    # Independent reference: the current's formula for a uniform field is (u, v) everywhere.
+    s = default_scenario().replace(area={"nx": 100, "ny": 100}, current={"kind": "uniform", "u": 0.3, "v": -0.2})
+    assert s.current.to_table() == {"kind": "uniform", "uniform": {"u": 0.3, "v": -0.2}}
+    u, v = build_world(s).current.velocity(100.0, [10.0, 9000.0], [10.0, 500.0])
+    assert np.all(u == 0.3) and np.all(v == -0.2)
+    # switching kind keeps the other kinds' settings but uses only the selected one
+    none = s.replace(current={"kind": "none"})
+    assert none.current.uniform.u == 0.3
+    assert np.all(build_world(none).current.velocity(0.0, 10.0, 10.0)[0] == 0.0)
+
+
+def test_summary_names_every_registered_kind():
+    from uuvplan.scenario import current_kinds, scenario_summary
+
+    base = default_scenario()
+    for kind in current_kinds():
+        extra = {"netcdf": {"file": "ocean.nc"}} if kind == "netcdf" else {}
+        lines = scenario_summary(base.replace(current={"kind": kind, **extra})).splitlines()
+        line = next(x for x in lines if x.startswith("current"))
+        assert line.startswith("current   ") and kind in line
+
+
+# -- planner tables: parsed by the chosen planner's own params class --------------------------------
+def test_de_ls_settings_can_be_set_and_unknown_keys_list_the_valid_ones():
+    from uuvplan.registry import parse_params
+    from uuvplan.route.de_planner import DELS_DE_DEFAULTS, DELSParams
+
+    s = default_scenario().replace(planner={"global_method": "de-ls",
+                                            "global_params": {"starts": 3, "pop_size": 12}})
+    p = parse_params("route", "de-ls", s.planner.global_params)
+    assert isinstance(p, DELSParams) and p.starts == 3 and p.de.pop_size == 12
+    assert p.de.max_generations == DELS_DE_DEFAULTS.max_generations  # the memetic planner's own engine
+    with pytest.raises(ScenarioError, match=r"planner\.global_params\.starts: unknown parameter of the 'de' "
+                                            r"route planner \(known: pop_size, scale"):
+        default_scenario().replace(planner={"global_params": {"starts": 3}})
+    with pytest.raises(ScenarioError, match=r"planner\.local_params\.pop_size: .*'graph'.*known: spacing"):
+        default_scenario().replace(planner={"local_method": "graph", "local_params": {"pop_size": 30}})
+
+
+def test_scenario_package_does_not_import_the_mission_layer():
+    import ast
+    from pathlib import Path
+
+    import uuvplan.scenario as pkg
+
+    allowed = ("uuvplan.env", "uuvplan.path", "uuvplan.registry", "uuvplan.errors", "uuvplan.geo",
+               "uuvplan.scenario")
+    for path in Path(pkg.__file__).parent.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("uuvplan"):
+                assert node.module.startswith(allowed), f"{path.name} imports {node.module}"
+
+
+def test_every_key_is_documented_with_its_unit_and_in_the_template():
+    """docs/scenario.md and the `scenario init` template list every field of the schema."""
+    import dataclasses
+    import re
+    from pathlib import Path
+
+    from uuvplan.scenario import SECTIONS, current_kinds, current_source
+
+    docs = (Path(__file__).parents[1] / "docs" / "scenario.md").read_text()
+    template = default_scenario_text()
+    tables = {name: cls for name, cls in SECTIONS.items() if name != "current"}
+    tables.update({f"current.{k}": current_source(k).config for k in current_kinds()})
+    for table, cls in tables.items():
+        heading = re.search(rf"^##+ `\[{re.escape(table)}\]`.*?(?=^##)", docs, re.S | re.M)
+        assert heading, f"docs/scenario.md has no section [{table}]"
+        section = heading.group(0)
+        for f in dataclasses.fields(cls):
+            assert f"`{f.name}`" in section or f"`[{table}.{f.name}]`" in section, \
+                f"{table}.{f.name} missing from docs/scenario.md"
+            unit = f.metadata.get("unit", "")
+            if unit in ("m", "s", "m/s", "deg", "deg/s"):
+                assert f"| {unit} |" in section, f"{table}.{f.name}: unit {unit} not in its table"
+            if table in SECTIONS or table == "current.vortex":
+                assert re.search(rf"^(# )?{f.name} = |^(# )?\[{table}\.{f.name}\]", template, re.M), \
+                    f"{table}.{f.name} not in the template"

@@ -17,12 +17,14 @@ parameter class or None for the planner's defaults.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, Protocol
 
-from uuvplan.errors import UuvplanError
+from uuvplan.errors import ScenarioError, UuvplanError
 
 LAYERS = ("route", "path")
 
@@ -123,6 +125,65 @@ def planner_spec(layer: str, name: str) -> PlannerSpec:
         raise UuvplanError(
             f"method {name!r} is not a {layer} planner; choose one of {', '.join(planner_names(layer))}"
         ) from None
+
+
+def _nested(cls: type) -> dict[str, Any]:
+    """Fields of ``cls`` whose default is a dataclass whose own keys the flat table sets (e.g. ``de``)."""
+    try:
+        default = cls()
+    except TypeError:
+        return {}
+    return {f.name: getattr(default, f.name) for f in dataclasses.fields(cls)
+            if dataclasses.is_dataclass(getattr(default, f.name)) and f.name == "de"}
+
+
+def params_keys(layer: str, name: str) -> list[str]:
+    """The keys a flat settings table of planner ``name`` takes (its own, then its DE engine's)."""
+    cls = planner_spec(layer, name).params_type()
+    if cls is None or not dataclasses.is_dataclass(cls):
+        return []
+    nested = _nested(cls)
+    own = [f.name for f in dataclasses.fields(cls) if f.name not in nested]
+    inner = [f.name for value in nested.values() for f in dataclasses.fields(value) if f.name not in own]
+    return own + inner
+
+
+def parse_params(layer: str, name: str, table: dict[str, Any], where: str = "params") -> Any:
+    """The settings object of planner ``name`` from a flat table (None when the table is empty).
+
+    The table holds the fields of the planner's params class and, flattened, those
+    of its DE engine (a field ``de`` holding a :class:`~uuvplan.optim.de.DEParams`,
+    updated from the class's own default engine: the path DE's tuned engine, the
+    memetic planner's smaller population).  A key the class does not take is a
+    one-line :class:`~uuvplan.errors.ScenarioError` listing the keys it does.
+    """
+    if not table:
+        return None
+    cls = planner_spec(layer, name).params_type()
+    if cls is None:
+        raise ScenarioError(f"{where}: the {name!r} planner takes no settings; leave the table empty")
+
+    def build(make: Callable[[], Any]) -> Any:
+        try:
+            return make()
+        except (TypeError, ValueError, UuvplanError) as exc:
+            raise ScenarioError(f"{where}: {exc}") from None
+
+    if not dataclasses.is_dataclass(cls):
+        return build(lambda: cls(**table))
+    keys = params_keys(layer, name)
+    unknown = [k for k in table if k not in keys]
+    if unknown:
+        raise ScenarioError(f"{where}.{unknown[0]}: unknown parameter of the {name!r} {layer} planner "
+                            f"(known: {', '.join(keys)})")
+    nested = _nested(cls)
+    own_names = {f.name for f in dataclasses.fields(cls)} - set(nested)
+    own = {k: v for k, v in table.items() if k in own_names}
+    for field_name, default in nested.items():
+        inner = {k: v for k, v in table.items() if k not in own_names}
+        if inner:
+            own[field_name] = build(partial(dataclasses.replace, default, **inner))
+    return build(lambda: cls(**own))
 
 
 for _spec in (

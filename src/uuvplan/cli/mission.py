@@ -134,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
     if formats:
         from uuvplan.export.formats import export_many
 
-        written.extend(export_many(result, formats, args.out))
+        written.extend(export_many(result, formats, args.out, depth_limit=mission.world.depth_limit))
     if args.html:
         from uuvplan.report.viewer import write_mission_html
 

@@ -29,6 +29,7 @@ since mission start.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -36,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from uuvplan.env.bathymetry import DepthLimit, Seabed, seabed_contact
 from uuvplan.env.currents import CurrentField
 from uuvplan.env.landmask import LandMask
 from uuvplan.env.obstacles import NO_OBSTACLES, ObstacleField, ObstacleUnion
@@ -127,6 +129,10 @@ class Snapshot:
         Vehicle position [m] the snapshot was taken from.
     depth_max : float
         Deepest point of the operating volume [m].
+    depth_limit : DepthLimit or None
+        The charted seabed less the clearance: the deepest the vehicle may be
+        at a point (:class:`uuvplan.env.bathymetry.DepthLimit`); None without
+        bathymetry.
     """
 
     t: float
@@ -143,6 +149,7 @@ class Snapshot:
     obstacles: ObstacleField = NO_OBSTACLES
     vehicle_xyz: FloatArray | None = None
     depth_max: float = 1000.0
+    depth_limit: DepthLimit | None = None
 
     def __post_init__(self) -> None:
         for name, dtype in (("positions", float), ("values", float), ("alive", bool),
@@ -215,6 +222,11 @@ class World:
         ``"forecast"`` or ``"nowcast"`` (see the module docs).
     name : str
         Label (the scenario's name or coast).
+    seabed : Seabed or None
+        The seabed (:mod:`uuvplan.env.bathymetry`); None: no bathymetry (the
+        paper's volume, depths synthetic).
+    clearance : float
+        Height [m] the vehicle keeps above the seabed.
     """
 
     network: SensorNetwork
@@ -228,8 +240,12 @@ class World:
     current_knowledge: str = "forecast"
     name: str = "world"
     metadata: dict[str, Any] = field(default_factory=dict)
+    seabed: Seabed | None = None
+    clearance: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.clearance) and self.clearance >= 0):
+            raise ScenarioError(f"bathymetry.clearance: must be >= 0 m, got {self.clearance}")
         if self.current_knowledge not in CURRENT_KNOWLEDGE:
             raise ScenarioError(
                 f"vehicle.current_knowledge: {self.current_knowledge!r} is not one of "
@@ -242,6 +258,19 @@ class World:
     def bounds(self) -> tuple[float, float, float, float]:
         """Operating area ``(xmin, ymin, xmax, ymax)`` [m]."""
         return self.land.bounds
+
+    @property
+    def depth_limit(self) -> DepthLimit | None:
+        """``seabed - clearance`` (:class:`~uuvplan.env.bathymetry.DepthLimit`), None without a seabed."""
+        return None if self.seabed is None else DepthLimit(self.seabed, self.clearance)
+
+    def seabed_contact(self, points: ArrayLike) -> NDArray[np.bool_]:
+        """Per segment of ``points (n, 3)`` [m]: does it touch the seabed (all False without one)?"""
+        p = np.asarray(points, dtype=float)
+        n = max(0, len(p) - 1)
+        if self.seabed is None or n == 0:
+            return np.zeros(n, dtype=bool)
+        return seabed_contact(p, self.seabed, 0.0)
 
     @property
     def obstacles(self) -> ObstacleField:
@@ -311,4 +340,5 @@ class World:
             obstacles=self.known_obstacles(t, vehicle_xyz),
             vehicle_xyz=None if vehicle_xyz is None else np.asarray(vehicle_xyz, dtype=float),
             depth_max=self.depth_max,
+            depth_limit=self.depth_limit,
         )

@@ -14,6 +14,7 @@ import logging
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from uuvplan.errors import ScenarioError
 from uuvplan.export import geojson, kml, mavlink, moos, tabular
@@ -87,12 +88,12 @@ def parse_formats(spec: str | Iterable[str]) -> list[ExportFormat]:
 def warn_synthetic_depths(wp: Waypoints) -> None:
     """Say, in one log line, that the exported depths come from no seabed.
 
-    The scenarios have no bathymetry yet: station depths are drawn in the
-    area's depth range, so the waypoints may lie deeper than the real water
-    (tens of metres in a coastal passage).  A vehicle must not fly them as
-    they are.
+    Only when the waypoints carry no depth limit (the scenario has no
+    bathymetry): station depths are then drawn in the area's depth range, so the
+    waypoints may lie deeper than the real water (tens of metres in a coastal
+    passage).  A vehicle must not fly them as they are.
     """
-    if len(wp):
+    if len(wp) and wp.synthetic_depths:
         log.warning(
             "export: depths are synthetic (%.0f-%.0f m; the scenario has no bathymetry): "
             "check them against a chart before a vehicle flies them",
@@ -107,6 +108,7 @@ def export_mission(
     *,
     tolerance: float = DEFAULT_TOLERANCE,
     waypoints: Waypoints | None = None,
+    depth_limit: Any = None,
 ) -> Path:
     """Write ``result`` in format ``fmt`` to the file ``path``.
 
@@ -123,6 +125,10 @@ def export_mission(
         Thinning tolerance of the executed trajectory [m] (0: keep every sample).
     waypoints : Waypoints, optional
         Precomputed waypoints (skips the thinning).
+    depth_limit : DepthLimit, optional
+        The world's seabed less the clearance (``world.depth_limit``): the
+        waypoints respect it (:func:`~uuvplan.export.waypoints.mission_waypoints`);
+        None: no bathymetry, the depths are synthetic (a one-line warning).
 
     Returns
     -------
@@ -133,7 +139,7 @@ def export_mission(
     spec = get_format(fmt)
     if spec.geo:
         result_projection(result, spec.name)  # fail before thinning or touching the disk
-    wp = waypoints if waypoints is not None else mission_waypoints(result, tolerance)
+    wp = waypoints if waypoints is not None else mission_waypoints(result, tolerance, depth_limit)
     warn_synthetic_depths(wp)
     return _export(result, fmt, path, tolerance, wp)[0]
 
@@ -179,6 +185,7 @@ def export_many(
     *,
     stem: str = "mission",
     tolerance: float = DEFAULT_TOLERANCE,
+    depth_limit: Any = None,
 ) -> list[Path]:
     """Write several formats.
 
@@ -197,7 +204,8 @@ def export_many(
     for spec in specs:
         if spec.geo:
             result_projection(result, spec.name)
-    wp = mission_waypoints(result, tolerance)
+    # depth_limit: the world's seabed less clearance (world.depth_limit); None: depths synthetic.
+    wp = mission_waypoints(result, tolerance, depth_limit)
     warn_synthetic_depths(wp)
     if single_file:
         return _export(result, specs[0].name, target, tolerance, wp)

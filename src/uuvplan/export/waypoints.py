@@ -14,12 +14,25 @@ the kept samples, so the time stamps travel along.
 Station visits are mandatory waypoints: the trajectory is split at the sample
 closest in time to each visit, each piece is thinned on its own, and the
 split samples are always kept (they carry the 1-based station label).
+
+Depths and the seabed: with a ``depth_limit`` (the world's seabed less the
+clearance, :class:`uuvplan.env.bathymetry.DepthLimit`) every waypoint is at most
+that deep (a trajectory sample below it, which a mission with that bathymetry
+never flies, is raised to it), and the thinning keeps, besides the RDP break
+points, every sample needed so that the straight run between two waypoints
+stays above the limit too: a dropped sample whose point on the run (its
+projection) lies deeper than the limit there is kept, the worst first, until
+none is.  :attr:`Waypoints.depth_limit` holds the limit at each waypoint; it
+is None without bathymetry, when the depths are synthetic
+(:attr:`Waypoints.synthetic_depths`).
 """
 
 from __future__ import annotations
 
 import itertools
+import logging
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,6 +41,8 @@ from uuvplan.errors import DataFormatError, ScenarioError
 from uuvplan.mission.result import MissionResult
 
 FloatArray = NDArray[np.float64]
+
+log = logging.getLogger(__name__)
 
 #: Default thinning tolerance [m].
 DEFAULT_TOLERANCE = 10.0
@@ -47,12 +62,21 @@ class Waypoints:
         0-based index of the station visited at this waypoint, ``-1`` otherwise.
     tolerance : float
         Thinning tolerance used [m] (0: no thinning).
+    depth_limit : ndarray (n,) or None
+        Deepest allowed depth [m] at each waypoint (seabed less clearance);
+        None without bathymetry.
     """
 
     t: FloatArray
     xyz: FloatArray
     station: NDArray[np.int_]
     tolerance: float
+    depth_limit: FloatArray | None = None
+
+    @property
+    def synthetic_depths(self) -> bool:
+        """True when no seabed bounds the depths (the scenario has no bathymetry)."""
+        return self.depth_limit is None
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -125,7 +149,42 @@ def trajectory_array(result: MissionResult) -> FloatArray:
     return traj
 
 
-def mission_waypoints(result: MissionResult, tolerance: float = DEFAULT_TOLERANCE) -> Waypoints:
+#: Round-off allowance [m] on the depth limit of a run between two waypoints.
+DEPTH_TOL = 1e-6
+
+
+def _too_deep(traj: FloatArray, i: int, j: int, depth_limit: Any) -> tuple[int, float]:
+    """The dropped sample of ``i < k < j`` whose projection on the run ``i -> j`` lies
+    deepest below the depth limit there, and by how much [m] (``(-1, 0)`` if none)."""
+    if j - i < 2:
+        return -1, 0.0
+    a, b = traj[i, 1:4], traj[j, 1:4]
+    ab = b - a
+    denom = float(ab @ ab)
+    pts = traj[i + 1 : j, 1:4]
+    s = np.zeros(len(pts)) if denom == 0.0 else np.clip((pts - a) @ ab / denom, 0.0, 1.0)
+    on_run = a + s[:, None] * ab
+    excess = on_run[:, 2] - depth_limit(on_run[:, 0], on_run[:, 1])
+    k = int(np.argmax(excess))
+    return (i + 1 + k, float(excess[k])) if excess[k] > DEPTH_TOL else (-1, 0.0)
+
+
+def _keep_above_limit(traj: FloatArray, kept: NDArray[np.intp], depth_limit: Any) -> NDArray[np.intp]:
+    """``kept`` plus the samples needed for every run between waypoints to stay above the limit."""
+    out = sorted(int(k) for k in kept)
+    stack = list(itertools.pairwise(out))
+    extra: list[int] = []
+    while stack:
+        i, j = stack.pop()
+        k, _ = _too_deep(traj, i, j, depth_limit)
+        if k >= 0:
+            extra.append(k)
+            stack.extend([(i, k), (k, j)])
+    return np.array(sorted(set(out) | set(extra)), dtype=np.intp)
+
+
+def mission_waypoints(result: MissionResult, tolerance: float = DEFAULT_TOLERANCE,
+                      depth_limit: Any = None) -> Waypoints:
     """Thin the executed trajectory of ``result`` to ``tolerance`` metres.
 
     Parameters
@@ -135,6 +194,10 @@ def mission_waypoints(result: MissionResult, tolerance: float = DEFAULT_TOLERANC
     tolerance : float
         Largest distance [m] (3-D, local frame) of any trajectory sample to the
         returned polyline; ``0`` keeps every sample.
+    depth_limit : DepthLimit, optional
+        The world's seabed less the clearance (``world.depth_limit``): waypoints
+        and the runs between them stay above it (module docs).  None: no
+        bathymetry, the depths are synthetic.
 
     Returns
     -------
@@ -146,6 +209,15 @@ def mission_waypoints(result: MissionResult, tolerance: float = DEFAULT_TOLERANC
         raise ScenarioError(f"export tolerance must be >= 0 metres, got {tolerance}")
     traj = trajectory_array(result)
     n = traj.shape[0]
+    limits = None
+    if depth_limit is not None:
+        limits = depth_limit(traj[:, 1], traj[:, 2])
+        deep = traj[:, 3] > limits + DEPTH_TOL
+        if deep.any():
+            log.warning("export: %d trajectory sample(s) below the seabed less the clearance raised to it "
+                        "(the mission was flown without this bathymetry)", int(deep.sum()))
+            traj = traj.copy()
+            traj[:, 3] = np.minimum(traj[:, 3], limits)
     station = np.full(n, -1, dtype=int)
     mandatory = {0, n - 1}
     for visit in result.visits:
@@ -160,11 +232,14 @@ def mission_waypoints(result: MissionResult, tolerance: float = DEFAULT_TOLERANC
         for a, b in itertools.pairwise(cuts):
             parts.append(a + rdp_indices(traj[a : b + 1, 1:4], tolerance)[1:])
         kept = np.concatenate(parts)
+        if depth_limit is not None:
+            kept = _keep_above_limit(traj, kept, depth_limit)
     return Waypoints(
         t=traj[kept, 0].copy(),
         xyz=traj[kept, 1:4].copy(),
         station=station[kept].copy(),
         tolerance=float(tolerance),
+        depth_limit=None if limits is None else limits[kept].copy(),
     )
 
 

@@ -13,7 +13,7 @@ through a :class:`FlightRecorder`, which
   :class:`~uuvplan.mission.result.ViolationRecord`;
 * tests contact continuously: land along each segment
   (:meth:`uuvplan.env.landmask.LandMask.segment_is_clear`, every crossed
-  cell) and obstacles over each segment's time interval
+  cell), the seabed (:meth:`uuvplan.env.world.World.seabed_contact`) and obstacles over each segment's time interval
   (:func:`uuvplan.env.obstacles.swept_clearance`: the exact minimum over the
   interval, never above it).
 
@@ -132,9 +132,12 @@ class FlightRecorder:
                                         times[1:], pts[1:, 0], pts[1:, 1])
         else:
             clear_obs = np.full(len(pts) - 1, np.inf)
+        seabed = world.seabed_contact(pts)  # per segment; all False without bathymetry
         for i in range(len(pts) - 1):
             if not bool(clear_land[i]):
                 out.append(CollisionRecord(float(times[i + 1]), pts[i + 1].tolist(), "land", 0.0))
+            elif seabed[i]:
+                out.append(CollisionRecord(float(times[i + 1]), pts[i + 1].tolist(), "seabed", 0.0))
             elif clear_obs[i] < 0:
                 out.append(CollisionRecord(float(times[i + 1]), pts[i + 1].tolist(), "obstacle",
                                            float(-clear_obs[i])))

@@ -95,6 +95,7 @@ class InnerLayer:
             limits=self.vehicle.limits,
             bounds=tuple(snap.land.bounds) if snap.land is not None else None,
             entry=entry,
+            depth_limit=snap.depth_limit,
         )
 
     def plan(self, st: VehicleState, leg: int, target: int, goal: int, snap: Any, kind: str, reason: str,

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .cost import path_penalties
+from .depth import limit_depth
 from .kinematics import kinematic_series, pass_times, segment_motion
 from .problem import LegProblem
 from .result import PathResult
@@ -109,6 +110,7 @@ def evaluate_path(
     p = np.asarray(points, dtype=float)
     if p.shape[1] == 2:
         p = np.column_stack([p, np.zeros(len(p))])
+    p = limit_depth(p, problem.depth_limit)  # the seabed bounds every plan's depth profile
     motion = segment_motion(p, problem.t0, problem.speed, problem.current, problem.limits, tol=tol)
     _, raw = path_penalties(problem, p, motion)
     pen: dict[str, float] = {k: float(v) for k, v in raw.items()}

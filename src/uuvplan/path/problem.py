@@ -159,6 +159,10 @@ class LegProblem:
         The segment being flown when the plan starts: a plan starts tangent to
         it and the turn at the junction counts against the yaw-rate limit.
         None: the vehicle starts from rest (mission start), any heading.
+    depth_limit : DepthLimit or None
+        The deepest the vehicle may be at a point (seabed less clearance,
+        :class:`uuvplan.env.bathymetry.DepthLimit`); every final path is raised
+        to it (:func:`uuvplan.path.depth.limit_depth`). None: no bathymetry.
     """
 
     start: FloatArray
@@ -171,6 +175,7 @@ class LegProblem:
     limits: VehicleLimits | None = field(default_factory=VehicleLimits)
     bounds: tuple[float, float, float, float] | None = None
     entry: Entry | None = None
+    depth_limit: Any = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _point(self.start, "start"))
