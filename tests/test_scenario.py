@@ -361,3 +361,35 @@ def test_every_key_is_documented_with_its_unit_and_in_the_template():
             if table in SECTIONS or table == "current.vortex":
                 assert re.search(rf"^(# )?{f.name} = |^(# )?\[{table}\.{f.name}\]", template, re.M), \
                     f"{table}.{f.name} not in the template"
+
+
+def test_a_registered_current_kind_is_read_built_and_described():
+    """Adding a current kind = a settings dataclass, build, describe and one registration."""
+    from dataclasses import dataclass
+
+    from uuvplan.env.currents import UniformCurrent
+    from uuvplan.scenario import (
+        CurrentSettings,
+        CurrentSource,
+        register_current_source,
+        scenario_summary,
+        unregister_current_source,
+    )
+    from uuvplan.scenario._checks import setting
+
+    @dataclass(frozen=True)
+    class TideConfig(CurrentSettings):
+        speed: float = setting(0.2, unit="m/s", ge=0, le=2)
+
+    register_current_source(CurrentSource(
+        "tide", TideConfig, lambda c, s, rng, anchor: UniformCurrent(c.speed, 0.0),
+        lambda c, w: f"tide ({c.speed:g} m/s east)"))
+    try:
+        s = default_scenario().replace(area={"nx": 100, "ny": 100}, current={"kind": "tide", "speed": 0.4})
+        assert s.current.to_table() == {"kind": "tide", "tide": {"speed": 0.4}}
+        assert build_world(s).current.velocity(0.0, 100.0, 100.0)[0] == pytest.approx(0.4)
+        assert "current   tide (0.4 m/s east)" in scenario_summary(s)
+        with pytest.raises(ScenarioError, match=r"current\.tide\.speed: must be in 0\.\.2 m/s, got 3"):
+            s.replace(current={"tide": {"speed": 3.0}})
+    finally:
+        unregister_current_source("tide")
