@@ -44,6 +44,10 @@ MAX_TIME = 1.0e9
 MAX_STATION = 10**6
 
 
+_NUMBER = (int, float)
+_BIG = 10**300  # integers below it convert to float without overflow
+
+
 class _Bad(Exception):
     """A schema violation at a JSON path (turned into a DataFormatError by the caller)."""
 
@@ -95,6 +99,7 @@ def number(lo: float = -math.inf, hi: float = math.inf) -> Check:
             raise _Bad(at, f"must be a finite number in [{lo:g}, {hi:g}], got {x:g}")
         return v  # as written: a round trip keeps 100 an int
 
+    check.bounds = (lo, hi)  # type: ignore[attr-defined]  # for listof's fast path
     return check
 
 
@@ -149,6 +154,8 @@ def anything(v: Any, at: str) -> Any:
 def listof(check: Check, length: int | None = None, min_len: int = 0) -> Check:
     """A list whose items pass ``check`` (``length``: exactly that many items)."""
 
+    bounds = getattr(check, "bounds", None)
+
     def lst(v: Any, at: str) -> list[Any]:
         if not isinstance(v, list):
             raise _Bad(at, f"must be a list, got {_kind(v)}")
@@ -156,6 +163,15 @@ def listof(check: Check, length: int | None = None, min_len: int = 0) -> Check:
             raise _Bad(at, f"must have {length} entries, got {len(v)}")
         if len(v) < min_len:
             raise _Bad(at, f"must have at least {min_len} entries, got {len(v)}")
+        # Fast paths for the long numeric series of a trace; when they fail, the per-item
+        # check below names the first bad item.  (An integer beyond float range fails
+        # both: the bounds are floats, and floatlike's fast path stops at _BIG.)
+        if check is floatlike and all(type(x) is float or (type(x) is int and -_BIG < x < _BIG) for x in v):
+            return v
+        if bounds is not None:
+            lo, hi = bounds
+            if all(type(x) in _NUMBER and lo <= x <= hi for x in v):  # NaN fails lo <= x
+                return v
         return [check(x, f"{at}[{i}]") for i, x in enumerate(v)]
 
     return lst
