@@ -108,6 +108,9 @@ def run(args: argparse.Namespace) -> int:
         parse_formats(formats)  # unknown names fail before the mission runs
     common.output_dir(args.out)
     scenario, options = load_scenario_and_options(args)
+    from uuvplan.jsonio import output_error, prepare_parent
+
+    prepare_parent(args.out / "mission.json")  # an --out that cannot be made fails before the flight
     bar = _progress_bar(options, scenario, disabled=args.quiet)
     progress: Callable[[Any], None] | None = bar.update if bar else None
     if bar is None and not args.quiet:  # not a terminal (batch log, CI): a line per leg
@@ -128,17 +131,20 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if bar:
             bar.close()
-    written = write_mission_report(
-        result, mission.world, args.out, figures=not args.no_figures, limits=mission.vehicle.limits
-    )
-    if formats:
-        from uuvplan.export.formats import export_many
+    try:
+        written = write_mission_report(
+            result, mission.world, args.out, figures=not args.no_figures, limits=mission.vehicle.limits
+        )
+        if formats:
+            from uuvplan.export.formats import export_many
 
-        written.extend(export_many(result, formats, args.out, depth_limit=mission.world.depth_limit))
-    if args.html:
-        from uuvplan.report.viewer import write_mission_html
+            written.extend(export_many(result, formats, args.out, depth_limit=mission.world.depth_limit))
+        if args.html:
+            from uuvplan.report.viewer import write_mission_html
 
-        written.append(write_mission_html(result, mission.world, args.out / "mission.html"))
+            written.append(write_mission_html(result, mission.world, args.out / "mission.html"))
+    except OSError as exc:  # a full disk or a vanished directory, after the flight
+        raise output_error(Path(exc.filename) if exc.filename else args.out, exc) from None
     print(table1_console(result))
     print()
     print(result.summary())
@@ -196,10 +202,12 @@ def _timed_out(args: argparse.Namespace, mission: Any, between_legs: bool) -> in
         result = dataclasses.replace(
             result, message=f"stopped by --timeout {args.timeout:g} s {where}", success=False
         )
-        args.out.mkdir(parents=True, exist_ok=True)
         path = args.out / "mission.json"
-        result.save(path)
-        saved = f"; the partial trace is in {path}"
+        try:
+            result.save(path)
+            saved = f"; the partial trace is in {path}"
+        except OSError as exc:
+            saved = f"; the partial trace could not be written to {path} ({exc.strerror})"
     print(f"error: --timeout {args.timeout:g} s: the mission was stopped {where}, "
           f"before it ended{saved}", file=sys.stderr)  # fmt: skip
     return TIMEOUT_EXIT
