@@ -58,3 +58,12 @@ def test_a_generous_timeout_changes_nothing(tmp_path, capsys, small_toml):
     assert code in (0, 1)
     assert "error" not in capsys.readouterr().err
     assert MissionResult.load(out / "mission.json").legs
+
+
+def test_an_out_that_cannot_be_created_fails_before_the_flight(tmp_path, capsys, small_toml):
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    code = main(["mission", "--scenario", str(small_toml), "--out", str(blocker / "sub"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("error: ") and err.count("\n") == 1
+    assert "choose another --out" in err
