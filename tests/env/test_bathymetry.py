@@ -319,3 +319,18 @@ def test_shelf_mission_respects_the_seabed(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger="uuvplan.export"):
         export_many(result, "csv-local", tmp_path / "plain.csv")
     assert caplog.text.count("depths are synthetic") == 1
+
+
+def test_flight_recorder_counts_seabed_contact(small):
+    from uuvplan.mission.flight import FlightRecorder
+    from uuvplan.path.problem import VehicleLimits
+
+    world = build_world(small.replace(coast={"source": "open"}, obstacles={"static_count": 0, "moving_count": 0},
+                                      bathymetry={"kind": "flat", "flat": {"depth": 30.0}}))
+    rec = FlightRecorder(VehicleLimits(), 2.82)
+    pts = np.array([[1000.0, 1000.0, 10.0], [1100.0, 1000.0, 29.0], [1200.0, 1000.0, 31.0], [1300.0, 1000.0, 20.0]])
+    hits = rec.contacts(world, pts, np.array([0.0, 40.0, 80.0, 120.0]))
+    # segment 1 reaches 31 m (below the 30 m seabed) and segment 2 starts there; segment 0 stays above
+    assert [(c.kind, c.t) for c in hits] == [("seabed", 80.0), ("seabed", 120.0)]
+    assert not rec.contacts(build_world(small.replace(coast={"source": "open"}, obstacles={
+        "static_count": 0, "moving_count": 0})), pts, np.array([0.0, 40.0, 80.0, 120.0]))

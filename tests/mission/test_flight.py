@@ -44,7 +44,8 @@ def test_kink_at_a_plan_junction_is_counted():
 
 def test_obstacle_crossed_between_clear_samples_is_a_contact():
     land = LandMask(np.ones((10, 10), dtype=bool), (-1000.0, -1000.0, 2000.0, 1000.0))
-    world = SimpleNamespace(land=land, obstacles=StaticCircles([500.0], [0.0], [20.0]))
+    world = SimpleNamespace(land=land, obstacles=StaticCircles([500.0], [0.0], [20.0]),
+                            seabed_contact=lambda p: np.zeros(len(p) - 1, dtype=bool))  # no seabed
     rec = FlightRecorder(VehicleLimits(), 2.82)
     # Two samples 1 km apart, both far from the 20 m disc that sits on the segment.
     pts = np.array([[0.0, 0.0, 0.0], [1000.0, 0.0, 0.0]])

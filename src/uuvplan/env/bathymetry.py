@@ -136,6 +136,7 @@ class GriddedSeabed(Seabed):
     anchor: GeoAnchor | None = None
     source: str = "grid"
     _interp: Any = field(init=False, repr=False)
+    _projection: Any = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         from scipy.interpolate import RegularGridInterpolator
@@ -155,11 +156,13 @@ class GriddedSeabed(Seabed):
         # Bilinear (method="linear" on a 2-D regular grid); points outside the nodes take
         # the nearest edge value (clamped below): the grid covers the area by construction.
         object.__setattr__(self, "_interp", RegularGridInterpolator((y, x), d, method="linear"))
+        # One projection (its pyproj transformer is built once) for every query.
+        object.__setattr__(self, "_projection", None if self.anchor is None else self.anchor.projection())
 
     def depth_at(self, x: ArrayLike, y: ArrayLike) -> FloatArray:
         xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-        if self.anchor is not None:
-            xa, ya = self.anchor.projection().to_lonlat(xa, ya)
+        if self._projection is not None:
+            xa, ya = self._projection.to_lonlat(xa, ya)
         u = np.clip(xa, self.x[0], self.x[-1])
         v = np.clip(ya, self.y[0], self.y[-1])
         out: FloatArray = self._interp(np.stack([v.ravel(), u.ravel()], axis=-1)).reshape(xa.shape)
