@@ -334,3 +334,13 @@ def test_flight_recorder_counts_seabed_contact(small):
     assert [(c.kind, c.t) for c in hits] == [("seabed", 80.0), ("seabed", 120.0)]
     assert not rec.contacts(build_world(small.replace(coast={"source": "open"}, obstacles={
         "static_count": 0, "moving_count": 0})), pts, np.array([0.0, 40.0, 80.0, 120.0]))
+
+
+def test_table_ii_trials_keep_stations_above_the_seabed(small):
+    from uuvplan.scenario import perturb_network
+
+    s = small.replace(bathymetry={"kind": "shelf", "shelf": {"max_depth": 30.0}})
+    trial = perturb_network(s, np.random.default_rng(4), sigma=400.0, sigma_z=50.0)
+    world = build_world(trial)  # explicit stations: each checked against the seabed at its anchor
+    a = world.network.anchors
+    assert np.all(a[:, 2] <= world.depth_limit(a[:, 0], a[:, 1]) + 1e-9)
