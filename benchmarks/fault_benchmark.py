@@ -139,6 +139,12 @@ def raising_path_planner(problem: Any, rng: Any, params: Any, warm_start: Any) -
     return _graph(problem, rng, params, warm_start)
 
 
+def stuck_path_planner(problem: Any, rng: Any, params: Any, warm_start: Any) -> Any:
+    """A path planner that never answers in time (sleeps 60 s)."""
+    time.sleep(60.0)
+    return _graph(problem, rng, params, warm_start)
+
+
 def slow_path_planner(problem: Any, rng: Any, params: Any, warm_start: Any) -> Any:
     """The graph planner, 0.4 s slower per call (a planner that overruns its time)."""
     time.sleep(0.4)
@@ -158,6 +164,7 @@ def raising_route_planner(problem: Any, rng: Any, params: Any, warm_start: Any) 
 TOY_PLANNERS = (
     PlannerSpec("fault-raise", "path", raising_path_planner, None, needs_rng=False),
     PlannerSpec("fault-slow", "path", slow_path_planner, None, needs_rng=False),
+    PlannerSpec("fault-stuck", "path", stuck_path_planner, None, needs_rng=False),
     PlannerSpec("fault-route-raise", "route", raising_route_planner, "uuvplan.optim.de:DEParams"),
 )
 
@@ -417,6 +424,16 @@ def fault_route_planner_raises(seed: int, limit: float) -> Outcome:
 def fault_planner_times_out(seed: int, limit: float) -> Outcome:
     """A path planner 0.4 s slower per call than usual, under ``uuvplan mission --timeout
     1.5``: the mission must stop between legs with one line, exit 124 and a valid trace."""
+    return _timeout_fault("planner-times-out", "fault-slow", 1.5, seed, limit)
+
+
+def fault_planner_hangs(seed: int, limit: float) -> Outcome:
+    """A path planner that never returns, under ``--timeout 0.5``: the backstop stops the
+    mission inside its first leg (after the 5 s grace) with one line and exit 124."""
+    return _timeout_fault("planner-hangs", "fault-stuck", 0.5, seed, limit)
+
+
+def _timeout_fault(fault: str, planner: str, timeout: float, seed: int, limit: float) -> Outcome:
     import io
     from contextlib import redirect_stderr, redirect_stdout
 
@@ -424,21 +441,21 @@ def fault_planner_times_out(seed: int, limit: float) -> Outcome:
     from uuvplan.scenario import write_scenario
 
     with toy_planners(), tempfile.TemporaryDirectory() as tmp:
-        scenario = small_scenario(planner={"local_method": "fault-slow"})
+        scenario = small_scenario(planner={"local_method": planner})
         path = write_scenario(scenario, Path(tmp) / "s.toml")
         out = Path(tmp) / "run"
         err, std = io.StringIO(), io.StringIO()
         try:
             with _limit(limit), redirect_stderr(err), redirect_stdout(std):
                 code = main(["mission", "--scenario", str(path), "--seed", str(seed), "--out", str(out),
-                             "--quiet", "--no-figures", "--timeout", "1.5"])  # fmt: skip
+                             "--quiet", "--no-figures", "--timeout", str(timeout)])  # fmt: skip
         except _Hang:
-            return Outcome("planner-times-out", seed, "hang", detail=f"still running after {limit:g} s")
+            return Outcome(fault, seed, "hang", detail=f"still running after {limit:g} s")
         except Exception as exc:
-            return Outcome("planner-times-out", seed, "crash", detail=f"{type(exc).__name__}: {exc}")
+            return Outcome(fault, seed, "crash", detail=f"{type(exc).__name__}: {exc}")
         lines = err.getvalue().strip().splitlines()
         if code == 124:
-            outcome = Outcome("planner-times-out", seed, "stopped", "STOPPED BY --timeout", False)
+            outcome = Outcome(fault, seed, "stopped", "STOPPED BY --timeout", False)
             if len(lines) != 1 or not lines[0].startswith("error: --timeout"):
                 outcome.incomplete.append(f"stderr is not one line: {lines!r}")
             try:
@@ -449,14 +466,17 @@ def fault_planner_times_out(seed: int, limit: float) -> Outcome:
                 if stopped.success:
                     outcome.problems.append("a stopped mission says success")
                     outcome.success = True
+                world = build_world(scenario, np.random.default_rng(seed))
+                _, defects = recheck(stopped, world, 50.0)
+                outcome.incomplete += defects
             return outcome
         if code in (0, 1):  # finished within the budget after all: judge its trace
             result = MissionResult.load(out / "mission.json")
             world = build_world(scenario, np.random.default_rng(seed))
             problems, incomplete = recheck(result, world, 50.0)
-            return Outcome("planner-times-out", seed, "flown", result.verdict, result.success, problems, incomplete,
+            return Outcome(fault, seed, "flown", result.verdict, result.success, problems, incomplete,
                            detail="finished before the timeout (world rebuilt from the seed for the re-check)")
-        return Outcome("planner-times-out", seed, "crash", detail=f"exit {code}: {lines[-1:]}")
+        return Outcome(fault, seed, "crash", detail=f"exit {code}: {lines[-1:]}")
 
 
 #: A geographic anchor for the NetCDF faults (a NetCDF current is geo-referenced).
@@ -512,6 +532,7 @@ FAULTS: dict[str, Callable[[int, float], Outcome]] = {
     "path-planner-raises": fault_path_planner_raises,
     "route-planner-raises": fault_route_planner_raises,
     "planner-times-out": fault_planner_times_out,
+    "planner-hangs": fault_planner_hangs,
     "netcdf-partial-file": fault_netcdf_partial_refused,
     "netcdf-partial-field": fault_netcdf_partial_field,
 }

@@ -234,3 +234,20 @@ def test_sigkill_of_the_parent_leaves_nothing_behind_and_resume_is_identical(tmp
     assert _results(resumed) == _results(clean)
     lines = runs.read_bytes().splitlines()
     assert sorted(json.loads(line)["index"] for line in lines) == list(range(10))
+
+
+def test_alarms_nest_politely():
+    from uuvplan.experiments.runner import RunTimeout, sigalrm_after
+
+    class Outer(BaseException):
+        pass
+
+    with pytest.raises(Outer):  # the outer alarm fires first: the inner one is not armed
+        with sigalrm_after(0.2, Outer), sigalrm_after(30.0, RunTimeout):
+            time.sleep(5)
+    with pytest.raises(Outer):  # the inner one fires, then the outer one is re-armed
+        with sigalrm_after(0.4, Outer):
+            with pytest.raises(RunTimeout), sigalrm_after(0.05, RunTimeout):
+                time.sleep(5)
+            time.sleep(5)
+    assert signal.getitimer(signal.ITIMER_REAL)[0] == 0.0

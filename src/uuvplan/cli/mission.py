@@ -126,8 +126,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         with _hard_stop(args.timeout):
             result = mission.run()
-    except _Deadline as stop:
-        return _timed_out(args, mission, stop.between_legs)
+    except _Deadline:
+        return _timed_out(args, mission, between_legs=True)
+    except _HardDeadline:
+        return _timed_out(args, mission, between_legs=False)
     finally:
         if bar:
             bar.close()
@@ -180,16 +182,14 @@ def _hard_stop(timeout: float | None) -> Iterator[None]:
         yield
         return
 
-    def expire(signum: int, frame: Any) -> None:
-        raise _Deadline(between_legs=False)
+    from uuvplan.experiments.runner import sigalrm_after
 
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, timeout + max(5.0, 0.1 * timeout))
-    try:
+    with sigalrm_after(timeout + max(5.0, 0.1 * timeout), _HardDeadline):
         yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
+
+
+class _HardDeadline(BaseException):  # a stop raised by the backstop alarm, not an error
+    """The backstop alarm: the budget and its grace are spent inside a leg."""
 
 
 def _timed_out(args: argparse.Namespace, mission: Any, between_legs: bool) -> int:
@@ -197,11 +197,16 @@ def _timed_out(args: argparse.Namespace, mission: Any, between_legs: bool) -> in
     legs = len(mission.legs)
     where = f"after {legs} leg{'s' if legs != 1 else ''}" if between_legs else f"during leg {legs + 1} (it ran past the grace period)"
     saved = ""
-    if between_legs:
+    try:
+        # Mid-leg (the backstop), the trace holds what was flown before the stop: the
+        # samples are recorded as they are flown, so it is still a consistent trace.
         result = mission.result()
         result = dataclasses.replace(
             result, message=f"stopped by --timeout {args.timeout:g} s {where}", success=False
         )
+    except Exception as exc:  # a state torn mid-update: say so rather than write it
+        saved = f"; no trace written (the stopped state is incomplete: {type(exc).__name__})"
+    else:
         path = args.out / "mission.json"
         try:
             result.save(path)

@@ -319,16 +319,33 @@ def _alarm(timeout: float | None) -> Iterator[None]:
         yield
         return
 
-    def expire(signum: int, frame: Any) -> None:
-        raise RunTimeout
+    with sigalrm_after(float(timeout), RunTimeout):
+        yield
 
+
+@contextmanager
+def sigalrm_after(seconds: float, exc: type[BaseException]) -> Iterator[None]:
+    """Raise ``exc`` in the main thread after ``seconds`` (``SIGALRM``), nesting politely:
+    an alarm already pending that fires first is left alone, and one that fires later is
+    re-armed with its remaining time when the block ends."""
+    outer, _ = signal.getitimer(signal.ITIMER_REAL)
+    if outer and outer <= seconds:
+        yield  # the outer alarm fires first: ours would never be heard
+        return
+
+    def expire(signum: int, frame: Any) -> None:
+        raise exc
+
+    start = time.monotonic()
     previous = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, float(timeout))
+    signal.setitimer(signal.ITIMER_REAL, seconds)
     try:
         yield
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, previous)
+        if outer:
+            signal.setitimer(signal.ITIMER_REAL, max(outer - (time.monotonic() - start), 1e-3))
 
 
 def _error_dict(exc: BaseException) -> dict[str, str]:
