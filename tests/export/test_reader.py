@@ -216,3 +216,16 @@ def test_read_json_refuses_what_json_loads_would_take(tmp_path):
     path.write_bytes(b'{"a": 1}')
     assert read_json(path, fix="fix it") == {"a": 1}
     assert issubclass(OutputError, UuvplanError)
+
+
+def test_kml_of_a_name_with_control_characters_is_well_formed_xml(saved, tmp_path, capsys):
+    import xml.etree.ElementTree as ET
+
+    _mutated(saved, lambda d: d.update(scenario_name="bad\x00name\x1b"))
+    out = tmp_path / "m.kml"
+    assert main(["export", str(saved), "-f", "kml", "-o", str(out)]) == 0
+    ET.parse(out)  # XML 1.0 forbids NUL and ESC: they must not reach the file
+    # ...and GeoJSON escapes them (strict JSON still)
+    out = tmp_path / "m.geojson"
+    assert main(["export", str(saved), "-f", "geojson", "-o", str(out)]) == 0
+    assert strict_json(out.read_text())["name"] == "bad\x00name\x1b"

@@ -13,6 +13,7 @@ per station (name = 1-based label, description = value and status).
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -40,10 +41,16 @@ def _coord_text(proj: LocalProjection, xyz: np.ndarray) -> str:
     )
 
 
+#: Characters XML 1.0 forbids (Sec. 2.2: controls but tab, LF, CR; surrogates; U+FFFE/F).
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+
+
 def _sub(parent: ET.Element, tag: str, text: str | None = None) -> ET.Element:
     el = ET.SubElement(parent, f"{{{KML_NS}}}{tag}")
     if text is not None:
-        el.text = text
+        # ElementTree writes any character; a NUL in a scenario name would make the file
+        # unreadable XML, so replace what XML cannot hold.
+        el.text = _NOT_XML.sub("\ufffd", text)
     return el
 
 
