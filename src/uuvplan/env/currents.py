@@ -67,6 +67,11 @@ class CurrentField(abc.ABC):
         (see :func:`vortex_table`), or ``None`` when it is not such a sum (the default)."""
         return None
 
+    def speed_bound(self) -> float | None:
+        """An upper bound [m/s] of the current speed anywhere at any time, or ``None`` when
+        the field cannot give one (the default)."""
+        return None
+
 
 class FrozenCurrent(CurrentField):
     """``base`` frozen at time ``t`` [s]: steady, the base field's velocity at that time everywhere."""
@@ -81,6 +86,10 @@ class FrozenCurrent(CurrentField):
     def is_steady(self) -> bool:
         """Always True."""
         return True
+
+    def speed_bound(self) -> float | None:
+        """The base field's bound."""
+        return self.base.speed_bound()
 
 
 @dataclass(frozen=True)
@@ -193,6 +202,10 @@ class UniformCurrent(CurrentField):
         """The uniform part of a vortex table."""
         return [VortexTerms.empty(knot_times.size, float(self.u), float(self.v))]
 
+    def speed_bound(self) -> float | None:
+        """The speed itself."""
+        return math.hypot(float(self.u), float(self.v))
+
 
 def lamb_oseen_velocity(
     x: ArrayLike,
@@ -263,6 +276,10 @@ class LambOseenVortex(CurrentField):
         return [VortexTerms(np.full((nk, 1), float(self.x)), np.full((nk, 1), float(self.y)), np.ones((nk, 1)),
                             np.ones((nk, 1)), np.array([float(self.radius)]), np.array([float(self.strength)]))]
 
+    def speed_bound(self) -> float | None:
+        """The peak tangential speed ``PEAK_FACTOR |S| / l``."""
+        return PEAK_FACTOR * abs(float(self.strength)) / float(self.radius)
+
 
 @dataclass(frozen=True)
 class CurrentSum(CurrentField):
@@ -291,6 +308,16 @@ class CurrentSum(CurrentField):
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (every member must be serialisable)."""
         return {"type": "sum", "fields": [f.to_dict() for f in self.fields]}
+
+    def speed_bound(self) -> float | None:
+        """The sum of the members' bounds (``None`` when one has none)."""
+        total = 0.0
+        for f in self.fields:
+            b = f.speed_bound()
+            if b is None:
+                return None
+            total += b
+        return total
 
     def vortex_terms(self, knot_times: FloatArray) -> list[VortexTerms] | None:
         """The members' terms, in order; ``None`` when one member is not a vortex sum."""
@@ -542,6 +569,10 @@ class VortexField(CurrentField):
         return CurrentSum(
             tuple(LambOseenVortex(float(a), float(b), float(c), float(d)) for a, b, c, d in zip(cx, cy, rad, strength, strict=True))
         )
+
+    def speed_bound(self) -> float | None:
+        """:meth:`max_speed_bound`."""
+        return self.max_speed_bound()
 
     def max_speed_bound(self) -> float:
         """Upper bound [m/s] of the current speed anywhere at any time (sum of peak speeds)."""

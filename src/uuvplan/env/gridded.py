@@ -213,6 +213,12 @@ class GriddedCurrent(CurrentField):
         """True for a single time node."""
         return self.times.size == 1
 
+    def speed_bound(self) -> float | None:
+        """The largest node speed: interpolation weights are convex, so no point between
+        nodes is faster (land nodes, NaN, count as still water)."""
+        speed = np.hypot(np.nan_to_num(self.u), np.nan_to_num(self.v))
+        return float(speed.max()) if speed.size else 0.0
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (NaN land nodes as ``null``)."""
 

@@ -267,7 +267,31 @@ def _solve_static(problem: LegProblem, lat: _Lattice, params: GraphParams) -> li
     return path[::-1]
 
 
+def _min_edge_time(problem: LegProblem, lat: _Lattice) -> float:
+    """A lower bound [s] of every lattice edge's weight, or 0 when the current has no speed bound.
+
+    Edges are at least ``h`` long and the ground speed is at most the current's
+    bound plus the vehicle's largest through-water speed along the track
+    (``min(V, surge_max)``); weights are durations plus penalties.
+    """
+    bound = problem.current.speed_bound()
+    if bound is None or not math.isfinite(bound):
+        return 0.0
+    cruise = problem.speed
+    if problem.limits is not None:
+        cruise = min(cruise, problem.limits.surge_max)
+    return lat.h / (bound + cruise) * (1.0 - 1e-9)
+
+
 def _solve_dynamic(problem: LegProblem, lat: _Lattice, params: GraphParams) -> list[int] | None:
+    """Label-setting search in time; nodes are settled in buckets of the smallest edge weight.
+
+    Every node whose label is below the smallest label plus the smallest possible
+    edge weight (:func:`_min_edge_time`) is final (no other node can still improve
+    it), so such a bucket is expanded in one vectorised edge evaluation: the
+    labels and the route are those of node-by-node Dijkstra (ties between equal
+    labels go to the node settled first, as with a heap).
+    """
     offs = np.array(neighbour_offsets(params.radius))
     n = lat.na * lat.nc
     okf = lat.ok.ravel()
@@ -278,29 +302,44 @@ def _solve_dynamic(problem: LegProblem, lat: _Lattice, params: GraphParams) -> l
     best[lat.start] = 0.0
     arrive[lat.start] = problem.t0
     heap = [(0.0, lat.start)]
+    delta = _min_edge_time(problem, lat)
     while heap:
         cost_u, u = heapq.heappop(heap)
         if done[u]:
             continue
+        batch = [u]
         done[u] = True
-        if u == lat.goal:
+        while heap and heap[0][0] < cost_u + delta:
+            _, v = heapq.heappop(heap)
+            if not done[v]:
+                batch.append(v)
+                done[v] = True
+        if done[lat.goal]:
             break
-        ua, uc = divmod(u, lat.nc)
-        ja, jc = ua + offs[:, 0], uc + offs[:, 1]
+        nodes = np.asarray(batch, dtype=np.intp)
+        ua, uc = np.divmod(nodes, lat.nc)
+        ja = ua[:, None] + offs[None, :, 0]
+        jc = uc[:, None] + offs[None, :, 1]
         valid = (ja >= 0) & (ja < lat.na) & (jc >= 0) & (jc < lat.nc)
+        src = np.broadcast_to(nodes[:, None], ja.shape)[valid]
         dst = (ja * lat.nc + jc)[valid]
-        dst = dst[okf[dst] & ~done[dst]]
+        keep = okf[dst] & ~done[dst]
+        src, dst = src[keep], dst[keep]
         if dst.size == 0:
             continue
-        src = np.full(dst.size, u, dtype=np.intp)
-        w, dur = _edge_weights(problem, lat, src, dst, np.full(dst.size, arrive[u]), params.n_sub,
-                               params.hard_limits)
-        new = cost_u + w
-        better = new < best[dst]
-        for v, c, t in zip(dst[better], new[better], arrive[u] + dur[better], strict=True):
+        w, dur = _edge_weights(problem, lat, src, dst, arrive[src], params.n_sub, params.hard_limits)
+        new = best[src] + w
+        # Per destination the smallest new label; among equal ones the source settled first.
+        order = np.lexsort((np.arange(dst.size), new, dst))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = dst[order[1:]] != dst[order[:-1]]
+        pick = order[first]
+        better = pick[new[pick] < best[dst[pick]]]
+        for v, c, t, s in zip(dst[better], new[better], arrive[src[better]] + dur[better], src[better],
+                              strict=True):
             best[v] = c
             arrive[v] = t
-            pred[v] = u
+            pred[v] = s
             heapq.heappush(heap, (float(c), int(v)))
     if not np.isfinite(best[lat.goal]):
         return None
