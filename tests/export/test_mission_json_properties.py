@@ -6,8 +6,8 @@ mutated at random -- a value's type, a deleted key or item, truncation, another
 encoding, flipped bytes, deep nesting -- and ``uuvplan export`` must answer with
 
 * exit 0 and an export that passes an independent check (the GeoJSON parses as strict
-  RFC 8259 JSON with every coordinate on the globe; the KML parses as XML with finite
-  coordinates), or
+  RFC 8259 JSON with every coordinate on the globe; the KML parses as XML and the CSV
+  with Python's csv module, with finite coordinates on the globe), or
 * exit 2 and exactly one stderr line ``error: ...``,
 
 never a traceback or another exit status.  The default run draws 200 examples (a few
@@ -166,7 +166,19 @@ def _check_kml(path: Path) -> None:
             assert -180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0 and math.isfinite(alt)
 
 
-CHECKS = {"geojson": (".geojson", _check_geojson), "kml": (".kml", _check_kml)}
+def _check_csv(path: Path) -> None:
+    import csv
+
+    with path.open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0][:7] == ["t", "x", "y", "z", "lon", "lat", "depth"]
+    for row in rows[1:]:
+        t, x, y, z, lon, lat, depth = (float(v) for v in row[:7])
+        assert all(math.isfinite(v) for v in (t, x, y, z, depth))
+        assert -180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0
+
+
+CHECKS = {"geojson": (".geojson", _check_geojson), "kml": (".kml", _check_kml), "csv": (".csv", _check_csv)}
 
 
 PARSER = build_parser()
