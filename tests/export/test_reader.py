@@ -148,7 +148,7 @@ def test_every_record_field_has_a_check():
     from dataclasses import fields
 
     import uuvplan.mission.result as R
-    from uuvplan.export.reader import _RECORD_LISTS, RECORD_FIELDS, TOP_FIELDS
+    from uuvplan.mission.trace_schema import _RECORD_LISTS, RECORD_FIELDS, TOP_FIELDS
 
     for name, checks in RECORD_FIELDS.items():
         assert set(checks) == {f.name for f in fields(getattr(R, name))}, name

@@ -646,28 +646,55 @@ class VortexField(CurrentField):
             raise DataFormatError(f"vortex field: bad or missing key ({exc}); expected the keys of VortexField.to_dict()") from exc
 
 
-def current_from_dict(data: dict[str, Any]) -> CurrentField:
-    """Rebuild a current field from its ``to_dict()`` (dispatch on ``"type"``).
+#: Serialised current types (the ``"type"`` of :meth:`CurrentField.to_dict`) -> a function
+#: rebuilding the field from its dict.  Kinds register themselves (:func:`register_current_type`);
+#: those defined in other modules are named here by import path and loaded on first use.
+_CURRENT_TYPES: dict[str, Any] = {}
+_CURRENT_TYPE_MODULES = {"gridded": "uuvplan.env.gridded"}
 
-    Knows ``uniform``, ``lamb_oseen``, ``sum``, ``vortex_field`` and
-    ``gridded`` (:class:`uuvplan.env.gridded.GriddedCurrent`).
+
+def register_current_type(name: str, from_dict: Any, module: str | None = None) -> None:
+    """Make ``current_from_dict({"type": name, ...})`` call ``from_dict(data)``.
+
+    ``module``: register only the import path of the module that registers the
+    type when it is imported (so the type loads on first use).
     """
-    kind = data.get("type") if isinstance(data, dict) else None
+    if module is not None:
+        _CURRENT_TYPE_MODULES[name] = module
+    else:
+        _CURRENT_TYPES[name] = from_dict
+
+
+def _plain_from_dict(kind: str, data: dict[str, Any]) -> CurrentField:
     try:
         if kind == "uniform":
             return UniformCurrent(float(data["u"]), float(data["v"]))
         if kind == "lamb_oseen":
             return LambOseenVortex(float(data["x"]), float(data["y"]), float(data["radius"]), float(data["strength"]))
-        if kind == "sum":
-            return CurrentSum(tuple(current_from_dict(d) for d in data["fields"]))
+        return CurrentSum(tuple(current_from_dict(d) for d in data["fields"]))
     except (KeyError, TypeError, ValueError) as exc:
         raise DataFormatError(f"current {kind!r}: bad or missing key ({exc})") from exc
-    if kind == "vortex_field":
-        return VortexField.from_dict(data)
-    if kind == "gridded":
-        from uuvplan.env.gridded import GriddedCurrent
 
-        return GriddedCurrent.from_dict(data)
-    raise DataFormatError(
-        f"current: unknown type {kind!r}; expected uniform, lamb_oseen, sum, vortex_field or gridded"
-    )
+
+for _kind in ("uniform", "lamb_oseen", "sum"):
+    register_current_type(_kind, lambda data, kind=_kind: _plain_from_dict(kind, data))
+register_current_type("vortex_field", VortexField.from_dict)
+
+
+def current_from_dict(data: dict[str, Any]) -> CurrentField:
+    """Rebuild a current field from its ``to_dict()`` (dispatch on ``"type"``).
+
+    Knows every registered type: ``uniform``, ``lamb_oseen``, ``sum``,
+    ``vortex_field`` and ``gridded`` (:class:`uuvplan.env.gridded.GriddedCurrent`).
+    """
+    kind = data.get("type") if isinstance(data, dict) else None
+    if isinstance(kind, str) and kind not in _CURRENT_TYPES and kind in _CURRENT_TYPE_MODULES:
+        import importlib
+
+        importlib.import_module(_CURRENT_TYPE_MODULES[kind])  # registers the type
+    loader = _CURRENT_TYPES.get(kind) if isinstance(kind, str) else None
+    if loader is None:
+        known = ", ".join(sorted({*_CURRENT_TYPES, *_CURRENT_TYPE_MODULES}))
+        raise DataFormatError(f"current: unknown type {kind!r}; expected one of {known}")
+    result: CurrentField = loader(data)
+    return result

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uuvplan.env.currents import CurrentField, FloatArray, _broadcast
+from uuvplan.env.currents import CurrentField, FloatArray, _broadcast, register_current_type
 from uuvplan.env.landmask import LandMask
 from uuvplan.errors import DataFormatError
 
@@ -246,3 +246,6 @@ class GriddedCurrent(CurrentField):
             return cls(data["times"], data["x"], data["y"], u, v, data.get("outside", "zero"))
         except (KeyError, TypeError, ValueError) as exc:
             raise DataFormatError(f"gridded current: bad or missing key ({exc}); expected times, x, y, u, v") from exc
+
+
+register_current_type("gridded", GriddedCurrent.from_dict)

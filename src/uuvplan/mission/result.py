@@ -302,11 +302,11 @@ class MissionResult:
     def from_dict(cls, data: dict[str, Any], name: str = "mission result") -> MissionResult:
         """Inverse of :meth:`to_dict`; raises DataFormatError on a malformed dict.
 
-        Every field is checked against the strict schema of :mod:`uuvplan.export.reader`
+        Every field is checked against the strict schema of :mod:`uuvplan.mission.trace_schema`
         (types, ranges, row lengths, existing station indices) first; ``name`` (the file)
         prefixes the one-line message.
         """
-        from uuvplan.export.reader import check_mission_dict
+        from uuvplan.mission.trace_schema import check_mission_dict
 
         if isinstance(data, dict):
             version = data.get("schema_version", SCHEMA_VERSION)
@@ -336,10 +336,10 @@ class MissionResult:
     def load(cls, path: str | Path) -> MissionResult:
         """Read a result written by :meth:`save` (DataFormatError if malformed).
 
-        The file is read strictly (:func:`uuvplan.export.reader.read_mission_file`: UTF-8,
+        The file is read strictly (:func:`uuvplan.mission.trace_schema.read_mission_file`: UTF-8,
         RFC 8259 JSON, bounded size and nesting) and checked field by field.
         """
-        from uuvplan.export.reader import read_mission_file
+        from uuvplan.mission.trace_schema import read_mission_file
 
         return cls.from_dict(read_mission_file(path), name=str(path))
 
