@@ -30,9 +30,28 @@ COMMAND_MODULES: tuple[str, ...] = (
     "report",
 )
 
+#: One line per sub-command for ``uuvplan --help``: listing the commands imports none of
+#: their modules (numpy, matplotlib...), so the top-level help stays fast.  Each module's
+#: ``add_parser(help=...)`` says the same (tests/cli/test_help.py checks it).
+COMMAND_HELP: dict[str, str] = {
+    "mission": "run a whole mission (default: the paper's embedded scenario) and write the report",
+    "scenario": "write, check and render scenario files",
+    "coast": "real coastal areas: list the shipped ones, show one, extract a new one",
+    "op": "orienteering benchmark instances (solve one file)",
+    "path": "local path planning of one leg (inner layer)",
+    "experiment": "statistical evaluation: Table II trials, Fig. 12 Monte Carlo (resumable, parallel)",
+    "export": "export a mission result (waypoints for QGC/ArduSub, MOOS-IvP, GeoJSON, KML, CSV)",
+    "report": "rebuild the figures, Table I, the exports and the viewer from a saved mission.json",
+}
 
-def build_parser() -> argparse.ArgumentParser:
-    """Build the top-level parser with every registered sub-command."""
+
+def build_parser(only: str | None = None, *, stubs: bool = False) -> argparse.ArgumentParser:
+    """Build the top-level parser with every registered sub-command (or ``only`` that one).
+
+    With ``stubs``, the other sub-commands are still listed (name and help line, from
+    :data:`COMMAND_HELP`) without importing their modules: ``uuvplan --help`` and a
+    mistyped command name ("did you mean") need nothing more.
+    """
     from uuvplan.cli.common import Parser  # one-line usage errors, in every sub-command
 
     parser = Parser(
@@ -46,14 +65,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
-        module = importlib.import_module(f"uuvplan.cli.{name}")
-        module.register(sub)
+        if only is None and not stubs or name == only:
+            importlib.import_module(f"uuvplan.cli.{name}").register(sub)
+        elif stubs:
+            sub.add_parser(name, help=COMMAND_HELP[name])
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``uuvplan`` console script; returns the exit status."""
-    parser = build_parser()
+    # a sub-command's run imports only its own module (start-up time of `uuvplan op solve`)
+    words = list(sys.argv[1:] if argv is None else argv)
+    first = next((w for w in words if not w.startswith("-")), None)
+    parser = build_parser(first if first in COMMAND_MODULES else None, stubs=True)
     args = parser.parse_args(argv)
     level = {0: logging.WARNING, 1: logging.INFO}.get(args.verbose, logging.DEBUG)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")

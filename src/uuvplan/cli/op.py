@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 
-import numpy as np
-
 from uuvplan.cli import common
 from uuvplan.errors import UuvplanError
 from uuvplan.registry import planner_names
@@ -18,18 +16,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     opsub = p.add_subparsers(dest="op_command", metavar="ACTION")
     s = opsub.add_parser("solve", help="solve a Tsiligirides/Chao .txt or OPLib .oplib file")
     s.add_argument("file", help="instance file (either format)")
-    s.add_argument("--method", default="de-ls", choices=planner_names("route"))
+    s.add_argument("--method", default="de-ls", choices=planner_names("route"),
+                   help="route planner: de (Differential Evolution), de-ls (DE with local "
+                   "search, memetic) or exact (MILP, optimal)")
     s.add_argument("--seed", type=common.seed, default=0, help="random seed of the DE methods")
-    s.add_argument("--time-limit", type=float, default=None, metavar="S",
-                   help="wall-clock limit in seconds")
+    s.add_argument("--time-limit", type=common.finite_float, default=None, metavar="S",
+                   help="wall-clock limit in seconds (finite, > 0)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=_solve)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
 def _solve(args: argparse.Namespace) -> int:
-    # Imported here: `uuvplan --help` need not load numba; scipy.optimize only for exact.
+    # Imported here: `uuvplan --help` need not load numpy or numba; scipy.optimize only for
+    # exact.
     from typing import Any
+
+    import numpy as np
 
     from uuvplan.route import plan_route, read_instance
     from uuvplan.route.de_planner import DE_DEFAULTS, DELS_DEFAULTS, with_time_limit

@@ -569,6 +569,13 @@ def _ils(routes, lengths, allowed, tt, val, budget, closed, ub, iters, stall_max
             best_n, best_t, best_v = nr, t, v
             for k in range(nr):
                 out[k] = cur[s, k]
+    # a portfolio of tolerances: the starts spread from accept / 4 to 7 accept / 4 (a tight
+    # tolerance intensifies, a loose one escapes wide basins; which one an instance needs is
+    # not known beforehand)
+    acc = np.full(ns, accept)
+    if ns > 1:
+        for s in range(ns):
+            acc[s] = accept * (0.25 + 1.5 * s / (ns - 1))
     total = 0
     for _ in range(iters):
         active = 0
@@ -604,7 +611,7 @@ def _ils(routes, lengths, allowed, tt, val, budget, closed, ub, iters, stall_max
             else:
                 stall[s] += 1
                 since[s] += 1
-            if tv >= cv[s] - _EPS * (1.0 + abs(cv[s])) or tv >= lv[s] * (1.0 - accept):
+            if tv >= cv[s] - _EPS * (1.0 + abs(cv[s])) or tv >= lv[s] * (1.0 - acc[s]):
                 cn[s], ct[s], cv[s] = tn, tt_, tv
                 for k in range(tn):
                     cur[s, k] = trial[k]

@@ -1,0 +1,81 @@
+"""The branch-and-cut exact solver against brute force and literature optima."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uuvplan.errors import UuvplanError
+from uuvplan.route import RouteProblem, plan_route, read_instance
+from uuvplan.route.exact import ExactParams
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "op"
+
+
+def brute_force(p: RouteProblem) -> float:
+    """Best value over every ordered subset of the candidates (an independent reference)."""
+    best = -1.0
+    cand = p.candidates.tolist()
+    for k in range(len(cand) + 1):
+        for sub in itertools.permutations(cand, k):
+            r = [p.start, *sub, p.goal]
+            if p.route_time(r) <= p.budget:
+                best = max(best, p.route_value(r))
+    return best
+
+
+def problem(seed: int, n: int, sym: bool, closed: bool, frac: float, integer: bool) -> RouteProblem:
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(0, 100, (n, 2))
+    tt = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+    if not sym:
+        tt = tt * rng.uniform(0.7, 1.5, (n, n))
+    vals = rng.integers(1, 10, n).astype(float) if integer else rng.uniform(0.1, 9.0, n)
+    goal = 0 if closed else n - 1
+    budget = float(tt[0, goal] + frac * tt.sum() / n)
+    return RouteProblem(pos, vals, tt, 0, goal, budget)
+
+
+CASES = [(seed, sym, closed, frac, integer)
+         for seed, (sym, closed, frac, integer) in enumerate(itertools.product(
+             (True, False), (False, True), (0.3, 0.9), (True, False)))]
+
+
+@pytest.mark.parametrize(("seed", "sym", "closed", "frac", "integer"), CASES)
+def test_matches_brute_force(seed: int, sym: bool, closed: bool, frac: float, integer: bool) -> None:
+    p = problem(seed, 7, sym, closed, frac, integer)
+    for warm in (True, False):  # with the de-ls cut-off and from scratch
+        r = plan_route(p, "exact", params=ExactParams(time_limit=30, warm_start=warm))
+        assert r.feasible and p.check_route(r.route) is None
+        assert r.value == pytest.approx(brute_force(p), rel=1e-12)
+        assert r.gap == 0.0 and r.message.startswith("optimal")
+
+
+def test_closed_tour_with_nothing_that_fits() -> None:
+    p = problem(3, 5, True, True, 0.3, True)
+    tight = RouteProblem(p.positions, p.values, p.travel_time, 0, 0, 0.0)
+    r = plan_route(tight, "exact")
+    assert r.feasible and r.route in ([0, 0], [0]) and r.value == p.values[0] and r.gap == 0.0
+
+
+@pytest.mark.parametrize(("name", "best_known"), [
+    pytest.param("tsiligirides_problem_1_budget_15.txt", 45, marks=pytest.mark.slow),
+    pytest.param("tsiligirides_problem_2_budget_15.txt", 120, marks=pytest.mark.slow),
+    ("tsiligirides_problem_2_budget_20.txt", 200),
+])
+def test_proves_literature_optimum(name: str, best_known: float) -> None:
+    # best known scores of Tsiligirides (1984) / Chao et al. (1996), proven optimal by
+    # Fischetti, Salazar-Gonzalez & Toth (1998)
+    p = read_instance(DATA / name).problem
+    r = plan_route(p, "exact", params=ExactParams(time_limit=60, warm_start=False))
+    assert r.value == best_known and r.gap == 0.0 and p.check_route(r.route) is None
+
+
+def test_bad_params() -> None:
+    for bad in ({"time_limit": float("inf")}, {"time_limit": float("nan")}, {"time_limit": 0.0},
+                {"lp_rounds": -1}, {"mip_rel_gap": 1.0}):
+        with pytest.raises(UuvplanError):
+            ExactParams(**bad)
