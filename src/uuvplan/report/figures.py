@@ -1,6 +1,13 @@
 """Mission figures: the paper's Fig. 8 (a leg in the current), Fig. 9 (mission
 map), Fig. 10 (surge, sway, yaw rate with limits) and Fig. 11 (cost
-convergence).  Matplotlib with the Agg backend; every function writes one PNG.
+convergence).  Matplotlib with the Agg backend; every function writes one PNG
+at ``dpi`` dots per inch (default :data:`~uuvplan.report.mapplot.DEFAULT_DPI`;
+200 for a paper).
+
+The maps are drawn in the local frame (x east, y north, metres) with a scale
+bar; a geo-referenced mission (a shipped coast, or a scenario anchor) adds
+longitude/latitude ticks and the place name.  Every layer drawn has a legend
+entry, and the legend sits under the map so it hides nothing.
 """
 
 from __future__ import annotations
@@ -13,30 +20,59 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.lines import Line2D
 
 from uuvplan.mission.result import MissionResult
 from uuvplan.report import mapplot
-
-_KM = 1000.0
-
-
-def _km_axes(ax: Any, bounds: list[float] | tuple[float, ...]) -> None:
-    ax.set_xlim(bounds[0], bounds[2])
-    ax.set_ylim(bounds[1], bounds[3])
-    ax.set_aspect("equal")
-    ax.set_xlabel("x east [m]")
-    ax.set_ylabel("y north [m]")
+from uuvplan.report.mapplot import DEFAULT_DPI
 
 
-def plot_mission_map(result: MissionResult, world: Any, path: str | Path, t: float | None = None) -> Path:
+def _anchor(result: MissionResult, world: Any) -> Any:
+    return getattr(world, "anchor", None) or (result.anchor or None)
+
+
+def _colorbar(ax: Any, mappable: Any, t: float, geo: bool) -> Any:
+    # with lon/lat ticks on the right edge the colourbar stands further off [inches]
+    return mapplot.map_colorbar(ax, mappable, f"current speed at t = {t:.0f} s [m/s]",
+                                pad=0.95 if geo else 0.1)
+
+
+def _number_handle(colour: str, label: str) -> Line2D:
+    """A legend entry showing a number (the labels drawn beside stations)."""
+    return Line2D([], [], ls="none", marker="$7$", markersize=7, color=colour, label=label)
+
+
+def plot_mission_map(result: MissionResult, world: Any, path: str | Path, t: float | None = None,
+                     *, t_current: float = 0.0, dpi: int = DEFAULT_DPI) -> Path:
     """Fig. 9: coast, current, stations with drift bounds, global routes (valid
     black dashed, discarded orange dashed), local paths (black), refinements
-    (green), obstacles with their uncertainty circles, visit order."""
+    (green), obstacles with their uncertainty circles, visit order.
+
+    Parameters
+    ----------
+    result : MissionResult
+        The mission trace.
+    world : World
+        The world it flew in (coast, current, obstacles, anchor).
+    path : path
+        PNG to write.
+    t : float, optional
+        Time [s] of the obstacles drawn (default: the end of the mission).
+    t_current : float
+        Time [s] of the current snapshot (default 0, when the stations were
+        broadcast and the first route planned); stated on the colourbar.
+    dpi : int
+        Resolution [dots per inch].
+    """
+    dpi = mapplot.check_dpi(dpi)
     t_show = result.mission_time if t is None else t
-    fig, ax = plt.subplots(figsize=(9, 8.5))
+    anchor = _anchor(result, world)
+    fig, ax = plt.subplots(figsize=(9, 10))
     bounds = list(world.land.bounds)
     mapplot.draw_coast(ax, world.land)
-    mapplot.draw_current(ax, world.current, 0.0, tuple(bounds), colorbar=True)
+    cm = mapplot.draw_current(ax, world.current, t_current, tuple(bounds), land=world.land, n=80,
+                              colorbar=False)
+    _colorbar(ax, cm, t_current, anchor is not None)
     mapplot.draw_obstacles(ax, world.obstacles, t_show)
     snap = world.snapshot(0.0)
     mapplot.draw_stations(ax, snap)
@@ -76,17 +112,28 @@ def plot_mission_map(result: MissionResult, world: Any, path: str | Path, t: flo
             f"{order + 1}", (visit.position[0], visit.position[1]), xytext=(6, -10), textcoords="offset points",
             fontsize=7, color="tab:red", zorder=7,
         )
-    _km_axes(ax, bounds)
-    ax.set_title(
+    ax.set_xlim(bounds[0], bounds[2])
+    ax.set_ylim(bounds[1], bounds[3])
+    ax.set_aspect("equal")
+    mapplot.decorate_map(
+        ax, bounds,
         f"Mission map: visited {'-'.join(str(s + 1) for s in result.visited_stations)}\n"
         f"value {result.total_value:g}, residual {result.residual_time:.0f} s, "
-        f"{result.n_global_replans} global re-plans, {result.n_local_refinements} refinements"
+        f"{result.n_global_replans} global re-plans, {result.n_local_refinements} refinements",
+        anchor=anchor, place=mapplot.place_name(world),
     )
-    ax.legend(loc="upper right", fontsize=7, framealpha=0.85)
-    return _save(fig, path)
+    handles, _ = ax.get_legend_handles_labels()
+    if np.asarray(snap.drifting, bool).any():
+        handles.append(mapplot.drift_legend_handle())
+    handles += mapplot.obstacle_legend_handles(world.obstacles, t_show)
+    handles.append(_number_handle("black", "station number"))
+    if result.visits:
+        handles.append(_number_handle("tab:red", "visit order"))
+    mapplot.legend_below(ax, handles, ncol=4)
+    return _save(fig, path, dpi)
 
 
-def plot_kinematics(result: MissionResult, limits: Any, path: str | Path) -> Path:
+def plot_kinematics(result: MissionResult, limits: Any, path: str | Path, *, dpi: int = DEFAULT_DPI) -> Path:
     """Fig. 10: what was flown, against the limits the verdict is judged by.
 
     The executed series of the mission trace (``result.executed``: the
@@ -95,8 +142,11 @@ def plot_kinematics(result: MissionResult, limits: Any, path: str | Path) -> Pat
     the true current) are exactly the quantities the flown-violation check
     uses.  Limits are dashed red; every flown violation is shaded.  A trace
     without executed series (schema version 1) falls back to the planned
-    paths' series.
+    paths' series.  Dotted vertical lines mark the leg boundaries (each leg's
+    start and the last leg's end), numbered over the top panel; the lines
+    carry the gid ``"leg-boundary"``.  ``dpi``: resolution [dots per inch].
     """
+    dpi = mapplot.check_dpi(dpi)
     lim = dict(result.limits) if result.limits else (limits.to_dict() if limits is not None else {})
     panels = [
         ("surge", "surge [m/s]", 1.0, (None, lim.get("surge_max"))),
@@ -131,11 +181,34 @@ def plot_kinematics(result: MissionResult, limits: Any, path: str | Path) -> Pat
                 ax.axvspan(rec.t_start, max(rec.t_end, rec.t_start + 1.0), color="tab:red", alpha=0.25, lw=0)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
+    _leg_boundaries(axes, result)
     axes[-1].set_ylim(bottom=0.0)
     axes[-1].set_xlabel("mission time [s]")
     n = len(result.violations)
-    axes[0].set_title(f"{title}; {n} flown violation{'s' if n != 1 else ''}", fontsize=9)
-    return _save(fig, path)
+    axes[0].set_title(f"{title}; {n} flown violation{'s' if n != 1 else ''}; dotted: leg boundaries",
+                      fontsize=9, pad=14 if result.legs else 6)
+    return _save(fig, path, dpi)
+
+
+def leg_boundary_times(result: MissionResult) -> list[float]:
+    """Times [s] where legs begin, and where the last one ends (sorted, distinct)."""
+    legs = sorted(result.legs, key=lambda leg: leg.t_start)
+    times = [float(leg.t_start) for leg in legs] + ([float(legs[-1].t_end)] if legs else [])
+    return sorted(set(times))
+
+
+def _leg_boundaries(axes: Any, result: MissionResult) -> None:
+    from matplotlib.transforms import blended_transform_factory
+
+    for ax in axes:
+        for tb in leg_boundary_times(result):
+            ax.axvline(tb, color="0.45", ls=":", lw=0.8, zorder=0, gid="leg-boundary")
+    # leg numbers (1-based, as in Table I) centred over each leg, above the top panel
+    top = axes[0]
+    tr = blended_transform_factory(top.transData, top.transAxes)
+    for leg in result.legs:
+        top.text(0.5 * (leg.t_start + leg.t_end), 1.01, str(leg.index + 1), transform=tr, ha="center",
+                 va="bottom", fontsize=6, color="0.3")
 
 
 def _normalised(history: list[float]) -> np.ndarray:
@@ -151,44 +224,93 @@ def _stack(histories: list[np.ndarray]) -> np.ndarray:
     return np.vstack([np.pad(h, (0, n - h.size), mode="edge") for h in histories])
 
 
-def plot_convergence(result: MissionResult, path: str | Path) -> Path:
+def _no_history(plans: list[Any]) -> str:
+    """What a panel says when its planner kept no DE history, e.g. 'graph planner: no DE history'."""
+    def name(p: Any) -> str:
+        return str(getattr(p, "method", "") or "?")
+
+    methods = sorted({name(p) for p in plans if not p.history}) or sorted({name(p) for p in plans})
+    if not plans:
+        return "no plans in this mission"
+    return f"{', '.join(methods)} planner: no DE history"
+
+
+def plot_convergence(result: MissionResult, path: str | Path, *, dpi: int = DEFAULT_DPI) -> Path:
     """Fig. 11: best cost per DE generation for the local planner, the global
-    planner and the whole mission (mean normalised local + global cost)."""
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    local = [_normalised(p.history) for p in result.local_plans if p.history]
-    glob = [_normalised(p.history) for p in result.global_plans if p.history]
-    local = [h for h in local if h.size]
-    glob = [h for h in glob if h.size]
-    for ax, hs, title in ((axes[0], local, "local planner (C_p / final)"), (axes[1], glob, "global planner (C_R / final)")):
-        for h in hs:
-            ax.plot(h, color="0.6", lw=0.6)
+    planner and the whole mission (mean normalised local + global cost).
+
+    Generation 1 is the initial population; the x-axis is logarithmic (DE
+    gains most in its first generations).  Each history is divided by its
+    final value, so every curve ends at 1.  A layer whose planner keeps no
+    DE history (the graph or exact planner) gets a panel that says so
+    instead of empty axes.  ``dpi``: resolution [dots per inch].
+    """
+    dpi = mapplot.check_dpi(dpi)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.9))
+    local = [h for h in (_normalised(p.history) for p in result.local_plans if p.history) if h.size]
+    glob = [h for h in (_normalised(p.history) for p in result.global_plans if p.history) if h.size]
+    panels = (
+        (axes[0], local, result.local_plans, "local planner (C_p / final)", "best C_p / final C_p"),
+        (axes[1], glob, result.global_plans, "global planner (C_R / final)", "best C_R / final C_R"),
+    )
+    for ax, hs, plans, title, ylabel in panels:
         if hs:
-            ax.plot(_stack(hs).mean(axis=0), color="black", lw=2, label="mean")
-            ax.legend()
+            for h in hs:
+                ax.plot(np.arange(1, h.size + 1), h, color="0.6", lw=0.6)
+            mean = _stack(hs).mean(axis=0)
+            ax.plot(np.arange(1, mean.size + 1), mean, color="black", lw=2, label=f"mean of {len(hs)} plans")
+            ax.legend(fontsize=8)
+            ax.set_xscale("log")
+        else:
+            _empty(ax, _no_history(plans))
         ax.set_title(title)
-        ax.set_xlabel("generation")
-        ax.grid(alpha=0.3)
+        ax.set_ylabel(ylabel)
+    ax = axes[2]
     if local and glob:
         lm = _stack(local).mean(axis=0)
         gm = _stack(glob).mean(axis=0)
         n = max(lm.size, gm.size)
         lm = np.pad(lm, (0, n - lm.size), mode="edge")
         gm = np.pad(gm, (0, n - gm.size), mode="edge")
-        axes[2].plot(lm + gm, color="tab:blue", lw=2)
-    axes[2].set_title("whole mission (local + global, normalised)")
-    axes[2].set_xlabel("generation")
-    axes[2].grid(alpha=0.3)
-    axes[0].set_ylabel("normalised best cost")
-    return _save(fig, path)
+        ax.plot(np.arange(1, n + 1), lm + gm, color="tab:blue", lw=2)
+        ax.set_xscale("log")
+    else:
+        missing = [_no_history(p) for h, p in ((local, result.local_plans), (glob, result.global_plans)) if not h]
+        _empty(ax, "\n".join(missing))
+    ax.set_title("whole mission (local + global, normalised)")
+    ax.set_ylabel("sum of the normalised means")
+    for ax in axes:
+        ax.set_xlabel("generation (log scale)")
+        ax.grid(alpha=0.3, which="both")
+    return _save(fig, path, dpi)
 
 
-def plot_leg_in_current(result: MissionResult, world: Any, path: str | Path, leg: int | None = None) -> Path:
-    """Fig. 8: one leg's local path(s) over the current field at the leg's start time."""
+def _empty(ax: Any, message: str) -> None:
+    ax.text(0.5, 0.5, message, ha="center", va="center", transform=ax.transAxes, fontsize=10,
+            color="0.3", gid="no-history")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def _station_name(i: int) -> str:
+    return "the vehicle's position" if i < 0 else f"station {i + 1}"
+
+
+def plot_leg_in_current(result: MissionResult, world: Any, path: str | Path, leg: int | None = None,
+                        *, dpi: int = DEFAULT_DPI) -> Path:
+    """Fig. 8: one leg's local path(s) over the current field at the leg's start time.
+
+    The leg's start (a station, or the vehicle's position for a re-plan
+    made between stations) and goal are marked; the title names both.
+    ``leg`` (0-based) defaults to the leg whose path deviates most from the
+    straight line.  ``dpi``: resolution [dots per inch].
+    """
+    dpi = mapplot.check_dpi(dpi)
     plans = result.local_plans
     if not plans:
         fig, ax = plt.subplots()
         ax.text(0.5, 0.5, "no local plans", ha="center")
-        return _save(fig, path)
+        return _save(fig, path, dpi)
     if leg is None:
         # The leg whose path deviates most from the straight line shows the current's effect best.
         def detour(lp: Any) -> float:
@@ -197,38 +319,52 @@ def plot_leg_in_current(result: MissionResult, world: Any, path: str | Path, leg
             return float(lp.length / straight) if straight > 0 else 1.0
         leg = max((lp for lp in plans if lp.kind == "plan"), key=detour, default=plans[0]).leg
     chosen = [lp for lp in plans if lp.leg == leg]
+    if not chosen:
+        from uuvplan.errors import ScenarioError
+
+        raise ScenarioError(f"leg: the mission has no local plan for leg {leg} (0-based)")
     pts = np.vstack([np.asarray(lp.points, dtype=float) for lp in chosen])
     lo = pts[:, :2].min(axis=0)
     hi = pts[:, :2].max(axis=0)
     pad = max(600.0, 0.25 * float(np.max(hi - lo)))
     b = list(world.land.bounds)
     box = (max(b[0], lo[0] - pad), max(b[1], lo[1] - pad), min(b[2], hi[0] + pad), min(b[3], hi[1] + pad))
-    fig, ax = plt.subplots(figsize=(8, 7))
+    anchor = _anchor(result, world)
+    first = chosen[0]
+    fig, ax = plt.subplots(figsize=(8, 8))
     mapplot.draw_coast(ax, world.land)
-    mapplot.draw_current(ax, world.current, chosen[0].t0, box, colorbar=True)
-    mapplot.draw_obstacles(ax, world.obstacles, chosen[0].t0)
+    cm = mapplot.draw_current(ax, world.current, first.t0, box, land=world.land, n=70, colorbar=False)
+    _colorbar(ax, cm, first.t0, anchor is not None)
+    mapplot.draw_obstacles(ax, world.obstacles, first.t0)
     for lp in chosen:
         p = np.asarray(lp.points, dtype=float)
         ax.plot(p[:, 0], p[:, 1], color="tab:green" if lp.kind == "refine" else "black", lw=2,
-                label=f"{lp.kind} ({lp.reason}) T={lp.time:.0f} s")
-    a, z = chosen[0].points[0], chosen[0].points[-1]
-    ax.plot([a[0], z[0]], [a[1], z[1]], color="0.4", ls=":", label="straight line")
+                label=f"{lp.kind} ({lp.reason}) T = {lp.time:.0f} s", zorder=5)
+    a, z = first.points[0], first.points[-1]
+    ax.plot([a[0], z[0]], [a[1], z[1]], color="0.4", ls=":", label="straight line", zorder=5)
+    ax.scatter([a[0]], [a[1]], s=130, marker="*", color=mapplot.START_COLOUR, edgecolor="black", lw=0.6,
+               zorder=7, label=f"start: {_station_name(first.from_station)}", gid="leg-start")
+    ax.scatter([z[0]], [z[1]], s=80, marker="s", color=mapplot.GOAL_COLOUR, edgecolor="black", lw=0.6,
+               zorder=7, label=f"goal: {_station_name(first.to_station)}", gid="leg-goal")
     ax.set_xlim(box[0], box[2])
     ax.set_ylim(box[1], box[3])
     ax.set_aspect("equal")
-    ax.set_xlabel("x east [m]")
-    ax.set_ylabel("y north [m]")
-    first = chosen[0]
-    ax.set_title(f"Leg {leg + 1}: station {first.from_station + 1 if first.from_station >= 0 else 'v'} "
-                 f"→ {first.to_station + 1} in the current at t = {first.t0:.0f} s")
-    ax.legend(fontsize=7, loc="best")
-    return _save(fig, path)
+    mapplot.decorate_map(
+        ax, box, f"Leg {leg + 1}: {_station_name(first.from_station)} → {_station_name(first.to_station)}, "
+        f"in the current at t = {first.t0:.0f} s", anchor=anchor, place=mapplot.place_name(world))
+    handles, _ = ax.get_legend_handles_labels()
+    handles += mapplot.obstacle_legend_handles(world.obstacles, first.t0)
+    mapplot.legend_below(ax, handles, ncol=2)
+    return _save(fig, path, dpi)
 
 
-def _save(fig: Any, path: str | Path) -> Path:
+def _save(fig: Any, path: str | Path, dpi: int = DEFAULT_DPI) -> Path:
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
+    try:
+        fig.tight_layout()
+        # "tight" keeps the legend under the map inside the image
+        mapplot.save_png_atomic(fig, p, dpi=dpi, bbox_inches="tight")
+    finally:
+        plt.close(fig)
     return p

@@ -18,7 +18,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.collections import PatchCollection
 from matplotlib.colors import ListedColormap
-from matplotlib.patches import Circle
+from matplotlib.patches import Circle, Patch
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
 
 #: Colours shared by the map figures (the paper draws drift bounds in purple).
 LAND_COLOUR = "#d8c8a0"
@@ -27,6 +30,192 @@ FIXED_COLOUR = "tab:blue"
 DRIFTING_COLOUR = "tab:purple"
 START_COLOUR = "tab:green"
 GOAL_COLOUR = "tab:red"
+
+#: Default resolution of the PNG figures [dots per inch]; 200 suits a paper.
+DEFAULT_DPI = 110
+
+#: Place names of the shipped coasts (``coast.source``), for map titles.
+PLACE_NAMES = {
+    "whitsunday": "Whitsunday Islands, Queensland, Australia",
+    "sibenik": "Šibenik archipelago, Croatia",
+}
+
+
+def check_dpi(dpi: Any) -> int:
+    """``dpi`` as an int in 20..1200, else a ScenarioError naming the field."""
+    from uuvplan.errors import ScenarioError
+
+    if isinstance(dpi, bool) or not isinstance(dpi, int | float) or not np.isfinite(dpi) \
+            or int(dpi) != dpi or not 20 <= dpi <= 1200:
+        raise ScenarioError(f"dpi: give an integer from 20 to 1200 (200 for a paper), got {dpi!r}")
+    return int(dpi)
+
+
+def place_name(world: Any) -> str | None:
+    """The place a world's coast shows, or None (open sea, a chart image, no world).
+
+    A shipped coast (``world.metadata["coast"]``) gives its name from
+    :data:`PLACE_NAMES`; any other geo-referenced coast is named by its source.
+    """
+    coast = str(getattr(world, "metadata", {}).get("coast", "") or "")
+    if coast in PLACE_NAMES:
+        return PLACE_NAMES[coast]
+    if coast and coast != "open" and getattr(world, "anchor", None) is not None:
+        return Path(coast).stem
+    return None
+
+
+def _anchor_of(anchor: Any) -> Any:
+    """A GeoAnchor from a GeoAnchor, a ``{"lon", "lat"}`` dict or None."""
+    from uuvplan.geo import GeoAnchor
+
+    if anchor is None or isinstance(anchor, GeoAnchor):
+        return anchor
+    return GeoAnchor.from_dict(dict(anchor))
+
+
+def _deg_formatter(span: float, pos: str, neg: str) -> Any:
+    from matplotlib.ticker import FuncFormatter
+
+    # enough decimals to tell about five ticks over the span apart
+    decimals = max(1, int(np.ceil(-np.log10(max(span, 1e-9) / 5.0))))
+    return FuncFormatter(lambda v, _: f"{abs(v):.{decimals}f}°{pos if v >= 0 else neg}")
+
+
+def _interp(x: Any, xp: FloatArray, fp: FloatArray) -> Any:
+    """``np.interp`` extended linearly beyond the ends (a tick just outside the map must
+    land outside it, not be clamped onto the edge)."""
+    x = np.asarray(x, dtype=float)
+    y = np.interp(x, xp, fp)
+    lo_slope = (fp[1] - fp[0]) / (xp[1] - xp[0])
+    hi_slope = (fp[-1] - fp[-2]) / (xp[-1] - xp[-2])
+    y = np.where(x < xp[0], fp[0] + (x - xp[0]) * lo_slope, y)
+    return np.where(x > xp[-1], fp[-1] + (x - xp[-1]) * hi_slope, y)
+
+
+def map_colorbar(ax: Any, mappable: Any, label: str, *, pad: float = 0.1) -> Any:
+    """A colourbar exactly as tall as the map, ``pad`` inches to its right."""
+    from mpl_toolkits.axes_grid1 import make_axes_locatable
+
+    cax = make_axes_locatable(ax).append_axes("right", size="3.5%", pad=pad)
+    return ax.figure.colorbar(mappable, cax=cax, label=label)
+
+
+def draw_lonlat_axes(ax: Any, anchor: Any, bounds: tuple[float, ...] | list[float]) -> tuple[Any, Any] | None:
+    """Longitude ticks on the top edge and latitude ticks on the right edge of a local-metre map.
+
+    ``anchor`` (:class:`~uuvplan.geo.GeoAnchor` or a ``{"lon", "lat"}`` dict)
+    geo-references the frame; the conversion is the project's transverse
+    Mercator projection (:class:`~uuvplan.geo.LocalProjection`, pyproj).  In
+    that projection a meridian is not exactly a grid line, so each tick reads
+    the longitude *along the top edge* (y = ymax) and the latitude *along the
+    right edge* (x = xmax), as the axis labels say.  Returns the two secondary
+    axes, or None without an anchor.
+    """
+    a = _anchor_of(anchor)
+    if a is None:
+        return None
+    from matplotlib.ticker import MaxNLocator
+
+    proj = a.projection()
+    x0, y0, x1, y1 = (float(v) for v in bounds)
+    xs = np.linspace(x0, x1, 201)
+    ys = np.linspace(y0, y1, 201)
+    lon_top, _ = proj.to_lonlat(xs, np.full_like(xs, y1))
+    _, lat_right = proj.to_lonlat(np.full_like(ys, x1), ys)
+
+    def x_to_lon(x: Any) -> Any:
+        return _interp(x, xs, lon_top)
+
+    def lon_to_x(lon: Any) -> Any:
+        return _interp(lon, lon_top, xs)
+
+    def y_to_lat(y: Any) -> Any:
+        return _interp(y, ys, lat_right)
+
+    def lat_to_y(lat: Any) -> Any:
+        return _interp(lat, lat_right, ys)
+
+    top = ax.secondary_xaxis("top", functions=(x_to_lon, lon_to_x))
+    top.xaxis.set_major_locator(MaxNLocator(5))
+    top.xaxis.set_major_formatter(_deg_formatter(float(np.ptp(lon_top)), "E", "W"))
+    top.set_xlabel("longitude along the top edge (WGS 84)", fontsize=8)
+    top.tick_params(labelsize=7)
+    right = ax.secondary_yaxis("right", functions=(y_to_lat, lat_to_y))
+    right.yaxis.set_major_locator(MaxNLocator(5))
+    right.yaxis.set_major_formatter(_deg_formatter(float(np.ptp(lat_right)), "N", "S"))
+    right.set_ylabel("latitude along the right edge (WGS 84)", fontsize=8)
+    right.tick_params(labelsize=7)
+    return top, right
+
+
+def nice_length(target: float) -> float:
+    """The largest 1, 2 or 5 x 10^k not above ``target`` [m] (a scale bar's length)."""
+    if not target > 0:
+        return 1.0
+    k = 10.0 ** np.floor(np.log10(target))
+    return float(max(m * k for m in (1.0, 2.0, 5.0) if m * k <= target + 1e-9 * k))
+
+
+def draw_scale_bar(ax: Any, bounds: tuple[float, ...] | list[float], *, fraction: float = 0.2,
+                   loc: str = "lower left") -> Any:
+    """A scale bar about ``fraction`` of the map's width long (a round 1/2/5 length, m or km)."""
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    length = nice_length(fraction * (float(bounds[2]) - float(bounds[0])))
+    label = f"{length / 1000:g} km" if length >= 1000 else f"{length:g} m"
+    bar = AnchoredSizeBar(ax.transData, length, label, loc, pad=0.4, borderpad=0.6, sep=3,
+                          color="black", frameon=True, size_vertical=0, fontproperties={"size": 8})
+    bar.patch.set_alpha(0.8)
+    bar.set_zorder(9)
+    ax.add_artist(bar)
+    bar.uuvplan_length = length  # for checks: the length the bar stands for [m]
+    return bar
+
+
+def place_line(place: str | None, anchor: Any = None) -> str:
+    """One title line naming the place and the origin's lon/lat ("" when neither is known)."""
+    a = _anchor_of(anchor)
+    origin = "" if a is None else (
+        f"origin {abs(a.lat):.3f}°{'N' if a.lat >= 0 else 'S'} {abs(a.lon):.3f}°{'E' if a.lon >= 0 else 'W'}")
+    if place and origin:
+        return f"{place} ({origin})"
+    return place or origin
+
+
+def decorate_map(ax: Any, bounds: tuple[float, ...] | list[float], title: str, *, anchor: Any = None,
+                 place: str | None = None, fontsize: float = 10) -> None:
+    """Metre axis labels, a scale bar, lon/lat ticks (when geo-referenced) and the title,
+    whose first line names the place (:func:`place_line`) when it is known."""
+    ax.set_xlabel("x east [m]")
+    ax.set_ylabel("y north [m]")
+    draw_scale_bar(ax, bounds)
+    draw_lonlat_axes(ax, anchor, bounds)
+    head = place_line(place, anchor)
+    ax.set_title(f"{head}\n{title}" if head else title, fontsize=fontsize)
+
+
+def obstacle_legend_handles(obstacles: Any, t: float, growth: tuple[float, ...] = (600.0, 1200.0)) -> list[Any]:
+    """Legend entries for what :func:`draw_obstacles` draws (none without obstacles)."""
+    if obstacles is None or obstacles.count == 0:
+        return []
+    grown = ", ".join(f"+{g:g} s" for g in growth)
+    return [
+        Patch(facecolor="black", edgecolor="black", alpha=0.35, label=f"obstacle at t = {t:.0f} s"),
+        Patch(facecolor="none", edgecolor="black", ls="--", lw=0.7,
+              label=f"uncertainty circle ({grown})"),
+    ]
+
+
+def drift_legend_handle() -> Any:
+    """Legend entry of a drifting sensor's motion bound."""
+    return Patch(facecolor=DRIFTING_COLOUR, edgecolor=DRIFTING_COLOUR, alpha=0.18, label="drift bound")
+
+
+def legend_below(ax: Any, handles: list[Any], ncol: int = 3) -> Any:
+    """The legend under the map (outside the axes), so it hides nothing drawn."""
+    return ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=ncol,
+                     fontsize=7, frameon=False)
 
 
 def draw_coast(ax: Any, land: Any) -> Any:
@@ -104,7 +293,7 @@ def draw_current(
     else:
         raise ValueError(f"style must be 'streamlines' or 'quiver', got {style!r}")
     if colorbar:
-        ax.figure.colorbar(mappable, ax=ax, shrink=0.8, label="current speed [m/s]")
+        map_colorbar(ax, mappable, f"current speed at t = {float(t):.0f} s [m/s]")
     return mappable
 
 
@@ -200,10 +389,8 @@ def render_scenario(world: Any, path: str | Path, t: float = 0.0, *, title: str 
     hears them (fixed vs drifting with their motion bounds, start and goal) and
     obstacles with their uncertainty circles.
     """
-    from matplotlib.lines import Line2D
-
     path = Path(path)
-    fig, ax = plt.subplots(figsize=(9, 8))
+    fig, ax = plt.subplots(figsize=(9, 8.5))
     try:
         bounds = world.land.bounds
         draw_coast(ax, world.land)
@@ -211,20 +398,19 @@ def render_scenario(world: Any, path: str | Path, t: float = 0.0, *, title: str 
         draw_obstacles(ax, world.obstacles, t)
         draw_stations(ax, world.snapshot(t))
         handles, _ = ax.get_legend_handles_labels()
-        handles.append(Line2D([], [], color="black", alpha=0.5, lw=6, label="obstacle (collision circle)"))
-        handles.append(Line2D([], [], color="black", ls="--", lw=0.8, label="predicted uncertainty"))
-        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=3,
-                  fontsize=7, frameon=False)
+        if world.network.drifting.any():
+            handles.append(drift_legend_handle())
+        handles += obstacle_legend_handles(world.obstacles, t)
+        legend_below(ax, handles)
         ax.set_xlim(bounds[0], bounds[2])
         ax.set_ylim(bounds[1], bounds[3])
-        ax.set_xlabel("x east [m]")
-        ax.set_ylabel("y north [m]")
         n = world.network.n
-        ax.set_title(title or f"{world.name}: {n} stations "
-                     f"({int(world.network.drifting.sum())} drifting), t = {t:g} s", fontsize=10)
+        decorate_map(ax, bounds, title or f"{world.name}: {n} stations "
+                     f"({int(world.network.drifting.sum())} drifting), t = {t:g} s",
+                     anchor=getattr(world, "anchor", None), place=place_name(world))
         fig.tight_layout()
         path.parent.mkdir(parents=True, exist_ok=True)
-        save_png_atomic(fig, path, dpi=dpi)
+        save_png_atomic(fig, path, dpi=check_dpi(dpi), bbox_inches="tight")
     finally:
         plt.close(fig)
     return path

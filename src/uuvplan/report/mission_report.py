@@ -34,6 +34,7 @@ def write_mission_report(
     figures: bool = True,
     limits: Any = None,
     save_trace: bool = True,
+    dpi: int | None = None,
 ) -> list[Path]:
     """Write ``mission.json``, ``table1.csv``, ``table1.md`` and the figures to ``out_dir``.
 
@@ -51,6 +52,9 @@ def write_mission_report(
         Kinematic limits drawn in Fig. 10.
     save_trace : bool
         Also write ``mission.json`` (False when rebuilding from it).
+    dpi : int, optional
+        Resolution of the figures [dots per inch] (default
+        :data:`~uuvplan.report.mapplot.DEFAULT_DPI`; 200 for a paper).
 
     Returns
     -------
@@ -58,7 +62,9 @@ def write_mission_report(
         The files written.
     """
     from uuvplan.report import figures as fig
+    from uuvplan.report.mapplot import DEFAULT_DPI, check_dpi
 
+    dpi = check_dpi(DEFAULT_DPI if dpi is None else dpi)  # a bad dpi fails before anything is written
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -68,10 +74,10 @@ def write_mission_report(
         written.append(mission_json)
     written += write_table1(result, out)
     if figures:
-        written.append(fig.plot_mission_map(result, world, out / FIGURES[0]))
-        written.append(fig.plot_kinematics(result, limits, out / FIGURES[1]))
-        written.append(fig.plot_convergence(result, out / FIGURES[2]))
-        written.append(fig.plot_leg_in_current(result, world, out / FIGURES[3]))
+        written.append(fig.plot_mission_map(result, world, out / FIGURES[0], dpi=dpi))
+        written.append(fig.plot_kinematics(result, limits, out / FIGURES[1], dpi=dpi))
+        written.append(fig.plot_convergence(result, out / FIGURES[2], dpi=dpi))
+        written.append(fig.plot_leg_in_current(result, world, out / FIGURES[3], dpi=dpi))
     log.info("report written to %s", out)
     return written
 
@@ -141,6 +147,7 @@ def rebuild_report(
     figures: bool = True,
     formats: Sequence[str] | None = None,
     html: bool = True,
+    dpi: int | None = None,
 ) -> list[Path]:
     """Write Table I, the figures, the exports and the viewer of a saved mission.
 
@@ -158,6 +165,9 @@ def rebuild_report(
         Export formats (default: :func:`default_export_formats`; empty: none).
     html : bool
         Write the interactive viewer ``mission.html``.
+    dpi : int, optional
+        Resolution of the figures [dots per inch] (default as
+        :func:`write_mission_report`; 200 for a paper).
 
     Returns
     -------
@@ -165,8 +175,11 @@ def rebuild_report(
         The files written.
     """
     from uuvplan.export.formats import export_many, parse_formats
+    from uuvplan.report.mapplot import check_dpi
     from uuvplan.report.viewer import write_mission_html
 
+    if dpi is not None:
+        check_dpi(dpi)  # fails before anything is written
     fmts = default_export_formats(result) if formats is None else list(formats)
     if fmts:
         parse_formats(fmts)  # unknown names fail before anything is written
@@ -174,7 +187,8 @@ def rebuild_report(
     if figures or (html and result.seed is not None):
         world, limits = rebuild_world(result, scenario)
     out = Path(out_dir)
-    written = write_mission_report(result, world, out, figures=figures, limits=limits, save_trace=False)
+    written = write_mission_report(result, world, out, figures=figures, limits=limits, save_trace=False,
+                                   dpi=dpi)
     if fmts:
         written += export_many(result, fmts, out)
     if html:
