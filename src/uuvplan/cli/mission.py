@@ -30,6 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=common.seed, default=None, help="random seed (default: the scenario's seed)")
     p.add_argument("--out", type=Path, default=Path("mission_out"), help="output directory (default: mission_out)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--dpi", type=common.int_range(20, 1200), default=None,
+                   help="resolution of the PNG figures in dots per inch (default: 110; 200 for a paper)")
     p.add_argument("--export", default="", metavar="FMT,...",
                    help="also export the mission: qgc-plan, qgc-wpl, geojson, kml, moos, csv")
     p.add_argument("--html", action="store_true", help="write the interactive viewer mission.html")
@@ -135,7 +137,8 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
     try:
         written = write_mission_report(
-            result, mission.world, args.out, figures=not args.no_figures, limits=mission.vehicle.limits
+            result, mission.world, args.out, figures=not args.no_figures, limits=mission.vehicle.limits,
+            dpi=args.dpi,
         )
         if formats:
             from uuvplan.export.formats import export_many

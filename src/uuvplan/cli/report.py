@@ -29,6 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="export formats, or 'none' (default: every format the result supports: "
                    "qgc-plan, qgc-wpl, geojson, kml, moos, csv; moos, csv-local without an anchor)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--dpi", type=common.int_range(20, 1200), default=None,
+                   help="resolution of the PNG figures in dots per inch (default: 110; 200 for a paper)")
     p.add_argument("--no-html", action="store_true", help="skip the interactive viewer mission.html")
     p.set_defaults(func=run)
 
@@ -55,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
             scenario = scenario.with_currents_file(args.currents)
     try:
         written = rebuild_report(result, out, scenario=scenario, figures=not args.no_figures,
-                                 formats=formats, html=not args.no_html)
+                                 formats=formats, html=not args.no_html, dpi=args.dpi)
     except OSError as exc:  # the report writers' own files: full disk, no permission
         from uuvplan.jsonio import output_error
 
