@@ -48,6 +48,7 @@ from uuvplan.mission.legtime import (
     home_check_due,
 )
 from uuvplan.mission.options import MissionOptions
+from uuvplan.mission.rebuild import scenario_text
 from uuvplan.mission.result import (
     CollisionRecord,
     GlobalPlanRecord,
@@ -127,6 +128,8 @@ class Mission:
         self.options = options = options or MissionOptions()
         self.scenario = scenario
         setup = mission_setup(scenario, seed, world)
+        # The world's generating parameters go into the trace when the world was built here.
+        self._scenario_record = scenario_text(scenario) if world is None else None
         self.world = setup.world
         self.vehicle: VehicleSpec = setup.vehicle
         self.seed = setup.seed
@@ -239,6 +242,7 @@ class Mission:
         total_value = float(sum(v.value for v in self.visits))
         anchor = getattr(self.world, "anchor", None)
         bounds = getattr(self.world.land, "bounds", None)
+        depth_limit = getattr(self.world, "depth_limit", None)
         return MissionResult(
             scenario_name=str(getattr(self.scenario, "name", "scenario")),
             seed=self.seed,
@@ -265,6 +269,8 @@ class Mission:
             violations=list(flight.violations),
             executed={k: list(v) for k, v in flight.series.items()},
             limits={**self.vehicle.limits.to_dict(), "speed": float(self.vehicle.speed)},
+            scenario=self._scenario_record,
+            bathymetry=None if depth_limit is None else depth_limit.to_dict(),
         )
 
     def _final_cost(self, total_value: float) -> float | None:

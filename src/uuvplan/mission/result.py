@@ -24,9 +24,10 @@ import numpy as np
 
 from uuvplan.errors import DataFormatError
 
-SCHEMA_VERSION = 2
-#: Versions :meth:`MissionResult.from_dict` reads (version 1 has no flown kinematics).
-READABLE_VERSIONS = (1, 2)
+SCHEMA_VERSION = 3
+#: Versions :meth:`MissionResult.from_dict` reads (version 1 has no flown kinematics, version 2
+#: no scenario and bathymetry: their worlds cannot be rebuilt from the trace).
+READABLE_VERSIONS = (1, 2, 3)
 
 
 def _plain(value: Any) -> Any:
@@ -230,6 +231,13 @@ class MissionResult:
     #: Per executed segment (:func:`uuvplan.path.kinematics.kinematic_series` keys, plus ``leg``).
     executed: dict[str, list[float]] = field(default_factory=dict)
     limits: dict[str, Any] = field(default_factory=dict)  # VehicleLimits.to_dict() plus "speed" V [m/s]
+    #: The world's generating parameters: the scenario whose world was flown with :attr:`seed`,
+    #: as the text of its TOML file (file paths absolute; TOML keeps ``inf``), so any tool can
+    #: rebuild the world (:func:`uuvplan.mission.rebuild.world_of`); ``None`` when the mission
+    #: was given a world.
+    scenario: str | None = None
+    #: The depth limit the mission kept to (``DepthLimit.to_dict()``); ``None``: no bathymetry.
+    bathymetry: dict[str, Any] | None = None
     schema_version: int = SCHEMA_VERSION
 
     # -- derived quantities -------------------------------------------------------------------

@@ -17,6 +17,7 @@ and requires finite numbers where a position, a time or the budget is meant.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -336,6 +337,8 @@ TOP_FIELDS: dict[str, Check] = {
     "events": _events,
     "executed": _executed,
     "limits": mapping(anything),
+    "scenario": optional(text),
+    "bathymetry": optional(mapping(anything)),
     "schema_version": integer(0, 10**6),
 }
 
@@ -388,7 +391,7 @@ def check_mission_dict(
             if key in _RECORD_LISTS:
                 rec = _RECORD_LISTS[key]
                 need = required.get(rec, set())
-                out[key] = listof(lambda x, at, rec=rec, need=need: _record(rec, need, x, at))(value, key)
+                out[key] = listof(functools.partial(_record, rec, need))(value, key)
             elif key in TOP_FIELDS:
                 out[key] = TOP_FIELDS[key](value, key)
             else:

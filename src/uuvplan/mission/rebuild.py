@@ -1,0 +1,78 @@
+"""Rebuild the world of a saved mission from its trace alone.
+
+A :class:`~uuvplan.mission.result.MissionResult` records the scenario whose
+world was flown (``scenario``: the text of its TOML file, with absolute file
+paths) and the root ``seed``; the world is child 0 of ``SeedSequence(seed)``
+(:func:`uuvplan.scenario.world_rng`), so the same world is built again, bit for
+bit, on a machine that has the scenario's files.  Exports use it for the depth
+limit of the seabed; checks use it to re-fly a trace against the truth.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from uuvplan.errors import DataFormatError, UuvplanError
+from uuvplan.mission.result import MissionResult
+
+#: The fix named when a trace cannot be rebuilt.
+FIX = "run the mission again with `uuvplan mission` (it records the scenario and the seed)"
+
+
+def scenario_text(scenario: Any) -> str:
+    """``scenario`` as the text of a TOML file (:func:`uuvplan.scenario.write_scenario`'s)."""
+    import tomli_w
+
+    return tomli_w.dumps(scenario.to_dict())
+
+
+def scenario_of(result: MissionResult) -> Any:
+    """The :class:`~uuvplan.scenario.Scenario` recorded in ``result``.
+
+    Raises
+    ------
+    DataFormatError
+        When the trace records no scenario (a mission flown in a given world, or a
+        trace of an older version) or the recorded one does not validate.
+    """
+    import tomllib
+
+    from uuvplan.scenario import Scenario
+
+    if result.scenario is None:
+        raise DataFormatError(f"the mission trace records no scenario (flown in a given world or "
+                              f"written by an older version); {FIX}")
+    try:
+        return Scenario.from_dict(tomllib.loads(result.scenario))
+    except tomllib.TOMLDecodeError as exc:
+        raise DataFormatError(f"the mission trace's scenario is not TOML: {exc}") from None
+    except UuvplanError as exc:
+        raise DataFormatError(f"the mission trace's scenario does not load: {exc}") from None
+
+
+def world_of(result: MissionResult) -> Any:
+    """The world ``result`` was flown in, built again from its scenario and seed.
+
+    Raises
+    ------
+    DataFormatError
+        When the trace records no scenario or no integer seed, or a file the
+        scenario names (chart, NetCDF current or seabed) cannot be read.
+    """
+    from uuvplan.scenario import build_world, world_rng
+
+    scenario = scenario_of(result)
+    if result.seed is None:
+        raise DataFormatError(f"the mission trace records no integer seed (it was run from a SeedSequence); {FIX}")
+    try:
+        return build_world(scenario, world_rng(int(result.seed)))
+    except UuvplanError as exc:
+        raise DataFormatError(f"the world of the mission trace cannot be rebuilt: {exc}") from None
+
+
+def depth_limit_of(result: MissionResult) -> Any:
+    """The depth limit (:class:`~uuvplan.env.bathymetry.DepthLimit`) the mission kept to, or
+    ``None`` when it had no bathymetry; rebuilt with :func:`world_of`."""
+    if result.bathymetry is None:
+        return None
+    return world_of(result).depth_limit

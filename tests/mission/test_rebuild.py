@@ -1,0 +1,90 @@
+"""A saved mission rebuilds its world from mission.json alone, and the flight re-checks in it."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from uuvplan.errors import DataFormatError
+from uuvplan.mission import MissionResult, run_mission
+from uuvplan.mission.rebuild import depth_limit_of, scenario_of, world_of
+from uuvplan.mission.vehicle import mission_setup
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory, request):
+    from tests.mission.conftest import FAST, _small_scenario
+
+    scenario = _small_scenario(
+        obstacles={"static_count": 1, "moving_count": 2},
+        bathymetry={"kind": "flat", "clearance": 5.0, "flat": {"depth": 150.0}},
+    )
+    result = run_mission(scenario, 4, options=FAST)
+    path = tmp_path_factory.mktemp("rebuild") / "mission.json"
+    result.save(path)
+    return scenario, result, path
+
+
+def test_the_trace_records_the_scenario_and_rebuilds_the_same_world(saved):
+    scenario, _, path = saved
+    loaded = MissionResult.load(path)
+    assert scenario_of(loaded) == scenario
+    flown = mission_setup(scenario, 4, None).world
+    again = world_of(loaded)
+    for t in (0.0, 900.0, 2500.0):
+        np.testing.assert_array_equal(np.asarray(again.snapshot(t).positions), np.asarray(flown.snapshot(t).positions))
+        np.testing.assert_array_equal(
+            np.asarray(again.moving_obstacles.circles(t)), np.asarray(flown.moving_obstacles.circles(t)))
+    xs = np.linspace(100.0, 2900.0, 7)
+    np.testing.assert_array_equal(np.asarray(again.current.velocity(1234.0, xs, xs)),
+                                  np.asarray(flown.current.velocity(1234.0, xs, xs)))
+
+
+def test_the_flight_re_checks_in_the_rebuilt_world(saved):
+    """An independent check of the verdict: every flown sample (and points 5 m apart between
+    samples) is in water, clear of the obstacles' true circles and above the seabed limit."""
+    _, result, path = saved
+    loaded = MissionResult.load(path)
+    world = world_of(loaded)
+    traj = np.asarray(loaded.trajectory, dtype=float)
+    t, p = traj[:, 0], traj[:, 1:]
+    seg = np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1)
+    pts, times = [p[:1]], [t[:1]]
+    for k in range(len(seg)):
+        m = max(1, int(np.ceil(seg[k] / 5.0)))
+        f = np.arange(1, m + 1)[:, None] / m
+        pts.append(p[k] + f * (p[k + 1] - p[k]))
+        times.append(t[k] + f[:, 0] * (t[k + 1] - t[k]))
+    pts, times = np.vstack(pts), np.concatenate(times)
+    assert bool(np.all(world.land.is_water(pts[:, 0], pts[:, 1])))
+    if world.moving_obstacles.count:
+        clear = np.asarray(world.moving_obstacles.clearance(times, pts[:, 0], pts[:, 1]))
+        assert (not loaded.collisions) == bool(np.all(clear >= -1e-6))
+    limit = depth_limit_of(loaded)
+    assert loaded.bathymetry == {"seabed": {"kind": "flat", "depth": 150.0}, "clearance": 5.0}
+    assert bool(np.all(pts[:, 2] <= limit(pts[:, 0], pts[:, 1]) + 1e-6))
+    assert loaded.success == result.success
+
+
+def test_a_trace_without_a_scenario_says_so_in_one_line(saved, tmp_path):
+    _, _, path = saved
+    data = json.loads(path.read_text())
+    data.pop("scenario")
+    bare = tmp_path / "bare.json"
+    bare.write_text(json.dumps(data))
+    loaded = MissionResult.load(bare)  # older traces have no scenario: they still load
+    with pytest.raises(DataFormatError, match="records no scenario") as err:
+        world_of(loaded)
+    assert "\n" not in str(err.value)
+    data["scenario"] = "name = [unclosed"
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    with pytest.raises(DataFormatError, match="not TOML") as err:
+        scenario_of(MissionResult.load(bad))
+    assert "\n" not in str(err.value)
+    data["scenario"] = 'name = "x"\n[vehicle]\nspeed = -3.0\n'
+    bad.write_text(json.dumps(data))
+    with pytest.raises(DataFormatError, match="vehicle.speed"):
+        scenario_of(MissionResult.load(bad))
