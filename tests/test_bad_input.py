@@ -559,8 +559,7 @@ OPTION_CASES: list[tuple[str, list[str], str]] = [
     ("extract-out-txt", ["coast", "extract", "--lon", "0", "--lat", "0", "--name", "x", "--out", "x.txt"],
      "--out"),
     ("path-method", ["path", "solve", "leg.json", "--method", "teleport"], "teleport"),
-    ("unknown-action", ["scenario", "bogus"], "bogus"),
-    ("unknown-option", ["scenario", "check", "--colour", "red", "s.toml"], "--colour"),
+    # a mistyped command or option also shows the usage first: tests/cli/test_help.py
     ("op-method", ["op", "solve", "x.txt", "--method", "zz"], "--method"),
     ("path-seed-word", ["path", "solve", "leg.json", "--seed", "one"], "--seed"),
 ]

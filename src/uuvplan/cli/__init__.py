@@ -65,7 +65,7 @@ def build_parser(only: str | None = None, *, stubs: bool = False) -> argparse.Ar
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
-        if only is None and not stubs or name == only:
+        if (only is None and not stubs) or name == only:
             importlib.import_module(f"uuvplan.cli.{name}").register(sub)
         elif stubs:
             sub.add_parser(name, help=COMMAND_HELP[name])

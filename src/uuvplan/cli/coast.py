@@ -32,10 +32,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     show = actions.add_parser("show", help="draw an area's land mask to a PNG")
     show.add_argument("name", nargs="?", default=DEFAULT_COAST,
-                      help=f"shipped area or coast .json file (default {DEFAULT_COAST})")
-    show.add_argument("--out", "-o", type=common.png_output, required=True, metavar="FILE.png")
+                      help=f"shipped area (uuvplan coast list) or coast .json file (default: {DEFAULT_COAST})")
+    show.add_argument("--out", "-o", type=common.png_output, required=True, metavar="FILE.png",
+                      help="PNG file to write (required; the name must end in .png)")
     show.add_argument("--shape", type=common.int_range(2, 5000), default=1000, metavar="N",
-                      help="raster cells per side, 2..5000 (default 1000)")
+                      help="raster cells per side, 2..5000 (default: 1000)")
     show.set_defaults(func=run_show)
 
     ex = actions.add_parser(
@@ -49,10 +50,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     ex.add_argument("--centre", action="store_true",
                     help="--lon/--lat give the centre of the area instead of its SW corner")
     ex.add_argument("--size", type=common.finite_float, default=10_000.0, metavar="M",
-                    help="side of the square area in metres (default 10000)")
+                    help="side of the square area in metres (default: 10000)")
     ex.add_argument("--name", required=True, help="area name (letters, digits, - and _)")
     ex.add_argument("--out", "-o", type=Path, default=None, metavar="FILE.json",
-                    help="output file (default NAME.json)")
+                    help="output file (default: NAME.json)")
     ex.set_defaults(func=run_extract)
 
 

@@ -25,6 +25,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Plan and simulate a whole mission: global route (base layer), local paths "
         "(inner layer), execution in the changing world with re-planning. Prints Table I and "
         "writes mission.json, table1.csv/.md and the figures to --out.",
+        epilog="exit status:\n"
+        "  0    success: the goal reached with battery to spare, no collision, no flown limit "
+        "violation\n"
+        "  1    the mission ran but did not succeed; the summary line says why (e.g. GOAL "
+        "REACHED WITH 3 LIMIT VIOLATIONS); the report is written all the same\n"
+        "  2    bad input (an option, the scenario, an unwritable --out), told in one line\n"
+        f"  {TIMEOUT_EXIT}  stopped by --timeout; the partial trace is in OUT/mission.json\n"
+        "  130  interrupted (Ctrl-C)",
     )
     add_planner_options(p)
     p.add_argument("--seed", type=common.seed, default=None, help="random seed (default: the scenario's seed)")

@@ -7,6 +7,7 @@ import json
 import math
 
 from uuvplan.cli import common
+from uuvplan.registry import planner_names
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -15,8 +16,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     psub = parser.add_subparsers(dest="path_command", metavar="ACTION")
     solve = psub.add_parser("solve", help="plan a leg described by a LEG.json file (docs/path.md)")
     solve.add_argument("leg", metavar="LEG.json", help="leg problem file")
-    solve.add_argument("--method", default="de", help="planner: de (default) or graph")
-    solve.add_argument("--seed", type=common.seed, default=0, help="random seed (default 0)")
+    solve.add_argument("--method", default="de", choices=planner_names("path"),
+                       help="local path planner: de (Differential Evolution, the paper's) or "
+                       "graph (time-dependent graph search, a reference)")
+    solve.add_argument("--seed", type=common.seed, default=0, help="random seed of the DE planner (default: 0)")
     solve.add_argument("--json", action="store_true", help="print time, length, feasible, waypoints as JSON")
     solve.set_defaults(func=_solve)
     parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])

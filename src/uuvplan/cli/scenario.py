@@ -29,22 +29,29 @@ def register(sub: argparse._SubParsersAction) -> None:
                             description="Write, check and render scenario files (TOML).")
     actions = parser.add_subparsers(dest="action", metavar="ACTION")
 
-    p = actions.add_parser("init", help="write the default scenario file")
+    p = actions.add_parser("init", help="write the default scenario file",
+                           description="Write the default scenario (the paper's values, every "
+                           "key commented) to a TOML file to edit; see docs/scenario.md.")
     p.add_argument("--out", default="scenario.toml", help="file to write (default: scenario.toml)")
-    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file (default: refuse)")
     p.set_defaults(func=_init)
 
-    p = actions.add_parser("show", help="render the scenario's world to a PNG")
+    p = actions.add_parser("show", help="render the scenario's world to a PNG",
+                           description="Build the scenario's world and draw coast, current, "
+                           "stations with their drift bounds and obstacles at one mission time.")
     p.add_argument("file", nargs="?", help="scenario file (default: the embedded default)")
-    p.add_argument("--seed", type=common.seed, help="override the scenario's seed")
+    p.add_argument("--seed", type=common.seed,
+                   help="random seed of the world (default: the scenario's seed)")
     p.add_argument("--t", type=common.finite_float, default=0.0, metavar="SECONDS",
                    help="mission time to show [s] (default 0)")
     p.add_argument("--out", type=common.png_output, default=Path("scenario.png"),
                    help="PNG to write (default: scenario.png)")
     p.set_defaults(func=_show)
 
-    p = actions.add_parser("check", help="validate a scenario file and print a summary")
-    p.add_argument("file", help="scenario file")
+    p = actions.add_parser("check", help="validate a scenario file and print a summary",
+                           description="Validate a scenario file, build its world (coast, "
+                           "stations, current, obstacles, seabed) and print a summary.")
+    p.add_argument("file", help="scenario file (TOML)")
     p.set_defaults(func=_check)
 
     parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
