@@ -76,12 +76,7 @@ class ObstacleSubset(ObstacleField):
 
     def predicted(self, t_now: float) -> ObstacleField:
         """The subset of the parent's prediction from ``t_now``."""
-        return ObstacleSubset(_predicted(self.field, t_now), self.indices)
-
-
-def _predicted(field_: ObstacleField, t_now: float) -> ObstacleField:
-    pred = getattr(field_, "predicted", None)
-    return pred(t_now) if callable(pred) else field_
+        return ObstacleSubset(self.field.predicted(t_now), self.indices)
 
 
 def combine_obstacles(fields: Sequence[ObstacleField]) -> ObstacleField:
@@ -313,12 +308,12 @@ class World:
         """Charted static obstacles and sensed moving ones, as predicted from ``t``."""
         parts: list[ObstacleField] = []
         if self.static_obstacles.count:
-            parts.append(_predicted(self.static_obstacles, t))
+            parts.append(self.static_obstacles.predicted(t))
         idx = self.sensed_moving(t, vehicle_xyz)
         if idx.size == self.moving_obstacles.count and idx.size:
-            parts.append(_predicted(self.moving_obstacles, t))
+            parts.append(self.moving_obstacles.predicted(t))
         elif idx.size:
-            parts.append(ObstacleSubset(_predicted(self.moving_obstacles, t), idx))
+            parts.append(ObstacleSubset(self.moving_obstacles.predicted(t), idx))
         return combine_obstacles(parts)
 
     def snapshot(self, t: float, vehicle_xyz: ArrayLike | None = None) -> Snapshot:
