@@ -311,7 +311,7 @@ def compare_with_paper(ours: Table2, paper: Table2 | None = None) -> str:
 
 
 def write_table2(table: Table2, out: str | Path) -> list[Path]:
-    """Write ``table2.csv`` and ``table2.md`` (with the paper comparison) into ``out``."""
+    """Write ``table2.csv``, ``table2.md`` (with the paper comparison) and ``table2.png`` into ``out``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     csv_path, md_path = out / "table2.csv", out / "table2.md"
@@ -322,7 +322,9 @@ def write_table2(table: Table2, out: str | Path) -> list[Path]:
         f"{table.to_markdown()}\n## Next to the paper's Table II\n\n{compare_with_paper(table)}"
     )
     md_path.write_text(md)
-    return [csv_path, md_path]
+    from uuvplan.report.experiment_figures import plot_table2  # Table II as a figure: table2.png
+
+    return [csv_path, md_path, plot_table2(table, out / "table2.png")]
 
 
 # -- Monte Carlo (Fig. 12) -------------------------------------------------------------------------
@@ -395,49 +397,11 @@ def montecarlo_summary(
     return MonteCarloSummary(rows, stats, n, max(0, n - len(rows)))
 
 
-def plot_fig12(summary: MonteCarloSummary, path: str | Path) -> Path:
-    """Fig. 12 style figure: per-layer cost distributions (violin + box + per-run scatter),
-    and the per-run costs against the run number.  Written with matplotlib's Agg backend."""
-    # A bare Figure renders with Agg and never touches pyplot's global state.
-    from matplotlib.figure import Figure
+def plot_fig12(summary: MonteCarloSummary, path: str | Path, *, dpi: int = 120) -> Path:
+    """Fig. 12: see :func:`uuvplan.report.experiment_figures.plot_fig12` (where it is drawn)."""
+    from uuvplan.report.experiment_figures import plot_fig12 as draw
 
-    layers = [
-        ("local_cost", "local planner"),
-        ("global_cost", "global planner"),
-        ("mission_cost", "entire model"),
-    ]
-    fig = Figure(figsize=(11, 4.5), layout="constrained")
-    ax_d, ax_r = fig.subplots(1, 2, width_ratios=[1, 1.6])
-    rng = np.random.default_rng(0)  # jitter only; fixed so the figure is reproducible
-    colors = ["tab:blue", "tab:orange", "tab:green"]
-    for pos, ((key, label), color) in enumerate(zip(layers, colors, strict=True), start=1):
-        runs = np.array([r["run"] + 1 for r in summary.rows if _finite(r.get(key))])
-        vals = np.array([float(r[key]) for r in summary.rows if _finite(r.get(key))])
-        if vals.size == 0:
-            continue
-        if vals.size > 1 and np.ptp(vals) > 0:
-            parts = ax_d.violinplot([vals], positions=[pos], widths=0.8, showextrema=False)
-            for body in parts["bodies"]:
-                body.set_facecolor(color)
-                body.set_alpha(0.25)
-        ax_d.boxplot([vals], positions=[pos], widths=0.25, showfliers=False)
-        ax_d.scatter(
-            pos + rng.uniform(-0.12, 0.12, vals.size), vals, s=9, color=color, alpha=0.7, zorder=3
-        )
-        if key in PAPER_FIG12_RANGES:
-            lo, hi = PAPER_FIG12_RANGES[key]
-            ax_d.fill_between([pos - 0.45, pos + 0.45], lo, hi, color="grey", alpha=0.2, lw=0)
-        ax_r.plot(runs, vals, "o-", ms=3, lw=0.8, color=color, label=label)
-    ax_d.set_xticks([1, 2, 3], [lab for _, lab in layers])
-    ax_d.set_ylabel("cost")
-    ax_d.set_title("cost distributions per layer (grey: paper's range)")
-    ax_r.set_xlabel("Monte Carlo run")
-    ax_r.set_ylabel("cost")
-    ax_r.set_title(f"costs in {len(summary.rows)} Monte Carlo runs")
-    ax_r.legend(loc="best", fontsize="small")
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    return path
+    return draw(summary, path, dpi=dpi)
 
 
 def _finite(v: Any) -> bool:
