@@ -106,8 +106,8 @@ class BaseLayer:
     def in_no_go_zone(self, positions: FloatArray, t: float) -> set[int]:
         """Stations inside a charted static no-go zone (its uncertainty bound): the
         vehicle cannot visit them without entering the zone, so the route skips them."""
-        static = getattr(self.world, "static_obstacles", None)
-        if static is None or not static.count:
+        static = self.world.static_obstacles
+        if not static.count:
             return set()
         clearance = static.predicted(t).clearance(t, positions[:, 0], positions[:, 1])
         inside = {int(i) for i in np.flatnonzero(clearance < 0)} - {self.start, self.goal}

@@ -240,9 +240,9 @@ class Mission:
             and not flight.violations
         )
         total_value = float(sum(v.value for v in self.visits))
-        anchor = getattr(self.world, "anchor", None)
-        bounds = getattr(self.world.land, "bounds", None)
-        depth_limit = getattr(self.world, "depth_limit", None)
+        anchor = self.world.anchor
+        bounds = self.world.land.bounds
+        depth_limit = self.world.depth_limit
         return MissionResult(
             scenario_name=str(getattr(self.scenario, "name", "scenario")),
             seed=self.seed,
@@ -263,7 +263,7 @@ class Mission:
             wall_time=float(time.perf_counter() - self._t_wall0),
             stations=self._initial_stations,
             anchor=None if anchor is None else {"lon": float(anchor.lon), "lat": float(anchor.lat)},
-            area_bounds=[] if bounds is None else [float(b) for b in bounds],
+            area_bounds=[float(b) for b in bounds],
             final_cost=self._final_cost(total_value),
             events=self.events,
             violations=list(flight.violations),
