@@ -17,6 +17,7 @@ from uuvplan.env.obstacles import StaticCircles
 from uuvplan.report.viewer import ViewerSource, mission_viewer_data, write_mission_html
 
 from .cdp import Browser, find_chromium
+from .conftest import make_result
 
 
 def _source():
@@ -67,6 +68,29 @@ def test_viewer_from_world(result):
     assert len(d["frames"]["obstacles"][0]) == world.obstacles.count
 
 
+def test_viewer_geo_ticks_read_back_through_pyproj(result):
+    """Each lon tick sits where the top edge has that longitude, each lat tick where the right
+    edge has that latitude, checked with a transverse Mercator built here from pyproj itself."""
+    from pyproj import Transformer
+
+    d = mission_viewer_data(result, None, n_frames=3)
+    x0, _, x1, y1 = d["bounds"]
+    tm = Transformer.from_crs(
+        "EPSG:4326", f"+proj=tmerc +lat_0={result.anchor['lat']} +lon_0={result.anchor['lon']} +k=1 "
+        "+x_0=0 +y_0=0 +ellps=WGS84 +units=m +no_defs", always_xy=True)
+    geo = d["geo"]
+    assert len(geo["lon"]) >= 3 and len(geo["lat"]) >= 3
+    for x, label in geo["lon"]:
+        lon, _ = tm.transform(x, y1, direction="INVERSE")
+        assert label.endswith("°E") and float(label[:-2]) == pytest.approx(lon, abs=2e-5)
+        assert x0 <= x <= x1
+    for y, label in geo["lat"]:
+        _, lat = tm.transform(x1, y, direction="INVERSE")
+        assert label.endswith("°N") and float(label[:-2]) == pytest.approx(lat, abs=2e-5)
+    assert mission_viewer_data(make_result(anchor=None), None, n_frames=3)["geo"] is None
+    assert d["trajectory"]["z"][0] == pytest.approx(result.trajectory[0][3], abs=0.1)
+
+
 def test_html_is_self_contained(result, tmp_path):
     path = write_mission_html(result, _source(), tmp_path / "m.html", n_frames=40)
     html = path.read_text()
@@ -114,6 +138,42 @@ SCRUB_ALL = """(() => {
 })()"""
 
 
+# What the page drew besides the mission: axes, scale bar, speed key, goal, depth strip, layout.
+ELEMENTS = """(() => {
+  const st = uuvplanViewer.state, map = document.getElementById('map'), depth = document.getElementById('depth');
+  const r = map.getBoundingClientRect(), side = document.getElementById('side').getBoundingClientRect();
+  return {ticks: st.ticks, scaleBar: st.scaleBar, speedKey: st.speedKey, goal: st.goal,
+          depthPoints: st.depthPoints, depthHeight: depth ? depth.height : 0, depthWidth: depth ? depth.width : 0,
+          mapW: map.width, mapH: map.height, cssW: r.width, winW: window.innerWidth, winH: window.innerHeight,
+          bottom: Math.max(r.bottom, depth ? depth.getBoundingClientRect().bottom : 0), sideLeft: side.left,
+          mapRight: r.right, place: document.getElementById('place').textContent};
+})()"""
+
+
+def _check_elements(b, s, data, geo=True):
+    """The map's decorations exist and the map fills the window beside the side panel."""
+    el = b.evaluate(s, ELEMENTS)
+    x0, _, x1, _ = data["bounds"]
+    assert el["ticks"]["x"] >= 3 and el["ticks"]["y"] >= 3, el["ticks"]
+    if geo:
+        assert el["ticks"]["lon"] >= 2 and el["ticks"]["lat"] >= 2, el["ticks"]
+        assert "°" in el["place"]
+    # a round 1/2/5 x 10^k length of at most a fifth of the width, at least a tenth
+    bar = el["scaleBar"]
+    mant = bar / 10 ** np.floor(np.log10(bar))
+    assert any(np.isclose(mant, m) for m in (1, 2, 5)) and (x1 - x0) / 10 <= bar <= (x1 - x0) / 5 + 1e-9
+    if data["current"] is not None and data["current"]["max_speed"] > 0:
+        assert 0 < el["speedKey"] <= data["current"]["max_speed"]
+    assert el["goal"] is not None and len(el["goal"]) == 2
+    assert el["depthPoints"] == len(data["trajectory"]["t"]) and el["depthHeight"] > 50
+    assert el["depthWidth"] == el["mapW"]
+    # the map fills the window: most of its width left of the side panel, most of its height
+    assert el["mapRight"] <= el["sideLeft"] + 1
+    assert el["bottom"] <= el["winH"] + 1
+    assert el["mapW"] >= 0.6 * (el["winW"] - 340) or el["bottom"] >= 0.9 * el["winH"], el
+    return el
+
+
 def _scrub_every_frame(b, s, n_frames):
     """Drive the slider over all frames; assert each drew without an error; return the states."""
     states = b.evaluate(s, SCRUB_ALL)
@@ -150,7 +210,8 @@ def test_viewer_in_headless_chromium(result, tmp_path):
         # hover station 2 (index 1): the tooltip shows its label, value and status
         xy = b.evaluate(s, "(() => { const r = document.getElementById('map').getBoundingClientRect();"
                            " const p = uuvplanViewer.stationCanvasXY(1);"
-                           " return [r.left + p[0] * r.width / 720, r.top + p[1] * r.height / 720]; })()")
+                           " const c = document.getElementById('map');"
+                           " return [r.left + p[0] * r.width / c.width, r.top + p[1] * r.height / c.height]; })()")
         b.send("Input.dispatchMouseEvent", {"type": "mouseMoved", "x": xy[0], "y": xy[1]}, s)
         tip = b.evaluate(s, "document.getElementById('tip').textContent")
         assert "station 2" in tip and "value 5" in tip and "visited" in tip and "drifting" in tip
@@ -162,6 +223,16 @@ def test_viewer_in_headless_chromium(result, tmp_path):
         assert b.evaluate(s, "uuvplanViewer.state.frame") > 0
         b.evaluate(s, "document.getElementById('play').click()")
         _scrub_every_frame(b, s, 60)
+        data = json.loads(re.search(r'<script id="mission-data" type="application/json">(.*?)</script>',
+                                    path.read_text(), re.S).group(1))
+        _check_elements(b, s, data)
+        # a smaller window: the map shrinks with it, still without an error
+        b.send("Emulation.setDeviceMetricsOverride",
+               {"width": 900, "height": 700, "deviceScaleFactor": 1, "mobile": False}, s)
+        b.evaluate(s, "window.dispatchEvent(new Event('resize')); 0")
+        small = _check_elements(b, s, data)
+        assert small["mapW"] < 900
+        assert _errors(b.events) == [], _errors(b.events)[:3]
         urls = [e["params"]["request"]["url"] for e in b.events if e.get("method") == "Network.requestWillBeSent"]
         assert all(u.startswith(("file:", "data:")) for u in urls), urls
     finally:
@@ -182,6 +253,8 @@ def _check_real_mission(result, world, tmp_path, n_frames=200):
     try:
         s = _open(b, path)
         states = _scrub_every_frame(b, s, n_frames)
+        _check_elements(b, s, data, geo=bool(result.anchor))
+        assert _errors(b.events) == [], _errors(b.events)[:3]
     finally:
         b.close()
     t = np.asarray(data["frames"]["t"])

@@ -15,6 +15,13 @@ faded grey if a refinement of the same leg replaced it, otherwise kept thin
 as an executed leg).  Hovering a station shows its 1-based label, value and
 status (visited / alive or dead / drifting or fixed).
 
+The map fills the window beside the side panel (and follows its resizing),
+with metre axes on the left and bottom edges, longitude / latitude ticks
+along the top and right edges when the trace has a geographic anchor
+(:func:`geo_ticks`), a scale bar, a speed key for the current arrows, the
+start (green star) and goal (red square) marked, the place name under the
+title, and a strip under the map with the vehicle's depth over time.
+
 The time-sampled truth comes from a :class:`ViewerSource`: build it from an
 ``uuvplan.env.world.World`` (:meth:`ViewerSource.from_world`, what
 ``write_mission_html`` does when given a World), from your own callables, or
@@ -184,6 +191,44 @@ def _plan_intervals(
     return global_plans, local_plans
 
 
+def nice_step(span: float, n: int = 5) -> float:
+    """A 1/2/5 x 10^k step giving about ``n`` ticks over ``span`` (``span > 0``)."""
+    raw = span / max(n, 1)
+    k = 10.0 ** np.floor(np.log10(raw))
+    return float(next((m * k for m in (1.0, 2.0, 5.0) if m * k >= raw * 0.999), 10.0 * k))
+
+
+def geo_ticks(anchor: dict[str, float] | None, bounds: list[float]) -> dict[str, Any] | None:
+    """Longitude ticks along the top edge and latitude ticks along the right edge of the map.
+
+    ``{"lon": [[x, label], ...], "lat": [[y, label], ...], "anchor": {...}}`` with
+    ``x, y`` [m] in the local frame; the conversion is the project's transverse
+    Mercator projection (:mod:`uuvplan.geo`, pyproj).  A meridian is not exactly a
+    grid line there, so each tick reads the longitude along the top edge and the
+    latitude along the right edge (as in the PNG figures).  None without an anchor.
+    """
+    if not anchor:
+        return None
+    from uuvplan.geo import GeoAnchor
+
+    a = GeoAnchor.from_dict(anchor)
+    proj = a.projection()
+    x0, y0, x1, y1 = bounds
+    xs = np.linspace(x0, x1, 201)
+    ys = np.linspace(y0, y1, 201)
+    lon_top, _ = proj.to_lonlat(xs, np.full_like(xs, y1))
+    _, lat_right = proj.to_lonlat(np.full_like(ys, x1), ys)
+    out: dict[str, Any] = {"anchor": a.to_dict()}
+    for key, deg, pos, (hemi_pos, hemi_neg) in (("lon", lon_top, xs, "EW"), ("lat", lat_right, ys, "NS")):
+        lo, hi = float(deg.min()), float(deg.max())
+        step = nice_step(hi - lo, 5)
+        decimals = max(0, int(np.ceil(-np.log10(step) - 1e-9)))
+        ticks = np.arange(np.ceil(lo / step) * step, hi + 1e-12, step)
+        out[key] = [[round(float(np.interp(v, deg, pos)), 1),
+                     f"{abs(v):.{decimals}f}°{hemi_pos if v >= 0 else hemi_neg}"] for v in ticks]
+    return out
+
+
 def mission_viewer_data(
     result: MissionResult,
     source: ViewerSource | None = None,
@@ -191,8 +236,13 @@ def mission_viewer_data(
     n_frames: int = 200,
     current_grid: int = 15,
     fps: float = 10.0,
+    place: str | None = None,
 ) -> dict[str, Any]:
-    """The JSON data the page draws (see the module docstring); units m, s, m/s."""
+    """The JSON data the page draws (see the module docstring); units m, s, m/s.
+
+    ``place`` names the coast shown (a title line); a trace with an anchor
+    also gets lon/lat ticks (:func:`geo_ticks`).
+    """
     if n_frames < 2:
         raise ScenarioError(f"viewer n_frames must be >= 2, got {n_frames}")
     if current_grid < 2:
@@ -269,7 +319,9 @@ def mission_viewer_data(
         "fps": fps,
         "bounds": bounds,
         "frames": frames,
-        "trajectory": {"t": _r(traj[keep, 0], 2), "xy": _r(traj[keep, 1:3], 1)},
+        "trajectory": {"t": _r(traj[keep, 0], 2), "xy": _r(traj[keep, 1:3], 1), "z": _r(traj[keep, 3], 1)},
+        "place": place,
+        "geo": geo_ticks(result.anchor or None, bounds),
         "global_plans": [{**g, "t_end": None if not np.isfinite(g["t_end"]) else g["t_end"]}
                          for g in global_plans],
         "local_plans": local_plans,
@@ -327,7 +379,13 @@ def write_mission_html(
         The file written.
     """
     source = world if isinstance(world, ViewerSource) or world is None else ViewerSource.from_world(world)
-    data = mission_viewer_data(result, source, n_frames=n_frames, current_grid=current_grid, fps=fps)
+    place = None
+    if world is not None and not isinstance(world, ViewerSource):
+        from uuvplan.report.mapplot import place_name
+
+        place = place_name(world)
+    data = mission_viewer_data(result, source, n_frames=n_frames, current_grid=current_grid, fps=fps,
+                               place=place)
     # "</" inside a <script> element would end it early; JSON allows the escaped form.
     payload = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
     title = (result.scenario_name or "mission").replace("&", "&amp;").replace("<", "&lt;")
