@@ -212,7 +212,7 @@ class RunRecord:
                        wall_time=float(wall), spawn_key=key)  # fmt: skip
         return cls(
             index=index,
-            status=status,
+            status=str(status),
             result=result if status == "ok" else None,
             error={str(k): str(v) for k, v in error.items()} if isinstance(error, dict) else None,
             wall_time=float(wall),

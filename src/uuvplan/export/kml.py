@@ -13,6 +13,7 @@ per station (name = 1-based label, description = value and status).
 
 from __future__ import annotations
 
+import io
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -114,4 +115,6 @@ def write_kml(result: MissionResult, wp: Waypoints, path: Path) -> None:
     tree = mission_kml(result, wp)
     ET.indent(tree)
     # Serialised in memory first, so the file is written whole or not at all.
-    write_bytes(path, ET.tostring(tree.getroot(), encoding="utf-8", xml_declaration=True))
+    buf = io.BytesIO()
+    tree.write(buf, encoding="utf-8", xml_declaration=True)
+    write_bytes(path, buf.getvalue())
