@@ -155,6 +155,9 @@ def test_timeout_in_the_process_pool():
 def test_experiment_cli_timeout_option(tmp_path, capsys):
     assert main(["experiment", "trials", "--timeout", "0", "--out", str(tmp_path / "x")]) == 2
     assert "--timeout 0" in capsys.readouterr().err
+    assert main(["experiment", "trials", "--timeout", "5", "--scheduler", "local:2",
+                 "--out", str(tmp_path / "x")]) == 2  # fmt: skip
+    assert "cannot be enforced on a Dask cluster" in capsys.readouterr().err
     with pytest.raises(SystemExit) as stop:  # argparse's usage error, one line
         main(["experiment", "trials", "--timeout", "nan", "--out", str(tmp_path / "x")])
     assert stop.value.code == 2 and capsys.readouterr().err.count("\n") == 1

@@ -100,6 +100,11 @@ def _check(args: argparse.Namespace) -> None:
         raise ExperimentError(f"--sigma {args.sigma}: must be a finite distance >= 0 m")
     if args.timeout is not None and not args.timeout > 0:
         raise ExperimentError(f"--timeout {args.timeout:g}: give a number of seconds > 0")
+    if args.timeout is not None and args.scheduler is not None:
+        # Dask runs tasks in worker threads, where no alarm can stop a run: refuse rather
+        # than promise a budget nobody enforces.
+        raise ExperimentError("--timeout cannot be enforced on a Dask cluster (runs execute in "
+                              "worker threads); drop --timeout or use --workers N")  # fmt: skip
 
 
 def _params(args: argparse.Namespace) -> dict[str, Any]:
