@@ -256,6 +256,7 @@ class Mission:
             collisions=self.execution.collisions,
             residual_time=float(self.state.remaining_time),
             reached_goal=self.reached_goal,
+            finished=self.done,  # mid-mission: summary() says IN PROGRESS
             success=success,
             message=self.message,
             total_value=total_value,

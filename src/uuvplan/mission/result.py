@@ -238,6 +238,11 @@ class MissionResult:
     scenario: str | None = None
     #: The depth limit the mission kept to (``DepthLimit.to_dict()``); ``None``: no bathymetry.
     bathymetry: dict[str, Any] | None = None
+    #: Whether the mission had ended when the trace was taken: ``False`` for
+    #: :meth:`Mission.result() <uuvplan.mission.Mission.result>` mid-mission (``message`` is
+    #: then empty) and for a mission stopped before its end (``message`` says by what, e.g.
+    #: ``--timeout``).  Traces without the key are finished ones.
+    finished: bool = True
     schema_version: int = SCHEMA_VERSION
 
     # -- derived quantities -------------------------------------------------------------------
@@ -266,10 +271,14 @@ class MissionResult:
         """``SUCCESS`` or what went wrong, e.g. ``GOAL REACHED WITH 3 LIMIT VIOLATIONS``.
 
         Success requires all of: goal reached, residual time >= 0, no collision,
-        no flown limit violation.
+        no flown limit violation.  A trace of a mission that has not ended says
+        ``IN PROGRESS``, or ``STOPPED BEFORE THE END`` when it was stopped (its
+        ``message`` says by what).
         """
         if self.success:
             return "SUCCESS"
+        if not self.finished:
+            return "STOPPED BEFORE THE END" if self.message else "IN PROGRESS"
         problems = []
         if self.collisions:
             problems.append(f"{len(self.collisions)} COLLISION{'S' if len(self.collisions) != 1 else ''}")
@@ -290,16 +299,51 @@ class MissionResult:
         return out
 
     def summary(self) -> str:
-        """One-line human summary."""
+        """One-line human summary: the :attr:`verdict`, then what was done (stations in the
+        paper's 1-based labels); mid-mission it says ``IN PROGRESS after N legs`` and the
+        time so far."""
         status = self.verdict
+        left = "residual time"
+        if not self.finished:
+            n = len(self.legs)
+            status += f" after {n} leg{'s' if n != 1 else ''} (t = {self.mission_time:.0f} s)"
+            if self.message:
+                status += f", {self.message}"
+            left = "remaining time"
         route = "-".join(str(s + 1) for s in self.visited_stations)
         return (
             f"{status}: visited {len(self.visits)} stations ({route}), value {self.total_value:g}, "
-            f"residual time {self.residual_time:.0f} s of {self.budget:.0f} s, "
+            f"{left} {self.residual_time:.0f} s of {self.budget:.0f} s, "
             f"{self.n_global_replans} global re-plans, {self.n_local_refinements} local refinements, "
             f"{len(self.collisions)} collisions, {len(self.violations)} limit violations, "
             f"planning CPU {self.planning_cpu_time:.2f} s"
         )
+
+    # -- tables -------------------------------------------------------------------------------
+    def to_dataframe(self, kind: str = "legs") -> Any:
+        """One kind of record as a :class:`pandas.DataFrame` (pandas is optional).
+
+        Parameters
+        ----------
+        kind : str
+            ``legs``, ``visits``, ``trajectory``, ``global_plans``, ``local_plans``,
+            ``executed``, ``violations``, ``collisions``, ``events`` or ``stations``
+            (:data:`uuvplan.mission.tables.KINDS` describes each).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per record with the trace's values: SI units [s, m, m/s, rad/s],
+            0-based station indices, positions as columns ``x, y, z`` [m].
+
+        Raises
+        ------
+        UuvplanError
+            An unknown ``kind``, or pandas is not installed (``pip install pandas``).
+        """
+        from uuvplan.mission.tables import to_dataframe
+
+        return to_dataframe(self, kind)
 
     # -- serialisation ------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

@@ -339,6 +339,7 @@ TOP_FIELDS: dict[str, Check] = {
     "limits": mapping(anything),
     "scenario": optional(text),
     "bathymetry": optional(mapping(anything)),
+    "finished": boolean,
     "schema_version": integer(0, 10**6),
 }
 
@@ -425,6 +426,8 @@ def _consistent(d: dict[str, Any]) -> None:
             raise _Bad("success", "is true but the residual time is negative")
         if "reached_goal" in d and not d["reached_goal"]:
             raise _Bad("success", "is true but reached_goal is false")
+        if d.get("finished") is False:
+            raise _Bad("success", "is true but the mission has not finished")
 
 
 def read_mission_file(path: str | Path) -> Any:
