@@ -75,8 +75,10 @@ def test_every_option_has_help_and_states_its_default(capsys, path, parser):
         assert action.help, f"{' '.join(path)} {name}: no help text"
         line = shown.get(name if action.option_strings else (action.metavar or action.dest))
         assert line, f"{' '.join(path)} {name}: not in --help ({sorted(shown)})"
-        stateable = action.default not in (None, False, "", argparse.SUPPRESS) and not isinstance(
-            action, argparse._CountAction)
+        # "is": 0 is a default to state, but 0 == False
+        nothing = action.default is None or action.default is False or action.default == "" \
+            or action.default is argparse.SUPPRESS
+        stateable = not nothing and not isinstance(action, argparse._CountAction)
         if stateable:
             assert "default" in line.lower(), f"{' '.join(path)} {name}: default {action.default!r} not stated"
             if isinstance(action.default, int | float | str) and not isinstance(action.default, bool):
@@ -93,11 +95,11 @@ def test_defaults_are_stated_once(capsys):
 
 
 def test_a_stated_default_is_the_real_one(capsys):
-    cases = {("op", "solve"): ("--method", "de-ls"), ("path", "solve"): ("--method", "de"),
-             ("coast", "show"): ("--shape", "1000"), ("mission",): ("--out", "mission_out"),
-             ("scenario", "show"): ("--out", "scenario.png")}  # fmt: skip
+    cases = [(("op", "solve"), "--method", "de-ls"), (("op", "solve"), "--seed", "0"),
+             (("path", "solve"), "--method", "de"), (("coast", "show"), "--shape", "1000"),
+             (("mission",), "--out", "mission_out"), (("scenario", "show"), "--out", "scenario.png")]
     parsers = dict(PARSERS)
-    for words, (option, value) in cases.items():
+    for words, option, value in cases:
         action = next(a for a in parsers[("uuvplan", *words)]._actions if option in a.option_strings)
         assert str(action.default) == value
         assert f"default: {value}" in _options(_help_of(capsys, list(words)))[option]

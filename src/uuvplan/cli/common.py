@@ -30,7 +30,7 @@ class HelpFormatter(argparse.HelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        if "default" in text.lower() or action.default in (None, False, "", argparse.SUPPRESS):
+        if "default" in text.lower() or _nothing_to_state(action.default):
             return text
         if isinstance(action, argparse._CountAction | argparse._StoreConstAction):
             return text  # -v and flags: "off unless given" is what a flag means
@@ -53,6 +53,12 @@ class HelpFormatter(argparse.HelpFormatter):
             lines.append(textwrap.fill(body, width, initial_indent=indent + extra,
                                        subsequent_indent=indent + hang))
         return "\n".join(lines)
+
+
+def _nothing_to_state(default: Any) -> bool:
+    """``None``, a flag's ``False``, an empty string, no default at all (``0`` is a value:
+    ``is``, not ``==``, because ``0 == False``)."""
+    return default is None or default is False or default is argparse.SUPPRESS or default == ""
 
 
 def suggestion(word: str, candidates: typing.Iterable[str]) -> str:
@@ -106,7 +112,7 @@ class Parser(argparse.ArgumentParser):
         choices = [str(c) for c in action.choices]
         hint = suggestion(str(value), choices)
         if isinstance(action, argparse._SubParsersAction):
-            what = (action.metavar or "command").lower()
+            what = str(action.metavar or "command").lower()
             self._usage_first = True
             hint = hint or f" (choose from {', '.join(choices)})"
             raise argparse.ArgumentError(None, f"unknown {what} {str(value)[:60]!r}{hint}")
@@ -118,7 +124,7 @@ class Parser(argparse.ArgumentParser):
         self._usage_first = False
         return super().parse_known_args(args, namespace)
 
-    def parse_args(self, args: Any = None, namespace: Any = None) -> Any:  # type: ignore[override]
+    def parse_args(self, args: Any = None, namespace: Any = None) -> Any:
         parsed, extras = self.parse_known_args(args, namespace)
         if extras:
             self.unrecognized(extras)

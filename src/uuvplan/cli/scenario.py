@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="random seed of the world (default: the scenario's seed)")
     p.add_argument("--t", type=common.finite_float, default=0.0, metavar="SECONDS",
                    help="mission time to show [s] (default 0)")
-    p.add_argument("--out", type=common.png_output, default=Path("scenario.png"),
+    p.add_argument("--out", type=common.png_output, default=Path("scenario.png"), metavar="FILE.png",
                    help="PNG to write (default: scenario.png)")
     p.set_defaults(func=_show)
 
