@@ -192,3 +192,20 @@ def test_the_console_script_exits_2_on_a_typo():
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and p.stderr.startswith("usage: uuvplan mission")
     assert "did you mean --seed?" in p.stderr.splitlines()[-1]
+
+
+@pytest.mark.parametrize(("raised", "status"), [(KeyboardInterrupt(), 130), (None, 2)])
+def test_mission_exit_statuses_of_an_interrupt_and_a_user_error(capsys, monkeypatch, raised, status):
+    # the statuses main() gives whatever the mission command raises (0 and 1 are the
+    # mission's own verdict: tests/cli/test_mission_cli.py; 124: test_mission_timeout.py)
+    from uuvplan.errors import ScenarioError
+
+    mission = importlib.import_module("uuvplan.cli.mission")
+
+    def run(args):
+        raise raised if raised is not None else ScenarioError("vehicle.speed: must be > 0")
+
+    monkeypatch.setattr(mission, "run", run)
+    assert main(["mission", "--quiet"]) == status
+    err = capsys.readouterr().err
+    assert err == ("interrupted\n" if status == 130 else "error: vehicle.speed: must be > 0\n")
