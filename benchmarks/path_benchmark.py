@@ -51,7 +51,8 @@ KM = 1000.0
 #: Analytic cases: DE is not handed the straight line (the optimum in a uniform current).
 UNSEEDED = DEPathParams(straight_seed=False)
 #: The reference of section 2 keeps the mission's limits as hard constraints.
-HARD_GRAPH = GraphParams(hard_limits=True)
+HARD_GRAPH = GraphParams(hard_limits=True, smooth=False)  # the lattice optimum as the reference
+RAW_GRAPH = GraphParams(smooth=False)
 
 
 def analytic_rows(rng: np.random.Generator) -> list[tuple[str, float, float, float]]:
@@ -64,7 +65,7 @@ def analytic_rows(rng: np.random.Generator) -> list[tuple[str, float, float, flo
         p = LegProblem(start, goal, speed=V, current=UniformCurrent(u, v), limits=None)
         ref = uniform_time(start, goal, u, v, V)
         de = plan_path(p, "de", rng, UNSEEDED)
-        g = plan_path(p, "graph")
+        g = plan_path(p, "graph", params=RAW_GRAPH)
         rows.append((f"uniform {a}->{b} w={w}", ref, de.time, g.time))
     shear = [((0, 0), (4, 1), 0.5), ((0, 0), (0, 2), 0.4), ((0, 1), (-3, 1), 0.3)]
     for a, b, rate in shear:
@@ -73,7 +74,7 @@ def analytic_rows(rng: np.random.Generator) -> list[tuple[str, float, float, flo
         p = LegProblem(start, goal, speed=V, current=LinearShearCurrent(s), limits=None)
         ref = shear_time(start, goal, s, V)
         de = plan_path(p, "de", rng, UNSEEDED)
-        g = plan_path(p, "graph")
+        g = plan_path(p, "graph", params=RAW_GRAPH)
         rows.append((f"shear {a}->{b} a={rate}", ref, de.time, g.time))
     return rows
 

@@ -240,9 +240,54 @@ def test_graph_corners_are_judged_at_the_flown_resolution():
     # A lattice route is resampled to <= 10 m: its corners are turns over ~4 s, not over its long edges.
     p = LegProblem([0, 0, 0], [2000, 0, 0], current=UniformCurrent(0.0, 0.8), bounds=(-1000, -2000, 3000, 2000))
     try:
-        r = plan_path(p, "graph", params=GraphParams(spacing=200.0, radius=3, hard_limits=True))
+        r = plan_path(p, "graph", params=GraphParams(spacing=200.0, radius=3, hard_limits=True, smooth=False))
     except Exception:
         return  # no lattice route within the sway limit at all
     assert np.all(np.linalg.norm(np.diff(r.points, axis=0), axis=1) <= 10.0 + 1e-9)
     # The zig-zag that beats the 0.8 m/s cross current needs ~110 deg corners: not flyable.
     assert not r.feasible and r.penalties["yaw_rate"] > 0
+
+
+def _yaw_rates(points, times):
+    """Turn rate [rad/s] at every interior vertex, from the samples alone (independent of the package)."""
+    d = np.diff(np.asarray(points)[:, :2], axis=0)
+    psi = np.arctan2(d[:, 1], d[:, 0])
+    dpsi = (np.diff(psi) + np.pi) % (2 * np.pi) - np.pi
+    dt = np.diff(np.asarray(times))
+    return dpsi / (0.5 * (dt[:-1] + dt[1:]))
+
+
+def test_graph_rounds_its_corners_and_enters_on_the_flown_heading():
+    from uuvplan.path.problem import Entry
+
+    lim = VehicleLimits()
+    # Still water, an island-free box, the vehicle flying due north at the start; the goal is east.
+    p = LegProblem([0, 0, 0], [2000, 300, 0], current=UniformCurrent(0.0, 0.0), bounds=(-1000, -2000, 3000, 2000),
+                   limits=lim, entry=Entry(np.pi / 2, np.pi / 2, 0.0, 4.0))
+    raw = plan_path(p, "graph", params=GraphParams(spacing=100.0, smooth=False))
+    smooth = plan_path(p, "graph", params=GraphParams(spacing=100.0))
+    assert raw.penalties["yaw_rate"] > 0  # the 90 deg kink at the start
+    assert smooth.feasible and "corners rounded" in smooth.message
+    assert np.max(np.abs(_yaw_rates(smooth.points, smooth.times))) <= lim.yaw_rate_max
+    d0 = np.diff(np.asarray(smooth.points)[:2, :2], axis=0)[0]
+    assert abs(np.arctan2(d0[1], d0[0]) - np.pi / 2) < np.radians(10)  # leaves along the flown heading
+    np.testing.assert_allclose(smooth.points[0], p.start)
+    np.testing.assert_allclose(smooth.points[-1], p.goal)
+
+
+@pytest.mark.parametrize("turn_deg", [30.0, 90.0, 135.0, -60.0])
+def test_round_corners_puts_the_fillet_on_the_tangent_circle(turn_deg):
+    from uuvplan.path.maneuvers import round_corners
+
+    a = np.radians(turn_deg)
+    p = np.array([[0.0, 0.0, 0.0], [200.0, 0.0, 20.0], [200.0 + 200.0 * np.cos(a), 200.0 * np.sin(a), 40.0]])
+    radius = 30.0
+    q = round_corners(p, radius, step=3.0)
+    # Hand geometry: tangent points at R tan(|a|/2) from the corner, centre R off the first leg.
+    d = radius * np.tan(abs(a) / 2)
+    centre = np.array([200.0 - d, np.sign(a) * radius])
+    on_arc = (q[:, 0] >= 200.0 - d - 1e-9) & (np.linalg.norm(q[:, :2] - p[1, :2], axis=1) <= d + 1e-6)
+    np.testing.assert_allclose(np.hypot(*(q[on_arc, :2] - centre).T), radius, atol=1e-6)
+    assert np.all(np.linalg.norm(np.diff(q[:, :2], axis=0), axis=1) <= 200.0)
+    np.testing.assert_allclose(q[[0, -1]], p[[0, -1]])
+    assert np.all(np.diff(q[:, 2]) >= -1e-9)  # depth still runs monotonically

@@ -95,6 +95,7 @@ def graph_reference(problem: LegProblem, sweep: bool | None, params: GraphParams
     ``sweep=None`` leaves the obstacles out of the lattice (an existence test of a path
     within the limits; obstacles are the refinements' business)."""
     frozen = frozen_leg(problem, sweep)
+    params = params or GraphParams(smooth=False)
     return evaluate_path(problem, plan_path(frozen, method="graph", params=params).points, method="graph")
 
 
@@ -242,7 +243,7 @@ class LegSafety:
         goal: flies it, and the flown violations are recorded).
         """
         d = max(problem.distance, 1.0)
-        hard = GraphParams(spacing=max(d / 40.0, 25.0), radius=3, n_sub=2, hard_limits=True)
+        hard = GraphParams(spacing=max(d / 40.0, 25.0), radius=3, n_sub=2, hard_limits=True, smooth=False)
         candidates = [path]
         try:
             lattice: PathResult | None = graph_reference(problem, None, hard)

@@ -284,7 +284,7 @@ def _coarse_route(problem: LegProblem, with_obstacles: bool = True) -> FloatArra
         obstacles=problem.obstacles if (with_obstacles and steady_obstacles) else NO_OBSTACLES,
     )
     try:
-        route = graph_path(seed_problem, GraphParams(spacing=max(d / 25.0, 25.0), radius=2, n_sub=2))
+        route = graph_path(seed_problem, GraphParams(spacing=max(d / 25.0, 25.0), radius=2, n_sub=2, smooth=False))
     except InfeasibleProblemError:
         return None
     return np.asarray(route.points)

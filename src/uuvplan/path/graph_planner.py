@@ -50,6 +50,7 @@ from uuvplan.errors import InfeasibleProblemError
 
 from .evaluate import evaluate_path, resample
 from .kinematics import is_steady, segment_motion
+from .maneuvers import round_corners, turn_in, turn_radius
 from .problem import LegProblem
 from .result import PathResult
 
@@ -89,6 +90,15 @@ class GraphParams:
         Remove edges that break the sway or surge limit instead of penalising
         them: the reference then only returns paths within the limits (turns
         at the lattice vertices aside, which the final evaluation checks).
+    smooth : bool
+        Make the route flyable at its corners: enter it on an arc from the
+        flown heading (``LegProblem.entry``) and round every lattice corner
+        with a circular fillet whose radius turns the fastest ground speed at
+        half the yaw-rate limit (:mod:`uuvplan.path.maneuvers`).  The smoothed
+        route is kept only when it is no worse (collision-free first, then
+        within the limits) than the raw lattice route.  ``False``: the lattice
+        optimum as it is (a time reference, and the mission's internal
+        fallbacks and DE seeds).
     """
 
     spacing: float | None = None
@@ -98,6 +108,7 @@ class GraphParams:
     n_sub: int = 4
     final_spacing: float = 10.0
     hard_limits: bool = False
+    smooth: bool = True
 
 
 def neighbour_offsets(radius: int) -> list[tuple[int, int]]:
@@ -377,12 +388,29 @@ def graph_path(problem: LegProblem, params: GraphParams | None = None) -> PathRe
     pts = lat.xyz(np.asarray(nodes, dtype=np.intp))
     pts[0] = problem.start
     pts[-1] = problem.goal
-    pts = resample(pts, params.final_spacing)
     mode = "steady csgraph" if steady else "time-dependent heap"
-    return evaluate_path(
-        problem,
-        pts,
-        method="graph",
-        wall_time=time.perf_counter() - t_start,
-        message=f"{mode}, h={lat.h:.1f} m, {len(neighbour_offsets(params.radius))}-connected",
-    )
+    message = f"{mode}, h={lat.h:.1f} m, {len(neighbour_offsets(params.radius))}-connected"
+    raw = evaluate_path(problem, resample(pts, params.final_spacing), method="graph",
+                        wall_time=time.perf_counter() - t_start, message=message)
+    if not params.smooth or problem.limits is None:
+        return raw
+    smooth = evaluate_path(problem, resample(_smoothed(problem, pts), params.final_spacing), method="graph",
+                           wall_time=time.perf_counter() - t_start, message=f"{message}, corners rounded")
+    return smooth if _rank(smooth) <= _rank(raw) else raw
+
+
+def _rank(r: PathResult) -> tuple[bool, bool]:
+    """Preference of a route: collision-free (and holdable) first, then within the limits."""
+    collides = r.penalties.get("land", 0.0) > 0 or r.penalties.get("obstacle", 0.0) > 0 or not np.isfinite(r.time)
+    return bool(collides), not r.feasible
+
+
+def _smoothed(problem: LegProblem, pts: FloatArray) -> FloatArray:
+    """The lattice route entered on an arc from the flown heading, its corners rounded."""
+    assert problem.limits is not None
+    bound = problem.current.speed_bound()
+    fastest = min(problem.speed, problem.limits.surge_max) + (1.0 if bound is None else bound)
+    radius = turn_radius(problem.limits.yaw_rate_max, fastest)
+    heading = None if problem.entry is None else problem.entry.track_heading
+    step = 0.5 * GraphParams.final_spacing
+    return round_corners(turn_in(problem.start, heading, pts, radius, step), radius, step)

@@ -3,7 +3,10 @@
 An evasive run (the mission's give-way manoeuvre) must not start with a kink:
 the vehicle turns from its present track direction on a circular arc of a
 radius that keeps the turn rate well inside the yaw-rate limit, then runs
-straight.
+straight.  A polyline route (the ``graph`` planner's lattice route) becomes
+flyable the same way: it is entered on an arc from the flown heading
+(:func:`turn_in`) and its corners are rounded by circular fillets
+(:func:`round_corners`).
 """
 
 from __future__ import annotations
@@ -57,3 +60,81 @@ def turn_then_run(
     for k in range(1, n_run + 1):
         pts.append(p + (length * k / n_run) * e)
     return np.asarray(pts)
+
+
+def round_corners(points: FloatArray, radius: float, step: float = 10.0) -> FloatArray:
+    """The polyline ``points (n, 3)`` [m] with every corner replaced by a circular fillet.
+
+    At a vertex where the horizontal direction turns by ``theta``, the fillet
+    of ``radius`` [m] is tangent to both segments at ``radius tan(theta / 2)``
+    from the vertex; where the segments are too short for that (at most half of
+    each is used, the other half belongs to the next corner) the radius
+    shrinks to fit.  Arcs are sampled every ``step`` metres at most; depth is
+    interpolated along each fillet.  The end points are kept.
+    """
+    p = np.asarray(points, dtype=float)
+    if len(p) < 3 or radius <= 0:
+        return p.copy()
+    seg = np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 1e-9])
+    p = p[keep]
+    if len(p) < 3:
+        return p.copy()
+    seg = np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1)
+    out = [p[0]]
+    for k in range(1, len(p) - 1):
+        a = (p[k, :2] - p[k - 1, :2]) / seg[k - 1]
+        b = (p[k + 1, :2] - p[k, :2]) / seg[k]
+        cross = a[0] * b[1] - a[1] * b[0]
+        theta = math.atan2(cross, float(a @ b))  # signed turn [rad], left positive
+        if abs(theta) < 1e-6:
+            out.append(p[k])
+            continue
+        half = math.tan(abs(theta) / 2.0)
+        d = min(radius * half, 0.5 * seg[k - 1], 0.5 * seg[k])
+        r = d / half
+        t1 = p[k] + (p[k - 1] - p[k]) * (d / seg[k - 1])
+        t2 = p[k] + (p[k + 1] - p[k]) * (d / seg[k])
+        n_arc = max(1, math.ceil(abs(theta) * r / step))
+        psi0 = math.atan2(a[1], a[0])
+        left = math.copysign(1.0, theta)
+        centre = t1[:2] + r * left * np.array([-a[1], a[0]])
+        out.append(t1)
+        for j in range(1, n_arc):
+            psi = psi0 + theta * j / n_arc
+            q = centre + r * left * np.array([math.sin(psi), -math.cos(psi)])
+            out.append(np.array([q[0], q[1], t1[2] + (t2[2] - t1[2]) * j / n_arc]))
+        out.append(t2)
+    out.append(p[-1])
+    res = np.asarray(out)
+    d = np.linalg.norm(np.diff(res, axis=0), axis=1)
+    return res[np.concatenate([[True], d > 1e-9])]
+
+
+def turn_in(start: FloatArray, heading: float | None, route: FloatArray, radius: float,
+            step: float = 10.0) -> FloatArray:
+    """``route (n, 3)`` (which starts at ``start``) entered on an arc from ``heading`` [rad].
+
+    The vehicle flies along ``heading`` at ``start``; a route whose first leg
+    points elsewhere would begin with a kink.  The arc of ``radius`` [m] turns
+    the short way towards the first route vertex at least ``3 radius`` away, which
+    the route then continues from (the vertices before it are dropped); the
+    corner left where the arc meets the route is for :func:`round_corners`.
+    Without a heading, or when the route starts along it, ``route`` is returned.
+    """
+    r = np.asarray(route, dtype=float)
+    if heading is None or len(r) < 2:
+        return r.copy()
+    s = np.asarray(start, dtype=float)
+    dist = np.linalg.norm(r[:, :2] - s[:2], axis=1)
+    far = np.flatnonzero(dist >= 3.0 * radius)
+    j = int(far[0]) if far.size else len(r) - 1
+    direction = math.atan2(r[j, 1] - s[1], r[j, 0] - s[0])
+    turn = (direction - heading + math.pi) % (2.0 * math.pi) - math.pi
+    if abs(turn) < 1e-3:
+        return r.copy()
+    # The arc alone (no run): it ends where the heading points roughly at the vertex.
+    arc = turn_then_run(s, heading, direction, 0.0, radius, step)[:-1]
+    if len(arc) < 2:
+        return r.copy()
+    return np.vstack([arc, r[j:]])
