@@ -61,21 +61,23 @@ def _paper_note() -> str:
 
 
 def plot_fig12(summary: Any, path: str | Path, *, dpi: int = DEFAULT_EXPERIMENT_DPI) -> Path:
+    """Write Fig. 12 (:func:`fig12_figure`) to ``path`` at ``dpi`` [dots per inch]; returns the path."""
+    dpi = check_dpi(dpi)
+    return save_png_atomic(fig12_figure(summary), Path(path), dpi=dpi)
+
+
+def fig12_figure(summary: Any) -> Any:
     """Fig. 12: per-layer cost distributions, costs per run, value and cost against station count.
 
     Parameters
     ----------
     summary : MonteCarloSummary
         Per-run records (``uuvplan.experiments.tables.montecarlo_summary``).
-    path : path
-        PNG to write.
-    dpi : int
-        Resolution [dots per inch].
 
     Returns
     -------
-    Path
-        The file written.
+    matplotlib.figure.Figure
+        A bare figure (no pyplot state to close).
 
     Notes
     -----
@@ -88,7 +90,6 @@ def plot_fig12(summary: Any, path: str | Path, *, dpi: int = DEFAULT_EXPERIMENT_
     """
     from matplotlib.figure import Figure
 
-    dpi = check_dpi(dpi)
     rows = list(summary.rows)
     fig = Figure(figsize=(12, 9), layout="constrained")
     (ax_d, ax_r), (ax_v, ax_c) = fig.subplots(2, 2)
@@ -135,10 +136,16 @@ def plot_fig12(summary: Any, path: str | Path, *, dpi: int = DEFAULT_EXPERIMENT_
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="best", fontsize="small")
     fig.supxlabel(_paper_note(), fontsize=8, color="0.3")
-    return save_png_atomic(fig, Path(path), dpi=dpi)
+    return fig
 
 
 def plot_table2(table: Any, path: str | Path, *, paper: Any = None, dpi: int = DEFAULT_EXPERIMENT_DPI) -> Path:
+    """Write the Table II figure (:func:`table2_figure`) to ``path`` at ``dpi`` [dots per inch]."""
+    dpi = check_dpi(dpi)
+    return save_png_atomic(table2_figure(table, paper=paper), Path(path), dpi=dpi)
+
+
+def table2_figure(table: Any, *, paper: Any = None) -> Any:
     """Table II as a figure: one panel per column, our trials next to the paper's 30.
 
     Each panel shows every trial as a point (ours filled where the mission
@@ -150,23 +157,25 @@ def plot_table2(table: Any, path: str | Path, *, paper: Any = None, dpi: int = D
     ----------
     table : Table2
         Our Table II (``uuvplan.experiments.tables.table2``).
-    path : path
-        PNG to write.
     paper : Table2, optional
         The reference (default: the paper's Table II).
-    dpi : int
-        Resolution [dots per inch].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A bare figure.
     """
     from matplotlib.figure import Figure
 
     from uuvplan.experiments.tables import paper_table2
 
-    dpi = check_dpi(dpi)
     paper = paper_table2() if paper is None else paper
     cols = list(table.columns)
     ncol = 4
     nrow = math.ceil(len(cols) / ncol)
-    fig = Figure(figsize=(3.1 * ncol, 3.0 * nrow + 0.5), layout="constrained")
+    # fixed margins, not a layout engine: this figure is drawn on every write_table2 (resumes too)
+    fig = Figure(figsize=(3.1 * ncol, 3.0 * nrow + 0.5))
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.07, top=0.88, wspace=0.32, hspace=0.42)
     axes = np.atleast_1d(fig.subplots(nrow, ncol)).ravel()
     rng = np.random.default_rng(0)  # jitter only
     for ax, (key, header, _) in zip(axes, cols, strict=False):
@@ -194,9 +203,9 @@ def plot_table2(table: Any, path: str | Path, *, paper: Any = None, dpi: int = D
     spare = axes[len(cols)] if len(axes) > len(cols) else None
     if spare is not None:
         spare.text(0, 0.95, f"{table.summary()}.\nPoints: trials (open: failed mission).\n"
-                   "Diamonds: mean ± SE (SE = sample STD / sqrt(n)).\n\n"
+                   "Diamonds: mean ± SE\n(SE = sample STD / sqrt(n)).\n\n"
                    "Our C_R is the rescaled eq. 10/16\n(uuvplan.route.problem), not the paper's\n"
                    "literal formula, so total costs differ\nin scale.",
                    transform=spare.transAxes, va="top", fontsize=8)
     fig.suptitle("Table II: performance over repeated trials, ours next to the paper's", fontsize=11)
-    return save_png_atomic(fig, Path(path), dpi=dpi)
+    return fig

@@ -44,6 +44,13 @@ def _number_handle(colour: str, label: str) -> Line2D:
 
 def plot_mission_map(result: MissionResult, world: Any, path: str | Path, t: float | None = None,
                      *, t_current: float = 0.0, dpi: int = DEFAULT_DPI) -> Path:
+    """Write Fig. 9 (:func:`mission_map_figure`) to ``path`` at ``dpi`` [dots per inch]."""
+    dpi = mapplot.check_dpi(dpi)
+    return _save(mission_map_figure(result, world, t, t_current=t_current), path, dpi)
+
+
+def mission_map_figure(result: MissionResult, world: Any, t: float | None = None,
+                       *, t_current: float = 0.0) -> Any:
     """Fig. 9: coast, current, stations with drift bounds, global routes (valid
     black dashed, discarded orange dashed), local paths (black), refinements
     (green), obstacles with their uncertainty circles, visit order.
@@ -54,17 +61,17 @@ def plot_mission_map(result: MissionResult, world: Any, path: str | Path, t: flo
         The mission trace.
     world : World
         The world it flew in (coast, current, obstacles, anchor).
-    path : path
-        PNG to write.
     t : float, optional
         Time [s] of the obstacles drawn (default: the end of the mission).
     t_current : float
         Time [s] of the current snapshot (default 0, when the stations were
         broadcast and the first route planned); stated on the colourbar.
-    dpi : int
-        Resolution [dots per inch].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (close it with ``matplotlib.pyplot.close``).
     """
-    dpi = mapplot.check_dpi(dpi)
     t_show = result.mission_time if t is None else t
     anchor = _anchor(result, world)
     fig, ax = plt.subplots(figsize=(9, 10))
@@ -130,10 +137,16 @@ def plot_mission_map(result: MissionResult, world: Any, path: str | Path, t: flo
     if result.visits:
         handles.append(_number_handle("tab:red", "visit order"))
     mapplot.legend_below(ax, handles, ncol=4)
-    return _save(fig, path, dpi)
+    return fig
 
 
 def plot_kinematics(result: MissionResult, limits: Any, path: str | Path, *, dpi: int = DEFAULT_DPI) -> Path:
+    """Write Fig. 10 (:func:`kinematics_figure`) to ``path`` at ``dpi`` [dots per inch]."""
+    dpi = mapplot.check_dpi(dpi)
+    return _save(kinematics_figure(result, limits), path, dpi)
+
+
+def kinematics_figure(result: MissionResult, limits: Any) -> Any:
     """Fig. 10: what was flown, against the limits the verdict is judged by.
 
     The executed series of the mission trace (``result.executed``: the
@@ -144,9 +157,8 @@ def plot_kinematics(result: MissionResult, limits: Any, path: str | Path, *, dpi
     without executed series (schema version 1) falls back to the planned
     paths' series.  Dotted vertical lines mark the leg boundaries (each leg's
     start and the last leg's end), numbered over the top panel; the lines
-    carry the gid ``"leg-boundary"``.  ``dpi``: resolution [dots per inch].
+    carry the gid ``"leg-boundary"``.  Returns the figure.
     """
-    dpi = mapplot.check_dpi(dpi)
     lim = dict(result.limits) if result.limits else (limits.to_dict() if limits is not None else {})
     panels = [
         ("surge", "surge [m/s]", 1.0, (None, lim.get("surge_max"))),
@@ -187,7 +199,7 @@ def plot_kinematics(result: MissionResult, limits: Any, path: str | Path, *, dpi
     n = len(result.violations)
     axes[0].set_title(f"{title}; {n} flown violation{'s' if n != 1 else ''}; dotted: leg boundaries",
                       fontsize=9, pad=14 if result.legs else 6)
-    return _save(fig, path, dpi)
+    return fig
 
 
 def leg_boundary_times(result: MissionResult) -> list[float]:
@@ -236,6 +248,12 @@ def _no_history(plans: list[Any]) -> str:
 
 
 def plot_convergence(result: MissionResult, path: str | Path, *, dpi: int = DEFAULT_DPI) -> Path:
+    """Write Fig. 11 (:func:`convergence_figure`) to ``path`` at ``dpi`` [dots per inch]."""
+    dpi = mapplot.check_dpi(dpi)
+    return _save(convergence_figure(result), path, dpi)
+
+
+def convergence_figure(result: MissionResult) -> Any:
     """Fig. 11: best cost per DE generation for the local planner, the global
     planner and the whole mission (mean normalised local + global cost).
 
@@ -243,9 +261,8 @@ def plot_convergence(result: MissionResult, path: str | Path, *, dpi: int = DEFA
     gains most in its first generations).  Each history is divided by its
     final value, so every curve ends at 1.  A layer whose planner keeps no
     DE history (the graph or exact planner) gets a panel that says so
-    instead of empty axes.  ``dpi``: resolution [dots per inch].
+    instead of empty axes.  Returns the figure.
     """
-    dpi = mapplot.check_dpi(dpi)
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.9))
     local = [h for h in (_normalised(p.history) for p in result.local_plans if p.history) if h.size]
     glob = [h for h in (_normalised(p.history) for p in result.global_plans if p.history) if h.size]
@@ -282,7 +299,7 @@ def plot_convergence(result: MissionResult, path: str | Path, *, dpi: int = DEFA
     for ax in axes:
         ax.set_xlabel("generation (log scale)")
         ax.grid(alpha=0.3, which="both")
-    return _save(fig, path, dpi)
+    return fig
 
 
 def _empty(ax: Any, message: str) -> None:
@@ -298,19 +315,24 @@ def _station_name(i: int) -> str:
 
 def plot_leg_in_current(result: MissionResult, world: Any, path: str | Path, leg: int | None = None,
                         *, dpi: int = DEFAULT_DPI) -> Path:
+    """Write Fig. 8 (:func:`leg_in_current_figure`) to ``path`` at ``dpi`` [dots per inch]."""
+    dpi = mapplot.check_dpi(dpi)
+    return _save(leg_in_current_figure(result, world, leg), path, dpi)
+
+
+def leg_in_current_figure(result: MissionResult, world: Any, leg: int | None = None) -> Any:
     """Fig. 8: one leg's local path(s) over the current field at the leg's start time.
 
     The leg's start (a station, or the vehicle's position for a re-plan
     made between stations) and goal are marked; the title names both.
     ``leg`` (0-based) defaults to the leg whose path deviates most from the
-    straight line.  ``dpi``: resolution [dots per inch].
+    straight line.  Returns the figure.
     """
-    dpi = mapplot.check_dpi(dpi)
     plans = result.local_plans
     if not plans:
         fig, ax = plt.subplots()
         ax.text(0.5, 0.5, "no local plans", ha="center")
-        return _save(fig, path, dpi)
+        return fig
     if leg is None:
         # The leg whose path deviates most from the straight line shows the current's effect best.
         def detour(lp: Any) -> float:
@@ -355,7 +377,7 @@ def plot_leg_in_current(result: MissionResult, world: Any, path: str | Path, leg
     handles, _ = ax.get_legend_handles_labels()
     handles += mapplot.obstacle_legend_handles(world.obstacles, first.t0)
     mapplot.legend_below(ax, handles, ncol=2)
-    return _save(fig, path, dpi)
+    return fig
 
 
 def _save(fig: Any, path: str | Path, dpi: int = DEFAULT_DPI) -> Path:
