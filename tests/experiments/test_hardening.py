@@ -74,19 +74,18 @@ def test_a_record_without_a_run_index_is_refused(data):
         RunRecord.from_dict(data)
 
 
-def test_summary_does_not_count_an_ok_without_result_as_finished(tmp_path, capsys):
+def test_summary_does_not_count_an_ok_without_result_as_finished(tmp_path):
     from experiment_fakes import fake_trial
 
-    from uuvplan.experiments.protocols import run_trials
+    from uuvplan.experiments.runner import load_experiment
+    from uuvplan.experiments.tables import table2
 
-    run_trials(3, 1, params={"p": 1}, out=tmp_path, workers=1, progress=False, run_fn=fake_trial,
-               stop_after=2)  # fmt: skip
+    run_experiment(fake_trial, 3, 1, {"p": 1}, out=tmp_path, workers=1, progress=False, stop_after=2)
     with (tmp_path / "runs.jsonl").open("a") as fh:
         fh.write(json.dumps({"index": 2, "status": "ok", "result": None}) + "\n")
-    from uuvplan.experiments.runner import load_experiment
-
     exp = load_experiment(tmp_path, n=3)
     assert len(exp.ok_records) == 2 and len(exp.failed_records) == 1
+    assert table2(exp.results, n_runs=3).n_failed_runs == 1  # not "finished 3"
 
 
 @pytest.mark.parametrize("content", [b"[1, 2, 3]", b"\xff\xfe\x00garbage", b'{"identity": 3}',

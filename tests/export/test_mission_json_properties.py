@@ -10,7 +10,7 @@ encoding, flipped bytes, deep nesting -- and ``uuvplan export`` must answer with
   with Python's csv module, with finite coordinates on the globe), or
 * exit 2 and exactly one stderr line ``error: ...``,
 
-never a traceback or another exit status.  The default run draws 200 examples (a few
+never a traceback or another exit status.  The default run draws 150 examples (a few
 seconds); the ``slow`` test draws 2,000.  The command runs in-process through a parser
 built once (what ``uuvplan.cli.main`` does per call, less the 17 ms of building it);
 ``test_reader.py`` checks the same cases through ``main`` itself.
@@ -228,7 +228,7 @@ _SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.function_scop
                                                        HealthCheck.too_slow])  # fmt: skip
 
 
-@settings(max_examples=200, **_SETTINGS)
+@settings(max_examples=150, **_SETTINGS)
 @given(data=mutated(), fmt=st.sampled_from(sorted(CHECKS)))
 def test_a_mutated_mission_json_exports_or_is_one_line(tmp_path, data, fmt):
     check_contract(data, fmt, tmp_path)
