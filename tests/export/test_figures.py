@@ -222,4 +222,4 @@ def test_table2_figure_one_panel_per_column(tmp_path):
     first = fig.axes[0]
     assert [t.get_text() for t in first.get_xticklabels()] == ["ours (n=4)", "paper (n=30)"]
     path = plot_table2(tab, tmp_path / "t2.png", dpi=20)
-    assert Image.open(path).info["dpi"][0] == pytest.approx(20, abs=0.01)
+    assert round(Image.open(path).info["dpi"][0]) == 20  # PNG stores dots per metre, an integer
