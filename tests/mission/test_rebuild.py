@@ -86,5 +86,5 @@ def test_a_trace_without_a_scenario_says_so_in_one_line(saved, tmp_path):
     assert "\n" not in str(err.value)
     data["scenario"] = 'name = "x"\n[vehicle]\nspeed = -3.0\n'
     bad.write_text(json.dumps(data))
-    with pytest.raises(DataFormatError, match="vehicle.speed"):
+    with pytest.raises(DataFormatError, match=r"vehicle\.speed"):
         scenario_of(MissionResult.load(bad))

@@ -63,7 +63,7 @@ class CurrentField(abc.ABC):
         raise DataFormatError(f"{type(self).__name__} cannot be serialised; use a gridded or analytic current")
 
     def vortex_terms(self, knot_times: FloatArray) -> list[VortexTerms] | None:
-        """This field as Lamb-Oseen vortices plus a uniform part on ``knot_times`` [s]
+        """The field as Lamb-Oseen vortices plus a uniform part on ``knot_times`` [s]
         (see :func:`vortex_table`), or ``None`` when it is not such a sum (the default)."""
         return None
 

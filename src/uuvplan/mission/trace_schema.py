@@ -154,7 +154,6 @@ def anything(v: Any, at: str) -> Any:
 
 def listof(check: Check, length: int | None = None, min_len: int = 0) -> Check:
     """A list whose items pass ``check`` (``length``: exactly that many items)."""
-
     bounds = getattr(check, "bounds", None)
 
     def lst(v: Any, at: str) -> list[Any]:

@@ -717,7 +717,7 @@ class Scenario:
         validate(self)
 
     def with_currents_file(self, path: str | Path) -> Scenario:
-        """This scenario with the true current read from a CF NetCDF file."""
+        """The scenario with the true current read from a CF NetCDF file."""
         p = Path(path)
         if not p.is_file():
             raise ScenarioError(f"--currents: {p}: no such NetCDF file")
