@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
+from PIL import Image
 
 from uuvplan.cli import main
 from uuvplan.export.formats import export_many
@@ -25,13 +26,14 @@ def test_report_rebuilds_what_the_mission_wrote(real_missions, tmp_path, capsys)
     saved = tmp_path / "saved"
     saved.mkdir()
     result.save(saved / "mission.json")
-    assert main(["report", str(saved / "mission.json")]) == 0
+    assert main(["report", str(saved / "mission.json"), "--dpi", "200"]) == 0
     out = capsys.readouterr().out
     assert "wrote" in out and "mission.html" in out
     for f in sorted(p.name for p in orig.iterdir()):
         assert (saved / f).read_bytes() == (orig / f).read_bytes(), f
     for f in FIGS:
         assert (saved / f).read_bytes()[:4] == b"\x89PNG"
+        assert [round(v) for v in Image.open(saved / f).info["dpi"]] == [200, 200], f
     # --out elsewhere, no figures, two formats, no viewer
     assert main(["report", str(saved / "mission.json"), "--out", str(tmp_path / "o"), "--no-figures",
                  "--export", "kml,csv", "--no-html"]) == 0
@@ -61,6 +63,11 @@ def test_report_errors_are_one_line(real_missions, tmp_path, capsys):
     assert "--no-figures" in _err(capsys)
     assert main(["report", str(path), "--export", "gpx"]) == 2
     assert "unknown export format 'gpx'" in _err(capsys)
+    for cmd in (["report", str(path)], ["mission", "--out", str(tmp_path / "never")]):
+        with pytest.raises(SystemExit) as exc:  # argparse's own check: status 2, one line
+            main([*cmd, "--dpi", "0"])
+        assert exc.value.code == 2
+        assert "--dpi" in _err(capsys) and not (tmp_path / "never").exists()
     (tmp_path / "file").write_text("")
     assert main(["report", str(path), "--out", str(tmp_path / "file")]) == 2
     assert "--out" in _err(capsys)
