@@ -394,7 +394,10 @@ def render_scenario(world: Any, path: str | Path, t: float = 0.0, *, title: str 
     try:
         bounds = world.land.bounds
         draw_coast(ax, world.land)
-        draw_current(ax, world.current, t, bounds, land=world.land)
+        cm = draw_current(ax, world.current, t, bounds, land=world.land, colorbar=False)
+        # lon/lat ticks on the right edge push the colourbar further off [inches]
+        map_colorbar(ax, cm, f"current speed at t = {float(t):.0f} s [m/s]",
+                     pad=0.95 if getattr(world, "anchor", None) is not None else 0.1)
         draw_obstacles(ax, world.obstacles, t)
         draw_stations(ax, world.snapshot(t))
         handles, _ = ax.get_legend_handles_labels()
