@@ -196,3 +196,21 @@ def test_plot_mission_rebuilds_the_world_for_the_maps(flown, tmp_path):
     assert [p.name for p in written.values()] == [
         "fig9_mission_map.png", "fig10_kinematics.png", "fig11_convergence.png", "fig8_leg_current.png"]
     assert all(p.stat().st_size > 1000 for p in written.values())
+
+
+def test_mission_figures_returns_figures(flown):
+    import matplotlib.pyplot as plt
+
+    from uuvplan.report import mission_figures
+
+    _, _, result, _ = flown
+    figs = mission_figures(result, ["convergence"])
+    try:
+        assert list(figs) == ["convergence"]
+        axes = figs["convergence"].axes
+        assert axes and all(ax.get_xlabel() for ax in axes if ax.has_data())
+    finally:
+        for f in figs.values():
+            plt.close(f)
+    with pytest.raises(UuvplanError, match="unknown figure"):
+        mission_figures(result, ["legs"])

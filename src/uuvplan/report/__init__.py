@@ -1,14 +1,16 @@
 """Reports of a mission: figures, Table I, the interactive viewer.
 
-The entry point for scripts and notebooks is :func:`plot_mission`: the paper's
+The entry points for scripts and notebooks: :func:`plot_mission` writes the paper's
 figures of one :class:`~uuvplan.mission.result.MissionResult` (live or loaded from
-``mission.json``), written as PNG files.  The per-figure functions live in
+``mission.json``) as PNG files; :func:`mission_figures` returns them as matplotlib
+figures to show, restyle or save yourself.  The per-figure functions live in
 :mod:`uuvplan.report.figures`, Table I in :mod:`uuvplan.report.table1`, the whole report
 of ``uuvplan mission`` / ``uuvplan report`` in :mod:`uuvplan.report.mission_report`
 and the viewer in :mod:`uuvplan.report.viewer`.
 
 (The trace itself does not draw: :mod:`uuvplan.mission` sits below the report layer,
-so there is no ``MissionResult.plot``; ``plot_mission(result)`` is that call.)
+so there is no ``MissionResult.plot``; ``plot_mission(result)`` and
+``mission_figures(result)`` are that call.)
 
 Nothing is imported here at module level, so ``import uuvplan.report.progress`` (the
 CLI's progress lines) does not load matplotlib.
@@ -74,16 +76,11 @@ def plot_mission(
         An unknown figure name or a bad ``dpi`` (before anything is drawn), or a world
         that cannot be rebuilt (give ``world=``).
     """
-    from uuvplan.errors import UuvplanError
     from uuvplan.report import figures as fig
     from uuvplan.report.mapplot import DEFAULT_DPI, check_dpi
     from uuvplan.report.mission_report import FIGURES
 
-    names = list(FIGURE_KINDS) if figures is None else [str(f) for f in figures]
-    unknown = [n for n in names if n not in FIGURE_KINDS]
-    if unknown:
-        raise UuvplanError(f"plot_mission: unknown figure {unknown[0][:40]!r}; choose from "
-                           f"{', '.join(FIGURE_KINDS)}")
+    names = _names(figures)
     resolution = check_dpi(DEFAULT_DPI if dpi is None else dpi)
     if world is None and {"map", "leg"} & set(names):
         world = _world(result)
@@ -99,6 +96,57 @@ def plot_mission(
     return {name: draw[name](out / files[name]) for name in names}
 
 
+def mission_figures(
+    result: MissionResult, figures: Sequence[str] | None = None, *, world: Any = None
+) -> dict[str, Any]:
+    """The mission's figures (paper Fig. 8-11) as matplotlib figures, not saved.
+
+    Parameters
+    ----------
+    result : MissionResult
+        The trace.
+    figures : sequence of str, optional
+        Which of :data:`FIGURE_KINDS`; default: all four.
+    world : World, optional
+        The world the mission flew in, for the maps (default: rebuilt from the trace, as
+        in :func:`plot_mission`).
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+        Figure name -> figure, in the order of ``figures``.  They are pyplot figures:
+        ``fig.savefig(...)`` or ``plt.show()`` them, and ``plt.close(fig)`` when done.
+
+    Raises
+    ------
+    UuvplanError
+        An unknown figure name, or a world that cannot be rebuilt (give ``world=``).
+    """
+    from uuvplan.report import figures as fig
+
+    names = _names(figures)
+    if world is None and {"map", "leg"} & set(names):
+        world = _world(result)
+    build = {
+        "map": lambda: fig.mission_map_figure(result, world),
+        "kinematics": lambda: fig.kinematics_figure(result, None),
+        "convergence": lambda: fig.convergence_figure(result),
+        "leg": lambda: fig.leg_in_current_figure(result, world),
+    }
+    return {name: build[name]() for name in names}
+
+
+def _names(figures: Sequence[str] | None) -> list[str]:
+    """The figure names asked for, checked against :data:`FIGURE_KINDS`."""
+    from uuvplan.errors import UuvplanError
+
+    names = list(FIGURE_KINDS) if figures is None else [str(f) for f in figures]
+    unknown = [n for n in names if n not in FIGURE_KINDS]
+    if unknown:
+        raise UuvplanError(f"unknown figure {unknown[0][:40]!r}; choose from {', '.join(FIGURE_KINDS)}")
+    return names
+
+
 def _world(result: MissionResult) -> Any:
     """The world of ``result``: from its recorded scenario, else the default scenario's."""
     if result.scenario is not None:
@@ -110,4 +158,4 @@ def _world(result: MissionResult) -> Any:
     return rebuild_world(result)[0]
 
 
-__all__ = ["FIGURE_KINDS", "plot_mission"]
+__all__ = ["FIGURE_KINDS", "mission_figures", "plot_mission"]
