@@ -6,7 +6,8 @@ without it the call fails with one line naming ``pip install pandas``.
 
 The frames hold the trace's own values, unconverted: SI units (s, m, m/s, rad, rad/s)
 and 0-based station indices, as in ``mission.json`` (reports add 1 for the paper's
-labels).  Positions ``[x, y, z]`` become columns ``x``, ``y``, ``z`` [m] (x east,
+labels; ``from_station`` -1 is the vehicle's own position, for a leg or plan that
+starts between stations).  Positions ``[x, y, z]`` become columns ``x``, ``y``, ``z`` [m] (x east,
 y north, z depth positive down); list-valued fields that are not one number per row
 (DE histories, planned path samples) are left out: they stay in the records.
 """
