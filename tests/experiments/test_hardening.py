@@ -253,3 +253,15 @@ def test_alarms_nest_politely():
                 time.sleep(5)
             time.sleep(5)
     assert signal.getitimer(signal.ITIMER_REAL)[0] == 0.0
+
+
+@pytest.mark.slow
+def test_a_real_trial_past_its_timeout_is_listed_and_retried(tmp_path, capsys):
+    out = tmp_path / "t"
+    argv = ["experiment", "trials", "--n", "1", "--workers", "1", "--out", str(out), "--quiet",
+            "--timeout", "0.3"]  # fmt: skip
+    assert main(argv) == 1
+    printed = capsys.readouterr().out
+    assert "run 1: timed out the run took longer than --timeout 0.3 s" in printed
+    (rec,) = RunStore(out).load().values()
+    assert rec.status == "timeout"
