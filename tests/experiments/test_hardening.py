@@ -262,6 +262,6 @@ def test_a_real_trial_past_its_timeout_is_listed_and_retried(tmp_path, capsys):
             "--timeout", "0.3"]  # fmt: skip
     assert main(argv) == 1
     printed = capsys.readouterr().out
-    assert "run 1: timed out the run took longer than --timeout 0.3 s" in printed
+    assert "run 1: timed out: the run took longer than --timeout 0.3 s" in printed
     (rec,) = RunStore(out).load().values()
     assert rec.status == "timeout"

@@ -128,7 +128,7 @@ def _report(exp: ExperimentResult, files: list[Path]) -> None:
     )
     for rec in failed[:5]:
         err = rec.error or {}
-        what = "timed out" if rec.status == "timeout" else f"{err.get('type')}:"
+        what = "timed out:" if rec.status == "timeout" else f"{err.get('type')}:"
         print(f"  run {rec.index + 1}: {what} {err.get('message')}")
     if len(failed) > 5:
         print(f"  ... and {len(failed) - 5} more (see runs.jsonl); rerun to retry them")
