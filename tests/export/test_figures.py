@@ -20,6 +20,7 @@ from uuvplan.experiments.tables import (
     PAPER_FIG12_RANGES,
     TABLE2_COLUMNS,
     montecarlo_summary,
+    paper_table2,
     table2,
 )
 from uuvplan.report import figures
@@ -194,7 +195,7 @@ def _mc_records(n=12):
 
 def test_fig12_no_paper_bands_no_joined_runs_and_station_count_panels(tmp_path):
     summary = montecarlo_summary(_mc_records())
-    fig = fig12_figure(summary)
+    fig = fig12_figure(summary, paper_ranges=PAPER_FIG12_RANGES)
     dist, runs, value, cost = fig.axes[:4]
     # no band at any of the paper's ranges (its costs are normalised differently), and a note says so
     for coll in dist.collections:
@@ -202,7 +203,7 @@ def test_fig12_no_paper_bands_no_joined_runs_and_station_count_panels(tmp_path):
             ys = np.vstack([p.vertices for p in coll.get_paths()])[:, 1]
             for lo, hi in PAPER_FIG12_RANGES.values():
                 assert not (np.isclose(ys.min(), lo) and np.isclose(ys.max(), hi))
-    assert "not drawn" in fig._supxlabel.get_text()
+    assert "not drawn" in fig._supxlabel.get_text() and "0.49-0.51" in fig._supxlabel.get_text()
     # independent runs as points only
     assert runs.get_lines() == [] and len(runs.collections) == 3
     assert value.get_xlabel() == "number of stations" and "value" in value.get_ylabel()
@@ -216,10 +217,10 @@ def test_fig12_no_paper_bands_no_joined_runs_and_station_count_panels(tmp_path):
 def test_table2_figure_one_panel_per_column(tmp_path):
     recs = [{"run": i, "success": True, **{k: float(i + 1) for k, _, _ in TABLE2_COLUMNS}} for i in range(4)]
     tab = table2(recs)
-    fig = table2_figure(tab)
+    fig = table2_figure(tab, paper=paper_table2())
     titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
     assert [t.split("\n")[0] for t in titles] == [h for _, h, _ in TABLE2_COLUMNS]
     first = fig.axes[0]
     assert [t.get_text() for t in first.get_xticklabels()] == ["ours (n=4)", "paper (n=30)"]
-    path = plot_table2(tab, tmp_path / "t2.png", dpi=20)
+    path = plot_table2(tab, tmp_path / "t2.png", dpi=20)  # ours alone
     assert round(Image.open(path).info["dpi"][0]) == 20  # PNG stores dots per metre, an integer

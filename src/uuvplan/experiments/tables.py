@@ -324,7 +324,7 @@ def write_table2(table: Table2, out: str | Path) -> list[Path]:
     md_path.write_text(md)
     from uuvplan.report.experiment_figures import plot_table2  # Table II as a figure: table2.png
 
-    return [csv_path, md_path, plot_table2(table, out / "table2.png")]
+    return [csv_path, md_path, plot_table2(table, out / "table2.png", paper=paper_table2())]
 
 
 # -- Monte Carlo (Fig. 12) -------------------------------------------------------------------------
@@ -401,7 +401,7 @@ def plot_fig12(summary: MonteCarloSummary, path: str | Path, *, dpi: int = 120) 
     """Fig. 12: see :func:`uuvplan.report.experiment_figures.plot_fig12` (where it is drawn)."""
     from uuvplan.report.experiment_figures import plot_fig12 as draw
 
-    return draw(summary, path, dpi=dpi)
+    return draw(summary, path, dpi=dpi, paper_ranges=PAPER_FIG12_RANGES)
 
 
 def _finite(v: Any) -> bool:

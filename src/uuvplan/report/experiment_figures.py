@@ -7,7 +7,8 @@ Why the paper's cost ranges are not drawn
 -----------------------------------------
 The paper's text gives per-run ranges for its Fig. 12 costs (local
 0.49-0.51, global 1.03-1.07, whole mission 1.17-1.22,
-:data:`uuvplan.experiments.tables.PAPER_FIG12_RANGES`).  Our costs are
+:data:`uuvplan.experiments.tables.PAPER_FIG12_RANGES`, which the
+experiments layer passes in: this module does not import it).  Our costs are
 normalised differently: the local cost is the final ``C_p`` over the leg's
 still-water straight-line time (1 = a straight leg in still water), and
 ``C_R`` is the rescaled reading of eq. 10/16 (value term first, see
@@ -52,27 +53,28 @@ def _column(rows: list[dict[str, Any]], key: str, x: str = "run") -> tuple[np.nd
     return a[:, 0], a[:, 1]
 
 
-def _paper_note() -> str:
-    from uuvplan.experiments.tables import PAPER_FIG12_RANGES
-
-    ranges = ", ".join(f"{k.split('_')[0]} {lo:g}-{hi:g}" for k, (lo, hi) in PAPER_FIG12_RANGES.items())
-    return (f"Paper's ranges ({ranges}) not drawn: our C_p is divided by the still-water leg time and "
+def _paper_note(paper_ranges: dict[str, tuple[float, float]] | None) -> str:
+    ranges = ", ".join(f"{k.split('_')[0]} {lo:g}-{hi:g}" for k, (lo, hi) in (paper_ranges or {}).items())
+    return (f"Paper's ranges{f' ({ranges})' if ranges else ''} not drawn: our C_p is divided by the still-water leg time and "
             "our C_R is the rescaled eq. 10/16 (uuvplan.route.problem), so the scales differ.")
 
 
-def plot_fig12(summary: Any, path: str | Path, *, dpi: int = DEFAULT_EXPERIMENT_DPI) -> Path:
+def plot_fig12(summary: Any, path: str | Path, *, dpi: int = DEFAULT_EXPERIMENT_DPI,
+               paper_ranges: dict[str, tuple[float, float]] | None = None) -> Path:
     """Write Fig. 12 (:func:`fig12_figure`) to ``path`` at ``dpi`` [dots per inch]; returns the path."""
     dpi = check_dpi(dpi)
-    return save_png_atomic(fig12_figure(summary), Path(path), dpi=dpi)
+    return save_png_atomic(fig12_figure(summary, paper_ranges=paper_ranges), Path(path), dpi=dpi)
 
 
-def fig12_figure(summary: Any) -> Any:
+def fig12_figure(summary: Any, *, paper_ranges: dict[str, tuple[float, float]] | None = None) -> Any:
     """Fig. 12: per-layer cost distributions, costs per run, value and cost against station count.
 
     Parameters
     ----------
     summary : MonteCarloSummary
         Per-run records (``uuvplan.experiments.tables.montecarlo_summary``).
+    paper_ranges : dict, optional
+        The paper's cost ranges by record key, named in the note (not drawn).
 
     Returns
     -------
@@ -135,7 +137,7 @@ def fig12_figure(summary: Any) -> Any:
     for ax in (ax_r, ax_v, ax_c):
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="best", fontsize="small")
-    fig.supxlabel(_paper_note(), fontsize=8, color="0.3")
+    fig.supxlabel(_paper_note(paper_ranges), fontsize=8, color="0.3")
     return fig
 
 
@@ -158,7 +160,9 @@ def table2_figure(table: Any, *, paper: Any = None) -> Any:
     table : Table2
         Our Table II (``uuvplan.experiments.tables.table2``).
     paper : Table2, optional
-        The reference (default: the paper's Table II).
+        The reference, e.g. ``uuvplan.experiments.tables.paper_table2()``
+        (the experiments layer passes it; this module does not import it);
+        None draws ours alone.
 
     Returns
     -------
@@ -167,9 +171,6 @@ def table2_figure(table: Any, *, paper: Any = None) -> Any:
     """
     from matplotlib.figure import Figure
 
-    from uuvplan.experiments.tables import paper_table2
-
-    paper = paper_table2() if paper is None else paper
     cols = list(table.columns)
     ncol = 4
     nrow = math.ceil(len(cols) / ncol)
@@ -178,9 +179,9 @@ def table2_figure(table: Any, *, paper: Any = None) -> Any:
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.07, top=0.88, wspace=0.32, hspace=0.42)
     axes = np.atleast_1d(fig.subplots(nrow, ncol)).ravel()
     rng = np.random.default_rng(0)  # jitter only
+    groups = [(table, "tab:blue", "ours")] + ([(paper, "0.35", "paper")] if paper is not None else [])
     for ax, (key, header, _) in zip(axes, cols, strict=False):
-        for pos, (tab, colour, name) in enumerate(((table, "tab:blue", "ours"), (paper, "0.35", "paper")),
-                                                  start=1):
+        for pos, (tab, colour, name) in enumerate(groups, start=1):
             for success in (True, False):
                 vals = np.array([float(r[key]) for r in tab.rows
                                  if _finite(r.get(key)) and bool(r.get("success")) == success])
@@ -192,8 +193,9 @@ def table2_figure(table: Any, *, paper: Any = None) -> Any:
                 err = s.se if math.isfinite(s.se) else 0.0
                 ax.errorbar([pos + 0.3], [s.mean], yerr=[err], fmt="D", ms=5, color=colour, capsize=4,
                             zorder=4, label=f"{name} M ± SE")
-        ax.set_xticks([1, 2], [f"ours (n={len(table.rows)})", f"paper (n={len(paper.rows)})"], fontsize=8)
-        ax.set_xlim(0.5, 2.7)
+        ax.set_xticks(range(1, len(groups) + 1), [f"{name} (n={len(tab.rows)})" for tab, _, name in groups],
+                      fontsize=8)
+        ax.set_xlim(0.5, len(groups) + 0.7)
         ax.set_title(header, fontsize=9)
         ax.grid(alpha=0.3, axis="y")
         if key == "total_cost":
