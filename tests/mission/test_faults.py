@@ -27,12 +27,9 @@ _spec.loader.exec_module(fb)
 
 SEEDS = (1, 2)
 
-#: Faults that escape the loop as a traceback today (see the report of issue 13): the
-#: planner's exception propagates out of Mission.run.  strict: a fix makes these XPASS.
-LOOP_BUGS = {
-    "path-planner-raises": "a path planner exception escapes Mission.run (loop._local_plan -> inner_layer.plan)",
-    "route-planner-raises": "a route planner exception escapes Mission.run (loop._global_plan -> base_layer.plan)",
-}
+#: Faults the loop does not yet survive (none: a planner that raises is a planner-failed
+#: event and a stand-in since issue 13); strict, so a regression of a fix shows up.
+LOOP_BUGS: dict[str, str] = {}
 
 
 def _cases():

@@ -147,9 +147,16 @@ class BaseLayer:
         """Pose and solve one route problem (runs in the worker thread when concurrent)."""
         t0 = time.perf_counter()
         problem, travel = self.route_problem(snap, origin, budget, excluded, t, factor, goal_ratio)
-        result = plan_route(
-            problem, method=self.options.global_method, rng=rng, params=self.params, warm_start=warm
-        )
+        try:
+            result = plan_route(
+                problem, method=self.options.global_method, rng=rng, params=self.params, warm_start=warm
+            )
+        except Exception as exc:  # a planner boundary: a failing (registered) planner must not end the mission
+            log.warning("t=%.0f s: route planner %r failed: %s", t, self.options.global_method, exc,
+                        exc_info=not isinstance(exc, UuvplanError))
+            result = RouteResult(route=[], value=0.0, time=float("inf"), cost=float("inf"), feasible=False,
+                                 method=self.options.global_method,
+                                 message=f"planner failed: {type(exc).__name__}: {exc}")
         return result, problem, travel, time.perf_counter() - t0
 
     # ------------------------------------------------------------------ plans
@@ -177,6 +184,8 @@ class BaseLayer:
             reason = f"{reason} (concurrent)"
         if self.first_problem is None:
             self.first_problem = problem
+        if result.message.startswith("planner failed:"):
+            self.events.add(EventKind.PLANNER_FAILED, st.t, layer="route", message=result.message)
         route = self._route_of(result, problem)
         if route is None:
             # Not even the direct leg to the goal fits: head for the goal (safety).
@@ -271,4 +280,4 @@ class BaseLayer:
         least as predicted), and the plan is feasible."""
         if speculation is None or not leg.reached or speculation.target != leg.to_station:
             return False
-        return remaining_time >= speculation.predicted_budget and speculation.future.result()[0].feasible
+        return remaining_time >= speculation.predicted_budget and bool(speculation.future.result()[0].feasible)

@@ -114,19 +114,24 @@ class InnerLayer:
             candidate = evaluate_path(problem, straight_points(problem), method="straight")
             if candidate.feasible:
                 path = candidate
-        if path is None and previous is not None and method == "de":
-            path = refine_path(previous, problem, rng, params)
-        elif path is None and previous is not None and self.spec.refines:
-            # A registered planner that can re-plan warm: it gets the path being flown.
-            path = plan_path(problem, method=method, rng=rng, params=params, warm_start=previous)
-        elif path is None:
+        if path is None:
             try:
-                path = plan_path(problem, method=method, rng=rng, params=params)
-            except UuvplanError as exc:
-                # E.g. the graph finds no water route: the straight leg stands in, is found
-                # unsafe or unflyable below, and the station is left (or the goal flown honestly).
-                log.info("t=%.0f s: %s planner failed: %s", st.t, method, exc)
-                self.events.add(EventKind.PLANNER_FAILED, st.t, leg=leg, message=str(exc))
+                if previous is not None and method == "de":
+                    path = refine_path(previous, problem, rng, params)
+                elif previous is not None and self.spec.refines:
+                    # A registered planner that can re-plan warm: it gets the path being flown.
+                    path = plan_path(problem, method=method, rng=rng, params=params, warm_start=previous)
+                else:
+                    path = plan_path(problem, method=method, rng=rng, params=params)
+            except Exception as exc:  # a planner boundary: a failing planner must not end the mission
+                # E.g. the graph finds no water route, or a registered planner raises: the straight
+                # leg stands in, is found unsafe or unflyable below, and the station is left (or
+                # the goal flown honestly).
+                expected = isinstance(exc, UuvplanError)
+                (log.info if expected else log.warning)("t=%.0f s: %s planner failed: %s", st.t, method, exc,
+                                                        exc_info=not expected)
+                message = str(exc) if expected else f"{type(exc).__name__}: {exc}"
+                self.events.add(EventKind.PLANNER_FAILED, st.t, leg=leg, message=message)
                 path = evaluate_path(problem, straight_points(problem), method="straight")
         if not self.safety.is_safe(path, problem):
             path = self.safety.safer_path(problem, path, rng, leg, previous)
@@ -165,7 +170,7 @@ class InnerLayer:
         try:
             return plan_path(self.leg_problem(snap, st, goal_xyz, entry), method=self.options.local_method,
                              rng=rng, params=self.home_params)
-        except UuvplanError as exc:
+        except Exception as exc:  # a planner boundary (see plan)
             log.info("t=%.0f s: way-home plan failed: %s", st.t, exc)
             return None
         finally:

@@ -203,7 +203,7 @@ class LegSafety:
             for attempt in attempts:
                 try:
                     alt = attempt()
-                except UuvplanError as exc:  # e.g. the graph finds no water route
+                except Exception as exc:  # a planner boundary: e.g. the graph finds no water route
                     log.info("fallback plan failed: %s", exc)
                     continue
                 candidates.append(alt)
