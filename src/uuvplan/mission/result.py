@@ -15,7 +15,6 @@ are 0-based internally; the paper's 1-based labels appear only in reports.
 from __future__ import annotations
 
 import enum
-import json
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -381,8 +380,11 @@ class MissionResult:
         return cls(**data)
 
     def save(self, path: str | Path) -> None:
-        """Write the result as JSON to ``path``."""
-        Path(path).write_text(json.dumps(self.to_dict(), indent=1))
+        """Write the result as strict JSON to ``path``: whole or not at all, no NaN/Infinity
+        (:func:`uuvplan.jsonio.write_json`; an unwritable path is one UuvplanError line)."""
+        from uuvplan.jsonio import write_json
+
+        write_json(path, self.to_dict(), indent=1)
 
     @classmethod
     def load(cls, path: str | Path) -> MissionResult:
