@@ -44,3 +44,32 @@ def test_export_warns_once_that_depths_are_synthetic(result, tmp_path, caplog):
     msgs = [r.getMessage() for r in caplog.records]
     assert len(msgs) == 2 and all("depths are synthetic" in m and "bathymetry" in m for m in msgs)
     assert all("\n" not in m for m in msgs)
+
+
+def test_export_cli_takes_the_seabed_from_the_trace(tmp_path, capsys, caplog):
+    """A mission flown over a seabed exports without the synthetic-depth warning, and every
+    waypoint keeps depth <= seabed - clearance (a flat 40 m seabed with 5 m clearance: checked
+    against 35 m, not the package's limit; on a flat seabed the runs between waypoints follow)."""
+    import csv
+
+    import numpy as np
+    from tests.mission.conftest import FAST, _small_scenario
+
+    from uuvplan.mission import run_mission
+
+    scenario = _small_scenario(
+        area={"width": 3000.0, "height": 3000.0, "depth": 40.0, "nx": 300, "ny": 300},
+        coast={"source": "open", "anchor_lon": 15.9, "anchor_lat": 43.7},
+        bathymetry={"kind": "flat", "clearance": 5.0, "flat": {"depth": 40.0}},
+    )
+    src = tmp_path / "m.json"
+    run_mission(scenario, 2, options=FAST).save(src)
+    with caplog.at_level("WARNING"):
+        assert main(["export", str(src), "-f", "csv", "--tolerance", "30", "-o", str(tmp_path / "o.csv")]) == 0
+    assert not [r for r in caplog.records if "synthetic" in r.getMessage()]
+    assert "warning" not in capsys.readouterr().err
+    with open(tmp_path / "o.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    z = np.array([float(r["z"]) for r in rows])
+    assert np.all(z <= 35.0 + 1e-6) and np.all(z >= -1e-9)
+    assert all(abs(float(r["depth_limit"]) - 35.0) < 1e-9 for r in rows)
