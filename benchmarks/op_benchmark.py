@@ -60,6 +60,7 @@ class Run:
     best_known: float
     wall: float
     cpu: float
+    proven: bool = False  # exact: optimality proven
 
     @property
     def gap(self) -> float:
@@ -120,6 +121,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sets", default="", help="only sets whose label contains this (e.g. oplib)")
     ap.add_argument("--pattern", default="", help="only instances whose name contains this")
     ap.add_argument("--per-instance", action="store_true", help="print one line per instance")
+    ap.add_argument("--time-limit", type=float, default=None,
+                    help="exact: seconds per instance (default: ExactParams' 60 s)")
     ap.add_argument("--exact-reference", action="store_true",
                     help="also time the MILP on 20-station default-like problems")
     for name in ("starts", "kicks", "stall", "restart"):
@@ -139,7 +142,11 @@ def main(argv: list[str] | None = None) -> int:
     with open(bks_file, newline="") as fh:
         bks = {r["instance"]: float(r["best_known_score"]) for r in csv.DictReader(fh)}
 
-    params = None
+    params: object = None
+    if args.method == "exact" and args.time_limit is not None:
+        from uuvplan.route.exact import ExactParams
+
+        params = ExactParams(time_limit=args.time_limit)
     if args.method == "de-ls":
         tuned = {k: getattr(args, k) for k in ("starts", "kicks", "stall", "restart", "strength",
                                                "accept") if getattr(args, k) is not None}
@@ -174,7 +181,8 @@ def main(argv: list[str] | None = None) -> int:
                 if not r.feasible or inst.problem.check_route(r.route) is not None:
                     print(f"{f.stem} seed {seed}: INVALID route ({r.message})", file=sys.stderr)
                     return 1
-                runs.append(Run(label, f.stem, seed, r.value, ref, w, c))
+                runs.append(Run(label, f.stem, seed, r.value, ref, w, c,
+                                r.message.startswith("optimal")))
             if args.per_instance:
                 mine = [x for x in runs if x.instance == f.stem]
                 vals = [x.value for x in mine]
@@ -206,6 +214,16 @@ def main(argv: list[str] | None = None) -> int:
         rs = [x for x in runs if x.set == label]
         if rs:
             row(label, rs)
+    if args.method == "exact":
+        print()
+        for label, _, _ in SETS:
+            rs = [x for x in runs if x.set == label]
+            if rs:
+                ts = [x.wall for x in rs if x.proven]
+                print(f"exact {label:20s} proven optimal {sum(x.proven for x in rs)}/{len(rs)}; "
+                      f"median {statistics.median(x.wall for x in rs):.2f} s, max "
+                      f"{max(x.wall for x in rs):.2f} s over all"
+                      + (f"; proven ones median {statistics.median(ts):.2f} s" if ts else ""))
     lit = [x for x in runs if not x.set.startswith("oplib")]
     opl = [x for x in runs if x.set.startswith("oplib")]
     print("-" * len(head))

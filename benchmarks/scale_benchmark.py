@@ -25,8 +25,9 @@ is per N) and prints one row:
 * ``exact``: the branch-and-cut's value and whether it proved it (where it
   finishes within ``--exact-limit`` seconds; only for N <= ``--exact-max``);
 * ``mission s``: wall time of ``uuvplan.mission.run_mission`` (``de-ls``
-  global, ``de`` local, seed 1) to the goal, when it finishes within
-  ``--mission-limit`` seconds (``-`` otherwise), with its outcome;
+  global, ``de`` local, seed 1) to the goal, when the process for that N
+  ends within 600 s + ``--mission-limit`` (otherwise the N is measured again
+  without the mission, ``-``), with its outcome;
 * ``peak MiB``: the process's peak resident memory after planning and after
   the mission (``resource.getrusage``).
 

@@ -40,7 +40,7 @@ from uuvplan.errors import UuvplanError
 from uuvplan.optim.de import DEParams, DifferentialEvolution, minimize
 from uuvplan.route.decode import decode_population, encode_route
 from uuvplan.route.ils import _ils
-from uuvplan.route.local_search import improve_routes
+from uuvplan.route.local_search import improve_routes, near_matrix
 from uuvplan.route.problem import RouteProblem, RouteResult
 
 __all__ = ["DELS_DEFAULTS", "DE_DEFAULTS", "DELSParams", "MemeticSearch", "plan_de", "plan_de_ls",
@@ -271,6 +271,7 @@ class MemeticSearch:
         self.allowed = allowed[fits]
         self.cap = 2 * s.base.shape[0] + self.m + 2  # any decoded route and any route of allowed
         self.tol = 1e-9 * (1.0 + abs(self.ub))
+        self.near = near_matrix(s.tt)
         init, x0 = _initial(s, warm_start, params.de.pop_size, rng)
         self.de = DifferentialEvolution(self._cost, np.zeros(self.m), np.ones(self.m), params.de,
                                         rng, init_population=init, x0=x0, refine=self._refine)
@@ -295,7 +296,8 @@ class MemeticSearch:
                                                   s.values)
         padded = np.full((routes.shape[0], self.cap), -1, dtype=np.int64)
         padded[:, : routes.shape[1]] = routes
-        return improve_routes(padded, lengths, self.allowed, s.tt, s.values, self.problem.budget)
+        return improve_routes(padded, lengths, self.allowed, s.tt, s.values, self.problem.budget,
+                              self.near)
 
     def _refine(self, pop: NDArray[np.float64], costs: NDArray[np.float64],
                 g: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -360,9 +362,10 @@ class MemeticSearch:
         kicks = params.kicks
         if params.de.time_limit is not None and time.perf_counter() - self.t0 >= params.de.time_limit:
             kicks = 0
-        nr, _, _, self.n_kicks = _ils(starts, start_len, self.allowed, s.tt, s.values, budget,
-                                      problem.start == problem.goal, self.ub, kicks, params.stall,
-                                      params.restart, params.strength, params.accept, seed, out)
+        nr, _, _, self.n_kicks = _ils(starts, start_len, self.allowed, s.tt, self.near, s.values,
+                                      budget, problem.start == problem.goal, self.ub, kicks,
+                                      params.stall, params.restart, params.strength, params.accept,
+                                      seed, out)
         self.n_starts = len(start_len)
         self.ils_route = out[:nr].tolist()
         return self.ils_route

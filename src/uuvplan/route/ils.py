@@ -18,7 +18,11 @@ Neighbourhoods, after the operators of the best orienteering heuristics:
   cheapest position), *replace* (1-1 exchange of a route station for an
   outside one of more value, or of equal value for a shorter route), *drop*
   (EA4OP: remove the station of least value per saved time until the
-  budget holds);
+  budget holds); *add* and *replace* scan a granular neighbourhood
+  ``near[c, v]`` only (Toth & Vigo 2003, see :func:`_near_insertion`: the
+  edges next to one of the station's nearest stations), which keeps them
+  fast on networks of a thousand stations; :func:`uuvplan.route.local_search.near_matrix`
+  marks every pair on small instances, so there they scan everything;
 * perturbation (iterated local search): remove a chain of consecutive
   stations (the "shake" of Vansteenwegen et al. 2009), remove random
   stations, add random outside stations regardless of the budget, or add
@@ -119,6 +123,30 @@ def _best_insertion(r, nr, c, tt):  # pragma: no cover
         if d < best:
             best = d
             pos = p
+    return pos, best
+
+
+@njit(cache=True)
+def _near_insertion(r, nr, c, tt, near):  # pragma: no cover
+    """Cheapest insertion of ``c`` over the edges that touch a neighbour of ``c``.
+
+    ``near[c, v]`` marks the granular neighbourhood (Toth & Vigo 2003, "The
+    granular tabu search and its application to the vehicle-routing
+    problem", INFORMS J. Comput. 15): the cheapest insertion of a station is
+    next to one of its nearest stations.  Falls back to every edge when no
+    edge touches one.
+    """
+    best = np.inf
+    pos = -1
+    for p in range(nr - 1):
+        if not (near[c, r[p]] or near[c, r[p + 1]]):
+            continue
+        d = tt[r[p], c] + tt[c, r[p + 1]] - tt[r[p], r[p + 1]]
+        if d < best:
+            best = d
+            pos = p
+    if pos < 0:
+        return _best_insertion(r, nr, c, tt)
     return pos, best
 
 
@@ -252,7 +280,7 @@ def _tsp_opt(r, nr, tt, fwd, bwd, buf):  # pragma: no cover
 
 
 @njit(cache=True)
-def _add(r, nr, inr, allowed, tt, val, budget, t, tabu, noise, state):  # pragma: no cover
+def _add(r, nr, inr, allowed, tt, near, val, budget, t, tabu, noise, state):  # pragma: no cover
     """Insert stations while one fits.
 
     ``noise == 0``: the most valuable station that fits (ties: the cheapest
@@ -268,7 +296,7 @@ def _add(r, nr, inr, allowed, tt, val, budget, t, tabu, noise, state):  # pragma
             c = allowed[q]
             if inr[c] or tabu[c]:
                 continue
-            pos, d = _best_insertion(r, nr, c, tt)
+            pos, d = _near_insertion(r, nr, c, tt, near)
             if pos < 0 or not t + d <= budget:
                 continue
             if noise > 0.0:
@@ -285,7 +313,7 @@ def _add(r, nr, inr, allowed, tt, val, budget, t, tabu, noise, state):  # pragma
 
 
 @njit(cache=True)
-def _replace(r, nr, inr, allowed, tt, val, budget, t):  # pragma: no cover
+def _replace(r, nr, inr, allowed, tt, near, val, budget, t):  # pragma: no cover
     """Best 1-1 exchange of a route station for an outside one.
 
     Improving means more value within the budget, or the same value in less
@@ -310,6 +338,8 @@ def _replace(r, nr, inr, allowed, tt, val, budget, t):  # pragma: no cover
         d2 = np.inf
         d3 = np.inf
         for p in range(nr - 1):
+            if not (near[c, r[p]] or near[c, r[p + 1]]):
+                continue  # granular: only edges next to a neighbour of c
             d = tt[r[p], c] + tt[c, r[p + 1]] - tt[r[p], r[p + 1]]
             if d < d1:
                 e3, d3 = e2, d2
@@ -322,6 +352,8 @@ def _replace(r, nr, inr, allowed, tt, val, budget, t):  # pragma: no cover
                 e3, d3 = p, d
         for i in range(1, nr - 1):
             s = r[i]
+            if not (near[c, s] or near[c, r[i - 1]] or near[c, r[i + 1]]):
+                continue  # granular: c takes the place of a station near it
             dv = val[c] - val[s]
             if dv < bdv - _EPS:
                 continue
@@ -388,7 +420,7 @@ def _drop(r, nr, inr, tt, val, budget, t, keep):  # pragma: no cover
 
 
 @njit(cache=True)
-def _local_search(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, state,
+def _local_search(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, state,
                   ordered):  # pragma: no cover
     """Add and replace moves, then order moves, until none improves; returns (nr, t).
 
@@ -400,8 +432,8 @@ def _local_search(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, sta
         _tsp_opt(r, nr, tt, fwd, bwd, buf)
     t = _time(r, nr, tt)
     for _ in range(10 * (allowed.shape[0] + 2)):
-        nr, t = _add(r, nr, inr, allowed, tt, val, budget, t, tabu, 0.0, state)
-        nr, t, ok = _replace(r, nr, inr, allowed, tt, val, budget, t)
+        nr, t = _add(r, nr, inr, allowed, tt, near, val, budget, t, tabu, 0.0, state)
+        nr, t, ok = _replace(r, nr, inr, allowed, tt, near, val, budget, t)
         if ok:
             continue
         if not _tsp_opt(r, nr, tt, fwd, bwd, buf):
@@ -414,7 +446,7 @@ def _local_search(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, sta
 
 
 @njit(cache=True)
-def _perturb(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, keep, state,
+def _perturb(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, keep, state,
              strength, guide, ng):  # pragma: no cover
     """One ILS kick followed by a refill; returns (nr, t).  ``keep`` must be all False.
 
@@ -497,12 +529,14 @@ def _perturb(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, keep, st
         _tsp_opt(r, nr, tt, fwd, bwd, buf)
     t = _time(r, nr, tt)
     n0 = nr
-    nr, t = _add(r, nr, inr, allowed, tt, val, budget, t, tabu, 0.5, state)
+    nr, t = _add(r, nr, inr, allowed, tt, near, val, budget, t, tabu, 0.5, state)
     for k in range(tabu.shape[0]):
         tabu[k] = False
     if nr == n0 and kind >= 2:
-        return _local_search(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, state, True)
-    return _local_search(r, nr, inr, allowed, tt, val, budget, fwd, bwd, buf, tabu, state, False)
+        return _local_search(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, state,
+                             True)
+    return _local_search(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, state,
+                         False)
 
 
 @njit(cache=True)
@@ -512,7 +546,7 @@ def _better(v, t, bv, bt):  # pragma: no cover
 
 
 @njit(cache=True)
-def _ils(routes, lengths, allowed, tt, val, budget, closed, ub, iters, stall_max,
+def _ils(routes, lengths, allowed, tt, near, val, budget, closed, ub, iters, stall_max,
          restart, strength, accept, seed, out):  # pragma: no cover
     """Parallel iterated local searches from the given start routes; best route into ``out``.
 
@@ -558,8 +592,8 @@ def _ils(routes, lengths, allowed, tt, val, budget, closed, ub, iters, stall_max
         for k in range(nr):
             cur[s, k] = routes[s, k]
             inr_cur[s, cur[s, k]] = True
-        nr, t = _local_search(cur[s], nr, inr_cur[s], allowed, tt, val, budget, fwd, bwd, buf, tabu,
-                              state, False)
+        nr, t = _local_search(cur[s], nr, inr_cur[s], allowed, tt, near, val, budget, fwd, bwd, buf,
+                              tabu, state, False)
         v = _value(cur[s], nr, val, closed)
         cn[s], ct[s], cv[s] = nr, t, v
         ln[s], lt[s], lv[s] = nr, t, v
@@ -592,7 +626,7 @@ def _ils(routes, lengths, allowed, tt, val, budget, closed, ub, iters, stall_max
             g = s
             if ns > 1:
                 g = (s + 1 + _randint(state, ns - 1)) % ns
-            tn, tt_ = _perturb(trial, m, inr_tr, allowed, tt, val, budget, fwd, bwd, buf, tabu,
+            tn, tt_ = _perturb(trial, m, inr_tr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu,
                                keep, state, strength, lb[g], ln[g] if g != s else 0)
             if not tt_ <= budget:
                 stall[s] += 1
@@ -631,7 +665,7 @@ def _ils(routes, lengths, allowed, tt, val, budget, closed, ub, iters, stall_max
 
 
 @njit(cache=True)
-def _improve(routes, lengths, allowed, tt, val, budget, seed):  # pragma: no cover
+def _improve(routes, lengths, allowed, tt, near, val, budget, seed):  # pragma: no cover
     """Local search (no kicks) on every row of ``routes`` in place; returns the times."""
     n = tt.shape[0]
     cap = routes.shape[1]
@@ -648,8 +682,8 @@ def _improve(routes, lengths, allowed, tt, val, budget, seed):  # pragma: no cov
             inr[k] = False
         for k in range(lengths[s]):
             inr[routes[s, k]] = True
-        nr, t = _local_search(routes[s], lengths[s], inr, allowed, tt, val, budget, fwd, bwd, buf,
-                              tabu, state, False)
+        nr, t = _local_search(routes[s], lengths[s], inr, allowed, tt, near, val, budget, fwd, bwd,
+                              buf, tabu, state, False)
         lengths[s] = nr
         times[s] = t
     return times

@@ -13,7 +13,31 @@ from numpy.typing import NDArray
 
 from uuvplan.route.ils import _improve
 
-__all__ = ["improve_route", "improve_routes"]
+__all__ = ["GRANULAR_MIN", "NEAR_K", "improve_route", "improve_routes", "near_matrix"]
+
+#: Up to this many stations every pair counts as near (full scans, the results of small
+#: instances do not depend on the granular neighbourhood).
+GRANULAR_MIN = 128
+#: Nearest stations of each station in the granular neighbourhood of larger instances.
+NEAR_K = 40
+
+
+def near_matrix(travel_time: NDArray[np.float64], k: int = NEAR_K,
+                full_up_to: int = GRANULAR_MIN) -> NDArray[np.bool_]:
+    """Granular neighbourhood: ``near[i, j]`` when j is among the ``k`` nearest of i or i of j.
+
+    Nearness is ``min(T_ij, T_ji)`` [s].  With at most ``full_up_to`` stations
+    every pair is near.
+    """
+    tt = np.asarray(travel_time, dtype=float)
+    n = tt.shape[0]
+    if n <= max(full_up_to, k + 1):
+        return np.ones((n, n), dtype=np.bool_)
+    sym = np.minimum(tt, tt.T)
+    idx = np.argpartition(sym, k, axis=1)[:, : k + 1]  # k nearest and (distance 0) itself
+    near = np.zeros((n, n), dtype=np.bool_)
+    near[np.arange(n)[:, None], idx] = True
+    return near | near.T
 
 
 def improve_routes(
@@ -23,6 +47,7 @@ def improve_routes(
     travel_time: NDArray[np.float64],
     values: NDArray[np.float64],
     budget: float,
+    near: NDArray[np.bool_] | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
     """Local search on every feasible route (rows of ``routes``, ``lengths`` used entries).
 
@@ -40,6 +65,8 @@ def improve_routes(
         Effective station values.
     budget : float
         Time budget [s].
+    near : ndarray (n, n) bool, optional
+        Granular neighbourhood (default :func:`near_matrix` of the times).
 
     Returns
     -------
@@ -48,8 +75,10 @@ def improve_routes(
     """
     r = np.array(routes, dtype=np.int64, copy=True)
     ln = np.array(lengths, dtype=np.int64, copy=True)
-    times = _improve(r, ln, np.ascontiguousarray(allowed, dtype=np.int64),
-                     np.ascontiguousarray(travel_time, dtype=np.float64),
+    tt = np.ascontiguousarray(travel_time, dtype=np.float64)
+    if near is None:
+        near = near_matrix(tt)
+    times = _improve(r, ln, np.ascontiguousarray(allowed, dtype=np.int64), tt, near,
                      np.ascontiguousarray(values, dtype=np.float64), float(budget), 1)
     return r, ln, times
 
