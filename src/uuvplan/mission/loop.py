@@ -30,6 +30,7 @@ gives the same result as a sequential one.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import logging
 import time
@@ -233,7 +234,7 @@ class Mission:
         return self.result()
 
     def result(self) -> MissionResult:
-        """The mission trace so far (complete once :attr:`done`)."""
+        """The mission trace so far (complete once :attr:`done`): a snapshot that later legs do not change."""
         flight = self.execution.flight
         success = bool(
             self.done and self.reached_goal and self.state.remaining_time >= 0 and not self.execution.collisions
@@ -248,12 +249,12 @@ class Mission:
             seed=self.seed,
             options=self.options.to_dict(),
             budget=self.budget,
-            global_plans=self.global_plans,
-            local_plans=self.local_plans,
-            legs=self.legs,
-            visits=self.visits,
-            trajectory=self.execution.trajectory,
-            collisions=self.execution.collisions,
+            global_plans=[copy.copy(g) for g in self.global_plans],  # the last one still counts its legs
+            local_plans=list(self.local_plans),
+            legs=list(self.legs),
+            visits=list(self.visits),
+            trajectory=list(self.execution.trajectory),
+            collisions=list(self.execution.collisions),
             residual_time=float(self.state.remaining_time),
             reached_goal=self.reached_goal,
             finished=self.done,  # mid-mission: summary() says IN PROGRESS
@@ -266,7 +267,7 @@ class Mission:
             anchor=None if anchor is None else {"lon": float(anchor.lon), "lat": float(anchor.lat)},
             area_bounds=[float(b) for b in bounds],
             final_cost=self._final_cost(total_value),
-            events=self.events,
+            events=list(self.events),
             violations=list(flight.violations),
             executed={k: list(v) for k, v in flight.series.items()},
             limits={**self.vehicle.limits.to_dict(), "speed": float(self.vehicle.speed)},
