@@ -239,6 +239,28 @@ def test_viewer_in_headless_chromium(result, tmp_path):
         b.close()
 
 
+@pytest.mark.browser
+@pytest.mark.skipif(BROWSER is None, reason="no chromium binary found (install Debian 'chromium')")
+@pytest.mark.parametrize("anchor", [True, False])
+def test_viewer_of_the_trace_alone(result, result_no_anchor, tmp_path, anchor):
+    """Without a world (no current, no coast) and without an anchor the page still draws its
+    metre axes, scale bar, goal and depth strip on every frame, and no lon/lat ticks or speed key."""
+    res = result if anchor else result_no_anchor
+    path = write_mission_html(res, None, tmp_path / "m.html", n_frames=30)
+    data = json.loads(re.search(r'<script id="mission-data" type="application/json">(.*?)</script>',
+                                path.read_text(), re.S).group(1))
+    b = Browser(BROWSER)
+    try:
+        s = _open(b, path)
+        _scrub_every_frame(b, s, 30)
+        el = _check_elements(b, s, data, geo=anchor)
+        assert el["speedKey"] is None
+        if not anchor:
+            assert el["ticks"]["lon"] == 0 and el["ticks"]["lat"] == 0 and el["place"] == ""
+    finally:
+        b.close()
+
+
 def _check_real_mission(result, world, tmp_path, n_frames=200):
     """Every frame of a real mission's page draws without an error; plans from the vehicle's
     position are drawn from where it was and labelled 'v' in the Now table."""
