@@ -88,3 +88,14 @@ def test_a_trace_without_a_scenario_says_so_in_one_line(saved, tmp_path):
     bad.write_text(json.dumps(data))
     with pytest.raises(DataFormatError, match=r"vehicle\.speed"):
         scenario_of(MissionResult.load(bad))
+
+
+def test_report_rebuilds_a_non_default_world_from_the_trace(saved, tmp_path, capsys):
+    """`uuvplan report mission.json` needs no --scenario: the trace names its world."""
+    from uuvplan.cli import main
+
+    _, result, path = saved
+    out = tmp_path / "report"
+    assert main(["report", str(path), "--out", str(out), "--no-html", "--export", "csv-local"]) == 0
+    assert (out / "fig9_mission_map.png").is_file() and (out / "table1.csv").is_file()
+    assert result.summary().splitlines()[0] in capsys.readouterr().out

@@ -22,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=None,
                    help="output directory (default: the directory of RESULT)")
     p.add_argument("--scenario", type=Path, default=None,
-                   help="scenario TOML the mission was flown in (default: the embedded default)")
+                   help="scenario TOML the mission was flown in (default: the one mission.json records; "
+                        "the embedded default for traces older than schema 3)")
     p.add_argument("--currents", type=Path, default=None, metavar="FILE.nc",
                    help="the NetCDF currents the mission was flown with (uuvplan mission --currents)")
     p.add_argument("--export", default=None, metavar="FMT,...",

@@ -99,7 +99,8 @@ def rebuild_world(result: MissionResult, scenario: Any = None) -> tuple[Any, Any
     result : MissionResult
         The saved trace (its ``seed`` and ``scenario_name`` are used).
     scenario : Scenario, optional
-        The scenario it was flown in (default: the embedded default scenario).
+        The scenario it was flown in (default: the one the trace records, else the
+        embedded default scenario).
 
     Returns
     -------
@@ -111,10 +112,13 @@ def rebuild_world(result: MissionResult, scenario: Any = None) -> tuple[Any, Any
         The trace has no integer seed, names another scenario, or the rebuilt
         world's stations are not the ones the trace recorded.
     """
+    from uuvplan.mission.rebuild import scenario_of
     from uuvplan.mission.vehicle import mission_setup
     from uuvplan.scenario import default_scenario
 
-    scenario = default_scenario() if scenario is None else scenario
+    if scenario is None:
+        # The trace records its scenario (schema 3); older traces: the embedded default.
+        scenario = scenario_of(result) if result.scenario is not None else default_scenario()
     if result.seed is None:
         raise ScenarioError(
             "the mission result has no integer seed (flown from a SeedSequence), so its world "
@@ -190,7 +194,18 @@ def rebuild_report(
     written = write_mission_report(result, world, out, figures=figures, limits=limits, save_trace=False,
                                    dpi=dpi)
     if fmts:
-        written += export_many(result, fmts, out)
+        if world is not None:
+            depth_limit = world.depth_limit
+        else:
+            from uuvplan.errors import DataFormatError
+            from uuvplan.mission.rebuild import depth_limit_of
+
+            try:
+                depth_limit = depth_limit_of(result)  # the seabed of the recorded world (None: none)
+            except DataFormatError as exc:
+                log.warning("waypoint depths not checked against the seabed: %s", exc)
+                depth_limit = None
+        written += export_many(result, fmts, out, depth_limit=depth_limit)
     if html:
         written.append(write_mission_html(result, world, out / "mission.html"))
     return written
