@@ -29,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "trials",
         help="Table II: the default network transformed by Gaussian noise per trial",
         description="Table II protocol: per trial the network is moved by Gaussian noise and a "
-        "whole mission is flown. Writes table2.csv and table2.md to --out and prints them.",
+        "whole mission is flown. Writes table2.csv, table2.md and table2.png to --out and prints them.",
     )
     _common(t, n=30, out="experiment_trials")
     t.set_defaults(func=run_trials_cmd)
