@@ -99,3 +99,13 @@ def test_report_rebuilds_a_non_default_world_from_the_trace(saved, tmp_path, cap
     assert main(["report", str(path), "--out", str(out), "--no-html", "--export", "csv-local"]) == 0
     assert (out / "fig9_mission_map.png").is_file() and (out / "table1.csv").is_file()
     assert result.summary().splitlines()[0] in capsys.readouterr().out
+
+
+def test_the_network_record_is_the_truths(saved):
+    scenario, _, path = saved
+    net = MissionResult.load(path).network
+    truth = mission_setup(scenario, 4, None).world
+    np.testing.assert_array_equal(np.asarray(net.anchors), np.asarray(truth.snapshot(0.0).anchors))
+    np.testing.assert_array_equal(np.asarray(net.death_times), np.asarray(truth.network.death_times))
+    assert (net.start, net.goal) == (0, len(net.anchors) - 1)
+    assert len(net.values) == len(net.drifting) == len(net.drift_bounds) == len(net.anchors)

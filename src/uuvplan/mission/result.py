@@ -200,6 +200,52 @@ class ViolationRecord:
     segments: int = 1
 
 
+@dataclass(frozen=True)
+class NetworkRecord:
+    """The network as first broadcast, and the truth's station deaths (``MissionResult.stations``).
+
+    Attributes
+    ----------
+    anchors, positions : list of [x, y, z]
+        Mooring anchors and broadcast positions at t = 0 [m].
+    values : list of float
+        Station values.
+    drifting : list of bool
+        Which stations drift.
+    drift_bounds : list of float
+        Excursion bound of each station [m].
+    death_times : list of float
+        Time [s] each station leaves the network (``inf``: never).
+    start, goal : int
+        Start and goal station (0-based).
+    """
+
+    anchors: list[list[float]]
+    positions: list[list[float]]
+    values: list[float]
+    drifting: list[bool]
+    drift_bounds: list[float]
+    death_times: list[float]
+    start: int
+    goal: int
+
+    @classmethod
+    def from_stations(cls, stations: dict[str, Any]) -> NetworkRecord:
+        """The record of a trace's ``stations`` dict (keys missing in older traces are empty)."""
+        n = len(stations.get("anchors", []))
+        deaths = stations.get("death_times")
+        return cls(
+            anchors=[list(map(float, a)) for a in stations.get("anchors", [])],
+            positions=[list(map(float, a)) for a in stations.get("positions", stations.get("anchors", []))],
+            values=[float(v) for v in stations.get("values", [])],
+            drifting=[bool(d) for d in stations.get("drifting", [False] * n)],
+            drift_bounds=[float(b) for b in stations.get("drift_bounds", [0.0] * n)],
+            death_times=[float(d) for d in deaths] if deaths is not None else [float("inf")] * n,
+            start=int(stations.get("start", 0)),
+            goal=int(stations.get("goal", max(n - 1, 0))),
+        )
+
+
 @dataclass
 class MissionResult:
     """Everything a mission did (see the module docstring)."""
@@ -245,6 +291,11 @@ class MissionResult:
     schema_version: int = SCHEMA_VERSION
 
     # -- derived quantities -------------------------------------------------------------------
+    @property
+    def network(self) -> NetworkRecord:
+        """:attr:`stations` as a typed record."""
+        return NetworkRecord.from_stations(self.stations)
+
     @property
     def visited_stations(self) -> list[int]:
         """Station sequence actually visited, start and goal included (0-based)."""
