@@ -26,8 +26,8 @@ is per N) and prints one row:
   finishes within ``--exact-limit`` seconds; only for N <= ``--exact-max``);
 * ``mission s``: wall time of ``uuvplan.mission.run_mission`` (``de-ls``
   global, ``de`` local, seed 1) to the goal, when the process for that N
-  ends within 600 s + ``--mission-limit`` (otherwise the N is measured again
-  without the mission, ``-``), with its outcome;
+  ends within ``--process-limit`` (600 s) + ``--mission-limit`` (otherwise
+  the N is measured again without the mission, ``-``), with its outcome;
 * ``peak MiB``: the process's peak resident memory after planning and after
   the mission (``resource.getrusage``).
 
@@ -213,6 +213,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--exact-limit", type=float, default=60.0, help="exact solver time limit [s]")
     ap.add_argument("--mission-limit", type=float, default=600.0,
                     help="seconds a whole mission may take before it is given up (0: skip)")
+    ap.add_argument("--process-limit", type=float, default=600.0,
+                    help="seconds the planning measures of one N may take (plus the mission's)")
     ap.add_argument("--no-pyvrp", dest="pyvrp", action="store_false", help="skip PyVRP")
     ap.add_argument("--one", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -236,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
         row = None
         for limit in ((args.mission_limit, 0.0) if args.mission_limit > 0 else (0.0,)):
             cmd = [*base, "--mission-limit", str(limit), "--one", str(n)]
-            budget = 600.0 + limit + (args.exact_limit if n <= args.exact_max else 0.0)
+            budget = args.process_limit + limit + (args.exact_limit if n <= args.exact_max else 0.0)
             try:
                 out = subprocess.run(cmd, capture_output=True, text=True, timeout=budget)
             except subprocess.TimeoutExpired:
