@@ -67,10 +67,11 @@ class InnerLayer:
         self.charge = charge
         self.spec = planner_spec("path", options.local_method)
         self.params = path_params(options.local_method, options.local_params)
-        # The way-home estimate needs a time, not a path to fly: a small, short DE run
-        # (its time can only be longer than the optimum's, so it errs on the safe side).
+        # The way-home estimate needs a time, not a path to fly: a small, short DE run without
+        # the final polish (its time can only be longer than the optimum's, so it errs on the
+        # safe side; the polish halved the run's cost for a fraction of a per cent of time).
         self.home_params = path_params(
-            options.local_method, {"pop_size": 16, "max_generations": 60, **options.local_params}
+            options.local_method, {"pop_size": 16, "max_generations": 60, "polish": False, **options.local_params}
         ) if options.local_method == "de" else self.params
         self.safety = LegSafety(options, vehicle.limits, self.params, events)
         self.records: list[LocalPlanRecord] = []
