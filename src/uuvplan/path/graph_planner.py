@@ -39,6 +39,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -225,13 +226,29 @@ def _edge_weights(
         _, _, r = problem.obstacles.circles(np.array([problem.t0]))
         step = max(float(np.min(r)) / 4.0, 1.0)
         k = max(2, math.ceil(float(length.max()) / step) + 1)
+        near_obs = _may_touch_static(problem.obstacles, pts, length)
         f = np.linspace(0.0, 1.0, k)
-        px = pts[:, 0, 0, None] + f * (pts[:, -1, 0] - pts[:, 0, 0])[:, None]
-        py = pts[:, 0, 1, None] + f * (pts[:, -1, 1] - pts[:, 0, 1])[:, None]
-        pt = times[:, 0, None] + f * (times[:, -1] - times[:, 0])[:, None]
-        bad |= (problem.obstacles.clearance(pt, px, py) < 0).any(axis=1)
+        e0, e1, t_e = pts[near_obs, 0], pts[near_obs, -1], times[near_obs]
+        px = e0[:, 0, None] + f * (e1[:, 0] - e0[:, 0])[:, None]
+        py = e0[:, 1, None] + f * (e1[:, 1] - e0[:, 1])[:, None]
+        pt = t_e[:, 0, None] + f * (t_e[:, -1] - t_e[:, 0])[:, None]
+        hit = np.zeros(len(src), dtype=bool)
+        hit[near_obs] = (problem.obstacles.clearance(pt, px, py) < 0).any(axis=1)
+        bad |= hit
     w[bad] = np.inf
     return w, dur
+
+
+def _may_touch_static(obstacles: Any, pts: FloatArray, length: FloatArray) -> NDArray[np.bool_]:
+    """Edges the obstacle test must sample: all of them, except for fixed circles, where an
+    edge whose midpoint is farther from every circle than half its length cannot touch one."""
+    if not isinstance(obstacles, StaticCircles):
+        return np.ones(len(length), dtype=bool)
+    mid = 0.5 * (pts[:, 0, :2] + pts[:, -1, :2])
+    gap = np.full(len(length), np.inf)
+    for cx, cy, rad in zip(obstacles.x, obstacles.y, obstacles.radius, strict=True):  # a few dozen circles
+        gap = np.minimum(gap, np.hypot(mid[:, 0] - cx, mid[:, 1] - cy) - rad)
+    return np.asarray(gap <= 0.5 * length + 1e-6)
 
 
 def _motion_from(problem: LegProblem, pts: FloatArray, t_dep: FloatArray):
