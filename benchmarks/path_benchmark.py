@@ -150,12 +150,14 @@ def collision_free(r) -> bool:  # type: ignore[no-untyped-def]
 
 def mission_legs(seeds: list[int]) -> None:
     """Section 4: run default-scenario missions and report every local plan they request."""
-    import uuvplan.mission.loop as loop
+    import uuvplan.mission.inner_layer as inner
+    import uuvplan.mission.safety as safety
     from uuvplan.mission import Mission, options_from_scenario
     from uuvplan.scenario import default_scenario
 
     records: list[dict] = []
-    real_plan, real_refine = loop.plan_path, loop.refine_path
+    # The inner layer plans and refines; the safety fallbacks plan again (fresh plan, graph reference).
+    real_plan, real_refine = inner.plan_path, inner.refine_path
 
     def timed(kind, fn, problem, *args, **kwargs):  # type: ignore[no-untyped-def]
         c0 = time.thread_time()
@@ -172,8 +174,8 @@ def mission_legs(seeds: list[int]) -> None:
         method = k.get("method", a[0] if a else "de")
         return timed("plan" if method == "de" else method, real_plan, problem, problem, *a, **k)
 
-    loop.plan_path = plan
-    loop.refine_path = lambda prev, problem, *a, **k: timed("refine", real_refine, problem, prev, problem, *a, **k)
+    inner.plan_path = safety.plan_path = plan
+    inner.refine_path = lambda prev, problem, *a, **k: timed("refine", real_refine, problem, prev, problem, *a, **k)
     print("== 4. mission legs (default scenario: coast, time-varying vortex field, obstacles, paper limits) ==")
     print(f"{'seed':>4s} {'#':>3s} {'kind':6s} {'D km':>5s} {'t0 s':>7s} {'line':>9s} {'planned':>9s} {'gain%':>6s} "
           f"{'feas':>4s} {'max sway':>8s} {'cpu s':>6s} {'evals':>6s}")
@@ -208,7 +210,8 @@ def mission_legs(seeds: list[int]) -> None:
                              f"{len(records)} local plans, planning CPU {plan_cpu:.2f} s, "
                              f"mission wall {wall:.2f} s (process CPU {proc:.2f} s)")
     finally:
-        loop.plan_path, loop.refine_path = real_plan, real_refine
+        inner.plan_path = safety.plan_path = real_plan
+        inner.refine_path = real_refine
     print("(* straight line infeasible; gain = straight-line time saved; kind: plan = de, refine = de warm-started,"
           " graph = the mission's fallback for a plan that is not collision-free; cpu = thread CPU of one call)")
     for line_ in summaries:
