@@ -81,3 +81,23 @@ def test_mission_progress_lines():
     line = buf.getvalue()
     assert line.startswith("mission: leg 3, t = 2,084 s (14 % of 14,400 s), 4 stations visited, "
                            "at station 11, ") and line.endswith(" elapsed\n")
+
+
+def test_an_unsuccessful_run_is_reported_with_its_verdict(capsys):
+    """A run that reached the goal but broke a limit says so, not just 'goal reached'."""
+    from types import SimpleNamespace
+
+    from uuvplan.cli.experiment import _report
+
+    ok = SimpleNamespace(index=0, result={"success": False, "message": "goal reached",
+                                          "verdict": "GOAL REACHED WITH 2 LIMIT VIOLATIONS"})
+    old = SimpleNamespace(index=1, result={"success": False, "message": "goal reached", "collisions": 3})
+    exp = SimpleNamespace(ok_records=[ok, old], failed_records=[], records=[ok, old], n=2, n_resumed=0,
+                          name="montecarlo")
+    try:
+        _report(exp, [])
+    except AttributeError:
+        pass  # the summary line needs more of a real result; the per-run lines came first
+    out = capsys.readouterr().out
+    assert "run 1 unsuccessful: GOAL REACHED WITH 2 LIMIT VIOLATIONS (goal reached)" in out
+    assert "run 2 unsuccessful: goal reached 3 collision samples" in out  # a record of an older version

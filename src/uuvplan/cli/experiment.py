@@ -119,6 +119,9 @@ def _report(exp: ExperimentResult, files: list[Path]) -> None:
     for rec in exp.ok_records:  # finished, but the mission did not succeed: say why
         r = rec.result or {}
         if not r.get("success", True):
+            if r.get("verdict"):  # the mission's own verdict, e.g. GOAL REACHED WITH 2 LIMIT VIOLATIONS
+                print(f"  run {rec.index + 1} unsuccessful: {r['verdict']} ({r.get('message', '')})")
+                continue
             why = f"{r.get('collisions', 0)} collision samples" if r.get("collisions") else ""
             print(f"  run {rec.index + 1} unsuccessful: {r.get('message', '')} {why}".rstrip())
     failed = exp.failed_records

@@ -204,6 +204,7 @@ def trial_record(index: int, result: Any) -> dict[str, Any]:
         "n_stations": len(result.stations.get("values", [])) if result.stations else None,
         "route": [int(s) + 1 for s in result.visited_stations],  # 1-based, as the paper
         "message": str(result.message),
+        "verdict": str(result.verdict),
     }
 
 
@@ -259,6 +260,7 @@ def montecarlo_record(index: int, result: Any, n_stations: int, speed: float) ->
         "cpu_time": float(result.planning_cpu_time),
         "wall_time": float(result.wall_time),
         "message": str(result.message),
+        "verdict": str(result.verdict),
     }
 
 
