@@ -93,11 +93,8 @@ def test_an_unsuccessful_run_is_reported_with_its_verdict(capsys):
                                           "verdict": "GOAL REACHED WITH 2 LIMIT VIOLATIONS"})
     old = SimpleNamespace(index=1, result={"success": False, "message": "goal reached", "collisions": 3})
     exp = SimpleNamespace(ok_records=[ok, old], failed_records=[], records=[ok, old], n=2, n_resumed=0,
-                          name="montecarlo")
-    try:
-        _report(exp, [])
-    except AttributeError:
-        pass  # the summary line needs more of a real result; the per-run lines came first
+                          n_executed=2, wall_time=1.0, name="montecarlo")
+    _report(exp, [])
     out = capsys.readouterr().out
     assert "run 1 unsuccessful: GOAL REACHED WITH 2 LIMIT VIOLATIONS (goal reached)" in out
     assert "run 2 unsuccessful: goal reached 3 collision samples" in out  # a record of an older version
