@@ -206,7 +206,10 @@ def mission_waypoints(result: MissionResult, tolerance: float = DEFAULT_TOLERANC
         in time to the visit) and the RDP break points between them.
     """
     if not np.isfinite(tolerance) or tolerance < 0:
-        raise ScenarioError(f"export tolerance must be >= 0 metres, got {tolerance}")
+        raise ScenarioError(
+            f"export tolerance (--tolerance): must be a finite number of metres >= 0 (0 keeps every sample), "
+            f"got {tolerance}"
+        )
     traj = trajectory_array(result)
     n = traj.shape[0]
     limits = None
