@@ -32,7 +32,6 @@ import argparse
 import contextlib
 import dataclasses
 import math
-import signal
 import sys
 import tempfile
 import time
@@ -47,6 +46,7 @@ import numpy as np
 from uuvplan.env.currents import CurrentField, UniformCurrent
 from uuvplan.env.obstacles import ObstacleField, StaticCircles
 from uuvplan.errors import UuvplanError
+from uuvplan.experiments.runner import sigalrm_after
 from uuvplan.mission import Mission, MissionOptions, MissionResult
 from uuvplan.registry import PlannerSpec, planner_spec, register, unregister
 from uuvplan.scenario import build_world, default_scenario
@@ -215,18 +215,9 @@ class _Hang(BaseException):
     pass
 
 
-@contextlib.contextmanager
-def _limit(seconds: float) -> Iterator[None]:
-    def expire(signum: int, frame: Any) -> None:
-        raise _Hang
-
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
+def _limit(seconds: float) -> contextlib.AbstractContextManager[None]:
+    """Stop a run that takes longer than ``seconds`` (the runner's nesting alarm)."""
+    return sigalrm_after(seconds, _Hang)
 
 
 def _clean(seed: int, options: MissionOptions = FAST) -> tuple[Any, Any, MissionResult]:
