@@ -28,16 +28,12 @@ from uuvplan.mission.legtime import LegTimeModel
 from uuvplan.mission.options import MissionOptions
 from uuvplan.mission.planners import route_params
 from uuvplan.mission.result import GlobalPlanRecord, LegRecord
-from uuvplan.mission.state import EventKind, EventLog, RoutePlan, Speculation, VehicleState
+from uuvplan.mission.state import EventKind, EventLog, PlanJob, RoutePlan, Speculation, VehicleState
 from uuvplan.route import RouteProblem, RouteResult, plan_route
 
 log = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
-
-#: What a route plan job returns: the result, its problem, the leg times [s] and its CPU time [s].
-PlanJob = tuple[RouteResult, RouteProblem, FloatArray, float]
-
 
 class BaseLayer:
     """Route planning for one mission.
@@ -147,6 +143,7 @@ class BaseLayer:
         """Pose and solve one route problem (runs in the worker thread when concurrent)."""
         t0 = time.perf_counter()
         problem, travel = self.route_problem(snap, origin, budget, excluded, t, factor, goal_ratio)
+        error = None
         try:
             result = plan_route(
                 problem, method=self.options.global_method, rng=rng, params=self.params, warm_start=warm
@@ -154,10 +151,10 @@ class BaseLayer:
         except Exception as exc:  # a planner boundary: a failing (registered) planner must not end the mission
             log.warning("t=%.0f s: route planner %r failed: %s", t, self.options.global_method, exc,
                         exc_info=not isinstance(exc, UuvplanError))
+            error = f"{type(exc).__name__}: {exc}"
             result = RouteResult(route=[], value=0.0, time=float("inf"), cost=float("inf"), feasible=False,
-                                 method=self.options.global_method,
-                                 message=f"planner failed: {type(exc).__name__}: {exc}")
-        return result, problem, travel, time.perf_counter() - t0
+                                 method=self.options.global_method, message=f"planner failed: {error}")
+        return PlanJob(result, problem, travel, time.perf_counter() - t0, error)
 
     # ------------------------------------------------------------------ plans
     def plan(self, st: VehicleState, reason: str, blocked: Mapping[int, float], current: RoutePlan | None,
@@ -172,20 +169,20 @@ class BaseLayer:
             snap = self.world.snapshot(st.t, st.position)
             rng = np.random.default_rng(self.seeds.spawn(1)[0])
             warm = current.result if current is not None else None
-            result, problem, travel, cpu = self.plan_job(
+            result, problem, travel, cpu, error = self.plan_job(
                 snap, st.position, budget, self.excluded(snap, st.visited, st.missed, blocked, st.t), st.t,
                 rng, warm, factor, goal_ratio,
             )
             self.charge(cpu)
         else:
-            result, problem, travel, cpu = adopted.future.result()
+            result, problem, travel, cpu, error = adopted.future.result()
             factor = adopted.factor
             goal_ratio = adopted.goal_ratio
             reason = f"{reason} (concurrent)"
         if self.first_problem is None:
             self.first_problem = problem
-        if result.message.startswith("planner failed:"):
-            self.events.add(EventKind.PLANNER_FAILED, st.t, layer="route", message=result.message)
+        if error is not None:
+            self.events.add(EventKind.PLANNER_FAILED, st.t, layer="route", message=error)
         route = self._route_of(result, problem)
         if route is None:
             # Not even the direct leg to the goal fits: head for the goal (safety).
@@ -280,4 +277,4 @@ class BaseLayer:
         least as predicted), and the plan is feasible."""
         if speculation is None or not leg.reached or speculation.target != leg.to_station:
             return False
-        return remaining_time >= speculation.predicted_budget and bool(speculation.future.result()[0].feasible)
+        return remaining_time >= speculation.predicted_budget and bool(speculation.future.result().result.feasible)

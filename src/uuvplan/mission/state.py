@@ -11,7 +11,7 @@ from __future__ import annotations
 import enum
 from concurrent.futures import Future
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,6 +27,7 @@ __all__ = [
     "FollowOutcome",
     "LegOutcome",
     "MissionProgress",
+    "PlanJob",
     "RoutePlan",
     "Speculation",
     "VehicleState",
@@ -129,6 +130,16 @@ class RoutePlan:
     legs_done: int = 0
 
 
+class PlanJob(NamedTuple):
+    """What a route plan job returns."""
+
+    result: RouteResult
+    problem: RouteProblem
+    travel: FloatArray  #: leg times [s]
+    cpu: float  #: CPU time [s]
+    error: str | None = None  #: the planner's exception, when it raised (``result`` is then infeasible)
+
+
 @dataclass
 class Speculation:
     """A base-layer plan computed in the background during a leg."""
@@ -138,4 +149,4 @@ class Speculation:
     predicted_budget: float
     factor: float  # leg-time correction the background plan uses
     goal_ratio: float  # way-home correction the background plan uses
-    future: Future[tuple[RouteResult, RouteProblem, FloatArray, float]]
+    future: Future[PlanJob]

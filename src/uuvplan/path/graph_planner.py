@@ -407,13 +407,15 @@ def graph_path(problem: LegProblem, params: GraphParams | None = None) -> PathRe
     pts[-1] = problem.goal
     mode = "steady csgraph" if steady else "time-dependent heap"
     message = f"{mode}, h={lat.h:.1f} m, {len(neighbour_offsets(params.radius))}-connected"
+    smooth = None
+    if params.smooth and problem.limits is not None:
+        smooth = evaluate_path(problem, resample(_smoothed(problem, pts), params.final_spacing), method="graph",
+                               wall_time=time.perf_counter() - t_start, message=f"{message}, corners rounded")
+        if _rank(smooth) == (False, False):  # collision-free and flyable: the raw route cannot beat it
+            return smooth
     raw = evaluate_path(problem, resample(pts, params.final_spacing), method="graph",
                         wall_time=time.perf_counter() - t_start, message=message)
-    if not params.smooth or problem.limits is None:
-        return raw
-    smooth = evaluate_path(problem, resample(_smoothed(problem, pts), params.final_spacing), method="graph",
-                           wall_time=time.perf_counter() - t_start, message=f"{message}, corners rounded")
-    return smooth if _rank(smooth) <= _rank(raw) else raw
+    return smooth if smooth is not None and _rank(smooth) <= _rank(raw) else raw
 
 
 def _rank(r: PathResult) -> tuple[bool, bool]:
