@@ -73,3 +73,19 @@ def test_export_cli_takes_the_seabed_from_the_trace(tmp_path, capsys, caplog):
     z = np.array([float(r["z"]) for r in rows])
     assert np.all(z <= 35.0 + 1e-6) and np.all(z >= -1e-9)
     assert all(abs(float(r["depth_limit"]) - 35.0) < 1e-9 for r in rows)
+
+
+def test_export_refuses_a_seabed_it_cannot_rebuild(tmp_path, capsys):
+    """A trace flown over a seabed whose world cannot be rebuilt (its chart is gone) is one error
+    line and exit 2: its depths would otherwise go out unchecked."""
+    from pathlib import Path
+
+    data = json.loads((Path(__file__).parent / "data" / "small_mission.json").read_text())
+    data.update(schema_version=3, bathymetry={"seabed": {"kind": "flat", "depth": 50.0}, "clearance": 5.0},
+                scenario='name = "x"\n[coast]\nsource = "/nonexistent/chart.png"\n')
+    src = tmp_path / "m.json"
+    src.write_text(json.dumps(data))
+    assert main(["export", str(src), "-f", "csv-local", "-o", str(tmp_path / "o.csv")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error:") and "cannot be rebuilt" in err and "\n" not in err
+    assert not (tmp_path / "o.csv").exists()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from uuvplan.export.formats import EXPORT_FORMATS, export_many, parse_formats
@@ -41,16 +40,11 @@ def run(args: argparse.Namespace) -> int:
     formats = [f.name for f in parse_formats(args.formats)]  # bad names fail before any I/O
     result = MissionResult.load(args.result)
     out = args.out if args.out is not None else args.result.parent
-    depth_limit = None
-    if result.bathymetry is not None:
-        # The seabed comes back with the world the trace records (scenario + seed).
-        from uuvplan.errors import DataFormatError
-        from uuvplan.mission.rebuild import depth_limit_of
+    # The seabed comes back with the world the trace records (scenario + seed); a trace flown
+    # over a seabed that cannot be rebuilt is an error: its depths would go out unchecked.
+    from uuvplan.mission.rebuild import depth_limit_of
 
-        try:
-            depth_limit = depth_limit_of(result)
-        except DataFormatError as exc:
-            print(f"warning: waypoint depths not checked against the seabed: {exc}", file=sys.stderr)
+    depth_limit = depth_limit_of(result)
     for path in export_many(result, formats, out, stem=args.result.stem, tolerance=args.tolerance,
                             depth_limit=depth_limit):
         print(path)

@@ -72,7 +72,8 @@ def world_of(result: MissionResult) -> Any:
 
 def depth_limit_of(result: MissionResult) -> Any:
     """The depth limit (:class:`~uuvplan.env.bathymetry.DepthLimit`) the mission kept to, or
-    ``None`` when it had no bathymetry; rebuilt with :func:`world_of`."""
+    ``None`` when it had no bathymetry; rebuilt with :func:`world_of` (a DataFormatError when
+    the trace has a seabed that cannot be rebuilt: exports must not go out unchecked)."""
     if result.bathymetry is None:
         return None
     return world_of(result).depth_limit

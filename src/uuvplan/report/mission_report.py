@@ -197,14 +197,9 @@ def rebuild_report(
         if world is not None:
             depth_limit = world.depth_limit
         else:
-            from uuvplan.errors import DataFormatError
             from uuvplan.mission.rebuild import depth_limit_of
 
-            try:
-                depth_limit = depth_limit_of(result)  # the seabed of the recorded world (None: none)
-            except DataFormatError as exc:
-                log.warning("waypoint depths not checked against the seabed: %s", exc)
-                depth_limit = None
+            depth_limit = depth_limit_of(result)  # the seabed of the recorded world (None: none)
         written += export_many(result, fmts, out, depth_limit=depth_limit)
     if html:
         written.append(write_mission_html(result, world, out / "mission.html"))
