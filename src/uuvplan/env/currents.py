@@ -207,6 +207,11 @@ class UniformCurrent(CurrentField):
         return math.hypot(float(self.u), float(self.v))
 
 
+#: Sum the vortices of :class:`VortexField` with the compiled :func:`uuvplan.env._kernels.vortex_sum`
+#: (False: with numpy, :func:`lamb_oseen_velocity`; the two agree to rounding).
+COMPILED_VORTICES = True
+
+
 def lamb_oseen_velocity(
     x: ArrayLike,
     y: ArrayLike,
@@ -551,13 +556,34 @@ class VortexField(CurrentField):
 
     def velocity(self, t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
         ta = np.asarray(t, dtype=float)
-        _, xa, ya = _broadcast(ta, x, y)
-        if self.count == 0:
-            return np.zeros(xa.shape), np.zeros(xa.shape)
-        # Parameters are computed on t's own shape (often much smaller than x's), then broadcast.
-        cx, cy, rad, strength = self.parameters(ta)
-        u, v = lamb_oseen_velocity(xa[..., None], ya[..., None], cx, cy, rad, strength)
-        return u.sum(axis=-1), v.sum(axis=-1)
+        if not COMPILED_VORTICES:
+            _, xa, ya = _broadcast(ta, x, y)
+            if self.count == 0:
+                return np.zeros(xa.shape), np.zeros(xa.shape)
+            cx, cy, rad, strength = self.parameters(ta)
+            u, v = lamb_oseen_velocity(xa[..., None], ya[..., None], cx, cy, rad, strength)
+            return u.sum(axis=-1), v.sum(axis=-1)
+        from ._kernels import vortex_sum
+
+        xa = np.asarray(x, dtype=float)
+        ya = np.asarray(y, dtype=float)
+        if xa.shape != ya.shape or (ta.ndim and ta.shape != xa.shape):
+            _, xa, ya = _broadcast(ta, xa, ya)
+        shape = xa.shape
+        n = self.count
+        if n == 0:
+            return np.zeros(shape), np.zeros(shape)
+        # Parameters are computed on t's own shape (often much smaller than x's).
+        params = self.parameters(ta)
+        per_point = ta.ndim > 0
+        if per_point:
+            params = tuple(np.ascontiguousarray(np.broadcast_to(a, (*shape, n)).reshape(-1, n)) for a in params)
+        else:
+            params = tuple(a.reshape(1, n) for a in params)
+        # reshape copies a broadcast or strided input into the contiguous 1-D the kernel takes
+        u, v = vortex_sum(np.ascontiguousarray(xa.reshape(-1)), np.ascontiguousarray(ya.reshape(-1)), *params,
+                          per_point)
+        return u.reshape(shape), v.reshape(shape)
 
     def is_steady(self) -> bool:
         """True only without vortices (the parameters vary in time)."""

@@ -30,6 +30,9 @@ FloatArray = NDArray[np.float64]
 
 #: Upper bound on densified samples processed at once (bounds peak memory).
 _CHUNK_SAMPLES = 1_000_000
+#: Test segments with the compiled kernel of :mod:`uuvplan.env._kernels` (False: the numpy
+#: version, its reference; the two agree bit for bit).
+_COMPILED = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,7 +182,16 @@ class LandMask:
         finite = np.isfinite(length)
         n_sub = np.ones(m, dtype=np.int64)
         n_sub[finite] = np.maximum(1, np.ceil(length[finite] / step)).astype(np.int64)
-        # Process in chunks of segments so that peak memory stays bounded.
+        if _COMPILED:
+            from ._kernels import segments_touch_land
+
+            xmin, ymin, _, _ = self.bounds
+            f = np.ascontiguousarray
+            return segments_touch_land(f(x0, dtype=float), f(y0, dtype=float), f(x1, dtype=float),
+                                       f(y1, dtype=float), n_sub, f(self.water, dtype=bool), float(xmin),
+                                       float(ymin), float(self._cell[0]), float(self._cell[1]))
+        # The numpy version (the reference of the compiled one), in chunks of segments so that
+        # peak memory stays bounded.
         n_pts = n_sub + 1
         csum = np.cumsum(n_pts)
         start = 0

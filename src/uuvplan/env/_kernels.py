@@ -1,0 +1,124 @@
+"""The compiled formulas of the environment layer (numba, ``cache=True``).
+
+* :func:`segments_touch_land`, the segment-against-raster test of
+  :class:`uuvplan.env.landmask.LandMask`;
+* :func:`vortex_sum`, the sum of Lamb-Oseen vortices (paper eq. 5) of
+  :class:`uuvplan.env.currents.VortexField`.
+
+:func:`segments_touch_land` is the same test as ``LandMask._touch_chunk``
+(the numpy version, kept as the reference the tests compare against): every
+segment is sampled at ``n_sub + 1`` points at most half a cell apart, a
+sample on land or outside the area touches, and where two consecutive
+samples differ in both row and column the side cell the segment cuts is
+tested too.  The arithmetic is the numpy version's, operation for
+operation, so the two give the same answers bit for bit; the compiled loop
+only avoids building the sample arrays (the leg-time matrices test every
+station pair at each re-plan, and drifting stations defeat the pair cache).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@numba.njit(cache=True, nogil=True)
+def _cell(px: float, py: float, xmin: float, ymin: float, cdx: float, cdy: float,
+          ny: int, nx: int) -> tuple[int, int, bool]:
+    col = np.floor((px - xmin) / cdx)
+    row = np.floor((py - ymin) / cdy)
+    inside = col >= 0 and col < nx and row >= 0 and row < ny
+    if not inside:
+        return 0, 0, False
+    return int(row), int(col), True
+
+
+@numba.njit(cache=True, nogil=True)
+def segments_touch_land(x0: FloatArray, y0: FloatArray, x1: FloatArray, y1: FloatArray,
+                        n_sub: NDArray[np.int64], water: BoolArray, xmin: float, ymin: float,
+                        cdx: float, cdy: float) -> BoolArray:
+    """True for each segment ``(x0, y0) -> (x1, y1)`` [m] sampled at ``n_sub + 1`` points that touches land.
+
+    ``water`` is the raster (rows along y), ``(xmin, ymin)`` its lower-left
+    corner and ``(cdx, cdy)`` its cell size [m].
+    """
+    m = x0.size
+    ny, nx = water.shape
+    out = np.zeros(m, dtype=np.bool_)
+    for s in range(m):
+        n = n_sub[s]
+        ax, ay = x0[s], y0[s]
+        ddx = x1[s] - ax
+        ddy = y1[s] - ay
+        hit = False
+        prev_x = prev_y = 0.0
+        prev_r = prev_c = 0
+        prev_in = False
+        for k in range(n + 1):
+            t = k / n
+            px = ax + t * ddx
+            py = ay + t * ddy
+            r, c, inside = _cell(px, py, xmin, ymin, cdx, cdy, ny, nx)
+            if not (inside and water[r, c]):
+                hit = True
+                break
+            if k > 0 and prev_in and r != prev_r and c != prev_c:
+                xb = xmin + max(prev_c, c) * cdx
+                yb = ymin + max(prev_r, r) * cdy
+                tx = (xb - prev_x) / (px - prev_x)
+                ty = (yb - prev_y) / (py - prev_y)
+                # tx < ty: the x boundary is crossed first -> side cell (row before, column after).
+                if (not water[prev_r, c] and tx <= ty) or (not water[r, prev_c] and ty <= tx):
+                    hit = True
+                    break
+            prev_x, prev_y, prev_r, prev_c, prev_in = px, py, r, c, inside
+        out[s] = hit
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def vortex_sum(x: FloatArray, y: FloatArray, cx: FloatArray, cy: FloatArray, radius: FloatArray,
+               strength: FloatArray, per_point: bool) -> tuple[FloatArray, FloatArray]:
+    """Velocity ``(u, v)`` [m/s] at points ``(x, y)`` [m] (1-D) of vortices with parameters ``(q, n)``.
+
+    Row ``p`` of the parameters belongs to point ``p`` when ``per_point``,
+    else row 0 to every point.  The formula is
+    :func:`uuvplan.env.currents.lamb_oseen_velocity`'s, term for term, and
+    the terms are added in numpy's order for a short reduction (the first
+    term plus the sum of the rest), so the results agree with the numpy
+    version to a few units in the last place (libm's ``expm1`` and numpy's
+    differ by one now and then).
+    """
+    m = x.size
+    nv = cx.shape[1]
+    u = np.empty(m)
+    v = np.empty(m)
+    two_pi = 2.0 * np.pi
+    for p in range(m):
+        q = p if per_point else 0
+        u_first = v_first = 0.0
+        u_rest = v_rest = 0.0
+        for i in range(nv):
+            dx = x[p] - cx[q, i]
+            dy = y[p] - cy[q, i]
+            r2 = dx * dx + dy * dy
+            l2 = radius[q, i] * radius[q, i]
+            if r2 > 1e-12 * l2:
+                factor = -math.expm1(-r2 / l2) / r2
+            else:  # the centre: the limit of the formula
+                factor = 1.0 / l2
+            k = strength[q, i] * factor / two_pi
+            if i == 0:
+                u_first, v_first = -k * dy, k * dx
+            else:
+                u_rest += -k * dy
+                v_rest += k * dx
+        u[p] = u_first + u_rest if nv > 1 else u_first
+        v[p] = v_first + v_rest if nv > 1 else v_first
+    return u, v

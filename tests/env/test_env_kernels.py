@@ -1,0 +1,120 @@
+"""The environment's compiled kernels against the numpy versions and exact references."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+
+import uuvplan.env.currents as currents
+import uuvplan.env.landmask as landmask
+from uuvplan.env.currents import LambOseenVortex, VortexField
+from uuvplan.env.landmask import LandMask
+
+
+def _random_mask(rng: np.random.Generator) -> LandMask:
+    """A 60 x 50 raster of 20 m x 25 m cells with blobs of land."""
+    ny, nx = 50, 60
+    gy, gx = np.mgrid[0:ny, 0:nx]
+    land = np.zeros((ny, nx), dtype=bool)
+    for _ in range(6):
+        cy, cx, r = rng.uniform(0, ny), rng.uniform(0, nx), rng.uniform(1.0, 6.0)
+        land |= (gy - cy) ** 2 + (gx - cx) ** 2 < r * r
+    land[rng.integers(0, ny, 40), rng.integers(0, nx, 40)] = True  # single cells: corner cuts
+    return LandMask(~land, (100.0, -200.0, 100.0 + nx * 20.0, -200.0 + ny * 25.0))
+
+
+def _segments(mask: LandMask, rng: np.random.Generator, m: int) -> tuple[np.ndarray, ...]:
+    xmin, ymin, xmax, ymax = mask.bounds
+    x0, x1 = rng.uniform(xmin - 50, xmax + 50, (2, m))
+    y0, y1 = rng.uniform(ymin - 50, ymax + 50, (2, m))
+    return x0, y0, x1, y1
+
+
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_and_numpy_versions_agree(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(seed)
+    mask = _random_mask(rng)
+    x0, y0, x1, y1 = _segments(mask, rng, 3000)
+    # short segments too, and the degenerate and non-finite ones
+    x1[:1000] = x0[:1000] + rng.normal(0, 30, 1000)
+    y1[:1000] = y0[:1000] + rng.normal(0, 30, 1000)
+    x1[1000:1010], y1[1000:1010] = x0[1000:1010], y0[1000:1010]
+    x1[1010], y0[1011], x0[1012] = np.nan, np.inf, -np.inf
+    fast = mask._segments_touch_land(x0, y0, x1, y1)
+    monkeypatch.setattr(landmask, "_COMPILED", False)
+    slow = mask._segments_touch_land(x0, y0, x1, y1)
+    assert fast.dtype == bool and fast.shape == (3000,)
+    np.testing.assert_array_equal(fast, slow)
+    assert fast[1010:1013].all()
+
+
+def test_matches_exact_geometry() -> None:
+    """A segment touches land iff it meets a land cell or leaves the area (shapely, exact).
+
+    Segments that pass within 1e-6 m of a land cell without entering it (a
+    touching corner) are left out: there the raster test may go either way.
+    """
+    rng = np.random.default_rng(7)
+    mask = _random_mask(rng)
+    ny, nx = mask.shape
+    (dx, dy), (xmin, ymin, xmax, ymax) = mask.cell_size, mask.bounds
+    rows, cols = np.nonzero(~mask.water)
+    cells = shapely.box(xmin + cols * dx, ymin + rows * dy, xmin + (cols + 1) * dx, ymin + (rows + 1) * dy)
+    land = shapely.union_all(cells)
+    area = shapely.box(xmin, ymin, xmax, ymax)
+    x0, y0, x1, y1 = _segments(mask, rng, 2000)
+    x1[:1200] = x0[:1200] + rng.normal(0, 60, 1200)  # short ones: both answers, corner cuts
+    y1[:1200] = y0[:1200] + rng.normal(0, 60, 1200)
+    lines = shapely.linestrings(np.stack([np.stack([x0, x1], -1), np.stack([y0, y1], -1)], -1))
+    exact = shapely.intersects(lines, land) | ~shapely.within(lines, area)
+    gap = np.minimum(shapely.distance(lines, land), shapely.distance(lines, area.exterior))
+    clear_cut = exact | (gap > 1e-6)
+    got = mask._segments_touch_land(x0, y0, x1, y1)
+    assert clear_cut.sum() > 1900 and 500 < exact.sum() < 1500  # a real mix of both answers
+    np.testing.assert_array_equal(got[clear_cut], exact[clear_cut])
+
+
+def _field(n: int, seed: int) -> VortexField:
+    return VortexField.random(np.random.default_rng(seed), (0.0, 0.0, 10_000.0, 10_000.0), n)
+
+
+@pytest.mark.parametrize("n", [1, 4, 9])
+def test_vortex_sum_matches_numpy_on_every_shape(n: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    field = _field(n, n)
+    rng = np.random.default_rng(n)
+    cases = [
+        (1234.0, rng.uniform(0, 1e4, 7), rng.uniform(0, 1e4, 7)),  # the forecaster: one time, many points
+        (rng.uniform(0, 3600, 50), rng.uniform(0, 1e4, 50), rng.uniform(0, 1e4, 50)),  # a track
+        (500.0, rng.uniform(0, 1e4, (6, 5)), rng.uniform(0, 1e4, (6, 5))),
+        (rng.uniform(0, 3600, (3, 1)), rng.uniform(0, 1e4, (3, 4)), rng.uniform(0, 1e4, (3, 4))),  # broadcast
+        (np.float64(7.0), 5.0, 6.0),
+        (10.0, rng.uniform(0, 1e4, (4, 6))[:, ::2], rng.uniform(0, 1e4, (4, 3))),  # strided
+    ]
+    cx, cy, _, _ = field.parameters(250.0)
+    cases.append((250.0, cx.copy(), cy.copy()))  # the centres themselves: the formula's limit, 0
+    got = [field.velocity(*c) for c in cases]
+    monkeypatch.setattr(currents, "COMPILED_VORTICES", False)
+    for (u, v), c in zip(got, cases, strict=True):
+        ru, rv = field.velocity(*c)
+        assert u.shape == ru.shape and v.shape == rv.shape
+        np.testing.assert_allclose(u, ru, rtol=1e-13, atol=1e-16)
+        np.testing.assert_allclose(v, rv, rtol=1e-13, atol=1e-16)
+
+
+def test_vortex_sum_is_eq5_by_hand() -> None:
+    """One steady vortex against paper eq. (5) written out: u = -S (1 - e^(-r^2/l^2)) dy / (2 pi r^2)."""
+    s, l, x0, y0 = 2500.0, 800.0, 3000.0, 4000.0
+    field = VortexField(np.array([x0]), np.array([y0]), np.array([l]), np.array([s]), np.zeros(1),
+                        np.ones((1, 4, 1)), np.zeros((1, 4, 1)), 0.0)
+    x, y = np.array([3500.0, 3000.0, 2000.0]), np.array([4000.0, 5200.0, 3100.0])
+    dx, dy = x - x0, y - y0
+    r2 = dx * dx + dy * dy
+    k = s * (1.0 - np.exp(-r2 / l**2)) / (2.0 * np.pi * r2)
+    u, v = field.velocity(60.0, x, y)
+    np.testing.assert_allclose(u, -k * dy, rtol=1e-12)
+    np.testing.assert_allclose(v, k * dx, rtol=1e-12)
+    su, sv = LambOseenVortex(x0, y0, l, s).velocity(0.0, x, y)
+    np.testing.assert_allclose(u, su, rtol=1e-12)
+    np.testing.assert_allclose(v, sv, rtol=1e-12)
