@@ -58,7 +58,6 @@ def test_matches_exact_geometry() -> None:
     """
     rng = np.random.default_rng(7)
     mask = _random_mask(rng)
-    ny, nx = mask.shape
     (dx, dy), (xmin, ymin, xmax, ymax) = mask.cell_size, mask.bounds
     rows, cols = np.nonzero(~mask.water)
     cells = shapely.box(xmin + cols * dx, ymin + rows * dy, xmin + (cols + 1) * dx, ymin + (rows + 1) * dy)
@@ -105,16 +104,16 @@ def test_vortex_sum_matches_numpy_on_every_shape(n: int, monkeypatch: pytest.Mon
 
 def test_vortex_sum_is_eq5_by_hand() -> None:
     """One steady vortex against paper eq. (5) written out: u = -S (1 - e^(-r^2/l^2)) dy / (2 pi r^2)."""
-    s, l, x0, y0 = 2500.0, 800.0, 3000.0, 4000.0
-    field = VortexField(np.array([x0]), np.array([y0]), np.array([l]), np.array([s]), np.zeros(1),
+    s, core, x0, y0 = 2500.0, 800.0, 3000.0, 4000.0
+    field = VortexField(np.array([x0]), np.array([y0]), np.array([core]), np.array([s]), np.zeros(1),
                         np.ones((1, 4, 1)), np.zeros((1, 4, 1)), 0.0)
     x, y = np.array([3500.0, 3000.0, 2000.0]), np.array([4000.0, 5200.0, 3100.0])
     dx, dy = x - x0, y - y0
     r2 = dx * dx + dy * dy
-    k = s * (1.0 - np.exp(-r2 / l**2)) / (2.0 * np.pi * r2)
+    k = s * (1.0 - np.exp(-r2 / core**2)) / (2.0 * np.pi * r2)
     u, v = field.velocity(60.0, x, y)
     np.testing.assert_allclose(u, -k * dy, rtol=1e-12)
     np.testing.assert_allclose(v, k * dx, rtol=1e-12)
-    su, sv = LambOseenVortex(x0, y0, l, s).velocity(0.0, x, y)
+    su, sv = LambOseenVortex(x0, y0, core, s).velocity(0.0, x, y)
     np.testing.assert_allclose(u, su, rtol=1e-12)
     np.testing.assert_allclose(v, sv, rtol=1e-12)
