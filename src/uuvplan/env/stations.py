@@ -182,11 +182,9 @@ def land_clearance(land: LandMask, x: ArrayLike, y: ArrayLike) -> FloatArray:
     less one cell diagonal so the bound is safe at any position inside a cell;
     0 on land.
     """
-    from scipy.ndimage import distance_transform_edt
-
     dx, dy = land.cell_size
-    water = np.pad(land.water, 1, constant_values=False)
-    dist = distance_transform_edt(water, sampling=(dy, dx))[1:-1, 1:-1]
+    # The padded transform (outside is land), computed once per mask and shared.
+    dist = land.distance_to_land(outside_is_land=True)
     row, col, inside = land.cell_index(x, y)
     d = np.where(inside, dist[row, col] - np.hypot(dx, dy), 0.0)
     return np.maximum(d, 0.0)
