@@ -3,48 +3,107 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from uuvplan.route import RouteProblem, plan_route
-from uuvplan.route.local_search import near_matrix
+from uuvplan.route.de_planner import DELSParams, _repair
+from uuvplan.route.ils import _tsp_opt
+from uuvplan.route.local_search import neighbour_lists
 
 
-def test_near_matrix_is_the_symmetric_k_nearest() -> None:
+def test_neighbour_lists_are_the_k_nearest_in_order() -> None:
     rng = np.random.default_rng(4)
     pos = rng.uniform(0, 1000, (300, 2))
     tt = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
-    near = near_matrix(tt, k=10, full_up_to=0)
-    ref = np.zeros_like(near)
-    for i in range(300):  # an independent reference: sort each row
-        ref[i, np.argsort(tt[i], kind="stable")[:11]] = True
-    assert np.array_equal(near, ref | ref.T)
-    assert near_matrix(tt[:50, :50]).all()  # small instances: every pair
+    tt[3, 7] *= 0.5  # asymmetric: nearness is the shorter direction
+    nb = neighbour_lists(tt, k=10, full_up_to=0)
+    assert nb.shape == (300, 10)
+    for i in range(300):  # an independent reference: sort each row by hand
+        d = [(min(tt[i, j], tt[j, i]), j) for j in range(300) if j != i]
+        assert nb[i].tolist() == [j for _, j in sorted(d)[:10]]
+    assert neighbour_lists(tt[:50, :50]).shape == (50, 0)  # small instances: full scans
 
 
-def test_large_instance_route_is_valid_and_beats_greedy() -> None:
-    rng = np.random.default_rng(9)
-    n = 140
-    pos = rng.uniform(0, 10_000, (n, 2))
-    vals = rng.integers(1, 10, n).astype(float)
-    p = RouteProblem.from_positions(pos, vals, 2.82, 0, n - 1, 7_000.0)
-    from uuvplan.route.de_planner import DELSParams
+def _circle(n: int) -> tuple[np.ndarray, np.ndarray]:
+    ang = 2 * np.pi * np.arange(n) / n
+    pos = np.column_stack([np.cos(ang), np.sin(ang)]) * 1000.0
+    return pos, np.linalg.norm(pos[:, None] - pos[None], axis=-1)
 
-    r = plan_route(p, "de-ls", np.random.default_rng(1), DELSParams(kicks=20, stall=10))
-    assert r.feasible and p.check_route(r.route) is None
-    # greedy by value per detour, an independent lower bound of what a search should reach
-    route, t = [0, n - 1], p.travel_time[0, n - 1]
-    left = set(range(1, n - 1))
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_granular_two_opt_or_opt_untangle_a_convex_tour(closed: bool) -> None:
+    # points on a circle: the shortest path through all of them in a fixed start / end order
+    # is the circle order (convex position), a closed form to check against
+    n = 200
+    _, tt = _circle(n)
+    order = list(range(1, n)) if closed else list(range(1, n - 1))
+    rng = np.random.default_rng(2)
+    for _ in range(8):  # reverse and move a few pieces: crossings the moves must undo
+        i, j = sorted(rng.choice(len(order), 2, replace=False))
+        order[i:j + 1] = order[i:j + 1][::-1]
+    route = np.array([0, *order, 0] if closed else [0, *order, n - 1], dtype=np.int64)
+    nr = route.size
+    r = np.concatenate([route, np.full(4, -1)])
+    inr = np.zeros(n, dtype=np.bool_)
+    inr[route] = True
+    fwd, bwd = np.zeros(nr + 5), np.zeros(nr + 5)
+    _tsp_opt(r, nr, tt, fwd, bwd, np.empty(nr + 5, np.int64), neighbour_lists(tt), inr,
+             np.zeros(n, np.int64))
+    got = r[:nr]
+    assert got[0] == 0 and got[-1] == route[-1] and sorted(got) == sorted(route)
+    ref = [0, *range(1, n), 0] if closed else list(range(n))
+    t = float(tt[got[:-1], got[1:]].sum())
+    assert t == pytest.approx(float(tt[ref[:-1], ref[1:]].sum()), rel=1e-9)
+
+
+def _greedy(p: RouteProblem) -> float:
+    """Greedy by value per detour, an independent lower bound of what a search should reach."""
+    route, t = [p.start, p.goal], p.travel_time[p.start, p.goal]
+    left = set(p.candidates.tolist())
     while True:
         best = None
         for c in left:
             for k in range(len(route) - 1):
                 a, b = route[k], route[k + 1]
                 d = p.travel_time[a, c] + p.travel_time[c, b] - p.travel_time[a, b]
-                if t + d <= p.budget and (best is None or vals[c] / max(d, 1e-9) > best[0]):
-                    best = (vals[c] / max(d, 1e-9), c, k, d)
+                if t + d <= p.budget and (best is None or p.values[c] / max(d, 1e-9) > best[0]):
+                    best = (p.values[c] / max(d, 1e-9), c, k, d)
         if best is None:
-            break
+            return p.route_value(route)
         _, c, k, d = best
         route.insert(k + 1, c)
         left.discard(c)
         t += d
-    assert r.value >= p.route_value(route)
+
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_large_instance_route_is_valid_and_beats_greedy(closed: bool) -> None:
+    rng = np.random.default_rng(9)
+    n = 140
+    pos = rng.uniform(0, 10_000, (n, 2))
+    vals = rng.integers(1, 10, n).astype(float)
+    p = RouteProblem.from_positions(pos, vals, 2.82, 0, 0 if closed else n - 1, 7_000.0)
+    r = plan_route(p, "de-ls", np.random.default_rng(1), DELSParams(kicks=20, stall=10))
+    assert r.feasible and p.check_route(r.route) is None
+    assert r.value >= _greedy(p)
+
+
+def test_large_replan_repairs_the_previous_plan() -> None:
+    rng = np.random.default_rng(5)
+    n = 200
+    pos = rng.uniform(0, 10_000, (n, 2))
+    vals = rng.integers(1, 10, n).astype(float)
+    p = RouteProblem.from_positions(pos, vals, 2.82, 0, n - 1, 9_000.0)
+    first = plan_route(p, "de-ls", np.random.default_rng(1), DELSParams(kicks=20, stall=10))
+    nxt, lost = first.route[1], first.route[3]
+    # the first leg flown, one station of the plan dead, a tighter battery
+    q = RouteProblem(p.positions, p.values, p.travel_time, nxt, n - 1,
+                     p.budget - p.travel_time[0, nxt] - 300.0, excluded={lost}, visited={0, nxt})
+    fixed = _repair(q, first.route)
+    assert q.check_route(fixed) is None
+    assert fixed[0] == nxt and lost not in fixed
+    old = [s for s in first.route if s in fixed]
+    assert fixed[1:-1] == old[1:-1]  # the old order, some stations dropped
+    again = plan_route(q, "de-ls", np.random.default_rng(2), DELSParams(kicks=20, stall=10),
+                       warm_start=first)
+    assert q.check_route(again.route) is None and again.value >= q.route_value(fixed)

@@ -40,7 +40,7 @@ from uuvplan.errors import UuvplanError
 from uuvplan.optim.de import DEParams, DifferentialEvolution, minimize
 from uuvplan.route.decode import decode_population, encode_route
 from uuvplan.route.ils import _ils
-from uuvplan.route.local_search import improve_routes, near_matrix
+from uuvplan.route.local_search import GRANULAR_MIN, improve_routes, neighbour_lists
 from uuvplan.route.problem import RouteProblem, RouteResult
 
 __all__ = ["DELS_DEFAULTS", "DE_DEFAULTS", "DELSParams", "MemeticSearch", "plan_de", "plan_de_ls",
@@ -105,6 +105,14 @@ class DELSParams:
         if not 0.0 <= self.accept < 1.0:
             raise UuvplanError(f"accept must be in [0, 1), got {self.accept!r}")
 
+
+#: Most stations one kick removes or adds on instances with a granular neighbourhood
+#: (over ``GRANULAR_MIN`` stations): ``strength`` of a 1,000-station route would remove
+#: hundreds, and every one of them costs a scan of the outside stations to refill.
+KICK_MAX = 30
+
+#: Noise of the randomised greedy that fills the starts of large instances (see ``_ils``).
+FILL_NOISE = 0.5
 
 #: Memetic settings (``de-ls``).
 DELS_DEFAULTS = DELSParams()
@@ -223,6 +231,24 @@ def _value_bound(problem: RouteProblem, s: _Setup, allowed: NDArray[np.int64]) -
     return ub
 
 
+def _repair(problem: RouteProblem, route: list[int]) -> list[int]:
+    """A previous plan made a route of ``problem``: its stations that may still be visited
+    (in order, after the new start if the old route passed it), between the new start and
+    the goal, stations of least value per saved time dropped until the budget holds."""
+    if problem.start in route[1:-1]:
+        route = route[route.index(problem.start) + 1:]
+    ok = set(problem.candidates.tolist())
+    inner = [s for s in route if s in ok]
+    out = [problem.start, *dict.fromkeys(inner), problem.goal]
+    tt, val = problem.travel_time, problem.effective_values
+    while len(out) > 2 and not problem.route_time(out) <= problem.budget:
+        a, s, b = np.array(out[:-2]), np.array(out[1:-1]), np.array(out[2:])
+        saving = tt[a, s] + tt[s, b] - tt[a, b]
+        ratio = np.where(saving > 0, val[s] / np.maximum(saving, 1e-300), np.inf)
+        out.pop(1 + int(np.argmin(ratio)))
+    return out
+
+
 class MemeticSearch:
     """One run of the memetic planner ``de-ls`` with its state held explicitly.
 
@@ -271,10 +297,18 @@ class MemeticSearch:
         self.allowed = allowed[fits]
         self.cap = 2 * s.base.shape[0] + self.m + 2  # any decoded route and any route of allowed
         self.tol = 1e-9 * (1.0 + abs(self.ub))
-        self.near = near_matrix(s.tt)
+        self.nb = neighbour_lists(s.tt)
+        # a kick stays local on large routes: at most KICK_MAX stations (binds above ~100)
+        self.kick_max = KICK_MAX if self.nb.shape[1] else max(problem.n, 1)
         init, x0 = _initial(s, warm_start, params.de.pop_size, rng)
         self.de = DifferentialEvolution(self._cost, np.zeros(self.m), np.ones(self.m), params.de,
                                         rng, init_population=init, x0=x0, refine=self._refine)
+        if self.nb.shape[1]:
+            # large instance: phase 1 would cost more than all the kicks (a decode is O(m n),
+            # a local search from a decoded route rebuilds most of it) and its best route
+            # loses to the iterated local searches (1,000 stations: 6 s for 2947 against
+            # 2908 from one decoded start after one local search)
+            self.de.stop("skipped (large instance)")
 
     @property
     def done(self) -> bool:
@@ -297,7 +331,7 @@ class MemeticSearch:
         padded = np.full((routes.shape[0], self.cap), -1, dtype=np.int64)
         padded[:, : routes.shape[1]] = routes
         return improve_routes(padded, lengths, self.allowed, s.tt, s.values, self.problem.budget,
-                              self.near)
+                              self.nb)
 
     def _refine(self, pop: NDArray[np.float64], costs: NDArray[np.float64],
                 g: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -344,28 +378,50 @@ class MemeticSearch:
         # draws the others into it through the relinking kicks (measured on the OPLib sets:
         # fewer runs at the best known score); the DE's best route competes at the end
         keys = rng.random((params.starts, self.m))
-        routes, lengths, _, _ = decode_population(keys, s.cand, s.tt, s.base, budget, s.values)
+        large = self.nb.shape[1] > 0
+        if large:
+            # large instance: every start is the base path filled by a randomised value / time
+            # greedy (a random decode packs the budget with a random selection, and the
+            # local search does not recover from it on a long route)
+            routes = np.tile(s.base, (params.starts, 1))
+            lengths = np.full(params.starts, s.base.shape[0], dtype=np.int64)
+        else:
+            routes, lengths, _, _ = decode_population(keys, s.cand, s.tt, s.base, budget,
+                                                      s.values)
         rows = list(range(keys.shape[0]))
+        warm = self.warm_start
+        warm_route = list(warm.route) if warm is not None and warm.route else []
+        if large and warm_route:
+            warm_route = _repair(problem, warm_route)
+        warm_ok = bool(warm_route) and problem.check_route(warm_route) is None
+        if large and warm_ok:
+            # a re-plan of a large instance repairs the previous plan and searches around it
+            # only (the old plan is near the new optimum: a leg flown, a few stations changed)
+            rows = []
         starts = np.full((len(rows) + 1, self.cap), -1, dtype=np.int64)
         starts[: len(rows), : routes.shape[1]] = routes[rows]
         start_len = np.zeros(len(rows) + 1, dtype=np.int64)
         start_len[: len(rows)] = lengths[rows]
-        warm = self.warm_start
-        if warm is not None and warm.route and problem.check_route(warm.route) is None:
+        if warm_ok:
             # the previous plan, when it is still valid, is a start of its own
-            starts[-1, : len(warm.route)] = warm.route
-            start_len[-1] = len(warm.route)
+            starts[-1, : len(warm_route)] = warm_route
+            start_len[-1] = len(warm_route)
         else:
             starts, start_len = starts[:-1], start_len[:-1]
         out = np.full(self.cap, -1, dtype=np.int64)
         seed = int(rng.integers(1, 2**62))
-        kicks = params.kicks
+        kicks, stall, restart = params.kicks, params.stall, params.restart
+        if large:
+            # a kick on a long route costs O(n k) (the scans of the outside stations): the
+            # budgets shrink as 1 / n so that the search time stays about flat in n
+            f = min(1.0, GRANULAR_MIN / self.allowed.shape[0])
+            kicks, stall, restart = (max(1, round(x * f)) for x in (kicks, stall, restart))
         if params.de.time_limit is not None and time.perf_counter() - self.t0 >= params.de.time_limit:
             kicks = 0
-        nr, _, _, self.n_kicks = _ils(starts, start_len, self.allowed, s.tt, self.near, s.values,
+        nr, _, _, self.n_kicks = _ils(starts, start_len, self.allowed, s.tt, self.nb, s.values,
                                       budget, problem.start == problem.goal, self.ub, kicks,
-                                      params.stall, params.restart, params.strength, params.accept,
-                                      seed, out)
+                                      stall, restart, params.strength, self.kick_max,
+                                      params.accept, FILL_NOISE if large else 0.0, seed, out)
         self.n_starts = len(start_len)
         self.ils_route = out[:nr].tolist()
         return self.ils_route

@@ -18,11 +18,18 @@ Neighbourhoods, after the operators of the best orienteering heuristics:
   cheapest position), *replace* (1-1 exchange of a route station for an
   outside one of more value, or of equal value for a shorter route), *drop*
   (EA4OP: remove the station of least value per saved time until the
-  budget holds); *add* and *replace* scan a granular neighbourhood
-  ``near[c, v]`` only (Toth & Vigo 2003, see :func:`_near_insertion`: the
-  edges next to one of the station's nearest stations), which keeps them
-  fast on networks of a thousand stations; :func:`uuvplan.route.local_search.near_matrix`
-  marks every pair on small instances, so there they scan everything;
+  budget holds);
+* granular neighbourhoods on large instances (Toth & Vigo 2003, see
+  :func:`_near_insertion`): given neighbour lists ``nb`` (the nearest
+  stations of each station, :func:`uuvplan.route.local_search.neighbour_lists`;
+  none on small instances, which then scan every pair), add and replace
+  try only the edges next to a neighbour of the station, 2-opt only the
+  reversals that create an edge to a neighbour, or-opt only the edges next
+  to a neighbour of the chain's ends, and add keeps every outside
+  station's cheapest insertion between its insertions
+  (:func:`_add_cached`); a move then costs O(k) per station instead of
+  O(route length), which keeps a kick on a route of 500 stations in the
+  milliseconds;
 * perturbation (iterated local search): remove a chain of consecutive
   stations (the "shake" of Vansteenwegen et al. 2009), remove random
   stations, add random outside stations regardless of the budget, or add
@@ -50,6 +57,10 @@ from numba import njit
 __all__: list[str] = []
 
 _EPS = 1e-9
+#: Nearest stations the granular 2-opt and or-opt try per station (``nb``'s first columns).
+_ORDER_K = 10
+#: Nearest stations the granular replace move tries per outside station.
+_REPLACE_K = 20
 
 
 # --------------------------------------------------------------------------- random stream
@@ -127,27 +138,75 @@ def _best_insertion(r, nr, c, tt):  # pragma: no cover
 
 
 @njit(cache=True)
-def _near_insertion(r, nr, c, tt, near):  # pragma: no cover
-    """Cheapest insertion of ``c`` over the edges that touch a neighbour of ``c``.
+def _set_pos(r, nr, pos):  # pragma: no cover
+    """``pos[s]`` = index of station ``s`` in the route (valid where ``inr[s]``)."""
+    for k in range(nr):
+        pos[r[k]] = k
 
-    ``near[c, v]`` marks the granular neighbourhood (Toth & Vigo 2003, "The
-    granular tabu search and its application to the vehicle-routing
-    problem", INFORMS J. Comput. 15): the cheapest insertion of a station is
-    next to one of its nearest stations.  Falls back to every edge when no
-    edge touches one.
+
+@njit(cache=True)
+def _edges_at(r, nr, pos, v):  # pragma: no cover
+    """The (up to two) route edges that touch route station ``v``: (ea, eb), -1 for none.
+
+    Edge ``p`` joins ``r[p]`` and ``r[p + 1]``; the depot of a closed tour
+    touches the first and the last edge.
+    """
+    p = pos[v]
+    if v == r[0] and v == r[nr - 1]:
+        ea, eb = 0, nr - 2
+    elif p == 0:
+        ea, eb = 0, -1
+    elif p == nr - 1:
+        ea, eb = nr - 2, -1
+    else:
+        ea, eb = p - 1, p
+    if eb == ea:
+        eb = -1
+    return ea, eb
+
+
+@njit(cache=True)
+def _near_insertion(r, nr, c, tt, nb, inr, pos):  # pragma: no cover
+    """Cheapest insertion of ``c`` over the edges that touch one of its neighbours.
+
+    ``nb[c]`` lists the nearest stations of ``c`` (the granular neighbourhood
+    of Toth & Vigo 2003, "The granular tabu search and its application to
+    the vehicle-routing problem", INFORMS J. Comput. 15: the cheapest
+    insertion of a station is next to one of its nearest stations).
+    Returns (-1, inf) when no neighbour of ``c`` is on the route.
     """
     best = np.inf
-    pos = -1
-    for p in range(nr - 1):
-        if not (near[c, r[p]] or near[c, r[p + 1]]):
+    pos_ = -1
+    for q in range(nb.shape[1]):
+        v = nb[c, q]
+        if not inr[v]:
             continue
-        d = tt[r[p], c] + tt[c, r[p + 1]] - tt[r[p], r[p + 1]]
-        if d < best:
-            best = d
-            pos = p
-    if pos < 0:
+        ea, eb = _edges_at(r, nr, pos, v)
+        for e in (ea, eb):
+            if e < 0:
+                continue
+            d = tt[r[e], c] + tt[c, r[e + 1]] - tt[r[e], r[e + 1]]
+            if d < best or (d == best and e < pos_):
+                best = d
+                pos_ = e
+    return pos_, best
+
+
+@njit(cache=True)
+def _insertion(r, nr, c, tt, nb, inr, pos):  # pragma: no cover
+    """Cheapest insertion of ``c``: every edge (``nb`` empty), else the granular one.
+
+    A granular scan that finds no neighbour of ``c`` on the route scans
+    every edge while the route is shorter than the neighbour list (a short
+    route passes near few stations) and gives up otherwise: ``c`` is far
+    from a route that covers the area, so its insertion is dear.
+    """
+    if nb.shape[1] == 0:
         return _best_insertion(r, nr, c, tt)
-    return pos, best
+    p, d = _near_insertion(r, nr, c, tt, nb, inr, pos)
+    if p < 0 and nr - 2 < nb.shape[1]:
+        return _best_insertion(r, nr, c, tt)
+    return p, d
 
 
 # --------------------------------------------------------------------------- order moves
@@ -267,11 +326,157 @@ def _or_opt(r, nr, tt, buf):  # pragma: no cover
 
 
 @njit(cache=True)
-def _tsp_opt(r, nr, tt, fwd, bwd, buf):  # pragma: no cover
-    """2-opt and or-opt until neither shortens the route."""
+def _g_two_opt(r, nr, tt, fwd, bwd, nb, kk, inr, pos):  # pragma: no cover
+    """Granular 2-opt: a reversal of ``r[i:j+1]`` is tried only when a new edge is short.
+
+    One of the two new edges, ``(r[i-1], r[j])`` or ``(r[i], r[j+1])``,
+    must join a station to one of its ``kk`` nearest (``nb``; Toth & Vigo
+    2003; a reversal that shortens a symmetric route shortens at least one
+    edge): O(nr kk) per pass instead of O(nr^2).  Exact for asymmetric
+    times (prefix sums).  First improvement; ends after a pass without one.
+    """
+    changed = False
+    improved = True
+    while improved:
+        improved = False
+        _set_pos(r, nr, pos)
+        _prefix(r, nr, tt, fwd, bwd)
+        for i in range(1, nr - 2):
+            moved = False
+            for side in range(2):
+                for q in range(kk):
+                    if side == 0:
+                        c = nb[r[i - 1], q]  # new edge (r[i-1], r[j])
+                        if not inr[c]:
+                            continue
+                        j = pos[c]
+                    else:
+                        c = nb[r[i], q]  # new edge (r[i], r[j+1])
+                        if not inr[c]:
+                            continue
+                        j = pos[c] - 1
+                    if j <= i or j >= nr - 1:
+                        continue
+                    a = r[i - 1]
+                    ri = r[i]
+                    rj = r[j]
+                    b = r[j + 1]
+                    old = tt[a, ri] + (fwd[j] - fwd[i]) + tt[rj, b]
+                    new = tt[a, rj] + (bwd[j] - bwd[i]) + tt[ri, b]
+                    if new < old - _EPS * (1.0 + old):
+                        x, y = i, j
+                        while x < y:
+                            r[x], r[y] = r[y], r[x]
+                            x += 1
+                            y -= 1
+                        _set_pos(r, nr, pos)
+                        _prefix(r, nr, tt, fwd, bwd)
+                        improved = True
+                        changed = True
+                        moved = True
+                        break
+                if moved:
+                    break
+    return changed
+
+
+@njit(cache=True)
+def _g_or_opt(r, nr, tt, buf, nb, kk, inr, pos):  # pragma: no cover
+    """Granular or-opt: a chain of 1-3 stations moves only next to a neighbour of its ends.
+
+    The insertion edges tried are those that touch one of the ``kk``
+    nearest stations of the chain's first or last station (``nb``), in
+    both orientations: O(nr kk) per pass.  Best insertion per chain; ends
+    after a pass without a move.
+    """
+    changed = False
+    improved = True
+    _set_pos(r, nr, pos)
+    while improved:
+        improved = False
+        for seg in range(1, 4):
+            i = 1
+            while i + seg - 1 < nr - 1:
+                j = i + seg - 1
+                a = r[i - 1]
+                b = r[j + 1]
+                si = r[i]
+                sj = r[j]
+                inner = 0.0
+                inner_rev = 0.0
+                for k in range(i, j):
+                    inner += tt[r[k], r[k + 1]]
+                    inner_rev += tt[r[k + 1], r[k]]
+                removal = tt[a, si] + inner + tt[sj, b] - tt[a, b]
+                best = removal - _EPS * (1.0 + abs(removal))
+                bp = -1
+                brev = False
+                for end in range(2 if seg > 1 else 1):
+                    x = si if end == 0 else sj
+                    for q in range(kk):
+                        v = nb[x, q]
+                        if not inr[v]:
+                            continue
+                        ea, eb = _edges_at(r, nr, pos, v)
+                        for p in (ea, eb):
+                            if p < 0 or (p >= i - 1 and p <= j):
+                                continue  # no edge, or it touches the chain
+                            u = r[p]
+                            w = r[p + 1]
+                            base = tt[u, w]
+                            add = tt[u, si] + inner + tt[sj, w] - base
+                            if add < best:
+                                best = add
+                                bp = p
+                                brev = False
+                            if seg > 1:
+                                add = tt[u, sj] + inner_rev + tt[si, w] - base
+                                if add < best:
+                                    best = add
+                                    bp = p
+                                    brev = True
+                if bp >= 0:
+                    m = 0
+                    for k in range(nr):
+                        if k >= i and k <= j:
+                            continue
+                        buf[m] = r[k]
+                        m += 1
+                        if k == bp:
+                            if brev:
+                                for s in range(j, i - 1, -1):
+                                    buf[m] = r[s]
+                                    m += 1
+                            else:
+                                for s in range(i, j + 1):
+                                    buf[m] = r[s]
+                                    m += 1
+                    for k in range(nr):
+                        r[k] = buf[k]
+                    _set_pos(r, nr, pos)
+                    improved = True
+                    changed = True
+                i += 1
+    return changed
+
+
+@njit(cache=True)
+def _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos):  # pragma: no cover
+    """2-opt and or-opt until neither shortens the route.
+
+    Full scans when ``nb`` is empty, else the granular ones over the
+    ``_ORDER_K`` nearest stations.
+    """
+    if nb.shape[1] == 0:
+        while True:
+            a = _two_opt(r, nr, tt, fwd, bwd)
+            b = _or_opt(r, nr, tt, buf)
+            if not b:
+                return a or b
+    kk = min(_ORDER_K, nb.shape[1])
     while True:
-        a = _two_opt(r, nr, tt, fwd, bwd)
-        b = _or_opt(r, nr, tt, buf)
+        a = _g_two_opt(r, nr, tt, fwd, bwd, nb, kk, inr, pos)
+        b = _g_or_opt(r, nr, tt, buf, nb, kk, inr, pos)
         if not b:
             return a or b
 
@@ -280,13 +485,20 @@ def _tsp_opt(r, nr, tt, fwd, bwd, buf):  # pragma: no cover
 
 
 @njit(cache=True)
-def _add(r, nr, inr, allowed, tt, near, val, budget, t, tabu, noise, state):  # pragma: no cover
+def _add(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, noise, state):  # pragma: no cover
     """Insert stations while one fits.
 
     ``noise == 0``: the most valuable station that fits (ties: the cheapest
     insertion); ``noise > 0``: the best ratio value / (added time) times a
     random factor in [1 - noise, 1] (a randomised greedy, as in GRASP).
+    Insertions per :func:`_insertion`; on a granular route of at least
+    ``nb.shape[1]`` stations see :func:`_add_cached`.
     """
+    if nb.shape[1] > 0 and nr - 2 >= nb.shape[1]:
+        return _add_cached(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, noise, state)
+    gran = nb.shape[1] > 0
+    if gran:
+        _set_pos(r, nr, pos)
     while True:
         bc = -1
         bp = -1
@@ -296,32 +508,113 @@ def _add(r, nr, inr, allowed, tt, near, val, budget, t, tabu, noise, state):  # 
             c = allowed[q]
             if inr[c] or tabu[c]:
                 continue
-            pos, d = _near_insertion(r, nr, c, tt, near)
-            if pos < 0 or not t + d <= budget:
+            p, d = _insertion(r, nr, c, tt, nb, inr, pos)
+            if p < 0 or not t + d <= budget:
                 continue
             if noise > 0.0:
                 s = (val[c] + 1e-12) / max(d, 1e-9) * (1.0 - noise * _rand(state))
             else:
                 s = val[c]
             if s > bs or (s == bs and d < bd):
-                bc, bp, bs, bd = c, pos, s, d
+                bc, bp, bs, bd = c, p, s, d
         if bc < 0:
             return nr, t
         nr = _insert_at(r, nr, bp, bc)
         inr[bc] = True
         t += bd
+        if gran:
+            _set_pos(r, nr, pos)
 
 
 @njit(cache=True)
-def _replace(r, nr, inr, allowed, tt, near, val, budget, t):  # pragma: no cover
+def _add_cached(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, noise,
+                state):  # pragma: no cover
+    """:func:`_add` on a granular route with the insertion costs kept between insertions.
+
+    One granular scan gives every outside station its cheapest insertion
+    (cost and the station that starts the edge); an insertion of ``c``
+    between ``a`` and ``b`` then only rescans the stations whose edge was
+    ``(a, b)`` and offers the new edges ``(a, c)``, ``(c, b)`` to the
+    neighbours of ``a``, ``b`` and ``c``: O(n) per insertion instead of
+    O(n k).  The choice among the stations is :func:`_add`'s.
+    """
+    n = tt.shape[0]
+    cd = np.empty(n)
+    ce = np.full(n, -1, dtype=np.int64)  # the station that starts the cached edge, -1: none
+    _set_pos(r, nr, pos)
+    for q in range(allowed.shape[0]):
+        c = allowed[q]
+        if inr[c] or tabu[c]:
+            continue
+        p, d = _near_insertion(r, nr, c, tt, nb, inr, pos)
+        if p >= 0:
+            cd[c] = d
+            ce[c] = r[p]
+    while True:
+        bc = -1
+        bs = -np.inf
+        bd = np.inf
+        for q in range(allowed.shape[0]):
+            c = allowed[q]
+            if inr[c] or tabu[c] or ce[c] < 0:
+                continue
+            d = cd[c]
+            if not t + d <= budget:
+                continue
+            if noise > 0.0:
+                s = (val[c] + 1e-12) / max(d, 1e-9) * (1.0 - noise * _rand(state))
+            else:
+                s = val[c]
+            if s > bs or (s == bs and d < bd):
+                bc, bs, bd = c, s, d
+        if bc < 0:
+            return nr, t
+        u = ce[bc]
+        e = 0 if u == r[0] else pos[u]
+        nr = _insert_at(r, nr, e, bc)
+        inr[bc] = True
+        t += bd
+        _set_pos(r, nr, pos)
+        a = r[e]
+        b = r[e + 2]
+        for q in range(allowed.shape[0]):
+            x = allowed[q]
+            if inr[x] or tabu[x] or ce[x] != a:
+                continue
+            p, d = _near_insertion(r, nr, x, tt, nb, inr, pos)  # its edge (a, b) is gone
+            ce[x] = r[p] if p >= 0 else -1
+            cd[x] = d
+        for w in range(3):
+            y = a if w == 0 else (b if w == 1 else bc)
+            for q in range(nb.shape[1]):
+                x = nb[y, q]
+                if inr[x] or tabu[x]:
+                    continue
+                d = tt[a, x] + tt[x, bc] - tt[a, bc]
+                if ce[x] < 0 or d < cd[x]:
+                    cd[x], ce[x] = d, a
+                d = tt[bc, x] + tt[x, b] - tt[bc, b]
+                if d < cd[x]:
+                    cd[x], ce[x] = d, bc
+
+
+@njit(cache=True)
+def _replace(r, nr, inr, allowed, tt, nb, pos, val, budget, t):  # pragma: no cover
     """Best 1-1 exchange of a route station for an outside one.
 
     Improving means more value within the budget, or the same value in less
     time.  The cheapest insertion of the incoming station into the route
     without the outgoing one is the best of the three cheapest insertion
     edges of the current route that do not touch the outgoing station, or
-    the new edge that closes its gap.  Returns (nr, t, changed).
+    the new edge that closes its gap.  Full scans when ``nb`` is empty;
+    otherwise granular over the ``_REPLACE_K`` nearest stations of the
+    incoming station ``c``: the insertion edges touch one of them and ``c``
+    takes the place of one of them.  Returns (nr, t, changed).
     """
+    gran = nb.shape[1] > 0
+    kk = min(_REPLACE_K, nb.shape[1])
+    if gran:
+        _set_pos(r, nr, pos)
     bdv = 0.0
     bt = t
     bi = -1
@@ -337,9 +630,18 @@ def _replace(r, nr, inr, allowed, tt, near, val, budget, t):  # pragma: no cover
         d1 = np.inf
         d2 = np.inf
         d3 = np.inf
-        for p in range(nr - 1):
-            if not (near[c, r[p]] or near[c, r[p + 1]]):
-                continue  # granular: only edges next to a neighbour of c
+        ne = nr - 1 if not gran else 2 * kk
+        for x in range(ne):
+            if gran:
+                v = nb[c, x // 2]
+                if not inr[v]:
+                    continue
+                ea, eb = _edges_at(r, nr, pos, v)
+                p = ea if x % 2 == 0 else eb
+                if p < 0 or p == e1 or p == e2 or p == e3:
+                    continue
+            else:
+                p = x
             d = tt[r[p], c] + tt[c, r[p + 1]] - tt[r[p], r[p + 1]]
             if d < d1:
                 e3, d3 = e2, d2
@@ -350,10 +652,18 @@ def _replace(r, nr, inr, allowed, tt, near, val, budget, t):  # pragma: no cover
                 e2, d2 = p, d
             elif d < d3:
                 e3, d3 = p, d
-        for i in range(1, nr - 1):
+        ni = nr - 2 if not gran else kk
+        for x in range(ni):
+            if gran:
+                v = nb[c, x]  # c takes the place of one of its neighbours
+                if not inr[v]:
+                    continue
+                i = pos[v]
+                if i < 1 or i > nr - 2 or v == r[0]:
+                    continue
+            else:
+                i = x + 1
             s = r[i]
-            if not (near[c, s] or near[c, r[i - 1]] or near[c, r[i + 1]]):
-                continue  # granular: c takes the place of a station near it
             dv = val[c] - val[s]
             if dv < bdv - _EPS:
                 continue
@@ -361,21 +671,21 @@ def _replace(r, nr, inr, allowed, tt, near, val, budget, t):  # pragma: no cover
             b = r[i + 1]
             saving = tt[a, s] + tt[s, b] - tt[a, b]
             ins = tt[a, c] + tt[c, b] - tt[a, b]
-            pos = -2
+            pos_ = -2
             if e1 >= 0 and e1 != i - 1 and e1 != i:
                 if d1 < ins:
-                    ins, pos = d1, e1
+                    ins, pos_ = d1, e1
             elif e2 >= 0 and e2 != i - 1 and e2 != i:
                 if d2 < ins:
-                    ins, pos = d2, e2
+                    ins, pos_ = d2, e2
             elif e3 >= 0 and d3 < ins:
-                ins, pos = d3, e3
+                ins, pos_ = d3, e3
             nt = t - saving + ins
             if not nt <= budget:
                 continue
             if dv > bdv + _EPS or (dv > bdv - _EPS and nt < bt - _EPS * (1.0 + bt)):
                 if dv > _EPS or nt < t - _EPS * (1.0 + t):
-                    bdv, bt, bi, bj, bpos = dv, nt, i, c, pos
+                    bdv, bt, bi, bj, bpos = dv, nt, i, c, pos_
     if bi < 0:
         return nr, t, False
     s = r[bi]
@@ -420,7 +730,7 @@ def _drop(r, nr, inr, tt, val, budget, t, keep):  # pragma: no cover
 
 
 @njit(cache=True)
-def _local_search(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, state,
+def _local_search(r, nr, inr, allowed, tt, nb, pos, val, budget, fwd, bwd, buf, tabu, state,
                   ordered):  # pragma: no cover
     """Add and replace moves, then order moves, until none improves; returns (nr, t).
 
@@ -429,14 +739,14 @@ def _local_search(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tab
     ``ordered`` says the route is already 2-opt / or-opt optimal.
     """
     if not ordered:
-        _tsp_opt(r, nr, tt, fwd, bwd, buf)
+        _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos)
     t = _time(r, nr, tt)
     for _ in range(10 * (allowed.shape[0] + 2)):
-        nr, t = _add(r, nr, inr, allowed, tt, near, val, budget, t, tabu, 0.0, state)
-        nr, t, ok = _replace(r, nr, inr, allowed, tt, near, val, budget, t)
+        nr, t = _add(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, 0.0, state)
+        nr, t, ok = _replace(r, nr, inr, allowed, tt, nb, pos, val, budget, t)
         if ok:
             continue
-        if not _tsp_opt(r, nr, tt, fwd, bwd, buf):
+        if not _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos):
             break
         t = _time(r, nr, tt)
     return nr, _time(r, nr, tt)
@@ -446,8 +756,8 @@ def _local_search(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tab
 
 
 @njit(cache=True)
-def _perturb(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, keep, state,
-             strength, guide, ng):  # pragma: no cover
+def _perturb(r, nr, inr, allowed, tt, nb, pos, val, budget, fwd, bwd, buf, tabu, keep, state,
+             strength, kick_max, guide, ng):  # pragma: no cover
     """One ILS kick followed by a refill; returns (nr, t).  ``keep`` must be all False.
 
     Kinds: remove a chain, remove random stations, add random outside
@@ -465,7 +775,7 @@ def _perturb(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, ke
         kind = 2
     if kind == 0:
         # remove a chain of consecutive stations
-        ln = 1 + _randint(state, max(1, min(inner, int(strength * inner) + 1)))
+        ln = 1 + _randint(state, min(max(1, min(inner, int(strength * inner) + 1)), kick_max))
         start = 1 + _randint(state, inner - ln + 1)
         for _ in range(ln):
             s = r[start]
@@ -476,7 +786,7 @@ def _perturb(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, ke
                 break
     elif kind == 1:
         # remove random stations
-        ln = 1 + _randint(state, max(1, min(inner, int(strength * inner) + 1)))
+        ln = 1 + _randint(state, min(max(1, min(inner, int(strength * inner) + 1)), kick_max))
         for _ in range(ln):
             if nr <= 2:
                 break
@@ -489,7 +799,7 @@ def _perturb(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, ke
         added = 0
         if kind == 2:
             # add random outside stations regardless of the budget
-            ln = 1 + _randint(state, max(1, int(strength * (inner + 2)) + 1))
+            ln = 1 + _randint(state, min(max(1, int(strength * (inner + 2)) + 1), kick_max))
             for _ in range(ln):
                 c = allowed[_randint(state, allowed.shape[0])]
                 if inr[c]:
@@ -504,7 +814,7 @@ def _perturb(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, ke
         else:
             # add a chain of the guide route
             gin = ng - 2
-            ln = 1 + _randint(state, max(1, min(gin, int(strength * gin) + 1)))
+            ln = 1 + _randint(state, min(max(1, min(gin, int(strength * gin) + 1)), kick_max))
             start = 1 + _randint(state, gin - ln + 1)
             for k in range(start, start + ln):
                 c = guide[k]
@@ -518,7 +828,7 @@ def _perturb(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, ke
                 keep[c] = True
                 added += 1
         if added > 0:
-            _tsp_opt(r, nr, tt, fwd, bwd, buf)
+            _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos)
             t = _time(r, nr, tt)
             nr, t = _drop(r, nr, inr, tt, val, budget, t, keep)
             for q in range(allowed.shape[0]):
@@ -526,16 +836,16 @@ def _perturb(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, ke
             if not t <= budget:
                 return nr, t
     if kind >= 2:
-        _tsp_opt(r, nr, tt, fwd, bwd, buf)
+        _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos)
     t = _time(r, nr, tt)
     n0 = nr
-    nr, t = _add(r, nr, inr, allowed, tt, near, val, budget, t, tabu, 0.5, state)
+    nr, t = _add(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, 0.5, state)
     for k in range(tabu.shape[0]):
         tabu[k] = False
     if nr == n0 and kind >= 2:
-        return _local_search(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, state,
+        return _local_search(r, nr, inr, allowed, tt, nb, pos, val, budget, fwd, bwd, buf, tabu, state,
                              True)
-    return _local_search(r, nr, inr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu, state,
+    return _local_search(r, nr, inr, allowed, tt, nb, pos, val, budget, fwd, bwd, buf, tabu, state,
                          False)
 
 
@@ -546,8 +856,8 @@ def _better(v, t, bv, bt):  # pragma: no cover
 
 
 @njit(cache=True)
-def _ils(routes, lengths, allowed, tt, near, val, budget, closed, ub, iters, stall_max,
-         restart, strength, accept, seed, out):  # pragma: no cover
+def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall_max,
+         restart, strength, kick_max, accept, fill, seed, out):  # pragma: no cover
     """Parallel iterated local searches from the given start routes; best route into ``out``.
 
     Every start (row of ``routes``, ``lengths[s]`` entries, feasible) gets a
@@ -556,7 +866,11 @@ def _ils(routes, lengths, allowed, tt, near, val, budget, closed, ub, iters, sta
     into the route (path relinking).  A start stops after ``stall_max``
     kicks in a row without a better best route; all stop once a route
     reaches the upper bound ``ub`` of the value.  ``strength`` is the
-    largest share of the route a kick removes or adds; ``accept`` the
+    largest share of the route a kick removes or adds, ``kick_max`` the
+    most stations it removes or adds; ``nb`` the neighbour lists of the
+    granular moves (no columns: full scans); ``fill`` > 0 fills every start
+    by the randomised value / time greedy of :func:`_add` with that noise
+    before its first local search; ``accept`` the
     record-to-record tolerance (a share of the start's best value); after
     ``restart`` kicks without improvement a start returns to its best
     route.  Returns (length, time, value, kicks).
@@ -570,6 +884,7 @@ def _ils(routes, lengths, allowed, tt, near, val, budget, closed, ub, iters, sta
     bwd = np.zeros(cap + 1)
     buf = np.empty(cap + 1, dtype=np.int64)
     tabu = np.zeros(n, dtype=np.bool_)
+    pos = np.zeros(n, dtype=np.int64)
     keep = np.zeros(n, dtype=np.bool_)
     trial = np.empty(cap, dtype=np.int64)
     inr_tr = np.zeros(n, dtype=np.bool_)
@@ -592,7 +907,10 @@ def _ils(routes, lengths, allowed, tt, near, val, budget, closed, ub, iters, sta
         for k in range(nr):
             cur[s, k] = routes[s, k]
             inr_cur[s, cur[s, k]] = True
-        nr, t = _local_search(cur[s], nr, inr_cur[s], allowed, tt, near, val, budget, fwd, bwd, buf,
+        if fill > 0.0:
+            nr, _ = _add(cur[s], nr, inr_cur[s], allowed, tt, nb, pos, val, budget,
+                         _time(cur[s], nr, tt), tabu, fill, state)
+        nr, t = _local_search(cur[s], nr, inr_cur[s], allowed, tt, nb, pos, val, budget, fwd, bwd, buf,
                               tabu, state, False)
         v = _value(cur[s], nr, val, closed)
         cn[s], ct[s], cv[s] = nr, t, v
@@ -626,8 +944,8 @@ def _ils(routes, lengths, allowed, tt, near, val, budget, closed, ub, iters, sta
             g = s
             if ns > 1:
                 g = (s + 1 + _randint(state, ns - 1)) % ns
-            tn, tt_ = _perturb(trial, m, inr_tr, allowed, tt, near, val, budget, fwd, bwd, buf, tabu,
-                               keep, state, strength, lb[g], ln[g] if g != s else 0)
+            tn, tt_ = _perturb(trial, m, inr_tr, allowed, tt, nb, pos, val, budget, fwd, bwd, buf, tabu,
+                               keep, state, strength, kick_max, lb[g], ln[g] if g != s else 0)
             if not tt_ <= budget:
                 stall[s] += 1
                 continue
@@ -665,7 +983,7 @@ def _ils(routes, lengths, allowed, tt, near, val, budget, closed, ub, iters, sta
 
 
 @njit(cache=True)
-def _improve(routes, lengths, allowed, tt, near, val, budget, seed):  # pragma: no cover
+def _improve(routes, lengths, allowed, tt, nb, val, budget, seed):  # pragma: no cover
     """Local search (no kicks) on every row of ``routes`` in place; returns the times."""
     n = tt.shape[0]
     cap = routes.shape[1]
@@ -674,6 +992,7 @@ def _improve(routes, lengths, allowed, tt, near, val, budget, seed):  # pragma: 
     fwd = np.zeros(cap + 1)
     bwd = np.zeros(cap + 1)
     buf = np.empty(cap + 1, dtype=np.int64)
+    pos = np.zeros(n, dtype=np.int64)
     tabu = np.zeros(n, dtype=np.bool_)
     inr = np.zeros(n, dtype=np.bool_)
     times = np.zeros(routes.shape[0])
@@ -682,7 +1001,7 @@ def _improve(routes, lengths, allowed, tt, near, val, budget, seed):  # pragma: 
             inr[k] = False
         for k in range(lengths[s]):
             inr[routes[s, k]] = True
-        nr, t = _local_search(routes[s], lengths[s], inr, allowed, tt, near, val, budget, fwd, bwd,
+        nr, t = _local_search(routes[s], lengths[s], inr, allowed, tt, nb, pos, val, budget, fwd, bwd,
                               buf, tabu, state, False)
         lengths[s] = nr
         times[s] = t

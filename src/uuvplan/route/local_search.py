@@ -13,31 +13,33 @@ from numpy.typing import NDArray
 
 from uuvplan.route.ils import _improve
 
-__all__ = ["GRANULAR_MIN", "NEAR_K", "improve_route", "improve_routes", "near_matrix"]
+__all__ = ["GRANULAR_MIN", "NEAR_K", "improve_route", "improve_routes", "neighbour_lists"]
 
-#: Up to this many stations every pair counts as near (full scans, the results of small
+#: Up to this many stations the moves scan every station and edge (the results of small
 #: instances do not depend on the granular neighbourhood).
 GRANULAR_MIN = 128
-#: Nearest stations of each station in the granular neighbourhood of larger instances.
-NEAR_K = 40
+#: Nearest stations of each station in the granular neighbourhood of larger instances (the
+#: add and replace moves use them all, 2-opt and or-opt the first ``ils._ORDER_K``).
+NEAR_K = 20
 
 
-def near_matrix(travel_time: NDArray[np.float64], k: int = NEAR_K,
-                full_up_to: int = GRANULAR_MIN) -> NDArray[np.bool_]:
-    """Granular neighbourhood: ``near[i, j]`` when j is among the ``k`` nearest of i or i of j.
+def neighbour_lists(travel_time: NDArray[np.float64], k: int = NEAR_K,
+                    full_up_to: int = GRANULAR_MIN) -> NDArray[np.int64]:
+    """Granular neighbourhood: row ``i`` lists the ``k`` nearest stations of ``i``, nearest first.
 
-    Nearness is ``min(T_ij, T_ji)`` [s].  With at most ``full_up_to`` stations
-    every pair is near.
+    Nearness is ``min(T_ij, T_ji)`` [s]; ties go to the lower index; ``i``
+    itself is left out.  With at most ``full_up_to`` stations (or ``k`` of
+    at least ``n - 1``) the lists have no columns, which the compiled moves
+    read as "scan everything".
     """
     tt = np.asarray(travel_time, dtype=float)
     n = tt.shape[0]
     if n <= max(full_up_to, k + 1):
-        return np.ones((n, n), dtype=np.bool_)
+        return np.zeros((n, 0), dtype=np.int64)
     sym = np.minimum(tt, tt.T)
-    idx = np.argpartition(sym, k, axis=1)[:, : k + 1]  # k nearest and (distance 0) itself
-    near = np.zeros((n, n), dtype=np.bool_)
-    near[np.arange(n)[:, None], idx] = True
-    return near | near.T
+    np.fill_diagonal(sym, -1.0)  # itself first, whatever the duplicates at distance 0
+    order = np.argsort(sym, axis=1, kind="stable")
+    return np.ascontiguousarray(order[:, 1: k + 1], dtype=np.int64)
 
 
 def improve_routes(
@@ -47,7 +49,7 @@ def improve_routes(
     travel_time: NDArray[np.float64],
     values: NDArray[np.float64],
     budget: float,
-    near: NDArray[np.bool_] | None = None,
+    neighbours: NDArray[np.int64] | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
     """Local search on every feasible route (rows of ``routes``, ``lengths`` used entries).
 
@@ -65,8 +67,8 @@ def improve_routes(
         Effective station values.
     budget : float
         Time budget [s].
-    near : ndarray (n, n) bool, optional
-        Granular neighbourhood (default :func:`near_matrix` of the times).
+    neighbours : ndarray (n, k) int, optional
+        Granular neighbourhood (default :func:`neighbour_lists` of the times).
 
     Returns
     -------
@@ -76,9 +78,10 @@ def improve_routes(
     r = np.array(routes, dtype=np.int64, copy=True)
     ln = np.array(lengths, dtype=np.int64, copy=True)
     tt = np.ascontiguousarray(travel_time, dtype=np.float64)
-    if near is None:
-        near = near_matrix(tt)
-    times = _improve(r, ln, np.ascontiguousarray(allowed, dtype=np.int64), tt, near,
+    if neighbours is None:
+        neighbours = neighbour_lists(tt)
+    times = _improve(r, ln, np.ascontiguousarray(allowed, dtype=np.int64), tt,
+                     np.ascontiguousarray(neighbours, dtype=np.int64),
                      np.ascontiguousarray(values, dtype=np.float64), float(budget), 1)
     return r, ln, times
 
