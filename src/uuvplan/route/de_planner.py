@@ -19,6 +19,15 @@ value per saved time make room; each followed by a randomised refill and
 the local search, with record-to-record acceptance and restarts from the
 search's best route; the DE's best route competes at the end.  Both phases
 stop at the value's upper bound (every station that fits on its own).
+
+On large instances (over :data:`~uuvplan.route.local_search.GRANULAR_MIN`
+stations) the moves are granular (neighbour lists, see
+:mod:`uuvplan.route.ils`), phase 1 is skipped, the starts are the base path
+filled by a randomised value / time greedy, a kick removes or adds at most
+:data:`KICK_MAX` stations, the kick budget shrinks as ``GRANULAR_MIN / n``
+and a warm-started re-plan searches from the repaired previous plan alone
+(:func:`_repair`).  Small instances (the mission's 20-50 stations, the
+literature sets) run exactly as before.
 Design after Kobeaga, Merino & Lozano (2018, EA4OP: add / drop / 2-opt)
 and the iterated local search of Vansteenwegen et al. (2009); see
 :mod:`uuvplan.route.ils` for the references.  Every random choice comes from
@@ -413,9 +422,9 @@ class MemeticSearch:
         kicks, stall, restart = params.kicks, params.stall, params.restart
         if large:
             # a kick on a long route costs O(n k) (the scans of the outside stations): the
-            # budgets shrink as 1 / n so that the search time stays about flat in n
-            f = min(1.0, GRANULAR_MIN / self.allowed.shape[0])
-            kicks, stall, restart = (max(1, round(x * f)) for x in (kicks, stall, restart))
+            # kick budget shrinks as 1 / n so that the search time stays about flat in n
+            # (stall and restart stay: with local kicks an improvement is rarer, not likelier)
+            kicks = max(1, round(kicks * min(1.0, GRANULAR_MIN / self.allowed.shape[0])))
         if params.de.time_limit is not None and time.perf_counter() - self.t0 >= params.de.time_limit:
             kicks = 0
         nr, _, _, self.n_kicks = _ils(starts, start_len, self.allowed, s.tt, self.nb, s.values,
