@@ -19,22 +19,32 @@ A closed tour (start == goal) uses ``deg(start) = 2 z`` with a binary ``z``
 (the empty tour is ``z = 0``) and lets an edge at the depot be used twice
 (the tour start -> i -> start).
 
-The GSECs are separated lazily; scipy's HiGHS has no cut callback, so the
-loop re-solves: (1) the LP relaxation, with GSECs separated on its
-fractional solutions (connected components of the support graph, then a
-minimum start-k cut per station by scipy's maximum flow) until none is
-violated; (2) the MILP with those cuts, where each integer solution's
-subtours (connected components without the start) become new cuts, until
-the solution is one route.  A lower bound ``LB`` (the warm start's value, by
-default a ``de-ls`` route found first) is a cut-off: with integer station
-values the MILP is asked for a route of value ``>= LB + 1``, so an
-infeasible MILP proves ``LB`` optimal, and the LP phase alone proves it when
-its bound is below ``LB + 1`` (``+ gcd`` of the values; with real values
-"better" means by more than ``1e-6 (1 + LB)``, the optimality tolerance).  Stations and edges no route within ``T_M``
+Branch-and-cut (depth-first) over the LP relaxation, held in one HiGHS
+instance (scipy's ``scipy.optimize._highspy``; without it every LP is rebuilt
+by ``linprog``), with these cut families, all valid for every route within
+``T_M`` (tests/route/test_exact_cuts.py checks each against enumeration):
+
+* GSECs: connected components of the support graph at every node, plus a
+  minimum start-k cut per station (scipy's maximum flow) at the root;
+* start-goal connectivity ``x(delta(S)) >= 1`` for S holding the goal and not
+  the start (a path crosses every such cut; the fractional solution of a
+  tight budget otherwise splits into a cycle at the start and one at the goal);
+* Chvatal-Gomory roundings of the budget row (Chvatal 1973, "Edmonds
+  polytopes and a hierarchy of combinatorial problems", Discrete Math. 4),
+  e.g. at most ``floor(T_M / T_min)`` legs;
+* ``x_e <= y_i`` and incompatible pairs ``y_i + y_j <= 1`` (no route within
+  ``T_M`` visits both), added from a pool when violated.
+
+A lower bound ``LB`` (the warm start's value, by default a ``de-ls`` route
+found first) is the cut-off: with integer station values every better route
+is worth at least ``LB + gcd`` of the values, so a node whose LP bound is
+below that is pruned, and reduced-cost fixing (Fischetti, Salazar-Gonzalez &
+Toth 1998, Sec. 4) at the root removes most edges for good (the LP is then
+rebuilt over the free columns).  Stations and edges no route within ``T_M``
 can use (shortest times from the start and to the goal) are left out.
 
 When the time limit interrupts, the best route found is returned with the
-best valid upper bound (the last LP or MILP dual bound), so
+best valid upper bound (the largest bound of an open node), so
 ``RouteResult.bound`` and ``gap`` are honest.
 """
 
@@ -44,11 +54,10 @@ import logging
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from fractions import Fraction
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import Bounds, LinearConstraint, milp
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, maximum_flow
 
@@ -61,6 +70,14 @@ log = logging.getLogger(__name__)
 
 _FLOW_SCALE = 100_000  # maximum_flow takes int32 capacities: x scaled by this
 _VIOL = 1e-4  # a cut must be violated by this much (in units of x) to be added
+_INT_TOL = 1e-6  # an LP value this close to an integer counts as integral
+
+try:  # scipy >= 1.15 ships HiGHS's own Python object (private module): incremental LPs
+    from scipy.optimize._highspy import _core as _highs
+except ImportError:  # pragma: no cover - older scipy: every LP is rebuilt (slower, same result)
+    _highs = None
+_USE_HIGHS_OBJECT = True  # tests switch the fallback on
+_NODE_FLOWS = False  # minimum-cut GSEC search at the root only (nodes: components, s-t cut)
 
 
 @dataclass(frozen=True)
@@ -72,7 +89,9 @@ class ExactParams:
     time_limit : float
         Wall-clock limit [s] for all LP and MILP solves together (> 0, finite).
     mip_rel_gap : float
-        Relative optimality gap at which HiGHS may stop.
+        A node whose bound exceeds the incumbent's value by at most this
+        fraction is pruned (0: prove exactly; integer values prune below
+        one value step anyway).
     mtz : bool
         Asymmetric model only: add time-based Miller-Tucker-Zemlin arrival
         constraints (they forbid subtours outright but weaken the LP bound).
@@ -80,7 +99,9 @@ class ExactParams:
         Without a caller's warm start, run ``de-ls`` first (seed 0) and use
         its value as the cut-off.
     lp_rounds : int
-        Most LP separation rounds before the MILP phase.
+        Most separation rounds (LP re-solves with new cuts) at the root node.
+    node_rounds : int
+        Most separation rounds at every other node before it is branched on.
     """
 
     time_limit: float = 60.0
@@ -88,6 +109,7 @@ class ExactParams:
     mtz: bool = False
     warm_start: bool = True
     lp_rounds: int = 200
+    node_rounds: int = 10
 
     def __post_init__(self) -> None:
         if not (self.time_limit > 0 and math.isfinite(self.time_limit)):
@@ -95,8 +117,10 @@ class ExactParams:
                                f"got {self.time_limit!r}")
         if not 0 <= self.mip_rel_gap < 1:
             raise UuvplanError(f"mip_rel_gap must be in [0, 1), got {self.mip_rel_gap!r}")
-        if int(self.lp_rounds) != self.lp_rounds or self.lp_rounds < 0:
-            raise UuvplanError(f"lp_rounds must be an integer >= 0, got {self.lp_rounds!r}")
+        for name in ("lp_rounds", "node_rounds"):
+            v = getattr(self, name)
+            if int(v) != v or v < 0:
+                raise UuvplanError(f"{name} must be an integer >= 0, got {v!r}")
 
 
 class _Model:
@@ -152,6 +176,7 @@ class _Model:
             self.value_const = 0.0
         self.vals_local = vals[self.nodes]
         self.rows: list[int] = []
+        self.row_start: list[int] = []  # index in rows/cols/data of each row's first entry
         self.cols: list[int] = []
         self.data: list[float] = []
         self.lo: list[float] = []
@@ -200,26 +225,28 @@ class _Model:
                 if i < j and (j, i) in arc_id and i not in (0, self.gi) and j not in (0, self.gi):
                     self.add([(a, 1.0), (arc_id[(j, i)], 1.0), (na + i, -1.0)], -np.inf, 0)
         self.add([(a, float(self.t_arc[a])) for a in range(na)], -np.inf, tm)
-        for a, (i, j) in enumerate(arcs):  # x_e <= y_i, y_j (the GSEC of two stations)
-            for v in (i, j):
-                if self.ub[a] <= 1.0 and v not in (0, self.gi):
-                    self.add([(a, 1.0), (na + v, -1.0)], -np.inf, 0)
+        # x_e <= y_i, y_j (the GSEC of two stations) and the incompatible pairs are kept as
+        # a pool and added when violated: as rows from the start they made up most of the LP
+        # (4,000 of 4,100 rows on a 64-node instance) and slowed every re-solve
+        ends = [(a, v) for a, (i, j) in enumerate(arcs) for v in (i, j)
+                if self.ub[a] <= 1.0 and v not in (0, self.gi)]
+        self.pool_arc = np.array([a for a, _ in ends], dtype=np.int64)
+        self.pool_end = np.array([na + v for _, v in ends], dtype=np.int64)
         # incompatible pairs: stations i, j that no route within T_M visits together
         # (s -> i -> j -> g and s -> j -> i -> g, on shortest times, both too long) give
         # y_i + y_j <= 1; they forbid the LP's spreading of fractional visits over a wide area
-        # (conflict inequalities; HiGHS's clique detection strengthens them further)
+        # (conflict inequalities)
         d = sub[np.ix_(keep, keep)]
-        for i in range(nv):
-            if i in (0, self.gi):
-                continue
-            for j in range(i + 1, nv):
-                if j == self.gi:
-                    continue
-                if min(ds[i] + d[i, j] + dg[j], ds[j] + d[j, i] + dg[i]) > tm:
-                    self.add([(na + i, 1.0), (na + j, 1.0)], -np.inf, 1)
+        inner = np.array([v for v in range(nv) if v not in (0, self.gi)], dtype=np.int64)
+        far = np.minimum(ds[inner, None] + d[np.ix_(inner, inner)] + dg[None, inner],
+                         ds[None, inner] + d[np.ix_(inner, inner)].T + dg[inner, None]) > tm
+        ci, cj = np.nonzero(np.triu(far, 1))
+        self.conf_i, self.conf_j = na + inner[ci], na + inner[cj]
         if p.mtz and not sym:
             self._add_mtz(ds, dg, tm)
         self.n_cuts = 0
+        self.cg = self._cg_family(tm)
+        self.cg_added: set[int] = set()
 
     def _add_mtz(self, ds: NDArray[np.float64], dg: NDArray[np.float64], tm: float) -> None:
         # arrival times a_v in [0, T_M]: a_j >= a_i + T_ij - M (1 - x_ij)
@@ -240,9 +267,53 @@ class _Model:
             self.add([(at + v, 1.0), (na + v, -ds[v])], 0.0, np.inf)
             self.add([(at + v, 1.0), (na + v, -(tm - dg[v]))], -np.inf, 0.0)
 
+    def _cg_family(self, tm: float) -> list[tuple[NDArray[np.float64], float]]:
+        """Chvatal-Gomory roundings of the budget row, ``sum floor(lam T_e) x_e <= floor(lam T_M)``.
+
+        Valid for every integer ``x >= 0`` and any ``lam > 0`` (Chvatal 1973);
+        with ``lam = k / T_min`` (``T_min`` one of the shortest leg times) the
+        ``k = 1`` cut bounds the number of legs, ``floor(T_M / T_min)``, which
+        the LP's fractional last leg overshoots when the budget binds.  The
+        floors are computed exactly (rationals) wherever a float quotient lies
+        near an integer, and ``T_M`` is widened by 1e-12 (relative) so that a
+        route whose float sum of leg times passes ``check_route`` is never cut.
+        """
+        t = self.t_arc
+        pos = np.unique(t[t > 0])
+        out: list[tuple[NDArray[np.float64], float]] = []
+        for t_ref in pos[:3]:
+            for k in range(1, 5):
+                q = k * t / t_ref
+                coef = np.floor(q)
+                near = np.flatnonzero(np.abs(q - np.round(q)) < 1e-6 * np.maximum(1.0, q))
+                fk, fr = Fraction(k), Fraction(float(t_ref))
+                for a in near:
+                    coef[a] = math.floor(fk * Fraction(float(t[a])) / fr)
+                rhs = math.floor(fk * Fraction(float(tm)) * (1 + Fraction(1, 10**12)) / fr)
+                if coef.any():
+                    out.append((coef, float(rhs)))
+        return out
+
+    def separate_cg(self, x: NDArray[np.float64]) -> int:
+        """Add the most violated budget rounding (``_cg_family``); returns 0 or 1."""
+        best, viol = -1, _VIOL
+        xe = x[: self.na]
+        for c, (coef, rhs) in enumerate(self.cg):
+            v = float(coef @ xe) - rhs
+            if v > viol and c not in self.cg_added:
+                best, viol = c, v
+        if best < 0:
+            return 0
+        coef, rhs = self.cg[best]
+        self.add([(int(a), float(coef[a])) for a in np.flatnonzero(coef)], -np.inf, rhs)
+        self.cg_added.add(best)
+        self.n_cuts += 1
+        return 1
+
     def add(self, entries: list[tuple[int, float]], lb: float, ub: float) -> None:
         """Append the row ``lb <= sum a_col x_col <= ub``."""
         r = len(self.lo)
+        self.row_start.append(len(self.rows))
         for col, a in entries:
             self.rows.append(r)
             self.cols.append(col)
@@ -261,28 +332,6 @@ class _Model:
         for k in ks:
             self.add([(a, 1.0) for a in cut] + [(self.na + k, -coef)], 0, np.inf)
             self.n_cuts += 1
-
-    def solve(self, integral: bool, time_left: float, extra: tuple[NDArray[np.float64], float] | None
-              ) -> Any:
-        """One HiGHS solve of the current rows (``extra``: one more row ``a x >= b``)."""
-        rows, cols, data, lo, hi = self.rows, self.cols, self.data, self.lo, self.hi
-        if extra is not None:
-            nz = np.flatnonzero(extra[0])
-            r = len(lo)
-            rows = rows + [r] * nz.size
-            cols = cols + nz.tolist()
-            data = data + extra[0][nz].tolist()
-            lo = [*lo, extra[1]]
-            hi = [*hi, np.inf]
-        A = coo_matrix((data, (rows, cols)), shape=(len(lo), self.nx)).tocsr()
-        opts: dict[str, Any] = {"time_limit": max(time_left, 1e-3)}
-        if integral:
-            opts["mip_rel_gap"] = self.params.mip_rel_gap
-        return milp(self.c, constraints=LinearConstraint(A, lo, hi),
-                    integrality=self.integrality if integral else np.zeros(self.nx),
-                    bounds=Bounds(self.lb, self.ub), options=opts)
-
-    # ------------------------------------------------------------------ separation
 
     def _capacity(self, x: NDArray[np.float64], scale: float, both: bool) -> csr_matrix:
         i = np.array([a[0] for a in self.arcs], dtype=np.int64)
@@ -305,10 +354,31 @@ class _Model:
                 out.setdefault(int(label[v]), set()).add(v)
         return list(out.values())
 
-    def separate(self, x: NDArray[np.float64], fractional: bool) -> int:
-        """Add the violated GSECs of solution ``x``; returns how many were added."""
+    def separate_pool(self, x: NDArray[np.float64]) -> int:
+        """Add the violated rows of the pool (``x_e <= y_i``, incompatible pairs)."""
+        bad = np.flatnonzero(x[self.pool_arc] - x[self.pool_end] > _VIOL)
+        for k in bad:
+            self.add([(int(self.pool_arc[k]), 1.0), (int(self.pool_end[k]), -1.0)], -np.inf, 0)
+        keep = np.ones(self.pool_arc.size, dtype=bool)
+        keep[bad] = False
+        self.pool_arc, self.pool_end = self.pool_arc[keep], self.pool_end[keep]
+        badc = np.flatnonzero(x[self.conf_i] + x[self.conf_j] > 1.0 + _VIOL)
+        for k in badc:
+            self.add([(int(self.conf_i[k]), 1.0), (int(self.conf_j[k]), 1.0)], -np.inf, 1)
+        keep = np.ones(self.conf_i.size, dtype=bool)
+        keep[badc] = False
+        self.conf_i, self.conf_j = self.conf_i[keep], self.conf_j[keep]
+        return int(bad.size + badc.size)
+
+    def separate(self, x: NDArray[np.float64], fractional: bool, flows: bool = True) -> int:
+        """Add the violated cuts of solution ``x``; returns how many were added.
+
+        ``flows=False`` skips the minimum-cut search (exact GSEC separation of a
+        connected support); integer solutions (``fractional=False``) need only
+        the connected components (every subtour is one).
+        """
         y = x[self.na : self.na + self.nv]
-        added = 0
+        added = self.separate_pool(x)
         for S in self.components(x):
             ks = [k for k in S if y[k] > 1e-6]
             if ks:
@@ -316,7 +386,10 @@ class _Model:
                     ks = [max(ks, key=lambda k: y[k])]
                 self.add_gsec(S, ks)
                 added += len(ks)
-        if added or not fractional:
+        added += self._separate_st(x)
+        if fractional:
+            added += self.separate_cg(x)
+        if added or not fractional or not flows:
             return added
         # connected support: minimum start-k cuts (the goal is tied to the start by an
         # uncuttable arc, so it never lies on k's side)
@@ -344,6 +417,28 @@ class _Model:
             done |= S
             added += max(1, len(ks))
         return added
+
+    def add_st_cut(self, S: set[int]) -> None:
+        """``x(delta(S)) >= 1`` (arcs into S ``>= 1`` when asymmetric): S holds the goal, not the start."""
+        if self.symmetric:
+            cut = [a for a, (i, j) in enumerate(self.arcs) if (i in S) != (j in S)]
+        else:
+            cut = [a for a, (i, j) in enumerate(self.arcs) if j in S and i not in S]
+        self.add([(a, 1.0) for a in cut], 1, np.inf)
+        self.n_cuts += 1
+
+    def _separate_st(self, x: NDArray[np.float64]) -> int:
+        if self.closed:
+            return 0
+        cap = self._capacity(x, _FLOW_SCALE, self.symmetric)
+        cap.data = np.rint(cap.data).astype(np.int32)
+        cap.eliminate_zeros()
+        res = maximum_flow(cap, 0, self.gi)
+        if res.flow_value / _FLOW_SCALE >= 1.0 - _VIOL:
+            return 0
+        S = self._sink_side(cap, res.flow)
+        self.add_st_cut(S)
+        return 1
 
     def _sink_side(self, cap: csr_matrix, flow: csr_matrix) -> set[int]:
         """Stations not reachable from the start in the residual graph."""
@@ -406,6 +501,203 @@ def _warm(problem: RouteProblem, warm_start: RouteResult | None, p: ExactParams)
     return list(r.route) if r.feasible and problem.check_route(r.route) is None else None
 
 
+
+# ---------------------------------------------------------------------- LP engines
+
+
+class _Solved:
+    """One LP solve: ``status`` is "optimal", "infeasible" or "stopped" (time limit, error)."""
+
+    def __init__(self, status: str, x: NDArray[np.float64] | None = None, obj: float = math.nan,
+                 rc: NDArray[np.float64] | None = None, message: str = "") -> None:
+        self.status, self.x, self.obj, self.rc, self.message = status, x, obj, rc, message
+
+
+class _HighsLP:
+    """The LP relaxation held in one HiGHS instance: cuts are appended as rows and
+    column bounds changed per node, and every re-solve starts from the last basis
+    (dual simplex), which is what makes a branch-and-cut node cost milliseconds.
+
+    ``restrict`` rebuilds the instance over the columns still free after the
+    root's reduced-cost fixing (on Chao's 64-node set about nine in ten are
+    fixed); fixed columns enter the rows as constants.
+    """
+
+    def __init__(self, model: _Model) -> None:
+        assert _highs is not None
+        self.model = model
+        self.restrict(model.lb, model.ub)
+
+    def restrict(self, lb: NDArray[np.float64], ub: NDArray[np.float64]) -> None:
+        """Rebuild over the columns with ``lb < ub`` (the others held at ``lb``)."""
+        m = self.model
+        self.keep = np.flatnonzero(ub > lb).astype(np.int32)
+        self.fixval = np.where(ub > lb, 0.0, lb).astype(np.float64)
+        self.const = float(m.c @ self.fixval)
+        self.colmap = np.full(m.nx, -1, dtype=np.int64)
+        self.colmap[self.keep] = np.arange(self.keep.size)
+        h = self.h = _highs._Highs()
+        h.setOptionValue("output_flag", False)
+        h.setOptionValue("presolve", "off")  # presolve would discard the warm basis
+        lp = _highs.HighsLp()
+        n = int(self.keep.size)
+        lp.num_col_ = n
+        lp.num_row_ = 0
+        lp.col_cost_ = m.c[self.keep].astype(np.float64)
+        lp.col_lower_ = lb[self.keep].astype(np.float64)
+        lp.col_upper_ = ub[self.keep].astype(np.float64)
+        lp.row_lower_ = np.zeros(0)
+        lp.row_upper_ = np.zeros(0)
+        lp.a_matrix_.format_ = _highs.MatrixFormat.kRowwise
+        lp.a_matrix_.num_col_ = n
+        lp.a_matrix_.num_row_ = 0
+        lp.a_matrix_.start_ = np.zeros(1, dtype=np.int32)
+        lp.a_matrix_.index_ = np.zeros(0, dtype=np.int32)
+        lp.a_matrix_.value_ = np.zeros(0)
+        h.passModel(lp)
+        self.n_rows = 0
+        self.infeasible_row = False  # a row violated by the fixed columns alone
+        self.sync()
+
+    def sync(self) -> None:
+        """Append the model's rows added since the last call (projected on the free columns)."""
+        m = self.model
+        r0, r1 = self.n_rows, len(m.lo)
+        if r1 == r0:
+            return
+        # the model's rows are appended in order: entries [k0, len) belong to rows >= r0
+        k0 = m.row_start[r0]
+        rows = np.asarray(m.rows[k0:], dtype=np.int64) - r0
+        cols = np.asarray(m.cols[k0:], dtype=np.int64)
+        data = np.asarray(m.data[k0:], dtype=np.float64)
+        const = np.bincount(rows, weights=data * self.fixval[cols], minlength=r1 - r0)
+        lo = np.asarray(m.lo[r0:], dtype=np.float64) - const
+        hi = np.asarray(m.hi[r0:], dtype=np.float64) - const
+        mapped = self.colmap[cols]
+        sel = mapped >= 0
+        rows, mapped, data = rows[sel], mapped[sel], data[sel]
+        nnz = np.bincount(rows, minlength=r1 - r0)
+        empty = nnz == 0  # only fixed columns: a constant row, checked here once
+        if np.any(empty & ((lo > 1e-7) | (hi < -1e-7))):
+            self.infeasible_row = True
+        live = np.flatnonzero(~empty)
+        renum = np.cumsum(~empty) - 1
+        rows = renum[rows]
+        starts = np.searchsorted(rows, np.arange(live.size)).astype(np.int32)
+        if live.size:
+            self.h.addRows(int(live.size), lo[live], hi[live], int(rows.size), starts,
+                           mapped.astype(np.int32), data)
+        self.n_rows = r1
+
+    def solve(self, lb: NDArray[np.float64], ub: NDArray[np.float64], time_left: float) -> _Solved:
+        if self.infeasible_row:
+            return _Solved("infeasible")
+        h, k = self.h, self.keep
+        h.changeColsBounds(int(k.size), np.arange(k.size, dtype=np.int32),
+                           lb[k].astype(np.float64), ub[k].astype(np.float64))
+        # HiGHS's time limit counts the instance's run time over all solves
+        h.setOptionValue("time_limit", float(h.getRunTime() + max(time_left, 1e-3)))
+        h.run()
+        st = h.getModelStatus()
+        if st == _highs.HighsModelStatus.kOptimal:
+            sol = h.getSolution()
+            x = self.fixval.copy()
+            x[k] = np.asarray(sol.col_value)
+            rc = np.zeros(self.model.nx)
+            rc[k] = np.asarray(sol.col_dual)
+            return _Solved("optimal", x, float(h.getInfo().objective_function_value) + self.const, rc)
+        if st in (_highs.HighsModelStatus.kInfeasible, _highs.HighsModelStatus.kUnboundedOrInfeasible):
+            return _Solved("infeasible")  # every column is bounded: not unbounded
+        return _Solved("stopped", message=f"HiGHS: {h.modelStatusToString(st)}")
+
+
+class _RebuiltLP:
+    """Fallback without scipy's HiGHS object: each LP is rebuilt and solved by ``linprog``."""
+
+    def __init__(self, model: _Model) -> None:
+        self.model = model
+
+    def sync(self) -> None:
+        """Nothing to do: every solve reads all rows."""
+
+    def restrict(self, lb: NDArray[np.float64], ub: NDArray[np.float64]) -> None:
+        """Nothing to do: the bounds of every solve hold the fixings."""
+
+    def solve(self, lb: NDArray[np.float64], ub: NDArray[np.float64], time_left: float) -> _Solved:
+        from scipy.optimize import linprog
+
+        m = self.model
+        A = coo_matrix((m.data, (m.rows, m.cols)), shape=(len(m.lo), m.nx)).tocsr()
+        lo, hi = np.asarray(m.lo), np.asarray(m.hi)
+        # linprog takes A_ub x <= b_ub: one-sided copies of the two-sided rows
+        up, dn = np.isfinite(hi), np.isfinite(lo)
+        from scipy.sparse import vstack
+
+        a_ub = vstack([A[up], -A[dn]]).tocsr()
+        b_ub = np.concatenate([hi[up], -lo[dn]])
+        res = linprog(m.c, A_ub=a_ub, b_ub=b_ub, bounds=np.column_stack([lb, ub]),
+                      method="highs", options={"time_limit": max(time_left, 1e-3)})
+        if res.status == 0:
+            rc = np.asarray(res.lower.marginals) + np.asarray(res.upper.marginals)
+            return _Solved("optimal", np.asarray(res.x), float(res.fun), rc)
+        if res.status == 2:
+            return _Solved("infeasible")
+        return _Solved("stopped", message=f"HiGHS: {res.message}")
+
+
+def _make_lp(model: _Model) -> _HighsLP | _RebuiltLP:
+    return _HighsLP(model) if _highs is not None and _USE_HIGHS_OBJECT else _RebuiltLP(model)
+
+
+# ---------------------------------------------------------------------- branch-and-cut
+
+
+def _branch_column(model: _Model, x: NDArray[np.float64], lb: NDArray[np.float64],
+                   ub: NDArray[np.float64]) -> int | None:
+    """The integer column to branch on, or ``None`` when ``x`` is integral.
+
+    Stations first (most fractional visit, ties to the higher value), then
+    edges (most fractional): fixing a visit decides far more of the LP than an
+    edge (Fischetti, Salazar-Gonzalez & Toth 1998 branch on ``y`` first).
+    """
+    na, nv = model.na, model.nv
+    y = x[na : na + nv]
+    fy = np.abs(y - np.round(y))
+    free = (ub[na : na + nv] > lb[na : na + nv]) & (fy > _INT_TOL)
+    if free.any():
+        score = np.where(free, fy + 1e-9 * model.vals_local / (1.0 + np.abs(model.vals_local).max()), -1.0)
+        return na + int(np.argmax(score))
+    xe = x[:na]
+    fe = np.abs(xe - np.round(xe))
+    free = (ub[:na] > lb[:na]) & (fe > _INT_TOL)
+    if free.any():
+        return int(np.argmax(np.where(free, fe, -1.0)))
+    return None
+
+
+def _reduced_cost_fix(model: _Model, sol: _Solved, bound: float, thr: float,
+                      lb: NDArray[np.float64], ub: NDArray[np.float64]) -> int:
+    """Fix integer columns that cannot move off their bound in an improving route.
+
+    Reduced-cost fixing (Fischetti, Salazar-Gonzalez & Toth 1998, Sec. 4): with
+    LP bound ``z`` and reduced cost ``d_j`` of a column at its lower bound, any
+    solution with ``x_j >= lb_j + 1`` is worth at most ``z - d_j``; when that is
+    below the threshold ``thr`` of an improving route, ``x_j = lb_j`` (and the
+    mirror case at the upper bound).  Changes ``lb``/``ub`` in place; returns
+    how many columns were fixed.
+    """
+    assert sol.x is not None and sol.rc is not None
+    x, rc = sol.x, sol.rc
+    slack = bound - thr + 1e-6 * (1.0 + abs(bound))  # duals carry HiGHS's tolerances
+    n = model.na + model.nv
+    free = (ub[:n] > lb[:n]) & (model.integrality[:n] > 0)
+    at_lo = free & (x[:n] <= lb[:n] + 1e-9) & (rc[:n] > slack)
+    at_hi = free & (x[:n] >= ub[:n] - 1e-9) & (-rc[:n] > slack)
+    ub[:n][at_lo] = lb[:n][at_lo]
+    lb[:n][at_hi] = ub[:n][at_hi]
+    return int(at_lo.sum() + at_hi.sum())
+
+
 def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
                params: ExactParams | None = None, warm_start: RouteResult | None = None
                ) -> RouteResult:
@@ -453,94 +745,121 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
     integral_values = bool(np.all(vals == np.round(vals)) and np.all(np.abs(vals) < 2**52))
     pos = np.round(vals[vals > 0]).astype(np.int64)
     step = float(np.gcd.reduce(pos)) if integral_values and pos.size else 1.0
-    bound = math.inf
-    solves = 0
-    message = ""
+    value = problem.route_value(best_route)
 
     def left() -> float:
         return p.time_limit - (time.perf_counter() - t0)
 
-    def lb_row(lb_value: float) -> tuple[NDArray[np.float64], float]:
-        # value >= the cut-off: -c[y] are the station values
-        a = np.zeros(model.nx)
-        a[model.na : model.na + model.nv] = -model.c[model.na : model.na + model.nv]
+    def threshold() -> float:
+        # a node whose bound is below this holds no route better than the incumbent
+        by_gap = p.mip_rel_gap * abs(value)
         if integral_values:
-            return a, lb_value - model.value_const + step - 1e-6
-        # real values: "better" means by more than HiGHS's feasibility tolerance can blur
-        return a, lb_value - model.value_const + 1e-6 * (1.0 + abs(lb_value))
+            return value + max(step - 1e-6, by_gap)
+        # real values: "better" means by more than HiGHS's tolerances can blur
+        return value + max(1e-6 * (1.0 + abs(value)), by_gap)
 
-    # (1) LP relaxation with fractional separation
-    proven = False
-    for _ in range(p.lp_rounds):
+    lp = _make_lp(model)
+    glb, gub = model.lb.copy(), model.ub.copy()  # global bounds, tightened by root fixing
+    # depth-first: with the warm start usually optimal already, the order hardly changes the
+    # tree (every node above the cut-off must be explored) and keeps the LP basis warm
+    stack: list[tuple[float, list[tuple[int, float, float]]]] = [(math.inf, [])]
+    solves = nodes = fixed = 0
+    root_bound = math.inf
+    unresolved = -math.inf  # bound of a node left undecided (not proven; keeps the bound honest)
+    message = ""
+    while stack:
         if left() <= 0:
             message = "time limit reached"
             break
-        res = model.solve(False, left(), None)
-        solves += 1
-        if res.x is None:
-            break
-        # every relaxation is a valid upper bound, with or without all its cuts
-        bound = min(bound, -float(res.fun) + model.value_const)
-        if model.separate(res.x, True) == 0:
-            break
-    value = problem.route_value(best_route)
-    log.debug("exact: LP phase %d solves, %d cuts, bound %.6g, %.3f s", solves, model.n_cuts,
-              bound, time.perf_counter() - t0)
-    if integral_values and math.isfinite(bound) and bound < value + step - 1e-6:
-        proven = True
-        bound = value
-    # (2) MILP with the cut-off, integer separation
-    while not proven and not message:
-        if left() <= 0:
-            message = "time limit reached"
-            break
-        value = problem.route_value(best_route)
-        res = model.solve(True, left(), lb_row(value))
-        solves += 1
-        log.debug("exact: MILP status %d, %s, %.3f s", res.status,
-                  None if res.x is None else model.vals_local @ res.x[model.na : model.na + model.nv],
-                  time.perf_counter() - t0)
-        if res.status == 2 or (res.x is None and "infeasible" in str(res.message).lower()):
-            proven = True  # nothing better than the cut-off exists
-            bound = value
-            break
-        if res.x is None:
-            message = f"HiGHS: {res.message}"
-            break
-        if res.mip_dual_bound is not None and math.isfinite(res.mip_dual_bound):
-            bound = min(bound, max(value, -float(res.mip_dual_bound) + model.value_const))
-        if model.separate(res.x, False) == 0:
-            route = model.route(res.x)
-            if problem.check_route(route) is None and problem.route_value(route) >= value:
-                if problem.route_value(route) <= value + 1e-9 * (1.0 + abs(value)):
-                    proven = True  # no better route beyond the tolerance of the cut-off row
-                    break
-                best_route = route
-            if res.status != 0:
-                message = f"HiGHS: {res.message}"
+        parent_bound, changes = stack.pop()
+        if parent_bound < threshold():
+            continue
+        lb, ub = glb.copy(), gub.copy()
+        for j, lo, hi in changes:
+            lb[j], ub[j] = max(lb[j], lo), min(ub[j], hi)
+        if np.any(lb > ub):
+            continue
+        nodes += 1
+        root = nodes == 1
+        rounds = p.lp_rounds if root else p.node_rounds
+        node_bound = parent_bound
+        sol: _Solved | None = None
+        outcome = "branch"
+        for r in range(rounds + 1):
+            sol = lp.solve(lb, ub, left())
+            solves += 1
+            if sol.status == "infeasible":
+                outcome = "pruned"
                 break
-            continue  # a better route: ask for one better still
-        if res.status != 0:  # time limit inside a solve with subtours left
-            message = f"HiGHS: {res.message}"
+            if sol.status != "optimal":
+                message = sol.message or "LP stopped"
+                outcome = "stopped"
+                break
+            # every relaxation is a valid bound of the node, with or without all its cuts
+            node_bound = min(node_bound, -sol.obj + model.value_const)
+            if root:
+                root_bound = node_bound
+            if node_bound < threshold():
+                outcome = "pruned"
+                break
+            if r == rounds or model.separate(sol.x, True, root or _NODE_FLOWS) == 0:
+                break
+            lp.sync()
+        if outcome == "stopped":
+            stack.append((node_bound, changes))
             break
-        # keep the start's route of a solution with subtours when it is better
-        route = model.route(res.x)
-        if problem.check_route(route) is None and problem.route_value(route) > value:
-            best_route = route
+        if root:
+            log.debug("exact: root bound %.6g after %d LP solves, %d cuts, %.3f s", root_bound,
+                      solves, model.n_cuts, time.perf_counter() - t0)
+        if outcome == "pruned":
+            continue
+        assert sol is not None and sol.x is not None
+        if sol.rc is not None:
+            if root:
+                fixed += _reduced_cost_fix(model, sol, node_bound, threshold(), glb, gub)
+                lp.restrict(glb, gub)
+            else:
+                nlb, nub = lb.copy(), ub.copy()
+                if _reduced_cost_fix(model, sol, node_bound, threshold(), nlb, nub):
+                    ch = np.flatnonzero((nlb != lb) | (nub != ub))
+                    changes = changes + [(int(j), float(nlb[j]), float(nub[j])) for j in ch]
+                    lb, ub = nlb, nub
+        j = _branch_column(model, sol.x, lb, ub)
+        if j is None:
+            if model.separate(sol.x, False) > 0:  # the round limit stopped separation early
+                lp.sync()
+                stack.append((node_bound, changes))
+                continue
+            route = model.route(sol.x)
+            if problem.check_route(route) is None:
+                if problem.route_value(route) > value:
+                    best_route, value = route, problem.route_value(route)
+            else:  # pragma: no cover - an integral LP optimum without subtours is a route
+                log.warning("exact: integral LP solution %s is not a route", route)
+                unresolved = max(unresolved, node_bound)
+            continue
+        xj = float(sol.x[j])
+        stack.append((node_bound, [*changes, (j, -math.inf, math.floor(xj))]))
+        stack.append((node_bound, [*changes, (j, math.ceil(xj), math.inf)]))
     value = problem.route_value(best_route)
-    if not math.isfinite(bound):
-        bound = problem.max_value
-    bound = max(bound, value)
+    if message:
+        open_bounds = [b for b, _ in stack if b >= threshold()]
+        bound = max([value, unresolved, *open_bounds])
+        if not math.isfinite(bound):
+            bound = max(value, min(root_bound, float(problem.max_value)))
+    else:
+        bound = max(value, unresolved)
     gap = 0.0 if bound <= 0 else max(0.0, (bound - value) / bound)
-    optimal = proven or (gap <= max(p.mip_rel_gap, 1e-9) and not message)
+    optimal = not message and unresolved < threshold()
     if optimal:
         bound, gap = value, 0.0
     t_r = problem.route_time(best_route)
-    log.debug("exact: %d solves, %d cuts, %s", solves, model.n_cuts, "optimal" if optimal else message)
+    log.debug("exact: %d nodes, %d LP solves, %d cuts, %d columns fixed, %s", nodes, solves,
+              model.n_cuts, fixed, "optimal" if optimal else message)
     return RouteResult(
         route=best_route, value=value, time=t_r, cost=float(problem.cost_of(value, t_r)),
         feasible=True, method="exact", bound=bound, gap=gap,
         n_evaluations=solves, wall_time=time.perf_counter() - t0,
         message=("optimal" if optimal else f"not proven optimal ({message or 'gap left'})")
-        + f" after {solves} LP/MILP solve(s), {model.n_cuts} cuts",
+        + f" after {nodes} nodes, {solves} LP solves, {model.n_cuts} cuts",
     )
