@@ -132,7 +132,9 @@ def test_a_flown_violation_fails_the_verdict(small_scenario, fast):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [1, 2, 3])
+# Seed 9 once arrived at a station 10 m off the shore heading into it: no flyable departure
+# existed, and the goal leg was flown through a cusp (LegProblem.exit_radius).
+@pytest.mark.parametrize("seed", [1, 2, 3, 9])
 def test_default_missions_that_succeed_are_flyable(seed):
     result, mission = _fly(default_scenario(), seed)
     bad = _recheck(result, mission.world, mission.vehicle.speed)

@@ -574,15 +574,14 @@ class VortexField(CurrentField):
         if n == 0:
             return np.zeros(shape), np.zeros(shape)
         # Parameters are computed on t's own shape (often much smaller than x's).
-        params = self.parameters(ta)
         per_point = ta.ndim > 0
         if per_point:
-            params = tuple(np.ascontiguousarray(np.broadcast_to(a, (*shape, n)).reshape(-1, n)) for a in params)
+            rows = [np.ascontiguousarray(np.broadcast_to(a, (*shape, n)).reshape(-1, n)) for a in self.parameters(ta)]
         else:
-            params = tuple(a.reshape(1, n) for a in params)
+            rows = [a.reshape(1, n) for a in self.parameters(ta)]
         # reshape copies a broadcast or strided input into the contiguous 1-D the kernel takes
-        u, v = vortex_sum(np.ascontiguousarray(xa.reshape(-1)), np.ascontiguousarray(ya.reshape(-1)), *params,
-                          per_point)
+        u, v = vortex_sum(np.ascontiguousarray(xa.reshape(-1)), np.ascontiguousarray(ya.reshape(-1)), rows[0],
+                          rows[1], rows[2], rows[3], per_point)
         return u.reshape(shape), v.reshape(shape)
 
     def is_steady(self) -> bool:

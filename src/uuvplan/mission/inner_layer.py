@@ -25,6 +25,7 @@ from uuvplan.mission.safety import LegSafety, flyable
 from uuvplan.mission.state import EventKind, EventLog, VehicleState
 from uuvplan.mission.vehicle import VehicleSpec
 from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path, refine_path
+from uuvplan.path.maneuvers import turn_round_radius
 from uuvplan.path.problem import Entry
 from uuvplan.registry import planner_spec
 
@@ -77,8 +78,13 @@ class InnerLayer:
         self.records: list[LocalPlanRecord] = []
         self.cpu_time = 0.0
 
-    def leg_problem(self, snap: Any, st: VehicleState, target_xyz: FloatArray, entry: Entry | None) -> LegProblem:
-        """The leg from the vehicle's position to ``target_xyz`` [m] in the world as known."""
+    def leg_problem(self, snap: Any, st: VehicleState, target_xyz: FloatArray, entry: Entry | None,
+                    leave_again: bool = False) -> LegProblem:
+        """The leg from the vehicle's position to ``target_xyz`` [m] in the world as known.
+
+        ``leave_again``: the target is a station the vehicle goes on from, so the
+        plan must arrive with room to turn round (``LegProblem.exit_radius``).
+        """
         goal = np.asarray(target_xyz, dtype=float).copy()
         if snap.land is not None and not bool(snap.land.is_water(goal[0], goal[1])):
             # Sonar noise can put a sensor that sits next to the shore or the area's edge
@@ -97,13 +103,15 @@ class InnerLayer:
             bounds=tuple(snap.land.bounds) if snap.land is not None else None,
             entry=entry,
             depth_limit=snap.depth_limit,
+            exit_radius=turn_round_radius(self.vehicle.limits) if leave_again else None,
         )
 
     def plan(self, st: VehicleState, leg: int, target: int, goal: int, snap: Any, kind: str, reason: str,
              previous: PathResult | None, entry: Entry | None) -> PathResult:
         """Plan (``previous`` None) or refine the path to station ``target``, recorded as
         a :class:`LocalPlanRecord` of ``kind`` (``"plan"``/``"refine"``) and ``reason``."""
-        problem = self.leg_problem(snap, st, np.asarray(snap.positions, dtype=float)[target], entry)
+        problem = self.leg_problem(snap, st, np.asarray(snap.positions, dtype=float)[target], entry,
+                                   leave_again=target != goal)
         rng = np.random.default_rng(self.seeds.spawn(1)[0])
         params = self.params
         method = self.options.local_method

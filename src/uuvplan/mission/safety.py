@@ -46,7 +46,7 @@ EVASION_DISTANCE = 400.0
 EVASION_CURRENT_ALLOWANCE = 1.0
 #: Penalties of a plan that concern the vehicle's limits and the land (obstacle contacts
 #: predicted far ahead are the safety logic's business: they change as the prediction sharpens).
-FLYABLE_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land")
+FLYABLE_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land", "exit")
 #: Headings [deg] off straight-away-from-the-obstacle an evasive run tries, in order.
 EVASION_TURNS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120)
 
@@ -59,7 +59,7 @@ def flyable(path: PathResult) -> bool:
 
 def limit_excess(path: PathResult) -> float:
     """Sum of the plan's limit penalties (0 for a flyable plan)."""
-    return sum(float(path.penalties.get(k, 0.0)) for k in ("surge", "sway", "yaw_rate", "infeasible"))
+    return sum(float(path.penalties.get(k, 0.0)) for k in ("surge", "sway", "yaw_rate", "infeasible", "exit"))
 
 
 def on_land(path: PathResult) -> bool:

@@ -25,6 +25,16 @@ physical violation measures:
     The same test with the obstacle clearance at the time the vehicle passes
     each sample.  A moving obstacle counts where it *is* then, with its
     uncertainty radius.
+``exit``
+    Beyond the paper: with ``problem.exit_radius = R`` set (the mission sets
+    it on legs to a station it will leave again), whether the vehicle arrives
+    with room to turn round.  The two circles of radius ``R`` tangent to the
+    last segment at the goal (one on each side) are where it can turn at
+    half the yaw-rate limit; the measure is ``max(0, R - c) / R`` (0 to 1)
+    with ``c`` the larger of the two centres' land clearance (the same
+    conservative distance as ``land``, and the area edge).  0 when one circle
+    lies in water.  Without it a plan may arrive heading into a shore 10 m
+    away, from where no flyable departure exists.
 
 The flag term makes every feasible path cheaper than every infeasible one of
 similar length.  The collision flag ranks collisions above kinematic excess:
@@ -54,7 +64,9 @@ from .problem import LegProblem
 
 FloatArray = NDArray[np.float64]
 
-PENALTY_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land", "obstacle")
+PENALTY_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land", "obstacle", "exit")
+#: The penalties of the compiled :func:`~uuvplan.path._kernels.penalty_kernel` (rows 2-7 of its output).
+_KERNEL_KEYS = PENALTY_KEYS[:6]
 
 
 
@@ -70,6 +82,7 @@ class CostWeights:
     infeasible: float = 20.0
     land: float = 20.0
     obstacle: float = 20.0
+    exit: float = 20.0
 
 
 @dataclass
@@ -212,7 +225,60 @@ def path_penalties(
         pen["obstacle"] = (np.where(hit, ds, 0.0) + np.where(inside, ds, 0.0)).sum(axis=-1) / safe_len
     else:
         pen["obstacle"] = np.zeros_like(time)
+    pen["exit"] = exit_penalty(problem, points)
     return time, pen
+
+
+#: :func:`exit_binds` per problem (the cost asks at every evaluation).
+_EXIT_BINDS: weakref.WeakKeyDictionary[LegProblem, bool] = weakref.WeakKeyDictionary()
+
+
+def _clearance_at(problem: LegProblem, x: FloatArray, y: FloatArray) -> FloatArray:
+    """Lower bound [m] of the distance from points to land or the area edge (negative on land or outside)."""
+    xmin, ymin, xmax, ymax = problem.area()
+    edge = np.minimum(np.minimum(x - xmin, xmax - x), np.minimum(y - ymin, ymax - y))
+    land = problem.land
+    if land is None:
+        return edge
+    dist = land_distance_table(land)
+    row, col, inside = land.cell_index(x, y)
+    return np.where(inside, np.minimum(dist[row, col], edge), -1.0)
+
+
+def exit_binds(problem: LegProblem) -> bool:
+    """Whether the ``exit`` penalty can be positive for some arrival direction.
+
+    Every turning-circle centre lies ``R`` from the goal, so it is clear by
+    at least the goal's clearance less ``R``: beyond ``2 R`` from land and
+    the area edge the requirement always holds.
+    """
+    r = problem.exit_radius
+    if not r:
+        return False
+    hit = _EXIT_BINDS.get(problem)
+    if hit is None:
+        g = problem.goal
+        hit = _EXIT_BINDS[problem] = float(_clearance_at(problem, np.array([g[0]]), np.array([g[1]]))[0]) <= 2.0 * r
+    return hit
+
+
+def exit_penalty(problem: LegProblem, points: FloatArray) -> FloatArray:
+    """The ``exit`` measure (module docs) of polylines ``points (..., n, 3)``; shape ``(...)``."""
+    pts = np.asarray(points, dtype=float)
+    lead = pts.shape[:-2]
+    if pts.shape[-2] < 2 or not exit_binds(problem):
+        return np.zeros(lead)
+    r = float(problem.exit_radius)  # type: ignore[arg-type]
+    end = pts[..., -1, :2]
+    d = end - pts[..., -2, :2]
+    length = np.hypot(d[..., 0], d[..., 1])
+    # A vertical or repeated last sample has no direction: no requirement can be judged, none is made.
+    safe = np.where(length > 1e-9, length, 1.0)
+    ux, uy = d[..., 0] / safe, d[..., 1] / safe
+    left = _clearance_at(problem, end[..., 0] - r * uy, end[..., 1] + r * ux)
+    right = _clearance_at(problem, end[..., 0] + r * uy, end[..., 1] - r * ux)
+    deficit = np.clip((r - np.maximum(left, right)) / r, 0.0, 1.0)
+    return np.where(length > 1e-9, deficit, 0.0)
 
 
 class ObstacleTable:
@@ -300,7 +366,8 @@ def fast_penalties(
                     np.ascontiguousarray(motion.feasible).reshape(npath, n - 1), clear, has_obs, dist,
                     land is not None, area, origin, cell, lims, lim is not None, float(obstacle_rate),
                     entry_arr, entry is not None, out)
-    pen = {k: out[2 + i].reshape(lead) for i, k in enumerate(PENALTY_KEYS)}
+    pen = {k: out[2 + i].reshape(lead) for i, k in enumerate(_KERNEL_KEYS)}
+    pen["exit"] = exit_penalty(problem, pts)
     return out[0].reshape(lead), out[1].reshape(lead), pen
 
 

@@ -58,6 +58,7 @@ from uuvplan.optim.de import DEParams, minimize
 from .bspline import LegSpline, lead_length, sample_count
 from .cost import CostWeights, PathCost
 from .evaluate import evaluate_path, resample
+from .maneuvers import TURN_CURRENT_ALLOWANCE as _TURN_CURRENT_ALLOWANCE
 from .problem import LegProblem
 from .result import PathResult
 
@@ -425,7 +426,7 @@ def de_path(
 #: Entry turns towards the goal above this [rad] start with an arc (:func:`_turn_first`).
 TURN_FIRST_ANGLE = np.radians(100.0)
 #: Current [m/s] allowed for in the ground speed of that arc (its radius).
-TURN_CURRENT_ALLOWANCE = 1.0
+TURN_CURRENT_ALLOWANCE = _TURN_CURRENT_ALLOWANCE
 
 
 def _turn_to_goal(problem: LegProblem) -> float:
@@ -456,11 +457,11 @@ def _turn_first(
     the area, or a track cannot be held).
     """
     from .kinematics import entry_of, segment_motion
-    from .maneuvers import turn_radius, turn_then_run
+    from .maneuvers import turn_round_radius, turn_then_run
 
     assert problem.entry is not None
     lim = problem.limits
-    base_radius = turn_radius(lim.yaw_rate_max, lim.surge_max + TURN_CURRENT_ALLOWANCE) if lim is not None else 25.0
+    base_radius = turn_round_radius(lim) or 25.0
     d = problem.goal[:2] - problem.start[:2]
     bearing = float(np.arctan2(d[1], d[0]))
     # The short way round, else the other way (a coast on that side); then both on a tighter arc

@@ -39,7 +39,10 @@ MAX_FILE_BYTES = 16_000_000
 #: Peak tangential speed of a Lamb-Oseen vortex per unit S / l (see LambOseenVortex).
 _LAMB_OSEEN_PEAK = 0.10157
 
-_KEYS = {"start", "goal", "t0", "through_water_speed", "limits", "current", "land", "obstacles", "bounds"}
+#: Largest turn-round room [m] a leg file may ask for.
+MAX_EXIT_RADIUS = 10_000.0
+_KEYS = {"start", "goal", "t0", "through_water_speed", "limits", "current", "land", "obstacles", "bounds",
+         "exit_radius"}
 
 
 def _short(value: Any) -> str:
@@ -251,6 +254,8 @@ def leg_from_dict(data: Any, source: str = "leg file") -> LegProblem:
             obstacles=_obstacles(data.get("obstacles")),
             limits=_limits(data["limits"]) if "limits" in data else VehicleLimits(),
             bounds=bounds,
+            exit_radius=None if data.get("exit_radius") is None else _num(data["exit_radius"], "exit_radius", positive=True,
+                                                                         limit=MAX_EXIT_RADIUS),
         )
     except DataFormatError as exc:
         raise DataFormatError(f"{source}: {exc}") from None

@@ -12,6 +12,7 @@ flyable the same way: it is entered on an arc from the flown heading
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,6 +23,24 @@ FloatArray = NDArray[np.float64]
 def turn_radius(yaw_rate_max: float, ground_speed: float, margin: float = 2.0) -> float:
     """Arc radius [m] at which ``ground_speed`` [m/s] turns at ``yaw_rate_max / margin`` [rad/s]."""
     return margin * ground_speed / max(yaw_rate_max, 1e-9)
+
+
+#: Current [m/s] allowed for in the ground speed of a turn-round arc (its radius).
+TURN_CURRENT_ALLOWANCE = 1.0
+
+
+def turn_round_radius(limits: Any) -> float | None:
+    """Radius [m] of the arc a vehicle with ``limits`` turns round on (None without limits).
+
+    Half the yaw-rate limit at the fastest likely ground speed, ``surge_max``
+    plus :data:`TURN_CURRENT_ALLOWANCE`: the arc of
+    :func:`uuvplan.path.de_planner.de_path` for a goal behind the vehicle, and
+    the room a leg must leave at a station the vehicle leaves again
+    (:attr:`uuvplan.path.problem.LegProblem.exit_radius`).
+    """
+    if limits is None:
+        return None
+    return turn_radius(float(limits.yaw_rate_max), float(limits.surge_max) + TURN_CURRENT_ALLOWANCE)
 
 
 def turn_then_run(

@@ -163,6 +163,15 @@ class LegProblem:
         The deepest the vehicle may be at a point (seabed less clearance,
         :class:`uuvplan.env.bathymetry.DepthLimit`); every final path is raised
         to it (:func:`uuvplan.path.depth.limit_depth`). None: no bathymetry.
+    exit_radius : float or None
+        Room [m] the vehicle needs to turn round at ``goal``: a plan must arrive
+        so that a circle of this radius tangent to its arrival direction, on
+        one side or the other, lies in water (penalty ``exit`` of
+        :mod:`uuvplan.path.cost`).  The mission sets it for every leg that
+        ends at a station it will leave again (the turning radius at half the
+        yaw-rate limit, :func:`uuvplan.path.maneuvers.turn_radius`), so the
+        vehicle never arrives heading into a shore it cannot turn away from.
+        None (default): no requirement (the paper's single legs).
     """
 
     start: FloatArray
@@ -176,9 +185,12 @@ class LegProblem:
     bounds: tuple[float, float, float, float] | None = None
     entry: Entry | None = None
     depth_limit: Any = None
+    exit_radius: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _point(self.start, "start"))
+        if self.exit_radius is not None and not (math.isfinite(self.exit_radius) and self.exit_radius >= 0.0):
+            raise ScenarioError(f"exit_radius must be a radius >= 0 m or None, got {self.exit_radius!r}")
         object.__setattr__(self, "goal", _point(self.goal, "goal"))
         if not (math.isfinite(self.t0)):
             raise ScenarioError(f"t0 must be a finite time in seconds, got {self.t0!r}")
