@@ -13,7 +13,7 @@ holds half of them).  Each N runs in its own process (so that peak memory
 is per N) and prints one row:
 
 * ``fit``: stations on the first plan / N;
-* ``plan s``: the first global plan (``de-ls``, seed 1) on the eq. 8
+* ``plan s``, ``cpu``: the first global plan (``de-ls``, seed 1) on the eq. 8
   problem of the scenario's stations (straight-line times at 2.82 m/s);
 * ``replan s``: one re-plan after the first leg (start moved to the first
   station, it and the old start visited, the leg's time off the battery,
@@ -150,9 +150,9 @@ def one(n: int, args: argparse.Namespace) -> dict[str, Any]:
     plan_route(route_problem(scaled_scenario(20, 1.0)), "de-ls", rng)  # load the compiled kernels
     row: dict[str, Any] = {"n": n, "side_km": scenario.area.width / 1000.0,
                            "budget_s": float(scenario.mission.time_budget)}
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     first = plan_route(problem, "de-ls", np.random.default_rng(1))
-    row["plan_s"] = time.perf_counter() - t
+    row["plan_s"], row["plan_cpu"] = time.perf_counter() - t, time.process_time() - c
     row["value"] = first.value
     row["fit"] = (len(first.route) - (1 if problem.start == problem.goal else 0)) / n
     # one re-plan after the first leg, as the mission's base layer poses it
@@ -163,9 +163,9 @@ def one(n: int, args: argparse.Namespace) -> dict[str, Any]:
     if nxt != problem.goal:
         again = RouteProblem(problem.positions, problem.values, problem.travel_time, nxt, problem.goal,
                              problem.budget - leg, visited={problem.start, nxt})
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         second = plan_route(again, "de-ls", np.random.default_rng(2), warm_start=first)
-        row["replan_s"] = time.perf_counter() - t
+        row["replan_s"], row["replan_cpu"] = time.perf_counter() - t, time.process_time() - c
         row["replan_value"] = second.value + float(problem.effective_values[[problem.start, nxt]].sum())
     row["peak_plan_mib"] = peak_mib()
     if args.pyvrp:
@@ -262,7 +262,8 @@ def main(argv: list[str] | None = None) -> int:
         return "-" if x is None else format(x, fmt)
 
     print()
-    print(f"{'N':>5s} {'side km':>7s} {'T_M s':>8s} {'fit':>5s} {'plan s':>7s} {'replan s':>8s} "
+    print(f"{'N':>5s} {'side km':>7s} {'T_M s':>8s} {'fit':>5s} {'plan s':>7s} {'cpu':>5s} "
+          f"{'replan s':>8s} {'cpu':>5s} "
           f"{'value':>6s} {'pyvrp':>6s} {'ratio':>6s} {'exact':>12s} {'mission s':>9s} "
           f"{'peak MiB':>13s}")
     for r in rows:
@@ -275,13 +276,15 @@ def main(argv: list[str] | None = None) -> int:
             mission = f"{r['mission_s']:.1f}" + ("" if r["mission_ok"] else "!")
         peak = f"{r['peak_plan_mib']:.0f}/{f(r.get('peak_mission_mib'), '.0f')}"
         print(f"{r['n']:5d} {r['side_km']:7.1f} {r['budget_s']:8.0f} {r['fit']:5.2f} {r['plan_s']:7.2f} "
-              f"{f(r.get('replan_s'), '8.2f')} {r['value']:6.0f} {f(r.get('pyvrp'), '6.0f')} "
+              f"{f(r.get('plan_cpu'), '5.2f')} {f(r.get('replan_s'), '8.2f')} "
+              f"{f(r.get('replan_cpu'), '5.2f')} {r['value']:6.0f} {f(r.get('pyvrp'), '6.0f')} "
               f"{f(ratio, '6.3f')} {ex:>12s} {mission:>9s} {peak:>13s}")
-    print("(exact: * = proven optimal; mission: ! = did not reach the goal; peak: after planning / "
-          "after the mission)")
+    print("(cpu: CPU seconds of the planning process; exact: * = proven optimal; mission: ! = did "
+          "not reach the goal; peak: after planning / after the mission)")
     ns_ = [r["n"] for r in rows]
     print()
-    for key, label in (("plan_s", "first plan"), ("replan_s", "re-plan"), ("mission_s", "mission"),
+    for key, label in (("plan_s", "first plan"), ("plan_cpu", "first plan (CPU)"),
+                       ("replan_s", "re-plan"), ("replan_cpu", "re-plan (CPU)"), ("mission_s", "mission"),
                        ("peak_plan_mib", "peak memory (planning)"),
                        ("peak_mission_mib", "peak memory (mission)")):
         have = [(r["n"], r[key]) for r in rows if r.get(key)]
