@@ -12,6 +12,13 @@ violations by kind (surge / sway / yaw rate / through-water speed / holding)
 and how many stations were left because no flyable path to them existed.
 ``--scenario strong-current`` flies the shipped strong-current world.
 
+Where the time goes: per mission the number of candidate paths the local
+planner evaluated (``paths k``, thousands: DE populations, polish batches,
+checks) and the seconds inside the compiled march through the current
+(``march s``; :class:`uuvplan.path.fastmotion.FastMotion`, counted by a
+wrapper in this script only).  The summary gives the march's cost per
+segment, the floor a mission's time rests on with the paper's DE budget.
+
 Usage::
 
     python benchmarks/mission_benchmark.py [--seeds 10] [--scenario NAME|FILE] [--global de] [--local de]
@@ -22,13 +29,51 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from typing import Any
 
 from uuvplan.mission import MissionOptions, options_from_scenario, run_mission
+from uuvplan.path import fastmotion
 from uuvplan.scenario import default_scenario, load_scenario
 
 #: Paper Table II means over 30 trials (its M +- SE row is shifted by a column; these are
 #: the per-column means of its 30 rows).
 PAPER = {"value": 40.5, "visited": 10.0, "replans": 4.1, "residual": 356.3, "cpu": 305.0}
+
+
+class _MarchMeter:
+    """Counts the paths and segments :meth:`FastMotion.motion` marches, and the seconds it takes."""
+
+    def __init__(self) -> None:
+        self.paths = self.segments = 0
+        self.seconds = 0.0
+        self._motion = fastmotion.FastMotion.motion
+        meter = self
+
+        def motion(fm: Any, points: Any, speed: float, limits: Any) -> Any:
+            t0 = time.perf_counter()
+            out = meter._motion(fm, points, speed, limits)
+            meter.seconds += time.perf_counter() - t0
+            shape = points.shape
+            n_paths = 1 if len(shape) == 2 else _prod(shape[:-2])
+            meter.paths += n_paths
+            meter.segments += n_paths * (shape[-2] - 1)
+            return out
+
+        fastmotion.FastMotion.motion = motion  # type: ignore[method-assign]
+
+    def take(self) -> tuple[int, int, float]:
+        """(paths, segments, seconds) since the last call."""
+        out = (self.paths, self.segments, self.seconds)
+        self.paths = self.segments = 0
+        self.seconds = 0.0
+        return out
+
+
+def _prod(dims: tuple[int, ...]) -> int:
+    n = 1
+    for d in dims:
+        n *= int(d)
+    return n
 
 
 def main() -> None:
@@ -49,7 +94,10 @@ def main() -> None:
     }
     options: MissionOptions = options_from_scenario(scenario, **overrides)
     header = (f"{'seed':>4} {'ok':>3} {'value':>6} {'visited':>7} {'replans':>7} {'refine':>6} {'residual s':>10} "
-              f"{'collis':>6} {'violations (su/sw/yaw/V/hold)':>29} {'left':>4} {'cpu s':>6} {'wall s':>6}")
+              f"{'collis':>6} {'violations (su/sw/yaw/V/hold)':>29} {'left':>4} {'cpu s':>6} {'wall s':>6} "
+              f"{'paths k':>7} {'march s':>7}")
+    meter = _MarchMeter()
+    marched = []
     print(f"scenario {scenario.name} ({scenario.coast.source}), global={options.global_method}, "
           f"local={options.local_method}, leg-time estimate={options.leg_time_estimate}")
     print(header)
@@ -60,13 +108,15 @@ def main() -> None:
         r = run_mission(scenario, seed=seed, options=options)
         wall = time.perf_counter() - t0
         rows.append((r, wall))
+        marched.append(meter.take())
         vc = r.violation_counts()
         kinds = "/".join(str(vc.get(k, 0)) for k in ("surge", "sway", "yaw_rate", "water_speed", "holding"))
         left = sum(1 for e in r.events if e.get("event") == "no-flyable-path")
         print(
             f"{seed:>4} {'yes' if r.success else 'NO':>3} {r.total_value:>6g} {len(r.visits):>7} "
             f"{r.n_global_replans:>7} {r.n_local_refinements:>6} {r.residual_time:>10.0f} "
-            f"{len(r.collisions):>6} {kinds:>29} {left:>4} {r.planning_cpu_time:>6.2f} {wall:>6.2f}",
+            f"{len(r.collisions):>6} {kinds:>29} {left:>4} {r.planning_cpu_time:>6.2f} {wall:>6.2f} "
+            f"{marched[-1][0] / 1000:>7.1f} {marched[-1][2]:>7.2f}",
             flush=True,
         )
     res = [r for r, _ in rows]
@@ -95,6 +145,14 @@ def main() -> None:
         f"{sum(len(r.violations) for r in res)} in {sum(bool(r.violations) for r in res)} missions; "
         f"median wall {statistics.median(walls):.2f} s per mission, "
         f"first {walls[0]:.2f} s (includes JIT compilation)"
+    )
+    later = marched[1:] or marched
+    segs = sum(m[1] for m in later)
+    print(
+        f"local planner: median {statistics.median(m[0] for m in later) / 1000:.1f} k candidate paths per mission, "
+        f"{segs / max(len(later), 1) / 1e6:.1f} M segments marched, "
+        f"{statistics.median(m[2] for m in later):.2f} s in the compiled march "
+        f"({1e9 * sum(m[2] for m in later) / max(segs, 1):.0f} ns per segment; missions after the first)"
     )
 
 
