@@ -233,18 +233,6 @@ def path_penalties(
 _EXIT_BINDS: weakref.WeakKeyDictionary[LegProblem, bool] = weakref.WeakKeyDictionary()
 
 
-def _clearance_at(problem: LegProblem, x: FloatArray, y: FloatArray) -> FloatArray:
-    """Lower bound [m] of the distance from points to land or the area edge (negative on land or outside)."""
-    xmin, ymin, xmax, ymax = problem.area()
-    edge = np.minimum(np.minimum(x - xmin, xmax - x), np.minimum(y - ymin, ymax - y))
-    land = problem.land
-    if land is None:
-        return edge
-    dist = land_distance_table(land)
-    row, col, inside = land.cell_index(x, y)
-    return np.where(inside, np.minimum(dist[row, col], edge), -1.0)
-
-
 def exit_binds(problem: LegProblem) -> bool:
     """Whether the ``exit`` penalty can be positive for some arrival direction.
 
@@ -258,7 +246,7 @@ def exit_binds(problem: LegProblem) -> bool:
     hit = _EXIT_BINDS.get(problem)
     if hit is None:
         g = problem.goal
-        hit = _EXIT_BINDS[problem] = float(_clearance_at(problem, np.array([g[0]]), np.array([g[1]]))[0]) <= 2.0 * r
+        hit = _EXIT_BINDS[problem] = float(land_distance(problem, np.array([g[0]]), np.array([g[1]]))[0]) <= 2.0 * r
     return hit
 
 
@@ -275,8 +263,8 @@ def exit_penalty(problem: LegProblem, points: FloatArray) -> FloatArray:
     # A vertical or repeated last sample has no direction: no requirement can be judged, none is made.
     safe = np.where(length > 1e-9, length, 1.0)
     ux, uy = d[..., 0] / safe, d[..., 1] / safe
-    left = _clearance_at(problem, end[..., 0] - r * uy, end[..., 1] + r * ux)
-    right = _clearance_at(problem, end[..., 0] + r * uy, end[..., 1] - r * ux)
+    left = land_distance(problem, end[..., 0] - r * uy, end[..., 1] + r * ux)
+    right = land_distance(problem, end[..., 0] + r * uy, end[..., 1] - r * ux)
     deficit = np.clip((r - np.maximum(left, right)) / r, 0.0, 1.0)
     return np.where(length > 1e-9, deficit, 0.0)
 
