@@ -24,8 +24,8 @@ On large instances (over :data:`~uuvplan.route.local_search.GRANULAR_MIN`
 stations) the moves are granular (neighbour lists, see
 :mod:`uuvplan.route.ils`), phase 1 is skipped, the starts are the base path
 filled by a randomised value / time greedy, a kick removes or adds at most
-:data:`KICK_MAX` stations, the kick budget shrinks as ``GRANULAR_MIN / n``
-and a warm-started re-plan searches from the repaired previous plan alone
+:data:`KICK_MAX` stations, the kick budget and the acceptance tolerance
+shrink as ``GRANULAR_MIN / n`` and a warm-started re-plan searches from the repaired previous plan alone
 (:func:`_repair`).  Small instances (the mission's 20-50 stations, the
 literature sets) run exactly as before.
 Design after Kobeaga, Merino & Lozano (2018, EA4OP: add / drop / 2-opt)
@@ -419,18 +419,23 @@ class MemeticSearch:
             starts, start_len = starts[:-1], start_len[:-1]
         out = np.full(self.cap, -1, dtype=np.int64)
         seed = int(rng.integers(1, 2**62))
-        kicks, stall, restart = params.kicks, params.stall, params.restart
+        kicks, stall, restart, accept = params.kicks, params.stall, params.restart, params.accept
         if large:
             # a kick on a long route costs O(n k) (the scans of the outside stations): the
             # kick budget shrinks as 1 / n so that the search time stays about flat in n
-            # (stall and restart stay: with local kicks an improvement is rarer, not likelier)
-            kicks = max(1, round(kicks * min(1.0, GRANULAR_MIN / self.allowed.shape[0])))
+            # (stall and restart stay: with local kicks an improvement is rarer, not likelier);
+            # so does the record-to-record tolerance, a share of the route's value: a kick
+            # changes at most KICK_MAX stations, a share ~ 1 / n of the route (1,000 stations,
+            # seeds 1-3: 3128 mean value at the full tolerance, 3162 at a tolerance of 0.002)
+            f = min(1.0, GRANULAR_MIN / self.allowed.shape[0])
+            kicks = max(1, round(kicks * f))
+            accept *= f
         if params.de.time_limit is not None and time.perf_counter() - self.t0 >= params.de.time_limit:
             kicks = 0
         nr, _, _, self.n_kicks = _ils(starts, start_len, self.allowed, s.tt, self.nb, s.values,
                                       budget, problem.start == problem.goal, self.ub, kicks,
                                       stall, restart, params.strength, self.kick_max,
-                                      params.accept, FILL_NOISE if large else 0.0, seed, out)
+                                      accept, FILL_NOISE if large else 0.0, seed, out)
         self.n_starts = len(start_len)
         self.ils_route = out[:nr].tolist()
         return self.ils_route

@@ -609,7 +609,8 @@ def _replace(r, nr, inr, allowed, tt, nb, pos, val, budget, t):  # pragma: no co
     the new edge that closes its gap.  Full scans when ``nb`` is empty;
     otherwise granular over the ``_REPLACE_K`` nearest stations of the
     incoming station ``c``: the insertion edges touch one of them and ``c``
-    takes the place of one of them.  Returns (nr, t, changed).
+    takes the place of one of them, and every outside station's best
+    exchange is applied as the scan meets it.  Returns (nr, t, changed).
     """
     gran = nb.shape[1] > 0
     kk = min(_REPLACE_K, nb.shape[1])
@@ -620,6 +621,7 @@ def _replace(r, nr, inr, allowed, tt, nb, pos, val, budget, t):  # pragma: no co
     bi = -1
     bj = -1
     bpos = -1  # insertion edge index in the current route, -2: the closing edge
+    moved = False
     for q in range(allowed.shape[0]):
         c = allowed[q]
         if inr[c]:
@@ -686,8 +688,25 @@ def _replace(r, nr, inr, allowed, tt, nb, pos, val, budget, t):  # pragma: no co
             if dv > bdv + _EPS or (dv > bdv - _EPS and nt < bt - _EPS * (1.0 + bt)):
                 if dv > _EPS or nt < t - _EPS * (1.0 + t):
                     bdv, bt, bi, bj, bpos = dv, nt, i, c, pos_
+        if gran and bi >= 0:
+            # granular: a sweep, every outside station's best exchange applied at once (one
+            # scan for all the exchanges a kick opens, not one scan per exchange)
+            nr = _apply_replace(r, nr, inr, bi, bj, bpos)
+            t = _time(r, nr, tt)
+            _set_pos(r, nr, pos)
+            moved = True
+            bdv, bt, bi = 0.0, t, -1
+    if gran:
+        return nr, t, moved
     if bi < 0:
         return nr, t, False
+    nr = _apply_replace(r, nr, inr, bi, bj, bpos)
+    return nr, _time(r, nr, tt), True
+
+
+@njit(cache=True)
+def _apply_replace(r, nr, inr, bi, bj, bpos):  # pragma: no cover
+    """Put ``bj`` in place of ``r[bi]`` (``bpos`` -2) or at edge ``bpos``; returns nr."""
     s = r[bi]
     if bpos == -2:
         r[bi] = bj
@@ -697,7 +716,7 @@ def _replace(r, nr, inr, allowed, tt, nb, pos, val, budget, t):  # pragma: no co
         nr = _insert_at(r, nr, p, bj)
     inr[s] = False
     inr[bj] = True
-    return nr, _time(r, nr, tt), True
+    return nr
 
 
 @njit(cache=True)
