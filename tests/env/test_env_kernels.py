@@ -117,3 +117,17 @@ def test_vortex_sum_is_eq5_by_hand() -> None:
     su, sv = LambOseenVortex(x0, y0, core, s).velocity(0.0, x, y)
     np.testing.assert_allclose(u, su, rtol=1e-12)
     np.testing.assert_allclose(v, sv, rtol=1e-12)
+
+
+def test_open_sea_shortcut_matches_the_sampled_test() -> None:
+    """In open sea a segment touches 'land' exactly when an end lies outside the area."""
+    mask = LandMask.all_water((0.0, 0.0, 3000.0, 2000.0), (40, 60))
+    rng = np.random.default_rng(3)
+    x0, x1 = rng.uniform(-300, 3300, (2, 4000))
+    y0, y1 = rng.uniform(-300, 2300, (2, 4000))
+    x0[:5] = np.nan
+    fast = mask._segments_touch_land(x0, y0, x1, y1)
+    object.__setattr__(mask, "_all_water", False)  # the general sampled test on the same mask
+    slow = mask._segments_touch_land(x0, y0, x1, y1)
+    np.testing.assert_array_equal(fast, slow)
+    assert 500 < fast.sum() < 3500 and fast[:5].all()

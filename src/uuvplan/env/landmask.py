@@ -50,6 +50,7 @@ class LandMask:
     water: BoolArray
     bounds: tuple[float, float, float, float]
     _cell: tuple[float, float] = field(init=False, repr=False)
+    _all_water: bool = field(init=False, repr=False)
     # Lazily built derived data (distance transform, routing graphs); the mask is
     # immutable, so a per-instance cache is always valid.
     _cache: dict[Any, Any] = field(init=False, repr=False, default_factory=dict)
@@ -66,6 +67,7 @@ class LandMask:
         object.__setattr__(self, "bounds", (xmin, ymin, xmax, ymax))
         ny, nx = water.shape
         object.__setattr__(self, "_cell", ((xmax - xmin) / nx, (ymax - ymin) / ny))
+        object.__setattr__(self, "_all_water", bool(water.all()))
 
     # -- construction -------------------------------------------------------------------------
     @classmethod
@@ -167,6 +169,12 @@ class LandMask:
         out = np.zeros(m, dtype=bool)
         if m == 0:
             return out
+        if self._all_water:
+            # Open sea: the area is convex, so a segment between two points inside it stays
+            # inside (the sampled test below would walk every cell of it to find that out).
+            _, _, in0 = self.cell_index(x0, y0)
+            _, _, in1 = self.cell_index(x1, y1)
+            return ~(in0 & in1)
         step = 0.5 * min(self._cell)
         length = np.hypot(x1 - x0, y1 - y0)
         # Cheap exact pre-test: with d_a, d_b lower bounds of the distance from the end
