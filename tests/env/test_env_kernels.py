@@ -131,3 +131,15 @@ def test_open_sea_shortcut_matches_the_sampled_test() -> None:
     slow = mask._segments_touch_land(x0, y0, x1, y1)
     np.testing.assert_array_equal(fast, slow)
     assert 500 < fast.sum() < 3500 and fast[:5].all()
+
+
+def test_open_sea_water_distances_are_straight_without_a_graph() -> None:
+    from uuvplan.env import waterways
+
+    mask = LandMask.all_water((0.0, 0.0, 3000.0, 2000.0), (40, 60))
+    pts = np.random.default_rng(5).uniform((10.0, 10.0), (2990.0, 1990.0), (30, 2))
+    d = waterways.water_distances(mask, pts)
+    ref = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
+    np.testing.assert_allclose(d, ref, rtol=1e-15, atol=1e-9)
+    assert np.array_equal(d, d.T) and not np.diag(d).any()
+    assert not mask._cache.get("graphs")  # no coarse graph was built

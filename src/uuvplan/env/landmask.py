@@ -156,6 +156,11 @@ class LandMask:
         return inside & self.water[row, col]
 
     @property
+    def open_sea(self) -> bool:
+        """True when every cell is water (the area itself is then the only bound)."""
+        return self._all_water
+
+    @property
     def water_fraction(self) -> float:
         """Fraction of the area covered by water, in [0, 1]."""
         return float(self.water.mean())
@@ -169,7 +174,7 @@ class LandMask:
         out = np.zeros(m, dtype=bool)
         if m == 0:
             return out
-        if self._all_water:
+        if self.open_sea:
             # Open sea: the area is convex, so a segment between two points inside it stays
             # inside (the sampled test below would walk every cell of it to find that out).
             _, _, in0 = self.cell_index(x0, y0)

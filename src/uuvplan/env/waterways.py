@@ -310,12 +310,30 @@ def water_distances(
         return np.zeros((0, 0))
     sx, sy = mask.nearest_water(pts[:, 0], pts[:, 1])
     pts = np.column_stack([sx, sy])
+    if mask.open_sea:
+        # No land: every segment inside the (convex) area is clear, so every distance is the
+        # straight one -- what the graph search would return, without building the graph.
+        _, _, inside = mask.cell_index(pts[:, 0], pts[:, 1])
+        if inside.all():
+            out = _straight_distances(pts)
+            _count(calls=1, seconds=time.perf_counter() - t0)
+            return out
     graph = water_graph(mask, resolution)
     if _cache_enabled(cache) and n <= _CACHED_POINTS:
         out = _cached_distances(mask, graph, pts)
     else:
         out = _uncached_distances(mask, graph, pts)
     _count(calls=1, seconds=time.perf_counter() - t0)
+    return out
+
+
+def _straight_distances(pts: FloatArray) -> FloatArray:
+    """Straight-line distances between all points, as the cached search writes clear pairs."""
+    m = len(pts)
+    out = np.zeros((m, m))
+    iu, ju = np.triu_indices(m, k=1)
+    out[iu, ju] = np.maximum(np.hypot(*(pts[iu] - pts[ju]).T), _TINY)
+    out[ju, iu] = out[iu, ju]
     return out
 
 
