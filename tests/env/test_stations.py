@@ -289,6 +289,21 @@ def test_broadcast_is_noisy_for_drifting_sensors_only_and_reproducible(network):
     np.testing.assert_array_equal(a, b)
 
 
+def test_repeated_broadcasts_are_the_first_one_and_not_shared(network):
+    """A broadcast heard again (served from the network's store) is the one computed fresh."""
+    from uuvplan.env.stations import SensorNetwork
+
+    t = 4321.0
+    first = network.broadcast_positions(t)
+    first[:] = -1.0  # the caller owns what it gets
+    again = network.broadcast_positions(t)
+    fresh = SensorNetwork.from_dict(network.to_dict()).broadcast_positions(t)  # a network with empty stores
+    np.testing.assert_array_equal(again, fresh)
+    for tt in np.linspace(0.0, 5000.0, 25):  # more times than the store keeps, then back
+        network.broadcast_positions(float(tt))
+    np.testing.assert_array_equal(network.broadcast_positions(t), fresh)
+
+
 @pytest.mark.slow
 def test_broadcast_noise_has_the_configured_sigma(network):
     d = network.drifting & (network.death_times > 20_000)

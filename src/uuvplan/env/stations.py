@@ -87,7 +87,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -364,6 +364,12 @@ def sample_lifetimes(
 
 
 # -- the network ------------------------------------------------------------------------------
+#: Broadcasts kept per network (the latest times asked for).
+_HEARD_CACHE = 8
+#: Sonar noise draws kept per network before the store is emptied.
+_NOISE_CACHE = 100_000
+
+
 @dataclass(frozen=True, eq=False)
 class SensorNetwork:
     """Fixed stations and drifting moored sensors with values, lifetimes and drift.
@@ -412,6 +418,11 @@ class SensorNetwork:
     noise_seed: int = 0
     mooring_time: float = 1800.0
     mean_lifetime: float = float("inf")
+    # Deterministic broadcasts already heard, by time (several snapshots share a time), and
+    # the sonar noise per (station, millisecond tick); both are pure functions of their keys.
+    _heard: dict[float, FloatArray] = field(default_factory=dict, init=False, repr=False, compare=False)
+    _noise: dict[tuple[int, int], FloatArray] = field(default_factory=dict, init=False, repr=False,
+                                                      compare=False)
 
     def __post_init__(self) -> None:
         anchors = _readonly(self.anchors).reshape(-1, 3)
@@ -594,6 +605,10 @@ class SensorNetwork:
         death time.
         """
         t = float(t)
+        if rng is None:
+            hit = self._heard.get(t)
+            if hit is not None:
+                return hit.copy()
         times = np.minimum(t, self.death_times)
         pos = np.empty((self.n, 3))
         for tt in np.unique(times):
@@ -605,11 +620,20 @@ class SensorNetwork:
                     noise = rng.normal(0.0, self.sonar_sigma, 3)
                 else:
                     tick = max(0, round(float(times[i]) * 1000.0))
-                    noise = np.random.default_rng([self.noise_seed, int(i), tick]).normal(
-                        0.0, self.sonar_sigma, 3
-                    )
+                    key = (int(i), tick)
+                    noise = self._noise.get(key)
+                    if noise is None:
+                        if len(self._noise) >= _NOISE_CACHE:
+                            self._noise.clear()
+                        noise = self._noise[key] = np.random.default_rng([self.noise_seed, int(i), tick]).normal(
+                            0.0, self.sonar_sigma, 3
+                        )
                 pos[i] += noise
         pos[:, 2] = np.maximum(pos[:, 2], 0.0)  # depth noise cannot lift a sensor out of the sea
+        if rng is None:
+            if len(self._heard) >= _HEARD_CACHE:
+                self._heard.clear()  # (atomic: a speculative plan may ask from another thread)
+            self._heard[t] = pos.copy()
         return pos
 
     # -- serialisation ------------------------------------------------------------------------
