@@ -337,3 +337,13 @@ def test_positions_are_clamped_outside_the_horizon(network):
     np.testing.assert_array_equal(network.true_positions(-10.0), network.true_positions(0.0))
     np.testing.assert_array_equal(network.true_positions(1e9), network.true_positions(network.horizon))
     assert network.true_positions(np.zeros((2, 3))).shape == (2, 3, network.n, 3)
+
+
+def test_broadcast_of_dead_and_living_stations_matches_true_positions_bitwise(network):
+    """Each station is heard where it truly was at its own last broadcast time."""
+    t = float(np.nanmax(network.death_times[np.isfinite(network.death_times)])) + 10.0 \
+        if np.isfinite(network.death_times).any() else 5000.0
+    times = np.minimum(t, network.death_times)
+    pos = network._positions_each_at(times)
+    for i in range(network.n):
+        np.testing.assert_array_equal(pos[i], network.true_positions(float(times[i]))[i])

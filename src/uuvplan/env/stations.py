@@ -579,6 +579,24 @@ class SensorNetwork:
         w = w[..., None, None]
         return (1.0 - w) * self.offsets[j] + w * self.offsets[j1]
 
+    def _positions_each_at(self, times: FloatArray) -> FloatArray:
+        """True position [m] of each station ``i`` at its own time ``times[i]`` [s], shape (n, 3).
+
+        The interpolation of :meth:`_offsets_at`, element for element (the same
+        numbers as ``true_positions(times[i])[i]``), without evaluating every
+        station at every distinct time.
+        """
+        ta = np.clip(np.asarray(times, dtype=float), self.times[0], self.times[-1])
+        j = np.clip(np.searchsorted(self.times, ta, side="right") - 1, 0, self.times.size - 1)
+        j1 = np.minimum(j + 1, self.times.size - 1)
+        span = self.times[j1] - self.times[j]
+        w = np.where(span > 0, (ta - self.times[j]) / np.where(span > 0, span, 1.0), 0.0)[:, None]
+        idx = np.arange(self.n)
+        off = (1.0 - w) * self.offsets[j, idx] + w * self.offsets[j1, idx]
+        pos = np.array(self.anchors, dtype=float)
+        pos[:, :2] += off
+        return pos
+
     def true_positions(self, t: ArrayLike) -> FloatArray:
         """True positions [m] at time(s) ``t`` [s]: shape ``np.shape(t) + (n, 3)``."""
         off = self._offsets_at(t)
@@ -610,10 +628,7 @@ class SensorNetwork:
             if hit is not None:
                 return hit.copy()
         times = np.minimum(t, self.death_times)
-        pos = np.empty((self.n, 3))
-        for tt in np.unique(times):
-            sel = times == tt
-            pos[sel] = self.true_positions(tt)[sel]
+        pos = self._positions_each_at(times)
         if self.sonar_sigma > 0:
             for i in np.flatnonzero(self.drifting):
                 if rng is not None:
