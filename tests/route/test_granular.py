@@ -86,6 +86,8 @@ def test_large_instance_route_is_valid_and_beats_greedy(closed: bool) -> None:
     r = plan_route(p, "de-ls", np.random.default_rng(1), DELSParams(kicks=20, stall=10))
     assert r.feasible and p.check_route(r.route) is None
     assert r.value >= _greedy(p)
+    again = plan_route(p, "de-ls", np.random.default_rng(1), DELSParams(kicks=20, stall=10))
+    assert again.route == r.route  # the same seed, the same route
 
 
 def test_large_replan_repairs_the_previous_plan() -> None:
