@@ -84,11 +84,11 @@ def segments_touch_land(x0: FloatArray, y0: FloatArray, x1: FloatArray, y1: Floa
 
 @numba.njit(cache=True, nogil=True)
 def vortex_sum(x: FloatArray, y: FloatArray, cx: FloatArray, cy: FloatArray, radius: FloatArray,
-               strength: FloatArray, per_point: bool) -> tuple[FloatArray, FloatArray]:
+               strength: FloatArray, rows: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
     """Velocity ``(u, v)`` [m/s] at points ``(x, y)`` [m] (1-D) of vortices with parameters ``(q, n)``.
 
-    Row ``p`` of the parameters belongs to point ``p`` when ``per_point``,
-    else row 0 to every point.  The formula is
+    Point ``p`` takes its parameters from row ``rows[p]`` (its time's), or
+    from row 0 when ``rows`` is empty (one time for all points).  The formula is
     :func:`uuvplan.env.currents.lamb_oseen_velocity`'s, term for term, and
     the terms are added in numpy's order for a short reduction (the first
     term plus the sum of the rest), so the results agree with the numpy
@@ -100,8 +100,9 @@ def vortex_sum(x: FloatArray, y: FloatArray, cx: FloatArray, cy: FloatArray, rad
     u = np.empty(m)
     v = np.empty(m)
     two_pi = 2.0 * np.pi
+    per_point = rows.size > 0
     for p in range(m):
-        q = p if per_point else 0
+        q = rows[p] if per_point else 0
         u_first = v_first = 0.0
         u_rest = v_rest = 0.0
         for i in range(nv):

@@ -210,6 +210,7 @@ class UniformCurrent(CurrentField):
 #: Sum the vortices of :class:`VortexField` with the compiled :func:`uuvplan.env._kernels.vortex_sum`
 #: (False: with numpy, :func:`lamb_oseen_velocity`; the two agree to rounding).
 COMPILED_VORTICES = True
+_NO_ROWS = np.empty(0, dtype=np.int64)
 
 
 def lamb_oseen_velocity(
@@ -574,14 +575,19 @@ class VortexField(CurrentField):
         if n == 0:
             return np.zeros(shape), np.zeros(shape)
         # Parameters are computed on t's own shape (often much smaller than x's).
-        per_point = ta.ndim > 0
-        if per_point:
-            rows = [np.ascontiguousarray(np.broadcast_to(a, (*shape, n)).reshape(-1, n)) for a in self.parameters(ta)]
+        # One parameter row per distinct time; each point is told its row (never a copy of the
+        # parameters per point: a drift simulation asks for thousands of steps x stations).
+        params = [np.ascontiguousarray(np.reshape(a, (-1, n))) for a in self.parameters(ta)]
+        if ta.ndim == 0:
+            rows = _NO_ROWS
+        elif ta.shape == shape:
+            rows = np.arange(ta.size, dtype=np.int64)
         else:
-            rows = [a.reshape(1, n) for a in self.parameters(ta)]
+            rows = np.ascontiguousarray(
+                np.broadcast_to(np.arange(ta.size, dtype=np.int64).reshape(ta.shape), shape).reshape(-1))
         # reshape copies a broadcast or strided input into the contiguous 1-D the kernel takes
-        u, v = vortex_sum(np.ascontiguousarray(xa.reshape(-1)), np.ascontiguousarray(ya.reshape(-1)), rows[0],
-                          rows[1], rows[2], rows[3], per_point)
+        u, v = vortex_sum(np.ascontiguousarray(xa.reshape(-1)), np.ascontiguousarray(ya.reshape(-1)), params[0],
+                          params[1], params[2], params[3], rows)
         return u.reshape(shape), v.reshape(shape)
 
     def is_steady(self) -> bool:

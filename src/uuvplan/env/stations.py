@@ -636,13 +636,14 @@ class SensorNetwork:
                 else:
                     tick = max(0, round(float(times[i]) * 1000.0))
                     key = (int(i), tick)
-                    noise = self._noise.get(key)
-                    if noise is None:
+                    known = self._noise.get(key)
+                    if known is None:
                         if len(self._noise) >= _NOISE_CACHE:
                             self._noise.clear()
-                        noise = self._noise[key] = np.random.default_rng([self.noise_seed, int(i), tick]).normal(
+                        known = self._noise[key] = np.random.default_rng([self.noise_seed, int(i), tick]).normal(
                             0.0, self.sonar_sigma, 3
                         )
+                    noise = known
                 pos[i] += noise
         pos[:, 2] = np.maximum(pos[:, 2], 0.0)  # depth noise cannot lift a sensor out of the sea
         if rng is None:
