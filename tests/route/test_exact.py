@@ -74,8 +74,32 @@ def test_proves_literature_optimum(name: str, best_known: float) -> None:
     assert r.value == best_known and r.gap == 0.0 and p.check_route(r.route) is None
 
 
+@pytest.mark.parametrize(("name", "optimum", "warms"), [
+    ("set_64_1_15.txt", 96, (True, False)),
+    # from scratch (no de-ls cut-off) the depth-first search takes minutes here
+    pytest.param("set_64_1_50.txt", 900, (True,), marks=pytest.mark.slow),
+])
+def test_proves_chao_optimum(name: str, optimum: float, warms: tuple[bool, ...]) -> None:
+    # Chao, Golden & Wasil (1996) diamond set, optima proven by Fischetti, Salazar-Gonzalez &
+    # Toth (1998); T_M = 15 needs branching (the root bound is 103.6), T_M = 50 a few hundred
+    # nodes: the tree search, not only the root, must be right
+    p = read_instance(DATA / name).problem
+    for warm in warms:
+        r = plan_route(p, "exact", params=ExactParams(time_limit=120, warm_start=warm))
+        assert r.value == optimum and r.gap == 0.0 and p.check_route(r.route) is None
+        assert r.message.startswith("optimal")
+
+
+def test_time_limit_keeps_an_honest_bound() -> None:
+    # stopped at once: the route is feasible and the bound is still above the optimum
+    p = read_instance(DATA / "set_64_1_15.txt").problem
+    r = plan_route(p, "exact", params=ExactParams(time_limit=1e-3, warm_start=False))
+    assert r.feasible and p.check_route(r.route) is None
+    assert not r.message.startswith("optimal") and r.bound >= 96 and r.gap > 0
+
+
 def test_bad_params() -> None:
     for bad in ({"time_limit": float("inf")}, {"time_limit": float("nan")}, {"time_limit": 0.0},
-                {"lp_rounds": -1}, {"mip_rel_gap": 1.0}):
+                {"lp_rounds": -1}, {"node_rounds": 1.5}, {"mip_rel_gap": 1.0}):
         with pytest.raises(UuvplanError):
             ExactParams(**bad)

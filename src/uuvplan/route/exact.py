@@ -31,7 +31,8 @@ by ``linprog``), with these cut families, all valid for every route within
   tight budget otherwise splits into a cycle at the start and one at the goal);
 * Chvatal-Gomory roundings of the budget row (Chvatal 1973, "Edmonds
   polytopes and a hierarchy of combinatorial problems", Discrete Math. 4),
-  e.g. at most ``floor(T_M / T_min)`` legs;
+  e.g. at most ``floor(T_M / T_min)`` legs, and the facets of the integer
+  hull of the two-leg-time knapsack, lifted to every leg (``_hull_family``);
 * ``x_e <= y_i`` and incompatible pairs ``y_i + y_j <= 1`` (no route within
   ``T_M`` visits both), added from a pool when violated.
 
@@ -40,8 +41,13 @@ found first) is the cut-off: with integer station values every better route
 is worth at least ``LB + gcd`` of the values, so a node whose LP bound is
 below that is pruned, and reduced-cost fixing (Fischetti, Salazar-Gonzalez &
 Toth 1998, Sec. 4) at the root removes most edges for good (the LP is then
-rebuilt over the free columns).  Stations and edges no route within ``T_M``
-can use (shortest times from the start and to the goal) are left out.
+rebuilt over the free columns; at other nodes it fixes for the subtree).
+Branching is on stations (most fractional, weighted by value), chosen by
+strong branching in the top levels of the tree (``_SB_DEPTH``): on Chao's
+grid-like set_64 many routes of nearly equal value mix in the LP, and
+comparing the children's bounds roughly halves the tree.  Stations and
+edges no route within ``T_M`` can use (shortest times from the start and to
+the goal) are left out.
 
 When the time limit interrupts, the best route found is returned with the
 best valid upper bound (the largest bound of an open node), so
@@ -50,9 +56,11 @@ best valid upper bound (the largest bound of an open node), so
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -77,6 +85,14 @@ try:  # scipy >= 1.15 ships HiGHS's own Python object (private module): incremen
 except ImportError:  # pragma: no cover - older scipy: every LP is rebuilt (slower, same result)
     _highs = None
 _USE_HIGHS_OBJECT = True  # tests switch the fallback on
+# Tuning, measured on Chao's set_64 (one core, de-ls warm start): the knapsack-hull cuts lower
+# the root bound a little (T_M = 50: 911.1 -> 908.7); strong branching at depth < 8 over 6
+# candidates took T_M = 35 from 2,919 nodes / 83 s to 1,268 / 31 s; minimum-cut separation at
+# every node made nodes 4x slower for no fewer of them; branching on edges first was far worse.
+_HULL = True
+_BRANCH = "value"  # "value": most fractional station weighted by its value; "y", "x" (tests)
+_SB_DEPTH = 8
+_SB_CANDIDATES = 6
 _NODE_FLOWS = False  # minimum-cut GSEC search at the root only (nodes: components, s-t cut)
 
 
@@ -245,7 +261,7 @@ class _Model:
         if p.mtz and not sym:
             self._add_mtz(ds, dg, tm)
         self.n_cuts = 0
-        self.cg = self._cg_family(tm)
+        self.cg = self._cg_family(tm) + (self._hull_family(tm) if _HULL else [])
         self.cg_added: set[int] = set()
 
     def _add_mtz(self, ds: NDArray[np.float64], dg: NDArray[np.float64], tm: float) -> None:
@@ -292,6 +308,51 @@ class _Model:
                 rhs = math.floor(fk * Fraction(float(tm)) * (1 + Fraction(1, 10**12)) / fr)
                 if coef.any():
                     out.append((coef, float(rhs)))
+        return out
+
+    def _hull_family(self, tm: float) -> list[tuple[NDArray[np.float64], float]]:
+        """Facets of the two-length leg-count knapsack, lifted to every leg.
+
+        For two leg times ``L1 < L2`` (among the shortest), the routes' counts
+        ``(a, b)`` of legs at least ``L1`` and at least ``L2`` long lie in
+        ``{a, b >= 0 integer: L1 a + L2 b <= T_M}`` once every leg is charged as
+        one of the two it is not shorter than; each facet ``alpha a + beta b <=
+        gamma`` of that set's integer hull is then valid with coefficient
+        ``max`` of ``alpha`` (legs ``>= L1``) and ``beta`` (legs ``>= L2``) per leg
+        and 0 for legs shorter than ``L1``.  The rank-1 roundings of
+        ``_cg_family`` are some of these facets; the others (e.g. ``3 a + 4 b <=
+        73`` where rounding gives 74, Chao's T_M = 35) are stronger.  Exact
+        rational arithmetic, ``T_M`` widened by 1e-12 as there.
+        """
+        t = self.t_arc
+        pos = np.unique(t[t > 0])[:4]
+        tmf = Fraction(float(tm)) * (1 + Fraction(1, 10**12))
+        out: list[tuple[NDArray[np.float64], float]] = []
+        for i1 in range(len(pos)):
+            for i2 in range(i1 + 1, len(pos)):
+                l1, l2 = Fraction(float(pos[i1])), Fraction(float(pos[i2]))
+                bmax = math.floor(tmf / l2)
+                pts = [(math.floor((tmf - l2 * b) / l1), b) for b in range(bmax + 1)]
+                hull: list[tuple[int, int]] = []  # upper-right hull, a falling as b grows
+                for q in pts:
+                    while len(hull) >= 2:
+                        (a0, b0), (a1, b1) = hull[-2], hull[-1]
+                        # drop hull[-1] unless it lies strictly outside the chord hull[-2] -> q
+                        if (a1 - a0) * (q[1] - b0) - (b1 - b0) * (q[0] - a0) <= 0:
+                            hull.pop()
+                        else:
+                            break
+                    hull.append(q)
+                for (a0, b0), (a1, b1) in itertools.pairwise(hull):
+                    alpha, beta = b1 - b0, a0 - a1
+                    if alpha <= 0 or beta < 0:
+                        continue
+                    gamma = alpha * a0 + beta * b0
+                    gg = math.gcd(math.gcd(alpha, beta), gamma)
+                    alpha, beta, gamma = alpha // gg, beta // gg, gamma // gg
+                    coef = np.where(t >= float(pos[i2]), float(max(alpha, beta)),
+                                    np.where(t >= float(pos[i1]), float(alpha), 0.0))
+                    out.append((coef, float(gamma)))
         return out
 
     def separate_cg(self, x: NDArray[np.float64]) -> int:
@@ -664,14 +725,22 @@ def _branch_column(model: _Model, x: NDArray[np.float64], lb: NDArray[np.float64
     y = x[na : na + nv]
     fy = np.abs(y - np.round(y))
     free = (ub[na : na + nv] > lb[na : na + nv]) & (fy > _INT_TOL)
-    if free.any():
-        score = np.where(free, fy + 1e-9 * model.vals_local / (1.0 + np.abs(model.vals_local).max()), -1.0)
+    if free.any() and _BRANCH != "x":
+        if _BRANCH == "value":
+            sc = np.minimum(fy, 1 - fy) * (1.0 + np.abs(model.vals_local))
+        else:
+            sc = fy + 1e-9 * model.vals_local / (1.0 + np.abs(model.vals_local).max())
+        score = np.where(free, sc, -1.0)
         return na + int(np.argmax(score))
     xe = x[:na]
     fe = np.abs(xe - np.round(xe))
     free = (ub[:na] > lb[:na]) & (fe > _INT_TOL)
     if free.any():
         return int(np.argmax(np.where(free, fe, -1.0)))
+    if _BRANCH == "x":
+        free = (ub[na : na + nv] > lb[na : na + nv]) & (fy > _INT_TOL)
+        if free.any():
+            return na + int(np.argmax(np.where(free, fy, -1.0)))
     return None
 
 
@@ -696,6 +765,40 @@ def _reduced_cost_fix(model: _Model, sol: _Solved, bound: float, thr: float,
     ub[:n][at_lo] = lb[:n][at_lo]
     lb[:n][at_hi] = ub[:n][at_hi]
     return int(at_lo.sum() + at_hi.sum())
+
+
+def _strong_branch(model: _Model, lp: _HighsLP | _RebuiltLP, x: NDArray[np.float64],
+                   lb: NDArray[np.float64], ub: NDArray[np.float64], bound: float, thr: float,
+                   left: Callable[[], float]) -> tuple[int, float, float, int]:
+    """Pick the station to branch on by solving both children's LPs for the best few.
+
+    Strong branching (Applegate, Bixby, Chvatal & Cook 1995): the candidate
+    whose worse child bound falls most (product rule) wins.  Returns the
+    column, both children's LP bounds (``-inf``: infeasible) and the LP solves.
+    """
+    na, nv = model.na, model.nv
+    y = x[na : na + nv]
+    fy = np.abs(y - np.round(y))
+    sc = np.where((ub[na : na + nv] > lb[na : na + nv]) & (fy > _INT_TOL),
+                  np.minimum(fy, 1 - fy) * (1.0 + np.abs(model.vals_local)), -1.0)
+    cand = [int(k) for k in np.argsort(-sc)[:_SB_CANDIDATES] if sc[k] > 0]
+    best, best_score, best_b = na + cand[0], -math.inf, (bound, bound)
+    n = 0
+    for k in cand:
+        j = na + k
+        bs = []
+        for lo, hi in ((lb[j], math.floor(x[j])), (math.ceil(x[j]), ub[j])):
+            l2, u2 = lb.copy(), ub.copy()
+            l2[j], u2[j] = lo, hi
+            sol = lp.solve(l2, u2, left())
+            n += 1
+            bs.append(-math.inf if sol.status == "infeasible" else
+                      (bound if sol.status != "optimal" else min(bound, -sol.obj + model.value_const)))
+        gains = [max(bound - b, 1e-6) if b >= thr else max(bound - thr, 1e-6) + 1e6 for b in bs]
+        score = gains[0] * gains[1]
+        if score > best_score:
+            best, best_score, best_b = j, score, (bs[0], bs[1])
+    return best, best_b[0], best_b[1], n
 
 
 def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
@@ -762,7 +865,7 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
     glb, gub = model.lb.copy(), model.ub.copy()  # global bounds, tightened by root fixing
     # depth-first: with the warm start usually optimal already, the order hardly changes the
     # tree (every node above the cut-off must be explored) and keeps the LP basis warm
-    stack: list[tuple[float, list[tuple[int, float, float]]]] = [(math.inf, [])]
+    stack: list[tuple[float, list[tuple[int, float, float]], int]] = [(math.inf, [], 0)]
     solves = nodes = fixed = 0
     root_bound = math.inf
     unresolved = -math.inf  # bound of a node left undecided (not proven; keeps the bound honest)
@@ -771,7 +874,7 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
         if left() <= 0:
             message = "time limit reached"
             break
-        parent_bound, changes = stack.pop()
+        parent_bound, changes, depth = stack.pop()
         if parent_bound < threshold():
             continue
         lb, ub = glb.copy(), gub.copy()
@@ -806,7 +909,7 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
                 break
             lp.sync()
         if outcome == "stopped":
-            stack.append((node_bound, changes))
+            stack.append((node_bound, changes, depth))
             break
         if root:
             log.debug("exact: root bound %.6g after %d LP solves, %d cuts, %.3f s", root_bound,
@@ -818,6 +921,8 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
             if root:
                 fixed += _reduced_cost_fix(model, sol, node_bound, threshold(), glb, gub)
                 lp.restrict(glb, gub)
+                log.debug("exact: root fixing leaves %d of %d columns free", int(np.sum(gub > glb)),
+                          model.nx)
             else:
                 nlb, nub = lb.copy(), ub.copy()
                 if _reduced_cost_fix(model, sol, node_bound, threshold(), nlb, nub):
@@ -828,7 +933,7 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
         if j is None:
             if model.separate(sol.x, False) > 0:  # the round limit stopped separation early
                 lp.sync()
-                stack.append((node_bound, changes))
+                stack.append((node_bound, changes, depth))
                 continue
             route = model.route(sol.x)
             if problem.check_route(route) is None:
@@ -839,11 +944,17 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
                 unresolved = max(unresolved, node_bound)
             continue
         xj = float(sol.x[j])
-        stack.append((node_bound, [*changes, (j, -math.inf, math.floor(xj))]))
-        stack.append((node_bound, [*changes, (j, math.ceil(xj), math.inf)]))
+        b_dn = b_up = node_bound
+        if depth < _SB_DEPTH and j >= model.na:  # a station to branch on: compare the best few
+            j, b_dn, b_up, sb = _strong_branch(model, lp, sol.x, lb, ub, node_bound, threshold(),
+                                               left)
+            solves += sb
+            xj = float(sol.x[j])
+        stack.append((b_dn, [*changes, (j, -math.inf, math.floor(xj))], depth + 1))
+        stack.append((b_up, [*changes, (j, math.ceil(xj), math.inf)], depth + 1))
     value = problem.route_value(best_route)
     if message:
-        open_bounds = [b for b, _ in stack if b >= threshold()]
+        open_bounds = [b for b, _, _ in stack if b >= threshold()]
         bound = max([value, unresolved, *open_bounds])
         if not math.isfinite(bound):
             bound = max(value, min(root_bound, float(problem.max_value)))
