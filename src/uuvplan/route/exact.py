@@ -294,20 +294,21 @@ class _Model:
         near an integer, and ``T_M`` is widened by 1e-12 (relative) so that a
         route whose float sum of leg times passes ``check_route`` is never cut.
         """
-        t = self.t_arc
-        pos = np.unique(t[t > 0])
+        # coefficients depend on a leg's time only: computed once per distinct time
+        uniq, inv = np.unique(self.t_arc, return_inverse=True)
+        pos = uniq[uniq > 0]
         out: list[tuple[NDArray[np.float64], float]] = []
         for t_ref in pos[:3]:
             for k in range(1, 5):
-                q = k * t / t_ref
+                q = k * uniq / t_ref
                 coef = np.floor(q)
                 near = np.flatnonzero(np.abs(q - np.round(q)) < 1e-6 * np.maximum(1.0, q))
                 fk, fr = Fraction(k), Fraction(float(t_ref))
-                for a in near:
-                    coef[a] = math.floor(fk * Fraction(float(t[a])) / fr)
+                for u in near:
+                    coef[u] = math.floor(fk * Fraction(float(uniq[u])) / fr)
                 rhs = math.floor(fk * Fraction(float(tm)) * (1 + Fraction(1, 10**12)) / fr)
                 if coef.any():
-                    out.append((coef, float(rhs)))
+                    out.append((coef[inv], float(rhs)))
         return out
 
     def _hull_family(self, tm: float) -> list[tuple[NDArray[np.float64], float]]:
@@ -332,6 +333,8 @@ class _Model:
             for i2 in range(i1 + 1, len(pos)):
                 l1, l2 = Fraction(float(pos[i1])), Fraction(float(pos[i2]))
                 bmax = math.floor(tmf / l2)
+                if bmax > 1000:  # legs this short against T_M: the hull is all but the knapsack
+                    continue
                 pts = [(math.floor((tmf - l2 * b) / l1), b) for b in range(bmax + 1)]
                 hull: list[tuple[int, int]] = []  # upper-right hull, a falling as b grows
                 for q in pts:
