@@ -85,8 +85,10 @@ def grow_cuts(m: ex._Model, rng: np.random.Generator, n_points: int) -> None:
         m.add([(int(i), 1.0), (int(j), 1.0)], -np.inf, 1)
 
 
+# half in the default suite: every (symmetric, closed) pair, grids at the loose budget and
+# random points at the tight one (a wrong-way knapsack hull shows only on the grids)
 CASES = [pytest.param(seed, sym, closed, frac, grid,
-                      marks=[pytest.mark.slow] if seed % 2 else [])  # half in the default suite
+                      marks=[pytest.mark.slow] if (frac == 0.6) != grid else [])
          for seed, (sym, closed, frac, grid) in enumerate(itertools.product(
              (True, False), (False, True), (0.25, 0.6), (False, True)))]
 
