@@ -908,6 +908,7 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
             if node_bound < threshold():
                 outcome = "pruned"
                 break
+            assert sol.x is not None
             if r == rounds or model.separate(sol.x, True, root or _NODE_FLOWS) == 0:
                 break
             lp.sync()
@@ -932,8 +933,8 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
                     ch = np.flatnonzero((nlb != lb) | (nub != ub))
                     changes = changes + [(int(j), float(nlb[j]), float(nub[j])) for j in ch]
                     lb, ub = nlb, nub
-        j = _branch_column(model, sol.x, lb, ub)
-        if j is None:
+        col = _branch_column(model, sol.x, lb, ub)
+        if col is None:
             if model.separate(sol.x, False) > 0:  # the round limit stopped separation early
                 lp.sync()
                 stack.append((node_bound, changes, depth))
@@ -946,15 +947,14 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
                 log.warning("exact: integral LP solution %s is not a route", route)
                 unresolved = max(unresolved, node_bound)
             continue
-        xj = float(sol.x[j])
         b_dn = b_up = node_bound
-        if depth < _SB_DEPTH and j >= model.na:  # a station to branch on: compare the best few
-            j, b_dn, b_up, sb = _strong_branch(model, lp, sol.x, lb, ub, node_bound, threshold(),
-                                               left)
+        if depth < _SB_DEPTH and col >= model.na:  # a station to branch on: compare the best few
+            col, b_dn, b_up, sb = _strong_branch(model, lp, sol.x, lb, ub, node_bound,
+                                                 threshold(), left)
             solves += sb
-            xj = float(sol.x[j])
-        stack.append((b_dn, [*changes, (j, -math.inf, math.floor(xj))], depth + 1))
-        stack.append((b_up, [*changes, (j, math.ceil(xj), math.inf)], depth + 1))
+        xc = float(sol.x[col])
+        stack.append((b_dn, [*changes, (col, -math.inf, math.floor(xc))], depth + 1))
+        stack.append((b_up, [*changes, (col, math.ceil(xc), math.inf)], depth + 1))
     value = problem.route_value(best_route)
     if message:
         open_bounds = [b for b, _, _ in stack if b >= threshold()]
