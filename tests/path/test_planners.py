@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from dataclasses import replace
@@ -291,3 +292,39 @@ def test_round_corners_puts_the_fillet_on_the_tangent_circle(turn_deg):
     assert np.all(np.linalg.norm(np.diff(q[:, :2], axis=0), axis=1) <= 200.0)
     np.testing.assert_allclose(q[[0, -1]], p[[0, -1]])
     assert np.all(np.diff(q[:, 2]) >= -1e-9)  # depth still runs monotonically
+
+
+def test_straightening_removes_the_staircase_but_keeps_the_passage():
+    """Douglas-Peucker with a land and obstacle check: checked by independent geometry (shapely)."""
+    import shapely
+
+    from uuvplan.env.obstacles import StaticCircles
+    from uuvplan.path.graph_planner import _straightened
+
+    island = np.array([[900.0, -300.0], [1100.0, -300.0], [1100.0, 300.0], [900.0, 300.0]])
+    land = LandMask.from_polygons([island], (-500.0, -1500.0, 2500.0, 1500.0), (300, 300))
+    obstacles = StaticCircles(np.array([1500.0]), np.array([420.0]), np.array([60.0]))
+    p = LegProblem([0, 0, 0], [2000, 0, 0], land=land, obstacles=obstacles, limits=VehicleLimits())
+    # A lattice-like route: a zigzag staircase north of the island, then down to the goal.
+    h = 25.0
+    xs = np.arange(0.0, 2000.0 + h, h)
+    ys = np.where(xs < 800, np.minimum(xs, 400.0), np.where(xs <= 1200, 400.0, np.maximum(2000.0 - xs, 0.0) / 2))
+    ys = ys + np.where(np.arange(xs.size) % 2 == 1, h / 2, 0.0)  # the staircase
+    route = np.column_stack([xs, ys, np.zeros_like(xs)])
+    route[-1] = p.goal
+    out = _straightened(p, route, h)
+    assert 3 <= len(out) < len(route) // 5  # the zigzag is gone
+    np.testing.assert_allclose(out[[0, -1]], route[[0, -1]])
+    # Every kept vertex is a route vertex, in order; every dropped one within h of its chord.
+    idx = [int(np.flatnonzero((route == q).all(axis=1))[0]) for q in out]
+    assert idx == sorted(idx)
+    isl = shapely.Polygon(island)
+    disc = shapely.Point(1500.0, 420.0).buffer(60.0, 256)
+    for i, j in itertools.pairwise(idx):
+        chord = shapely.LineString(route[[i, j], :2])
+        assert not chord.intersects(isl) and not chord.intersects(disc)
+        for k in range(i + 1, j):
+            assert chord.distance(shapely.Point(route[k, :2])) <= h + 1e-9
+    # The route still passes north of the island (its passage is kept).
+    mid = np.interp(1000.0, out[:, 0], out[:, 1])
+    assert mid > 300.0

@@ -409,10 +409,22 @@ def graph_path(problem: LegProblem, params: GraphParams | None = None) -> PathRe
     message = f"{mode}, h={lat.h:.1f} m, {len(neighbour_offsets(params.radius))}-connected"
     smooth = None
     if params.smooth and problem.limits is not None:
-        smooth = evaluate_path(problem, resample(_smoothed(problem, pts), params.final_spacing), method="graph",
-                               wall_time=time.perf_counter() - t_start, message=f"{message}, corners rounded")
-        if _rank(smooth) == (False, False):  # collision-free and flyable: the raw route cannot beat it
-            return smooth
+        # The lattice's staircase first straightened (its short zigzags leave no room for a
+        # fillet of the full radius), then the corners rounded; the unstraightened route too
+        # when the straightened one collides or breaks a limit.
+        # Each entered the short way round, then (when that runs ashore or into an obstacle) the
+        # long way.
+        straight = _straightened(problem, pts, lat.h)
+        tries = [(straight, False, "straightened, corners rounded"), (pts, False, "corners rounded"),
+                 (straight, True, "straightened, entered the long way round, corners rounded")]
+        for route, long_way, note in tries:
+            cand = evaluate_path(problem, resample(_smoothed(problem, route, long_way), params.final_spacing),
+                                 method="graph", wall_time=time.perf_counter() - t_start,
+                                 message=f"{message}, {note}")
+            if smooth is None or (_rank(cand), cand.time) < (_rank(smooth), smooth.time):
+                smooth = cand
+            if _rank(smooth) == (False, False):  # collision-free and flyable: nothing else can beat it
+                return smooth
     raw = evaluate_path(problem, resample(pts, params.final_spacing), method="graph",
                         wall_time=time.perf_counter() - t_start, message=message)
     return smooth if smooth is not None and _rank(smooth) <= _rank(raw) else raw
@@ -424,7 +436,56 @@ def _rank(r: PathResult) -> tuple[bool, bool]:
     return bool(collides), not r.feasible
 
 
-def _smoothed(problem: LegProblem, pts: FloatArray) -> FloatArray:
+def _straightened(problem: LegProblem, pts: FloatArray, tolerance: float) -> FloatArray:
+    """The lattice route with its staircase removed: Douglas-Peucker at ``tolerance`` [m].
+
+    A run of vertices is replaced by its chord when none lies farther than
+    ``tolerance`` (the lattice spacing) from it and the chord is clear of land
+    and of the obstacles where they are at ``t0``; so the route keeps the
+    lattice's choice of side and passage (its current-aware optimum) and loses
+    only the zigzag of the lattice directions.  The ends are kept.
+    """
+    p = np.asarray(pts, dtype=float)
+    if len(p) < 3:
+        return p.copy()
+    land = problem.land
+    obstacles = problem.obstacles
+    cx = cy = cr = None
+    if obstacles.count:
+        cx, cy, cr = (np.asarray(a, dtype=float).reshape(-1) for a in obstacles.circles(np.array([problem.t0])))
+
+    def clear(i: int, j: int) -> bool:
+        a, b = p[i, :2], p[j, :2]
+        if land is not None and not bool(land.segment_is_clear(a, b)):
+            return False
+        if cx is None:
+            return True
+        d = b - a
+        length2 = float(d @ d)
+        u = np.clip(((cx - a[0]) * d[0] + (cy - a[1]) * d[1]) / max(length2, 1e-12), 0.0, 1.0)
+        gap = np.hypot(a[0] + u * d[0] - cx, a[1] + u * d[1] - cy) - cr
+        return bool(np.all(gap > 0.0))
+
+    keep = np.zeros(len(p), dtype=bool)
+    keep[[0, -1]] = True
+    stack = [(0, len(p) - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        a, d = p[i, :2], p[j, :2] - p[i, :2]
+        norm = float(np.hypot(*d))
+        q = p[i + 1:j, :2] - a
+        dev = np.abs(q[:, 0] * d[1] - q[:, 1] * d[0]) / norm if norm > 0 else np.hypot(q[:, 0], q[:, 1])
+        k = i + 1 + int(np.argmax(dev))
+        if float(dev.max()) <= tolerance and clear(i, j):
+            continue
+        keep[k] = True
+        stack += [(i, k), (k, j)]
+    return p[keep]
+
+
+def _smoothed(problem: LegProblem, pts: FloatArray, long_way: bool = False) -> FloatArray:
     """The lattice route entered on an arc from the flown heading, its corners rounded."""
     assert problem.limits is not None
     bound = problem.current.speed_bound()
@@ -432,4 +493,4 @@ def _smoothed(problem: LegProblem, pts: FloatArray) -> FloatArray:
     radius = turn_radius(problem.limits.yaw_rate_max, fastest)
     heading = None if problem.entry is None else problem.entry.track_heading
     step = 0.5 * GraphParams.final_spacing
-    return round_corners(turn_in(problem.start, heading, pts, radius, step), radius, step)
+    return round_corners(turn_in(problem.start, heading, pts, radius, step, long_way), radius, step)

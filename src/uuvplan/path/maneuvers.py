@@ -131,12 +131,13 @@ def round_corners(points: FloatArray, radius: float, step: float = 10.0) -> Floa
 
 
 def turn_in(start: FloatArray, heading: float | None, route: FloatArray, radius: float,
-            step: float = 10.0) -> FloatArray:
+            step: float = 10.0, long_way: bool = False) -> FloatArray:
     """``route (n, 3)`` (which starts at ``start``) entered on an arc from ``heading`` [rad].
 
     The vehicle flies along ``heading`` at ``start``; a route whose first leg
     points elsewhere would begin with a kink.  The arc of ``radius`` [m] turns
-    the short way towards the first route vertex at least ``3 radius`` away, which
+    the short way (``long_way``: the other way round, e.g. when the short way
+    runs ashore) towards the first route vertex at least ``3 radius`` away, which
     the route then continues from (the vertices before it are dropped); the
     corner left where the arc meets the route is for :func:`round_corners`.
     Without a heading, or when the route starts along it, ``route`` is returned.
@@ -153,7 +154,7 @@ def turn_in(start: FloatArray, heading: float | None, route: FloatArray, radius:
     if abs(turn) < 1e-3:
         return r.copy()
     # The arc alone (no run): it ends where the heading points roughly at the vertex.
-    arc = turn_then_run(s, heading, direction, 0.0, radius, step)[:-1]
+    arc = turn_then_run(s, heading, direction, 0.0, radius, step, long_way=long_way)[:-1]
     if len(arc) < 2:
         return r.copy()
     return np.vstack([arc, r[j:]])
