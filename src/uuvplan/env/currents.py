@@ -574,8 +574,7 @@ class VortexField(CurrentField):
         n = self.count
         if n == 0:
             return np.zeros(shape), np.zeros(shape)
-        # Parameters are computed on t's own shape (often much smaller than x's).
-        # One parameter row per distinct time; each point is told its row (never a copy of the
+        # Parameters are computed on t's own shape (often much smaller than x's): one row per time; each point is told its row (never a copy of the
         # parameters per point: a drift simulation asks for thousands of steps x stations).
         params = [np.ascontiguousarray(np.reshape(a, (-1, n))) for a in self.parameters(ta)]
         if ta.ndim == 0:
