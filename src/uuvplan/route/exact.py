@@ -93,7 +93,7 @@ _HULL = True
 _BRANCH = "value"  # "value": most fractional station weighted by its value; "y", "x" (tests)
 _SB_DEPTH = 8
 _SB_CANDIDATES = 6
-_NODE_FLOWS = False  # minimum-cut GSEC search at the root only (nodes: components, s-t cut)
+_FLOW_DEPTH = 1  # minimum-cut GSEC search above this depth only (below: components, s-t cut)
 
 
 @dataclass(frozen=True)
@@ -909,7 +909,7 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
                 outcome = "pruned"
                 break
             assert sol.x is not None
-            if r == rounds or model.separate(sol.x, True, root or _NODE_FLOWS) == 0:
+            if r == rounds or model.separate(sol.x, True, root or depth < _FLOW_DEPTH) == 0:
                 break
             lp.sync()
         if outcome == "stopped":
