@@ -80,14 +80,16 @@ class DELSParams:
         fresh random priority vector (they take turns and relink, see
         :func:`uuvplan.route.ils._ils`).
     kicks : int
-        Most kicks (perturbation + local search) per start.
+        Most kicks (perturbation + local search) per start (on large
+        instances times ``GRANULAR_MIN / n``, as is ``accept``).
     stall : int
         A start ends after this many kicks in a row without a better route.
     restart : int
         Kicks without improvement after which the search returns to the
         start's best route.
     strength : float
-        Largest share of the route one kick removes or adds, in (0, 1].
+        Largest share of the route one kick removes or adds, in (0, 1]
+        (on large instances at most :data:`KICK_MAX` stations).
     accept : float
         Record-to-record tolerance: a trial within this share of the start's
         best value becomes the current route, in [0, 1).
