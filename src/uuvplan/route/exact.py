@@ -88,7 +88,9 @@ _USE_HIGHS_OBJECT = True  # tests switch the fallback on
 # Tuning, measured on Chao's set_64 (one core, de-ls warm start): the knapsack-hull cuts lower
 # the root bound a little (T_M = 50: 911.1 -> 908.7); strong branching at depth < 8 over 6
 # candidates took T_M = 35 from 2,919 nodes / 83 s to 1,268 / 31 s; minimum-cut separation at
-# every node made nodes 4x slower for no fewer of them; branching on edges first was far worse.
+# every node made nodes 4x slower for no fewer of them; branching on edges first was far worse;
+# pseudocosts from the strong-branching trials below depth 8 helped T_M = 35 (1,268 -> 961
+# nodes) but not set_66 (T_M = 85: 15,155 -> 21,589 nodes), so they were left out.
 _HULL = True
 _BRANCH = "value"  # "value": most fractional station weighted by its value; "y", "x" (tests)
 _SB_DEPTH = 8
