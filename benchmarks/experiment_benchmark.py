@@ -1,8 +1,9 @@
 """Experiment benchmark: Monte Carlo throughput (1 vs N workers) and the Table II trials.
 
-Targets (issue 6):
+Targets (issue 6, tightened by issue 11):
 
-* 100 Monte Carlo runs with the default planners in <= 5 minutes on a 2-core machine;
+* 100 Monte Carlo runs with the default planners in <= 2 minutes on a 2-core machine
+  (issue 6 asked for 5);
   runs per minute for 1 and 2 workers (scaling);
 * trials: 30/30 successful missions; our Table II next to the paper's means.
 
@@ -28,7 +29,7 @@ from pathlib import Path
 from uuvplan.experiments.protocols import experiment_params, run_montecarlo, run_trials
 from uuvplan.experiments.tables import compare_with_paper
 
-TARGET_SECONDS_PER_100 = 300.0
+TARGET_SECONDS_PER_100 = 120.0
 
 
 def _montecarlo(n: int, workers: int, seed: int, out: Path, params: dict, stations: str) -> tuple:
