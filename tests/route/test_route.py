@@ -287,6 +287,21 @@ def test_de_ls_is_reproducible_and_takes_params() -> None:
         plan_route(p, "de-ls", np.random.default_rng(0), ExactParams())
 
 
+def test_de_ls_tolerance_portfolio() -> None:
+    from uuvplan.route.de_planner import _tolerances
+
+    # small instances: geometric from accept / 20 to 7 accept / 4 (hand-computed for 5 starts:
+    # 0.0875 * (1/35) ** (j / 4), j = 4 .. 0)
+    small = _tolerances(0.05, 5, large=False)
+    want = [0.0875 * 35.0 ** (-j / 4) for j in (4, 3, 2, 1, 0)]
+    np.testing.assert_allclose(small, want, rtol=1e-12)
+    np.testing.assert_allclose(small[[0, -1]], [0.0025, 0.0875], rtol=1e-12)
+    # large instances: the linear spread accept / 4 ... 7 accept / 4
+    np.testing.assert_allclose(_tolerances(0.004, 5, large=True),
+                               [0.001, 0.0025, 0.004, 0.0055, 0.007], rtol=1e-12)
+    np.testing.assert_allclose(_tolerances(0.05, 1, large=False), [0.05])
+
+
 def test_de_ls_warm_start_keeps_a_valid_plan() -> None:
     p = random_problem(11, n=20, budget_frac=0.5)
     first = plan_route(p, "de-ls", np.random.default_rng(0))

@@ -260,6 +260,26 @@ def _repair(problem: RouteProblem, route: list[int]) -> list[int]:
     return out
 
 
+def _tolerances(accept: float, ns: int, large: bool) -> NDArray[np.float64]:
+    """Record-to-record tolerance of each of ``ns`` starts (shares of the start's best value).
+
+    A portfolio, since which tolerance an instance needs is not known beforehand: a
+    tight one intensifies, a loose one escapes wide basins, and the starts take turns
+    and relink, so a tight start can take up what a loose one found.  Small instances:
+    a geometric spread from ``accept / 20`` to ``7 accept / 4`` (OPLib gen1-3 want
+    ~0.01, Chao's set_64_1_30 loses its best known score without a loose start; seeds
+    1-5 of the 116 instances: 574 runs at the best known score, 571 with the linear
+    spread).  Large instances: a linear spread from ``accept / 4`` to ``7 accept / 4``.
+    """
+    if ns <= 1:
+        return np.full(max(ns, 0), float(accept))
+    k = np.arange(ns) / (ns - 1)
+    if large:
+        return accept * (0.25 + 1.5 * k)
+    lo, hi = 0.05, 1.75
+    return accept * hi * (lo / hi) ** (1.0 - k)
+
+
 class MemeticSearch:
     """One run of the memetic planner ``de-ls`` with its state held explicitly.
 
@@ -434,10 +454,11 @@ class MemeticSearch:
             accept *= f
         if params.de.time_limit is not None and time.perf_counter() - self.t0 >= params.de.time_limit:
             kicks = 0
+        acc = _tolerances(accept, len(start_len), large)
         nr, _, _, self.n_kicks = _ils(starts, start_len, self.allowed, s.tt, self.nb, s.values,
                                       budget, problem.start == problem.goal, self.ub, kicks,
                                       stall, restart, params.strength, self.kick_max,
-                                      accept, FILL_NOISE if large else 0.0, seed, out)
+                                      acc, FILL_NOISE if large else 0.0, seed, out)
         self.n_starts = len(start_len)
         self.ils_route = out[:nr].tolist()
         return self.ils_route

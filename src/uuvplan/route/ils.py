@@ -876,7 +876,7 @@ def _better(v, t, bv, bt):  # pragma: no cover
 
 @njit(cache=True)
 def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall_max,
-         restart, strength, kick_max, accept, fill, seed, out):  # pragma: no cover
+         restart, strength, kick_max, acc, fill, seed, out):  # pragma: no cover
     """Parallel iterated local searches from the given start routes; best route into ``out``.
 
     Every start (row of ``routes``, ``lengths[s]`` entries, feasible) gets a
@@ -889,8 +889,8 @@ def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall
     most stations it removes or adds; ``nb`` the neighbour lists of the
     granular moves (no columns: full scans); ``fill`` > 0 fills every start
     by the randomised value / time greedy of :func:`_add` with that noise
-    before its first local search; ``accept`` the
-    record-to-record tolerance (a share of the start's best value); after
+    before its first local search; ``acc[s]`` the
+    record-to-record tolerance of start ``s`` (a share of its best value); after
     ``restart`` kicks without improvement a start returns to its best
     route.  Returns (length, time, value, kicks).
     """
@@ -940,13 +940,6 @@ def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall
             best_n, best_t, best_v = nr, t, v
             for k in range(nr):
                 out[k] = cur[s, k]
-    # a portfolio of tolerances: the starts spread from accept / 4 to 7 accept / 4 (a tight
-    # tolerance intensifies, a loose one escapes wide basins; which one an instance needs is
-    # not known beforehand)
-    acc = np.full(ns, accept)
-    if ns > 1:
-        for s in range(ns):
-            acc[s] = accept * (0.25 + 1.5 * s / (ns - 1))
     total = 0
     for _ in range(iters):
         active = 0
