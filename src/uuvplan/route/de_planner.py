@@ -92,7 +92,8 @@ class DELSParams:
         (on large instances at most :data:`KICK_MAX` stations).
     accept : float
         Record-to-record tolerance: a trial within this share of the start's
-        best value becomes the current route, in [0, 1).
+        best value becomes the current route, in [0, 1); the starts spread
+        their tolerances around it (a portfolio, see :func:`_tolerances`).
     """
 
     de: DEParams = field(default_factory=lambda: DELS_DE_DEFAULTS)
