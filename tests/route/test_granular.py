@@ -7,8 +7,8 @@ import pytest
 
 from uuvplan.route import RouteProblem, plan_route
 from uuvplan.route.de_planner import DELSParams, _repair
-from uuvplan.route.ils import _tsp_opt
 from uuvplan.route.local_search import neighbour_lists
+from uuvplan.route.moves import _tsp_opt
 
 
 def test_neighbour_lists_are_the_k_nearest_in_order() -> None:

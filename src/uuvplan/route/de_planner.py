@@ -9,7 +9,7 @@ decoded into a feasible route and scored by ``C_R``
 ``de-ls`` is a memetic algorithm in two phases.  (1) The same DE over
 priority vectors, shorter, where after every generation the best and two
 random individuals are decoded, improved by the compiled local search
-(2-opt, or-opt, add, replace; :mod:`uuvplan.route.ils`) and written back as
+(2-opt, or-opt, add, replace; :mod:`uuvplan.route.moves`) and written back as
 keys (Lamarckian).  (2) Parallel iterated local searches (:func:`uuvplan.route.ils._ils`)
 from routes decoded from fresh random priority vectors (and a warm start's
 route), taking turns: kicks that remove a chain of stations, remove random

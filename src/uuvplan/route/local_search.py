@@ -1,6 +1,6 @@
 """Route local search of the memetic planner ``de-ls`` (Python entry points).
 
-The compiled moves live in :mod:`uuvplan.route.ils`: 2-opt and or-opt
+The compiled moves live in :mod:`uuvplan.route.moves`: 2-opt and or-opt
 (order), add and 1-1 replace (selection), repeated until none improves.
 :func:`improve_route` runs that local search on one route,
 :func:`improve_routes` on many at once (one compiled call).
@@ -19,7 +19,7 @@ __all__ = ["GRANULAR_MIN", "NEAR_K", "improve_route", "improve_routes", "neighbo
 #: instances do not depend on the granular neighbourhood).
 GRANULAR_MIN = 128
 #: Nearest stations of each station in the granular neighbourhood of larger instances (the
-#: add and replace moves use them all, 2-opt and or-opt the first ``ils._ORDER_K``).
+#: add and replace moves use them all, 2-opt and or-opt the first ``moves._ORDER_K``).
 NEAR_K = 20
 
 

@@ -1,0 +1,730 @@
+"""The compiled moves of the memetic planner's route search (numba kernels).
+
+The neighbourhoods of :mod:`uuvplan.route.ils` (its docstring has the
+design and the references): the splitmix64 random stream, route basics
+(time, value, insertion and removal), the order moves (2-opt, or-opt and
+their granular versions) and the selection moves (add, cached add,
+replace, drop), and the local search that runs them to a local optimum.
+Every move computes the exact change of the route time, so every route it
+keeps is feasible.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__: list[str] = []
+
+_EPS = 1e-9
+#: Nearest stations the granular 2-opt and or-opt try per station (``nb``'s first columns).
+_ORDER_K = 10
+#: Nearest stations the granular replace move tries per outside station.
+_REPLACE_K = 20
+
+# --------------------------------------------------------------------------- random stream
+
+
+@njit(cache=True)
+def _next(state):  # pragma: no cover - compiled
+    state[0] += np.uint64(0x9E3779B97F4A7C15)
+    z = state[0]
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def _rand(state):  # pragma: no cover
+    """Uniform in [0, 1)."""
+    return float(_next(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def _randint(state, n):  # pragma: no cover
+    """Uniform integer in [0, n) (n >= 1)."""
+    k = int(_rand(state) * n)
+    return k if k < n else n - 1
+
+
+# --------------------------------------------------------------------------- basics
+
+
+@njit(cache=True)
+def _time(r, nr, tt):  # pragma: no cover
+    t = 0.0
+    for k in range(nr - 1):
+        t += tt[r[k], r[k + 1]]
+    return t
+
+
+@njit(cache=True)
+def _value(r, nr, val, closed):  # pragma: no cover
+    v = 0.0
+    for k in range(nr):
+        v += val[r[k]]
+    if closed:
+        v -= val[r[0]]
+    return v
+
+
+@njit(cache=True)
+def _insert_at(r, nr, pos, c):  # pragma: no cover
+    """Insert ``c`` after position ``pos``."""
+    for k in range(nr, pos + 1, -1):
+        r[k] = r[k - 1]
+    r[pos + 1] = c
+    return nr + 1
+
+
+@njit(cache=True)
+def _remove_at(r, nr, i):  # pragma: no cover
+    for k in range(i, nr - 1):
+        r[k] = r[k + 1]
+    return nr - 1
+
+
+@njit(cache=True)
+def _best_insertion(r, nr, c, tt):  # pragma: no cover
+    best = np.inf
+    pos = -1
+    for p in range(nr - 1):
+        d = tt[r[p], c] + tt[c, r[p + 1]] - tt[r[p], r[p + 1]]
+        if d < best:
+            best = d
+            pos = p
+    return pos, best
+
+
+@njit(cache=True)
+def _set_pos(r, nr, pos):  # pragma: no cover
+    """``pos[s]`` = index of station ``s`` in the route (valid where ``inr[s]``)."""
+    for k in range(nr):
+        pos[r[k]] = k
+
+
+@njit(cache=True)
+def _edges_at(r, nr, pos, v):  # pragma: no cover
+    """The (up to two) route edges that touch route station ``v``: (ea, eb), -1 for none.
+
+    Edge ``p`` joins ``r[p]`` and ``r[p + 1]``; the depot of a closed tour
+    touches the first and the last edge.
+    """
+    p = pos[v]
+    if v == r[0] and v == r[nr - 1]:
+        ea, eb = 0, nr - 2
+    elif p == 0:
+        ea, eb = 0, -1
+    elif p == nr - 1:
+        ea, eb = nr - 2, -1
+    else:
+        ea, eb = p - 1, p
+    if eb == ea:
+        eb = -1
+    return ea, eb
+
+
+@njit(cache=True)
+def _near_insertion(r, nr, c, tt, nb, inr, pos):  # pragma: no cover
+    """Cheapest insertion of ``c`` over the edges that touch one of its neighbours.
+
+    ``nb[c]`` lists the nearest stations of ``c`` (the granular neighbourhood
+    of Toth & Vigo 2003, "The granular tabu search and its application to
+    the vehicle-routing problem", INFORMS J. Comput. 15: the cheapest
+    insertion of a station is next to one of its nearest stations).
+    Returns (-1, inf) when no neighbour of ``c`` is on the route.
+    """
+    best = np.inf
+    pos_ = -1
+    for q in range(nb.shape[1]):
+        v = nb[c, q]
+        if not inr[v]:
+            continue
+        ea, eb = _edges_at(r, nr, pos, v)
+        for e in (ea, eb):
+            if e < 0:
+                continue
+            d = tt[r[e], c] + tt[c, r[e + 1]] - tt[r[e], r[e + 1]]
+            if d < best or (d == best and e < pos_):
+                best = d
+                pos_ = e
+    return pos_, best
+
+
+@njit(cache=True)
+def _insertion(r, nr, c, tt, nb, inr, pos):  # pragma: no cover
+    """Cheapest insertion of ``c``: every edge (``nb`` empty), else the granular one.
+
+    A granular scan that finds no neighbour of ``c`` on the route scans
+    every edge while the route is shorter than the neighbour list (a short
+    route passes near few stations) and gives up otherwise: ``c`` is far
+    from a route that covers the area, so its insertion is dear.
+    """
+    if nb.shape[1] == 0:
+        return _best_insertion(r, nr, c, tt)
+    p, d = _near_insertion(r, nr, c, tt, nb, inr, pos)
+    if p < 0 and nr - 2 < nb.shape[1]:
+        return _best_insertion(r, nr, c, tt)
+    return p, d
+
+
+# --------------------------------------------------------------------------- order moves
+
+
+@njit(cache=True)
+def _prefix(r, nr, tt, fwd, bwd):  # pragma: no cover
+    fwd[0] = 0.0
+    bwd[0] = 0.0
+    for k in range(nr - 1):
+        fwd[k + 1] = fwd[k] + tt[r[k], r[k + 1]]
+        bwd[k + 1] = bwd[k] + tt[r[k + 1], r[k]]
+
+
+@njit(cache=True)
+def _two_opt(r, nr, tt, fwd, bwd):  # pragma: no cover
+    """2-opt (segment reversal) to a local optimum; True if the route changed.
+
+    Exact for asymmetric times through the prefix sums.  The scan goes on
+    after a move instead of starting over and ends after a full pass
+    without one.
+    """
+    changed = False
+    improved = True
+    while improved:
+        improved = False
+        _prefix(r, nr, tt, fwd, bwd)
+        for i in range(1, nr - 2):
+            j = i + 1
+            while j < nr - 1:
+                a = r[i - 1]
+                ri = r[i]
+                rj = r[j]
+                b = r[j + 1]
+                old = tt[a, ri] + (fwd[j] - fwd[i]) + tt[rj, b]
+                new = tt[a, rj] + (bwd[j] - bwd[i]) + tt[ri, b]
+                if new < old - _EPS * (1.0 + old):
+                    x, y = i, j
+                    while x < y:
+                        r[x], r[y] = r[y], r[x]
+                        x += 1
+                        y -= 1
+                    _prefix(r, nr, tt, fwd, bwd)
+                    improved = True
+                    changed = True
+                j += 1
+    return changed
+
+
+@njit(cache=True)
+def _or_opt(r, nr, tt, buf):  # pragma: no cover
+    """Move a chain of 1-3 stations elsewhere (either orientation); True if changed.
+
+    Best insertion point per chain; the scan goes on after a move and ends
+    after a full pass without one.
+    """
+    changed = False
+    improved = True
+    while improved:
+        improved = False
+        for seg in range(1, 4):
+            i = 1
+            while i + seg - 1 < nr - 1:
+                j = i + seg - 1
+                a = r[i - 1]
+                b = r[j + 1]
+                si = r[i]
+                sj = r[j]
+                inner = 0.0
+                inner_rev = 0.0
+                for k in range(i, j):
+                    inner += tt[r[k], r[k + 1]]
+                    inner_rev += tt[r[k + 1], r[k]]
+                removal = tt[a, si] + inner + tt[sj, b] - tt[a, b]
+                best = removal - _EPS * (1.0 + abs(removal))
+                bp = -1
+                brev = False
+                for p in range(nr - 1):
+                    if p >= i - 1 and p <= j:
+                        continue  # the edge touches the chain
+                    u = r[p]
+                    v = r[p + 1]
+                    base = tt[u, v]
+                    add = tt[u, si] + inner + tt[sj, v] - base
+                    if add < best:
+                        best = add
+                        bp = p
+                        brev = False
+                    if seg > 1:
+                        add = tt[u, sj] + inner_rev + tt[si, v] - base
+                        if add < best:
+                            best = add
+                            bp = p
+                            brev = True
+                if bp >= 0:
+                    m = 0
+                    for k in range(nr):
+                        if k >= i and k <= j:
+                            continue
+                        buf[m] = r[k]
+                        m += 1
+                        if k == bp:
+                            if brev:
+                                for s in range(j, i - 1, -1):
+                                    buf[m] = r[s]
+                                    m += 1
+                            else:
+                                for s in range(i, j + 1):
+                                    buf[m] = r[s]
+                                    m += 1
+                    for k in range(nr):
+                        r[k] = buf[k]
+                    improved = True
+                    changed = True
+                i += 1
+    return changed
+
+
+@njit(cache=True)
+def _g_two_opt(r, nr, tt, fwd, bwd, nb, kk, inr, pos):  # pragma: no cover
+    """Granular 2-opt: a reversal of ``r[i:j+1]`` is tried only when a new edge is short.
+
+    One of the two new edges, ``(r[i-1], r[j])`` or ``(r[i], r[j+1])``,
+    must join a station to one of its ``kk`` nearest (``nb``; Toth & Vigo
+    2003; a reversal that shortens a symmetric route shortens at least one
+    edge): O(nr kk) per pass instead of O(nr^2).  Exact for asymmetric
+    times (prefix sums).  First improvement; ends after a pass without one.
+    """
+    changed = False
+    improved = True
+    while improved:
+        improved = False
+        _set_pos(r, nr, pos)
+        _prefix(r, nr, tt, fwd, bwd)
+        for i in range(1, nr - 2):
+            moved = False
+            for side in range(2):
+                for q in range(kk):
+                    if side == 0:
+                        c = nb[r[i - 1], q]  # new edge (r[i-1], r[j])
+                        if not inr[c]:
+                            continue
+                        j = pos[c]
+                    else:
+                        c = nb[r[i], q]  # new edge (r[i], r[j+1])
+                        if not inr[c]:
+                            continue
+                        j = pos[c] - 1
+                    if j <= i or j >= nr - 1:
+                        continue
+                    a = r[i - 1]
+                    ri = r[i]
+                    rj = r[j]
+                    b = r[j + 1]
+                    old = tt[a, ri] + (fwd[j] - fwd[i]) + tt[rj, b]
+                    new = tt[a, rj] + (bwd[j] - bwd[i]) + tt[ri, b]
+                    if new < old - _EPS * (1.0 + old):
+                        x, y = i, j
+                        while x < y:
+                            r[x], r[y] = r[y], r[x]
+                            x += 1
+                            y -= 1
+                        _set_pos(r, nr, pos)
+                        _prefix(r, nr, tt, fwd, bwd)
+                        improved = True
+                        changed = True
+                        moved = True
+                        break
+                if moved:
+                    break
+    return changed
+
+
+@njit(cache=True)
+def _g_or_opt(r, nr, tt, buf, nb, kk, inr, pos):  # pragma: no cover
+    """Granular or-opt: a chain of 1-3 stations moves only next to a neighbour of its ends.
+
+    The insertion edges tried are those that touch one of the ``kk``
+    nearest stations of the chain's first or last station (``nb``), in
+    both orientations: O(nr kk) per pass.  Best insertion per chain; ends
+    after a pass without a move.
+    """
+    changed = False
+    improved = True
+    _set_pos(r, nr, pos)
+    while improved:
+        improved = False
+        for seg in range(1, 4):
+            i = 1
+            while i + seg - 1 < nr - 1:
+                j = i + seg - 1
+                a = r[i - 1]
+                b = r[j + 1]
+                si = r[i]
+                sj = r[j]
+                inner = 0.0
+                inner_rev = 0.0
+                for k in range(i, j):
+                    inner += tt[r[k], r[k + 1]]
+                    inner_rev += tt[r[k + 1], r[k]]
+                removal = tt[a, si] + inner + tt[sj, b] - tt[a, b]
+                best = removal - _EPS * (1.0 + abs(removal))
+                bp = -1
+                brev = False
+                for end in range(2 if seg > 1 else 1):
+                    x = si if end == 0 else sj
+                    for q in range(kk):
+                        v = nb[x, q]
+                        if not inr[v]:
+                            continue
+                        ea, eb = _edges_at(r, nr, pos, v)
+                        for p in (ea, eb):
+                            if p < 0 or (p >= i - 1 and p <= j):
+                                continue  # no edge, or it touches the chain
+                            u = r[p]
+                            w = r[p + 1]
+                            base = tt[u, w]
+                            add = tt[u, si] + inner + tt[sj, w] - base
+                            if add < best:
+                                best = add
+                                bp = p
+                                brev = False
+                            if seg > 1:
+                                add = tt[u, sj] + inner_rev + tt[si, w] - base
+                                if add < best:
+                                    best = add
+                                    bp = p
+                                    brev = True
+                if bp >= 0:
+                    m = 0
+                    for k in range(nr):
+                        if k >= i and k <= j:
+                            continue
+                        buf[m] = r[k]
+                        m += 1
+                        if k == bp:
+                            if brev:
+                                for s in range(j, i - 1, -1):
+                                    buf[m] = r[s]
+                                    m += 1
+                            else:
+                                for s in range(i, j + 1):
+                                    buf[m] = r[s]
+                                    m += 1
+                    for k in range(nr):
+                        r[k] = buf[k]
+                    _set_pos(r, nr, pos)
+                    improved = True
+                    changed = True
+                i += 1
+    return changed
+
+
+@njit(cache=True)
+def _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos):  # pragma: no cover
+    """2-opt and or-opt until neither shortens the route.
+
+    Full scans when ``nb`` is empty, else the granular ones over the
+    ``_ORDER_K`` nearest stations.
+    """
+    if nb.shape[1] == 0:
+        while True:
+            a = _two_opt(r, nr, tt, fwd, bwd)
+            b = _or_opt(r, nr, tt, buf)
+            if not b:
+                return a or b
+    kk = min(_ORDER_K, nb.shape[1])
+    while True:
+        a = _g_two_opt(r, nr, tt, fwd, bwd, nb, kk, inr, pos)
+        b = _g_or_opt(r, nr, tt, buf, nb, kk, inr, pos)
+        if not b:
+            return a or b
+
+
+# --------------------------------------------------------------------------- selection moves
+
+
+@njit(cache=True)
+def _add(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, noise, state):  # pragma: no cover
+    """Insert stations while one fits.
+
+    ``noise == 0``: the most valuable station that fits (ties: the cheapest
+    insertion); ``noise > 0``: the best ratio value / (added time) times a
+    random factor in [1 - noise, 1] (a randomised greedy, as in GRASP).
+    Insertions per :func:`_insertion`; on a granular route of at least
+    ``nb.shape[1]`` stations see :func:`_add_cached`.
+    """
+    if nb.shape[1] > 0 and nr - 2 >= nb.shape[1]:
+        return _add_cached(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, noise, state)
+    gran = nb.shape[1] > 0
+    if gran:
+        _set_pos(r, nr, pos)
+    while True:
+        bc = -1
+        bp = -1
+        bs = -np.inf
+        bd = np.inf
+        for q in range(allowed.shape[0]):
+            c = allowed[q]
+            if inr[c] or tabu[c]:
+                continue
+            p, d = _insertion(r, nr, c, tt, nb, inr, pos)
+            if p < 0 or not t + d <= budget:
+                continue
+            if noise > 0.0:
+                s = (val[c] + 1e-12) / max(d, 1e-9) * (1.0 - noise * _rand(state))
+            else:
+                s = val[c]
+            if s > bs or (s == bs and d < bd):
+                bc, bp, bs, bd = c, p, s, d
+        if bc < 0:
+            return nr, t
+        nr = _insert_at(r, nr, bp, bc)
+        inr[bc] = True
+        t += bd
+        if gran:
+            _set_pos(r, nr, pos)
+
+
+@njit(cache=True)
+def _add_cached(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, noise,
+                state):  # pragma: no cover
+    """:func:`_add` on a granular route with the insertion costs kept between insertions.
+
+    One granular scan gives every outside station its cheapest insertion
+    (cost and the station that starts the edge); an insertion of ``c``
+    between ``a`` and ``b`` then only rescans the stations whose edge was
+    ``(a, b)`` and offers the new edges ``(a, c)``, ``(c, b)`` to the
+    neighbours of ``a``, ``b`` and ``c``: O(n) per insertion instead of
+    O(n k).  The choice among the stations is :func:`_add`'s.
+    """
+    n = tt.shape[0]
+    cd = np.empty(n)
+    ce = np.full(n, -1, dtype=np.int64)  # the station that starts the cached edge, -1: none
+    _set_pos(r, nr, pos)
+    for q in range(allowed.shape[0]):
+        c = allowed[q]
+        if inr[c] or tabu[c]:
+            continue
+        p, d = _near_insertion(r, nr, c, tt, nb, inr, pos)
+        if p >= 0:
+            cd[c] = d
+            ce[c] = r[p]
+    while True:
+        bc = -1
+        bs = -np.inf
+        bd = np.inf
+        for q in range(allowed.shape[0]):
+            c = allowed[q]
+            if inr[c] or tabu[c] or ce[c] < 0:
+                continue
+            d = cd[c]
+            if not t + d <= budget:
+                continue
+            if noise > 0.0:
+                s = (val[c] + 1e-12) / max(d, 1e-9) * (1.0 - noise * _rand(state))
+            else:
+                s = val[c]
+            if s > bs or (s == bs and d < bd):
+                bc, bs, bd = c, s, d
+        if bc < 0:
+            return nr, t
+        u = ce[bc]
+        e = 0 if u == r[0] else pos[u]
+        nr = _insert_at(r, nr, e, bc)
+        inr[bc] = True
+        t += bd
+        _set_pos(r, nr, pos)
+        a = r[e]
+        b = r[e + 2]
+        for q in range(allowed.shape[0]):
+            x = allowed[q]
+            if inr[x] or tabu[x] or ce[x] != a:
+                continue
+            p, d = _near_insertion(r, nr, x, tt, nb, inr, pos)  # its edge (a, b) is gone
+            ce[x] = r[p] if p >= 0 else -1
+            cd[x] = d
+        for w in range(3):
+            y = a if w == 0 else (b if w == 1 else bc)
+            for q in range(nb.shape[1]):
+                x = nb[y, q]
+                if inr[x] or tabu[x]:
+                    continue
+                d = tt[a, x] + tt[x, bc] - tt[a, bc]
+                if ce[x] < 0 or d < cd[x]:
+                    cd[x], ce[x] = d, a
+                d = tt[bc, x] + tt[x, b] - tt[bc, b]
+                if d < cd[x]:
+                    cd[x], ce[x] = d, bc
+
+
+@njit(cache=True)
+def _replace(r, nr, inr, allowed, tt, nb, pos, val, budget, t):  # pragma: no cover
+    """Best 1-1 exchange of a route station for an outside one.
+
+    Improving means more value within the budget, or the same value in less
+    time.  The cheapest insertion of the incoming station into the route
+    without the outgoing one is the best of the three cheapest insertion
+    edges of the current route that do not touch the outgoing station, or
+    the new edge that closes its gap.  Full scans when ``nb`` is empty;
+    otherwise granular over the ``_REPLACE_K`` nearest stations of the
+    incoming station ``c``: the insertion edges touch one of them and ``c``
+    takes the place of one of them, and every outside station's best
+    exchange is applied as the scan meets it.  Returns (nr, t, changed).
+    """
+    gran = nb.shape[1] > 0
+    kk = min(_REPLACE_K, nb.shape[1])
+    if gran:
+        _set_pos(r, nr, pos)
+    bdv = 0.0
+    bt = t
+    bi = -1
+    bj = -1
+    bpos = -1  # insertion edge index in the current route, -2: the closing edge
+    moved = False
+    for q in range(allowed.shape[0]):
+        c = allowed[q]
+        if inr[c]:
+            continue
+        e1 = -1
+        e2 = -1
+        e3 = -1
+        d1 = np.inf
+        d2 = np.inf
+        d3 = np.inf
+        ne = nr - 1 if not gran else 2 * kk
+        for x in range(ne):
+            if gran:
+                v = nb[c, x // 2]
+                if not inr[v]:
+                    continue
+                ea, eb = _edges_at(r, nr, pos, v)
+                p = ea if x % 2 == 0 else eb
+                if p < 0 or p == e1 or p == e2 or p == e3:
+                    continue
+            else:
+                p = x
+            d = tt[r[p], c] + tt[c, r[p + 1]] - tt[r[p], r[p + 1]]
+            if d < d1:
+                e3, d3 = e2, d2
+                e2, d2 = e1, d1
+                e1, d1 = p, d
+            elif d < d2:
+                e3, d3 = e2, d2
+                e2, d2 = p, d
+            elif d < d3:
+                e3, d3 = p, d
+        ni = nr - 2 if not gran else kk
+        for x in range(ni):
+            if gran:
+                v = nb[c, x]  # c takes the place of one of its neighbours
+                if not inr[v]:
+                    continue
+                i = pos[v]
+                if i < 1 or i > nr - 2 or v == r[0]:
+                    continue
+            else:
+                i = x + 1
+            s = r[i]
+            dv = val[c] - val[s]
+            if dv < bdv - _EPS:
+                continue
+            a = r[i - 1]
+            b = r[i + 1]
+            saving = tt[a, s] + tt[s, b] - tt[a, b]
+            ins = tt[a, c] + tt[c, b] - tt[a, b]
+            pos_ = -2
+            if e1 >= 0 and e1 != i - 1 and e1 != i:
+                if d1 < ins:
+                    ins, pos_ = d1, e1
+            elif e2 >= 0 and e2 != i - 1 and e2 != i:
+                if d2 < ins:
+                    ins, pos_ = d2, e2
+            elif e3 >= 0 and d3 < ins:
+                ins, pos_ = d3, e3
+            nt = t - saving + ins
+            if not nt <= budget:
+                continue
+            if dv > bdv + _EPS or (dv > bdv - _EPS and nt < bt - _EPS * (1.0 + bt)):
+                if dv > _EPS or nt < t - _EPS * (1.0 + t):
+                    bdv, bt, bi, bj, bpos = dv, nt, i, c, pos_
+        if gran and bi >= 0:
+            # granular: a sweep, every outside station's best exchange applied at once (one
+            # scan for all the exchanges a kick opens, not one scan per exchange)
+            nr = _apply_replace(r, nr, inr, bi, bj, bpos)
+            t = _time(r, nr, tt)
+            _set_pos(r, nr, pos)
+            moved = True
+            bdv, bt, bi = 0.0, t, -1
+    if gran:
+        return nr, t, moved
+    if bi < 0:
+        return nr, t, False
+    nr = _apply_replace(r, nr, inr, bi, bj, bpos)
+    return nr, _time(r, nr, tt), True
+
+
+@njit(cache=True)
+def _apply_replace(r, nr, inr, bi, bj, bpos):  # pragma: no cover
+    """Put ``bj`` in place of ``r[bi]`` (``bpos`` -2) or at edge ``bpos``; returns nr."""
+    s = r[bi]
+    if bpos == -2:
+        r[bi] = bj
+    else:
+        nr = _remove_at(r, nr, bi)
+        p = bpos if bpos < bi else bpos - 1
+        nr = _insert_at(r, nr, p, bj)
+    inr[s] = False
+    inr[bj] = True
+    return nr
+
+
+@njit(cache=True)
+def _drop(r, nr, inr, tt, val, budget, t, keep):  # pragma: no cover
+    """Remove the station of least value per saved time until the budget holds.
+
+    Stations with ``keep`` set are never removed.  Returns (nr, t); ``t`` may
+    still exceed the budget when nothing removable saves time.
+    """
+    while not t <= budget:
+        bi = -1
+        br = np.inf
+        for i in range(1, nr - 1):
+            s = r[i]
+            if keep[s]:
+                continue
+            saving = tt[r[i - 1], s] + tt[s, r[i + 1]] - tt[r[i - 1], r[i + 1]]
+            if not saving > 0.0:
+                continue
+            ratio = val[s] / saving
+            if ratio < br:
+                br = ratio
+                bi = i
+        if bi < 0:
+            return nr, t
+        inr[r[bi]] = False
+        nr = _remove_at(r, nr, bi)
+        t = _time(r, nr, tt)
+    return nr, t
+
+
+@njit(cache=True)
+def _local_search(r, nr, inr, allowed, tt, nb, pos, val, budget, fwd, bwd, buf, tabu, state,
+                  ordered):  # pragma: no cover
+    """Add and replace moves, then order moves, until none improves; returns (nr, t).
+
+    The order moves (the costly scans) run only once the selection moves are
+    stuck, and the loop ends when they no longer shorten the route;
+    ``ordered`` says the route is already 2-opt / or-opt optimal.
+    """
+    if not ordered:
+        _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos)
+    t = _time(r, nr, tt)
+    for _ in range(10 * (allowed.shape[0] + 2)):
+        nr, t = _add(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, 0.0, state)
+        nr, t, ok = _replace(r, nr, inr, allowed, tt, nb, pos, val, budget, t)
+        if ok:
+            continue
+        if not _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos):
+            break
+        t = _time(r, nr, tt)
+    return nr, _time(r, nr, tt)
