@@ -172,6 +172,48 @@ def _insertion(r, nr, c, tt, nb, inr, pos):  # pragma: no cover
 
 
 @njit(cache=True)
+def _reverse(r, i, j):  # pragma: no cover
+    """Reverse ``r[i:j+1]`` in place (the 2-opt move)."""
+    while i < j:
+        r[i], r[j] = r[j], r[i]
+        i += 1
+        j -= 1
+
+
+@njit(cache=True)
+def _chain_time(r, i, j, tt):  # pragma: no cover
+    """Time along the chain ``r[i..j]`` forwards and backwards (the or-opt chain)."""
+    inner = 0.0
+    inner_rev = 0.0
+    for k in range(i, j):
+        inner += tt[r[k], r[k + 1]]
+        inner_rev += tt[r[k + 1], r[k]]
+    return inner, inner_rev
+
+
+@njit(cache=True)
+def _move_chain(r, nr, buf, i, j, bp, brev):  # pragma: no cover
+    """Move the chain ``r[i..j]`` (reversed with ``brev``) after position ``bp``, in place via ``buf``."""
+    m = 0
+    for k in range(nr):
+        if k >= i and k <= j:
+            continue
+        buf[m] = r[k]
+        m += 1
+        if k == bp:
+            if brev:
+                for s in range(j, i - 1, -1):
+                    buf[m] = r[s]
+                    m += 1
+            else:
+                for s in range(i, j + 1):
+                    buf[m] = r[s]
+                    m += 1
+    for k in range(nr):
+        r[k] = buf[k]
+
+
+@njit(cache=True)
 def _prefix(r, nr, tt, fwd, bwd):  # pragma: no cover
     fwd[0] = 0.0
     bwd[0] = 0.0
@@ -203,11 +245,7 @@ def _two_opt(r, nr, tt, fwd, bwd):  # pragma: no cover
                 old = tt[a, ri] + (fwd[j] - fwd[i]) + tt[rj, b]
                 new = tt[a, rj] + (bwd[j] - bwd[i]) + tt[ri, b]
                 if new < old - _EPS * (1.0 + old):
-                    x, y = i, j
-                    while x < y:
-                        r[x], r[y] = r[y], r[x]
-                        x += 1
-                        y -= 1
+                    _reverse(r, i, j)
                     _prefix(r, nr, tt, fwd, bwd)
                     improved = True
                     changed = True
@@ -234,11 +272,7 @@ def _or_opt(r, nr, tt, buf):  # pragma: no cover
                 b = r[j + 1]
                 si = r[i]
                 sj = r[j]
-                inner = 0.0
-                inner_rev = 0.0
-                for k in range(i, j):
-                    inner += tt[r[k], r[k + 1]]
-                    inner_rev += tt[r[k + 1], r[k]]
+                inner, inner_rev = _chain_time(r, i, j, tt)
                 removal = tt[a, si] + inner + tt[sj, b] - tt[a, b]
                 best = removal - _EPS * (1.0 + abs(removal))
                 bp = -1
@@ -261,23 +295,7 @@ def _or_opt(r, nr, tt, buf):  # pragma: no cover
                             bp = p
                             brev = True
                 if bp >= 0:
-                    m = 0
-                    for k in range(nr):
-                        if k >= i and k <= j:
-                            continue
-                        buf[m] = r[k]
-                        m += 1
-                        if k == bp:
-                            if brev:
-                                for s in range(j, i - 1, -1):
-                                    buf[m] = r[s]
-                                    m += 1
-                            else:
-                                for s in range(i, j + 1):
-                                    buf[m] = r[s]
-                                    m += 1
-                    for k in range(nr):
-                        r[k] = buf[k]
+                    _move_chain(r, nr, buf, i, j, bp, brev)
                     improved = True
                     changed = True
                 i += 1
@@ -323,11 +341,7 @@ def _g_two_opt(r, nr, tt, fwd, bwd, nb, kk, inr, pos):  # pragma: no cover
                     old = tt[a, ri] + (fwd[j] - fwd[i]) + tt[rj, b]
                     new = tt[a, rj] + (bwd[j] - bwd[i]) + tt[ri, b]
                     if new < old - _EPS * (1.0 + old):
-                        x, y = i, j
-                        while x < y:
-                            r[x], r[y] = r[y], r[x]
-                            x += 1
-                            y -= 1
+                        _reverse(r, i, j)
                         _set_pos(r, nr, pos)
                         _prefix(r, nr, tt, fwd, bwd)
                         improved = True
@@ -361,11 +375,7 @@ def _g_or_opt(r, nr, tt, buf, nb, kk, inr, pos):  # pragma: no cover
                 b = r[j + 1]
                 si = r[i]
                 sj = r[j]
-                inner = 0.0
-                inner_rev = 0.0
-                for k in range(i, j):
-                    inner += tt[r[k], r[k + 1]]
-                    inner_rev += tt[r[k + 1], r[k]]
+                inner, inner_rev = _chain_time(r, i, j, tt)
                 removal = tt[a, si] + inner + tt[sj, b] - tt[a, b]
                 best = removal - _EPS * (1.0 + abs(removal))
                 bp = -1
@@ -395,23 +405,7 @@ def _g_or_opt(r, nr, tt, buf, nb, kk, inr, pos):  # pragma: no cover
                                     bp = p
                                     brev = True
                 if bp >= 0:
-                    m = 0
-                    for k in range(nr):
-                        if k >= i and k <= j:
-                            continue
-                        buf[m] = r[k]
-                        m += 1
-                        if k == bp:
-                            if brev:
-                                for s in range(j, i - 1, -1):
-                                    buf[m] = r[s]
-                                    m += 1
-                            else:
-                                for s in range(i, j + 1):
-                                    buf[m] = r[s]
-                                    m += 1
-                    for k in range(nr):
-                        r[k] = buf[k]
+                    _move_chain(r, nr, buf, i, j, bp, brev)
                     _set_pos(r, nr, pos)
                     improved = True
                     changed = True
