@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -13,18 +14,6 @@ from uuvplan.route import RouteProblem, plan_route, read_instance
 from uuvplan.route.exact import ExactParams
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "op"
-
-
-def brute_force(p: RouteProblem) -> float:
-    """Best value over every ordered subset of the candidates (an independent reference)."""
-    best = -1.0
-    cand = p.candidates.tolist()
-    for k in range(len(cand) + 1):
-        for sub in itertools.permutations(cand, k):
-            r = [p.start, *sub, p.goal]
-            if p.route_time(r) <= p.budget:
-                best = max(best, p.route_value(r))
-    return best
 
 
 def problem(seed: int, n: int, sym: bool, closed: bool, frac: float, integer: bool) -> RouteProblem:
@@ -45,7 +34,8 @@ CASES = [(seed, sym, closed, frac, integer)
 
 
 @pytest.mark.parametrize(("seed", "sym", "closed", "frac", "integer"), CASES)
-def test_matches_brute_force(seed: int, sym: bool, closed: bool, frac: float, integer: bool) -> None:
+def test_matches_brute_force(seed: int, sym: bool, closed: bool, frac: float, integer: bool,
+        brute_force: Callable[[RouteProblem], float]) -> None:
     p = problem(seed, 7, sym, closed, frac, integer)
     for warm in (True, False):  # with the de-ls cut-off and from scratch
         r = plan_route(p, "exact", params=ExactParams(time_limit=30, warm_start=warm))

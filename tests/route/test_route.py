@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -47,17 +47,6 @@ def random_problem(seed: int, n: int = 8, asym: bool = False, budget_frac: float
                         excl, vis)
 
 
-def brute_force(p: RouteProblem) -> float:
-    cand = p.candidates.tolist()
-    best = -1.0
-    for k in range(len(cand) + 1):
-        for sub in itertools.permutations(cand, k):
-            r = [p.start, *sub, p.goal]
-            if p.route_time(r) <= p.budget:
-                best = max(best, p.route_value(r))
-    return best
-
-
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 10_000), n=st.integers(2, 14), asym=st.booleans(),
        frac=st.floats(0.0, 2.0), n_excl=st.integers(0, 3), n_vis=st.integers(0, 3))
@@ -82,7 +71,8 @@ def test_decoded_routes_are_feasible(seed, n, asym, frac, n_excl, n_vis) -> None
 
 @pytest.mark.parametrize("method", ["de", "de-ls"])
 @pytest.mark.parametrize("seed", range(4))
-def test_planners_feasible_and_match_brute_force(method: str, seed: int) -> None:
+def test_planners_feasible_and_match_brute_force(method: str, seed: int,
+        brute_force: Callable[[RouteProblem], float]) -> None:
     p = random_problem(seed, n=8, asym=seed % 2 == 1, n_excl=1, n_vis=1)
     r = plan_route(p, method, np.random.default_rng(seed), FAST)
     assert r.feasible and p.check_route(r.route) is None
@@ -94,7 +84,8 @@ def test_planners_feasible_and_match_brute_force(method: str, seed: int) -> None
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_exact_matches_brute_force(seed: int) -> None:
+def test_exact_matches_brute_force(seed: int,
+        brute_force: Callable[[RouteProblem], float]) -> None:
     p = random_problem(seed, n=7, asym=seed % 2 == 0, budget_frac=0.4 + 0.2 * seed, n_excl=seed % 2)
     r = plan_route(p, "exact", params=ExactParams(time_limit=20))
     assert r.feasible and p.check_route(r.route) is None
