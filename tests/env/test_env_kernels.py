@@ -6,9 +6,7 @@ import numpy as np
 import pytest
 import shapely
 
-import uuvplan.env.currents as currents
-import uuvplan.env.landmask as landmask
-from uuvplan.env.currents import LambOseenVortex, VortexField
+from uuvplan.env.currents import LambOseenVortex, VortexField, lamb_oseen_velocity
 from uuvplan.env.landmask import LandMask
 
 
@@ -31,56 +29,62 @@ def _segments(mask: LandMask, rng: np.random.Generator, m: int) -> tuple[np.ndar
     return x0, y0, x1, y1
 
 
-@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")
-@pytest.mark.parametrize("seed", range(4))
-def test_compiled_and_numpy_versions_agree(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
-    rng = np.random.default_rng(seed)
-    mask = _random_mask(rng)
-    x0, y0, x1, y1 = _segments(mask, rng, 3000)
-    # short segments too, and the degenerate and non-finite ones
-    x1[:1000] = x0[:1000] + rng.normal(0, 30, 1000)
-    y1[:1000] = y0[:1000] + rng.normal(0, 30, 1000)
-    x1[1000:1010], y1[1000:1010] = x0[1000:1010], y0[1000:1010]
-    x1[1010], y0[1011], x0[1012] = np.nan, np.inf, -np.inf
-    fast = mask._segments_touch_land(x0, y0, x1, y1)
-    monkeypatch.setattr(landmask, "_COMPILED", False)
-    slow = mask._segments_touch_land(x0, y0, x1, y1)
-    assert fast.dtype == bool and fast.shape == (3000,)
-    np.testing.assert_array_equal(fast, slow)
-    assert fast[1010:1013].all()
+def _exact(mask: LandMask, x0, y0, x1, y1) -> tuple[np.ndarray, np.ndarray]:
+    """Exact answers (shapely: meets a land cell or leaves the area) and where they are clear-cut.
 
-
-def test_matches_exact_geometry() -> None:
-    """A segment touches land iff it meets a land cell or leaves the area (shapely, exact).
-
-    Segments that pass within 1e-6 m of a land cell without entering it (a
-    touching corner) are left out: there the raster test may go either way.
+    Segments that pass within 1e-6 m of a land cell or the edge without
+    entering it (a touching corner) are not clear-cut: there the raster test
+    may go either way.
     """
-    rng = np.random.default_rng(7)
-    mask = _random_mask(rng)
     (dx, dy), (xmin, ymin, xmax, ymax) = mask.cell_size, mask.bounds
     rows, cols = np.nonzero(~mask.water)
-    cells = shapely.box(xmin + cols * dx, ymin + rows * dy, xmin + (cols + 1) * dx, ymin + (rows + 1) * dy)
-    land = shapely.union_all(cells)
+    land = shapely.union_all(shapely.box(xmin + cols * dx, ymin + rows * dy, xmin + (cols + 1) * dx,
+                                         ymin + (rows + 1) * dy))
     area = shapely.box(xmin, ymin, xmax, ymax)
-    x0, y0, x1, y1 = _segments(mask, rng, 2000)
-    x1[:1200] = x0[:1200] + rng.normal(0, 60, 1200)  # short ones: both answers, corner cuts
-    y1[:1200] = y0[:1200] + rng.normal(0, 60, 1200)
     lines = shapely.linestrings(np.stack([np.stack([x0, x1], -1), np.stack([y0, y1], -1)], -1))
     exact = shapely.intersects(lines, land) | ~shapely.within(lines, area)
     gap = np.minimum(shapely.distance(lines, land), shapely.distance(lines, area.exterior))
-    clear_cut = exact | (gap > 1e-6)
+    return exact, exact | (gap > 1e-6)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_segments_touch_land_matches_exact_geometry(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    mask = _random_mask(rng)
+    x0, y0, x1, y1 = _segments(mask, rng, 2000)
+    x1[:1200] = x0[:1200] + rng.normal(0, 60, 1200)  # short ones: both answers, corner cuts
+    y1[:1200] = y0[:1200] + rng.normal(0, 60, 1200)
+    x1[1200:1210], y1[1200:1210] = x0[1200:1210], y0[1200:1210]  # points
+    exact, clear_cut = _exact(mask, x0, y0, x1, y1)
     got = mask._segments_touch_land(x0, y0, x1, y1)
+    assert got.dtype == bool and got.shape == (2000,)
     assert clear_cut.sum() > 1900 and 500 < exact.sum() < 1500  # a real mix of both answers
     np.testing.assert_array_equal(got[clear_cut], exact[clear_cut])
+
+
+def test_a_non_finite_segment_touches_land() -> None:
+    mask = _random_mask(np.random.default_rng(0))
+    x0 = np.array([500.0, 500.0, -np.inf])
+    y0 = np.array([300.0, np.inf, 300.0])
+    x1 = np.array([np.nan, 510.0, 510.0])
+    assert mask._segments_touch_land(x0, y0, x1, np.full(3, 310.0)).all()
 
 
 def _field(n: int, seed: int) -> VortexField:
     return VortexField.random(np.random.default_rng(seed), (0.0, 0.0, 10_000.0, 10_000.0), n)
 
 
+def _numpy_sum(field: VortexField, t, x, y) -> tuple[np.ndarray, np.ndarray]:
+    """The reference: eq. (5) per vortex by numpy (lamb_oseen_velocity), summed over the vortices."""
+    _, xa, ya = np.broadcast_arrays(np.asarray(t, dtype=float), np.asarray(x, dtype=float),
+                                     np.asarray(y, dtype=float))
+    cx, cy, rad, strength = field.parameters(np.asarray(t, dtype=float))
+    u, v = lamb_oseen_velocity(xa[..., None], ya[..., None], cx, cy, rad, strength)
+    return u.sum(axis=-1), v.sum(axis=-1)
+
+
 @pytest.mark.parametrize("n", [1, 4, 9])
-def test_vortex_sum_matches_numpy_on_every_shape(n: int, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_vortex_sum_matches_numpy_on_every_shape(n: int) -> None:
     field = _field(n, n)
     rng = np.random.default_rng(n)
     cases = [
@@ -94,9 +98,8 @@ def test_vortex_sum_matches_numpy_on_every_shape(n: int, monkeypatch: pytest.Mon
     cx, cy, _, _ = field.parameters(250.0)
     cases.append((250.0, cx.copy(), cy.copy()))  # the centres themselves: the formula's limit, 0
     got = [field.velocity(*c) for c in cases]
-    monkeypatch.setattr(currents, "COMPILED_VORTICES", False)
     for (u, v), c in zip(got, cases, strict=True):
-        ru, rv = field.velocity(*c)
+        ru, rv = _numpy_sum(field, *c)
         assert u.shape == ru.shape and v.shape == rv.shape
         np.testing.assert_allclose(u, ru, rtol=1e-13, atol=1e-16)
         np.testing.assert_allclose(v, rv, rtol=1e-13, atol=1e-16)

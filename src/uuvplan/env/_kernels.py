@@ -5,15 +5,14 @@
 * :func:`vortex_sum`, the sum of Lamb-Oseen vortices (paper eq. 5) of
   :class:`uuvplan.env.currents.VortexField`.
 
-:func:`segments_touch_land` is the same test as ``LandMask._touch_chunk``
-(the numpy version, kept as the reference the tests compare against): every
-segment is sampled at ``n_sub + 1`` points at most half a cell apart, a
-sample on land or outside the area touches, and where two consecutive
-samples differ in both row and column the side cell the segment cuts is
-tested too.  The arithmetic is the numpy version's, operation for
-operation, so the two give the same answers bit for bit; the compiled loop
-only avoids building the sample arrays (the leg-time matrices test every
-station pair at each re-plan, and drifting stations defeat the pair cache).
+:func:`segments_touch_land` samples every segment at ``n_sub + 1`` points
+at most half a cell apart; a sample on land or outside the area touches,
+and where two consecutive samples differ in both row and column the side
+cell the segment cuts is tested too, so no crossed cell is missed (tested
+against exact shapely geometry).  It replaced a numpy version of the same
+arithmetic that built all samples at once (the results were bit for bit
+the same); the leg-time matrices test every station pair at each re-plan,
+and drifting stations defeat the pair cache.
 """
 
 from __future__ import annotations

@@ -207,9 +207,7 @@ class UniformCurrent(CurrentField):
         return math.hypot(float(self.u), float(self.v))
 
 
-#: Sum the vortices of :class:`VortexField` with the compiled :func:`uuvplan.env._kernels.vortex_sum`
-#: (False: with numpy, :func:`lamb_oseen_velocity`; the two agree to rounding).
-COMPILED_VORTICES = True
+#: No row index: every point takes the parameters of the one time (:func:`uuvplan.env._kernels.vortex_sum`).
 _NO_ROWS = np.empty(0, dtype=np.int64)
 
 
@@ -557,13 +555,7 @@ class VortexField(CurrentField):
 
     def velocity(self, t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
         ta = np.asarray(t, dtype=float)
-        if not COMPILED_VORTICES:
-            _, xa, ya = _broadcast(ta, x, y)
-            if self.count == 0:
-                return np.zeros(xa.shape), np.zeros(xa.shape)
-            cx, cy, rad, strength = self.parameters(ta)
-            u, v = lamb_oseen_velocity(xa[..., None], ya[..., None], cx, cy, rad, strength)
-            return u.sum(axis=-1), v.sum(axis=-1)
+        # Eq. (5) summed over the vortices by the compiled kernel (lamb_oseen_velocity's formula).
         from ._kernels import vortex_sum
 
         xa = np.asarray(x, dtype=float)

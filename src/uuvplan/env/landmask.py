@@ -28,11 +28,6 @@ from uuvplan.errors import InfeasibleProblemError
 BoolArray = NDArray[np.bool_]
 FloatArray = NDArray[np.float64]
 
-#: Upper bound on densified samples processed at once (bounds peak memory).
-_CHUNK_SAMPLES = 1_000_000
-#: Test segments with the compiled kernel of :mod:`uuvplan.env._kernels` (False: the numpy
-#: version, its reference; the two agree bit for bit).
-_COMPILED = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -195,27 +190,13 @@ class LandMask:
         finite = np.isfinite(length)
         n_sub = np.ones(m, dtype=np.int64)
         n_sub[finite] = np.maximum(1, np.ceil(length[finite] / step)).astype(np.int64)
-        if _COMPILED:
-            from ._kernels import segments_touch_land
+        from ._kernels import segments_touch_land
 
-            xmin, ymin, _, _ = self.bounds
-            f = np.ascontiguousarray
-            return segments_touch_land(f(x0, dtype=float), f(y0, dtype=float), f(x1, dtype=float),
-                                       f(y1, dtype=float), n_sub, f(self.water, dtype=bool), float(xmin),
-                                       float(ymin), float(self._cell[0]), float(self._cell[1]))
-        # The numpy version (the reference of the compiled one), in chunks of segments so that
-        # peak memory stays bounded.
-        n_pts = n_sub + 1
-        csum = np.cumsum(n_pts)
-        start = 0
-        while start < m:
-            base = csum[start - 1] if start else 0
-            stop = int(np.searchsorted(csum, base + _CHUNK_SAMPLES, side="right"))
-            stop = max(stop, start + 1)
-            sl = slice(start, stop)
-            out[sl] = self._touch_chunk(x0[sl], y0[sl], x1[sl], y1[sl], n_sub[sl])
-            start = stop
-        return out
+        xmin, ymin, _, _ = self.bounds
+        f = np.ascontiguousarray
+        return segments_touch_land(f(x0, dtype=float), f(y0, dtype=float), f(x1, dtype=float),
+                                   f(y1, dtype=float), n_sub, f(self.water, dtype=bool), float(xmin),
+                                   float(ymin), float(self._cell[0]), float(self._cell[1]))
 
     def _clearance_lower_bound(self, x: FloatArray, y: FloatArray) -> FloatArray:
         """A lower bound [m] of the distance from each point to land or the area edge.
@@ -232,44 +213,6 @@ class LandMask:
         edge = np.minimum(np.minimum(x - xmin, xmax - x), np.minimum(y - ymin, ymax - y))
         d = np.minimum(self._cache["land_dist"][row, col], edge)
         return np.where(inside, d, -1.0)
-
-    def _touch_chunk(
-        self,
-        x0: FloatArray,
-        y0: FloatArray,
-        x1: FloatArray,
-        y1: FloatArray,
-        n_sub: NDArray[np.int64],
-    ) -> BoolArray:
-        m = x0.size
-        n_pts = n_sub + 1
-        seg = np.repeat(np.arange(m), n_pts)
-        first = np.cumsum(n_pts) - n_pts
-        k = np.arange(seg.size) - np.repeat(first, n_pts)
-        t = k / n_sub[seg]
-        px = x0[seg] + t * (x1 - x0)[seg]
-        py = y0[seg] + t * (y1 - y0)[seg]
-        row, col, inside = self.cell_index(px, py)
-        dry = ~(inside & self.water[row, col])
-        touched = np.logical_or.reduceat(dry, first)
-        # Consecutive samples are at most half a cell apart, so they are in the same
-        # or a neighbouring cell.  When both row and column change the segment cuts
-        # the corner of one of the two side cells; find which and test it too.
-        a = np.flatnonzero((seg[:-1] == seg[1:]) & inside[:-1] & inside[1:])
-        diag = a[(row[a] != row[a + 1]) & (col[a] != col[a + 1])]
-        if diag.size:
-            b = diag + 1
-            xmin, ymin, _, _ = self.bounds
-            xb = xmin + np.maximum(col[diag], col[b]) * self._cell[0]
-            yb = ymin + np.maximum(row[diag], row[b]) * self._cell[1]
-            tx = (xb - px[diag]) / (px[b] - px[diag])
-            ty = (yb - py[diag]) / (py[b] - py[diag])
-            # tx < ty: the x boundary is crossed first -> side cell (row_a, col_b).
-            side1 = ~self.water[row[diag], col[b]] & (tx <= ty)
-            side2 = ~self.water[row[b], col[diag]] & (ty <= tx)
-            hit = seg[diag][side1 | side2]
-            touched[hit] = True
-        return touched
 
     def path_touches_land(self, x: ArrayLike, y: ArrayLike) -> BoolArray:
         """Whether each polyline touches land or leaves the area.
