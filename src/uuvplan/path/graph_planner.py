@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from uuvplan.env.obstacles import StaticCircles
+from uuvplan.env.obstacles import StaticCircles, swept_clearance
 from uuvplan.errors import InfeasibleProblemError
 
 from .evaluate import evaluate_path, resample
@@ -450,21 +450,14 @@ def _straightened(problem: LegProblem, pts: FloatArray, tolerance: float) -> Flo
         return p.copy()
     land = problem.land
     obstacles = problem.obstacles
-    cx = cy = cr = None
-    if obstacles.count:
-        cx, cy, cr = (np.asarray(a, dtype=float).reshape(-1) for a in obstacles.circles(np.array([problem.t0])))
+    t0 = problem.t0
 
     def clear(i: int, j: int) -> bool:
         a, b = p[i, :2], p[j, :2]
         if land is not None and not bool(land.segment_is_clear(a, b)):
             return False
-        if cx is None:
-            return True
-        d = b - a
-        length2 = float(d @ d)
-        u = np.clip(((cx - a[0]) * d[0] + (cy - a[1]) * d[1]) / max(length2, 1e-12), 0.0, 1.0)
-        gap = np.hypot(a[0] + u * d[0] - cx, a[1] + u * d[1] - cy) - cr
-        return bool(np.all(gap > 0.0))
+        # The obstacles where they are at t0: an instantaneous sweep of the chord.
+        return not obstacles.count or float(swept_clearance(obstacles, t0, a[0], a[1], t0, b[0], b[1])) > 0.0
 
     keep = np.zeros(len(p), dtype=bool)
     keep[[0, -1]] = True
