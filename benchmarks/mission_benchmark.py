@@ -27,6 +27,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import time
 from typing import Any
@@ -54,7 +55,7 @@ class _MarchMeter:
             out = meter._motion(fm, points, speed, limits)
             meter.seconds += time.perf_counter() - t0
             shape = points.shape
-            n_paths = 1 if len(shape) == 2 else _prod(shape[:-2])
+            n_paths = math.prod(shape[:-2])
             meter.paths += n_paths
             meter.segments += n_paths * (shape[-2] - 1)
             return out
@@ -67,13 +68,6 @@ class _MarchMeter:
         self.paths = self.segments = 0
         self.seconds = 0.0
         return out
-
-
-def _prod(dims: tuple[int, ...]) -> int:
-    n = 1
-    for d in dims:
-        n *= int(d)
-    return n
 
 
 def main() -> None:
