@@ -58,7 +58,6 @@ from uuvplan.optim.de import DEParams, minimize
 from .bspline import LegSpline, lead_length, sample_count
 from .cost import CostWeights, PathCost
 from .evaluate import evaluate_path, resample
-from .maneuvers import TURN_CURRENT_ALLOWANCE as _TURN_CURRENT_ALLOWANCE
 from .problem import LegProblem
 from .result import PathResult
 
@@ -425,8 +424,6 @@ def de_path(
 
 #: Entry turns towards the goal above this [rad] start with an arc (:func:`_turn_first`).
 TURN_FIRST_ANGLE = np.radians(100.0)
-#: Current [m/s] allowed for in the ground speed of that arc (its radius).
-TURN_CURRENT_ALLOWANCE = _TURN_CURRENT_ALLOWANCE
 
 
 def _turn_to_goal(problem: LegProblem) -> float:
