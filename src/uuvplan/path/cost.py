@@ -308,6 +308,62 @@ class ObstacleTable:
         return out
 
 
+@dataclass(frozen=True)
+class _KernelConstants:
+    """The leg's fixed inputs of :func:`~uuvplan.path._kernels.penalty_kernel` (built once per cost)."""
+
+    dist: FloatArray
+    has_land: bool
+    area: FloatArray
+    origin: FloatArray
+    cell: FloatArray
+    lims: FloatArray
+    has_lim: bool
+    entry: FloatArray
+    has_entry: bool
+
+    @classmethod
+    def of(cls, problem: LegProblem, tighten: float) -> _KernelConstants:
+        land = problem.land
+        if land is not None:
+            dist = land_distance_table(land)
+            cell = np.asarray(land.cell_size, dtype=float)
+        else:
+            dist = np.zeros((1, 1))
+            cell = np.ones(2)
+        area = np.asarray(problem.area(), dtype=float)
+        origin = np.asarray(land.bounds[:2] if land is not None else area[:2], dtype=float)
+        lim = problem.limits
+        lims = np.zeros(3) if lim is None else np.array(
+            [lim.surge_max, (1.0 - tighten) * lim.sway_max, (1.0 - tighten) * lim.yaw_rate_max])
+        entry = problem.entry
+        entry_arr = np.zeros(2) if entry is None else np.array([entry.heading, entry.segment_time])
+        return cls(dist, land is not None, area, origin, cell, lims, lim is not None, entry_arr, entry is not None)
+
+
+def _kernel_penalties(
+    problem: LegProblem, flat: FloatArray, ds: FloatArray, dt: FloatArray, times: FloatArray, surge: FloatArray,
+    sway: FloatArray, heading: FloatArray, feasible: NDArray[np.bool_], consts: _KernelConstants,
+    obstacle_rate: float, obstacles: ObstacleTable | None,
+) -> FloatArray:
+    """Rows ``(8, P)`` of :func:`~uuvplan.path._kernels.penalty_kernel` for contiguous paths ``flat (P, n, 3)``
+    and their segment arrays ``(P, n - 1)`` (``times (P, n)``)."""
+    npath, n = flat.shape[0], flat.shape[1]
+    has_obs = problem.obstacles.count > 0
+    if has_obs and obstacles is not None:
+        clear = obstacles.clearance(times, flat)
+    elif has_obs:
+        clear = np.ascontiguousarray(
+            problem.obstacles.clearance(times, flat[..., 0], flat[..., 1]), dtype=float).reshape(npath, n)
+    else:
+        clear = np.zeros((1, 1))
+    out = np.empty((8, npath))
+    penalty_kernel(flat, ds, dt, times, surge, sway, heading, feasible, clear, has_obs, consts.dist,
+                    consts.has_land, consts.area, consts.origin, consts.cell, consts.lims, consts.has_lim,
+                    float(obstacle_rate), consts.entry, consts.has_entry, out)
+    return out
+
+
 def fast_penalties(
     problem: LegProblem, points: FloatArray, motion: Motion, tighten: float = 0.0, obstacle_rate: float = 0.0,
     obstacles: ObstacleTable | None = None,
@@ -326,34 +382,12 @@ def fast_penalties(
     def seg(a: FloatArray) -> FloatArray:
         return np.ascontiguousarray(a, dtype=float).reshape(npath, n - 1)
 
-    land = problem.land
-    if land is not None:
-        dist = land_distance_table(land)
-        cell = np.asarray(land.cell_size, dtype=float)
-    else:
-        dist = np.zeros((1, 1))
-        cell = np.ones(2)
-    area = np.asarray(problem.area(), dtype=float)
-    origin = np.asarray(land.bounds[:2] if land is not None else area[:2], dtype=float)
-    lim = problem.limits
-    lims = np.zeros(3) if lim is None else np.array(
-        [lim.surge_max, (1.0 - tighten) * lim.sway_max, (1.0 - tighten) * lim.yaw_rate_max])
-    has_obs = problem.obstacles.count > 0
-    if has_obs and obstacles is not None:
-        clear = obstacles.clearance(np.reshape(motion.times, (npath, n)), flat)
-    elif has_obs:
-        clear = np.ascontiguousarray(
-            problem.obstacles.clearance(motion.times, pts[..., 0], pts[..., 1]), dtype=float).reshape(npath, n)
-    else:
-        clear = np.zeros((1, 1))
-    out = np.empty((8, npath))
-    entry = problem.entry
-    entry_arr = np.zeros(2) if entry is None else np.array([entry.heading, entry.segment_time])
-    penalty_kernel(flat, seg(motion.ds), seg(motion.dt), np.ascontiguousarray(motion.times, dtype=float).reshape(npath, n),
-                    seg(motion.surge), seg(motion.sway), seg(motion.heading),
-                    np.ascontiguousarray(motion.feasible).reshape(npath, n - 1), clear, has_obs, dist,
-                    land is not None, area, origin, cell, lims, lim is not None, float(obstacle_rate),
-                    entry_arr, entry is not None, out)
+    out = _kernel_penalties(
+        problem, flat, seg(motion.ds), seg(motion.dt),
+        np.ascontiguousarray(motion.times, dtype=float).reshape(npath, n), seg(motion.surge), seg(motion.sway),
+        seg(motion.heading), np.ascontiguousarray(motion.feasible).reshape(npath, n - 1),
+        _KernelConstants.of(problem, tighten), obstacle_rate, obstacles,
+    )
     pen = {k: out[2 + i].reshape(lead) for i, k in enumerate(_KERNEL_KEYS)}
     pen["exit"] = exit_penalty(problem, pts)
     return out[0].reshape(lead), out[1].reshape(lead), pen
@@ -393,6 +427,7 @@ class PathCost:
     _fast: FastMotion | None = field(default=None, init=False, repr=False)
     _obstacle_rate: float = field(default=0.0, init=False, repr=False)
     _obstacles: ObstacleTable | None = field(default=None, init=False, repr=False)
+    _consts: _KernelConstants | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self._obstacle_rate = obstacle_rate(self.problem, 4.0 * self.t_ref)
@@ -400,6 +435,8 @@ class PathCost:
             self._obstacles = ObstacleTable(self.problem, 3.0 * self.t_ref, self._obstacle_rate)
         if self.fast and self.n_pass is None and supports(self.problem.current):
             self._fast = FastMotion(self.problem.current, self.problem.t0, 3.0 * self.t_ref)
+        if self.fast:
+            self._consts = _KernelConstants.of(self.problem, self.tighten)
 
     @property
     def t_ref(self) -> float:
@@ -420,6 +457,11 @@ class PathCost:
         else:
             time, pen = path_penalties(p, pts, motion, self.tighten, self._obstacle_rate)
             length = motion.ds.sum(axis=-1)
+        cost = self._combine(time, pen)
+        return Evaluation(cost, time, length, pen, motion, pts)
+
+    def _combine(self, time: FloatArray, pen: dict[str, FloatArray]) -> FloatArray:
+        """Eq. (15) from the travel time and the penalties (counts the evaluations)."""
         w = self.weights
         graded = sum(getattr(w, k) * pen[k] for k in PENALTY_KEYS)
         flag = np.zeros_like(time, dtype=bool)
@@ -428,8 +470,20 @@ class PathCost:
         hit = (pen["land"] > 0) | (pen["obstacle"] > 0)
         cost = time + self.t_ref * (w.flag * flag + w.collision * hit + graded)
         self.n_evaluations += int(np.prod(time.shape)) if time.shape else 1
-        return Evaluation(cost, time, length, pen, motion, pts)
+        return cost
 
     def __call__(self, x: FloatArray) -> FloatArray:
         """Cost ``(pop,)`` of decision vectors ``(pop, dim)`` [s-equivalent]."""
-        return self.evaluate(x).cost
+        xa = np.asarray(x, dtype=float)
+        if self._fast is None or self._consts is None or xa.ndim != 2 or self.spline.n_samples < 2:
+            return self.evaluate(xa).cost
+        # The DE hot path: what evaluate computes, straight from the kernels' buffers (no Motion,
+        # no per-call reshapes); the same numbers bit for bit.
+        p = self.problem
+        pts = np.ascontiguousarray(self.spline.samples(xa))
+        seg, feas, times = self._fast.march(pts, p.speed, p.limits)
+        out = _kernel_penalties(p, pts, seg[0], seg[1], times, seg[4], seg[5], seg[7], feas, self._consts,
+                                self._obstacle_rate, self._obstacles)
+        pen = {k: out[2 + i] for i, k in enumerate(_KERNEL_KEYS)}
+        pen["exit"] = exit_penalty(p, pts)
+        return self._combine(out[0], pen)

@@ -98,24 +98,33 @@ class FastMotion:
         self.table = table
         self.horizon = horizon
 
-    def motion(self, points: FloatArray, speed: float, limits: VehicleLimits | None) -> Motion:
-        """:class:`~uuvplan.path.kinematics.Motion` of paths ``points (..., n, 3)``."""
-        p = np.ascontiguousarray(points, dtype=float)
-        lead = p.shape[:-2]
-        flat = p.reshape(-1, p.shape[-2], 3)
-        npath, n = flat.shape[0], flat.shape[1]
+    def march(self, paths: FloatArray, speed: float, limits: VehicleLimits | None
+              ) -> tuple[FloatArray, NDArray[np.bool_], FloatArray]:
+        """March contiguous paths ``(P, n, 3)``: the kernel's raw ``(out (9, P, n-1), feasible, times)``.
+
+        ``out`` rows as :func:`uuvplan.path._kernels.march`; the table is widened
+        (and the march redone) when a slow path runs past it.
+        """
+        npath, n = paths.shape[0], paths.shape[1]
         cap, crab = frame_of(limits)
         while True:
             tb = self.table
             out = np.empty((9, npath, n - 1))
             feas = np.empty((npath, n - 1), dtype=np.bool_)
             times = np.empty((npath, n))
-            inside = march(flat, self.t0, float(speed), cap, crab, tb.k0, tb.knot, tb.cx, tb.cy, tb.lrel, tb.peak,
+            inside = march(paths, self.t0, float(speed), cap, crab, tb.k0, tb.knot, tb.cx, tb.cy, tb.lrel, tb.peak,
                             tb.radius, tb.strength, tb.u0, tb.v0, out, feas, times, self.n_iter)
             if inside or not np.all(np.isfinite(times)):
-                break
+                return out, feas, times
             # A slow path ran past the table: widen it to cover the latest time and redo.
             self._build(max(2.0 * self.horizon, 1.2 * (float(times.max()) - self.t0)))
+
+    def motion(self, points: FloatArray, speed: float, limits: VehicleLimits | None) -> Motion:
+        """:class:`~uuvplan.path.kinematics.Motion` of paths ``points (..., n, 3)``."""
+        p = np.ascontiguousarray(points, dtype=float)
+        lead = p.shape[:-2]
+        n = p.shape[-2]
+        out, feas, times = self.march(p.reshape(-1, n, 3), speed, limits)
         shp = (*lead, n - 1)
         return Motion(
             ds=out[0].reshape(shp),
