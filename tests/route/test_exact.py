@@ -93,3 +93,30 @@ def test_bad_params() -> None:
                 {"lp_rounds": -1}, {"node_rounds": 1.5}, {"mip_rel_gap": 1.0}):
         with pytest.raises(UuvplanError):
             ExactParams(**bad)
+
+
+def test_model_build_stops_at_the_deadline() -> None:
+    from uuvplan.route.exact_model import ModelTimeout, _Model
+
+    p = read_instance(DATA / "set_64_1_15.txt").problem
+    with pytest.raises(ModelTimeout):
+        _Model(p, ExactParams(), deadline=0.0)  # perf_counter() is past 0 already
+
+
+def test_warm_start_gets_half_the_limit(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the de-ls warm start of a large instance could otherwise outlast --time-limit
+    import uuvplan.route.de_planner as dp
+
+    seen: list[float | None] = []
+    real = dp.plan_de_ls
+
+    def spy(problem: RouteProblem, rng: np.random.Generator, params: object = None,
+            warm_start: object = None) -> object:
+        seen.append(getattr(getattr(params, "de", None), "time_limit", None))
+        return real(problem, rng, params)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(dp, "plan_de_ls", spy)
+    p = read_instance(DATA / "set_64_1_15.txt").problem
+    r = plan_route(p, "exact", params=ExactParams(time_limit=7.0))
+    assert seen == [3.5]
+    assert r.feasible and p.check_route(r.route) is None

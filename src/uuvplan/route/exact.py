@@ -72,7 +72,7 @@ from numpy.typing import NDArray
 
 from uuvplan.errors import UuvplanError
 from uuvplan.route.exact_lp import _highs, _HighsLP, _RebuiltLP, _Solved
-from uuvplan.route.exact_model import _Model
+from uuvplan.route.exact_model import ModelTimeout, _Model
 from uuvplan.route.problem import RouteProblem, RouteResult
 
 __all__ = ["ExactParams", "plan_exact"]
@@ -111,7 +111,7 @@ class ExactParams:
         constraints (they forbid subtours outright but weaken the LP bound).
     warm_start : bool
         Without a caller's warm start, run ``de-ls`` first (seed 0) and use
-        its value as the cut-off.
+        its value as the cut-off (that run gets at most half of ``time_limit``).
     lp_rounds : int
         Most separation rounds (LP re-solves with new cuts) at the root node.
     node_rounds : int
@@ -142,9 +142,11 @@ def _warm(problem: RouteProblem, warm_start: RouteResult | None, p: ExactParams)
         return list(warm_start.route)
     if not p.warm_start or problem.candidates.size == 0:
         return None
-    from uuvplan.route.de_planner import plan_de_ls
+    from uuvplan.route.de_planner import DELS_DEFAULTS, plan_de_ls, with_time_limit
 
-    r = plan_de_ls(problem, np.random.default_rng(0))
+    # At most half the caller's limit, so the proof keeps the other half (a large instance's
+    # de-ls run alone could otherwise outlast --time-limit).
+    r = plan_de_ls(problem, np.random.default_rng(0), with_time_limit(DELS_DEFAULTS, 0.5 * p.time_limit))
     return list(r.route) if r.feasible and problem.check_route(r.route) is None else None
 
 
@@ -284,7 +286,20 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
     warm = _warm(problem, warm_start, p)
     if warm is not None and problem.route_value(warm) >= problem.route_value(best_route):
         best_route = warm
-    model = _Model(problem, p)
+    try:
+        model = _Model(problem, p, deadline=t0 + p.time_limit)
+    except ModelTimeout:
+        # Too large to even pose within the limit: the warm start, with the trivial bound.
+        value = problem.route_value(best_route)
+        bound = max(value, float(problem.max_value))
+        t_r = problem.route_time(best_route)
+        return RouteResult(
+            route=best_route, value=value, time=t_r, cost=float(problem.cost_of(value, t_r)),
+            feasible=True, method="exact", bound=bound, gap=0.0 if bound <= 0 else (bound - value) / bound,
+            n_evaluations=0, wall_time=time.perf_counter() - t0,
+            message=f"not proven optimal (time limit reached while building the model of "
+            f"{problem.n} stations; raise --time-limit)",
+        )
     vals = model.vals_local
     # with integer values every route's value is a multiple of their greatest common divisor:
     # a better route is worth at least `step` more (Chao's sets: multiples of 5 or 6)
@@ -304,7 +319,8 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
         # real values: "better" means by more than HiGHS's tolerances can blur
         return value + max(1e-6 * (1.0 + abs(value)), by_gap)
 
-    lp = _make_lp(model)
+    # Building the LP of a large instance takes seconds: not once the limit is spent.
+    lp = _make_lp(model) if left() > 0 else None
     glb, gub = model.lb.copy(), model.ub.copy()  # global bounds, tightened by root fixing
     # depth-first: with the warm start usually optimal already, the order hardly changes the
     # tree (every node above the cut-off must be explored) and keeps the LP basis warm
@@ -317,6 +333,7 @@ def plan_exact(problem: RouteProblem, rng: np.random.Generator | None = None,
         if left() <= 0:
             message = "time limit reached"
             break
+        assert lp is not None
         parent_bound, changes, depth = stack.pop()
         if parent_bound < threshold():
             continue

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from fractions import Fraction
 from typing import TYPE_CHECKING
 
@@ -31,10 +32,23 @@ _VIOL = 1e-4  # a cut must be violated by this much (in units of x) to be added
 _HULL = True
 
 
-class _Model:
-    """The MILP of one problem: variables, fixed rows and the growing pool of cuts."""
+class ModelTimeout(Exception):
+    """The time limit ran out while the model was being built (large instances)."""
 
-    def __init__(self, problem: RouteProblem, p: ExactParams) -> None:
+
+class _Model:
+    """The MILP of one problem: variables, fixed rows and the growing pool of cuts.
+
+    ``deadline`` (a :func:`time.perf_counter` value) is checked while the
+    model is built; past it, :class:`ModelTimeout` is raised.
+    """
+
+    def __init__(self, problem: RouteProblem, p: ExactParams, deadline: float = math.inf) -> None:
+        def check_time() -> None:
+            if time.perf_counter() > deadline:
+                raise ModelTimeout
+
+
         s, g, tm = problem.start, problem.goal, problem.budget
         tt = problem.travel_time
         self.problem, self.params = problem, p
@@ -46,6 +60,8 @@ class _Model:
         sub = tt[np.ix_(allowed, allowed)].copy()
         for k in range(len(allowed)):
             sub = np.minimum(sub, sub[:, k : k + 1] + sub[k : k + 1, :])
+            if k % 64 == 63:  # O(n^3): seconds at a thousand stations
+                check_time()
         ds = sub[0]
         dg = sub[:, 0 if closed else 1]
         ds[0] = 0.0
@@ -58,21 +74,24 @@ class _Model:
         self.symmetric = sym = bool(np.allclose(t_sub, t_sub.T, rtol=1e-12, atol=0.0, equal_nan=True)
                                     and not (p.mtz and not closed))
         self.gi = 0 if closed else 1  # local index of the goal
-        arcs: list[tuple[int, int]] = []
-        for i in range(nv):
-            for j in range(nv):
-                if i == j or (sym and j < i):
-                    continue
-                if not sym and not closed and (j == 0 or i == self.gi):
-                    continue  # nothing into the start or out of the goal
-                tij = float(t_sub[i, j])
-                if sym:
-                    if not min(ds[i] + tij + dg[j], ds[j] + tij + dg[i]) <= tm:
-                        continue  # also drops inf legs
-                elif not ds[i] + tij + (0.0 if (closed and j == 0) else dg[j]) <= tm:
-                    continue
-                arcs.append((i, j))
+        # The usable edges (symmetric: i < j) or arcs, in row-major order, as one mask.
+        ii, jj = np.meshgrid(np.arange(nv), np.arange(nv), indexing="ij")
+        use = ii != jj
+        if sym:
+            use &= jj > ii
+            with np.errstate(invalid="ignore"):
+                via = np.minimum(ds[:, None] + t_sub + dg[None, :], ds[None, :] + t_sub + dg[:, None])
+            use &= via <= tm  # also drops inf legs
+        else:
+            if not closed:
+                use &= (jj != 0) & (ii != self.gi)  # nothing into the start or out of the goal
+            tail = np.where(closed & (jj == 0), 0.0, dg[None, :])
+            with np.errstate(invalid="ignore"):
+                use &= ds[:, None] + t_sub + tail <= tm
+        ai, aj = np.nonzero(use)
+        arcs: list[tuple[int, int]] = list(zip(ai.tolist(), aj.tolist(), strict=True))
         self.arcs = arcs
+        check_time()
         na = self.na = len(arcs)
         self.nx = na + nv
         self.c = np.zeros(self.nx)
@@ -91,7 +110,7 @@ class _Model:
         self.hi: list[float] = []
         self.ub = np.ones(self.nx)
         self.lb = np.zeros(self.nx)
-        self.t_arc = np.array([float(t_sub[i, j]) for i, j in arcs])
+        self.t_arc = np.asarray(t_sub[ai, aj], dtype=float)
         self.integrality = np.ones(self.nx)
         ys = na  # y of the start
         inc: list[list[int]] = [[] for _ in range(nv)]
@@ -136,10 +155,11 @@ class _Model:
         # x_e <= y_i, y_j (the GSEC of two stations) and the incompatible pairs are kept as
         # a pool and added when violated: as rows from the start they made up most of the LP
         # (4,000 of 4,100 rows on a 64-node instance) and slowed every re-solve
-        ends = [(a, v) for a, (i, j) in enumerate(arcs) for v in (i, j)
-                if self.ub[a] <= 1.0 and v not in (0, self.gi)]
-        self.pool_arc = np.array([a for a, _ in ends], dtype=np.int64)
-        self.pool_end = np.array([na + v for _, v in ends], dtype=np.int64)
+        end_arc = np.repeat(np.arange(na, dtype=np.int64), 2)
+        end_v = np.column_stack([ai, aj]).reshape(-1).astype(np.int64)
+        pooled = (self.ub[end_arc] <= 1.0) & (end_v != 0) & (end_v != self.gi)
+        self.pool_arc = end_arc[pooled]
+        self.pool_end = na + end_v[pooled]
         # incompatible pairs: stations i, j that no route within T_M visits together
         # (s -> i -> j -> g and s -> j -> i -> g, on shortest times, both too long) give
         # y_i + y_j <= 1; they forbid the LP's spreading of fractional visits over a wide area
@@ -150,6 +170,7 @@ class _Model:
                          ds[None, inner] + d[np.ix_(inner, inner)].T + dg[inner, None]) > tm
         ci, cj = np.nonzero(np.triu(far, 1))
         self.conf_i, self.conf_j = na + inner[ci], na + inner[cj]
+        check_time()
         if p.mtz and not sym:
             self._add_mtz(ds, dg, tm)
         self.n_cuts = 0
