@@ -169,7 +169,8 @@ def parse_table(name: str, cls: type, data: Any) -> Any:
     names = [f.name for f in dataclasses.fields(cls)]
     for key in data:
         if key not in names:
-            raise ScenarioError(f"{name}.{key}: unknown key (known: {', '.join(names)})")
+            known = f"known: {', '.join(names)}" if names else f"[{name}] takes no keys; remove it"
+            raise ScenarioError(f"{name}.{key}: unknown key ({known})")
     kwargs = {k: coerce(f"{name}.{k}", hints[k], v) for k, v in data.items()}
     return cls(**kwargs)
 

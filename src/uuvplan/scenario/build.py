@@ -27,9 +27,9 @@ from uuvplan.env.obstacles import (
 )
 from uuvplan.env.stations import SensorNetwork
 from uuvplan.env.world import World
-from uuvplan.errors import ScenarioError
-from uuvplan.scenario._checks import check
-from uuvplan.scenario.schema import CHART_SUFFIXES, OPEN_SEA, Scenario, horizon
+from uuvplan.errors import DataFormatError, ScenarioError
+from uuvplan.scenario._checks import check, warn
+from uuvplan.scenario.schema import CHART_SUFFIXES, COAST_FILE_SUFFIX, OPEN_SEA, Scenario, horizon
 from uuvplan.scenario.sources import current_source
 
 
@@ -52,12 +52,20 @@ def build_land(s: Scenario, rng: np.random.Generator) -> tuple[LandMask, Any]:
     from uuvplan.env import coastline
 
     names = list(coastline.available_coasts())
-    if src not in names:
+    if src.lower().endswith(COAST_FILE_SUFFIX):
+        # a coast file made by `uuvplan coast extract` (README, docs/coast.md)
+        if not Path(src).is_file():
+            raise ScenarioError(f"coast.source: coast file {src} not found; make one with "
+                                "'uuvplan coast extract' or give a shipped coast name")
+    elif src not in names:
         raise ScenarioError(
-            f"coast.source: unknown coast {src!r}; choose one of {', '.join(['open', *names])} "
-            "or a chart image path"
+            f"coast.source: unknown coast {src!r}; choose one of {', '.join(['open', *names])}, "
+            "a coast .json file (uuvplan coast extract) or a chart image path"
         )
-    coast = coastline.load_coast(src, shape=s.area.shape)
+    try:
+        coast = coastline.load_coast(src, shape=s.area.shape)
+    except DataFormatError as exc:  # a malformed coast file: name the key that led to it
+        raise ScenarioError(f"coast.source: {exc}") from None
     width, height = coast.size
     for key, have, want in (("width", s.area.width, width), ("height", s.area.height, height)):
         if abs(have - want) > 1.0:
@@ -79,6 +87,52 @@ def check_land(s: Scenario, land: LandMask) -> None:
             f"network.stations[{i}]: station {i + 1} at ({xy[i, 0]:g}, {xy[i, 1]:g}) m is on land; "
             "move it into water"
         )
+
+
+def water_bodies(land: LandMask) -> tuple[np.ndarray, int]:
+    """Label every water cell of ``land`` with its body of water (0 on land) and count them.
+
+    Cells touching at a corner count as one body (8-connectivity), the most generous
+    reading of the raster: two points in different bodies have no water route at all.
+    """
+    from scipy import ndimage
+
+    labels, n = ndimage.label(land.water, structure=np.ones((3, 3), dtype=bool))
+    return labels, int(n)
+
+
+def check_reachable(s: Scenario, land: LandMask) -> None:
+    """Check that explicit stations can be reached by water from the start station.
+
+    The goal in another body of water than the start (a lagoon, the far side of a
+    chart's land bridge) can never be reached: a :class:`ScenarioError` naming
+    ``network.goal``.  Another station cut off from the start can never be visited:
+    a one-line warning naming it.  Random networks are drawn by the world and not
+    checked here.
+    """
+    if not s.network.stations:
+        return
+    xy = np.array([row[:2] for row in s.network.stations], dtype=float)
+    row, col, inside = land.cell_index(xy[:, 0], xy[:, 1])
+    labels, n = water_bodies(land)
+    if n <= 1 or not inside.all():
+        return  # one body of water (or a station check_land refuses anyway)
+    body = labels[row, col]
+    start, goal = s.start_index, s.goal_index
+    if body[start] == 0 or body[goal] == 0:
+        return  # on land: check_land says so
+    if body[goal] != body[start]:
+        raise ScenarioError(
+            f"network.goal: station {goal + 1} at ({xy[goal, 0]:g}, {xy[goal, 1]:g}) m lies in water "
+            f"that no water route joins to the start station {start + 1} at ({xy[start, 0]:g}, "
+            f"{xy[start, 1]:g}) m; move one of them, or choose another goal"
+        )
+    cut = [i for i in np.flatnonzero(body != body[start]) if body[i] != 0]
+    if cut:
+        i = int(cut[0])
+        more = f" (and {len(cut) - 1} more)" if len(cut) > 1 else ""
+        warn(f"network.stations[{i}]", f"station {i + 1} at ({xy[i, 0]:g}, {xy[i, 1]:g}) m lies in water "
+             f"that no water route joins to the start station{more}; it can never be visited")
 
 
 def build_current(s: Scenario, rng: np.random.Generator, anchor: Any = None) -> CurrentField:
@@ -118,7 +172,10 @@ def build_seabed(s: Scenario, land: LandMask, anchor: Any = None) -> Seabed | No
     if b.kind == "shelf":
         return ShelfSeabed(land, b.shelf.shore_depth, b.shelf.max_depth, b.shelf.shelf_width)
     if b.kind == "netcdf":
-        return load_seabed(b.netcdf.file, bounds=s.area.bounds, anchor=anchor)
+        try:
+            return load_seabed(b.netcdf.file, bounds=s.area.bounds, anchor=anchor)
+        except DataFormatError as exc:  # the file's own message, with the key that named the file
+            raise ScenarioError(f"bathymetry.netcdf.file: {exc}") from None
     return None
 
 

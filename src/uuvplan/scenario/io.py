@@ -15,7 +15,7 @@ from typing import Any
 
 from uuvplan.errors import ScenarioError
 from uuvplan.scenario._checks import plain_text
-from uuvplan.scenario.schema import CHART_SUFFIXES, Scenario, parse
+from uuvplan.scenario.schema import CHART_SUFFIXES, COAST_FILE_SUFFIX, Scenario, parse
 
 #: Largest scenario file [characters]: 10,000 explicit stations take well under 1 MB.
 MAX_FILE_CHARS = 4_000_000
@@ -53,7 +53,7 @@ def _resolve_paths(data: dict[str, Any], folder: Path) -> None:
     if isinstance(coast, dict) and isinstance(coast.get("source"), str):
         src = coast["source"]
         plain_text("coast.source", src)
-        if src.lower().endswith(CHART_SUFFIXES):
+        if src.lower().endswith((*CHART_SUFFIXES, COAST_FILE_SUFFIX)):
             data["coast"] = {**coast, "source": _resolved("coast.source", src, folder)}
     current = data.get("current")
     if isinstance(current, dict):
@@ -72,10 +72,11 @@ def _resolve_paths(data: dict[str, Any], folder: Path) -> None:
 def load_scenario(path: str | Path, *, check_water: bool = True) -> Scenario:
     """Read and validate a scenario file, or a shipped scenario by name (:func:`shipped_scenarios`).
 
-    Relative file paths (a chart in ``coast.source``, ``current.netcdf.file``,
+    Relative file paths (a chart or coast file in ``coast.source``, ``current.netcdf.file``,
     ``bathymetry.netcdf.file``) are resolved against the file's folder.  With
     ``check_water`` the land mask is built to check that explicit stations are
-    in water.
+    in water and that the goal can be reached by water from the start
+    (:func:`~uuvplan.scenario.build.check_reachable`).
 
     Raises
     ------
@@ -113,10 +114,11 @@ def load_scenario(path: str | Path, *, check_water: bool = True) -> Scenario:
     _resolve_paths(data, p.parent)
     scenario = parse(data)
     if check_water:
-        from uuvplan.scenario.build import build_land, check_land, world_rng
+        from uuvplan.scenario.build import build_land, check_land, check_reachable, world_rng
 
         land, _ = build_land(scenario, world_rng(scenario.seed).spawn(4)[0])  # as build_world does
         check_land(scenario, land)
+        check_reachable(scenario, land)
     return scenario
 
 

@@ -45,6 +45,8 @@ from uuvplan.scenario.sources import MAX_CURRENT, MAX_DEPTH, current_kinds, curr
 
 OPEN_SEA = "open"
 CHART_SUFFIXES = (".png", ".jpg", ".jpeg")
+#: Suffix of a coast file made by ``uuvplan coast extract`` (``coast.source`` may name one).
+COAST_FILE_SUFFIX = ".json"
 MAX_STATIONS = 10_000
 #: Hard limits: beyond them a run cannot be meaningful or would not fit in memory/time.
 #: Precomputed time steps of the drift (network) and of the moving obstacles (a Python loop,
@@ -62,6 +64,12 @@ def horizon(s: Scenario) -> float:
 
 def _steps(span: float, dt: float) -> float:
     return span / dt + 1.0
+
+
+def check_time_budget(time_budget: float) -> None:
+    """``mission.time_budget`` must be a finite number of seconds >= 1 (raises ScenarioError)."""
+    finite("mission.time_budget", time_budget)
+    check(time_budget >= 1.0, "mission.time_budget", f"must be >= 1 s, got {time_budget:g}")
 
 
 # -- sections ---------------------------------------------------------------------------------
@@ -111,14 +119,15 @@ class CoastConfig:
     path (PNG/JPEG, k-means eq. 1 with ``kmeans_clusters`` clusters).  ``anchor_lon`` /
     ``anchor_lat`` [deg] geo-reference the origin (a shipped coast brings its own)."""
 
-    source: str = setting(DEFAULT_COAST, doc="a shipped coast, 'open', or a chart image path")
+    source: str = setting(DEFAULT_COAST, doc="a shipped coast, 'open', a coast .json file or a chart image path")
     kmeans_clusters: int = setting(2, doc="k of the k-means water/land split of a chart image (eq. 1)",
                                    ge=2, le=16)
     anchor_lon: float | None = setting(None, unit="deg", doc="geographic origin (longitude)", ge=-180, le=180)
     anchor_lat: float | None = setting(None, unit="deg", doc="geographic origin (latitude)", ge=-85, le=85)
 
     def check(self, s: Scenario) -> None:
-        check(self.source.strip() != "", "coast.source", "must be 'open', a coast name or a chart image path")
+        check(self.source.strip() != "", "coast.source",
+              "must be 'open', a coast name, a coast .json file or a chart image path")
         check(2 <= self.kmeans_clusters <= 16, "coast.kmeans_clusters", f"must be in 2..16, got {self.kmeans_clusters}")
         if (self.anchor_lon is None) != (self.anchor_lat is None):
             raise ScenarioError("coast.anchor_lon: give both anchor_lon and anchor_lat, or neither")
@@ -280,6 +289,9 @@ class NetworkConfig:
         check(self.start != self.goal, "network.goal", f"must differ from network.start (both are {self.start})")
         finite("network.drifting_fraction", self.drifting_fraction)
         check_ranges(self, "network")
+        # drift_dt is compared with the time budget, so a bad budget (NaN, < 1 s) is named
+        # first: the fix is there, not in drift_dt.
+        check_time_budget(s.mission.time_budget)
         check(self.drift_dt <= s.mission.time_budget, "network.drift_dt",
               f"must be <= mission.time_budget ({s.mission.time_budget} s), got {self.drift_dt}")
         check(self.value_max >= self.value_min, "network.value_max",
@@ -291,8 +303,10 @@ class NetworkConfig:
             for num in row:
                 finite(where, num)
             x, y, z, value = row[:4]
-            check(0 <= x <= a.width and 0 <= y <= a.height, where,
-                  f"station {i + 1} at ({x:g}, {y:g}) m is outside the area (0..{a.width:g}, 0..{a.height:g})")
+            # The far edges belong to no map cell (outside the area is land), so they are out.
+            check(0 <= x < a.width and 0 <= y < a.height, where,
+                  f"station {i + 1} at ({x:g}, {y:g}) m is outside the area (0 <= x < {a.width:g}, "
+                  f"0 <= y < {a.height:g}); move it inside")
             check(0 <= z <= a.depth, where, f"station {i + 1} depth {z:g} m is outside 0..{a.depth:g} m")
             check(value >= 0, where, f"station {i + 1} value must be >= 0, got {value:g}")
             if len(row) == 5:
@@ -566,6 +580,7 @@ class MissionConfig:
 
     def check(self, s: Scenario) -> None:
         check_ranges(self, "mission")
+        check_time_budget(self.time_budget)  # before the reserve, which is compared with it
         check(self.reserve < self.time_budget, "mission.reserve",
               f"must be below mission.time_budget ({self.time_budget} s), got {self.reserve}")
 
@@ -574,7 +589,6 @@ class MissionConfig:
         check(self.capture_radius < side / 2, "mission.capture_radius",
               f"{self.capture_radius:g} m covers the area ({side:g} m): every station would count as visited; "
               "use a radius well below half the area")
-        check(self.time_budget >= 1.0, "mission.time_budget", f"must be >= 1 s, got {self.time_budget:g}")
 
     def warn(self, s: Scenario) -> None:
         if self.capture_radius > 1000.0:

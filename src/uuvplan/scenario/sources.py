@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from uuvplan.env.currents import CurrentField, CurrentSum, UniformCurrent, VortexField
-from uuvplan.errors import ScenarioError
+from uuvplan.errors import DataFormatError, ScenarioError
 from uuvplan.scenario._checks import check, check_ranges, setting
 
 if TYPE_CHECKING:
@@ -213,11 +213,14 @@ def _build_netcdf(cfg: NetcdfCurrentConfig, s: Scenario, rng: np.random.Generato
             "current.netcdf.file: a NetCDF current needs the area's geographic anchor; use a shipped "
             "coast or set coast.anchor_lon and coast.anchor_lat"
         )
-    grid = load_currents(
-        cfg.file, anchor=anchor, bounds=s.area.bounds,
-        depth=None if cfg.depth < 0 else cfg.depth, depth_average=cfg.depth_average,
-        time_origin=cfg.time_origin or None, mission_time=s.mission.time_budget,
-    )
+    try:
+        grid = load_currents(
+            cfg.file, anchor=anchor, bounds=s.area.bounds,
+            depth=None if cfg.depth < 0 else cfg.depth, depth_average=cfg.depth_average,
+            time_origin=cfg.time_origin or None, mission_time=s.mission.time_budget,
+        )
+    except DataFormatError as exc:  # the file's own message, with the key that named the file
+        raise ScenarioError(f"current.netcdf.file: {exc}") from None
     _check_file_current(cfg, s, grid)
     return _with_background(grid, cfg)
 
