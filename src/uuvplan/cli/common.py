@@ -225,3 +225,14 @@ def output_dir(path: Path, option: str = "--out") -> Path:
     if path.exists() and not path.is_dir():
         raise UuvplanError(f"{option}: {path} is a file; give a directory (it is created if missing)")
     return path
+
+
+def export_formats(option: str, spec: str | list[str]) -> list[str]:
+    """The export format names of ``spec`` (``"kml,csv"``), checked before any work is done;
+    a bad one is a one-line error naming ``option`` (``--export``, ``--format``)."""
+    from uuvplan.export.formats import parse_formats
+
+    try:
+        return [f.name for f in parse_formats(spec)]
+    except UuvplanError as exc:
+        raise UuvplanError(f"{option}: {exc}") from None

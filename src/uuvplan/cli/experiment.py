@@ -15,6 +15,10 @@ from typing import Any
 from uuvplan.cli import common
 from uuvplan.experiments.runner import ExperimentError, ExperimentResult, parse_scheduler
 
+#: Most runs one experiment may ask for (a run is a whole mission: 100,000 runs of ~10 s are
+#: days of a cluster; the paper's protocols ask for 30 and 100).
+MAX_RUNS = 100_000
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``experiment`` parser with its ``trials`` and ``montecarlo`` sub-commands."""
@@ -90,6 +94,10 @@ def _check(args: argparse.Namespace) -> None:
     common.output_dir(args.out)
     if args.n < 1:
         raise ExperimentError(f"--n {args.n}: the number of runs must be at least 1")
+    if args.n > MAX_RUNS:
+        # every run's spec is built up front: a typo of a few zeros would fill the memory
+        raise ExperimentError(f"--n {args.n}: at most {MAX_RUNS} runs (each is a whole mission); "
+                              "split the experiment into several --out directories")
     if args.workers is not None and args.scheduler is not None:
         raise ExperimentError("--workers and --scheduler exclude each other; give one")
     if args.workers is not None and args.workers < 1:

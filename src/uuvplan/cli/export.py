@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uuvplan.export.formats import EXPORT_FORMATS, export_many, parse_formats
+from uuvplan.cli import common
+from uuvplan.export.formats import EXPORT_FORMATS, export_many
 from uuvplan.export.waypoints import DEFAULT_TOLERANCE
 from uuvplan.mission.result import MissionResult
 
@@ -37,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Load the result, export, print the files written."""
-    formats = [f.name for f in parse_formats(args.formats)]  # bad names fail before any I/O
+    formats = common.export_formats("--format", args.formats)  # bad names fail before any I/O
     result = MissionResult.load(args.result)
     out = args.out if args.out is not None else args.result.parent
     # The seabed comes back with the world the trace records (scenario + seed); a trace flown

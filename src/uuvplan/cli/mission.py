@@ -113,9 +113,7 @@ def run(args: argparse.Namespace) -> int:
 
     formats = [f.strip() for f in args.export.split(",") if f.strip()]
     if formats:
-        from uuvplan.export.formats import parse_formats
-
-        parse_formats(formats)  # unknown names fail before the mission runs
+        common.export_formats("--export", formats)  # unknown names fail before the mission runs
     common.output_dir(args.out)
     scenario, options = load_scenario_and_options(args)
     from uuvplan.jsonio import output_error, prepare_parent

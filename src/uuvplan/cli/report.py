@@ -43,10 +43,8 @@ def run(args: argparse.Namespace) -> int:
 
     formats = None
     if args.export is not None:
-        from uuvplan.export.formats import parse_formats
-
         names = [] if args.export.strip().lower() == "none" else args.export.split(",")
-        formats = [f.name for f in parse_formats(names)] if names else []
+        formats = common.export_formats("--export", names) if names else []
     out = common.output_dir(args.out if args.out is not None else args.result.parent)
     result = MissionResult.load(args.result)
     scenario = None

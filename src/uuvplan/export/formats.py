@@ -81,7 +81,7 @@ def parse_formats(spec: str | Iterable[str]) -> list[ExportFormat]:
         if f not in out:
             out.append(f)
     if not out:
-        raise ScenarioError(f"--format needs at least one format (valid: {', '.join(EXPORT_FORMATS)})")
+        raise ScenarioError(f"no export format given (valid: {', '.join(EXPORT_FORMATS)})")
     return out
 
 
@@ -98,6 +98,20 @@ def warn_synthetic_depths(wp: Waypoints) -> None:
             "export: depths are synthetic (%.0f-%.0f m; the scenario has no bathymetry): "
             "check them against a chart before a vehicle flies them",
             float(wp.xyz[:, 2].min()), float(wp.xyz[:, 2].max()),
+        )
+
+
+def warn_unsuccessful(result: MissionResult) -> None:
+    """Say, in one log line, that the exported path is not that of a successful mission.
+
+    The waypoints are the path as flown (:mod:`uuvplan.export.waypoints`): of a mission
+    that collided, broke a limit, ran out of battery or was stopped, they carry that
+    fault with them, and nothing in a ``.plan`` or ``.kml`` file says so.
+    """
+    if not result.success:
+        log.warning(
+            "export: the mission did not succeed (%s): the waypoints are the path as flown, "
+            "faults included; do not give them to a vehicle as a plan", result.verdict,
         )
 
 
@@ -141,6 +155,7 @@ def export_mission(
         result_projection(result, spec.name)  # fail before thinning or touching the disk
     wp = waypoints if waypoints is not None else mission_waypoints(result, tolerance, depth_limit)
     warn_synthetic_depths(wp)
+    warn_unsuccessful(result)
     return _export(result, fmt, path, tolerance, wp)[0]
 
 
@@ -207,6 +222,7 @@ def export_many(
     # depth_limit: the world's seabed less clearance (world.depth_limit); None: depths synthetic.
     wp = mission_waypoints(result, tolerance, depth_limit)
     warn_synthetic_depths(wp)
+    warn_unsuccessful(result)
     if single_file:
         return _export(result, specs[0].name, target, tolerance, wp)
     written: list[Path] = []

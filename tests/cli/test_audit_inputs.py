@@ -1,0 +1,265 @@
+"""Regression tests of a user-side audit of bad input: each case is a mistake a user can make
+from the command line, answered by exit status 2 and one ``error: <field>: ...`` line naming
+the field to fix (or, for a plan that is not safe to fly, a one-line warning).
+
+The expectations are written from the outside (the fields and values the user typed, and
+geometry built here: a chart whose land wall splits the water in two), not from the code
+under test.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import shutil
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from uuvplan.cli import main
+from uuvplan.errors import UuvplanWarning
+
+
+def _run(capsys, *argv: str) -> tuple[int, str, str]:
+    rc = main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def _one_line_error(rc: int, err: str, field: str) -> None:
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"error: {field}"), err
+    assert "Traceback" not in err
+
+
+def _toml(tmp_path, text: str, name: str = "s.toml"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+# -- the time budget is named when it is the bad value ------------------------------------------
+@pytest.mark.parametrize("value", ["nan", "0.5", "-3.0", "0.0"])
+def test_bad_time_budget_names_the_time_budget(tmp_path, capsys, value):
+    # drift_dt (60 s) and reserve (360 s) are compared with the budget: before the fix a NaN or
+    # sub-second budget was reported as a bad network.drift_dt, which is not the value to fix.
+    path = _toml(tmp_path, f"[mission]\ntime_budget = {value}\n")
+    rc, _, err = _run(capsys, "scenario", "check", path)
+    _one_line_error(rc, err, "mission.time_budget")
+
+
+def test_drift_step_longer_than_a_valid_budget_still_names_drift_dt(tmp_path, capsys):
+    path = _toml(tmp_path, "[mission]\ntime_budget = 30.0\nreserve = 0.0\n")
+    rc, _, err = _run(capsys, "scenario", "check", path)
+    _one_line_error(rc, err, "network.drift_dt")
+
+
+# -- explicit stations ---------------------------------------------------------------------------
+@pytest.mark.parametrize("xy", [(10000.0, 500.0), (500.0, 10000.0)])
+def test_station_on_the_far_edge_of_the_area_is_outside(tmp_path, capsys, xy):
+    # In open sea there is no land: a station at x = width was called "on land" before.
+    path = _toml(tmp_path, f"""
+[coast]
+source = "open"
+[area]
+nx = 100
+ny = 100
+[network]
+n_stations = 2
+goal = 2
+stations = [[{xy[0]}, {xy[1]}, 10.0, 0.0], [5000.0, 5000.0, 10.0, 3.0]]
+""")
+    rc, _, err = _run(capsys, "scenario", "check", path)
+    _one_line_error(rc, err, "network.stations[0]")
+    assert "outside the area" in err
+
+
+def _wall_chart(tmp_path) -> None:
+    """A 200 x 200 chart: blue water cut in two by a yellow land wall over its full height
+    (columns 95..104, i.e. x = 4750..5250 m of a 10 km area)."""
+    from PIL import Image
+
+    img = np.zeros((200, 200, 3), dtype=np.uint8)
+    img[:] = (20, 60, 200)
+    img[:, 95:105] = (200, 180, 90)
+    Image.fromarray(img).save(tmp_path / "wall.png")
+
+
+def _wall_scenario(tmp_path, stations: str, goal: int):
+    _wall_chart(tmp_path)
+    n = stations.count("[") - 1
+    return _toml(tmp_path, f"""
+[coast]
+source = "wall.png"
+[area]
+nx = 200
+ny = 200
+[network]
+n_stations = {n}
+goal = {goal}
+stations = {stations}
+""")
+
+
+GOAL_BEYOND_THE_WALL = "[[2000.0, 5000.0, 10.0, 0.0], [3000.0, 4500.0, 10.0, 5.0], [8500.0, 5000.0, 10.0, 5.0]]"
+
+
+def test_goal_beyond_a_land_wall_is_an_error_in_check(tmp_path, capsys):
+    path = _wall_scenario(tmp_path, GOAL_BEYOND_THE_WALL, goal=3)
+    rc, out, err = _run(capsys, "scenario", "check", path)
+    _one_line_error(rc, err, "network.goal")
+    assert "ok" not in out
+
+
+def test_goal_beyond_a_land_wall_is_refused_before_the_mission_flies(tmp_path, capsys):
+    # Before the fix the mission flew straight through the wall (65 land collisions, status 1).
+    path = _wall_scenario(tmp_path, GOAL_BEYOND_THE_WALL, goal=3)
+    out_dir = tmp_path / "run"
+    rc, _, err = _run(capsys, "mission", "--scenario", path, "--out", out_dir, "--quiet", "--no-figures")
+    _one_line_error(rc, err, "network.goal")
+    assert not (out_dir / "mission.json").exists()
+
+
+def test_station_beyond_a_land_wall_warns_and_the_scenario_loads(tmp_path):
+    from uuvplan.scenario import load_scenario
+
+    stations = "[[2000.0, 5000.0, 10.0, 0.0], [8000.0, 4500.0, 10.0, 5.0], [3000.0, 6000.0, 10.0, 5.0]]"
+    path = _wall_scenario(tmp_path, stations, goal=3)
+    with pytest.warns(UuvplanWarning, match=r"network\.stations\[1\]: station 2 .*never be visited"):
+        scenario = load_scenario(path)
+    assert scenario.network.goal == 3
+
+
+def test_stations_on_one_side_of_the_wall_are_fine(tmp_path, capsys, recwarn):
+    stations = "[[2000.0, 5000.0, 10.0, 0.0], [3000.0, 4500.0, 10.0, 5.0], [3000.0, 6000.0, 10.0, 5.0]]"
+    path = _wall_scenario(tmp_path, stations, goal=3)
+    rc, out, err = _run(capsys, "scenario", "check", path)
+    assert rc == 0 and "ok" in out and err == ""
+    assert not [w for w in recwarn if issubclass(w.category, UuvplanWarning)]
+
+
+# -- coast.source: a coast .json file (README: "Set coast.source to a .json made this way") -------
+def _shipped_coast_file(tmp_path, name: str = "sibenik"):
+    src = resources.files("uuvplan").joinpath(f"data/coast/{name}.json")
+    dst = tmp_path / f"my-{name}.json"
+    with resources.as_file(src) as p:
+        shutil.copyfile(p, dst)
+    return dst
+
+
+def test_coast_json_file_is_a_coast_source(tmp_path, capsys):
+    _shipped_coast_file(tmp_path)
+    path = _toml(tmp_path, '[coast]\nsource = "my-sibenik.json"\n[area]\nnx = 200\nny = 200\n')
+    rc, out, err = _run(capsys, "scenario", "check", path)
+    assert rc == 0, err
+    # the file's own anchor (docs/coast.md: sibenik's SW corner is lon 15.78, lat 43.63)
+    assert "my-sibenik.json" in out and "lon 15.78 lat 43.63" in out
+
+
+def test_coast_json_gives_the_shipped_coasts_land(tmp_path):
+    from uuvplan.scenario import build_world, default_scenario, load_scenario
+
+    _shipped_coast_file(tmp_path)
+    path = _toml(tmp_path, '[coast]\nsource = "my-sibenik.json"\n[area]\nnx = 200\nny = 200\n')
+    mine = build_world(load_scenario(path))
+    shipped = build_world(default_scenario().replace(coast={"source": "sibenik"},
+                                                     area={"nx": 200, "ny": 200}))
+    assert np.array_equal(mine.land.water, shipped.land.water)
+
+
+@pytest.mark.parametrize(
+    ("content", "area", "field"),
+    [
+        (None, "", "coast.source"),                           # no such file
+        ('{"format": "something-else"}', "", "coast.source"),  # not a coast file
+        ("not json at all", "", "coast.source"),
+        ("copy", "[area]\nwidth = 5000.0\n", "area.width"),    # the file is 10 km wide
+    ],
+)
+def test_bad_coast_json_is_one_line_error(tmp_path, capsys, content, area, field):
+    if content == "copy":
+        shutil.copyfile(_shipped_coast_file(tmp_path), tmp_path / "c.json")
+    elif content is not None:
+        (tmp_path / "c.json").write_text(content)
+    path = _toml(tmp_path, f'[coast]\nsource = "c.json"\n{area}')
+    rc, _, err = _run(capsys, "scenario", "check", path)
+    _one_line_error(rc, err, field)
+
+
+# -- messages that named nothing, or nothing useful -------------------------------------------
+def test_key_in_a_kind_without_settings_says_so(tmp_path, capsys):
+    path = _toml(tmp_path, '[current]\nkind = "none"\n[current.none]\nu = 1.0\n')
+    rc, _, err = _run(capsys, "scenario", "check", path)
+    _one_line_error(rc, err, "current.none.u")
+    assert "(known: )" not in err and "no keys" in err
+
+
+def test_unreadable_netcdf_current_names_the_key(tmp_path, capsys):
+    pytest.importorskip("xarray")
+    (tmp_path / "c.nc").write_text("this is not NetCDF\n")
+    path = _toml(tmp_path, '[current]\nkind = "netcdf"\n[current.netcdf]\nfile = "c.nc"\n')
+    rc, _, err = _run(capsys, "scenario", "check", path)
+    _one_line_error(rc, err, "current.netcdf.file")
+    path = _toml(tmp_path, '[current]\nkind = "netcdf"\n[current.netcdf]\nfile = "missing.nc"\n')
+    rc, _, err = _run(capsys, "scenario", "check", path)
+    _one_line_error(rc, err, "current.netcdf.file")
+
+
+def test_unreadable_netcdf_seabed_names_the_key(tmp_path, capsys):
+    pytest.importorskip("xarray")
+    (tmp_path / "b.nc").write_text("this is not NetCDF\n")
+    path = _toml(tmp_path, '[bathymetry]\nkind = "netcdf"\n[bathymetry.netcdf]\nfile = "b.nc"\n')
+    rc, _, err = _run(capsys, "scenario", "check", path)
+    _one_line_error(rc, err, "bathymetry.netcdf.file")
+
+
+@pytest.mark.parametrize(
+    ("argv", "option"),
+    [
+        (["mission", "--export", "kml,gpx", "--no-figures"], "--export"),
+        (["report", "RESULT", "--export", "gpx"], "--export"),
+        (["export", "RESULT", "--format", "gpx"], "--format"),
+    ],
+)
+def test_unknown_export_format_names_the_option(tmp_path, capsys, argv, option):
+    from tests.export.conftest import make_result
+
+    result = tmp_path / "m.json"
+    make_result().save(result)
+    argv = [str(result) if a == "RESULT" else a for a in argv]
+    rc, _, err = _run(capsys, *argv, "--out", tmp_path / "o")
+    _one_line_error(rc, err, option)
+    assert "'gpx'" in err and "valid: qgc-plan" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_experiment_with_a_huge_run_count_is_refused_at_once(tmp_path, capsys):
+    # 10**9 runs used to build 10**9 run specs in memory before anything else happened.
+    rc, _, err = _run(capsys, "experiment", "trials", "--n", "1000000000", "--out", tmp_path / "x",
+                      "--workers", "1")
+    _one_line_error(rc, err, "--n 1000000000")
+    assert not (tmp_path / "x").exists()
+
+
+# -- the export of a mission that did not succeed says so ---------------------------------------
+def test_export_of_an_unsuccessful_mission_warns(tmp_path, capsys, caplog):
+    from tests.export.conftest import make_result
+
+    good = make_result()
+    assert good.success
+    bad = dataclasses.replace(good, success=False, residual_time=-250.0)  # the battery ran out
+    for name, result in (("good", good), ("bad", bad)):
+        result.save(tmp_path / f"{name}.json")
+    with caplog.at_level(logging.WARNING, logger="uuvplan.export.formats"):
+        rc, _, _ = _run(capsys, "export", tmp_path / "good.json", "-f", "kml", "-o", tmp_path / "g.kml")
+    assert rc == 0
+    assert not [r for r in caplog.records if "did not succeed" in r.getMessage()]
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="uuvplan.export.formats"):
+        rc, out, _ = _run(capsys, "export", tmp_path / "bad.json", "-f", "kml,csv", "-o", tmp_path / "b")
+    assert rc == 0 and "bad.kml" in out  # still written: the trace is what was flown
+    msgs = [r.getMessage() for r in caplog.records if "did not succeed" in r.getMessage()]
+    assert len(msgs) == 1 and "BATTERY EXHAUSTED" in msgs[0] and "\n" not in msgs[0]
