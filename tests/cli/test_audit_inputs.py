@@ -263,3 +263,80 @@ def test_export_of_an_unsuccessful_mission_warns(tmp_path, capsys, caplog):
     assert rc == 0 and "bad.kml" in out  # still written: the trace is what was flown
     msgs = [r.getMessage() for r in caplog.records if "did not succeed" in r.getMessage()]
     assert len(msgs) == 1 and "BATTERY EXHAUSTED" in msgs[0] and "\n" not in msgs[0]
+
+
+# -- more found in the audit -------------------------------------------------------------------
+def test_zero_sway_limit_is_refused_by_the_scenario(tmp_path, capsys):
+    # It passed `scenario check` and failed at mission time as "limits.sway_max" (a name the
+    # file does not have).
+    path = _toml(tmp_path, "[vehicle]\nsway_max = 0.0\n")
+    rc, _, err = _run(capsys, "scenario", "check", path)
+    _one_line_error(rc, err, "vehicle.sway_max")
+
+
+def test_goal_beyond_the_battery_in_still_water_warns(tmp_path):
+    from uuvplan.scenario import load_scenario
+
+    # start (6500, 500), goal (8500, 9000): 8732 m straight; at min(speed, surge_max) = 2.7 m/s
+    # that is 3234 s, more than the 1000 s budget.
+    path = _toml(tmp_path, """
+[network]
+n_stations = 2
+goal = 2
+stations = [[6500.0, 500.0, 10.0, 0.0], [8500.0, 9000.0, 10.0, 5.0]]
+[mission]
+time_budget = 1000.0
+reserve = 10.0
+""")
+    with pytest.warns(UuvplanWarning, match=r"mission\.time_budget: 1000 s .* 3234 s .* 8732 m"):
+        load_scenario(path)
+
+
+def test_goal_within_the_battery_does_not_warn(tmp_path, recwarn):
+    from uuvplan.scenario import load_scenario
+
+    path = _toml(tmp_path, """
+[network]
+n_stations = 2
+goal = 2
+stations = [[6500.0, 500.0, 10.0, 0.0], [8500.0, 9000.0, 10.0, 5.0]]
+[mission]
+time_budget = 3300.0
+reserve = 10.0
+""")
+    load_scenario(path)
+    assert not [w for w in recwarn if issubclass(w.category, UuvplanWarning)]
+
+
+def test_output_into_a_closed_pipe_is_no_traceback():
+    # `uuvplan coast list | head -0`: the reader is gone before the first line is written.
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "uuvplan", "coast", "list"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.stderr.close()
+    assert proc.wait(timeout=120) == 141
+    assert "Traceback" not in err and "BrokenPipe" not in err
+
+
+@pytest.mark.parametrize("method", ["de", "graph"])
+def test_leg_whose_goal_land_cuts_off_is_one_line_error(tmp_path, capsys, method):
+    # A land strip x = 1500..1700 m over the whole height of the 3500 x 2000 m area: before,
+    # `de` planned through it (status 1) and `graph` blamed "land, obstacles and bounds".
+    leg = tmp_path / "leg.json"
+    leg.write_text('{"start": [200, 500], "goal": [3200, 1500], "bounds": [[0, 0], [3500, 2000]], '
+                   '"land": [[[1500, -10], [1700, -10], [1700, 2010], [1500, 2010]]]}')
+    rc, out, err = _run(capsys, "path", "solve", leg, "--method", method)
+    assert rc == 2 and out == ""
+    assert err.startswith("error: ") and "key 'goal'" in err and len(err.strip().splitlines()) == 1
+
+
+def test_leg_round_an_island_still_plans(tmp_path, capsys):
+    leg = tmp_path / "leg.json"
+    leg.write_text('{"start": [200, 1000], "goal": [3200, 1000], "bounds": [[0, 0], [3500, 2000]], '
+                   '"land": [[[1500, 600], [1700, 600], [1700, 1400], [1500, 1400]]]}')
+    rc, out, _ = _run(capsys, "path", "solve", leg, "--method", "graph")
+    assert rc in (0, 1) and "feasible:" in out

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from typing import Any
 
 from uuvplan.cli import common
 from uuvplan.registry import planner_names
@@ -25,6 +26,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
 
 
+def _check_water_route(name: str, problem: Any) -> None:
+    """A goal that land cuts off from the start has no path at all: say so in one line
+    (exit status 2) instead of planning a path through land (``de``) or reporting a
+    failed search (``graph``)."""
+    from uuvplan.errors import DataFormatError
+    from uuvplan.scenario.build import water_bodies
+
+    land = problem.land
+    if land is None:
+        return
+    labels, n = water_bodies(land)
+    if n <= 1:
+        return
+    row, col, inside = land.cell_index([problem.start[0], problem.goal[0]], [problem.start[1], problem.goal[1]])
+    if inside.all() and labels[row[0], col[0]] != labels[row[1], col[1]]:
+        raise DataFormatError(f"{name}: key 'goal' lies in water that land cuts off from 'start' "
+                              "(no water route joins them); move one of them or open the land")
+
+
 def _solve(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -32,6 +52,7 @@ def _solve(args: argparse.Namespace) -> int:
     from uuvplan.path.legfile import load_leg
 
     problem = load_leg(args.leg)
+    _check_water_route(args.leg, problem)
     result = plan_path(problem, method=args.method, rng=np.random.default_rng(args.seed))
     time = result.time if math.isfinite(result.time) else None
     if args.json:

@@ -104,9 +104,12 @@ def _show(args: argparse.Namespace) -> int:
 
 def _check(args: argparse.Namespace) -> int:
     from uuvplan.scenario import build_world, scenario_summary
+    from uuvplan.scenario.build import check_reachable
 
     scenario = _load(args.file)
     world = build_world(scenario)
+    if not scenario.network.stations:  # explicit stations were checked as the file was read
+        check_reachable(scenario, world.land, np.asarray(world.network.anchors))
     summary = scenario_summary(scenario, world)  # before "ok": a failure must not follow it
     print(f"{args.file}: ok")
     print(summary)

@@ -101,18 +101,23 @@ def water_bodies(land: LandMask) -> tuple[np.ndarray, int]:
     return labels, int(n)
 
 
-def check_reachable(s: Scenario, land: LandMask) -> None:
+def check_reachable(s: Scenario, land: LandMask, xy: np.ndarray | None = None) -> None:
     """Check that explicit stations can be reached by water from the start station.
 
     The goal in another body of water than the start (a lagoon, the far side of a
     chart's land bridge) can never be reached: a :class:`ScenarioError` naming
     ``network.goal``.  Another station cut off from the start can never be visited:
-    a one-line warning naming it.  Random networks are drawn by the world and not
-    checked here.
+    a one-line warning naming it; so is a goal farther than the battery reaches in
+    still water (:func:`warn_goal_beyond_budget`).  ``xy`` (``(n, 2)`` [m]) gives the
+    stations of a random network (``world.network.anchors``); None: the explicit
+    stations of ``s``, if any.
     """
-    if not s.network.stations:
-        return
-    xy = np.array([row[:2] for row in s.network.stations], dtype=float)
+    if xy is None:
+        if not s.network.stations:
+            return
+        xy = np.array([row[:2] for row in s.network.stations], dtype=float)
+    xy = np.asarray(xy, dtype=float)[:, :2]
+    warn_goal_beyond_budget(s, xy[s.start_index], xy[s.goal_index])
     row, col, inside = land.cell_index(xy[:, 0], xy[:, 1])
     labels, n = water_bodies(land)
     if n <= 1 or not inside.all():
@@ -133,6 +138,24 @@ def check_reachable(s: Scenario, land: LandMask) -> None:
         more = f" (and {len(cut) - 1} more)" if len(cut) > 1 else ""
         warn(f"network.stations[{i}]", f"station {i + 1} at ({xy[i, 0]:g}, {xy[i, 1]:g}) m lies in water "
              f"that no water route joins to the start station{more}; it can never be visited")
+
+
+def warn_goal_beyond_budget(s: Scenario, start_xy: np.ndarray, goal_xy: np.ndarray) -> None:
+    """Warn when the straight line from start to goal takes longer than the whole battery
+    time ``mission.time_budget`` in still water.
+
+    In still water the fastest ground speed is ``min(vehicle.speed, vehicle.surge_max)``
+    (docs/path.md) and no water route is shorter than the straight line, so such a mission
+    runs out of battery unless the current carries the vehicle: a warning, not an error.
+    """
+    d = float(np.hypot(*(np.asarray(goal_xy, dtype=float) - np.asarray(start_xy, dtype=float))))
+    v = min(s.vehicle.speed, s.vehicle.surge_max)
+    need = d / v
+    if need > s.mission.time_budget:
+        warn("mission.time_budget",
+             f"{s.mission.time_budget:g} s is less than the {need:.0f} s the straight {d:.0f} m from the start "
+             f"to the goal (station {s.network.goal}) take at {v:g} m/s in still water; unless the current "
+             "carries the vehicle the battery runs out: raise mission.time_budget or move the goal")
 
 
 def build_current(s: Scenario, rng: np.random.Generator, anchor: Any = None) -> CurrentField:

@@ -530,7 +530,7 @@ class VehicleConfig:
 
     speed: float = setting(2.82, unit="m/s", doc="through-water speed (paper: 5.5 kn)", gt=0, le=30)
     surge_max: float = setting(2.7, unit="m/s", doc="surge limit", gt=0)
-    sway_max: float = setting(0.5, unit="m/s", doc="|sway| limit", ge=0)
+    sway_max: float = setting(0.5, unit="m/s", doc="|sway| limit", gt=0)
     yaw_rate_max: float = setting(17.0, unit="deg/s", doc="|yaw rate| limit", gt=0, le=360)
     sonar_range: float = setting(1500.0, unit="m", doc="moving obstacles within this range are sensed", ge=0)
     current_knowledge: str = setting("forecast", doc="'forecast' (the field model) or 'nowcast' (frozen)")
@@ -545,7 +545,8 @@ class VehicleConfig:
         positive("vehicle.speed", self.speed)
         check(self.speed <= 30, "vehicle.speed", f"must be <= 30 m/s (a UUV), got {self.speed}")
         positive("vehicle.surge_max", self.surge_max)
-        non_negative("vehicle.sway_max", self.sway_max)
+        # > 0: the path layer's limits refuse 0 (it was accepted here and failed as limits.sway_max)
+        positive("vehicle.sway_max", self.sway_max)
         positive("vehicle.yaw_rate_max", self.yaw_rate_max)
         check(self.yaw_rate_max <= 360, "vehicle.yaw_rate_max", f"must be <= 360 deg/s, got {self.yaw_rate_max}")
         non_negative("vehicle.sonar_range", self.sonar_range)
