@@ -340,3 +340,18 @@ def test_leg_round_an_island_still_plans(tmp_path, capsys):
                    '"land": [[[1500, 600], [1700, 600], [1700, 1400], [1500, 1400]]]}')
     rc, out, _ = _run(capsys, "path", "solve", leg, "--method", "graph")
     assert rc in (0, 1) and "feasible:" in out
+
+
+@pytest.mark.parametrize(
+    ("table", "key", "option", "method"),
+    [("global_params", "pop_size = 40", "--global", "exact"),
+     ("local_params", "n_ctrl = 5", "--local", "graph")],
+)
+def test_planner_option_that_cannot_read_the_files_table_says_why(tmp_path, capsys, table, key, option, method):
+    # The file's keys belong to its own planner (de); the option chose another one.
+    path = _toml(tmp_path, f"[planner.{table}]\n{key}\n")
+    rc, _, err = _run(capsys, "mission", "--scenario", path, option, method, "--out", tmp_path / "o",
+                      "--quiet", "--no-figures")
+    _one_line_error(rc, err, f"planner.{table}.{key.split()[0]}")
+    assert f"{option} {method}" in err
+    assert not (tmp_path / "o" / "mission.json").exists()

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from uuvplan.cli import common
+from uuvplan.errors import UuvplanError
 from uuvplan.registry import planner_names
 
 
@@ -101,8 +102,29 @@ def load_scenario_and_options(args: argparse.Namespace):
         overrides["charge_compute_time"] = True
     if args.exact_reference:
         overrides["exact_reference"] = True
+    _check_planner_tables(scenario, args)
     options = options_from_scenario(scenario, **{k: v for k, v in overrides.items() if v is not None})
     return scenario, options
+
+
+def _check_planner_tables(scenario: Any, args: argparse.Namespace) -> None:
+    """The scenario's planner tables, read by the planners ``--global`` / ``--local`` chose: a key
+    written for the file's own planner is an error saying which option replaced it (before the
+    mission starts, not as it builds its layers)."""
+    from uuvplan.registry import parse_params
+
+    p = scenario.planner
+    for layer, option, method, table, where in (
+        ("route", "--global", args.global_method, p.global_params, "planner.global_params"),
+        ("path", "--local", args.local_method, p.local_params, "planner.local_params"),
+    ):
+        if method is None:
+            continue
+        try:
+            parse_params(layer, method, dict(table), where)
+        except UuvplanError as exc:
+            raise UuvplanError(f"{exc}; {option} {method} replaced the scenario's planner: drop the key "
+                               f"from [{where}] or the option") from None
 
 
 def run(args: argparse.Namespace) -> int:
