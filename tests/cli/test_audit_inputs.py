@@ -355,3 +355,16 @@ def test_planner_option_that_cannot_read_the_files_table_says_why(tmp_path, caps
     _one_line_error(rc, err, f"planner.{table}.{key.split()[0]}")
     assert f"{option} {method}" in err
     assert not (tmp_path / "o" / "mission.json").exists()
+
+
+def test_scenario_init_into_a_directory_or_a_new_one(tmp_path, capsys):
+    from uuvplan.scenario import default_scenario_text
+
+    rc, _, err = _run(capsys, "scenario", "init", "--out", tmp_path, "--force")
+    _one_line_error(rc, err, f"--out {tmp_path}")
+    assert "is a directory" in err
+    target = tmp_path / "new" / "dir" / "s.toml"  # like `scenario show --out`, the folder is made
+    rc, out, err = _run(capsys, "scenario", "init", "--out", target)
+    assert out.strip() == f"wrote {target}"
+    assert rc == 0 and err == "" and target.read_text(encoding="utf-8") == default_scenario_text()
+    assert [p.name for p in target.parent.iterdir()] == ["s.toml"]  # no temporary file left

@@ -67,15 +67,16 @@ def _load(path: str | None, seed: int | None = None) -> Scenario:
 
 
 def _init(args: argparse.Namespace) -> int:
+    from uuvplan.jsonio import write_text
     from uuvplan.scenario import default_scenario_text
 
     out = Path(args.out)
+    if out.is_dir():
+        raise ScenarioError(f"--out {out}: is a directory; give a file name (e.g. {out / 'scenario.toml'})")
     if out.exists() and not args.force:
         raise ScenarioError(f"{out} exists; use --force to overwrite it")
-    try:
-        out.write_text(default_scenario_text(), encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{out}: cannot write ({exc.strerror})") from None
+    # whole or not at all (a temporary file renamed), its directory created, like every output
+    write_text(out, default_scenario_text())
     print(f"wrote {out}")
     return 0
 
