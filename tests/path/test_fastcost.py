@@ -94,3 +94,34 @@ def test_obstacle_table_is_a_tight_lower_bound():
     exact = p.obstacles.clearance(times, pts[..., 0], pts[..., 1])
     assert np.all(lower <= exact + 1e-9)
     assert np.max(exact - lower) <= 0.5 * rate * table.step + 1e-6
+
+
+@pytest.mark.parametrize("variant", ["open", "land+obstacles", "entry+exit", "no limits", "crab", "steady"])
+def test_de_hot_path_equals_the_full_evaluation(variant: str) -> None:
+    # PathCost.__call__ (what DE calls) takes the kernels' buffers directly; it must give
+    # exactly what the full evaluation gives, in every configuration of the leg.
+    from uuvplan.path.problem import Entry, VehicleLimits
+
+    poly = np.array([[2500, 1200], [3200, 1200], [3200, 2600], [2500, 2600]])
+    land = LandMask.from_polygons([poly], BOUNDS, (400, 600))
+    obs = StaticCircles(np.array([1500.0, 4200.0]), np.array([800.0, 2800.0]), np.array([150.0, 200.0]))
+    kw: dict = {"current": vortex_field(), "bounds": BOUNDS}
+    if variant == "land+obstacles":
+        kw.update(land=land, obstacles=obs)
+    elif variant == "entry+exit":
+        kw.update(land=land, entry=Entry(track_heading=2.5, heading=2.5, segment_time=4.0), exit_radius=300.0)
+    elif variant == "no limits":
+        kw.update(limits=None)
+    elif variant == "crab":
+        kw.update(limits=VehicleLimits(surge_max=2.0, sway_max=0.5, yaw_rate_max=0.3, body_frame="crab"))
+    elif variant == "steady":
+        kw.update(current=LambOseenVortex(3000, 2000, 400, 2000) + UniformCurrent(0.2, 0.1))
+    p = LegProblem([500, 500, 0], [5500, 3500, 10], t0=600.0, **kw)
+    sp, x = population(p, pop=25, seed=4)
+    cost = PathCost(p, sp)
+    fast = cost(x)
+    full = cost.evaluate(x).cost
+    assert np.array_equal(fast, full)
+    assert cost.n_evaluations == 2 * len(x)
+    if variant == "land+obstacles":
+        assert np.isfinite(fast).all() and (fast > cost.t_ref).all()
