@@ -368,3 +368,12 @@ def test_scenario_init_into_a_directory_or_a_new_one(tmp_path, capsys):
     assert out.strip() == f"wrote {target}"
     assert rc == 0 and err == "" and target.read_text(encoding="utf-8") == default_scenario_text()
     assert [p.name for p in target.parent.iterdir()] == ["s.toml"]  # no temporary file left
+
+
+def test_experiment_sigma_wider_than_the_area_is_refused(tmp_path, capsys):
+    # The default area is 10 km: a 1e9 m move leaves it on almost every try, and a station
+    # that finds no water is kept in place, so the runs would silently be unperturbed.
+    rc, _, err = _run(capsys, "experiment", "trials", "--n", "1", "--sigma", "1e9", "--workers", "1",
+                      "--out", tmp_path / "x")
+    _one_line_error(rc, err, "--sigma")
+    assert "10000 m" in err and not (tmp_path / "x").exists()

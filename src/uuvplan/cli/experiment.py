@@ -120,6 +120,12 @@ def _params(args: argparse.Namespace) -> dict[str, Any]:
     from uuvplan.experiments.protocols import experiment_params
 
     scenario, options = load_scenario_and_options(args)
+    side = max(scenario.area.width, scenario.area.height)
+    if args.sigma > side:
+        # Most moves would leave the area; a station with no move into water after its tries is
+        # kept where it was, so the "transformed" networks would mostly be the original one.
+        raise ExperimentError(f"--sigma {args.sigma:g}: more than the area's side ({side:g} m); most "
+                              "stations would not move at all: give a sigma well inside the area")
     return experiment_params(scenario, sigma=args.sigma, options=options)
 
 
