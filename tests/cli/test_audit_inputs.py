@@ -377,3 +377,15 @@ def test_experiment_sigma_wider_than_the_area_is_refused(tmp_path, capsys):
                       "--out", tmp_path / "x")
     _one_line_error(rc, err, "--sigma")
     assert "10000 m" in err and not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize(("end", "xy"), [("start", (200, 1000)), ("goal", (3200, 1000))])
+def test_leg_end_inside_an_obstacle_is_one_line_error(tmp_path, capsys, end, xy):
+    leg = tmp_path / "leg.json"
+    leg.write_text('{"start": [200, 1000], "goal": [3200, 1000], "bounds": [[0, 0], [3500, 2000]], '
+                   f'"obstacles": [{{"x": 1700, "y": 300, "radius": 50}}, '
+                   f'{{"x": {xy[0] + 30}, "y": {xy[1]}, "radius": 100}}]}}')
+    for method in ("de", "graph"):
+        rc, out, err = _run(capsys, "path", "solve", leg, "--method", method)
+        assert rc == 2 and out == ""
+        assert f"key '{end}' lies inside obstacles[1]" in err and len(err.strip().splitlines()) == 1

@@ -45,6 +45,26 @@ def _check_water_route(name: str, problem: Any) -> None:
                               "(no water route joins them); move one of them or open the land")
 
 
+def _check_ends_clear(name: str, problem: Any) -> None:
+    """A start or goal inside one of the leg's static obstacle circles can be left or reached
+    only through it: one line naming the end and the obstacle (exit status 2)."""
+    import numpy as np
+
+    from uuvplan.env.obstacles import StaticCircles
+    from uuvplan.errors import DataFormatError
+
+    obs = problem.obstacles
+    if not isinstance(obs, StaticCircles) or obs.count == 0:
+        return
+    for key, point in (("start", problem.start), ("goal", problem.goal)):
+        inside = np.flatnonzero(np.hypot(obs.x - point[0], obs.y - point[1]) < obs.radius)
+        if inside.size:
+            k = int(inside[0])
+            raise DataFormatError(
+                f"{name}: key '{key}' lies inside obstacles[{k}] (radius {obs.radius[k]:g} m at "
+                f"({obs.x[k]:g}, {obs.y[k]:g})); move it out or shrink the obstacle")
+
+
 def _solve(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -53,6 +73,7 @@ def _solve(args: argparse.Namespace) -> int:
 
     problem = load_leg(args.leg)
     _check_water_route(args.leg, problem)
+    _check_ends_clear(args.leg, problem)
     result = plan_path(problem, method=args.method, rng=np.random.default_rng(args.seed))
     time = result.time if math.isfinite(result.time) else None
     if args.json:
