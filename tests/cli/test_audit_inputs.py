@@ -389,3 +389,15 @@ def test_leg_end_inside_an_obstacle_is_one_line_error(tmp_path, capsys, end, xy)
         rc, out, err = _run(capsys, "path", "solve", leg, "--method", method)
         assert rc == 2 and out == ""
         assert f"key '{end}' lies inside obstacles[1]" in err and len(err.strip().splitlines()) == 1
+
+
+def test_report_of_a_mission_whose_chart_moved_says_how_to_go_on(tmp_path, capsys):
+    stations = "[[2000.0, 5000.0, 10.0, 0.0], [3000.0, 4500.0, 10.0, 5.0], [3000.0, 6000.0, 10.0, 5.0]]"
+    path = _wall_scenario(tmp_path, stations, goal=3)
+    src = tmp_path / "run"
+    rc, _, _ = _run(capsys, "mission", "--scenario", path, "--out", src, "--quiet", "--no-figures")
+    assert rc in (0, 1)
+    (tmp_path / "wall.png").rename(tmp_path / "moved.png")
+    rc, _, err = _run(capsys, "report", src / "mission.json", "--out", tmp_path / "r", "--no-html")
+    _one_line_error(rc, err, "coast.source")
+    assert "--scenario FILE" in err

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from uuvplan.cli import common
+from uuvplan.errors import ScenarioError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -57,6 +58,12 @@ def run(args: argparse.Namespace) -> int:
     try:
         written = rebuild_report(result, out, scenario=scenario, figures=not args.no_figures,
                                  formats=formats, html=not args.no_html, dpi=args.dpi)
+    except ScenarioError as exc:
+        if scenario is not None or not any(w in str(exc) for w in ("not found", "no such file")):
+            raise
+        # the scenario the trace records names files (a chart, a NetCDF) that have moved
+        raise ScenarioError(f"{exc} (the scenario {args.result} records); give the scenario file "
+                            "with --scenario FILE (and --currents FILE.nc)") from None
     except OSError as exc:  # the report writers' own files: full disk, no permission
         from uuvplan.jsonio import output_error
 
