@@ -401,3 +401,13 @@ def test_report_of_a_mission_whose_chart_moved_says_how_to_go_on(tmp_path, capsy
     rc, _, err = _run(capsys, "report", src / "mission.json", "--out", tmp_path / "r", "--no-html")
     _one_line_error(rc, err, "coast.source")
     assert "--scenario FILE" in err
+
+
+def test_geo_export_without_an_anchor_is_refused_before_the_flight(tmp_path, capsys):
+    # Before, the mission flew, then the export failed and the summary was never printed.
+    path = _toml(tmp_path, '[coast]\nsource = "open"\n[area]\nnx = 100\nny = 100\n'
+                 '[network]\nn_stations = 3\ngoal = 3\n')
+    rc, out, err = _run(capsys, "mission", "--scenario", path, "--export", "moos,kml",
+                        "--out", tmp_path / "o", "--quiet", "--no-figures")
+    _one_line_error(rc, err, "--export kml")
+    assert "coast.anchor_lon" in err and out == "" and not (tmp_path / "o").exists()

@@ -127,6 +127,20 @@ def _check_planner_tables(scenario: Any, args: argparse.Namespace) -> None:
                                f"from [{where}] or the option") from None
 
 
+def _check_export_anchor(scenario: Any, formats: list[str]) -> None:
+    """Geo-referenced exports need the area's anchor: open sea and a chart image bring none, so
+    without ``coast.anchor_lon/lat`` say so before the flight, not after it."""
+    from uuvplan.export.formats import get_format
+    from uuvplan.scenario import CHART_SUFFIXES, OPEN_SEA
+
+    geo = [f for f in formats if get_format(f).geo]
+    c = scenario.coast
+    if geo and c.anchor_lon is None and (c.source == OPEN_SEA or c.source.lower().endswith(CHART_SUFFIXES)):
+        raise UuvplanError(
+            f"--export {geo[0]}: the scenario has no geographic anchor (coast.source {c.source!r} brings "
+            "none); set coast.anchor_lon and coast.anchor_lat, or export moos or csv-local")
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the mission, print Table I and a summary, write the report files."""
     from uuvplan.mission import Mission
@@ -138,6 +152,7 @@ def run(args: argparse.Namespace) -> int:
         common.export_formats("--export", formats)  # unknown names fail before the mission runs
     common.output_dir(args.out)
     scenario, options = load_scenario_and_options(args)
+    _check_export_anchor(scenario, formats)
     from uuvplan.jsonio import output_error, prepare_parent
 
     prepare_parent(args.out / "mission.json")  # an --out that cannot be made fails before the flight
