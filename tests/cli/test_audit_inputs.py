@@ -411,3 +411,13 @@ def test_geo_export_without_an_anchor_is_refused_before_the_flight(tmp_path, cap
                         "--out", tmp_path / "o", "--quiet", "--no-figures")
     _one_line_error(rc, err, "--export kml")
     assert "coast.anchor_lon" in err and out == "" and not (tmp_path / "o").exists()
+
+
+def test_report_geo_export_without_an_anchor_writes_nothing(tmp_path, capsys):
+    from tests.export.conftest import make_result
+
+    src = tmp_path / "m.json"
+    make_result(anchor=None).save(src)
+    rc, _, err = _run(capsys, "report", src, "--export", "moos,kml", "--out", tmp_path / "r", "--no-html")
+    assert rc == 2 and err.startswith("error: ") and "anchor" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists()  # before: the figures and tables, then the error

@@ -48,6 +48,13 @@ def run(args: argparse.Namespace) -> int:
         formats = common.export_formats("--export", names) if names else []
     out = common.output_dir(args.out if args.out is not None else args.result.parent)
     result = MissionResult.load(args.result)
+    if formats:  # a geo format of a result without an anchor fails before any figure is written
+        from uuvplan.export.formats import get_format
+        from uuvplan.export.trace import result_projection
+
+        for name in formats:
+            if get_format(name).geo:
+                result_projection(result, name)
     scenario = None
     if args.scenario is not None or args.currents is not None:
         from uuvplan.scenario import default_scenario, load_scenario
