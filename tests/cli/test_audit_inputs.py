@@ -421,3 +421,17 @@ def test_report_geo_export_without_an_anchor_writes_nothing(tmp_path, capsys):
     rc, _, err = _run(capsys, "report", src, "--export", "moos,kml", "--out", tmp_path / "r", "--no-html")
     assert rc == 2 and err.startswith("error: ") and "anchor" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "r").exists()  # before: the figures and tables, then the error
+
+
+@pytest.mark.parametrize(
+    ("argv", "option"),
+    [(["--lon", "200", "--lat", "0"], "--lon"), (["--lon", "10", "--lat", "100"], "--lat"),
+     (["--lon", "10", "--lat", "0", "--size", "10"], "--size"),
+     (["--lon", "10", "--lat", "0", "--name", "a b"], "--name")],
+)
+def test_coast_extract_errors_name_the_option(tmp_path, capsys, argv, option):
+    if "--name" not in argv:
+        argv = [*argv, "--name", "x"]
+    rc, _, err = _run(capsys, "coast", "extract", *argv, "--out", tmp_path / "x.json")
+    _one_line_error(rc, err, option)
+    assert not (tmp_path / "x.json").exists()

@@ -84,7 +84,10 @@ def run_extract(args: argparse.Namespace) -> int:
     """Extract, write, report."""
     if args.out is not None and args.out.suffix.lower() != ".json":
         raise ScenarioError(f"--out {args.out}: must end in .json (a coast file)")
-    data = extract_coast(args.lon, args.lat, args.size, args.name, centre=args.centre)
+    try:
+        data = extract_coast(args.lon, args.lat, args.size, args.name, centre=args.centre)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{_option_of(str(exc))}{exc}") from None
     out = args.out if args.out is not None else Path(f"{args.name}.json")
     write_coast(data, out)
     a = data["anchor"]
@@ -93,6 +96,19 @@ def run_extract(args: argparse.Namespace) -> int:
         f"{data['water_fraction']:.0%} water, {len(data['polygons'])} land polygons"
     )
     return 0
+
+
+#: The library's words for a value of `coast extract` and the option the user typed it as.
+_EXTRACT_OPTIONS = (("anchor lon", "--lon"), ("anchor lat", "--lat"), ("coast lat", "--lat"),
+                    ("coast size", "--size"), ("coast name", "--name"), ("antimeridian", "--lon"))
+
+
+def _option_of(message: str) -> str:
+    """``"--lon: "`` for a message about the longitude (the library names no option)."""
+    for words, option in _EXTRACT_OPTIONS:
+        if words in message:
+            return f"{option}: "
+    return ""
 
 
 def _render(coast: Coast, out: Path) -> None:
