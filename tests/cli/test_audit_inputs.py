@@ -435,3 +435,22 @@ def test_coast_extract_errors_name_the_option(tmp_path, capsys, argv, option):
     rc, _, err = _run(capsys, "coast", "extract", *argv, "--out", tmp_path / "x.json")
     _one_line_error(rc, err, option)
     assert not (tmp_path / "x.json").exists()
+
+
+@pytest.mark.parametrize(
+    ("fmt", "name", "ok"),
+    [("kml", "route.csv", False), ("qgc-plan", "route.kml", False), ("kml", "route.kml", True),
+     ("csv-local", "route.csv", True), ("csv", "route.local.csv", True), ("geojson", "route.json", True),
+     ("qgc-wpl", "route.txt", True)],
+)
+def test_export_into_a_file_named_for_another_format(tmp_path, capsys, fmt, name, ok):
+    from tests.export.conftest import make_result
+
+    src = tmp_path / "m.json"
+    make_result().save(src)
+    rc, out, err = _run(capsys, "export", src, "--format", fmt, "--out", tmp_path / name)
+    if ok:
+        assert rc == 0 and out.splitlines()[0] == str(tmp_path / name)
+    else:
+        _one_line_error(rc, err, f"--out {tmp_path / name}")
+        assert not (tmp_path / name).exists()

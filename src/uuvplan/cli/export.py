@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from uuvplan.cli import common
+from uuvplan.errors import UuvplanError
 from uuvplan.export.formats import EXPORT_FORMATS, export_many
 from uuvplan.export.waypoints import DEFAULT_TOLERANCE
 from uuvplan.mission.result import MissionResult
@@ -41,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
     formats = common.export_formats("--format", args.formats)  # bad names fail before any I/O
     result = MissionResult.load(args.result)
     out = args.out if args.out is not None else args.result.parent
+    _check_suffix(formats, out)
     # The seabed comes back with the world the trace records (scenario + seed); a trace flown
     # over a seabed that cannot be rebuilt is an error: its depths would go out unchecked.
     from uuvplan.mission.rebuild import depth_limit_of
@@ -50,3 +52,24 @@ def run(args: argparse.Namespace) -> int:
                             depth_limit=depth_limit):
         print(path)
     return 0
+
+
+def _check_suffix(formats: list[str], out: Path) -> None:
+    """One format into a file named like another format's (``-f kml -o route.csv``) is a slip:
+    a KML a tool reads as CSV.  Names with a suffix no format uses (``.txt``, ``.json``) pass."""
+    if len(formats) != 1 or out.is_dir() or not out.suffix:
+        return
+    mine = EXPORT_FORMATS[formats[0]]
+    last = out.suffix.lower()
+    if last == _last(mine.suffix):  # .csv for csv-local's .local.csv too: both are CSV
+        return
+    for other in EXPORT_FORMATS.values():
+        if other.name != mine.name and last == _last(other.suffix):
+            raise UuvplanError(
+                f"--out {out}: ends in {last}, the suffix of the {other.name} format, but --format "
+                f"is {mine.name}; name it {out.with_suffix(mine.suffix).name} or use --format {other.name}")
+
+
+def _last(suffix: str) -> str:
+    """The last dotted part of a format's suffix: ``.csv`` of ``.local.csv``."""
+    return "." + suffix.rsplit(".", 1)[-1]
