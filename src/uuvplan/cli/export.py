@@ -57,7 +57,12 @@ def run(args: argparse.Namespace) -> int:
 def _check_suffix(formats: list[str], out: Path) -> None:
     """One format into a file named like another format's (``-f kml -o route.csv``) is a slip:
     a KML a tool reads as CSV.  Names with a suffix no format uses (``.txt``, ``.json``) pass."""
-    if len(formats) != 1 or out.is_dir() or not out.suffix:
+    if len(formats) != 1 or not out.suffix:
+        return
+    try:
+        if out.is_dir():
+            return
+    except OSError:  # a name too long, a loop of links: the writer says so in one line
         return
     mine = EXPORT_FORMATS[formats[0]]
     last = out.suffix.lower()
