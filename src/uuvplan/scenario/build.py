@@ -118,6 +118,8 @@ def check_reachable(s: Scenario, land: LandMask, xy: np.ndarray | None = None) -
         xy = np.array([row[:2] for row in s.network.stations], dtype=float)
     xy = np.asarray(xy, dtype=float)[:, :2]
     warn_goal_beyond_budget(s, xy[s.start_index], xy[s.goal_index])
+    if land.open_sea:
+        return  # one body of water: nothing to label
     row, col, inside = land.cell_index(xy[:, 0], xy[:, 1])
     labels, n = water_bodies(land)
     if n <= 1 or not inside.all():
