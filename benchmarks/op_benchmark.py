@@ -125,8 +125,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="exact: seconds per instance (default: ExactParams' 60 s)")
     ap.add_argument("--exact-reference", action="store_true",
                     help="also time the MILP on 20-station default-like problems")
-    for name in ("starts", "kicks", "stall", "restart"):
-        ap.add_argument(f"--{name}", type=int, default=None, help=f"de-ls {name} (DELSParams)")
+    for name in ("starts", "kicks", "stall", "restart", "race", "race_kicks"):
+        ap.add_argument(f"--{name.replace('_', '-')}", type=int, default=None,
+                        help=f"de-ls {name} (DELSParams)")
     for name in ("strength", "accept"):
         ap.add_argument(f"--{name}", type=float, default=None, help=f"de-ls {name} (DELSParams)")
     args = ap.parse_args(argv)
@@ -149,11 +150,13 @@ def main(argv: list[str] | None = None) -> int:
         params = ExactParams(time_limit=args.time_limit)
     if args.method == "de-ls":
         tuned = {k: getattr(args, k) for k in ("starts", "kicks", "stall", "restart", "strength",
-                                               "accept") if getattr(args, k) is not None}
+                                               "accept", "race", "race_kicks")
+                 if getattr(args, k) is not None}
         params = replace(DELS_DEFAULTS, **tuned) if tuned else DELS_DEFAULTS
         assert isinstance(params, DELSParams)
         print(f"method de-ls: {params.starts} starts, {params.kicks} kicks, stall {params.stall}, "
-              f"restart {params.restart}, strength {params.strength}, accept {params.accept}; "
+              f"restart {params.restart}, strength {params.strength}, accept {params.accept}, "
+              f"race {getattr(params, 'race', 0)} x {getattr(params, 'race_kicks', 0)} kicks; "
               f"DE pop {params.de.pop_size}, {params.de.max_generations} generations")
     else:
         print(f"method {args.method}")
@@ -238,6 +241,9 @@ def main(argv: list[str] | None = None) -> int:
               f"max {max(x.wall for x in small):.3f} s wall; median "
               f"{statistics.median(x.cpu for x in small):.3f} s, max {max(x.cpu for x in small):.3f} s "
               "CPU per run")
+        slow = sorted(small, key=lambda x: -x.cpu)[:5]
+        print("slowest runs (CPU s): " + ", ".join(f"{x.instance} seed {x.seed} {x.cpu:.2f}"
+                                                   for x in slow))
 
     print()
     for seed in seeds:

@@ -19,15 +19,19 @@ value per saved time make room; each followed by a randomised refill and
 the local search, with record-to-record acceptance and restarts from the
 search's best route; the DE's best route competes at the end.  Both phases
 stop at the value's upper bound (every station that fits on its own).
+On small instances phase (2) starts with a race (:meth:`MemeticSearch._race`):
+many random starts search alone for a few kicks, and the best distinct ones go
+on to the parallel searches, which stop after ``stall`` kicks without more
+value.
 
 On large instances (over :data:`~uuvplan.route.local_search.GRANULAR_MIN`
 stations) the moves are granular (neighbour lists, see
 :mod:`uuvplan.route.ils`), phase 1 is skipped, the starts are the base path
 filled by a randomised value / time greedy, a kick removes or adds at most
 :data:`KICK_MAX` stations, the kick budget and the acceptance tolerance
-shrink as ``GRANULAR_MIN / n`` and a warm-started re-plan searches from the repaired previous plan alone
-(:func:`_repair`).  Small instances (the mission's 20-50 stations, the
-literature sets) run exactly as before.
+shrink as ``GRANULAR_MIN / n``, there is no race, a shorter route of the same
+value resets the stall count and a warm-started re-plan searches from the
+repaired previous plan alone (:func:`_repair`).
 Design after Kobeaga, Merino & Lozano (2018, EA4OP: add / drop / 2-opt)
 and the iterated local search of Vansteenwegen et al. (2009); see
 :mod:`uuvplan.route.ils` for the references.  Every random choice comes from
@@ -83,7 +87,11 @@ class DELSParams:
         Most kicks (perturbation + local search) per start (on large
         instances times ``GRANULAR_MIN / n``, as is ``accept``).
     stall : int
-        A start ends after this many kicks in a row without a better route.
+        A start ends after this many kicks in a row without a better route
+        (small instances: without more value; a shorter route of the same
+        value is kept but does not reset the count - on OPLib gen1, where
+        every station is worth 1, such routes kept the searches going for
+        thousands of kicks after their last gain).
     restart : int
         Kicks without improvement after which the search returns to the
         start's best route.
@@ -94,6 +102,15 @@ class DELSParams:
         Record-to-record tolerance: a trial within this share of the start's
         best value becomes the current route, in [0, 1); the starts spread
         their tolerances around it (a portfolio, see :func:`_tolerances`).
+    race : int
+        Small instances (no granular neighbourhood): this many random start
+        routes each get ``race_kicks`` kicks on their own first, and the
+        ``starts`` best of them (distinct routes) go on to the parallel
+        searches; their kicks count against the budget, each of the
+        ``starts`` gets ``kicks - race * race_kicks / starts``.  At most
+        ``starts`` turns the race off (large instances never race).
+    race_kicks : int
+        Kicks of every race start.
     """
 
     de: DEParams = field(default_factory=lambda: DELS_DE_DEFAULTS)
@@ -103,15 +120,17 @@ class DELSParams:
     restart: int = 300
     strength: float = 0.3
     accept: float = 0.05
+    race: int = 20
+    race_kicks: int = 50
 
     def __post_init__(self) -> None:
         if not isinstance(self.de, DEParams):
             raise UuvplanError(f"de must be DEParams, got {type(self.de).__name__}")
-        for name in ("starts", "kicks", "stall", "restart"):
+        for name in ("starts", "kicks", "stall", "restart", "race", "race_kicks"):
             v = getattr(self, name)
-            if int(v) != v or v < (1 if name != "kicks" else 0):
-                raise UuvplanError(f"{name} must be an integer >= {1 if name != 'kicks' else 0}, "
-                                   f"got {v!r}")
+            low = 1 if name in ("starts", "stall", "restart") else 0
+            if int(v) != v or v < low:
+                raise UuvplanError(f"{name} must be an integer >= {low}, got {v!r}")
         if not 0.0 < self.strength <= 1.0:
             raise UuvplanError(f"strength must be in (0, 1], got {self.strength!r}")
         if not 0.0 <= self.accept < 1.0:
@@ -409,8 +428,9 @@ class MemeticSearch:
         # population: it has converged around its best by now, and a start in that basin
         # draws the others into it through the relinking kicks (measured on the OPLib sets:
         # fewer runs at the best known score); the DE's best route competes at the end
-        keys = rng.random((params.starts, self.m))
         large = self.nb.shape[1] > 0
+        race = not large and params.race > params.starts and params.kicks > 0
+        keys = rng.random((params.race if race else params.starts, self.m))
         if large:
             # large instance: every start is the base path filled by a randomised value / time
             # greedy (a random decode packs the budget with a random selection, and the
@@ -455,14 +475,61 @@ class MemeticSearch:
             accept *= f
         if params.de.time_limit is not None and time.perf_counter() - self.t0 >= params.de.time_limit:
             kicks = 0
+            race = False
+        if race:
+            starts, start_len, kicks = self._race(starts, start_len, warm_ok, kicks)
         acc = _tolerances(accept, len(start_len), large)
-        nr, _, _, self.n_kicks = _ils(starts, start_len, self.allowed, s.tt, self.nb, s.values,
+        nr, _, _, n_kicks = _ils(starts, start_len, self.allowed, s.tt, self.nb, s.values,
                                       budget, problem.start == problem.goal, self.ub, kicks,
                                       stall, restart, params.strength, self.kick_max,
-                                      acc, FILL_NOISE if large else 0.0, seed, out)
+                                      acc, FILL_NOISE if large else 0.0, not large, seed, out)
+        self.n_kicks += n_kicks
         self.n_starts = len(start_len)
         self.ils_route = out[:nr].tolist()
         return self.ils_route
+
+    def _race(self, starts: NDArray[np.int64], start_len: NDArray[np.int64], warm_ok: bool,
+              kicks: int) -> tuple[NDArray[np.int64], NDArray[np.int64], int]:
+        """Phase 2a on small instances: every random start searches alone for a few kicks.
+
+        A multi-start selection (as the elite of a GRASP or the selection of a
+        memetic algorithm, Kobeaga, Merino & Lozano 2018): which start basin
+        leads to the best route decides most of the hard instances (OPLib's
+        eil76-gen2-50: 2542 from most basins, 2550 from a few), so many cheap
+        independent starts, then the long relinked searches from the best
+        ``starts`` of them.  Returns the new starts (the previous plan kept as
+        the last when ``warm_ok``), their lengths and the kicks left per start.
+        """
+        problem, s, rng, params = self.problem, self.setup, self.rng, self.params
+        nr_race = starts.shape[0] - (1 if warm_ok else 0)
+        acc = _tolerances(params.accept, nr_race, False)
+        closed = problem.start == problem.goal
+        found: list[tuple[float, float, list[int]]] = []
+        out = np.full(self.cap, -1, dtype=np.int64)
+        for k in range(nr_race):
+            seed = int(rng.integers(1, 2**62))
+            nr, t, v, n_k = _ils(starts[k:k + 1], start_len[k:k + 1], self.allowed, s.tt, self.nb,
+                                 s.values, problem.budget, closed, self.ub, params.race_kicks,
+                                 params.stall, params.restart, params.strength, self.kick_max,
+                                 acc[k:k + 1], 0.0, True, seed, out)
+            self.n_kicks += n_k
+            found.append((v, t, out[:nr].tolist()))
+        # the best distinct routes: most value, then least time, then the earlier start
+        order = sorted(range(nr_race), key=lambda k: (-found[k][0], found[k][1], k))
+        keep: list[list[int]] = []
+        for k in order:
+            if found[k][2] not in keep:
+                keep.append(found[k][2])
+            if len(keep) == params.starts:
+                break
+        if warm_ok:
+            keep.append(starts[-1, : start_len[-1]].tolist())
+        new = np.full((len(keep), self.cap), -1, dtype=np.int64)
+        new_len = np.array([len(r) for r in keep], dtype=np.int64)
+        for k, r in enumerate(keep):
+            new[k, : len(r)] = r
+        left = max(0, kicks - round(nr_race * params.race_kicks / params.starts))
+        return new, new_len, left
 
     # ------------------------------------------------------------------ result
 

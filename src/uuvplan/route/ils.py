@@ -180,7 +180,7 @@ def _better(v, t, bv, bt):  # pragma: no cover
 
 @njit(cache=True)
 def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall_max,
-         restart, strength, kick_max, acc, fill, seed, out):  # pragma: no cover
+         restart, strength, kick_max, acc, fill, value_stall, seed, out):  # pragma: no cover
     """Parallel iterated local searches from the given start routes; best route into ``out``.
 
     Every start (row of ``routes``, ``lengths[s]`` entries, feasible) gets a
@@ -196,7 +196,9 @@ def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall
     before its first local search; ``acc[s]`` the
     record-to-record tolerance of start ``s`` (a share of its best value); after
     ``restart`` kicks without improvement a start returns to its best
-    route.  Returns (length, time, value, kicks).
+    route.  With ``value_stall`` only more value resets a start's stall
+    count (a shorter route of the same value still becomes its best).
+    Returns (length, time, value, kicks).
     """
     n = tt.shape[0]
     cap = out.shape[0]
@@ -267,10 +269,13 @@ def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall
                 continue
             tv = _value(trial, tn, val, closed)
             if _better(tv, tt_, lv[s], lt[s]):
+                if not value_stall or tv > lv[s] + _EPS * (1.0 + abs(lv[s])):
+                    stall[s] = 0
+                else:
+                    stall[s] += 1
                 ln[s], lt[s], lv[s] = tn, tt_, tv
                 for k in range(tn):
                     lb[s, k] = trial[k]
-                stall[s] = 0
                 since[s] = 0
                 if _better(tv, tt_, best_v, best_t):
                     best_n, best_t, best_v = tn, tt_, tv
