@@ -150,6 +150,37 @@ class LandMask:
         row, col, inside = self.cell_index(x, y)
         return inside & self.water[row, col]
 
+    def water_bodies(self) -> tuple[NDArray[np.int32], int]:
+        """Label of every cell's body of water (0 on land) and how many bodies there are (cached).
+
+        Cells touching at a corner count as one body (8-connectivity), the most
+        generous reading of the raster: two points in different bodies have no
+        water route at all.
+        """
+        hit = self._cache.get("bodies")
+        if hit is None:
+            from scipy import ndimage
+
+            labels, n = ndimage.label(self.water, structure=np.ones((3, 3), dtype=bool))
+            labels.setflags(write=False)
+            hit = self._cache.setdefault("bodies", (labels, int(n)))
+        return hit
+
+    def in_main_water(self, x: ArrayLike, y: ArrayLike) -> BoolArray:
+        """True where ``(x, y)`` [m] lies in the largest body of water (:meth:`water_bodies`).
+
+        Random stations go there: a lagoon or a pocket between rocks that no
+        water route joins to the rest can never be visited.
+        """
+        if self._all_water:
+            return self.is_water(x, y)
+        labels, n = self.water_bodies()
+        if n <= 1:
+            return self.is_water(x, y)
+        main = int(np.argmax(np.bincount(labels.ravel())[1:])) + 1
+        row, col, inside = self.cell_index(x, y)
+        return inside & (labels[row, col] == main)
+
     @property
     def open_sea(self) -> bool:
         """True when every cell is water (the area itself is then the only bound)."""

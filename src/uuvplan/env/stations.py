@@ -143,7 +143,8 @@ def sample_fixed_positions(
     Returns
     -------
     ndarray, shape (n, 3)
-        ``x, y, z`` [m], every ``(x, y)`` in water.
+        ``x, y, z`` [m], every ``(x, y)`` in the largest body of water
+        (:meth:`LandMask.in_main_water`), so every station can be reached.
 
     Raises
     ------
@@ -164,7 +165,8 @@ def sample_fixed_positions(
         x = rng.uniform(xmin, xmax, m)
         y = rng.uniform(ymin, ymax, m)
         z = rng.uniform(0.0, depth_max, m)
-        ok = np.flatnonzero(land.is_water(x, y))[: todo.size]
+        # Only the largest body of water: a station in a cut-off pocket could never be visited.
+        ok = np.flatnonzero(land.in_main_water(x, y))[: todo.size]
         out[todo[: ok.size]] = np.column_stack([x[ok], y[ok], z[ok]])
         todo = todo[ok.size :]
     if todo.size:

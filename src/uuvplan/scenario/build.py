@@ -90,15 +90,9 @@ def check_land(s: Scenario, land: LandMask) -> None:
 
 
 def water_bodies(land: LandMask) -> tuple[np.ndarray, int]:
-    """Label every water cell of ``land`` with its body of water (0 on land) and count them.
-
-    Cells touching at a corner count as one body (8-connectivity), the most generous
-    reading of the raster: two points in different bodies have no water route at all.
-    """
-    from scipy import ndimage
-
-    labels, n = ndimage.label(land.water, structure=np.ones((3, 3), dtype=bool))
-    return labels, int(n)
+    """Label every water cell of ``land`` with its body of water (0 on land) and count them
+    (:meth:`LandMask.water_bodies`, 8-connectivity)."""
+    return land.water_bodies()
 
 
 def check_reachable(s: Scenario, land: LandMask, xy: np.ndarray | None = None) -> None:

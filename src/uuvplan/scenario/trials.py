@@ -24,6 +24,11 @@ def _perturb_anchors(
 ) -> np.ndarray:
     out = anchors.copy()
     todo = np.arange(anchors.shape[0])
+    # A moved station stays in its own body of water (a jump across a spit into a lagoon
+    # would make it unreachable).
+    labels, n_bodies = land.water_bodies()
+    r0, c0, in0 = land.cell_index(anchors[:, 0], anchors[:, 1])
+    home = np.where(in0, labels[r0, c0], 0)
     for _ in range(tries):
         if todo.size == 0:
             break
@@ -32,6 +37,9 @@ def _perturb_anchors(
         if depth_limit is not None:  # a moved station stays above the seabed less the clearance
             cand[:, 2] = np.minimum(cand[:, 2], depth_limit(cand[:, 0], cand[:, 1]))
         ok = land.is_water(cand[:, 0], cand[:, 1])
+        if n_bodies > 1:
+            r, c, _ = land.cell_index(cand[:, 0], cand[:, 1])
+            ok &= (labels[r, c] == home[todo]) | (home[todo] == 0)
         out[todo[ok]] = cand[ok]
         todo = todo[~ok]
     if todo.size:
@@ -46,7 +54,8 @@ def perturb_network(
 
     Every station is moved by ``N(0, sigma^2)`` [m] in x and y and
     ``N(0, sigma_z^2)`` in depth (default ``sigma * depth / max(width, height)``,
-    so the shape of the volume is kept), re-drawn until it lies in water; with
+    so the shape of the volume is kept), re-drawn until it lies in water, in the
+    same body of water as before; with
     bathymetry a moved station is raised to the depth limit where it lands.
 
     For a :class:`Scenario` the result is a scenario with explicit stations
