@@ -454,3 +454,26 @@ def test_export_into_a_file_named_for_another_format(tmp_path, capsys, fmt, name
     else:
         _one_line_error(rc, err, f"--out {tmp_path / name}")
         assert not (tmp_path / name).exists()
+
+
+# -- library messages stay readable ----------------------------------------------------------------
+def test_unknown_de_strategy_lists_the_names_a_file_can_give(tmp_path, capsys):
+    path = _toml(tmp_path, '[planner.global_params]\nstrategy = "foo"\n')
+    rc, _, err = _run(capsys, "scenario", "check", path)
+    if rc == 0:  # checked only when the planner is built: the mission refuses it before flying
+        rc, _, err = _run(capsys, "mission", "--scenario", path)
+    _one_line_error(rc, err, "planner.global_params")
+    assert "'foo'" in err and "paper" in err and "rand1" in err
+    assert "or a callable" not in err  # a file cannot hold a callable
+
+
+def test_a_file_that_is_not_netcdf_gets_a_whole_sentence(tmp_path, capsys):
+    pytest.importorskip("xarray")
+    bogus = tmp_path / "x.nc"
+    bogus.write_text("not a netcdf file\n", encoding="utf-8")
+    path = _toml(tmp_path, f'[current]\nkind = "netcdf"\n[current.netcdf]\nfile = "{bogus}"\n'
+                           '[coast]\nsource = "whitsunday"\n')
+    rc, _, err = _run(capsys, "mission", "--scenario", path)
+    _one_line_error(rc, err, "current.netcdf.file")
+    assert "not a readable NetCDF file" in err
+    assert err.strip().endswith(")") and "installing add" not in err  # not cut mid-word

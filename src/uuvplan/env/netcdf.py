@@ -69,6 +69,21 @@ _X = ("x", "xc", "easting", "projection_x_coordinate")
 _Y = ("y", "yc", "northing", "projection_y_coordinate")
 
 
+def _gist(exc: BaseException, limit: int = 200) -> str:
+    """The first sentence of a library's error message, at most ``limit`` characters, cut
+    at a word (xarray's "no backend" message runs on for several sentences)."""
+    text = str(exc).strip()
+    if not text:
+        return type(exc).__name__
+    first = text.splitlines()[0]
+    end = first.find(". ")
+    if end > 0:
+        first = first[:end]
+    if len(first) > limit:
+        first = first[:limit].rsplit(" ", 1)[0] + " ..."
+    return first
+
+
 def _xarray() -> Any:
     try:
         import xarray
@@ -275,8 +290,7 @@ def load_currents(
     except FileNotFoundError as exc:
         raise DataFormatError(f"{path_s}: no such file") from exc
     except Exception as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise DataFormatError(f"{path_s}: not a readable NetCDF file ({first[:200]})") from exc
+        raise DataFormatError(f"{path_s}: not a readable NetCDF file ({_gist(exc)})") from exc
     with ds:
         return _load(ds, path_s, _as_anchor(anchor), bounds, depth, depth_average, time_origin, mission_time, shape)
 

@@ -141,8 +141,8 @@ class DEParams:
             raise UuvplanError(f"crossover must be in [0, 1], got {self.crossover!r}")
         if isinstance(self.strategy, str) and self.strategy not in STRATEGIES:
             raise UuvplanError(
-                f"strategy {self.strategy!r} is unknown; use one of {sorted(STRATEGIES)} "
-                "or a callable"
+                f"strategy {self.strategy!r} is unknown; use one of {', '.join(sorted(STRATEGIES))} "
+                "(from Python also a callable)"
             )
         if not isinstance(self.strategy, str) and not callable(self.strategy):
             raise UuvplanError("strategy must be a strategy name or a callable")
