@@ -38,7 +38,7 @@ import heapq
 import logging
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -377,6 +377,29 @@ def _solve_dynamic(problem: LegProblem, lat: _Lattice, params: GraphParams) -> l
     return path[::-1]
 
 
+def _no_route_reason(problem: LegProblem, params: GraphParams) -> str:
+    """Why the lattice holds no route: the current (a route exists in still water) or the
+    geometry (land, obstacles, bounds)."""
+    if not _still(problem.current):
+        from uuvplan.env.currents import UniformCurrent
+
+        calm = replace(problem, current=UniformCurrent(0.0, 0.0))
+        still = _Lattice(calm, params, 2.0)
+        route = _solve_static(calm, still, params) if _static_obstacles(calm) else _solve_dynamic(calm, still, params)
+        if route is not None:
+            return ("graph planner found no route the vehicle can fly against the current (it beats the "
+                    f"vehicle's {problem.speed:g} m/s or its limits on every way to the goal); a route "
+                    "exists in still water, so wait for the current to turn or choose another goal")
+    return "graph planner found no water route from start to goal; check land, obstacles and bounds"
+
+
+def _still(current: Any) -> bool:
+    """True for a field known to be zero everywhere (a uniform current of 0 m/s)."""
+    from uuvplan.env.currents import UniformCurrent
+
+    return isinstance(current, UniformCurrent) and current.u == 0.0 and current.v == 0.0
+
+
 def graph_path(problem: LegProblem, params: GraphParams | None = None) -> PathResult:
     """Near time-optimal path on a current-aware lattice (see module docs).
 
@@ -392,16 +415,12 @@ def graph_path(problem: LegProblem, params: GraphParams | None = None) -> PathRe
     lat = None
     for widen in (1.0, 2.0):
         lat = _Lattice(problem, params, widen)
-        if not (lat.ok.ravel()[lat.start] or True):
-            break
         nodes = _solve_static(problem, lat, params) if steady else _solve_dynamic(problem, lat, params)
         if nodes is not None:
             break
         log.info("graph planner: no route on the lattice, widening it")
     if nodes is None or lat is None:
-        raise InfeasibleProblemError(
-            "graph planner found no water route from start to goal; check land, obstacles and bounds"
-        )
+        raise InfeasibleProblemError(_no_route_reason(problem, params))
     pts = lat.xyz(np.asarray(nodes, dtype=np.intp))
     pts[0] = problem.start
     pts[-1] = problem.goal
