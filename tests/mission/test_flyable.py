@@ -140,3 +140,16 @@ def test_default_missions_that_succeed_are_flyable(seed):
     bad = _recheck(result, mission.world, mission.vehicle.speed)
     assert result.success, result.summary()
     assert not any(bad.values()), bad
+
+
+@pytest.mark.slow
+def test_the_readme_graph_mission_is_flyable():
+    # README: `uuvplan mission --seed 7 --global de-ls --local graph`.  Its goal leg once had no
+    # flyable graph plan (the entry arc ran into an obstacle) and was flown through a kink; the
+    # goal leg now gets the DE run as a last resort.
+    from uuvplan.mission import MissionOptions
+
+    result, mission = _fly(default_scenario(), 7, MissionOptions(global_method="de-ls", local_method="graph"))
+    bad = _recheck(result, mission.world, mission.vehicle.speed)
+    assert result.success, result.summary()
+    assert not any(bad.values()), bad

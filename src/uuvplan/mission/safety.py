@@ -238,7 +238,8 @@ class LegSafety:
         more is tried.  Otherwise DE runs again, warm-started from that route
         (a larger budget when the route itself is not flyable, e.g. a kink at
         the junction; the goal (``must_reach``) gets that run even without a
-        lattice route).  The best flyable and safe plan wins; otherwise the
+        lattice route, and with another local planner when none of its plans
+        is flyable).  The best flyable and safe plan wins; otherwise the
         least violating one is returned, and the caller drops the target (the
         goal: flies it, and the flown violations are recorded).
         """
@@ -252,10 +253,15 @@ class LegSafety:
             lattice = None
         if lattice is not None:
             candidates.append(lattice)
-        if self.options.local_method == "de" and (lattice is not None or must_reach):
+        de_local = self.options.local_method == "de"
+        # Another planner's goal leg with no flyable plan gets the DE run too: the goal must be
+        # flown, and a flyable DE plan beats flying a kink.
+        last_resort = must_reach and not any(flyable(c) for c in candidates)
+        if (de_local and (lattice is not None or must_reach)) or last_resort:
             # A least-violating plan is better than none for the goal.
             budget = {} if lattice is not None and flyable(lattice) else {"pop_size": 40, "max_generations": 300}
-            params = path_params("de", {**self.options.local_params, **budget})
+            own = self.options.local_params if de_local else {}  # the table holds the other planner's keys
+            params = path_params("de", {**own, **budget})
             try:
                 candidates.append(plan_path(problem, method="de", rng=rng, params=params, warm_start=lattice))
             except UuvplanError as exc:
