@@ -33,6 +33,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import logging
+import math
 import time
 from collections.abc import Callable
 from typing import Any
@@ -160,7 +161,7 @@ class Mission:
         self.planning_time = 0.0
         self._t_wall0 = time.perf_counter()
         self._plan: RoutePlan | None = None
-        self._blocked: dict[int, float] = {}  # station -> time until which an obstacle covers it
+        self._blocked: dict[int, float] = {}  # station -> time until which it is not planned (an obstacle covers it, or the current stopped the vehicle: retry_after)
         self.done = False
         self.reached_goal = False
         self.message = ""
@@ -386,6 +387,10 @@ class Mission:
         if not reached and target != self.goal:
             if outcome is LegOutcome.TARGET_BLOCKED:
                 self._blocked[int(target)] = st.t + self.options.obstacle_horizon
+            elif outcome in (LegOutcome.NO_FLYABLE_PATH, LegOutcome.ABANDONED) and math.isfinite(
+                    self.options.retry_after):
+                # The current that stopped the vehicle varies in time: try again later.
+                self._blocked[int(target)] = st.t + self.options.retry_after
             else:
                 st.missed.add(int(target))
         record = LegRecord(

@@ -90,6 +90,11 @@ class MissionOptions:
     leg_time_quantile : float
         Which quantile of the observed ratios is the correction (0.5: the
         median; higher is more cautious and leaves more time unused).
+    retry_after : float
+        A station left because no path within the limits was found, or whose
+        leg was abandoned (the track lost again and again), may be planned
+        again this many seconds [s] later: the time-varying current that
+        stopped the vehicle changes (``inf``: never, the station is given up).
     global_params, local_params : dict
         Extra planner parameters passed through to the planners.
     """
@@ -110,6 +115,7 @@ class MissionOptions:
     late_tolerance: float = 0.0
     spare_time_fraction: float = 0.05
     obstacle_horizon: float = 600.0
+    retry_after: float = 1800.0
     goal_zone: float = 150.0
     max_refinements_per_leg: int = 6
     target_move_fraction: float = 0.2
@@ -125,7 +131,7 @@ class MissionOptions:
             raise ScenarioError(
                 f"leg_time_estimate: {self.leg_time_estimate!r} is not one of {', '.join(LEG_TIME_ESTIMATES)}"
             )
-        for name in ("check_interval", "exact_time_limit", "obstacle_horizon"):
+        for name in ("check_interval", "exact_time_limit", "obstacle_horizon", "retry_after"):
             if not getattr(self, name) > 0:
                 raise ScenarioError(f"{name}: must be > 0 s, got {getattr(self, name)}")
         for name in ("current_change_threshold", "drift_threshold", "late_tolerance", "target_move_fraction",
