@@ -27,7 +27,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import math
 import statistics
 import time
 from typing import Any
@@ -42,25 +41,25 @@ PAPER = {"value": 40.5, "visited": 10.0, "replans": 4.1, "residual": 356.3, "cpu
 
 
 class _MarchMeter:
-    """Counts the paths and segments :meth:`FastMotion.motion` marches, and the seconds it takes."""
+    """Counts the paths and segments :meth:`FastMotion.march` marches, and the seconds it takes
+    (every population cost and every :meth:`FastMotion.motion` goes through it)."""
 
     def __init__(self) -> None:
         self.paths = self.segments = 0
         self.seconds = 0.0
-        self._motion = fastmotion.FastMotion.motion
+        self._march = fastmotion.FastMotion.march
         meter = self
 
-        def motion(fm: Any, points: Any, speed: float, limits: Any) -> Any:
+        def march(fm: Any, paths: Any, speed: float, limits: Any) -> Any:
             t0 = time.perf_counter()
-            out = meter._motion(fm, points, speed, limits)
+            out = meter._march(fm, paths, speed, limits)
             meter.seconds += time.perf_counter() - t0
-            shape = points.shape
-            n_paths = math.prod(shape[:-2])
+            n_paths, n = paths.shape[0], paths.shape[1]
             meter.paths += n_paths
-            meter.segments += n_paths * (shape[-2] - 1)
+            meter.segments += n_paths * (n - 1)
             return out
 
-        fastmotion.FastMotion.motion = motion  # type: ignore[method-assign]
+        fastmotion.FastMotion.march = march  # type: ignore[method-assign]
 
     def take(self) -> tuple[int, int, float]:
         """(paths, segments, seconds) since the last call."""
