@@ -150,16 +150,21 @@ def _perturb(r, nr, inr, allowed, tt, nb, pos, val, budget, fwd, bwd, buf, tabu,
                 inr[c] = True
                 keep[c] = True
                 added += 1
+        ordered = False
         if added > 0:
             _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos)
             t = _time(r, nr, tt)
+            n1 = nr
             nr, t = _drop(r, nr, inr, tt, val, budget, t, keep)
             for q in range(allowed.shape[0]):
                 keep[allowed[q]] = False
             if not t <= budget:
                 return nr, t
-    if kind >= 2:
-        _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos)
+            # nothing dropped: the route is as _tsp_opt left it, and a second call
+            # could only scan it again without a move (the same routes either way)
+            ordered = nr == n1
+        if not ordered:
+            _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos)
     t = _time(r, nr, tt)
     n0 = nr
     nr, t = _add(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, 0.5, state)
