@@ -192,6 +192,27 @@ def _chain_time(r, i, j, tt):  # pragma: no cover
 
 
 @njit(cache=True)
+def _chain_into_edge(r, p, tt, si, sj, inner, inner_rev, both, best, bp, brev):  # pragma: no cover
+    """Or-opt: the chain ``si .. sj`` (time ``inner``, reversed ``inner_rev``) inserted into edge
+    ``(r[p], r[p+1])``, forwards and (``both``) reversed; the better of it and ``(best, bp, brev)``."""
+    u = r[p]
+    w = r[p + 1]
+    base = tt[u, w]
+    add = tt[u, si] + inner + tt[sj, w] - base
+    if add < best:
+        best = add
+        bp = p
+        brev = False
+    if both:
+        add = tt[u, sj] + inner_rev + tt[si, w] - base
+        if add < best:
+            best = add
+            bp = p
+            brev = True
+    return best, bp, brev
+
+
+@njit(cache=True)
 def _move_chain(r, nr, buf, i, j, bp, brev):  # pragma: no cover
     """Move the chain ``r[i..j]`` (reversed with ``brev``) after position ``bp``, in place via ``buf``."""
     m = 0
@@ -280,20 +301,7 @@ def _or_opt(r, nr, tt, buf):  # pragma: no cover
                 for p in range(nr - 1):
                     if p >= i - 1 and p <= j:
                         continue  # the edge touches the chain
-                    u = r[p]
-                    v = r[p + 1]
-                    base = tt[u, v]
-                    add = tt[u, si] + inner + tt[sj, v] - base
-                    if add < best:
-                        best = add
-                        bp = p
-                        brev = False
-                    if seg > 1:
-                        add = tt[u, sj] + inner_rev + tt[si, v] - base
-                        if add < best:
-                            best = add
-                            bp = p
-                            brev = True
+                    best, bp, brev = _chain_into_edge(r, p, tt, si, sj, inner, inner_rev, seg > 1, best, bp, brev)
                 if bp >= 0:
                     _move_chain(r, nr, buf, i, j, bp, brev)
                     improved = True
@@ -390,20 +398,8 @@ def _g_or_opt(r, nr, tt, buf, nb, kk, inr, pos):  # pragma: no cover
                         for p in (ea, eb):
                             if p < 0 or (p >= i - 1 and p <= j):
                                 continue  # no edge, or it touches the chain
-                            u = r[p]
-                            w = r[p + 1]
-                            base = tt[u, w]
-                            add = tt[u, si] + inner + tt[sj, w] - base
-                            if add < best:
-                                best = add
-                                bp = p
-                                brev = False
-                            if seg > 1:
-                                add = tt[u, sj] + inner_rev + tt[si, w] - base
-                                if add < best:
-                                    best = add
-                                    bp = p
-                                    brev = True
+                            best, bp, brev = _chain_into_edge(r, p, tt, si, sj, inner, inner_rev, seg > 1, best,
+                                                              bp, brev)
                 if bp >= 0:
                     _move_chain(r, nr, buf, i, j, bp, brev)
                     _set_pos(r, nr, pos)
