@@ -274,20 +274,24 @@ def test_zero_sway_limit_is_refused_by_the_scenario(tmp_path, capsys):
     _one_line_error(rc, err, "vehicle.sway_max")
 
 
-def test_goal_beyond_the_battery_in_still_water_warns(tmp_path):
-    from uuvplan.scenario import load_scenario
-
+def _two_station_scenario(tmp_path, budget: float):
     # start (6500, 500), goal (8500, 9000): 8732 m straight; at min(speed, surge_max) = 2.7 m/s
-    # that is 3234 s, more than the 1000 s budget.
-    path = _toml(tmp_path, """
+    # that is 3234 s.
+    return _toml(tmp_path, f"""
 [network]
 n_stations = 2
 goal = 2
 stations = [[6500.0, 500.0, 10.0, 0.0], [8500.0, 9000.0, 10.0, 5.0]]
 [mission]
-time_budget = 1000.0
+time_budget = {budget}
 reserve = 10.0
 """)
+
+
+def test_goal_beyond_the_battery_in_still_water_warns(tmp_path):
+    from uuvplan.scenario import load_scenario
+
+    path = _two_station_scenario(tmp_path, 1000.0)  # less than the 3234 s needed
     with pytest.warns(UuvplanWarning, match=r"mission\.time_budget: 1000 s .* 3234 s .* 8732 m"):
         load_scenario(path)
 
@@ -295,16 +299,7 @@ reserve = 10.0
 def test_goal_within_the_battery_does_not_warn(tmp_path, recwarn):
     from uuvplan.scenario import load_scenario
 
-    path = _toml(tmp_path, """
-[network]
-n_stations = 2
-goal = 2
-stations = [[6500.0, 500.0, 10.0, 0.0], [8500.0, 9000.0, 10.0, 5.0]]
-[mission]
-time_budget = 3300.0
-reserve = 10.0
-""")
-    load_scenario(path)
+    load_scenario(_two_station_scenario(tmp_path, 3300.0))
     assert not [w for w in recwarn if issubclass(w.category, UuvplanWarning)]
 
 
