@@ -177,7 +177,9 @@ class LandMask:
         labels, n = self.water_bodies()
         if n <= 1:
             return self.is_water(x, y)
-        main = int(np.argmax(np.bincount(labels.ravel())[1:])) + 1
+        main = self._cache.get("main_body")
+        if main is None:  # the label of the largest body, counted once per mask
+            main = self._cache.setdefault("main_body", int(np.argmax(np.bincount(labels.ravel())[1:])) + 1)
         row, col, inside = self.cell_index(x, y)
         return inside & (labels[row, col] == main)
 
