@@ -27,3 +27,13 @@ def test_a_land_wall_is_still_blamed_on_the_geometry() -> None:
     p = LegProblem([200, 1000, 0], [3200, 1000, 0], current=UniformCurrent(0.3, 0.0), land=land, bounds=BOUNDS)
     with pytest.raises(InfeasibleProblemError, match="check land, obstacles and bounds"):
         plan_path(p, method="graph")
+
+
+def test_the_reason_survives_a_process_boundary() -> None:
+    import pickle
+
+    p = LegProblem([200, 1000, 0], [3200, 1000, 0], current=UniformCurrent(-3.5, 0.0), bounds=BOUNDS)
+    with pytest.raises(InfeasibleProblemError) as info:
+        plan_path(p, method="graph")
+    again = pickle.loads(pickle.dumps(info.value))
+    assert isinstance(again, InfeasibleProblemError) and "against the current" in str(again)

@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from uuvplan.env.currents import UniformCurrent
 from uuvplan.env.obstacles import StaticCircles, swept_clearance
 from uuvplan.errors import InfeasibleProblemError
 
@@ -377,26 +378,44 @@ def _solve_dynamic(problem: LegProblem, lat: _Lattice, params: GraphParams) -> l
     return path[::-1]
 
 
+_NO_ROUTE = "graph planner found no water route from start to goal; check land, obstacles and bounds"
+
+
+class NoLatticeRoute(InfeasibleProblemError):
+    """No lattice route joins start and goal.  The message says why: the current (a route
+    exists in still water) or the geometry.  It is worked out (one more lattice search) only
+    when the message is read: planners that catch the error and go on never pay for it."""
+
+    def __init__(self, problem: LegProblem, params: GraphParams) -> None:
+        super().__init__(_NO_ROUTE)
+        self._problem, self._params = problem, params
+        self._text: str | None = None
+
+    def __str__(self) -> str:
+        if self._text is None:
+            self._text = _no_route_reason(self._problem, self._params)
+        return self._text
+
+    def __reduce__(self) -> tuple[Any, tuple[str]]:  # across processes: the plain error, message read
+        return InfeasibleProblemError, (str(self),)
+
+
 def _no_route_reason(problem: LegProblem, params: GraphParams) -> str:
     """Why the lattice holds no route: the current (a route exists in still water) or the
     geometry (land, obstacles, bounds)."""
     if not _still(problem.current):
-        from uuvplan.env.currents import UniformCurrent
-
         calm = replace(problem, current=UniformCurrent(0.0, 0.0))
         still = _Lattice(calm, params, 2.0)
         route = _solve_static(calm, still, params) if _static_obstacles(calm) else _solve_dynamic(calm, still, params)
         if route is not None:
             return ("graph planner found no route the vehicle can fly against the current (it beats the "
                     f"vehicle's {problem.speed:g} m/s or its limits on every way to the goal); a route "
-                    "exists in still water, so wait for the current to turn or choose another goal")
-    return "graph planner found no water route from start to goal; check land, obstacles and bounds"
+                    "exists in still water: plan at another time or choose another goal")
+    return _NO_ROUTE
 
 
 def _still(current: Any) -> bool:
     """True for a field known to be zero everywhere (a uniform current of 0 m/s)."""
-    from uuvplan.env.currents import UniformCurrent
-
     return isinstance(current, UniformCurrent) and current.u == 0.0 and current.v == 0.0
 
 
@@ -420,7 +439,7 @@ def graph_path(problem: LegProblem, params: GraphParams | None = None) -> PathRe
             break
         log.info("graph planner: no route on the lattice, widening it")
     if nodes is None or lat is None:
-        raise InfeasibleProblemError(_no_route_reason(problem, params))
+        raise NoLatticeRoute(problem, params)
     pts = lat.xyz(np.asarray(nodes, dtype=np.intp))
     pts[0] = problem.start
     pts[-1] = problem.goal
