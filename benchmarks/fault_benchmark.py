@@ -19,7 +19,7 @@ seeds.  A run is judged by an independent re-check of what was flown:
 
 Usage::
 
-    python benchmarks/fault_benchmark.py [--seeds 3] [--fault NAME ...] [--limit 120]
+    python benchmarks/fault_benchmark.py [--seeds 3] [--fault NAME ...] [--limit 120] [--sonar-interval S]
 
 prints one row per fault: runs, honest verdicts, false successes (target 0), crashes
 (target 0), and the verdicts seen.  ``tests/mission/test_faults.py`` (``-m slow``) runs
@@ -380,6 +380,28 @@ def fault_obstacle_on_path(seed: int, limit: float) -> Outcome:
     return outcome
 
 
+def fault_obstacle_close_ahead(seed: int, limit: float) -> Outcome:
+    """A 40-100 m obstacle appears on the second leg's path 150-300 m ahead of the vehicle,
+    closer than one check interval of travel: only the sonar scans between checks see it
+    in time (``MissionOptions.sonar_interval``)."""
+    scenario, world, clean = _clean(seed)
+    leg = clean.legs[min(1, len(clean.legs) - 1)]
+    plan = next(p for p in clean.local_plans if p.leg == leg.index)
+    rng = np.random.default_rng(1000 + seed)
+    pts = np.asarray(plan.points, dtype=float)
+    times = np.asarray(plan.times, dtype=float)
+    t_spawn = leg.t_start + rng.uniform(0.2, 0.4) * (leg.t_end - leg.t_start)
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts[:, :2], axis=0).T))])
+    here = float(np.interp(t_spawn, times, along))  # where the plan puts the vehicle then
+    at = min(here + rng.uniform(150.0, 300.0), 0.8 * float(along[-1]))
+    x, y = float(np.interp(at, along, pts[:, 0])), float(np.interp(at, along, pts[:, 1]))
+    popup = PopUpObstacle(x, y, float(rng.uniform(40.0, 100.0)), t_spawn)
+    outcome = fly("obstacle-close-ahead", seed, scenario, dataclasses.replace(world, moving_obstacles=popup),
+                  FAST, limit)  # fmt: skip
+    outcome.injected = {"x": x, "y": y, "radius": popup.radius, "t": t_spawn}
+    return outcome
+
+
 def fault_overrun(seed: int, limit: float) -> Outcome:
     """Legs overrun: an unforecast 1.2 m/s head current, with a budget of 1.15 times the
     clean mission's time and a 300 s reserve; the overrun eats the reserve."""
@@ -519,6 +541,7 @@ FAULTS: dict[str, Callable[[int, float], Outcome]] = {
     "goal-dies": fault_goal_dies,
     "current-spike": fault_current_spike,
     "obstacle-on-path": fault_obstacle_on_path,
+    "obstacle-close-ahead": fault_obstacle_close_ahead,
     "overrun": fault_overrun,
     "path-planner-raises": fault_path_planner_raises,
     "route-planner-raises": fault_route_planner_raises,
@@ -547,7 +570,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fault", action="append", choices=sorted(FAULTS), help="only these faults")
     ap.add_argument("--limit", type=float, default=DEFAULT_LIMIT, help="seconds per run before it is a hang")
     ap.add_argument("-v", "--verbose", action="store_true", help="one line per run")
+    ap.add_argument("--sonar-interval", type=float, default=None,
+                    help="seconds between sonar scans (inf: checks only, the paper's loop; default: "
+                         "MissionOptions')")
     args = ap.parse_args(argv)
+    if args.sonar_interval is not None:
+        global FAST
+        FAST = dataclasses.replace(FAST, sonar_interval=args.sonar_interval)
     names = args.fault or list(FAULTS)
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     print(f"{'fault':<22} {'runs':>4} {'honest':>6} {'false success':>13} {'crashes':>7}  verdicts")

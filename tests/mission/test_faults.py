@@ -62,6 +62,16 @@ def test_a_dead_station_is_never_visited_after_its_death(name, seed):
         assert not outcome.result.success and not outcome.result.reached_goal
 
 
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("name", ["obstacle-on-path", "obstacle-close-ahead"])
+def test_an_obstacle_that_appears_ahead_is_not_hit(name, seed):
+    """The sonar scans between checks see it in time (the re-check finds no contact)."""
+    outcome = fb.run_fault(name, seed)
+    assert outcome.kind == "flown", outcome.detail
+    assert not outcome.problems, outcome.problems
+    assert outcome.result is not None and not outcome.result.collisions
+
+
 def test_the_faults_are_real():
     """The injected pieces do what they claim (independent of the loop)."""
     import numpy as np

@@ -70,8 +70,10 @@ class Execution:
         pts = np.asarray(path.points, dtype=float)
         k0 = int(np.argmin(np.linalg.norm(pts - st.position, axis=1)))
         pts = pts[k0:]
+        off = 0  # sample i of pts is sample k0 + i - off of the path
         if float(np.linalg.norm(pts[0] - st.position)) > 1e-6:
             pts = np.vstack([st.position[None, :], pts])
+            off = 1
         if pts.shape[0] < 2:
             st.position = pts[-1].copy()
             return FollowOutcome.ARRIVED
@@ -89,11 +91,17 @@ class Execution:
         stop = watch.before_start(path, k0, watching)
         if stop is not None:
             return stop
+        scans = watch.sonar_reset()
         k = 0
         while k < last:
             t_check = times[k] + self.check_interval
             k_next = int(np.searchsorted(times, t_check, side="left"))
             k_next = min(max(k_next, k + 1), last)
+            if scans:
+                # The sonar between checks: a contact with something new calls the check now.
+                alarm = watch.sonar_alarm(path, k0 - off, times, k, k_next)
+                if alarm is not None:
+                    k_next = alarm
             self.advance(pts[k : k_next + 1], times[k : k_next + 1], flown, k)
             k = k_next
             if k >= last:
@@ -101,6 +109,8 @@ class Execution:
             stop = watch.at_check(path, k0 + k, pts[k:], watching)
             if stop is not None:
                 return stop
+            if scans:
+                watch.sonar_reset()
         if last < n - 1:
             self.events.add(EventKind.TRACK_LOST, st.t)
             return FollowOutcome.TRACK_LOST

@@ -49,6 +49,12 @@ class MissionOptions:
     check_interval : float
         Mission time [s] between two looks at the sensed environment during a
         leg.
+    sonar_interval : float
+        Between two checks the sonar scans every this many seconds [s].  A
+        moving obstacle that the last look had not sensed (it came into range,
+        or appeared) and that meets the path ahead before the next check could
+        react (within ``check_interval``) calls the check at once.  ``inf``:
+        no scans, checks only every ``check_interval`` (the paper's loop).
     current_change_threshold : float
         Relative change of the predicted remaining leg time (current estimate
         now versus at planning) that triggers a local refinement.
@@ -110,6 +116,7 @@ class MissionOptions:
     reserve: float | None = None
     capture_radius: float | None = None
     check_interval: float = 120.0
+    sonar_interval: float = 10.0
     current_change_threshold: float = 0.10
     drift_threshold: float = 0.05
     late_tolerance: float = 0.0
@@ -131,7 +138,7 @@ class MissionOptions:
             raise ScenarioError(
                 f"leg_time_estimate: {self.leg_time_estimate!r} is not one of {', '.join(LEG_TIME_ESTIMATES)}"
             )
-        for name in ("check_interval", "exact_time_limit", "obstacle_horizon", "retry_after"):
+        for name in ("check_interval", "sonar_interval", "exact_time_limit", "obstacle_horizon", "retry_after"):
             if not getattr(self, name) > 0:
                 raise ScenarioError(f"{name}: must be > 0 s, got {getattr(self, name)}")
         for name in ("current_change_threshold", "drift_threshold", "late_tolerance", "target_move_fraction",

@@ -6,10 +6,17 @@ arrival, finishing the leg would no longer leave time for the goal, or the
 rest of the path must be refined (:func:`~uuvplan.mission.triggers.refine_reason`).
 Once a leg is out of refinements (``watch=False``) only the safety-critical
 checks remain: target death, goal danger and obstacle contact.
+
+Between two checks the sonar scans every ``sonar_interval`` seconds
+(:meth:`LegWatch.sonar_alarm`): a moving obstacle it had not sensed at the
+last look (one that came into range, or appeared) that meets the path ahead
+within one check interval calls the check at once, so the vehicle does not
+fly into an obstacle it could see.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -17,7 +24,7 @@ from numpy.typing import NDArray
 
 from uuvplan.mission.legtime import LegTimeModel
 from uuvplan.mission.options import MissionOptions
-from uuvplan.mission.safety import LegSafety
+from uuvplan.mission.safety import LegSafety, near_contact
 from uuvplan.mission.state import EventKind, EventLog, FollowOutcome, VehicleState
 from uuvplan.mission.triggers import PathReview, goal_in_danger, refine_reason
 from uuvplan.mission.vehicle import VehicleSpec
@@ -25,6 +32,9 @@ from uuvplan.path import PathResult
 from uuvplan.path.kinematics import pass_times, segment_motion
 
 FloatArray = NDArray[np.float64]
+
+#: A sensed obstacle whose radius grew by more than this [m] since the last look counts as new.
+SONAR_GROWTH = 1.0
 
 
 class LegWatch:
@@ -68,6 +78,7 @@ class LegWatch:
         self.target = target
         self.capture_radius = capture_radius
         self.events = events
+        self._seen: dict[int, float] = {}
 
     def before_start(self, path: PathResult, k0: int, watch: bool) -> FollowOutcome | None:
         """The check before following ``path`` from its sample ``k0``: the target blocked."""
@@ -95,6 +106,65 @@ class LegWatch:
             return None
         reason = self._disturbance(path, k, snap)
         return None if reason is None else self._refine(reason)
+
+    # ------------------------------------------------------------------ the sonar between checks
+    def sonar_reset(self) -> bool:
+        """What the sonar senses now becomes what is known (a path taken up, a check made).
+
+        Returns whether scans between checks can see anything new: they are on
+        and the world has moving obstacles (the static ones are charted).
+        """
+        self._seen = self._sonar_picture(self.state.t, self.state.position)
+        return math.isfinite(self.options.sonar_interval) and bool(self.world.moving_obstacles.count)
+
+    def sonar_alarm(self, path: PathResult, base: int, times: FloatArray, k: int, k_end: int) -> int | None:
+        """The first sample in ``(k, k_end)`` at which a sonar scan sees a contact, or ``None``.
+
+        ``times`` are the pass times [s] of the samples being flown, whose sample
+        ``i`` is sample ``base + i`` of ``path``; scans are ``sonar_interval``
+        apart from ``times[k]``.  A scan that senses a moving obstacle the last
+        look did not (it came into range, or grew: one that appeared) judges the
+        world as then known: a contact is a known obstacle meeting the path
+        ahead within one check interval, the path's own predicted times taken
+        from the scan on.  What was known at the last look was judged by it.
+        """
+        step = float(self.options.sonar_interval)
+        t_scan = float(times[k]) + step
+        points = np.asarray(path.points, dtype=float)
+        while True:
+            ks = int(np.searchsorted(times, t_scan, side="left"))
+            if ks >= k_end:
+                return None
+            ks = max(ks, k + 1)
+            t = float(times[ks])
+            j = base + ks
+            now = self._sonar_picture(t, points[j])
+            if any(i not in self._seen or r > self._seen[i] + SONAR_GROWTH for i, r in now.items()):
+                self._seen = now
+                if self._imminent(path, j, t, points[j]):
+                    return ks
+            t_scan = max(t_scan + step, t + 1e-9)
+
+    def _sonar_picture(self, t: float, xyz: FloatArray) -> dict[int, float]:
+        """Radius [m] of every moving obstacle the sonar at ``xyz`` senses at ``t``, by index."""
+        idx = self.world.sensed_moving(t, xyz)
+        if not idx.size:
+            return {}
+        radius = np.asarray(self.world.moving_obstacles.circles(t)[2], dtype=float)
+        return {int(i): float(radius[i]) for i in idx}
+
+    def _imminent(self, path: PathResult, j: int, t: float, xyz: FloatArray) -> bool:
+        """Whether what the vehicle at ``xyz`` knows at ``t`` meets ``path`` from its sample ``j``
+        within one check interval (the path's predicted times, shifted to start at ``t``)."""
+        pts = np.asarray(path.points, dtype=float)[j:]
+        if pts.shape[0] < 2:
+            return False
+        obstacles = self.world.known_obstacles(t, xyz)
+        if not obstacles.count:
+            return False
+        planned = np.asarray(path.times, dtype=float)[j:]
+        est = t + (planned - planned[0])
+        return near_contact(obstacles, pts, est, t, self.options.goal_zone, self.options.check_interval)
 
     # ------------------------------------------------------------------ the checks
     def _snapshot(self) -> Any:
