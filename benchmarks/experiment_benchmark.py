@@ -15,7 +15,9 @@ Usage::
 The 1-worker measurement runs the first ``--scaling-n`` Monte Carlo runs in this process;
 the N-worker measurement runs all ``--n`` on a process pool; both are timed from a fresh
 output directory, and the runs they share must be identical (same seed, same results,
-whichever executor).  Timings are wall-clock and noisy on a shared machine.
+whichever executor).  The speed-up is taken on the same runs: the sum of the pool's runs'
+own wall times against the pool's wall time (the first ``--scaling-n`` runs are a
+different mix of station counts).  Timings are wall-clock and noisy on a shared machine.
 """
 
 from __future__ import annotations
@@ -95,8 +97,15 @@ def main(argv: list[str] | None = None) -> int:
         print("|---|---|---|---|")
         print(f"| 1 | {k} | {t_one:.1f} | {rpm_one:.1f} |")
         print(f"| {args.workers} | {args.n} | {t_many:.1f} | {rpm_many:.1f} |")
-        print(f"\nspeed-up {rpm_many / rpm_one:.2f}x with {args.workers} workers; "
-              f"shared runs identical across executors: {'yes' if same else 'NO'}")  # fmt: skip
+        # The first k runs and all n differ in work (station counts are drawn per run), so the
+        # speed-up is measured on the same runs: the sum of their own times against the pool's wall.
+        work = sum(float((r.result or {}).get("wall_time", 0.0)) for r in many.experiment.records)
+        print(f"\nspeed-up {work / t_many:.2f}x with {args.workers} workers on the same {args.n} runs "
+              f"(their own times add up to {work:.1f} s; parallel efficiency "
+              f"{100.0 * work / (args.workers * t_many):.0f} %); shared runs identical across "
+              f"executors: {'yes' if same else 'NO'}")  # fmt: skip
+        print(f"(runs / min of the first {k} on 1 worker against all {args.n}: {rpm_many / rpm_one:.2f}x, "
+              "a different mix of station counts)")
         verdict = "meets" if per100 <= TARGET_SECONDS_PER_100 else "MISSES"
         print(
             f"100 runs at this rate: {per100:.0f} s ({verdict} the {TARGET_SECONDS_PER_100:.0f} s target)"
