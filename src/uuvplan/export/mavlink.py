@@ -10,7 +10,8 @@ Conventions (ArduSub):
   above mean sea level) would shift every depth by the local sea-level offset.
 * depth is written as a NEGATIVE altitude (``alt = -z``), the ArduSub
   convention: 25 m deep is ``-25``.
-* ``param1`` (hold time) is 0 s, ``param2`` the acceptance radius [m]
+* ``param1`` (hold time) is 0 s, except where the vehicle waited for a way
+  through the current (``Waypoints.hold``), ``param2`` the acceptance radius [m]
   (0: the autopilot's default, ``WPNAV_RADIUS``), ``param3`` 0, ``param4``
   (yaw) 0: ArduSub ignores it for pass-through waypoints.
 * the ``.waypoints`` (WPL) file starts with the home item (sequence 0, frame
@@ -58,9 +59,15 @@ def cruise_speed(result: MissionResult, wp: Waypoints) -> float:
     return max(length / float(wp.t[-1] - wp.t[0]), 0.1)
 
 
+def _hold_param(seconds: float) -> float | int:
+    """``param1``: the hold time [s] (0 written as the integer it always was)."""
+    return float(seconds) if seconds > 0 else 0
+
+
 def write_qgc_plan(result: MissionResult, wp: Waypoints, path: Path, accept_radius: float = 0.0) -> None:
     """Write a QGroundControl ``.plan`` file (see the module docstring)."""
     lon, lat, alt = _geo_waypoints(result, wp, "qgc-plan")
+    hold = wp.hold_times()
     items = []
     for i in range(len(wp)):
         items.append(
@@ -70,7 +77,7 @@ def write_qgc_plan(result: MissionResult, wp: Waypoints, path: Path, accept_radi
                 "command": MAV_CMD_NAV_WAYPOINT,
                 "doJumpId": i + 1,
                 "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
-                "params": [0, accept_radius, 0, 0, float(lat[i]), float(lon[i]), float(alt[i])],
+                "params": [_hold_param(hold[i]), accept_radius, 0, 0, float(lat[i]), float(lon[i]), float(alt[i])],
                 "Altitude": float(alt[i]),
                 "AltitudeMode": 1,
                 "AMSLAltAboveTerrain": None,
@@ -104,12 +111,13 @@ def wpl_rows(result: MissionResult, wp: Waypoints, accept_radius: float = 0.0) -
     ``MAV_CMD_NAV_WAYPOINT`` per waypoint in frame 3 with ``alt = -depth`` [m].
     """
     lon, lat, alt = _geo_waypoints(result, wp, "qgc-wpl")
+    hold = wp.hold_times()
     rows: list[tuple[Any, ...]] = [
         (0, 1, MAV_FRAME_GLOBAL, MAV_CMD_NAV_WAYPOINT, 0, 0, 0, 0, lat[0], lon[0], 0.0, 1)
     ]
     for i in range(len(wp)):
         rows.append(
-            (i + 1, 0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_WAYPOINT, 0, accept_radius, 0, 0,
+            (i + 1, 0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_WAYPOINT, _hold_param(hold[i]), accept_radius, 0, 0,
              lat[i], lon[i], alt[i], 1)
         )
     return rows

@@ -65,6 +65,9 @@ class Waypoints:
     depth_limit : ndarray (n,) or None
         Deepest allowed depth [m] at each waypoint (seabed less clearance);
         None without bathymetry.
+    hold : ndarray (n,) or None
+        Time [s] the vehicle holds station at each waypoint (it waited there for
+        a way through the current, ``MissionOptions.goal_wait``); None: no holds.
     """
 
     t: FloatArray
@@ -72,6 +75,11 @@ class Waypoints:
     station: NDArray[np.int_]
     tolerance: float
     depth_limit: FloatArray | None = None
+    hold: FloatArray | None = None
+
+    def hold_times(self) -> FloatArray:
+        """:attr:`hold` with zeros where there is none [s]."""
+        return np.zeros(len(self)) if self.hold is None else np.asarray(self.hold, dtype=float)
 
     @property
     def synthetic_depths(self) -> bool:
@@ -84,6 +92,10 @@ class Waypoints:
     def labels(self) -> list[str]:
         """Human label per waypoint: ``"station 7"`` (1-based) or ``""``."""
         return [f"station {s + 1}" if s >= 0 else "" for s in self.station.tolist()]
+
+
+#: Samples closer than this [m] in every coordinate are one position (a hold).
+HOLD_TOL = 1e-9
 
 
 def _segment_distance(points: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
@@ -227,6 +239,19 @@ def mission_waypoints(result: MissionResult, tolerance: float = DEFAULT_TOLERANC
         k = int(np.argmin(np.abs(traj[:, 0] - visit.t)))
         station[k] = int(visit.station)
         mandatory.add(k)
+    # A hold (samples at one position, time running on) is one waypoint: its first sample,
+    # which carries the hold's duration (and the label of a station visited during it).
+    still = np.all(np.abs(np.diff(traj[:, 1:4], axis=0)) <= HOLD_TOL, axis=1)
+    runs: list[tuple[int, int]] = []
+    k = 0
+    while k < n - 1:
+        j = k
+        while j < n - 1 and still[j]:
+            j += 1
+        if j > k:
+            runs.append((k, j))
+            mandatory.add(k)
+        k = max(j, k + 1)
     cuts = sorted(mandatory)
     if tolerance == 0:
         kept = np.arange(n)
@@ -237,12 +262,26 @@ def mission_waypoints(result: MissionResult, tolerance: float = DEFAULT_TOLERANC
         kept = np.concatenate(parts)
         if depth_limit is not None:
             kept = _keep_above_limit(traj, kept, depth_limit)
+    hold = None
+    if runs:
+        drop: set[int] = set()
+        hold_at: dict[int, float] = {}
+        for a, b in runs:
+            gone = range(a + 1, b + 1) if b < n - 1 else range(a + 1, b)  # the last sample stays
+            drop.update(gone)
+            hold_at[a] = float(traj[b, 0] - traj[a, 0])
+            labels = [int(station[i]) for i in gone if station[i] >= 0]
+            if station[a] < 0 and labels:
+                station[a] = labels[0]
+        kept = np.array([i for i in kept.tolist() if i not in drop], dtype=int)
+        hold = np.array([hold_at.get(int(i), 0.0) for i in kept])
     return Waypoints(
         t=traj[kept, 0].copy(),
         xyz=traj[kept, 1:4].copy(),
         station=station[kept].copy(),
         tolerance=float(tolerance),
         depth_limit=None if limits is None else limits[kept].copy(),
+        hold=hold,
     )
 
 

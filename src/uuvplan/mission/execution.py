@@ -10,6 +10,7 @@ violations and contacts (:class:`~uuvplan.mission.flight.FlightRecorder`).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,9 @@ from uuvplan.path import PathResult
 from uuvplan.path.kinematics import pass_times, segment_motion
 
 FloatArray = NDArray[np.float64]
+
+#: Time step [s] of the samples recorded while the vehicle holds station.
+HOLD_STEP = 30.0
 
 
 class Execution:
@@ -115,6 +119,28 @@ class Execution:
             self.events.add(EventKind.TRACK_LOST, st.t)
             return FollowOutcome.TRACK_LOST
         return FollowOutcome.ARRIVED
+
+    def hold(self, duration: float, step: float = HOLD_STEP) -> None:
+        """Hold station where the vehicle is for ``duration`` [s] in the true current.
+
+        Recorded like any flown stretch: trajectory samples every ``step``
+        seconds at the same position, the kinematics of holding
+        (:meth:`FlightRecorder.record_hold`) and the contacts of obstacles that
+        sweep over the vehicle meanwhile.
+        """
+        st = self.state
+        n = max(1, math.ceil(duration / step))
+        times = st.t + np.linspace(0.0, float(duration), n + 1)
+        pts = np.repeat(st.position[None, :], n + 1, axis=0)
+        mid = 0.5 * (times[:-1] + times[1:])
+        cu, cv = self.world.current.velocity(mid, np.full(n, st.position[0]), np.full(n, st.position[1]))
+        self.collisions.extend(self.flight.contacts(self.world, pts, times))
+        self.flight.record_hold(times, st.position, np.asarray(cu, dtype=float), np.asarray(cv, dtype=float),
+                                self.leg_index)
+        for i in range(1, n + 1):
+            self.trajectory.append([float(times[i]), *pts[i].tolist()])
+        st.remaining_time -= float(times[-1] - st.t)
+        st.t = float(times[-1])
 
     def advance(self, pts: FloatArray, times: FloatArray, flown: Any, first: int) -> None:
         """Move the vehicle along executed samples; record trajectory, kinematics, violations, contacts.

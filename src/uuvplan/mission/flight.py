@@ -108,6 +108,51 @@ class FlightRecorder:
             if math.isfinite(psi) and math.isfinite(theta) and math.isfinite(dt) and math.hypot(d[0], d[1]) > 0:
                 self.entry = Entry(math.atan2(float(d[1]), float(d[0])), psi, theta, dt)
 
+    def record_hold(self, times: FloatArray, position: FloatArray, cu: FloatArray, cv: FloatArray,
+                    leg: int) -> None:
+        """Record a hold at ``position`` [m] over ``times`` [s] in the true current ``(cu, cv)``
+        [m/s] (one value per interval).
+
+        Holding station, the hull points into the current: the water velocity is
+        the current reversed, so the surge is the current's speed and there is no
+        sway or heave; the heading follows the current's direction (the yaw rate
+        from one interval to the next, the first from the flown segment).  A
+        current faster than the surge limit or ``V`` is a flown violation (the
+        vehicle could not have held there).
+        """
+        lim = self.limits
+        where = np.asarray(position, dtype=float).tolist()
+        for i in range(len(times) - 1):
+            dt = float(times[i + 1] - times[i])
+            c = math.hypot(float(cu[i]), float(cv[i]))
+            e = self.entry
+            if c > 1e-9:
+                psi = math.atan2(-float(cv[i]), -float(cu[i]))
+            else:  # no current: keep the heading
+                psi = 0.0 if e is None else e.heading
+            yaw = 0.0 if e is None else float(turn_rate(e.heading, psi, e.segment_time, dt))
+            pitch_rate = 0.0 if e is None else float(turn_rate(e.pitch, 0.0, e.segment_time, dt))
+            values = {
+                "t": 0.5 * float(times[i] + times[i + 1]), "t_turn": float(times[i]), "dt": dt,
+                "heading": psi, "pitch": 0.0, "surge": c, "sway": 0.0, "heave": 0.0, "yaw_rate": yaw,
+                "pitch_rate": pitch_rate, "water_speed": c, "ground_speed": 0.0, "leg": float(leg),
+            }
+            for k, v in values.items():
+                self.series[k].append(v)
+            broken = {
+                "surge": (c, lim.surge_max),
+                "yaw_rate": (abs(yaw), lim.yaw_rate_max),
+                "water_speed": (c, self.speed),
+            }
+            for name, (value, limit) in broken.items():
+                if value > limit + FLOWN_TOL * max(1.0, limit):
+                    self._extend(name, float(times[i]), float(times[i + 1]), value, limit, where, leg)
+                else:
+                    self._open.pop(name, None)
+            self._open.pop("sway", None)
+            self._open.pop("holding", None)
+            self.entry = Entry(psi, psi, 0.0, dt)
+
     def _extend(self, name: str, t0: float, t1: float, value: float, limit: float, where: list[float],
                 leg: int) -> None:
         rec = self._open.get(name)

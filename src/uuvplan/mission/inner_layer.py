@@ -9,6 +9,7 @@ A plan the vehicle may not fly goes through the fallbacks of
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from collections.abc import Callable
@@ -112,10 +113,58 @@ class InnerLayer:
         a :class:`LocalPlanRecord` of ``kind`` (``"plan"``/``"refine"``) and ``reason``."""
         problem = self.leg_problem(snap, st, np.asarray(snap.positions, dtype=float)[target], entry,
                                    leave_again=target != goal)
+        t0 = time.perf_counter()
+        path = self._solve(problem, st, leg, reason, previous, must_reach=target == goal)
+        cpu = time.perf_counter() - t0
+        self.cpu_time += cpu
+        self.charge(cpu)
+        self.records.append(
+            LocalPlanRecord(
+                leg=leg,
+                from_station=-1 if st.station is None else int(st.station),
+                to_station=int(target),
+                t0=st.t,
+                kind=kind,
+                reason=str(reason),
+                points=np.asarray(path.points).tolist(),
+                times=np.asarray(path.times).tolist(),
+                time=float(path.time),
+                length=float(path.length),
+                feasible=bool(path.feasible),
+                penalties={k: float(v) for k, v in path.penalties.items()},
+                kinematics={k: np.asarray(v).tolist() for k, v in path.kinematics.items()},
+                history=[float(h) for h in path.history],
+                cpu_time=float(cpu),
+                method=path.method,
+            )
+        )
+        return path
+
+    def preview(self, st: VehicleState, leg: int, target: int, goal: int, snap: Any, delay: float,
+                entry: Entry | None) -> PathResult:
+        """The plan to ``target`` were the vehicle to start ``delay`` [s] later from where it is,
+        in the world as known now (not recorded, its events left out; its compute time counts
+        as planning)."""
+        later = dataclasses.replace(st, t=st.t + float(delay))
+        problem = self.leg_problem(snap, later, np.asarray(snap.positions, dtype=float)[target], entry,
+                                   leave_again=target != goal)
+        t0 = time.perf_counter()
+        events, self.events = self.events, EventLog()
+        safety_events, self.safety.events = self.safety.events, self.events
+        try:
+            return self._solve(problem, later, leg, "preview", None, must_reach=target == goal)
+        finally:
+            self.events, self.safety.events = events, safety_events
+            cpu = time.perf_counter() - t0
+            self.cpu_time += cpu
+            self.charge(cpu)
+
+    def _solve(self, problem: LegProblem, st: VehicleState, leg: int, reason: str,
+               previous: PathResult | None, must_reach: bool) -> PathResult:
+        """The planner on ``problem``, then the safety and flyability fallbacks."""
         rng = np.random.default_rng(self.seeds.spawn(1)[0])
         params = self.params
         method = self.options.local_method
-        t0 = time.perf_counter()
         path = None
         if reason == "approach" and problem.distance <= self.options.approach_distance:
             # A short final correction: the straight segment, when it is safe and holdable,
@@ -145,30 +194,7 @@ class InnerLayer:
         if not self.safety.is_safe(path, problem):
             path = self.safety.safer_path(problem, path, rng, leg, previous)
         if not flyable(path):
-            path = self.safety.flyable_path(problem, path, rng, leg, must_reach=target == goal)
-        cpu = time.perf_counter() - t0
-        self.cpu_time += cpu
-        self.charge(cpu)
-        self.records.append(
-            LocalPlanRecord(
-                leg=leg,
-                from_station=-1 if st.station is None else int(st.station),
-                to_station=int(target),
-                t0=st.t,
-                kind=kind,
-                reason=str(reason),
-                points=np.asarray(path.points).tolist(),
-                times=np.asarray(path.times).tolist(),
-                time=float(path.time),
-                length=float(path.length),
-                feasible=bool(path.feasible),
-                penalties={k: float(v) for k, v in path.penalties.items()},
-                kinematics={k: np.asarray(v).tolist() for k, v in path.kinematics.items()},
-                history=[float(h) for h in path.history],
-                cpu_time=float(cpu),
-                method=path.method,
-            )
-        )
+            path = self.safety.flyable_path(problem, path, rng, leg, must_reach=must_reach)
         return path
 
     def way_home(self, st: VehicleState, snap: Any, goal_xyz: FloatArray, entry: Entry | None) -> PathResult | None:

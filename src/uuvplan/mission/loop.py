@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from uuvplan.mission.base_layer import BaseLayer
-from uuvplan.mission.execution import Execution
+from uuvplan.mission.execution import HOLD_STEP, Execution
 from uuvplan.mission.inner_layer import InnerLayer
 from uuvplan.mission.legtime import (
     MAX_LEG_TIME_FACTOR,
@@ -60,7 +60,7 @@ from uuvplan.mission.result import (
     MissionResult,
     VisitRecord,
 )
-from uuvplan.mission.safety import FLYABLE_KEYS, flyable
+from uuvplan.mission.safety import FLYABLE_KEYS, can_hold, flyable, limit_excess
 from uuvplan.mission.state import (
     EventKind,
     EventLog,
@@ -78,6 +78,7 @@ from uuvplan.mission.triggers import (
 from uuvplan.mission.vehicle import VehicleSpec, mission_setup
 from uuvplan.mission.watch import LegWatch
 from uuvplan.path import PathResult
+from uuvplan.path.problem import Entry
 from uuvplan.registry import planner_spec
 
 log = logging.getLogger(__name__)
@@ -307,6 +308,8 @@ class Mission:
         t_start = st.t
         from_station = st.station
         path = self._local_plan(leg_index, target, self.world.snapshot(st.t, st.position), "plan", "leg", None)
+        if target == self.goal and not flyable(path):
+            path = self._wait_for_a_way(leg_index, target, path)
         if target != self.goal and not flyable(path):
             # No plan within the vehicle's limits: leave this station (the route is re-planned).
             self.events.add(EventKind.NO_FLYABLE_PATH, st.t, station=int(target))
@@ -365,6 +368,43 @@ class Mission:
                 break
             watching = True
         return self._leg_record(leg_index, from_station, target, t_start, expected, refinements, result)
+
+    def _wait_for_a_way(self, leg: int, target: int, path: PathResult) -> PathResult:
+        """No plan to the goal within the limits: hold station and plan again while that may help.
+
+        The vehicle waits ``goal_wait`` seconds at a time while it can hold in the
+        current it knows (:func:`can_hold`) and the battery covers the wait plus
+        the best plan's time (corrected by the leg-time model) and the reserve.
+        It waits only when the plan from here after the wait, in the world as known now
+        (:meth:`InnerLayer.preview`), is flyable or breaks the limits by less; after the
+        wait it plans again and keeps the better of the two.  Returns the first flyable
+        plan, or the last one when waiting ends.
+        """
+        st = self.state
+        wait = float(self.options.goal_wait)
+        while math.isfinite(wait) and not flyable(path):
+            need = float(path.time) * self.leg_times.factor + self.reserve + wait
+            if not (math.isfinite(need) and st.remaining_time >= need):
+                break
+            snap = self.world.snapshot(st.t, st.position)
+            if not can_hold(snap.current, st.position, st.t, wait, self.vehicle):
+                break
+            # Only wait for a better way: the plan from here after the wait, in the world as known
+            # now (the vehicle holding heads into the current, and leaves that way).
+            u, v = snap.current.velocity(st.t + wait, st.position[0], st.position[1])
+            heading = math.atan2(-float(v), -float(u))
+            later = self.inner.preview(st, leg, target, self.goal, snap, wait,
+                                       Entry(heading, heading, 0.0, HOLD_STEP))
+            if not (flyable(later) or limit_excess(later) < limit_excess(path)):
+                break
+            t0 = st.t
+            self.execution.hold(wait)
+            self.events.add(EventKind.WAIT, t0, station=int(target), duration=wait)
+            path = self._local_plan(leg, target, self.world.snapshot(st.t, st.position), "plan", "wait", None)
+            if not flyable(path) and (flyable(later) or limit_excess(later) < limit_excess(path)):
+                # The plan made before the wait, for now, is the better one: fly it.
+                path = later
+        return path
 
     def _visit(self, target: int) -> bool:
         """Whether the vehicle, at the end of a path, is within the capture radius of the

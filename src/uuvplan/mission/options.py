@@ -101,6 +101,13 @@ class MissionOptions:
         leg was abandoned (the track lost again and again), may be planned
         again this many seconds [s] later: the time-varying current that
         stopped the vehicle changes (``inf``: never, the station is given up).
+    goal_wait : float
+        When no plan to the goal keeps within the vehicle's limits, the vehicle
+        holds station for this long [s] and plans again (the time-varying
+        current may open a way), as long as it can hold in the current it
+        knows and the battery still covers the best plan's time, corrected,
+        plus the reserve after the wait; then it flies the best plan it has
+        (``inf``: never wait).
     global_params, local_params : dict
         Extra planner parameters passed through to the planners.
     """
@@ -123,6 +130,7 @@ class MissionOptions:
     spare_time_fraction: float = 0.05
     obstacle_horizon: float = 600.0
     retry_after: float = 1800.0
+    goal_wait: float = 600.0
     goal_zone: float = 150.0
     max_refinements_per_leg: int = 6
     target_move_fraction: float = 0.2
@@ -138,7 +146,8 @@ class MissionOptions:
             raise ScenarioError(
                 f"leg_time_estimate: {self.leg_time_estimate!r} is not one of {', '.join(LEG_TIME_ESTIMATES)}"
             )
-        for name in ("check_interval", "sonar_interval", "exact_time_limit", "obstacle_horizon", "retry_after"):
+        for name in ("check_interval", "sonar_interval", "exact_time_limit", "obstacle_horizon", "retry_after",
+                     "goal_wait"):
             if not getattr(self, name) > 0:
                 raise ScenarioError(f"{name}: must be > 0 s, got {getattr(self, name)}")
         for name in ("current_change_threshold", "drift_threshold", "late_tolerance", "target_move_fraction",

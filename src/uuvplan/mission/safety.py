@@ -99,6 +99,23 @@ def graph_reference(problem: LegProblem, sweep: bool | None, params: GraphParams
     return evaluate_path(problem, plan_path(frozen, method="graph", params=params).points, method="graph")
 
 
+#: A vehicle holds station only where the current it knows stays below this share of its
+#: cruise speed ``min(V, surge_max)`` (the rest is margin for what the forecast misses).
+HOLD_MARGIN = 0.8
+
+
+def can_hold(current: Any, position: FloatArray, t: float, duration: float, vehicle: Any,
+             step: float = 60.0) -> bool:
+    """Whether the vehicle can hold station at ``position`` [m] for ``duration`` [s] from ``t`` [s]
+    in ``current`` (what it knows), with the :data:`HOLD_MARGIN`."""
+    times = float(t) + np.linspace(0.0, float(duration), max(2, int(np.ceil(duration / step)) + 1))
+    x = np.full(times.shape, float(position[0]))
+    y = np.full(times.shape, float(position[1]))
+    u, v = current.velocity(times, x, y)
+    cruise = min(float(vehicle.speed), float(vehicle.limits.surge_max))
+    return bool(np.all(np.hypot(u, v) <= HOLD_MARGIN * cruise))
+
+
 def near_contact(obstacles: Any, pts: FloatArray, times: FloatArray, t_now: float, goal_zone: float,
                  horizon: float) -> bool:
     """Whether the path meets a known obstacle within the look-ahead ``horizon`` [s].

@@ -79,6 +79,7 @@ class EventKind(enum.StrEnum):
     SAFETY = "safety"
     STATION_IN_NO_GO_ZONE = "station-in-no-go-zone"
     WAY_HOME = "way-home"
+    WAIT = "wait"
 
 
 class EventLog(list[dict[str, Any]]):
