@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from uuvplan.env.bathymetry import DepthLimit, FlatSeabed, Seabed, ShelfSeabed, load_seabed
 from uuvplan.env.currents import CurrentField, CurrentSum
@@ -24,6 +25,7 @@ from uuvplan.env.obstacles import (
     MovingObstacles,
     ObstacleField,
     UncertainStaticObstacles,
+    water_points,
 )
 from uuvplan.env.stations import SensorNetwork
 from uuvplan.env.world import World
@@ -233,21 +235,36 @@ def _check_station_depths(s: Scenario, anchors: np.ndarray, limit: DepthLimit) -
         )
 
 
+#: Room [m] kept between the start or goal and the largest extent of a static no-go zone.
+ZONE_ROOM = 100.0
+
+
 def build_obstacles(
-    s: Scenario, rng: np.random.Generator, land: LandMask, current: CurrentField
+    s: Scenario, rng: np.random.Generator, land: LandMask, current: CurrentField,
+    keep_clear: Any = None,
 ) -> tuple[ObstacleField, ObstacleField]:
-    """The (static, moving) obstacle fields of ``s``."""
+    """The (static, moving) obstacle fields of ``s``.
+
+    ``keep_clear`` (points ``(k, >=2)`` [m], the start and the goal): a static
+    no-go zone whose largest extent (:attr:`UncertainStaticObstacles.max_radius`)
+    comes within :data:`ZONE_ROOM` of one of them is moved elsewhere in the water
+    (drawn from a stream of its own, so that the other zones, and every world without
+    such a zone, stay as they were): a mission that starts or ends inside a no-go
+    zone has no safe plan at all.
+    """
     o = s.obstacles
     span = horizon(s)
     r_static, r_moving = rng.spawn(2)
     static: ObstacleField = NO_OBSTACLES
     moving: ObstacleField = NO_OBSTACLES
     if o.static_count:
-        static = UncertainStaticObstacles.random(
+        zones = UncertainStaticObstacles.random(
             r_static, land, o.static_count,
             mean_radius=(o.static_radius_min, o.static_radius_max), sigma=o.static_sigma,
             time_scale=o.static_time_scale,
         )
+        static = zones if keep_clear is None else _zones_clear_of(zones, np.asarray(keep_clear, dtype=float),
+                                                                  land, r_static)
     if o.moving_count:
         moving = MovingObstacles.random(
             r_moving, land, o.moving_count,
@@ -305,6 +322,30 @@ def build_network(
     return dataclasses.replace(net, anchors=anchors)
 
 
+def _zones_clear_of(zones: UncertainStaticObstacles, points: NDArray[np.float64], land: LandMask,
+                    rng: np.random.Generator) -> UncertainStaticObstacles:
+    """``zones`` with every zone that reaches within :data:`ZONE_ROOM` of ``points`` moved."""
+    reach = zones.max_radius + ZONE_ROOM
+    x, y = zones.x.copy(), zones.y.copy()
+
+    def blocks(i: int) -> bool:
+        return bool(np.any(np.hypot(points[:, 0] - x[i], points[:, 1] - y[i]) < reach[i]))
+
+    bad = [i for i in range(x.size) if blocks(i)]
+    if not bad:
+        return zones
+    redraw = rng.spawn(1)[0]  # a stream of its own: what was drawn stays
+    for i in bad:
+        for _ in range(200):
+            x[i], y[i] = water_points(redraw, land, 1)[0]
+            if not blocks(i):
+                break
+        else:
+            warn("obstacles", f"static zone {i + 1} could not be moved off the start and goal "
+                 "(little water): the mission may start or end inside it")
+    return dataclasses.replace(zones, x=x, y=y)
+
+
 def world_rng(seed: int) -> np.random.Generator:
     """The world's random stream for ``seed``: child 0 of ``SeedSequence(seed)``, the
     stream :func:`uuvplan.mission.run_mission` builds its world from (its children 1
@@ -332,7 +373,8 @@ def build_world(s: Scenario, rng: np.random.Generator | None = None) -> World:
     # The seabed draws no random numbers: kind "none" leaves every stream as it was.
     seabed = build_seabed(s, land, anchor)
     network = build_network(s, r_network, land, current, depth_limit_of(s, seabed))
-    static, moving = build_obstacles(s, r_obstacles, land, current)
+    ends = np.asarray(network.anchors, dtype=float)[[network.start, network.goal], :2]
+    static, moving = build_obstacles(s, r_obstacles, land, current, keep_clear=ends)
     return World(
         network=network, current=current, land=land, static_obstacles=static,
         moving_obstacles=moving, anchor=anchor, depth_max=s.area.depth,
