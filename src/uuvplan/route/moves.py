@@ -489,6 +489,29 @@ def _add(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, noise, state): 
 
 
 @njit(cache=True)
+def _pick_cached(allowed, inr, tabu, cd, ce, t, budget, val, noise, state):  # pragma: no cover
+    """The outside station :func:`_add` inserts next from cached insertions ``(cd, ce)``
+    (``ce < 0``: none), and its insertion cost; ``(-1, inf)`` when none fits the budget."""
+    bc = -1
+    bs = -np.inf
+    bd = np.inf
+    for q in range(allowed.shape[0]):
+        c = allowed[q]
+        if inr[c] or tabu[c] or ce[c] < 0:
+            continue
+        d = cd[c]
+        if not t + d <= budget:
+            continue
+        if noise > 0.0:
+            s = (val[c] + 1e-12) / max(d, 1e-9) * (1.0 - noise * _rand(state))
+        else:
+            s = val[c]
+        if s > bs or (s == bs and d < bd):
+            bc, bs, bd = c, s, d
+    return bc, bd
+
+
+@njit(cache=True)
 def _add_full(r, nr, inr, allowed, tt, val, budget, t, tabu, noise, state):  # pragma: no cover
     """:func:`_add` with full scans, each station's cheapest insertion kept between insertions.
 
@@ -512,22 +535,7 @@ def _add_full(r, nr, inr, allowed, tt, val, budget, t, tabu, noise, state):  # p
         ce[c] = p
         cd[c] = d
     while True:
-        bc = -1
-        bs = -np.inf
-        bd = np.inf
-        for q in range(allowed.shape[0]):
-            c = allowed[q]
-            if inr[c] or tabu[c]:
-                continue
-            d = cd[c]
-            if ce[c] < 0 or not t + d <= budget:
-                continue
-            if noise > 0.0:
-                s = (val[c] + 1e-12) / max(d, 1e-9) * (1.0 - noise * _rand(state))
-            else:
-                s = val[c]
-            if s > bs or (s == bs and d < bd):
-                bc, bs, bd = c, s, d
+        bc, bd = _pick_cached(allowed, inr, tabu, cd, ce, t, budget, val, noise, state)
         if bc < 0:
             return nr, t
         e = ce[bc]
@@ -580,22 +588,7 @@ def _add_cached(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, noise,
             cd[c] = d
             ce[c] = r[p]
     while True:
-        bc = -1
-        bs = -np.inf
-        bd = np.inf
-        for q in range(allowed.shape[0]):
-            c = allowed[q]
-            if inr[c] or tabu[c] or ce[c] < 0:
-                continue
-            d = cd[c]
-            if not t + d <= budget:
-                continue
-            if noise > 0.0:
-                s = (val[c] + 1e-12) / max(d, 1e-9) * (1.0 - noise * _rand(state))
-            else:
-                s = val[c]
-            if s > bs or (s == bs and d < bd):
-                bc, bs, bd = c, s, d
+        bc, bd = _pick_cached(allowed, inr, tabu, cd, ce, t, budget, val, noise, state)
         if bc < 0:
             return nr, t
         u = ce[bc]
