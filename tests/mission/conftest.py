@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.util
+import sys
+from pathlib import Path
+
 import pytest
 
 from uuvplan.mission import MissionOptions
@@ -38,3 +42,16 @@ def fast() -> MissionOptions:
 def small_scenario():
     """Factory: ``small_scenario(**changes)`` gives the small test scenario."""
     return _small_scenario
+
+
+def load_fault_benchmark():
+    """``benchmarks/fault_benchmark.py`` as a module (its injected faults and re-check)."""
+    if "fault_benchmark" in sys.modules:
+        return sys.modules["fault_benchmark"]
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "fault_benchmark.py"
+    spec = importlib.util.spec_from_file_location("fault_benchmark", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["fault_benchmark"] = module
+    spec.loader.exec_module(module)
+    return module

@@ -10,20 +10,12 @@ a trace that reads back through the strict mission.json reader.  Slow (about a m
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
+from tests.mission.conftest import load_fault_benchmark
 
 pytestmark = pytest.mark.slow
 
-_PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "fault_benchmark.py"
-_spec = importlib.util.spec_from_file_location("fault_benchmark", _PATH)
-assert _spec is not None and _spec.loader is not None
-fb = importlib.util.module_from_spec(_spec)
-sys.modules["fault_benchmark"] = fb
-_spec.loader.exec_module(fb)
+fb = load_fault_benchmark()
 
 SEEDS = (1, 2)
 

@@ -16,30 +16,9 @@ import itertools
 import numpy as np
 import pytest
 
-from uuvplan.env.obstacles import ObstacleField, StaticCircles
 from uuvplan.errors import ScenarioError
 from uuvplan.mission import Mission, MissionOptions
 from uuvplan.scenario import build_world
-
-
-class _PopUp(ObstacleField):
-    """A circle of ``radius`` [m] at ``(x, y)`` from ``t_spawn`` [s] on (zero radius before)."""
-
-    def __init__(self, x: float, y: float, radius: float, t_spawn: float) -> None:
-        self.x, self.y, self.radius, self.t_spawn = x, y, radius, t_spawn
-
-    @property
-    def count(self) -> int:
-        return 1
-
-    def circles(self, t):
-        ta = np.asarray(t, dtype=float)
-        shape = (*ta.shape, 1)
-        r = np.where(ta >= self.t_spawn, self.radius, 0.0)[..., None]
-        return np.full(shape, self.x), np.full(shape, self.y), np.broadcast_to(r, shape).copy()
-
-    def predicted(self, t_now: float) -> ObstacleField:
-        return StaticCircles([self.x], [self.y], [self.radius if t_now >= self.t_spawn else 0.0])
 
 
 def _closest_approach(trajectory, x: float, y: float, t_from: float) -> float:
@@ -59,7 +38,7 @@ def _closest_approach(trajectory, x: float, y: float, t_from: float) -> float:
 @pytest.fixture(scope="module")
 def close_ahead():
     """Seed 1 of the small scenario and an 80 m obstacle 200 m ahead on its second leg."""
-    from tests.mission.conftest import FAST, _small_scenario
+    from tests.mission.conftest import FAST, _small_scenario, load_fault_benchmark
 
     scenario = _small_scenario()
     world = build_world(scenario, np.random.default_rng(1))
@@ -72,7 +51,7 @@ def close_ahead():
     at = float(np.interp(t_spawn, times, along)) + 200.0
     assert at < 0.8 * along[-1], "the test leg is too short for its obstacle"
     x, y = float(np.interp(at, along, pts[:, 0])), float(np.interp(at, along, pts[:, 1]))
-    popup = _PopUp(x, y, 80.0, t_spawn)
+    popup = load_fault_benchmark().PopUpObstacle(x, y, 80.0, t_spawn)  # the fault benchmark's
     return scenario, dataclasses.replace(world, moving_obstacles=popup), popup, FAST
 
 
