@@ -113,11 +113,7 @@ class InnerLayer:
         a :class:`LocalPlanRecord` of ``kind`` (``"plan"``/``"refine"``) and ``reason``."""
         problem = self.leg_problem(snap, st, np.asarray(snap.positions, dtype=float)[target], entry,
                                    leave_again=target != goal)
-        t0 = time.perf_counter()
-        path = self._solve(problem, st, leg, reason, previous, must_reach=target == goal)
-        cpu = time.perf_counter() - t0
-        self.cpu_time += cpu
-        self.charge(cpu)
+        path, cpu = self._solve(problem, st, leg, reason, previous, must_reach=target == goal)
         self.records.append(
             LocalPlanRecord(
                 leg=leg,
@@ -148,20 +144,19 @@ class InnerLayer:
         later = dataclasses.replace(st, t=st.t + float(delay))
         problem = self.leg_problem(snap, later, np.asarray(snap.positions, dtype=float)[target], entry,
                                    leave_again=target != goal)
-        t0 = time.perf_counter()
+        # The preview's fallbacks record into a scratch log: they happen to no flown leg.
         events, self.events = self.events, EventLog()
         safety_events, self.safety.events = self.safety.events, self.events
         try:
-            return self._solve(problem, later, leg, "preview", None, must_reach=target == goal)
+            return self._solve(problem, later, leg, "preview", None, must_reach=target == goal)[0]
         finally:
             self.events, self.safety.events = events, safety_events
-            cpu = time.perf_counter() - t0
-            self.cpu_time += cpu
-            self.charge(cpu)
 
     def _solve(self, problem: LegProblem, st: VehicleState, leg: int, reason: str,
-               previous: PathResult | None, must_reach: bool) -> PathResult:
-        """The planner on ``problem``, then the safety and flyability fallbacks."""
+               previous: PathResult | None, must_reach: bool) -> tuple[PathResult, float]:
+        """The planner on ``problem``, then the safety and flyability fallbacks; the path and
+        its compute time [s], which counts as planning (and is charged)."""
+        t0 = time.perf_counter()
         rng = np.random.default_rng(self.seeds.spawn(1)[0])
         params = self.params
         method = self.options.local_method
@@ -195,7 +190,10 @@ class InnerLayer:
             path = self.safety.safer_path(problem, path, rng, leg, previous)
         if not flyable(path):
             path = self.safety.flyable_path(problem, path, rng, leg, must_reach=must_reach)
-        return path
+        cpu = time.perf_counter() - t0
+        self.cpu_time += cpu
+        self.charge(cpu)
+        return path, cpu
 
     def way_home(self, st: VehicleState, snap: Any, goal_xyz: FloatArray, entry: Entry | None) -> PathResult | None:
         """A quick plan from the vehicle to the goal (not flown: its time teaches the goal

@@ -395,13 +395,13 @@ class Mission:
             heading = math.atan2(-float(v), -float(u))
             later = self.inner.preview(st, leg, target, self.goal, snap, wait,
                                        Entry(heading, heading, 0.0, HOLD_STEP))
-            if not (flyable(later) or limit_excess(later) < limit_excess(path)):
+            if not _better_way(later, path):
                 break
             t0 = st.t
             self.execution.hold(wait)
             self.events.add(EventKind.WAIT, t0, station=int(target), duration=wait)
             path = self._local_plan(leg, target, self.world.snapshot(st.t, st.position), "plan", "wait", None)
-            if not flyable(path) and (flyable(later) or limit_excess(later) < limit_excess(path)):
+            if not flyable(path) and _better_way(later, path):
                 # The plan made before the wait, for now, is the better one: fly it.
                 path = later
         return path
@@ -552,6 +552,11 @@ class Mission:
             "start": self.start,
             "goal": self.goal,
         }
+
+
+def _better_way(a: PathResult, b: PathResult) -> bool:
+    """Whether plan ``a`` is flyable, or breaks the vehicle's limits by less than ``b``."""
+    return flyable(a) or limit_excess(a) < limit_excess(b)
 
 
 def run_mission(

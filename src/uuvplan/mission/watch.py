@@ -114,8 +114,9 @@ class LegWatch:
         Returns whether scans between checks can see anything new: they are on
         and the world has moving obstacles (the static ones are charted).
         """
-        self._seen = self._sonar_picture(self.state.t, self.state.position)
-        return math.isfinite(self.options.sonar_interval) and bool(self.world.moving_obstacles.count)
+        scans = math.isfinite(self.options.sonar_interval) and bool(self.world.moving_obstacles.count)
+        self._seen = self._sonar_picture(self.state.t, self.state.position) if scans else {}
+        return scans
 
     def sonar_alarm(self, path: PathResult, base: int, times: FloatArray, k: int, k_end: int) -> int | None:
         """The first sample in ``(k, k_end)`` at which a sonar scan sees a contact, or ``None``.
