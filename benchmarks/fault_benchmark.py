@@ -576,7 +576,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.sonar_interval is not None:
         global FAST
-        FAST = dataclasses.replace(FAST, sonar_interval=args.sonar_interval)
+        try:
+            FAST = dataclasses.replace(FAST, sonar_interval=args.sonar_interval)
+        except UuvplanError as exc:
+            ap.error(f"--sonar-interval: {exc}")
     names = args.fault or list(FAULTS)
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     print(f"{'fault':<22} {'runs':>4} {'honest':>6} {'false success':>13} {'crashes':>7}  verdicts")
