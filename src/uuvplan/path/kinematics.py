@@ -150,7 +150,9 @@ def frame_of(limits: VehicleLimits | None) -> tuple[float, bool]:
 
 def body_motion(
     tangent: FloatArray, cu: FloatArray, cv: FloatArray, speed: float, limits: VehicleLimits | None
-) -> tuple[FloatArray, ...]:
+) -> tuple[
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, BoolArray
+]:
     """:func:`body_velocity` over arrays: tangents ``(..., 3)``, currents ``(...)``.
 
     Returns ``(ground_speed, water_speed, surge, sway, heave, heading, pitch, holdable)``,
@@ -164,7 +166,9 @@ def body_motion(
     cap, crab = frame_of(limits)
     tx, ty, tz, cu_f, cv_f = flat
     body_kernel(tx, ty, tz, cu_f, cv_f, float(speed), cap, crab, out, ok)
-    return (*(out[j].reshape(shape) for j in range(7)), ok.reshape(shape))
+    g, w, surge, sway, heave, heading, pitch = (out[j].reshape(shape) for j in range(7))
+    holdable: BoolArray = ok.reshape(shape)
+    return g, w, surge, sway, heave, heading, pitch, holdable
 
 
 def turn_rates(
