@@ -341,6 +341,72 @@ class MissionResult:
             return "FAILED: GOAL NOT REACHED" + (" AND " + ", ".join(problems) if problems else "")
         return "GOAL REACHED WITH " + (", ".join(problems) if problems else "AN UNKNOWN FAULT")
 
+    def stations_left(self) -> dict[int, str]:
+        """Stations not visited, each with why it was left (0-based index: reason).
+
+        The reason is the last word the mission had on the station: ``died`` (it left the
+        network before the mission ended), ``no flyable path``, ``abandoned`` (its leg ran
+        out of re-planning budget), ``blocked`` (an obstacle covered it), ``no-go zone``, or
+        ``out of time`` (never routed or dropped from the route: the battery did not cover
+        it).  Start and goal are not counted.
+        """
+        net = self.network
+        visited = set(self.visited_stations)
+        end = self.mission_time
+        said = {
+            "no-flyable-path": "no flyable path",
+            "leg-abandoned": "abandoned",
+            "target-blocked": "blocked",
+        }
+        last: dict[int, str] = {}
+        for event in self.events:
+            kind = str(event.get("event", ""))
+            if kind in said and "station" in event:
+                last[int(event["station"])] = said[kind]
+            elif kind == "station-in-no-go-zone":
+                for s in event.get("stations", []):
+                    last[int(s)] = "no-go zone"
+            elif kind == "target-died" and "station" in event:
+                last[int(event["station"])] = "died"
+        out: dict[int, str] = {}
+        for i in range(len(net.values)):
+            if i in visited or i in (net.start, net.goal):
+                continue
+            died = i < len(net.death_times) and net.death_times[i] <= end
+            out[i] = "died" if died else last.get(i, "out of time")
+        return out
+
+    @property
+    def unused_battery_fraction(self) -> float:
+        """Residual time over the budget (0..1; 0 for an exhausted battery)."""
+        return max(0.0, self.residual_time) / self.budget if self.budget > 0 else 0.0
+
+    #: A finished mission that comes home with more than this fraction of its battery while
+    #: a station it could still have tried is left is flagged :attr:`hollow`.
+    HOLLOW_UNUSED_FRACTION = 0.2
+
+    @property
+    def hollow(self) -> bool:
+        """Whether the mission left stations that were not dead, charted out or blocked, and
+        came home with more than :attr:`HOLLOW_UNUSED_FRACTION` of its battery unused: a
+        success in name that did not collect what it could."""
+        if not (self.finished and self.reached_goal):
+            return False
+        if self.unused_battery_fraction <= self.HOLLOW_UNUSED_FRACTION:
+            return False
+        return any(r not in ("died", "no-go zone") for r in self.stations_left().values())
+
+    def left_summary(self) -> str:
+        """The stations left, counted per reason, e.g. ``3 left: 2 no flyable path, 1 died``."""
+        left = self.stations_left()
+        if not left:
+            return "none left"
+        counts: dict[str, int] = {}
+        for reason in left.values():
+            counts[reason] = counts.get(reason, 0) + 1
+        parts = ", ".join(f"{n} {r}" for r, n in sorted(counts.items(), key=lambda kv: -kv[1]))
+        return f"{len(left)} left: {parts}"
+
     def violation_counts(self) -> dict[str, int]:
         """Flown limit violations (records) per quantity."""
         out: dict[str, int] = {}
@@ -360,10 +426,14 @@ class MissionResult:
             if self.message:
                 status += f", {self.message}"
             left = "remaining time"
+        elif self.hollow:
+            status += (f" (FLAGGED: {100 * self.unused_battery_fraction:.0f} % of the battery "
+                       "unused with stations left)")
         route = "-".join(str(s + 1) for s in self.visited_stations)
         return (
             f"{status}: visited {len(self.visits)} stations ({route}), value {self.total_value:g}, "
-            f"{left} {self.residual_time:.0f} s of {self.budget:.0f} s, "
+            f"{left} {self.residual_time:.0f} s of {self.budget:.0f} s "
+            f"({100 * self.unused_battery_fraction:.0f} % unused), {self.left_summary()}, "
             f"{self.n_global_replans} global re-plans, {self.n_local_refinements} local refinements, "
             f"{len(self.collisions)} collisions, {len(self.violations)} limit violations, "
             f"planning CPU {self.planning_cpu_time:.2f} s"
