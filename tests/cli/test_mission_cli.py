@@ -34,3 +34,36 @@ def test_mission_bad_inputs_give_one_line_errors(tmp_path, capsys):
     assert err.startswith("error:") and "vehicle.speed" in err
     assert main(["mission", "--export", "nonsense", "--quiet"]) == 2
     assert "nonsense" in capsys.readouterr().err
+
+
+def test_every_loop_option_reaches_mission_options():
+    """Each mission-loop option sets its MissionOptions field; unset, the defaults stay."""
+    import math
+
+    from uuvplan.cli import build_parser
+    from uuvplan.cli.mission import LOOP_OPTIONS, load_scenario_and_options
+    from uuvplan.mission import MissionOptions
+
+    parser = build_parser()
+    _, plain = load_scenario_and_options(parser.parse_args(["mission"]))
+    assert plain == MissionOptions()
+    args = parser.parse_args(["mission", "--sonar-interval", "inf", "--goal-wait", "inf", "--retry-after", "900",
+                              "--reserve", "0", "--max-refinements-per-leg", "2", "--no-learn-leg-times"])
+    _, opts = load_scenario_and_options(args)
+    assert math.isinf(opts.sonar_interval) and math.isinf(opts.goal_wait)
+    assert (opts.retry_after, opts.reserve, opts.max_refinements_per_leg) == (900.0, 0.0, 2)
+    assert opts.learn_leg_times is False
+    fields = {f.name for f in __import__("dataclasses").fields(MissionOptions)}
+    assert {name for name, *_ in LOOP_OPTIONS} <= fields
+
+
+def test_loop_option_bad_values_are_usage_errors(capsys):
+    import pytest
+
+    for argv in (["--sonar-interval", "0"], ["--check-interval", "inf"], ["--leg-time-quantile", "1.5"],
+                 ["--goal-wait", "nan"], ["--max-refinements-per-leg", "1.5"]):
+        with pytest.raises(SystemExit) as stop:
+            main(["mission", "--quiet", *argv])
+        assert stop.value.code == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("error:") and "\n" not in err and argv[0] in err

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import signal
 import sys
 import threading
@@ -36,6 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "  130  interrupted (Ctrl-C)",
     )
     add_planner_options(p)
+    add_loop_options(p)
     p.add_argument("--seed", type=common.seed, default=None, help="random seed (default: the scenario's seed)")
     p.add_argument("--out", type=Path, default=Path("mission_out"), help="output directory (default: mission_out)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -83,6 +85,87 @@ def add_planner_options(p: argparse.ArgumentParser) -> None:
                    help="solve each global route problem exactly too and report the DE gap")
 
 
+def _number(lo: float, lo_open: bool, inf: bool, hi: float = math.inf, integer: bool = False) -> Any:
+    """An ``argparse`` type: a number above ``lo`` (``lo_open``: strictly), at most ``hi``;
+    ``inf`` only when ``inf`` is true ("never" for the intervals that allow it)."""
+    op = ">" if lo_open else ">="
+
+    def parse(text: str) -> float:
+        try:
+            value: float = int(text) if integer else float(text)
+        except ValueError:
+            kind = "an integer" if integer else "a number"
+            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not {kind}") from None
+        if math.isnan(value) or (math.isinf(value) and not inf and value > 0):
+            raise argparse.ArgumentTypeError(f"must be a finite number, got {text[:40]}")
+        if not (value > lo if lo_open else value >= lo) or value > hi:
+            upper = f" and <= {hi:g}" if math.isfinite(hi) else ""
+            raise argparse.ArgumentTypeError(f"must be {op} {lo:g}{upper}, got {text[:40]}")
+        return value
+
+    return parse
+
+
+_SECONDS = _number(0.0, lo_open=True, inf=False)
+_SECONDS_OR_NEVER = _number(0.0, lo_open=True, inf=True)
+_AT_LEAST_ZERO = _number(0.0, lo_open=False, inf=False)
+
+#: The mission loop's settings as options: (MissionOptions field, metavar, type, help).
+#: Every one defaults to MissionOptions' value (stated in --help); docs/mission.md says
+#: what each changes.
+LOOP_OPTIONS: tuple[tuple[str, str, Any, str], ...] = (
+    ("check_interval", "S", _SECONDS, "mission time between two looks at the sensed environment during a leg [s]"),
+    ("sonar_interval", "S", _SECONDS_OR_NEVER,
+     "sonar scans between two checks, every S seconds; inf: no scans, the paper's checks-only loop"),
+    ("retry_after", "S", _SECONDS_OR_NEVER,
+     "a station left for want of a flyable path may be planned again S seconds later; inf: never"),
+    ("goal_wait", "S", _SECONDS_OR_NEVER,
+     "hold station this long and plan again when no plan to the goal keeps within the limits; inf: never wait"),
+    ("reserve", "S", _AT_LEAST_ZERO, "time kept in hand when planning routes [s] (default: the scenario's mission.reserve)"),
+    ("capture_radius", "M", _number(0.0, lo_open=True, inf=False),
+     "a station counts as visited within this distance [m] (default: the scenario's mission.capture_radius)"),
+    ("obstacle_horizon", "S", _SECONDS, "a predicted obstacle contact sooner than this refines the path [s]"),
+    ("goal_zone", "M", _AT_LEAST_ZERO, "radius around the target in which predicted contacts refine nothing [m]"),
+    ("late_tolerance", "F", _AT_LEAST_ZERO, "a leg is late (re-plan) when T_p > (1 + F) T_ij; the paper: 0"),
+    ("current_change_threshold", "F", _AT_LEAST_ZERO,
+     "relative change of the predicted remaining leg time that refines the path"),
+    ("drift_threshold", "F", _AT_LEAST_ZERO,
+     "relative change of the remaining route time by station drift that re-plans the route"),
+    ("spare_time_fraction", "F", _AT_LEAST_ZERO,
+     "re-plan when the route leaves more than this fraction of the remaining battery unused"),
+    ("max_refinements_per_leg", "N", _number(0, lo_open=False, inf=False, integer=True),
+     "upper bound on local refinements in one leg"),
+    ("target_move_fraction", "F", _AT_LEAST_ZERO,
+     "a drifting target refines the path once it moved by more than this fraction of the path left"),
+    ("approach_distance", "M", _AT_LEAST_ZERO,
+     "a final approach to a drifted station shorter than this flies the straight segment [m]"),
+    ("home_check_factor", "F", _number(0.0, lo_open=True, inf=False),
+     "plan the way home after every station once the battery left is within F times its estimate"),
+    ("leg_time_quantile", "Q", _number(0.0, lo_open=False, inf=False, hi=1.0),
+     "quantile of the observed actual/estimated leg-time ratios that corrects the leg-time model"),
+    ("exact_max_stations", "N", _number(1, lo_open=False, inf=False, integer=True),
+     "--exact-reference solves route problems with at most N open stations"),
+    ("exact_time_limit", "S", _SECONDS, "time limit of each --exact-reference solve [s]"),
+)
+
+
+def add_loop_options(p: argparse.ArgumentParser) -> None:
+    """The mission loop's settings (:data:`LOOP_OPTIONS`, ``--no-learn-leg-times``)."""
+    from uuvplan.mission import MissionOptions
+
+    defaults = {f.name: f.default for f in dataclasses.fields(MissionOptions)}
+    g = p.add_argument_group("mission loop", "how the loop watches the world, re-plans and waits "
+                             "(uuvplan.mission.MissionOptions; docs/mission.md)")
+    for name, metavar, kind, text in LOOP_OPTIONS:
+        default = defaults[name]
+        if "default" not in text:
+            text = f"{text} (default: {default:g})"
+        g.add_argument("--" + name.replace("_", "-"), dest=name, type=kind, default=None, metavar=metavar,
+                       help=text.replace("%", "%%"))
+    g.add_argument("--no-learn-leg-times", dest="learn_leg_times", action="store_false", default=None,
+                   help="do not correct the leg-time model by the leg times observed so far")
+
+
 def load_scenario_and_options(args: argparse.Namespace):
     """Scenario and MissionOptions from the shared options (library calls only)."""
     from uuvplan.mission import options_from_scenario
@@ -102,6 +185,9 @@ def load_scenario_and_options(args: argparse.Namespace):
         overrides["charge_compute_time"] = True
     if args.exact_reference:
         overrides["exact_reference"] = True
+    for name in [o[0] for o in LOOP_OPTIONS] + ["learn_leg_times"]:
+        if getattr(args, name, None) is not None:  # `experiment` has none of them
+            overrides[name] = getattr(args, name)
     _check_planner_tables(scenario, args)
     options = options_from_scenario(scenario, **{k: v for k, v in overrides.items() if v is not None})
     return scenario, options
