@@ -67,3 +67,17 @@ def test_loop_option_bad_values_are_usage_errors(capsys):
         assert stop.value.code == 2
         err = capsys.readouterr().err.strip()
         assert err.startswith("error:") and "\n" not in err and argv[0] in err
+
+
+def test_shipped_whitsunday_shelf_keeps_stations_above_its_seabed():
+    import numpy as np
+
+    from uuvplan.scenario import build_world, load_scenario, shipped_scenarios
+
+    assert "whitsunday-shelf" in shipped_scenarios()
+    s = load_scenario("whitsunday-shelf")
+    assert s.bathymetry.kind == "shelf"
+    world = build_world(s)
+    a = world.network.anchors
+    assert np.all(a[:, 2] <= world.depth_limit(a[:, 0], a[:, 1]))
+    assert a[:, 2].max() <= s.bathymetry.shelf.max_depth - s.bathymetry.clearance

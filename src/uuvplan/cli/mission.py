@@ -68,7 +68,7 @@ class _Deadline(BaseException):  # a stop, not an error: no ``except Exception``
 
 def add_planner_options(p: argparse.ArgumentParser) -> None:
     """Options shared by ``mission`` and ``experiment``: scenario and planners."""
-    p.add_argument("--scenario", type=Path, default=None, help="scenario TOML file, or a shipped scenario name (strong-current); default: the embedded paper defaults")
+    p.add_argument("--scenario", type=Path, default=None, help="scenario TOML file, or a shipped scenario name (strong-current, whitsunday-shelf); default: the embedded paper defaults")
     p.add_argument("--currents", type=Path, default=None, metavar="FILE.nc",
                    help="CF NetCDF ocean-model currents instead of the scenario's analytic field")
     p.add_argument("--global", dest="global_method", choices=planner_names("route"), default=None,
