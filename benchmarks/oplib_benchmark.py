@@ -148,7 +148,7 @@ def recheck(xy: np.ndarray, scores: np.ndarray, depot: int, limit: float, kind: 
     return length, score, None
 
 
-def _solve(task: tuple[str, str, str, int, int]) -> tuple[Run, list[int], str | None]:
+def _solve(task: tuple[str, str, str, int, int]) -> tuple[Run, str | None]:
     gen, inst_file, sol_file, n, seed = task
     inst = read_instance(inst_file)
     sol = read_oplib_solution(sol_file)
@@ -163,8 +163,8 @@ def _solve(task: tuple[str, str, str, int, int]) -> tuple[Run, list[int], str | 
         why = f"score {score:g} but the planner says {r.value:g}"
     if why is None and not r.feasible:
         why = r.message
-    return (Run(gen, Path(inst_file).stem, n, seed, float(r.value), sol.score, w, c, length,
-                p.budget), list(r.route), why)
+    return Run(gen, Path(inst_file).stem, n, seed, float(r.value), sol.score, w, c, length,
+               p.budget), why
 
 
 def _warm(_: int) -> int:
@@ -231,8 +231,7 @@ def main(argv: list[str] | None = None) -> int:
                 skipped.append(f"{stem} ({str(exc).split(': ', 1)[-1][:60]})")
                 continue
             # EA4OP's own route, re-checked: the score we compare with is a real one
-            length, score, why = recheck(p.positions[:, :2], p.values, p.start, p.budget, kind,
-                                         s.route)
+            _, score, why = recheck(p.positions[:, :2], p.values, p.start, p.budget, kind, s.route)
             if why is not None or abs(score - s.score) > 1e-9:
                 skipped.append(f"{stem} (EA4OP route does not check: {why or f'score {score:g}'})")
                 continue
@@ -252,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
     bad = 0
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
         list(pool.map(_warm, range(max(1, args.workers))))
-        for run, route, why in pool.map(_solve, tasks):
+        for run, why in pool.map(_solve, tasks):
             runs.append(run)
             if why is not None:
                 print(f"{run.instance} seed {run.seed}: INVALID route: {why}", file=sys.stderr)

@@ -110,7 +110,7 @@ def read_oplib_solution(path: str | Path) -> OPLibSolution:
         raise DataFormatError(f"{path}: cannot read: {exc}") from None
     header: dict[str, tuple[int, str]] = {}
     seq: list[tuple[int, int]] = []
-    depots: list[int] = []
+    depots: list[tuple[int, int]] = []
     section = None
     closed = {"NODE_SEQUENCE_SECTION": False, "DEPOT_SECTION": False}
     last = 0
