@@ -359,12 +359,15 @@ class _Bar:
         self._bar = tqdm(total=round(total), unit="s", desc="mission", file=sys.stderr,
                          bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s [{elapsed}] {postfix}")
         self._last = 0
+        from uuvplan.report.progress import VehiclePlace
+
+        self._place = VehiclePlace()
 
     def update(self, p) -> None:
         used = round(p.budget - p.remaining_time)
         self._bar.update(max(0, min(used, self._bar.total) - self._last))
         self._last = max(self._last, min(used, self._bar.total))
-        self._bar.set_postfix_str(f"legs {p.legs_done}, stations {p.visited}, at {p.last_station + 1}")
+        self._bar.set_postfix_str(f"legs {p.legs_done}, stations {p.visited}, {self._place.update(p)}")
 
     def close(self) -> None:
         self._bar.close()

@@ -94,6 +94,37 @@ class LineProgress:
         """Nothing to tidy (the interface of a tqdm bar)."""
 
 
+class VehiclePlace:
+    """Where the vehicle is after each leg, told from the progress it reports.
+
+    ``MissionProgress.last_station`` is the leg's target, reached or not: a leg left
+    before its station (no flyable path, the track lost) reports it all the same.  A
+    leg reached its target when the count of visits grew; otherwise the vehicle is
+    where it was when no mission time passed, else somewhere between stations.
+    """
+
+    def __init__(self) -> None:
+        self._visited = 1  # the start counts as visited at t = 0 (MissionResult.visits[0])
+        self._t = 0.0
+        self._where = "at the start"
+
+    def update(self, p: Any) -> str:
+        """The place after the leg ``p`` reports, e.g. ``at station 8``, or ``station 8 not
+        reached, still at station 3`` (one line, no trailing punctuation)."""
+        target = f"station {int(p.last_station) + 1}"
+        if int(p.visited) > self._visited:
+            where = f"at {target}"
+            text = where
+        elif float(p.t) == self._t:
+            where = self._where
+            text = f"{target} not reached, still {where}"
+        else:
+            where = "between stations"
+            text = f"{target} not reached, {where}"
+        self._visited, self._t, self._where = int(p.visited), float(p.t), where
+        return text
+
+
 def mission_progress_lines(
     stream: TextIO | None = None, interval: float = 0.0
 ) -> Callable[[Any], None]:
@@ -102,7 +133,9 @@ def mission_progress_lines(
     The callback receives a :class:`uuvplan.mission.MissionProgress` (``t``,
     ``remaining_time``, ``budget`` [s], ``legs_done``, ``visited``,
     ``last_station`` 0-based) and writes e.g. ``mission: leg 3, t = 2,084 s
-    (14 % of 14,400 s), 4 stations visited, at station 11, 6 s elapsed``.
+    (14 % of 14,400 s), 4 stations visited, at station 11, 6 s elapsed``; a leg
+    that did not reach its station says so and where the vehicle is
+    (:class:`VehiclePlace`): ``station 8 not reached, still at station 3``.
 
     Parameters
     ----------
@@ -113,8 +146,10 @@ def mission_progress_lines(
     """
     t0 = time.monotonic()
     last = [-float("inf")]
+    place = VehiclePlace()
 
     def report(p: Any) -> None:
+        where = place.update(p)  # every leg, written or not, so the place stays right
         now = time.monotonic()
         if now - last[0] < interval:
             return
@@ -125,7 +160,7 @@ def mission_progress_lines(
         out = stream if stream is not None else sys.stderr
         out.write(
             f"mission: leg {p.legs_done}, t = {p.t:,.0f} s ({pct:.0f} % of {budget:,.0f} s), "
-            f"{p.visited} stations visited, at station {p.last_station + 1}, "
+            f"{p.visited} stations visited, {where}, "
             f"{_clock(now - t0)} elapsed\n"
         )
         out.flush()
