@@ -65,7 +65,7 @@ def run_list(args: argparse.Namespace) -> int:
         print(
             f"{name}{mark}: SW corner lon {c.anchor.lon:.5f} lat {c.anchor.lat:.5f}, "
             f"{c.size[0] / 1000:g} x {c.size[1] / 1000:g} km, "
-            f"{c.mask.water_fraction:.0%} water, {len(c.polygons)} land polygons"
+            f"{water_text(area_water_fraction(name, c))}, {len(c.polygons)} land polygons"
         )
     return 0
 
@@ -75,7 +75,7 @@ def run_show(args: argparse.Namespace) -> int:
     if args.shape < 2:
         raise ScenarioError(f"--shape must be >= 2, got {args.shape}")
     coast = load_coast(args.name, shape=(args.shape, args.shape))
-    _render(coast, args.out)
+    _render(coast, args.out, area_water_fraction(args.name, coast))
     print(args.out)
     return 0
 
@@ -93,7 +93,7 @@ def run_extract(args: argparse.Namespace) -> int:
     a = data["anchor"]
     print(
         f"{out}: {args.name}, SW corner lon {a['lon']:.5f} lat {a['lat']:.5f}, "
-        f"{data['water_fraction']:.0%} water, {len(data['polygons'])} land polygons"
+        f"{water_text(float(data['water_fraction']))}, {len(data['polygons'])} land polygons"
     )
     return 0
 
@@ -111,7 +111,32 @@ def _option_of(message: str) -> str:
     return ""
 
 
-def _render(coast: Coast, out: Path) -> None:
+def water_text(fraction: float) -> str:
+    """``0.6959`` -> ``69.6% water``: one rounding for every coast line and title."""
+    return f"{fraction:.1%} water"
+
+
+def area_water_fraction(name: str, coast: Coast) -> float:
+    """The water share of the area by the shoreline polygons' area, as ``coast extract``
+    computes and stores it in the coast file (``water_fraction``); the raster's share
+    (``coast.mask.water_fraction``, what ``scenario check`` states for its map) where a
+    file holds none."""
+    import json
+    from importlib import resources
+
+    try:
+        if name in available_coasts():
+            text = (resources.files("uuvplan") / "data" / "coast" / f"{name}.json").read_text("utf-8")
+        else:
+            text = Path(name).read_text(encoding="utf-8")
+        value = json.loads(text).get("water_fraction")
+    except (OSError, ValueError, AttributeError):
+        value = None
+    return float(value) if isinstance(value, int | float) and not isinstance(value, bool) \
+        else float(coast.mask.water_fraction)
+
+
+def _render(coast: Coast, out: Path, water: float) -> None:
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
 
@@ -131,7 +156,7 @@ def _render(coast: Coast, out: Path) -> None:
     ax.set_aspect("equal")
     ax.set_title(
         f"{coast.name}: SW corner {_deg(coast.anchor.lon, 'EW')} {_deg(coast.anchor.lat, 'NS')}, "
-        f"{coast.mask.water_fraction:.0%} water",
+        f"{water_text(water)}",
         fontsize=10,
     )
     from uuvplan.report.mapplot import save_png_atomic

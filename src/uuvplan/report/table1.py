@@ -10,11 +10,46 @@ import numpy as np
 
 from uuvplan.mission.result import MissionResult
 
-_ORDINALS = ("First", "Second", "Third", "Fourth", "Fifth", "Sixth", "Seventh", "Eighth", "Ninth", "Tenth")
+_UNITS = ("", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven",
+          "twelve", "thirteen", "fourteen", "fifteen", "sixteen", "seventeen", "eighteen", "nineteen")
+_TENS = ("", "", "twenty", "thirty", "forty", "fifty", "sixty", "seventy", "eighty", "ninety")
+_IRREGULAR = {"one": "first", "two": "second", "three": "third", "five": "fifth", "eight": "eighth",
+              "nine": "ninth", "twelve": "twelfth"}
+
+
+def _cardinal(n: int) -> str:
+    """``42`` -> ``forty-two`` (0 < n < 1000)."""
+    hundreds, rest = divmod(n, 100)
+    words = []
+    if hundreds:
+        words.append(f"{_UNITS[hundreds]} hundred")
+    if rest:
+        tens, unit = divmod(rest, 10)
+        small = _UNITS[rest] if rest < 20 else _TENS[tens] + (f"-{_UNITS[unit]}" if unit else "")
+        words.append(("and " if hundreds else "") + small)
+    return " ".join(words)
+
+
+def ordinal_word(n: int) -> str:
+    """``1`` -> ``First``, ``11`` -> ``Eleventh``, ``23`` -> ``Twenty-third``: the paper's
+    plan names (Table I) for any count of plans, one scheme throughout (1 <= n < 1000;
+    beyond, ``1000th``)."""
+    if not 0 < n < 1000:
+        return f"{n}th"
+    text = _cardinal(n)
+    head, sep, last = text.rpartition("-") if "-" in text.rsplit(" ", 1)[-1] else text.rpartition(" ")
+    if last in _IRREGULAR:
+        last = _IRREGULAR[last]
+    elif last.endswith("y"):
+        last = last[:-1] + "ieth"
+    else:
+        last += "th"
+    word = head + sep + last
+    return word[0].upper() + word[1:]
 
 
 def _label(i: int) -> str:
-    return _ORDINALS[i] if i < len(_ORDINALS) else f"#{i + 1}"
+    return ordinal_word(i + 1)
 
 
 def _route_label(route: list[int]) -> str:
