@@ -288,6 +288,9 @@ def recheck(result: MissionResult, world: Any, goal_radius: float) -> tuple[list
             problems.append(f"through-water speed {np.max(water):.3f} m/s > V = {lim['speed']:.3f} m/s")
     if residual < 0:
         problems.append(f"negative residual {residual:.1f} s")
+    failed = sum(1 for e in result.events if e.get("event") == "planner-failed")
+    if failed:  # the mission flew a stand-in: not a success to promise (issue 23, item 2)
+        problems.append(f"{failed} planner failure{'s' if failed != 1 else ''}")
     goal = int(result.stations.get("goal", -1))
     if result.visits and result.visits[-1].station == goal:
         gx, gy, _ = np.asarray(world.true_station_position(goal, float(result.visits[-1].t)), dtype=float)

@@ -176,6 +176,9 @@ def parse_params(layer: str, name: str, table: dict[str, Any], where: str = "par
     if unknown:
         raise ScenarioError(f"{where}.{unknown[0]}: unknown parameter of the {name!r} {layer} planner "
                             f"(known: {', '.join(keys)})")
+    from uuvplan.scenario.planner_tables import check_planner_table
+
+    check_planner_table(cls, table, where)  # types and ranges of every key, before the class sees them
     nested = _nested(cls)
     own_names = {f.name for f in dataclasses.fields(cls)} - set(nested)
     own = {k: v for k, v in table.items() if k in own_names}

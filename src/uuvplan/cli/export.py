@@ -43,13 +43,9 @@ def run(args: argparse.Namespace) -> int:
     result = MissionResult.load(args.result)
     out = args.out if args.out is not None else args.result.parent
     _check_suffix(formats, out)
-    # The seabed comes back with the world the trace records (scenario + seed); a trace flown
-    # over a seabed that cannot be rebuilt is an error: its depths would go out unchecked.
-    from uuvplan.mission.rebuild import depth_limit_of
-
-    depth_limit = depth_limit_of(result)
-    for path in export_many(result, formats, out, stem=args.result.stem, tolerance=args.tolerance,
-                            depth_limit=depth_limit):
+    # The library's one code path: it rebuilds the seabed the trace records (scenario + seed),
+    # and a trace flown over a seabed that cannot be rebuilt is an error.
+    for path in export_many(result, formats, out, stem=args.result.stem, tolerance=args.tolerance):
         print(path)
     return 0
 

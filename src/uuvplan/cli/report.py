@@ -26,7 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="scenario TOML the mission was flown in (default: the one mission.json records; "
                         "the embedded default for traces older than schema 3)")
     p.add_argument("--currents", type=Path, default=None, metavar="FILE.nc",
-                   help="the NetCDF currents the mission was flown with (uuvplan mission --currents)")
+                   help="the NetCDF currents the mission was flown with (uuvplan mission --currents); "
+                        "they replace the current of the scenario (--scenario, else the one recorded)")
     p.add_argument("--export", default=None, metavar="FMT,...",
                    help="export formats, or 'none' (default: every format the result supports: "
                    "qgc-plan, qgc-wpl, geojson, kml, moos, csv; moos, csv-local without an anchor)")
@@ -59,7 +60,14 @@ def run(args: argparse.Namespace) -> int:
     if args.scenario is not None or args.currents is not None:
         from uuvplan.scenario import default_scenario, load_scenario
 
-        scenario = default_scenario() if args.scenario is None else load_scenario(args.scenario)
+        if args.scenario is not None:
+            scenario = load_scenario(args.scenario)
+        elif result.scenario is not None:  # --currents alone: the scenario the trace records, its current replaced
+            from uuvplan.mission.rebuild import scenario_of
+
+            scenario = scenario_of(result)
+        else:  # a trace older than schema 3 records none
+            scenario = default_scenario()
         if args.currents is not None:
             scenario = scenario.with_currents_file(args.currents)
     try:

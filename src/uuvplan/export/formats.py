@@ -6,6 +6,9 @@ format's writer.  Geo-referenced formats (everything but ``moos`` and
 ``csv-local``) need the result's ``anchor`` and raise
 :class:`~uuvplan.export.trace.MissingAnchorError` without it; ``moos`` is in
 the local frame by nature and ``csv-local`` exists for anchor-less results.
+Every export, from Python or the CLI, goes through :func:`export_many`, which keeps
+the depths to the seabed the trace records (rebuilt from its scenario and seed):
+an export that cannot is an error, not a log line.
 """
 
 from __future__ import annotations
@@ -138,11 +141,14 @@ def export_mission(
     tolerance : float
         Thinning tolerance of the executed trajectory [m] (0: keep every sample).
     waypoints : Waypoints, optional
-        Precomputed waypoints (skips the thinning).
+        Precomputed waypoints (skips the thinning); of a mission flown over a seabed they
+        must carry its depth limit (an error otherwise).
     depth_limit : DepthLimit, optional
         The world's seabed less the clearance (``world.depth_limit``): the
-        waypoints respect it (:func:`~uuvplan.export.waypoints.mission_waypoints`);
-        None: no bathymetry, the depths are synthetic (a one-line warning).
+        waypoints respect it (:func:`~uuvplan.export.waypoints.mission_waypoints`).
+        None: the seabed the trace records, rebuilt (:func:`seabed_of`; one that cannot
+        be rebuilt is an error); a trace without bathymetry has synthetic depths (a
+        one-line warning).
 
     Returns
     -------
@@ -150,23 +156,37 @@ def export_mission(
         The file written (``qgc-wpl`` also writes its ``.labels.csv`` sidecar
         next to it; :func:`export_many` lists it).
     """
-    spec = get_format(fmt)
-    if spec.geo:
-        result_projection(result, spec.name)  # fail before thinning or touching the disk
-    wp = waypoints if waypoints is not None else mission_waypoints(result, tolerance, depth_limit)
-    warn_synthetic_depths(wp)
-    warn_unsuccessful(result)
-    return _export(result, fmt, path, tolerance, wp)[0]
+    return export_many(result, [get_format(fmt).name], path, tolerance=tolerance, depth_limit=depth_limit,
+                       waypoints=waypoints, single_file=True)[0]
 
 
-def _export(
-    result: MissionResult, fmt: str, path: str | Path, tolerance: float, waypoints: Waypoints | None
-) -> list[Path]:
+def seabed_of(result: MissionResult, depth_limit: Any = None) -> Any:
+    """The depth limit an export of ``result`` keeps to: ``depth_limit`` when given, else the
+    seabed the trace records, rebuilt with the world (:func:`uuvplan.mission.rebuild.depth_limit_of`);
+    None only when the mission had no bathymetry.
+
+    Raises
+    ------
+    DataFormatError
+        When the trace records a seabed that cannot be rebuilt: its depths would go out unchecked.
+    """
+    if depth_limit is not None or result.bathymetry is None:
+        return depth_limit
+    from uuvplan.mission.rebuild import depth_limit_of
+
+    return depth_limit_of(result)
+
+
+def _check_waypoints(result: MissionResult, wp: Waypoints) -> None:
+    """Precomputed waypoints of a mission flown over a seabed must have been thinned against it."""
+    if result.bathymetry is not None and wp.depth_limit is None:
+        raise ScenarioError("waypoints: the mission was flown over a seabed but these waypoints were thinned "
+                            "without its depth limit; pass depth_limit (or no waypoints) to the export")
+
+
+def _export(result: MissionResult, fmt: str, path: str | Path, wp: Waypoints) -> list[Path]:
     """Write one format; the file asked for first, then any sidecar the writer added."""
     spec = get_format(fmt)
-    if spec.geo:
-        result_projection(result, spec.name)  # fail before thinning or touching the disk
-    wp = waypoints if waypoints is not None else mission_waypoints(result, tolerance)
     out = Path(path)
     if _is_dir(out):
         raise OutputError(f"{out}: is a directory; give a file name for the {spec.name} export")
@@ -201,31 +221,43 @@ def export_many(
     stem: str = "mission",
     tolerance: float = DEFAULT_TOLERANCE,
     depth_limit: Any = None,
+    waypoints: Waypoints | None = None,
+    single_file: bool | None = None,
 ) -> list[Path]:
-    """Write several formats.
+    """Write several formats: the one code path of every export (the CLI's, the report's and
+    :func:`export_mission`'s).
 
     ``out`` is a directory (files ``<stem><suffix>``) unless exactly one format
     is asked and ``out`` has a file suffix (or exists and is not a directory), in which
-    case it is that file.  A path that cannot be written (a file in the way of its
-    directory, no permission, a full device) is a one-line
+    case it is that file (``single_file`` forces either reading).  A path that cannot be
+    written (a file in the way of its directory, no permission, a full device) is a one-line
     :class:`~uuvplan.jsonio.OutputError`.
+
+    The depths keep to the seabed: ``depth_limit`` (``world.depth_limit``) when given, else
+    the one the trace records, rebuilt from its scenario and seed (:func:`seabed_of`; a
+    seabed that cannot be rebuilt is a :class:`~uuvplan.errors.DataFormatError`, nothing is
+    written); without bathymetry the depths are synthetic (a one-line warning).
     Every format name is validated before anything is written.  Returns every
     file written, sidecars (the ``qgc-wpl`` labels) after their main file.
     """
     specs = parse_formats(formats)
     target = Path(out)
-    # One format and a file name (a suffix, or an existing non-directory such as /dev/full).
-    single_file = len(specs) == 1 and not _is_dir(target) and (target.suffix != "" or _exists(target))
+    if single_file is None:
+        # One format and a file name (a suffix, or an existing non-directory such as /dev/full).
+        single_file = len(specs) == 1 and not _is_dir(target) and (target.suffix != "" or _exists(target))
     for spec in specs:
         if spec.geo:
-            result_projection(result, spec.name)
-    # depth_limit: the world's seabed less clearance (world.depth_limit); None: depths synthetic.
-    wp = mission_waypoints(result, tolerance, depth_limit)
+            result_projection(result, spec.name)  # fail before thinning or touching the disk
+    if waypoints is None:
+        wp = mission_waypoints(result, tolerance, seabed_of(result, depth_limit))
+    else:
+        _check_waypoints(result, waypoints)
+        wp = waypoints
     warn_synthetic_depths(wp)
     warn_unsuccessful(result)
     if single_file:
-        return _export(result, specs[0].name, target, tolerance, wp)
+        return _export(result, specs[0].name, target, wp)
     written: list[Path] = []
     for spec in specs:
-        written += _export(result, spec.name, target / f"{stem}{spec.suffix}", tolerance, wp)
+        written += _export(result, spec.name, target / f"{stem}{spec.suffix}", wp)
     return written

@@ -12,6 +12,10 @@ the ellipsoid" read as height above the sea surface.  Features:
 * the executed trajectory, thinned (``kind = "trajectory"``);
 * one ``Point`` per station (``kind = "station"``) with ``label`` (1-based),
   ``index`` (0-based), ``value``, ``visited``, ``drifting``, ``died``.
+
+A number of the trace that is not finite (``route_time = inf`` of a route to safety) is
+``null`` with a ``<key>_unknown`` property saying why: JSON has no infinity, and a
+mission's own trace always exports.
 """
 
 from __future__ import annotations
@@ -33,8 +37,30 @@ def _coords(proj: LocalProjection, xyz: np.ndarray) -> list[list[float]]:
             for a, b, z in zip(lon, lat, xyz[:, 2], strict=True)]
 
 
+#: Why a number of the trace is not finite, per property (JSON has no inf or NaN).
+_UNKNOWN = {
+    "route_time": "the plan's leg-time estimate is not finite: a leg the planner could not time "
+                  "(e.g. a route to safety); the time is unknown",
+}
+
+
+def _known(props: dict[str, Any]) -> dict[str, Any]:
+    """``props`` with each non-finite number as ``null`` and a ``<key>_unknown`` reason beside it:
+    a mission's own trace always exports (issue 23, item 9)."""
+    out: dict[str, Any] = {}
+    for key, value in props.items():
+        if isinstance(value, float) and not np.isfinite(value):
+            out[key] = None
+            out[f"{key}_unknown"] = _UNKNOWN.get(key, f"{value} in the mission trace: not known")
+        else:
+            out[key] = value
+    return out
+
+
 def mission_geojson(result: MissionResult, wp: Waypoints) -> dict[str, Any]:
-    """The FeatureCollection (a dict) described in the module docstring."""
+    """The FeatureCollection (a dict) described in the module docstring (a number of the trace
+    that is not finite, e.g. the ``route_time`` of a safety route, is ``null`` with a
+    ``<key>_unknown`` reason)."""
     proj = result_projection(result, "geojson")
     st = station_table(result)
     features: list[dict[str, Any]] = []
@@ -47,7 +73,7 @@ def mission_geojson(result: MissionResult, wp: Waypoints) -> dict[str, Any]:
             {
                 "type": "Feature",
                 "geometry": {"type": "LineString", "coordinates": _coords(proj, xyz)},
-                "properties": {
+                "properties": _known({
                     "kind": "global-route",
                     "index": plan.index,
                     "t": plan.t,
@@ -58,7 +84,7 @@ def mission_geojson(result: MissionResult, wp: Waypoints) -> dict[str, Any]:
                     "route_time": plan.route_time,
                     "final": k == n_plans - 1,
                     "discarded": k < n_plans - 1,
-                },
+                }),
             }
         )
     features.append(
@@ -79,7 +105,7 @@ def mission_geojson(result: MissionResult, wp: Waypoints) -> dict[str, Any]:
             {
                 "type": "Feature",
                 "geometry": {"type": "Point", "coordinates": coords[i]},
-                "properties": {
+                "properties": _known({
                     "kind": "station",
                     "label": i + 1,
                     "index": i,
@@ -89,7 +115,7 @@ def mission_geojson(result: MissionResult, wp: Waypoints) -> dict[str, Any]:
                     "died": bool(np.isfinite(st.death_time[i])),
                     "start": i == st.start,
                     "goal": i == st.goal,
-                },
+                }),
             }
         )
     return {

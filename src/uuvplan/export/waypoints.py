@@ -229,8 +229,10 @@ def mission_waypoints(result: MissionResult, tolerance: float = DEFAULT_TOLERANC
         limits = depth_limit(traj[:, 1], traj[:, 2])
         deep = traj[:, 3] > limits + DEPTH_TOL
         if deep.any():
+            why = ("the mission was flown without this bathymetry" if result.bathymetry is None else
+                   "the trace records this seabed, so its trajectory is not the one flown: edited or damaged")
             log.warning("export: %d trajectory sample(s) below the seabed less the clearance raised to it "
-                        "(the mission was flown without this bathymetry)", int(deep.sum()))
+                        "(%s)", int(deep.sum()), why)
             traj = traj.copy()
             traj[:, 3] = np.minimum(traj[:, 3], limits)
     station = np.full(n, -1, dtype=int)

@@ -241,6 +241,7 @@ class Mission:
         success = bool(
             self.done and self.reached_goal and self.state.remaining_time >= 0 and not self.execution.collisions
             and not flight.violations
+            and not any(e.get("event") == "planner-failed" for e in self.events)  # never a plain SUCCESS
         )
         total_value = float(sum(v.value for v in self.visits))
         anchor = self.world.anchor

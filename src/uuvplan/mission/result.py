@@ -321,11 +321,12 @@ class MissionResult:
         """``SUCCESS`` or what went wrong, e.g. ``GOAL REACHED WITH 3 LIMIT VIOLATIONS``.
 
         Success requires all of: goal reached, residual time >= 0, no collision,
-        no flown limit violation.  A trace of a mission that has not ended says
+        no flown limit violation, no planner that raised (a ``planner-failed`` event: the
+        mission flew a stand-in, e.g. ``GOAL REACHED WITH 1 PLANNER FAILURE``).  A trace of a mission that has not ended says
         ``IN PROGRESS``, or ``STOPPED BEFORE THE END`` when it was stopped (its
         ``message`` says by what).
         """
-        if self.success:
+        if self.success and not self.planner_failures:
             return "SUCCESS"
         if not self.finished:
             return "STOPPED BEFORE THE END" if self.message else "IN PROGRESS"
@@ -337,9 +338,17 @@ class MissionResult:
             problems.append(f"{n} LIMIT VIOLATION{'S' if n != 1 else ''}")
         if self.residual_time < 0:
             problems.append("THE BATTERY EXHAUSTED")
+        failed = self.planner_failures
+        if failed:
+            problems.append(f"{failed} PLANNER FAILURE{'S' if failed != 1 else ''}")
         if not self.reached_goal:
             return "FAILED: GOAL NOT REACHED" + (" AND " + ", ".join(problems) if problems else "")
         return "GOAL REACHED WITH " + (", ".join(problems) if problems else "AN UNKNOWN FAULT")
+
+    @property
+    def planner_failures(self) -> int:
+        """Times a planner raised during the mission (``planner-failed`` events)."""
+        return sum(1 for e in self.events if e.get("event") == "planner-failed")
 
     def stations_left(self) -> dict[int, str]:
         """Stations not visited, each with why it was left (0-based index: reason).

@@ -427,6 +427,9 @@ def _consistent(d: dict[str, Any]) -> None:
             raise _Bad("success", "is true but reached_goal is false")
         if d.get("finished") is False:
             raise _Bad("success", "is true but the mission has not finished")
+        failed = sum(1 for e in d.get("events", []) if isinstance(e, dict) and e.get("event") == "planner-failed")
+        if failed:
+            raise _Bad("success", f"is true but the trace records {failed} planner-failed events")
 
 
 def read_mission_file(path: str | Path) -> Any:

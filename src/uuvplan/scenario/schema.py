@@ -41,7 +41,15 @@ from uuvplan.scenario._checks import (
     type_name,
     warn,
 )
-from uuvplan.scenario.sources import MAX_CURRENT, MAX_DEPTH, current_kinds, current_source
+from uuvplan.scenario.planner_tables import check_file_table
+from uuvplan.scenario.sources import (
+    MAX_CURRENT,
+    MAX_DEPTH,
+    MAX_TIME_SCALE,
+    MIN_TIME_SCALE,
+    current_kinds,
+    current_source,
+)
 
 OPEN_SEA = "open"
 CHART_SUFFIXES = (".png", ".jpg", ".jpeg")
@@ -55,6 +63,14 @@ MAX_DRIFT_STEPS = 200_000
 MAX_DRIFT_CELLS = 20_000_000
 MAX_OBSTACLE_STEPS = 50_000
 MAX_MAP_CELLS = 40_000_000
+
+
+def check_time_scale(where: str, value: float) -> None:
+    """A time scale [s] of a variation within the plausible range: below a second the
+    precomputed series cannot resolve it; above ~3 years (1e8 s) the variation is a constant
+    and its phases overflow (:data:`~uuvplan.scenario.sources.MIN_TIME_SCALE`, ``MAX_TIME_SCALE``)."""
+    check(MIN_TIME_SCALE <= value <= MAX_TIME_SCALE, where,
+          f"{value:g} s is outside the plausible {MIN_TIME_SCALE:g}..{MAX_TIME_SCALE:g} s")
 
 
 def horizon(s: Scenario) -> float:
@@ -315,6 +331,14 @@ class NetworkConfig:
     def check_limits(self, s: Scenario) -> None:
         side = min(s.area.width, s.area.height)
         check(self.value_max <= 1_000_000, "network.value_max", f"must be <= 1000000, got {short(self.value_max)}")
+        # Lengths beyond the area make the drift and the heard positions meaningless (a mooring
+        # that lets a sensor roam past the field, a fix noisier than the field is wide).
+        for key in ("bound_sigma", "sonar_sigma"):
+            value = getattr(self, key)
+            check(value <= side, f"network.{key}",
+                  f"{value:g} m is outside the plausible 0..{side:g} m (at most the area's shorter side)")
+        check(self.mooring_time >= MIN_TIME_SCALE, "network.mooring_time",
+              f"{self.mooring_time:g} s is outside the plausible {MIN_TIME_SCALE:g} s..inf")
         for i, row in enumerate(self.stations):
             if len(row) == 5:
                 check(row[4] <= side, f"network.stations[{i}]",
@@ -406,6 +430,7 @@ class CurrentConfig:
     def check_limits(self, s: Scenario) -> None:
         for k in [self.kind, *self.settings]:
             cfg = self.of(k)
+            cfg.check_limits(f"current.{k}", s)
             for f in dataclasses.fields(cfg):
                 if isinstance(getattr(cfg, f.name), str):
                     plain_text(f"current.{k}.{f.name}", getattr(cfg, f.name))
@@ -512,6 +537,16 @@ class ObstaclesConfig:
             lo = getattr(self, f"{kind}_radius_min")
             check(lo < side / 2, f"obstacles.{kind}_radius_min",
                   f"{lo:g} m does not fit in the area ({side:g} m); use obstacles smaller than half the area")
+            hi = getattr(self, f"{kind}_radius_max")
+            check(hi <= side, f"obstacles.{kind}_radius_max",
+                  f"{hi:g} m is outside the plausible {lo:g}..{side:g} m (from {kind}_radius_min to the "
+                  "area's shorter side: a larger obstacle covers the whole area)")
+        for key in ("static_time_scale", "moving_time_scale"):
+            check_time_scale(f"obstacles.{key}", getattr(self, key))
+        if self.moving_count:
+            check(self.moving_dt <= span, "obstacles.moving_dt",
+                  f"{self.moving_dt:g} s is outside the plausible 0..{span:g} s (1.5 x mission.time_budget: "
+                  "a longer step leaves the obstacles standing still)")
 
     def warn(self, s: Scenario) -> None:
         side = min(s.area.width, s.area.height)
@@ -598,57 +633,8 @@ class MissionConfig:
             warn("mission.time_budget", f"{self.time_budget:g} s is outside the plausible 60 s..7 days")
 
 
-#: Planner-table keys with their kind and closed range (a run outside cannot be meaningful or
-#: would not fit in memory: e.g. a population of 1e9, a sample spacing of 1 um).
-PLANNER_RANGES: dict[str, tuple[str, float, float]] = {
-    "pop_size": ("int", 4, 5_000),
-    "max_generations": ("int", 1, 100_000),
-    "stall_generations": ("int", 1, 100_000),
-    "scale": ("float", 1e-6, 2.0),
-    "crossover": ("float", 0.0, 1.0),
-    "tol": ("float", 0.0, 1e6),
-    "time_limit": ("float", 1e-3, 1e6),
-    "mip_rel_gap": ("float", 0.0, 1.0),
-    "n_ctrl": ("int", 1, 64),
-    "sample_spacing": ("float", 1.0, 1e5),
-    "half_width": ("float", 1.0, 1e6),
-    "along_margin": ("float", 0.0, 1e6),
-    "final_spacing": ("float", 1.0, 1e4),
-    "rel_tol": ("float", 0.0, 1.0),
-    "window": ("int", 1, 100_000),
-    "window_tol": ("float", 0.0, 1.0),
-    "window_tol_infeasible": ("float", 0.0, 1.0),
-    "spacing": ("float", 1.0, 1e5),
-    "radius": ("int", 1, 5),
-    "n_sub": ("int", 1, 64),
-    "starts": ("int", 1, 1_000),
-    "kicks": ("int", 0, 1_000_000),
-    "stall": ("int", 1, 1_000_000),
-    "restart": ("int", 1, 1_000_000),
-    "strength": ("float", 1e-6, 1.0),
-    "accept": ("float", 0.0, 0.999),
-}
-#: Planner-table keys that are nested objects in Python and cannot be set from a file.
-PLANNER_OBJECTS = ("de", "weights")
-
-
 def _check_planner_table(where: str, table: dict[str, Any]) -> None:
-    for key, value in table.items():
-        at = f"{where}.{key}"
-        if key in PLANNER_OBJECTS:
-            raise ScenarioError(f"{at}: cannot be set in a scenario file; set its keys "
-                                "(pop_size, max_generations, ...) directly in the table")
-        if key not in PLANNER_RANGES or value is None:
-            continue
-        kind, lo, hi = PLANNER_RANGES[key]
-        if kind == "int":
-            ok = isinstance(value, int) and not isinstance(value, bool)
-            check(ok, at, f"expected an integer, got {short(value)}")
-        else:
-            ok = isinstance(value, int | float) and not isinstance(value, bool)
-            check(ok, at, f"expected a number, got {short(value)}")
-            check(math.isfinite(value), at, f"must be finite, got {value}")
-        check(lo <= value <= hi, at, f"must be in {lo:g}..{hi:g}, got {short(value)}")
+    check_file_table(where, table)
 
 
 @dataclass(frozen=True)

@@ -33,14 +33,32 @@ if TYPE_CHECKING:
 MAX_CURRENT = 10.0
 #: Deepest ocean (Challenger Deep) ~ 11 km.
 MAX_DEPTH = 11_000.0
+#: Plausible time scales of a variation [s] (the schema's ``check_time_scale`` uses the same).
+MIN_TIME_SCALE = 1.0
+MAX_TIME_SCALE = 1e8
+
+
+def stem_speed(s: Scenario) -> tuple[float, str]:
+    """The fastest current [m/s] the vehicle can stem, head-on, and how to name it.
+
+    Into a head current the vehicle makes ground only while its along-track water speed,
+    ``min(vehicle.speed, vehicle.surge_max)`` (DESIGN.md, motion in a current), exceeds it.
+    """
+    v = s.vehicle
+    if v.surge_max < v.speed:
+        return float(v.surge_max), f"vehicle.surge_max ({v.surge_max:g} m/s)"
+    return float(v.speed), f"vehicle.speed ({v.speed:g} m/s)"
 
 
 def _check_background(cfg: Any, where: str, s: Scenario) -> None:
-    """A uniform current must leave the vehicle headway (checked once the vehicle is valid)."""
-    for key in ("u", "v"):
-        bg = getattr(cfg, key)
-        check(abs(bg) < s.vehicle.speed, f"{where}.{key}",
-              f"|{key}| must be below the vehicle speed ({s.vehicle.speed} m/s), got {bg}")
+    """A uniform current must leave the vehicle headway: its magnitude, not each component,
+    below what the vehicle can stem (checked once the vehicle is valid)."""
+    limit, name = stem_speed(s)
+    speed = math.hypot(cfg.u, cfg.v)
+    key = "v" if abs(cfg.v) > abs(cfg.u) else "u"
+    check(speed < limit, f"{where}.{key}",
+          f"the current ({cfg.u:g}, {cfg.v:g}) m/s has speed {speed:.3g} m/s, not below {name}: the "
+          "vehicle could not make way against it; lower u and v or raise the vehicle's speed")
 
 
 # -- settings of each kind -------------------------------------------------------------------
@@ -48,7 +66,8 @@ class CurrentSettings:
     """Base of the settings of a current kind: checks that pass unless a kind overrides them.
 
     ``check(where, s)`` tests the kind's own values (any kind given in the file),
-    ``check_active(where)`` what only matters when the kind is selected, and
+    ``check_active(where)`` what only matters when the kind is selected,
+    ``check_limits(where, s)`` magnitudes that make the model meaningless, and
     ``check_vehicle(where, s)`` the headway the selected current leaves the vehicle.
     """
 
@@ -56,6 +75,9 @@ class CurrentSettings:
         check_ranges(self, where)
 
     def check_active(self, where: str) -> None:
+        pass
+
+    def check_limits(self, where: str, s: Scenario) -> None:
         pass
 
     def check_vehicle(self, where: str, s: Scenario) -> None:
@@ -88,6 +110,17 @@ class VortexCurrentConfig(CurrentSettings):
               f"must be >= {where}.peak_speed_min ({self.peak_speed_min})")
         check(self.noise_max >= self.noise_min, f"{where}.noise_max", f"must be >= {where}.noise_min ({self.noise_min})")
 
+    def check_limits(self, where: str, s: Scenario) -> None:
+        """Magnitudes that make the model meaningless (once the area is valid)."""
+        # A core far wider than the area is a uniform rotation, one far slower or faster than
+        # the mission a constant or noise the series cannot resolve (and the phases overflow).
+        wide = 10.0 * max(s.area.width, s.area.height)
+        check(self.radius_max <= wide, f"{where}.radius_max",
+              f"{self.radius_max:g} m is outside the plausible {self.radius_min:g}..{wide:g} m "
+              "(up to ten times the area)")
+        check(MIN_TIME_SCALE <= self.time_scale <= MAX_TIME_SCALE, f"{where}.time_scale",
+              f"{self.time_scale:g} s is outside the plausible {MIN_TIME_SCALE:g}..{MAX_TIME_SCALE:g} s")
+
     def check_vehicle(self, where: str, s: Scenario) -> None:
         """The background, and the noisiest vortex core, must stay below the vehicle speed."""
         _check_background(self, where, s)
@@ -96,9 +129,10 @@ class VortexCurrentConfig(CurrentSettings):
         # The noise scales a vortex's peak by up to (1 + noise) (VortexField.random); where the
         # water alone outruns the vehicle no leg can be held and the planners search in vain.
         worst = (1.0 + self.noise_max) * self.peak_speed_max + math.hypot(self.u, self.v)
-        check(worst < s.vehicle.speed, f"{where}.peak_speed_max",
+        limit, name = stem_speed(s)
+        check(worst < limit, f"{where}.peak_speed_max",
               f"{self.peak_speed_max:g} m/s with noise (x {1 + self.noise_max:g}) and background reaches "
-              f"{worst:.3g} m/s, not below vehicle.speed ({s.vehicle.speed:g} m/s): the vehicle could not "
+              f"{worst:.3g} m/s, not below {name}: the vehicle could not "
               "cross the vortex cores; lower the peak speed or noise_max, or raise vehicle.speed")
 
 
@@ -200,8 +234,9 @@ def _check_file_current(cfg: NetcdfCurrentConfig, s: Scenario, grid: Any) -> Non
     speed = np.hypot(np.asarray(grid.u, dtype=float), np.asarray(grid.v, dtype=float))
     speed = speed[np.isfinite(speed)]
     worst = float(speed.max()) + math.hypot(cfg.u, cfg.v) if speed.size else 0.0
-    check(worst < s.vehicle.speed, "current.netcdf.file",
-          f"the current reaches {worst:.3g} m/s, not below vehicle.speed ({s.vehicle.speed:g} m/s); "
+    limit, name = stem_speed(s)
+    check(worst < limit, "current.netcdf.file",
+          f"the current reaches {worst:.3g} m/s, not below {name}; "
           "the vehicle could not hold its legs: use another file or a faster vehicle")
 
 
