@@ -173,7 +173,7 @@ def kinematics_figure(result: MissionResult, limits: Any) -> Any:
         for ax, (key, _, scale, _) in zip(axes, panels, strict=True):
             tkey = "t_turn" if key == "yaw_rate" else "t"
             ax.plot(np.asarray(ex[tkey]), np.asarray(ex[key]) * scale, lw=0.7, color="black")
-        title = "Flown: water-referenced surge, sway, yaw rate (red dashed: limits; shaded: flown violations)"
+        title = "Flown: water-referenced surge, sway, yaw rate (red dashed: limits; red ▼ and band: flown violations)"
     else:
         for lp in result.local_plans:
             if not lp.kinematics or not lp.times:
@@ -184,21 +184,19 @@ def kinematics_figure(result: MissionResult, limits: Any) -> Any:
                 if series.size and series.size == tt.size:
                     ax.plot(tt, series, lw=0.8, color="tab:green" if lp.kind == "refine" else "black")
         title = "Planned local paths (this trace has no flown kinematics)"
-    for ax, (key, label, _, bounds) in zip(axes, panels, strict=True):
+    for ax, (_, label, _, bounds) in zip(axes, panels, strict=True):
         for v in bounds:
             if v is not None:
                 ax.axhline(float(v), color="tab:red", ls="--", lw=1)
-        for rec in result.violations:
-            if rec.quantity == key or (key == "water_speed" and rec.quantity == "holding"):
-                ax.axvspan(rec.t_start, max(rec.t_end, rec.t_start + 1.0), color="tab:red", alpha=0.25, lw=0)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    _leg_boundaries(axes, result)
+    _mark_violations(axes, [p[0] for p in panels], result)
+    rows = _leg_boundaries(axes, result)
     axes[-1].set_ylim(bottom=0.0)
     axes[-1].set_xlabel("mission time [s]")
     n = len(result.violations)
     axes[0].set_title(f"{title}; {n} flown violation{'s' if n != 1 else ''}; dotted: leg boundaries",
-                      fontsize=9, pad=14 if result.legs else 6)
+                      fontsize=9, pad=(14 + LEG_LABEL_ROW * (rows - 1)) if result.legs else 6)
     return fig
 
 
@@ -209,7 +207,61 @@ def leg_boundary_times(result: MissionResult) -> list[float]:
     return sorted(set(times))
 
 
-def _leg_boundaries(axes: Any, result: MissionResult) -> None:
+#: Height of one row of leg numbers over Fig. 10 [points].
+LEG_LABEL_ROW = 7.0
+
+#: A flown violation's band is at least this share of the time axis wide (a one-second
+#: violation in a four-hour mission would be a fraction of a pixel).
+MIN_VIOLATION_WIDTH = 0.005
+
+
+def _mark_violations(axes: Any, keys: list[str], result: MissionResult) -> None:
+    """Each flown violation: a red band over its time (at least :data:`MIN_VIOLATION_WIDTH` of
+    the axis wide, centred on it) and a red triangle at the panel's top (gid
+    ``"flown-violation"``), so a violation of one second is as visible as a long one."""
+    from matplotlib.transforms import blended_transform_factory
+
+    t_all = [float(leg.t_end) for leg in result.legs] + [float(result.mission_time or 0.0)]
+    span = max(max(t_all), max((r.t_end for r in result.violations), default=0.0), 1.0)
+    wide = MIN_VIOLATION_WIDTH * span
+    for ax, key in zip(axes, keys, strict=True):
+        tr = blended_transform_factory(ax.transData, ax.transAxes)
+        mine = [r for r in result.violations
+                if r.quantity == key or (key == "water_speed" and r.quantity == "holding")]
+        for rec in mine:
+            t0, t1 = float(rec.t_start), float(max(rec.t_end, rec.t_start))
+            mid = 0.5 * (t0 + t1)
+            if t1 - t0 < wide:
+                t0, t1 = mid - wide / 2, mid + wide / 2
+            ax.axvspan(t0, t1, color="tab:red", alpha=0.25, lw=0)
+        if mine:
+            ax.plot([0.5 * (r.t_start + max(r.t_end, r.t_start)) for r in mine], [0.97] * len(mine),
+                    transform=tr, ls="none", marker="v", markersize=5, color="tab:red", clip_on=False,
+                    zorder=5, gid="flown-violation")
+
+
+def leg_label_rows(centres: list[float], widths: list[float]) -> list[int]:
+    """Row (0 = lowest) of each label, in order, so that no two labels of a row overlap.
+
+    ``centres`` and ``widths`` in one unit (a label spans ``centre +- width / 2``); each
+    label takes the lowest row whose last label ends before it begins.
+    """
+    ends: list[float] = []
+    rows = []
+    for c, w in zip(centres, widths, strict=True):
+        left = c - w / 2
+        row = next((r for r, end in enumerate(ends) if end <= left), len(ends))
+        if row == len(ends):
+            ends.append(c + w / 2)
+        else:
+            ends[row] = c + w / 2
+        rows.append(row)
+    return rows
+
+
+def _leg_boundaries(axes: Any, result: MissionResult) -> int:
+    """Dotted leg boundaries on every panel, leg numbers over the top one (staggered in
+    rows where neighbours would overlap); returns the number of rows."""
     from matplotlib.transforms import blended_transform_factory
 
     for ax in axes:
@@ -217,10 +269,23 @@ def _leg_boundaries(axes: Any, result: MissionResult) -> None:
             ax.axvline(tb, color="0.45", ls=":", lw=0.8, zorder=0, gid="leg-boundary")
     # leg numbers (1-based, as in Table I) centred over each leg, above the top panel
     top = axes[0]
+    legs = list(result.legs)  # in flight order
+    if not legs:
+        return 1
+    top.set_xlim(*top.get_xlim())  # fixed now, so the label widths below hold
+    x0, x1 = top.get_xlim()
+    width_pt = top.get_position().width * top.figure.get_figwidth() * 72.0
+    per_pt = (x1 - x0) / max(width_pt, 1.0)  # seconds of mission time per point
+    centres = [0.5 * (leg.t_start + leg.t_end) for leg in legs]
+    # 6-point digits are about 3.4 points wide; 2 points of air between labels
+    widths = [(3.4 * len(str(leg.index + 1)) + 2.0) * per_pt for leg in legs]
+    rows = leg_label_rows(centres, widths)
     tr = blended_transform_factory(top.transData, top.transAxes)
-    for leg in result.legs:
-        top.text(0.5 * (leg.t_start + leg.t_end), 1.01, str(leg.index + 1), transform=tr, ha="center",
-                 va="bottom", fontsize=6, color="0.3")
+    for leg, c, row in zip(legs, centres, rows, strict=True):
+        top.annotate(str(leg.index + 1), (c, 1.0), xycoords=tr, xytext=(0, 1.5 + LEG_LABEL_ROW * row),
+                     textcoords="offset points", ha="center", va="bottom", fontsize=6, color="0.3",
+                     annotation_clip=False)
+    return max(rows) + 1
 
 
 def _normalised(history: list[float]) -> np.ndarray:

@@ -74,12 +74,33 @@ def _anchor_of(anchor: Any) -> Any:
     return GeoAnchor.from_dict(dict(anchor))
 
 
-def _deg_formatter(span: float, pos: str, neg: str) -> Any:
+def round_degree_ticks(lo: float, hi: float, max_ticks: int = 7) -> tuple[FloatArray, int]:
+    """Tick values [deg] in ``lo..hi``: whole multiples of the smallest 1, 2 or 5 x 10^k degree
+    step that gives at most ``max_ticks`` ticks, and the decimals that write them exactly.
+
+    Round values in degrees (0.02 deg: 148.78, 148.80, 148.82), each placed where it lies,
+    so equal steps read as equal; no label is a rounded, unequal-looking value.
+    """
+    lo, hi = min(lo, hi), max(lo, hi)
+    span = max(hi - lo, 1e-9)
+    k = int(np.floor(np.log10(span / max_ticks))) - 1
+    while True:
+        for m in (1, 2, 5):
+            step = m * 10.0**k
+            first, last = int(np.ceil(lo / step - 1e-9)), int(np.floor(hi / step + 1e-9))
+            if last - first + 1 <= max_ticks:
+                return np.arange(first, last + 1, dtype=np.float64) * step, max(0, -k)
+        k += 1
+
+
+def _deg_formatter(decimals: int, pos: str, neg: str) -> Any:
     from matplotlib.ticker import FuncFormatter
 
-    # enough decimals to tell about five ticks over the span apart
-    decimals = max(1, int(np.ceil(-np.log10(max(span, 1e-9) / 5.0))))
-    return FuncFormatter(lambda v, _: f"{abs(v):.{decimals}f}°{pos if v >= 0 else neg}")
+    def text(v: float, _: Any = None) -> str:
+        r = round(float(v), decimals)
+        return f"{abs(r):.{decimals}f}°{pos if r >= 0 else neg}"
+
+    return FuncFormatter(text)
 
 
 def _interp(x: Any, xp: FloatArray, fp: FloatArray) -> Any:
@@ -115,8 +136,6 @@ def draw_lonlat_axes(ax: Any, anchor: Any, bounds: tuple[float, ...] | list[floa
     a = _anchor_of(anchor)
     if a is None:
         return None
-    from matplotlib.ticker import MaxNLocator
-
     proj = a.projection()
     x0, y0, x1, y1 = (float(v) for v in bounds)
     xs = np.linspace(x0, x1, 201)
@@ -136,14 +155,18 @@ def draw_lonlat_axes(ax: Any, anchor: Any, bounds: tuple[float, ...] | list[floa
     def lat_to_y(lat: Any) -> Any:
         return _interp(lat, lat_right, ys)
 
+    from matplotlib.ticker import FixedLocator
+
     top = ax.secondary_xaxis("top", functions=(x_to_lon, lon_to_x))
-    top.xaxis.set_major_locator(MaxNLocator(5))
-    top.xaxis.set_major_formatter(_deg_formatter(float(np.ptp(lon_top)), "E", "W"))
+    lons, lon_decimals = round_degree_ticks(float(lon_top.min()), float(lon_top.max()))
+    top.xaxis.set_major_locator(FixedLocator(lons.tolist()))
+    top.xaxis.set_major_formatter(_deg_formatter(lon_decimals, "E", "W"))
     top.set_xlabel("longitude along the top edge (WGS 84)", fontsize=8)
     top.tick_params(labelsize=7)
     right = ax.secondary_yaxis("right", functions=(y_to_lat, lat_to_y))
-    right.yaxis.set_major_locator(MaxNLocator(5))
-    right.yaxis.set_major_formatter(_deg_formatter(float(np.ptp(lat_right)), "N", "S"))
+    lats, lat_decimals = round_degree_ticks(float(lat_right.min()), float(lat_right.max()))
+    right.yaxis.set_major_locator(FixedLocator(lats.tolist()))
+    right.yaxis.set_major_formatter(_deg_formatter(lat_decimals, "N", "S"))
     right.set_ylabel("latitude along the right edge (WGS 84)", fontsize=8)
     right.tick_params(labelsize=7)
     return top, right
@@ -157,19 +180,92 @@ def nice_length(target: float) -> float:
     return float(max(m * k for m in (1.0, 2.0, 5.0) if m * k <= target + 1e-9 * k))
 
 
+#: Where a scale bar may stand, in order of preference (matplotlib ``loc`` names).
+SCALE_BAR_PLACES = ("lower left", "lower right", "upper left", "upper right", "lower center",
+                    "upper center", "center left", "center right")
+
+
+def _drawn_points(ax: Any) -> FloatArray:
+    """What is drawn on a map, as points in axes fractions (0..1 inside the axes): the
+    vertices of lines (densified, so a long straight route counts along its length),
+    markers, circle outlines and the anchors of text labels.  Background layers (the
+    coast image and its contour, the streamlines) are left out: a box may cover them."""
+    from matplotlib.text import Annotation
+
+    to_axes = ax.transData + ax.transAxes.inverted()
+    chunks = []
+    for line in ax.get_lines():
+        xy = np.asarray(line.get_xydata(), dtype=float)
+        xy = xy[np.all(np.isfinite(xy), axis=1)]
+        if len(xy) == 0:
+            continue
+        a = to_axes.transform(xy)
+        if len(a) > 1:  # a point every 0.5 % of the axes along the line
+            d = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(a, axis=0).T))])
+            u = np.arange(0.0, d[-1] + 0.005, 0.005)
+            a = np.column_stack([np.interp(u, d, a[:, 0]), np.interp(u, d, a[:, 1])])
+        chunks.append(a)
+    for coll in ax.collections:
+        if isinstance(coll, PatchCollection):
+            for path in coll.get_paths():
+                chunks.append(to_axes.transform(np.asarray(path.vertices, dtype=float)))
+        elif type(coll).__name__ == "PathCollection":  # scatter markers
+            offsets = np.asarray(coll.get_offsets(), dtype=float).reshape(-1, 2)
+            if len(offsets):
+                chunks.append(to_axes.transform(offsets))
+    for text in ax.texts:
+        if isinstance(text, Annotation) and isinstance(text.xy, tuple | list | np.ndarray):
+            chunks.append(to_axes.transform(np.asarray([text.xy], dtype=float)))
+    return np.vstack(chunks) if chunks else np.zeros((0, 2))
+
+
+def free_place(ax: Any, width: float, height: float, places: tuple[str, ...] = SCALE_BAR_PLACES,
+               margin: float = 0.03) -> str:
+    """The first of ``places`` whose box (``width`` x ``height`` in axes fractions, at that
+    corner or edge) covers the fewest drawn points (:func:`_drawn_points`, ``margin`` around
+    the box for the labels beside markers)."""
+    pts = _drawn_points(ax)
+    best, fewest = places[0], None
+    for place in places:
+        v, h = place.split()
+        x0 = {"left": 0.0, "right": 1.0 - width, "center": 0.5 - width / 2}[h]
+        y0 = {"lower": 0.0, "upper": 1.0 - height, "center": 0.5 - height / 2}[v]
+        inside = ((pts[:, 0] > x0 - margin) & (pts[:, 0] < x0 + width + margin)
+                  & (pts[:, 1] > y0 - margin) & (pts[:, 1] < y0 + height + margin))
+        n = int(inside.sum())
+        if fewest is None or n < fewest:
+            best, fewest = place, n
+        if n == 0:
+            break
+    return best
+
+
 def draw_scale_bar(ax: Any, bounds: tuple[float, ...] | list[float], *, fraction: float = 0.2,
-                   loc: str = "lower left") -> Any:
-    """A scale bar about ``fraction`` of the map's width long (a round 1/2/5 length, m or km)."""
+                   loc: str | None = None) -> Any:
+    """A scale bar about ``fraction`` of the map's width long (a round 1/2/5 length, m or km).
+
+    ``loc`` (a matplotlib location) places it; by default it goes where nothing is drawn yet
+    (:func:`free_place`: draw it after the stations, paths and labels), the lower left when
+    that is free.  The chosen place is kept as ``bar.uuvplan_loc``.
+    """
     from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
     length = nice_length(fraction * (float(bounds[2]) - float(bounds[0])))
     label = f"{length / 1000:g} km" if length >= 1000 else f"{length:g} m"
+    if loc is None:
+        # the box: the bar plus its padding, and a line of 8-point text over it [axes fractions]
+        w_in, h_in = ax.get_position().width * ax.figure.get_figwidth(), \
+            ax.get_position().height * ax.figure.get_figheight()
+        width = length / (float(bounds[2]) - float(bounds[0])) + 0.35 / max(w_in, 1e-3)
+        height = 0.45 / max(h_in, 1e-3)
+        loc = free_place(ax, width + 0.012, height + 0.012)
     bar = AnchoredSizeBar(ax.transData, length, label, loc, pad=0.4, borderpad=0.6, sep=3,
                           color="black", frameon=True, size_vertical=0, fontproperties={"size": 8})
     bar.patch.set_alpha(0.8)
     bar.set_zorder(9)
     ax.add_artist(bar)
     bar.uuvplan_length = length  # for checks: the length the bar stands for [m]
+    bar.uuvplan_loc = loc
     return bar
 
 

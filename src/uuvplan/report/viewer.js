@@ -129,6 +129,20 @@
     return route.map((s) => (s < 0 ? "v" : String(s + 1))).join("-");
   }
 
+  // A label beside a marker at pixel (x, y), offset (dx, dy) to the upper right; mirrored to
+  // the other side where it would leave the map, so no label is cut at an edge.
+  function labelInside(text, x, y, dx, dy) {
+    const w = ctx.measureText(text).width, h = 11;
+    let lx = x + dx, ly = y + dy;
+    if (lx + w > px(xmax) - 1) lx = x - Math.abs(dx) - w;
+    if (lx < px(xmin) + 1) lx = px(xmin) + 1;
+    if (ly - h < py(ymax) + 1) ly = y + Math.abs(dy) + h;
+    if (ly > py(ymin) - 1) ly = y - Math.abs(dy);
+    ctx.save(); ctx.textAlign = "left"; ctx.textBaseline = "alphabetic";
+    ctx.fillText(text, lx, ly);
+    ctx.restore();
+  }
+
   // start (green star) and goal (red square), where those stations are in the frame shown
   function startGoal(pos) {
     const st = D.stations;
@@ -151,7 +165,7 @@
       ctx.fillRect(px(g[0]) - 7, py(g[1]) - 7, 14, 14);
       ctx.strokeRect(px(g[0]) - 7, py(g[1]) - 7, 14, 14);
       ctx.font = "bold 11px sans-serif"; ctx.fillStyle = "#d62728";
-      ctx.fillText("goal", px(g[0]) + 9, py(g[1]) + 14);
+      labelInside("goal", px(g[0]), py(g[1]), 9, 14);
       ctx.restore();
       state.goal = [px(g[0]), py(g[1])];
     }
@@ -366,7 +380,7 @@
       ctx.fillStyle = fill; ctx.fill();
       ctx.strokeStyle = s.drifting ? "#a0a" : "#000"; ctx.lineWidth = 1.5; ctx.stroke();
       ctx.fillStyle = "#000"; ctx.font = "11px sans-serif";
-      ctx.fillText(String(i + 1), px(pos[i][0]) + 6, py(pos[i][1]) - 6);
+      labelInside(String(i + 1), px(pos[i][0]), py(pos[i][1]), 6, -6);
       ctx.restore();
     }
 
