@@ -33,6 +33,7 @@ from uuvplan.mission.planners import path_params
 from uuvplan.mission.state import EventKind, EventLog
 from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path
 from uuvplan.path.graph_planner import GraphParams
+from uuvplan.path.heading_lattice import heading_lattice_path
 from uuvplan.path.kinematics import VehicleLimits
 from uuvplan.path.maneuvers import turn_radius, turn_then_run
 
@@ -283,10 +284,37 @@ class LegSafety:
                 candidates.append(plan_path(problem, method="de", rng=rng, params=params, warm_start=lattice))
             except UuvplanError as exc:
                 log.info("flyable re-plan failed: %s", exc)
-        best = min(candidates, key=lambda c: (on_land(c), not self.is_safe(c, problem), not flyable(c),
-                                              limit_excess(c), c.time))
+        rank = functools.partial(self._flyable_rank, problem)
+        best = min(candidates, key=rank)
+        if lattice is not None and not (flyable(best) and self.is_safe(best, problem)):
+            # The positional lattice has a route within the limits edge by edge, but no plan made
+            # of it is flyable: its corners may turn through headings the current forbids.  The
+            # heading lattice searches turns too (docs/path.md), then DE shortens what it finds.
+            found = self._heading_lattice(problem, rng)
+            candidates += found
+            best = min(candidates, key=rank)
         self.events.add(EventKind.UNFLYABLE_PLAN, problem.t0, leg=leg, resolved=flyable(best), method=best.method)
         return best
+
+    def _flyable_rank(self, problem: LegProblem, c: PathResult) -> tuple[bool, bool, bool, float, float]:
+        return on_land(c), not self.is_safe(c, problem), not flyable(c), limit_excess(c), c.time
+
+    def _heading_lattice(self, problem: LegProblem, rng: np.random.Generator) -> list[PathResult]:
+        """The heading-state lattice's plan (and, when it is flyable, a DE run warm-started from
+        it); empty when it finds none."""
+        try:
+            found = heading_lattice_path(problem)
+        except (UuvplanError, ValueError) as exc:
+            log.info("t=%.0f s: heading lattice: %s", problem.t0, exc)
+            return []
+        out = [found]
+        if flyable(found) and self.options.local_method == "de":
+            params = path_params("de", self.options.local_params)
+            try:
+                out.append(plan_path(problem, method="de", rng=rng, params=params, warm_start=found))
+            except UuvplanError as exc:
+                log.info("heading-lattice warm start failed: %s", exc)
+        return out
 
     def evasion(self, problem: LegProblem) -> PathResult | None:
         """A short straight run away from the nearest known obstacle, when no plan to the

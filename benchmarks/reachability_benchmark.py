@@ -1,0 +1,186 @@
+"""Hollow successes: what each mission left, why, and whether an independent search reaches it.
+
+For every mission it prints the value, the stations visited, the battery left
+unused, the stations left per reason (``MissionResult.stations_left``) and the
+``hollow`` flag (more than 20 % of the battery unused while stations not dead or
+charted out are left).  With ``--check`` every ``no-flyable-path`` event is
+re-examined by searches that are not the mission's own plan, in the world as the
+vehicle knew it at that instant, the current frozen there (the trace alone
+rebuilds it: ``uuvplan.mission.rebuild.world_of``):
+
+* DE with a much larger budget (population 60, 600 generations, the paper's
+  strategy), warm-started from the positional hard-limit lattice when it has a
+  route, and cold;
+* the heading-state lattice (``uuvplan.path.heading_lattice``) at half the
+  mission's spacing and the full sway limit.
+
+A left station counts as *reachable* when any of them returns a plan that
+keeps every limit and stays off land (``uuvplan.mission.safety.flyable``).  The
+same searches without the flown heading (``entry = None``) tell whether the
+departure or the destination was the cause.
+
+Usage::
+
+    python benchmarks/reachability_benchmark.py --seeds 10 [--scenario strong-current] [--check]
+    python benchmarks/reachability_benchmark.py --traces DIR --check   # missions saved earlier
+    python benchmarks/reachability_benchmark.py --seeds 10 --save DIR  # keep the traces
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uuvplan.mission import MissionOptions, MissionResult, options_from_scenario, run_mission
+from uuvplan.mission.planners import path_params
+from uuvplan.mission.rebuild import world_of
+from uuvplan.mission.safety import flyable, frozen_leg, graph_reference
+from uuvplan.path import LegProblem, plan_path
+from uuvplan.path.graph_planner import GraphParams
+from uuvplan.path.heading_lattice import heading_lattice_path
+from uuvplan.path.maneuvers import turn_round_radius
+from uuvplan.path.problem import Entry, VehicleLimits
+from uuvplan.scenario import default_scenario, load_scenario
+
+
+def _position_and_entry(result: MissionResult, t: float) -> tuple[np.ndarray, Entry | None]:
+    """The vehicle's position at ``t`` [s] and the flown segment before it (from the trajectory)."""
+    traj = np.asarray(result.trajectory, dtype=float)
+    i = int(np.searchsorted(traj[:, 0], t, side="right")) - 1
+    i = max(0, min(i, len(traj) - 1))
+    pos = traj[i, 1:4].copy()
+    j = i
+    while j > 0 and np.hypot(*(traj[i, 1:3] - traj[j - 1, 1:3])) < 1e-6:
+        j -= 1
+    if j == 0:
+        return pos, None
+    d = traj[i, 1:3] - traj[j - 1, 1:3]
+    heading = math.atan2(d[1], d[0])
+    return pos, Entry(heading, heading, 0.0, float(traj[i, 0] - traj[j - 1, 0]))
+
+
+def _leg_problem(result: MissionResult, world: Any, t: float, station: int, entry_on: bool) -> LegProblem:
+    pos, entry = _position_and_entry(result, t)
+    snap = world.snapshot(t, pos)
+    goal = np.asarray(snap.positions, dtype=float)[station].copy()
+    if snap.land is not None and not bool(snap.land.is_water(goal[0], goal[1])):
+        goal[:2] = snap.land.nearest_water(goal[0], goal[1])
+    limits = VehicleLimits.from_dict(result.limits)
+    problem = LegProblem(
+        start=pos, goal=goal, t0=t, speed=float(result.limits["speed"]), current=snap.current,
+        land=snap.land, obstacles=snap.obstacles, limits=limits,
+        bounds=tuple(snap.land.bounds) if snap.land is not None else None,
+        entry=entry if entry_on else None, depth_limit=snap.depth_limit,
+        exit_radius=turn_round_radius(limits) if station != result.network.goal else None,
+    )
+    return frozen_leg(problem, sweep=False)
+
+
+def _reachable(problem: LegProblem, rng: np.random.Generator) -> str | None:
+    """The name of the first independent search that finds a flyable plan, or None."""
+    d = max(problem.distance, 1.0)
+    try:
+        found = heading_lattice_path(problem, spacing=max(d / 80.0, 15.0), sway_margin=1.0, max_nodes=30000)
+        if flyable(found):
+            return "heading-lattice"
+    except Exception:
+        pass
+    hard = GraphParams(spacing=max(d / 40.0, 25.0), radius=3, n_sub=2, hard_limits=True, smooth=False)
+    try:
+        warm = graph_reference(problem, None, hard)
+    except Exception:
+        warm = None
+    big = path_params("de", {"pop_size": 60, "max_generations": 600})
+    for start in ([warm] if warm is not None else []) + [None]:
+        try:
+            plan = plan_path(problem, method="de", rng=rng, params=big, warm_start=start)
+        except Exception:
+            continue
+        if flyable(plan):
+            return "de-large" + ("-warm" if start is not None else "")
+    return None
+
+
+def check_left(result: MissionResult, rng: np.random.Generator) -> list[dict[str, Any]]:
+    """Every ``no-flyable-path`` event of ``result`` re-examined (module docs)."""
+    world = world_of(result)
+    out = []
+    for event in result.events:
+        if event.get("event") != "no-flyable-path":
+            continue
+        t, station = float(event["t"]), int(event["station"])
+        with_entry = _reachable(_leg_problem(result, world, t, station, True), rng)
+        cause = "reachable" if with_entry else None
+        if with_entry is None:
+            cause = "departure" if _reachable(_leg_problem(result, world, t, station, False), rng) else "destination"
+        out.append({"t": t, "station": station, "found_by": with_entry, "cause": cause})
+    return out
+
+
+def _fly(args: argparse.Namespace) -> list[MissionResult]:
+    scenario = load_scenario(args.scenario) if args.scenario else default_scenario()
+    results = []
+    for seed in range(args.first, args.first + args.seeds):
+        options = options_from_scenario(scenario) if args.scenario else MissionOptions()
+        t0 = time.perf_counter()
+        result = run_mission(scenario, seed=seed, options=options)
+        print(f"# seed {seed}: {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
+        if args.save:
+            Path(args.save).mkdir(parents=True, exist_ok=True)
+            result.save(Path(args.save) / f"seed{seed}.json")
+        results.append(result)
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--first", type=int, default=1)
+    ap.add_argument("--scenario", default=None, help="scenario file or shipped name (default: the embedded one)")
+    ap.add_argument("--traces", default=None, help="a folder of mission.json traces to read instead of flying")
+    ap.add_argument("--save", default=None, help="write each trace to this folder")
+    ap.add_argument("--check", action="store_true", help="re-examine every no-flyable-path event")
+    args = ap.parse_args(argv)
+    if args.traces:
+        files = sorted(Path(args.traces).glob("*.json"), key=lambda p: (len(p.name), p.name))
+        results = [MissionResult.load(f) for f in files]
+    else:
+        results = _fly(args)
+    rng = np.random.default_rng(12345)
+    print(f"{'seed':>5} {'verdict':>8} {'value':>6} {'visited':>8} {'unused%':>8} {'hollow':>6}  left")
+    reach_total = events_total = 0
+    causes: dict[str, int] = {}
+    for r in results:
+        n = len(r.network.values)
+        verdict = "SUCCESS" if r.success else "FAIL"
+        print(f"{r.seed!s:>5} {verdict:>8} {r.total_value:6g} {len(r.visits):>4}/{n:<3} "
+              f"{100 * r.unused_battery_fraction:8.1f} {'yes' if r.hollow else 'no':>6}  {r.left_summary()}")
+        if args.check:
+            for c in check_left(r, rng):
+                events_total += 1
+                reach_total += c["cause"] == "reachable"
+                causes[c["cause"]] = causes.get(c["cause"], 0) + 1
+                print(f"      no-flyable-path t={c['t']:.0f} s station {c['station'] + 1}: {c['cause']}"
+                      + (f" (found by {c['found_by']})" if c["found_by"] else ""))
+    values = [r.total_value for r in results]
+    print(f"\nmissions {len(results)}, successes {sum(r.success for r in results)}, "
+          f"hollow {sum(r.hollow for r in results)}, mean value {statistics.fmean(values):.1f}, "
+          f"min value {min(values):g}, lowest visited fraction "
+          f"{min(len(r.visits) / len(r.network.values) for r in results):.2f}, "
+          f"flown violations {sum(len(r.violations) for r in results)}, "
+          f"contacts {sum(len(r.collisions) for r in results)}")
+    if args.check:
+        print(f"no-flyable-path events {events_total}: " + ", ".join(f"{v} {k}" for k, v in sorted(causes.items()))
+              + f"; reachable by an independent search: {reach_total}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,260 @@
+"""A lattice search with the heading in its state: flyable paths where the others find none.
+
+The ``graph`` reference searches over positions only: at a vertex it may turn
+from any edge direction to any other.  In the ``track`` body frame a heading
+is flyable at a point only while the cross current there stays within the
+sway limit, so where the current is stronger than the sway limit the
+flyable headings form two cones, around the current's direction and against
+it.  A turn passes through every heading between its two ends, and a turn
+from one cone into the other passes through the forbidden headings across
+the current: no real turn of a track-frame vehicle makes it.  A positional
+lattice (and a B-spline optimiser started from its route) keeps proposing
+such corners; this search does not.
+
+State: a lattice node and the direction of the edge it was reached by (the
+32 directions of the radius-3 lattice).  A transition from direction ``a`` to
+``b`` at node ``n`` is allowed when
+
+* the turn is at most :data:`MAX_TURN` (a larger one takes several vertices,
+  so every corner's fillet fits on its edges),
+* every heading swept from ``a`` to ``b`` (the short way, sampled every
+  ``2 pi / HEADING_BINS``) is flyable at ``n`` in the current there (surge,
+  sway within ``sway_margin`` of the limit, track holdable), and
+* the edge ``b`` itself is within the limits (the hard-limit edges of the
+  ``graph`` planner, with the current at the time the vehicle would pass).
+
+The first edge turns from the flown heading (``LegProblem.entry``) in the
+same way; arrival directions from which the vehicle has no room to turn round
+(``LegProblem.exit_radius``) do not end the search.  Node times are estimated
+as the start time plus the straight-line distance at the nominal ground speed
+(the current changes over minutes, the margin covers the rest).  The route's
+corners are then rounded (the fillets of :mod:`uuvplan.path.maneuvers`) and
+the result is evaluated strictly (:func:`~uuvplan.path.evaluate.evaluate_path`),
+like every plan: this search proposes, the evaluation decides.
+
+Beyond the paper.  It answers "is there a flyable path at all" far more
+reliably than either a positional lattice or DE (an exhaustive search over
+headings at the lattice's resolution); it is the mission's last resort before
+a station is left for want of a flyable path.
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+import math
+import time
+from dataclasses import replace
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from uuvplan.errors import InfeasibleProblemError
+
+from .cost import exit_penalty
+from .evaluate import evaluate_path, resample
+from .graph_planner import GraphParams, _edge_weights, _Lattice, _smoothed, neighbour_offsets
+from .kinematics import body_motion
+from .problem import LegProblem
+from .result import PathResult
+
+log = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+
+#: Largest turn [rad] at one lattice vertex.
+MAX_TURN = math.radians(60.0)
+#: Headings sampled around the circle to judge a turn's sweep.
+HEADING_BINS = 72
+#: Share of the sway limit the lattice plans with (the rest absorbs the current's change
+#: between the estimated and the actual passing time, and the fillets' cut corners).
+SWAY_MARGIN = 0.85
+#: Node budget of the lattice (states are 32 times more).
+MAX_NODES = 9000
+
+
+def heading_lattice_path(problem: LegProblem, spacing: float | None = None,
+                         sway_margin: float = SWAY_MARGIN, max_nodes: int = MAX_NODES) -> PathResult:
+    """A path within the vehicle's limits found by the heading-state lattice (module docs).
+
+    Parameters
+    ----------
+    problem : LegProblem
+        The leg; its ``limits`` are required.
+    spacing : float or None
+        Lattice spacing [m]; None: ``max(D / 40, 25 m)``, coarsened to at most ``max_nodes`` nodes.
+    sway_margin : float
+        Share of ``sway_max`` the search plans with (0 < margin <= 1).
+    max_nodes : int
+        Node budget of the lattice.
+
+    Returns
+    -------
+    PathResult
+        The rounded route, evaluated strictly in ``problem`` (``method = "heading-lattice"``);
+        it may still break a limit by a little where the current changed, so callers test it.
+
+    Raises
+    ------
+    InfeasibleProblemError
+        When no state-lattice route within the limits joins start and goal.
+    """
+    if problem.limits is None:
+        raise InfeasibleProblemError("the heading lattice needs the vehicle's limits")
+    if not 0.0 < sway_margin <= 1.0:
+        raise ValueError(f"sway_margin must be in (0, 1], got {sway_margin!r}")
+    t_start = time.perf_counter()
+    d = max(problem.distance, 1.0)
+    half_width = 0.5 * d + 300.0
+    along = 0.15 * d + 200.0
+    h = float(spacing) if spacing is not None else max(d / 40.0, 25.0)
+    h = max(h, math.sqrt(2.0 * half_width * (d + 2.0 * along) / max_nodes))
+    params = GraphParams(spacing=h, radius=3, half_width=half_width, along_margin=along, n_sub=2,
+                         hard_limits=True, smooth=True)
+    tight = replace(problem, limits=replace(problem.limits, sway_max=problem.limits.sway_max * sway_margin))
+    lat = _Lattice(problem, params, 1.0)
+    nodes = _search(tight, lat, params)
+    if nodes is None:
+        raise InfeasibleProblemError(
+            "no path within the vehicle's limits on the heading lattice "
+            f"(h = {lat.h:.0f} m, {lat.na * lat.nc} nodes)")
+    pts = lat.xyz(np.asarray(nodes, dtype=np.intp))
+    pts[0] = problem.start
+    pts[-1] = problem.goal
+    route = resample(_smoothed(problem, pts), params.final_spacing)
+    return evaluate_path(problem, route, method="heading-lattice", wall_time=time.perf_counter() - t_start,
+                         message=f"heading lattice, h={lat.h:.1f} m, {len(nodes)} vertices")
+
+
+def _directions(lat: _Lattice, offsets: NDArray[np.intp]) -> FloatArray:
+    """World heading [rad] of every lattice offset ``(along, across)``."""
+    vx = offsets[:, 0] * lat.ea[0] + offsets[:, 1] * lat.ec[0]
+    vy = offsets[:, 0] * lat.ea[1] + offsets[:, 1] * lat.ec[1]
+    return np.arctan2(vy, vx)
+
+
+def _flyable_headings(problem: LegProblem, x: FloatArray, y: FloatArray, t: FloatArray) -> NDArray[np.bool_]:
+    """``(n, HEADING_BINS)``: which headings are flyable at each point at its time."""
+    assert problem.limits is not None
+    theta = np.arange(HEADING_BINS) * (2.0 * math.pi / HEADING_BINS)
+    cu, cv = problem.current.velocity(t, x, y)
+    cu = np.broadcast_to(np.asarray(cu, dtype=float)[:, None], (len(x), HEADING_BINS))
+    cv = np.broadcast_to(np.asarray(cv, dtype=float)[:, None], (len(x), HEADING_BINS))
+    tangent = np.zeros((len(x), HEADING_BINS, 3))
+    tangent[..., 0] = np.cos(theta)
+    tangent[..., 1] = np.sin(theta)
+    _, _, surge, sway, _, _, _, holdable = body_motion(tangent, cu, cv, problem.speed, problem.limits)
+    lim = problem.limits
+    return holdable & (np.abs(sway) <= lim.sway_max) & (surge <= lim.surge_max + 1e-6)
+
+
+def _sweep_bins(a: float, b: float) -> NDArray[np.intp]:
+    """Heading bins swept turning from ``a`` to ``b`` [rad] the short way (both ends included)."""
+    delta = math.remainder(b - a, 2.0 * math.pi)
+    n = max(2, math.ceil(abs(delta) / (2.0 * math.pi / HEADING_BINS)) + 1)
+    swept = a + np.linspace(0.0, delta, n)
+    return np.unique(np.round(np.mod(swept, 2.0 * math.pi) / (2.0 * math.pi / HEADING_BINS)).astype(np.intp)
+                     % HEADING_BINS)
+
+
+def _search(problem: LegProblem, lat: _Lattice, params: GraphParams) -> list[int] | None:
+    offsets = np.array(neighbour_offsets(params.radius), dtype=np.intp)
+    k = len(offsets)
+    n = lat.na * lat.nc
+    heads = _directions(lat, offsets)
+    # The estimated time the vehicle passes each node: straight-line distance at cruise speed.
+    cruise = min(problem.speed, problem.limits.surge_max) if problem.limits is not None else problem.speed
+    xs, ys = lat.x.ravel(), lat.y.ravel()
+    t_node = problem.t0 + np.hypot(xs - problem.start[0], ys - problem.start[1]) / cruise
+    okf = lat.ok.ravel()
+    # Edges: destination and weight per (node, direction).
+    ia, ic = np.divmod(np.arange(n), lat.nc)
+    dst = np.full((n, k), -1, dtype=np.int64)
+    weight = np.full((n, k), np.inf)
+    for j, (di, dj) in enumerate(offsets):
+        ja, jc = ia + di, ic + dj
+        valid = (ja >= 0) & (ja < lat.na) & (jc >= 0) & (jc < lat.nc) & okf
+        target = np.where(valid, ja * lat.nc + jc, 0)
+        valid &= okf[target]
+        src = np.flatnonzero(valid)
+        if src.size == 0:
+            continue
+        w, _ = _edge_weights(problem, lat, src, target[src], t_node[src], params.n_sub, True)
+        dst[src, j] = target[src]
+        weight[src, j] = np.maximum(w, 1e-9)
+    # Turns: allowed[node, a, b].
+    fly = _flyable_headings(problem, xs, ys, t_node)
+    allowed = np.zeros((n, k, k), dtype=np.bool_)
+    for a in range(k):
+        for b in range(k):
+            if abs(math.remainder(heads[b] - heads[a], 2.0 * math.pi)) > MAX_TURN + 1e-9:
+                continue
+            allowed[:, a, b] = fly[:, _sweep_bins(float(heads[a]), float(heads[b]))].all(axis=1)
+    # First edges: the turn from the flown heading at the start.
+    first = np.isfinite(weight[lat.start])
+    if problem.entry is not None:
+        fly0 = _flyable_headings(problem, xs[[lat.start]], ys[[lat.start]], t_node[[lat.start]])[0]
+        h0 = float(problem.entry.track_heading)
+        for b in range(k):
+            if first[b]:
+                turn = abs(math.remainder(float(heads[b]) - h0, 2.0 * math.pi))
+                first[b] = turn <= MAX_TURN + 1e-9 and bool(fly0[_sweep_bins(h0, float(heads[b]))].all())
+    # Arrivals: directions from which the vehicle can turn round at the goal.
+    arrive_ok = np.ones(k, dtype=np.bool_)
+    if problem.exit_radius:
+        g = np.asarray(problem.goal, dtype=float)
+        back = np.stack([g - lat.h * np.array([math.cos(hd), math.sin(hd), 0.0]) for hd in heads])
+        polys = np.stack([back, np.broadcast_to(g, back.shape)], axis=1)
+        arrive_ok = np.asarray(exit_penalty(problem, polys) <= 0.0)
+    start_w = np.where(first, weight[lat.start], np.inf)
+    goal_state, pred = _dijkstra(dst, weight, allowed, start_w, int(lat.start), int(lat.goal), arrive_ok)
+    if goal_state < 0:
+        return None
+    states = [goal_state]
+    while pred[states[-1]] >= 0:
+        states.append(int(pred[states[-1]]))
+    return [int(lat.start)] + [s // k for s in reversed(states)]
+
+
+@numba.njit(cache=True)
+def _dijkstra(dst: NDArray[np.int64], weight: FloatArray, allowed: NDArray[np.bool_], start_w: FloatArray,
+              start: int, goal: int, arrive_ok: NDArray[np.bool_]) -> tuple[int, NDArray[np.int64]]:
+    """Label-setting search over (node, incoming direction); returns the settled goal state
+    (``node * K + direction``, -1 when none) and the predecessor of every state (-1: first edge)."""
+    n, k = weight.shape
+    dist = np.full(n * k, np.inf)
+    pred = np.full(n * k, -1, dtype=np.int64)
+    done = np.zeros(n * k, dtype=np.bool_)
+    heap = [(0.0, np.int64(0))]
+    heap.pop()
+    for b in range(k):
+        m = dst[start, b]
+        if m >= 0 and np.isfinite(start_w[b]):
+            s = m * k + b
+            if start_w[b] < dist[s]:
+                dist[s] = start_w[b]
+                heapq.heappush(heap, (start_w[b], np.int64(s)))
+    while len(heap) > 0:
+        d, s = heapq.heappop(heap)
+        if done[s]:
+            continue
+        done[s] = True
+        node = s // k
+        a = s % k
+        if node == goal and arrive_ok[a]:
+            return s, pred
+        for b in range(k):
+            if not allowed[node, a, b]:
+                continue
+            w = weight[node, b]
+            m = dst[node, b]
+            if m < 0 or not np.isfinite(w):
+                continue
+            t = m * k + b
+            nd = d + w
+            if nd < dist[t]:
+                dist[t] = nd
+                pred[t] = s
+                heapq.heappush(heap, (nd, np.int64(t)))
+    return -1, pred
