@@ -211,7 +211,7 @@ def _search(problem: LegProblem, lat: _Lattice, params: GraphParams) -> list[int
     goal_state, pred = _dijkstra(dst, weight, allowed, start_w, int(lat.start), int(lat.goal), arrive_ok)
     if goal_state < 0:
         return None
-    states = [goal_state]
+    states = [int(goal_state)]
     while pred[states[-1]] >= 0:
         states.append(int(pred[states[-1]]))
     return [int(lat.start)] + [s // k for s in reversed(states)]
@@ -219,7 +219,7 @@ def _search(problem: LegProblem, lat: _Lattice, params: GraphParams) -> list[int
 
 @numba.njit(cache=True)
 def _dijkstra(dst: NDArray[np.int64], weight: FloatArray, allowed: NDArray[np.bool_], start_w: FloatArray,
-              start: int, goal: int, arrive_ok: NDArray[np.bool_]) -> tuple[int, NDArray[np.int64]]:
+              start: int, goal: int, arrive_ok: NDArray[np.bool_]) -> tuple[int | np.int64, NDArray[np.int64]]:
     """Label-setting search over (node, incoming direction); returns the settled goal state
     (``node * K + direction``, -1 when none) and the predecessor of every state (-1: first edge)."""
     n, k = weight.shape
