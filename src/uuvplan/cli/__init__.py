@@ -29,6 +29,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "experiment",
     "export",
     "report",
+    "fly",
 )
 
 #: One line per sub-command for ``uuvplan --help``: listing the commands imports none of
@@ -43,6 +44,7 @@ COMMAND_HELP: dict[str, str] = {
     "experiment": "statistical evaluation: Table II trials, Fig. 12 Monte Carlo (resumable, parallel)",
     "export": "export a mission result (waypoints for QGC/ArduSub, MOOS-IvP, GeoJSON, KML, CSV)",
     "report": "rebuild the figures, Table I, the exports and the viewer from a saved mission.json",
+    "fly": "fly a saved mission.json with the 6-DOF REMUS 100 model and its autopilot (closed loop)",
 }
 
 

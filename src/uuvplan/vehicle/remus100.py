@@ -136,7 +136,7 @@ class Remus100Params:
     # -- derived ------------------------------------------------------------------------------
     @property
     def mass(self) -> float:
-        """m = W / g [kg]."""
+        """Mass W / g [kg]."""
         return self.weight / G
 
     def neutral(self) -> Remus100Params:

@@ -1,0 +1,122 @@
+"""Flying a mission trace in closed loop: metrics, contacts, the verdict and the CLI's errors."""
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from uuvplan.cli import main
+from uuvplan.env.currents import UniformCurrent
+from uuvplan.env.landmask import LandMask
+from uuvplan.env.obstacles import NO_OBSTACLES, StaticCircles
+from uuvplan.mission.result import MissionResult, VisitRecord
+from uuvplan.vehicle.fly import FlyOptions, fly_mission
+
+
+@dataclass
+class _Network:
+    stations: np.ndarray
+
+    def true_positions(self, t):
+        return np.broadcast_to(self.stations, (*np.shape(t), *self.stations.shape))
+
+
+@dataclass
+class _World:
+    """The parts of a World that fly_mission reads: open sea, a uniform current, fixed stations."""
+
+    current: object
+    land: LandMask
+    network: _Network
+    obstacles: object = NO_OBSTACLES
+    seabed: object = None
+    depth_limit: object = None
+
+
+STATIONS = np.array([[500.0, 500.0, 20.0], [500.0, 1700.0, 30.0], [1400.0, 2300.0, 30.0]])
+
+
+def _result(speed: float) -> MissionResult:
+    """A two-leg trace at ``speed`` m/s over ground, straight runs, samples every 10 s."""
+    rows, visits, t = [], [VisitRecord(0, 0.0, STATIONS[0].tolist(), 0.0, 0.0)], 0.0
+    for k in (1, 2):
+        a, b = STATIONS[k - 1], STATIONS[k]
+        n = int(np.linalg.norm(b[:2] - a[:2]) / (10 * speed)) + 1
+        for s in np.linspace(0.0, 1.0, n + 1)[(0 if k == 1 else 1):]:
+            rows.append([t + s * np.linalg.norm(b[:2] - a[:2]) / speed, *(a + s * (b - a))])
+        t = rows[-1][0]
+        visits.append(VisitRecord(k, t, b.tolist(), 0.0, 1.0))
+    return MissionResult(
+        scenario_name="test", seed=None, options={}, budget=14400.0, global_plans=[], local_plans=[],
+        legs=[], visits=visits, trajectory=rows, collisions=[], residual_time=0.0, reached_goal=True,
+        success=True, message="", total_value=2.0, planning_cpu_time=0.0, wall_time=0.0,
+        stations={"anchors": STATIONS.tolist(), "start": 0, "goal": 2},
+    )
+
+
+def _world(current=(0.3, 0.0), obstacles=NO_OBSTACLES) -> _World:
+    return _World(UniformCurrent(*current), LandMask.all_water((0.0, 0.0, 3000.0, 3000.0), (300, 300)),
+                  _Network(STATIONS), obstacles)
+
+
+@pytest.fixture(scope="module")
+def flown():
+    return fly_mission(_result(2.0), world=_world())
+
+
+def test_a_feasible_plan_in_a_cross_current_is_flown_to_the_plan(flown):
+    assert flown.verdict == "SUCCESS"
+    assert flown.reached_goal and not flown.missed_waypoints and not flown.missed_stations
+    assert len(flown.legs) == 2
+    totals = flown.totals()
+    assert totals["xte_max"] < 5.0  # the start transient into the 0.3 m/s cross current
+    assert totals["xte_rms"] < 1.0
+    for leg in flown.legs:
+        assert leg.time_ratio == pytest.approx(1.0, abs=0.05)  # arrival within 5 % of the plan
+        assert leg.energy > 0 and leg.station_miss < 10.0
+        assert leg.fin_saturation < 5.0
+    assert np.isinf(totals["min_obstacle"]) and np.isinf(totals["min_seabed"])
+
+
+def test_a_plan_faster_than_the_vehicle_arrives_late_at_full_rpm():
+    late = fly_mission(_result(2.82), world=_world(current=(0.0, 0.0)))
+    assert late.legs[-1].arrival_error > 0.08 * late.planned_time
+    assert late.totals()["prop_saturation"] > 0.8 * late.flown_time
+
+
+def test_an_obstacle_on_the_run_is_a_contact_and_a_failure():
+    rock = StaticCircles(np.array([500.0]), np.array([1100.0]), np.array([30.0]))
+    hit = fly_mission(_result(2.0), world=_world(obstacles=rock))
+    assert hit.contacts["obstacle"] == 1
+    assert not hit.success and "1 OBSTACLE CONTACT" in hit.verdict
+    assert hit.legs[0].min_obstacle < 0
+
+
+def test_result_serialises_to_json(flown):
+    data = json.loads(json.dumps(flown.to_dict()))
+    assert data["verdict"] == "SUCCESS" and len(data["legs"]) == 2
+    assert len(data["track"]["t"]) == pytest.approx(flown.flown_time, rel=0.05)
+    assert "xte rms" in flown.table() and flown.summary().startswith("SUCCESS")
+
+
+def test_bad_options_are_one_line_errors():
+    from uuvplan.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="lookahead"):
+        FlyOptions(lookahead=0.0)
+    with pytest.raises(ScenarioError, match="tolerance"):
+        FlyOptions(tolerance=-1.0)
+
+
+def test_cli_errors_exit_2_with_one_line(tmp_path, capsys):
+    assert main(["fly", str(tmp_path / "missing.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1
+    trace = tmp_path / "mission.json"
+    _result(2.0).save(trace)  # no scenario recorded: the world cannot be rebuilt
+    assert main(["fly", str(trace)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "scenario" in err and err.count("\n") == 1
+    assert main(["fly", str(trace), "--lookahead", "-3"]) == 2
+    assert "lookahead" in capsys.readouterr().err
