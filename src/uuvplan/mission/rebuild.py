@@ -5,7 +5,9 @@ world was flown (``scenario``: the text of its TOML file, with absolute file
 paths) and the root ``seed``; the world is child 0 of ``SeedSequence(seed)``
 (:func:`uuvplan.scenario.world_rng`), so the same world is built again, bit for
 bit, on a machine that has the scenario's files.  Exports use it for the depth
-limit of the seabed; checks use it to re-fly a trace against the truth.
+limit of the seabed; checks use it to re-fly a trace against the truth, and
+:func:`world_of` refuses a trace that crosses land in its own world unrecorded
+(:func:`check_against_world`).
 """
 
 from __future__ import annotations
@@ -65,9 +67,39 @@ def world_of(result: MissionResult) -> Any:
     if result.seed is None:
         raise DataFormatError(f"the mission trace records no integer seed (it was run from a SeedSequence); {FIX}")
     try:
-        return build_world(scenario, world_rng(int(result.seed)))
+        world = build_world(scenario, world_rng(int(result.seed)))
     except UuvplanError as exc:
         raise DataFormatError(f"the world of the mission trace cannot be rebuilt: {exc}") from None
+    check_against_world(result, world)
+    return world
+
+
+def check_against_world(result: MissionResult, world: Any) -> None:
+    """Refuse a trace whose trajectory crosses land in its own world without saying so.
+
+    The flight recorder records every executed segment that is not clear of land as a
+    ``land`` collision (with the same test, :meth:`LandMask.segment_is_clear`), so land
+    crossed in the rebuilt world with no land contact recorded means the trajectory is not
+    the one flown (edited, or another world).
+
+    Raises
+    ------
+    DataFormatError
+        Naming the first such sample and the fix.
+    """
+    import numpy as np
+
+    traj = np.asarray(result.trajectory, dtype=float)
+    if traj.ndim != 2 or traj.shape[0] < 2 or any(c.kind == "land" for c in result.collisions):
+        return
+    clear = np.asarray(world.land.segment_is_clear(traj[:-1, 1:3], traj[1:, 1:3]), dtype=bool)
+    if not clear.all():
+        i = int(np.flatnonzero(~clear)[0]) + 1
+        x, y = traj[i, 1], traj[i, 2]
+        raise DataFormatError(
+            f"trajectory[{i}]: the track to ({x:.0f}, {y:.0f}) m crosses land in the mission's own world, "
+            f"but the trace records no land contact{' and says success' if result.success else ''}: "
+            f"the trajectory is not the one flown (edited or damaged); {FIX}")
 
 
 def depth_limit_of(result: MissionResult) -> Any:

@@ -21,8 +21,6 @@ from typing import Any
 
 import numpy as np
 
-from uuvplan.errors import DataFormatError
-
 SCHEMA_VERSION = 3
 #: Versions :meth:`MissionResult.from_dict` reads (version 1 has no flown kinematics, version 2
 #: no scenario and bathymetry: their worlds cannot be rebuilt from the trace).
@@ -487,15 +485,9 @@ class MissionResult:
         (types, ranges, row lengths, existing station indices) first; ``name`` (the file)
         prefixes the one-line message.
         """
-        from uuvplan.mission.trace_schema import check_mission_dict
+        from uuvplan.mission.trace_schema import check_mission_dict, check_version
 
-        if isinstance(data, dict):
-            version = data.get("schema_version", SCHEMA_VERSION)
-            if version not in READABLE_VERSIONS:
-                raise DataFormatError(
-                    f"{name}: schema_version {str(version)[:20]} is not supported "
-                    f"(readable: {', '.join(map(str, READABLE_VERSIONS))})"
-                )
+        check_version(data, name, READABLE_VERSIONS)
         data = check_mission_dict(data, name, _required_keys())
         # Version 1 recorded no flown kinematics: its verdict stands as written.
         data["schema_version"] = SCHEMA_VERSION

@@ -416,6 +416,7 @@ def _consistent(d: dict[str, Any]) -> None:
                 if s >= n:
                     raise _Bad(f"global_plans[{i}].route[{j}]", f"station {s} does not exist "
                                f"(the trace has {n} stations, 0-based)")  # fmt: skip
+    _consistent_visits(d, stations, n)
     if d.get("success"):
         if d.get("collisions"):
             raise _Bad("success", f"is true but the trace records {len(d['collisions'])} collisions")
@@ -430,6 +431,67 @@ def _consistent(d: dict[str, Any]) -> None:
         failed = sum(1 for e in d.get("events", []) if isinstance(e, dict) and e.get("event") == "planner-failed")
         if failed:
             raise _Bad("success", f"is true but the trace records {failed} planner-failed events")
+
+
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-9 * max(1.0, abs(a), abs(b))
+
+
+def _consistent_visits(d: dict[str, Any], stations: dict[str, Any], n: int | None) -> None:
+    """What the trace recomputes from itself: every station visited once, in time order, each
+    visit worth its station's value, ``total_value`` their sum, the goal last when reached, the
+    residual time within what the trajectory's end leaves of the budget."""
+    visits = d.get("visits", [])
+    seen: dict[int, int] = {}
+    for i, visit in enumerate(visits):
+        s = visit["station"]
+        if s in seen:
+            raise _Bad(f"visits[{i}].station", f"station {s} is visited again (first at visits[{seen[s]}]); "
+                       "a station is collected once")  # fmt: skip
+        seen[s] = i
+        if i and visit["t"] < visits[i - 1]["t"]:
+            raise _Bad(f"visits[{i}].t", f"visit times must not decrease ({visit['t']:g} s after "
+                       f"{visits[i - 1]['t']:g} s)")  # fmt: skip
+    values = stations.get("values")
+    if values is not None and n is not None and len(values) == n:
+        for i, visit in enumerate(visits):
+            worth = float(values[visit["station"]])
+            if not _close(float(visit["value"]), worth):
+                raise _Bad(f"visits[{i}].value", f"is {visit['value']:g} but station {visit['station']} is worth "
+                           f"{worth:g} (stations.values)")  # fmt: skip
+    if "total_value" in d and "visits" in d:
+        collected = float(sum(float(v["value"]) for v in visits))
+        if not abs(float(d["total_value"]) - collected) <= 1e-6 * max(1.0, abs(collected)):
+            raise _Bad("total_value", f"is {float(d['total_value']):g} but the visits collect {collected:g}")
+    goal = stations.get("goal")
+    if d.get("reached_goal") and goal is not None and "visits" in d:
+        if not visits or visits[-1]["station"] != goal:
+            last = "no visit" if not visits else f"the last visit is station {visits[-1]['station']}"
+            raise _Bad("reached_goal", f"is true but {last}, not the goal {goal}")
+    traj, budget, residual = d.get("trajectory"), d.get("budget"), d.get("residual_time")
+    if traj and budget is not None and residual is not None:
+        left = float(budget) - float(traj[-1][0])
+        if float(residual) > left + 1e-6 * max(1.0, float(budget)):
+            raise _Bad("residual_time", f"is {float(residual):g} s but the trajectory ends at {float(traj[-1][0]):g} s "
+                       f"of a {float(budget):g} s budget (at most {left:g} s left)")  # fmt: skip
+
+
+def check_version(data: Any, name: str, readable: tuple[int, ...]) -> None:
+    """``schema_version`` must be one of ``readable``: a JSON integer (``"3"`` is a string, said so).
+
+    Raises
+    ------
+    DataFormatError
+        One line naming the file and what was found.
+    """
+    if not isinstance(data, dict) or "schema_version" not in data:
+        return
+    version = data["schema_version"]
+    listed = ", ".join(map(str, readable))
+    if type(version) is not int:
+        raise DataFormatError(f"{name}: schema_version must be an integer ({listed}), got {_kind(version)}; {FIX}")
+    if version not in readable:
+        raise DataFormatError(f"{name}: schema_version {str(version)[:20]} is not supported (readable: {listed})")
 
 
 def read_mission_file(path: str | Path) -> Any:
@@ -447,6 +509,7 @@ __all__ = [
     "MAX_BYTES",
     "MAX_DEPTH",
     "check_mission_dict",
+    "check_version",
     "parse_mission_text",
     "read_mission_file",
 ]

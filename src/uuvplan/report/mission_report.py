@@ -140,6 +140,9 @@ def rebuild_world(result: MissionResult, scenario: Any = None) -> tuple[Any, Any
             "stations; give the scenario file it was flown in with --scenario "
             "(and --currents FILE.nc if it used one)"
         )
+    from uuvplan.mission.rebuild import check_against_world
+
+    check_against_world(result, setup.world)  # land crossed unrecorded: not the trajectory flown
     return setup.world, setup.vehicle.limits
 
 
