@@ -376,6 +376,15 @@ OP_CASES: list[tuple[str, str | bytes, str]] = [
     ("depot-1.5", _oplib("DEPOT_SECTION\n1\n", "DEPOT_SECTION\n1.5\n"), "node id"),
     ("score-id-2.7", _oplib("NODE_SCORE_SECTION\n1 ", "NODE_SCORE_SECTION\n2.7 "), "node id"),
     ("cost-limit-word", _oplib("COST_LIMIT : 5314", "COST_LIMIT : lots"), "COST_LIMIT"),
+    # issue 23, item 14: the header's P and the columns are read, not ignored
+    ("paths-3", _tsili(0, "15\t1", "15\t3"), ":1: P (the number of paths) must be 1"),
+    ("paths-missing", _tsili(0, "15\t1", "15"), ":1: expected 'Tmax P'"),
+    ("paths-1.5", _tsili(0, "15\t1", "15\t1.5"), ":1:"),
+    ("header-extra", _tsili(0, "15\t1", "15\t1\t7"), ":1:"),
+    ("fourth-column", _tsili(3, "\t", "\t9\t"), ":4: expected 'x y score' (3 numbers), got 4 columns"),
+    ("oplib-coord-extra", _oplib("NODE_COORD_SECTION\n1 6734 1453", "NODE_COORD_SECTION\n1 6734 1453 7"),
+     "got 4 columns"),
+    ("oplib-score-extra", _oplib("NODE_SCORE_SECTION\n1 1", "NODE_SCORE_SECTION\n1 1 1"), "got 3 columns"),
 ]
 
 

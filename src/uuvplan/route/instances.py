@@ -2,9 +2,10 @@
 
 Two formats (see ``data/op/README.md`` of the shared data):
 
-* Tsiligirides / Chao text: line 1 ``Tmax P``; line 2 the start node
-  ``x y S``; line 3 the end node; further lines the stations.  Whitespace
-  separated, empty lines ignored; Euclidean distances, not rounded.  Node
+* Tsiligirides / Chao text: line 1 ``Tmax P`` (budget, number of paths: 1);
+  line 2 the start node ``x y S``; line 3 the end node; further lines the
+  stations, exactly three numbers each.  Whitespace separated, empty lines
+  ignored; Euclidean distances, not rounded.  Node
   indices are 0-based in file order (0 = start, 1 = end).
 * OPLib (TSPLIB extension): ``KEY : value`` header with ``DIMENSION``,
   ``COST_LIMIT``, ``EDGE_WEIGHT_TYPE`` (``EUC_2D``, ``CEIL_2D``, ``ATT``),
@@ -67,9 +68,13 @@ def _lines(path: Path) -> list[tuple[int, str]]:
 
 
 def _floats(path: Path, lineno: int, line: str, count: int, what: str) -> list[float]:
+    """Exactly ``count`` decimal numbers (an extra column is a different format, not ignored)."""
     parts = line.split()
     if len(parts) < count:
         raise DataFormatError(f"{path}:{lineno}: expected {what}, got {line[:60]!r}")
+    if len(parts) > count:
+        raise DataFormatError(f"{path}:{lineno}: expected {what} ({count} numbers), got {len(parts)} "
+                              f"columns in {line[:60]!r}; remove the extra column")
     if not all(_NUMBER.fullmatch(p) for p in parts):  # extra columns too: a data line is numbers
         raise DataFormatError(f"{path}:{lineno}: expected numbers ({what}), got {line[:60]!r}")
     vals = [float(p) for p in parts[:count]]
@@ -92,9 +97,13 @@ def read_tsiligirides(path: str | Path) -> OPInstance:
     if not lines:
         raise DataFormatError(f"{path}:1: empty file; expected 'Tmax P' on the first line")
     ln0, first = lines[0]
-    tmax = _floats(path, ln0, first, 1, "'Tmax P'")[0]
+    tmax, paths = _floats(path, ln0, first, 2, "'Tmax P'")
     if tmax < 0:
         raise DataFormatError(f"{path}:{ln0}: Tmax must be >= 0, got {tmax}")
+    # P is the number of paths (the team orienteering problem when > 1); not a node count.
+    if paths != 1:
+        raise DataFormatError(f"{path}:{ln0}: P (the number of paths) must be 1, got {first.split()[1][:20]!r}: "
+                              "uuvplan solves the single-path orienteering problem")
     if len(lines) - 1 > MAX_NODES:
         raise DataFormatError(f"{path}:{lines[-1][0]}: {len(lines) - 1} nodes; at most {MAX_NODES}")
     rows = [_floats(path, k, line, 3, "'x y score'") for k, line in lines[1:]]
