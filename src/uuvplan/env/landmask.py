@@ -12,6 +12,16 @@ tested (half-cell sampling plus an explicit check of the cell cut at a
 diagonal corner), so no land cell can be jumped over.  Water-only routing
 (:meth:`LandMask.water_distances`, :meth:`LandMask.water_path`) lives in
 :mod:`uuvplan.env.waterways`.
+
+**Connected water** has one meaning everywhere: two water cells are joined
+when they share an edge (4-connectivity, :data:`WATER_CONNECTIVITY`).  A
+corner where two land cells meet diagonally is closed: the segment test
+counts a segment through that corner as touching land, so no path, water
+graph edge or flown segment can pass there, and :meth:`LandMask.water_bodies`
+(the scenario check, the placement of random stations) does not join the
+water on its two sides either.  A one-cell diagonal line of land therefore
+cuts the water in two for the check, the water graph, the planners and the
+flight recorder alike.
 """
 
 from __future__ import annotations
@@ -28,6 +38,11 @@ from uuvplan.errors import InfeasibleProblemError
 BoolArray = NDArray[np.bool_]
 FloatArray = NDArray[np.float64]
 
+#: Neighbours through which water is connected: 4 (cells sharing an edge).  A diagonal
+#: corner between two land cells is closed, as in the segment test (module notes).
+WATER_CONNECTIVITY = 4
+#: The :func:`scipy.ndimage.label` structure of :data:`WATER_CONNECTIVITY`.
+_WATER_STRUCTURE = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=bool)
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,15 +168,19 @@ class LandMask:
     def water_bodies(self) -> tuple[NDArray[np.int32], int]:
         """Label of every cell's body of water (0 on land) and how many bodies there are (cached).
 
-        Cells touching at a corner count as one body (8-connectivity), the most
-        generous reading of the raster: two points in different bodies have no
-        water route at all.
+        Cells sharing an edge are one body (:data:`WATER_CONNECTIVITY`); cells
+        that touch only at a corner are not, because the corner lies on the two
+        land cells' boundary and every path query (:meth:`segment_is_clear`, the
+        water graph, the flight recorder) refuses it.  Two points in different
+        bodies have no water route at all; two points in one body are joined by
+        a route through the centres of edge-sharing water cells, which every
+        path query accepts.
         """
         hit = self._cache.get("bodies")
         if hit is None:
             from scipy import ndimage
 
-            labels, n = ndimage.label(self.water, structure=np.ones((3, 3), dtype=bool))
+            labels, n = ndimage.label(self.water, structure=_WATER_STRUCTURE)
             labels.setflags(write=False)
             hit = self._cache.setdefault("bodies", (labels, int(n)))
         return hit

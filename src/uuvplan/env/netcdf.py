@@ -430,7 +430,22 @@ def _load(
         raise DataFormatError(f"{path}: current speed reaches {speed:.3g} m/s over the area (more than "
                               f"{MAX_SPEED:g} m/s, faster than any ocean current); check the units and fill values")
     log.info("loaded currents from %s: %d times, grid %d x %d", path, times.size, ny, nx)
+    _say_land(path, water)
     return GriddedCurrent(times, gx[0], gy[:, 0], ug, vg)
+
+
+def _say_land(path: str | os.PathLike[str], water: NDArray[np.bool_]) -> None:
+    """Say at load that the nodes without data are land (issue 23, item 3).
+
+    ``water`` ``(nt, ny, nx)`` is True where the file has a current.  A node that
+    is NaN / ``_FillValue`` at any time is land of the mission's land mask
+    (:meth:`GriddedCurrent.land_mask`, merged by the scenario builder), and the
+    scenario check and the planners see it as land.
+    """
+    dry = ~np.asarray(water, dtype=bool).reshape(-1, *water.shape[-2:]).all(axis=0)
+    if dry.any():
+        log.warning("%s: %d of %d nodes over the operating area have no current (NaN or _FillValue): "
+                    "they are land, %.3g %% of the area", path, int(dry.sum()), dry.size, 100.0 * dry.mean())
 
 
 def _default_shape(

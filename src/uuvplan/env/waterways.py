@@ -13,7 +13,13 @@ coarse graph:
   the Euclidean length as weight.
 
 So every graph route is a real water route on the fine mask: the distances
-are upper bounds of the true shortest water distance.  Query points are
+are upper bounds of the true shortest water distance.  The edges pass the
+same segment test as every path and flown segment (a corner between two
+diagonal land cells is closed), so at the mask's own resolution the graph
+joins exactly the water of one :meth:`~uuvplan.env.landmask.LandMask.water_bodies`
+body (4-connectivity, the scenario check's notion); a coarser graph may
+still miss a channel narrower than its spacing (an ``inf`` distance between
+points of one body).  Query points are
 joined to the nearest nodes they can see (straight segment clear) and to each
 other when the straight segment between them is clear, so in open water the
 distance is exactly the straight line.  Points on land are first snapped to

@@ -93,7 +93,7 @@ def check_land(s: Scenario, land: LandMask) -> None:
 
 def water_bodies(land: LandMask) -> tuple[np.ndarray, int]:
     """Label every water cell of ``land`` with its body of water (0 on land) and count them
-    (:meth:`LandMask.water_bodies`, 8-connectivity)."""
+    (:meth:`LandMask.water_bodies`, 4-connectivity: the water the planners can cross)."""
     return land.water_bodies()
 
 
@@ -367,6 +367,9 @@ def build_world(s: Scenario, rng: np.random.Generator | None = None) -> World:
     land, anchor = build_land(s, r_coast)
     current = build_current(s, r_current, anchor)
     land = _with_current_land(land, current)
+    if s.network.stations and _current_land(current) is not None:
+        # The file's check saw the coast only; the current's land (NaN cells) may cut the water.
+        check_reachable(s, land)
     check(land.water_fraction >= 0.01, "coast.source",
           f"only {100 * land.water_fraction:.2g} % of the area is water (with the current's land); "
           "stations and obstacles need water: choose another coast, chart or area")
