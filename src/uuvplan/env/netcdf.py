@@ -218,7 +218,7 @@ def _seconds(times: FloatArray, origin: Any, path: str, units: Any = None) -> Fl
         if np.any(np.isnat(t)):
             raise DataFormatError(f"{path}: the time coordinate has missing (NaT) values; every step needs a time")
         try:
-            t0 = t[0] if origin is None else np.datetime64(origin, "ns")
+            t0 = t.min() if origin is None else np.datetime64(origin, "ns")  # the earliest, in any order
         except (ValueError, TypeError, OverflowError):
             raise DataFormatError(f"current.time_origin: {str(origin)[:40]!r} is not an ISO date-time; "
                                   "write e.g. '2024-01-01T00:00:00'") from None
@@ -227,7 +227,11 @@ def _seconds(times: FloatArray, origin: Any, path: str, units: Any = None) -> Fl
         return (t - t0) / np.timedelta64(1, "s")
     if not np.issubdtype(times.dtype, np.number) or np.issubdtype(times.dtype, np.complexfloating):
         raise DataFormatError(f"{path}: the time coordinate must be numbers or CF date-times, got {times.dtype} values")
-    if units is not None and str(units).strip().lower() not in _TIME_UNITS_PLAIN:
+    if units is None:
+        # Seconds, hours or days? A guess would shift the whole current in time.
+        raise DataFormatError(f"{path}: the time coordinate has no 'units' attribute; use CF units such as "
+                              "'seconds since 2024-01-01 00:00:00' (or 's' for seconds since mission start)")
+    if str(units).strip().lower() not in _TIME_UNITS_PLAIN:
         # xarray decodes CF units ('seconds since 2024-01-01'); anything left over is not understood.
         raise DataFormatError(f"{path}: time units {str(units)[:40]!r} are not understood; "
                               "use CF units such as 'seconds since 2024-01-01 00:00:00'")
@@ -368,10 +372,8 @@ def _load(
     uu = np.asarray(u.transpose(*order).values, dtype=float)
     vv = np.asarray(v.transpose(*order).values, dtype=float)
     if times.size > 1:
-        srt = np.argsort(times)
-        times, uu, vv = times[srt], uu[srt], vv[srt]
-        keep = np.concatenate([[True], np.diff(times) > 0])
-        times, uu, vv = times[keep], uu[keep], vv[keep]
+        times, uu, vv = _time_order(path, times, uu, vv)
+    if times.size > 1:
         step = float(np.max(np.diff(times)))
         if times[0] > 1e-6:
             raise DataFormatError(f"{path}: data start {times[0]:g} s after mission start; set time_origin within the file's time range")
@@ -401,9 +403,12 @@ def _load(
     ny, nx = shape
     gx, gy = np.meshgrid(np.linspace(xmin, xmax, nx), np.linspace(ymin, ymax, ny))
     if geographic:
+        _check_degrees(path, xdim, sx, -180.0, 360.0)
+        _check_degrees(path, ydim, sy, -90.0, 90.0)
         qx, qy = LocalProjection(anchor).to_lonlat(gx, gy)
-        # Match the file's longitude convention (-180..180 or 0..360).
-        qx = np.where(qx < sx[0] - 1e-9, qx + 360.0, np.where(qx > sx[-1] + 1e-9, qx - 360.0, qx))
+        # The area's longitudes in the file's convention (0..360 when it goes past 180 E,
+        # else -180..180), so that a coverage message names longitudes that exist.
+        qx = np.mod(qx, 360.0) if sx[-1] > 180.0 else np.mod(qx + 180.0, 360.0) - 180.0
     else:
         qx, qy = gx, gy
     tol_x = 1e-6 * max(1.0, float(np.abs(sx).max()))
@@ -446,6 +451,38 @@ def _say_land(path: str | os.PathLike[str], water: NDArray[np.bool_]) -> None:
     if dry.any():
         log.warning("%s: %d of %d nodes over the operating area have no current (NaN or _FillValue): "
                     "they are land, %.3g %% of the area", path, int(dry.sum()), dry.size, 100.0 * dry.mean())
+
+
+def _check_degrees(path: str, dim: str, vals: FloatArray, lo: float, hi: float) -> None:
+    """Longitudes in -180..360 (either CF convention), latitudes in -90..90 [degrees]."""
+    if vals.size and (vals.min() < lo or vals.max() > hi):
+        what = "longitude" if hi > 90.0 else "latitude"
+        raise DataFormatError(f"{path}: {what} coordinate {dim!r} spans {vals.min():g}..{vals.max():g} degrees, "
+                              f"outside {lo:g}..{hi:g}; write {what}s in degrees (e.g. 148.8 for 148.8 E)")
+
+
+def _time_order(path: str, times: FloatArray, uu: FloatArray, vv: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The steps in increasing time: a CF time axis is monotonic (a descending one is reversed);
+    a repeated time is an error unless its fields are the same (an overlap of joined files)."""
+    d = np.diff(times)
+    if np.all(d <= 0) and np.any(d < 0):
+        times, uu, vv = times[::-1], uu[::-1], vv[::-1]
+        d = np.diff(times)
+    if np.any(d < 0):
+        k = int(np.flatnonzero(d < 0)[0]) + 1
+        raise DataFormatError(f"{path}: the time coordinate is not monotonic (step {k} at {times[k]:g} s comes after "
+                              f"{times[k - 1]:g} s); sort the file by time")
+    same = np.flatnonzero(d == 0)
+    if same.size:
+        for k in same:
+            if not (np.array_equal(uu[k], uu[k + 1], equal_nan=True)
+                    and np.array_equal(vv[k], vv[k + 1], equal_nan=True)):
+                raise DataFormatError(f"{path}: time {times[k]:g} s appears twice (steps {k} and {k + 1}) with "
+                                      "different currents; keep one of them")
+        keep = np.concatenate([[True], d > 0])
+        log.info("%s: %d repeated time step(s) with the same current dropped", path, int(same.size))
+        times, uu, vv = times[keep], uu[keep], vv[keep]
+    return times, uu, vv
 
 
 def _default_shape(
