@@ -120,3 +120,10 @@ def test_cli_errors_exit_2_with_one_line(tmp_path, capsys):
     assert err.startswith("error: ") and "scenario" in err and err.count("\n") == 1
     assert main(["fly", str(trace), "--lookahead", "-3"]) == 2
     assert "lookahead" in capsys.readouterr().err
+
+
+def test_the_figure_is_written(flown, tmp_path):
+    from uuvplan.report.closed_loop import plot_closed_loop
+
+    path = plot_closed_loop(flown, tmp_path / "closed_loop.png", _world(), dpi=40)
+    assert path.stat().st_size > 5000

@@ -48,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
     result = MissionResult.load(args.result)
     out = common.output_dir(args.out if args.out is not None else args.result.parent)
     world = world_of(result)
+    out.mkdir(parents=True, exist_ok=True)
     flown = fly_mission(result, options, world=world)
     print(flown.table())
     print()

@@ -62,7 +62,9 @@ def mission_setup(scenario: Any, seed: int | np.random.SeedSequence | None, worl
         from uuvplan.scenario import build_world
 
         world = build_world(scenario, np.random.default_rng(world_seq))
-    v = scenario.vehicle
+    from uuvplan.vehicle.envelope import planned_vehicle
+
+    v = planned_vehicle(scenario.vehicle)  # vehicle.model = "remus100": the model's envelope
     limits = VehicleLimits(surge_max=v.surge_max, sway_max=v.sway_max, yaw_rate_max=v.yaw_rate_max_rad,
                            body_frame=v.body_frame)
     return MissionSetup(

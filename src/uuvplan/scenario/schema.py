@@ -559,6 +559,10 @@ class ObstaclesConfig:
                  f"{self.moving_speed_sigma:g} m/s is not below vehicle.speed ({s.vehicle.speed:g} m/s)")
 
 
+#: The vehicle models the planner can plan for (``vehicle.model``).
+VEHICLE_MODELS = ("kinematic", "remus100")
+
+
 @dataclass(frozen=True)
 class VehicleConfig:
     """The UUV: through-water ``speed`` [m/s], limits (``yaw_rate_max`` in deg/s), sonar."""
@@ -570,6 +574,7 @@ class VehicleConfig:
     sonar_range: float = setting(1500.0, unit="m", doc="moving obstacles within this range are sensed", ge=0)
     current_knowledge: str = setting("forecast", doc="'forecast' (the field model) or 'nowcast' (frozen)")
     body_frame: str = setting("track", doc="'track' (body axis along the path) or 'crab'")
+    model: str = setting("kinematic", doc="'kinematic' (the limits above) or 'remus100' (limits from the 6-DOF model)")
 
     @property
     def yaw_rate_max_rad(self) -> float:
@@ -592,6 +597,9 @@ class VehicleConfig:
         check(self.body_frame in BODY_FRAMES, "vehicle.body_frame",
               f"must be one of {', '.join(BODY_FRAMES)} (track: the paper's body axis along the path; "
               f"crab: hull along the through-water velocity), got {self.body_frame!r}")
+        check(self.model in VEHICLE_MODELS, "vehicle.model",
+              f"must be one of {', '.join(VEHICLE_MODELS)} (kinematic: the limits as typed; remus100: "
+              f"speed, limits and body frame measured from the 6-DOF REMUS 100), got {self.model!r}")
 
     def check_limits(self, s: Scenario) -> None:
         check(0.1 <= self.speed, "vehicle.speed", f"must be >= 0.1 m/s (a UUV), got {self.speed:g}")
@@ -604,6 +612,12 @@ class VehicleConfig:
             warn("vehicle.speed", f"{self.speed:g} m/s is outside the plausible 0.3..10 m/s of a UUV")
         if self.surge_max > 2 * self.speed:
             warn("vehicle.surge_max", f"{self.surge_max:g} m/s is more than twice vehicle.speed ({self.speed:g} m/s)")
+        if self.model != "kinematic":
+            typed = [k for k in ("speed", "surge_max", "sway_max", "yaw_rate_max", "body_frame")
+                     if getattr(self, k) != getattr(VehicleConfig, k, None)]
+            for key in typed:
+                warn(f"vehicle.{key}", f"ignored with vehicle.model = {self.model!r} (the model's measured "
+                     "envelope gives it); remove the key or use vehicle.model = 'kinematic'")
 
 
 @dataclass(frozen=True)

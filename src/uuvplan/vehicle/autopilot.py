@@ -113,10 +113,10 @@ class AutopilotGains:
 
     heading_wn: float = 1.5
     heading_zeta: float = 0.9
-    heading_ki: float = 0.02
+    heading_ki: float = 0.2
     pitch_wn: float = 1.5
     pitch_zeta: float = 0.9
-    pitch_ki: float = 0.02
+    pitch_ki: float = 0.3
     depth_kp: float = 0.08
     depth_ki: float = 0.002
     pitch_max: float = math.radians(30.0)
