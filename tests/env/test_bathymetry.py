@@ -317,8 +317,9 @@ def test_shelf_mission_respects_the_seabed(tmp_path, caplog):
         assert np.all(run[:, 2] <= np.maximum(0.0, depth(run[:, 0], run[:, 1]) - 5.0) + 2e-3)
     caplog.clear()
     with caplog.at_level(logging.WARNING, logger="uuvplan.export"):
-        export_many(result, "csv-local", tmp_path / "plain.csv")
-    assert caplog.text.count("depths are synthetic") == 1
+        plain = export_many(result, "csv-local", tmp_path / "plain.csv")  # no depth_limit: the recorded seabed
+    assert "synthetic" not in caplog.text  # issue 23, item 1: the library rebuilds the seabed, as the CLI does
+    assert plain[0].read_text() == files[0].read_text()
 
 
 def test_flight_recorder_counts_seabed_contact(small):

@@ -285,14 +285,67 @@ def _depth_variable(ds: Any, path: str) -> tuple[Any, float]:
                           f"as GEBCO writes, or a 'depth' positive down); found {', '.join(map(str, ds.data_vars))}")
 
 
+#: Share of the land mask's water cells that may lie at or above sea level in a seabed file
+#: (drying banks, a coarse grid at the shore); more means the sign is the wrong way round.
+MAX_DRY_WATER_FRACTION = 0.5
+
+
+def _water_points(land: LandMask, max_points: int = 40_000) -> tuple[FloatArray, FloatArray]:
+    """Centres [m] of the water cells of ``land``, on a regular subsample of at most ``max_points`` cells."""
+    ny, nx = land.shape
+    step = max(1, math.ceil(math.sqrt(ny * nx / max_points)))
+    rows, cols = np.arange(step // 2, ny, step), np.arange(step // 2, nx, step)
+    dx, dy = land.cell_size
+    xmin, ymin = land.bounds[0], land.bounds[1]
+    gx, gy = np.meshgrid(xmin + (cols + 0.5) * dx, ymin + (rows + 0.5) * dy)
+    wet = land.water[np.ix_(rows, cols)]
+    return gx[wet], gy[wet]
+
+
+def check_seabed_sign(seabed: Seabed, land: LandMask, name: str, variable: str, sign: float) -> None:
+    """Water cells of the land mask must lie below sea level (depth > 0) in the file's seabed.
+
+    A file whose sign is the other way round (an ``elevation`` positive down, a ``depth``
+    negative below sea level) puts the whole sea above the surface; the message says which
+    convention the values seem to follow, from how they were read (``sign``: +1 depth,
+    -1 elevation).
+
+    Raises
+    ------
+    DataFormatError
+        When more than :data:`MAX_DRY_WATER_FRACTION` of the water cells are at or above sea level.
+    """
+    x, y = _water_points(land)
+    if x.size == 0:
+        return
+    depth = seabed.depth_at(x, y)
+    dry = float(np.mean(depth <= 0.0))
+    if dry <= MAX_DRY_WATER_FRACTION:
+        return
+    values = depth * sign  # the file's own values at the water cells
+    median = float(np.median(values))
+    if sign < 0:
+        seems = (f"its '{variable}' is read as elevation (negative below sea level, as GEBCO writes), but over "
+                 f"the water it is {median:+.4g} m (median): the file seems to give depth positive down; "
+                 "name the variable 'depth' (or set standard_name = 'sea_floor_depth_below_sea_level') or negate it")
+    else:
+        seems = (f"its '{variable}' is read as depth (positive down), but over the water it is {median:+.4g} m "
+                 "(median): the file seems to give elevation, negative below sea level; name the variable "
+                 "'elevation' or negate it")
+    raise DataFormatError(f"{name}: the seabed is at or above sea level under {100 * dry:.0f} % of the water of "
+                          f"the land mask; {seems}")
+
+
 def load_seabed(path: str | os.PathLike[str], *, bounds: tuple[float, float, float, float],
-                anchor: GeoAnchor | None = None) -> GriddedSeabed:
+                anchor: GeoAnchor | None = None, land: LandMask | None = None) -> GriddedSeabed:
     """Read a GEBCO-style NetCDF seabed covering ``bounds`` (module docs); ``anchor`` for lon/lat files.
 
     Only the nodes around the area are kept (one node of margin).  Raises
     :class:`~uuvplan.errors.DataFormatError` (one line naming the file) for an
     unreadable file, a missing variable or coordinate, units other than metres,
-    a grid that does not cover the area, or NaN / fill values inside it.
+    longitudes / latitudes outside -180..360 / -90..90 degrees, a grid that does not
+    cover the area, NaN / fill values inside it, or (with the area's ``land`` mask) a
+    seabed above sea level under the water (:func:`check_seabed_sign`).
     """
     xr = _xarray()
     name = os.fspath(path)
@@ -333,6 +386,11 @@ def load_seabed(path: str | os.PathLike[str], *, bounds: tuple[float, float, flo
         ys = np.asarray(ds[ydim].values, dtype=float)
         if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(ys))):
             raise DataFormatError(f"{name}: coordinate {xdim!r} or {ydim!r} holds NaN")
+        if geo:
+            for coords, dim, lo, hi in ((xs, xdim, -180.0, 360.0), (ys, ydim, -90.0, 90.0)):
+                if coords.size and (coords.min() < lo or coords.max() > hi):
+                    raise DataFormatError(f"{name}: coordinate {dim!r} spans {coords.min():g}..{coords.max():g} "
+                                          f"degrees, outside {lo:g}..{hi:g}")
         # Area corners (and edge midpoints: the projection bends the area's edges) in the file's frame.
         x0, y0, x1, y1 = bounds
         cx = np.array([x0, x1, x1, x0, (x0 + x1) / 2, (x0 + x1) / 2, x0, x1])
@@ -375,4 +433,7 @@ def load_seabed(path: str | os.PathLike[str], *, bounds: tuple[float, float, flo
     if float(depth.max()) > MAX_DEPTH or float(-depth.min()) > MAX_ELEVATION:
         raise DataFormatError(f"{name}: seabed values {float(depth.min()):.6g}..{float(depth.max()):.6g} m are not "
                               f"depths of this planet (deepest ocean {MAX_DEPTH:g} m); check the units and sign")
-    return GriddedSeabed(xs[sel_x], ys[sel_y], depth, anchor if geo else None, os.path.basename(name))
+    seabed = GriddedSeabed(xs[sel_x], ys[sel_y], depth, anchor if geo else None, os.path.basename(name))
+    if land is not None:
+        check_seabed_sign(seabed, land, name, str(var.name), sign)
+    return seabed

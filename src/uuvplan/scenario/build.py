@@ -194,7 +194,7 @@ def build_seabed(s: Scenario, land: LandMask, anchor: Any = None) -> Seabed | No
         return ShelfSeabed(land, b.shelf.shore_depth, b.shelf.max_depth, b.shelf.shelf_width)
     if b.kind == "netcdf":
         try:
-            return load_seabed(b.netcdf.file, bounds=s.area.bounds, anchor=anchor)
+            return load_seabed(b.netcdf.file, bounds=s.area.bounds, anchor=anchor, land=land)
         except DataFormatError as exc:  # the file's own message, with the key that named the file
             raise ScenarioError(f"bathymetry.netcdf.file: {exc}") from None
     return None
