@@ -474,7 +474,7 @@ def _time_order(path: str, times: FloatArray, uu: FloatArray, vv: FloatArray) ->
                               f"{times[k - 1]:g} s); sort the file by time")
     same = np.flatnonzero(d == 0)
     if same.size:
-        for k in same:
+        for k in same.tolist():
             if not (np.array_equal(uu[k], uu[k + 1], equal_nan=True)
                     and np.array_equal(vv[k], vv[k + 1], equal_nan=True)):
                 raise DataFormatError(f"{path}: time {times[k]:g} s appears twice (steps {k} and {k + 1}) with "
