@@ -38,8 +38,12 @@ TABLE2_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("total_value", "Total value of stations", "{:.0f}"),
     ("visited_stations", "Visited stations #", "{:.0f}"),
     ("total_cost", "Total cost", "{:.3f}"),
-    ("cpu_time", "CPU time (s)", "{:.2f}"),
+    ("cpu_time", "Planning CPU time (s)", "{:.2f}"),
 )
+#: The column added to our Table II when the records carry it: the wall-clock time of each
+#: run [s] (planning, simulation and recording; it grows with the machine's load, which the
+#: planning CPU time of both layers does not).  The paper gives none.
+TABLE2_WALL_COLUMN: tuple[str, str, str] = ("wall_time", "Run wall-clock time (s)", "{:.2f}")
 
 #: The paper's Table II, 30 rows of (re-plans, global path time [s], residual time [s],
 #: total value, visited stations, total cost, CPU time [s]), copied verbatim.
@@ -112,7 +116,7 @@ MONTECARLO_SUMMARY: tuple[tuple[str, str], ...] = (
     ("residual_time", "Residual time (s)"),
     ("global_replans", "Global re-plan #"),
     ("exact_gap", "Optimality gap of the first global plan"),
-    ("cpu_time", "CPU time (s)"),
+    ("cpu_time", "Planning CPU time (s)"),
 )
 
 
@@ -276,9 +280,12 @@ def table2(records: Sequence[dict[str, Any]], n_runs: int | None = None, ddof: i
         Standard deviation's delta degrees of freedom (1: sample STD, see the module doc).
     """
     rows = sorted((dict(r) for r in records), key=lambda r: r["run"])
-    stats = {k: column_stats((r.get(k) for r in rows), ddof=ddof) for k, _, _ in TABLE2_COLUMNS}
+    columns = TABLE2_COLUMNS
+    if any(r.get(TABLE2_WALL_COLUMN[0]) is not None for r in rows):
+        columns = (*TABLE2_COLUMNS, TABLE2_WALL_COLUMN)  # CPU as CPU, wall as wall, both labelled
+    stats = {k: column_stats((r.get(k) for r in rows), ddof=ddof) for k, _, _ in columns}
     n = len(rows) if n_runs is None else n_runs
-    return Table2(rows=rows, stats=stats, n_runs=n, n_failed_runs=max(0, n - len(rows)))
+    return Table2(rows=rows, stats=stats, n_runs=n, n_failed_runs=max(0, n - len(rows)), columns=columns)
 
 
 def paper_table2() -> Table2:
