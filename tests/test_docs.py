@@ -14,6 +14,20 @@ reason in :data:`SKIP_LINES`: the quick-start block (it installs the package and
 runs this suite), ``pip install`` (the test environment has the extras it needs),
 cluster daemons and commands that need a running cluster or a missing extra.
 
+A document marks a block in an HTML comment on the line before it, the reason
+beside the block where its reader sees it:
+
+* ``<!-- docs-test: skip (REASON) -->``: the block is not run (the reason is
+  required and printed);
+* ``<!-- docs-test: expect "TEXT" -->``: what the block prints (stdout and
+  stderr) must contain TEXT, so a command that runs but does not do what the
+  page says fails too.
+
+Nothing is provided behind a reader's back: every input a block uses is made by an
+earlier block of its page or shipped in ``examples/`` or ``tests/data/``.  Commands
+named in the prose (an inline ```uuvplan ...``` span) must at least parse: the
+option a page names exists (:func:`test_inline_commands_parse`).
+
 Sizes: by default experiments are cut to a couple of runs (:data:`SMALL`); set
 ``UUVPLAN_DOCS_FULL=1`` to run every block exactly as written (long: 30 trials,
 100 Monte Carlo runs).  Running every block is slow (``pytest -m slow
@@ -83,6 +97,30 @@ class Block:
     lang: str
     text: str
     quickstart: bool
+    skip: str | None = None  # the reason of a ``docs-test: skip (...)`` marker
+    expect: tuple[str, ...] = ()  # texts of ``docs-test: expect "..."`` markers
+
+
+MARKER = re.compile(r"<!--\s*docs-test:\s*(skip|expect)\s*(.*?)\s*-->")
+
+
+def _markers(before: str) -> tuple[str | None, tuple[str, ...]]:
+    """The markers on the lines right above a block (``before``: the text up to it)."""
+    skip, expect = None, []
+    for line in reversed(before.rstrip("\n").splitlines()):
+        m = MARKER.fullmatch(line.strip())
+        if not m:
+            break
+        kind, arg = m.groups()
+        if kind == "skip":
+            reason = re.fullmatch(r"\((.+)\)", arg)
+            assert reason, f"docs-test skip marker without a (reason): {line.strip()!r}"
+            skip = reason.group(1)
+        else:
+            text = re.fullmatch(r'"(.+)"', arg)
+            assert text, f'docs-test expect marker without a "text": {line.strip()!r}'
+            expect.append(text.group(1))
+    return skip, tuple(reversed(expect))
 
 
 def doc_blocks(doc: str) -> list[Block]:
@@ -92,7 +130,9 @@ def doc_blocks(doc: str) -> list[Block]:
     out = []
     for m in re.finditer(r"^```([\w-]*)[^\n]*\n(.*?)^```[ \t]*$", text, re.S | re.M):
         quick = bool(qs and qs.start() <= m.start() < qs.end())
-        out.append(Block(doc, text[: m.start()].count("\n") + 1, m.group(1).lower(), m.group(2), quick))
+        skip, expect = _markers(text[: m.start()])
+        out.append(Block(doc, text[: m.start()].count("\n") + 1, m.group(1).lower(), m.group(2), quick,
+                         skip, expect))
     return out
 
 
@@ -131,22 +171,6 @@ def shrink(code: str) -> str:
     return code
 
 
-def _provide_inputs(doc: str, cwd: Path) -> None:
-    """Inputs a document tells its reader to bring: made here, small."""
-    if doc == "docs/currents.md":  # "hycom.nc": an ocean-model file; a CF file of ours
-        import numpy as np
-
-        from uuvplan.env.currents import VortexField
-        from uuvplan.env.netcdf import write_currents
-        from uuvplan.geo import GeoAnchor
-
-        bounds = (0.0, 0.0, 10_000.0, 10_000.0)
-        field = VortexField.random(np.random.default_rng(3), bounds)
-        write_currents(field, cwd / "hycom.nc", anchor=GeoAnchor(10.0, 54.0), bounds=bounds,
-                       shape=(41, 41), times=np.arange(0.0, 14_401.0, 3600.0),
-                       time_origin="2024-05-01T00:00:00")
-
-
 #: Shell lines cheap enough to run in the default suite, as set-up for the python blocks.
 QUICK_SHELL = r"^uuvplan (scenario (init|check)|coast list)\b"
 
@@ -158,7 +182,6 @@ def run_doc(doc: str, cwd: Path, python_only: bool = False) -> list[str]:
     """
     for name in ("tests", "examples"):
         (cwd / name).symlink_to(ROOT / name, target_is_directory=True)
-    _provide_inputs(doc, cwd)
     env = dict(os.environ, MPLBACKEND="Agg", PYTHONUNBUFFERED="1")
     env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
     skipped = []
@@ -167,15 +190,21 @@ def run_doc(doc: str, cwd: Path, python_only: bool = False) -> list[str]:
         if block.quickstart:
             skipped.append(f"{where}: quick-start block (installs the package, runs this suite)")
             continue
+        if block.skip is not None:
+            skipped.append(f"{where}: marked ({block.skip})")
+            continue
+        printed, ran_all = "", True
         if block.lang in PYTHON:
             script = cwd / f"snippet_{k}.py"
             script.write_text(shrink(block.text))
             proc = subprocess.run([sys.executable, script.name], cwd=cwd, env=env,
                                   capture_output=True, text=True, timeout=3600)
             assert proc.returncode == 0, f"{where}: python block failed:\n{proc.stderr[-3000:]}"
+            printed = proc.stdout + proc.stderr
         elif block.lang in SHELL:
             for line in shell_lines(block.text):
                 if python_only and not re.search(QUICK_SHELL, line):
+                    ran_all = False
                     continue
                 cmd, why = prepare(line)
                 if cmd is None:
@@ -187,6 +216,9 @@ def run_doc(doc: str, cwd: Path, python_only: bool = False) -> list[str]:
                 assert proc.returncode in ok and "Traceback" not in proc.stderr, (
                     f"{where}: `{cmd}` exited with {proc.returncode}:\n{proc.stderr[-3000:]}"
                 )
+                printed += proc.stdout + proc.stderr
+        for want in block.expect if ran_all else ():  # (a quick run may leave lines out)
+            assert want in printed, f"{where}: the block did not print {want!r}:\n{printed[-2000:]}"
     return skipped
 
 
@@ -246,3 +278,84 @@ def test_doc_snippets_run(doc, tmp_path, capsys):
     with capsys.disabled():
         for s in skipped:
             print(f"\n  not run: {s}", end="")
+
+
+def _inline_commands(doc: str) -> list[tuple[int, str]]:
+    """``uuvplan ...`` inline code spans of a page's prose (fenced blocks left out), with
+    their line numbers; a span may wrap lines."""
+    text = (ROOT / doc).read_text(encoding="utf-8")
+    prose = re.sub(r"^```.*?^```", lambda m: "\n" * m.group(0).count("\n"), text, flags=re.S | re.M)
+    return [(prose[: m.start()].count("\n") + 1, " ".join(m.group(1).split()))
+            for m in re.finditer(r"(?<!`)`(uuvplan [^`]+)`(?!`)", prose)]
+
+
+#: What a command named in prose may lack: it names a command or an option, not a whole call.
+PARTIAL = ("the following arguments are required", "expected one argument")
+
+
+def test_inline_commands_parse():
+    """Every ``uuvplan ...`` named in the prose parses: its command, its options and their
+    values exist (``--sonar-interval inf`` named where only a benchmark had it fails here).
+    A span that names a command without its required arguments, or holds a placeholder
+    (``COMMAND``, ``...``), is a reference, not a call."""
+    import contextlib
+    import io
+    import shlex
+
+    from uuvplan.cli import build_parser
+
+    parser = build_parser()
+    bad = []
+    for doc in DOCS:
+        for line, span in _inline_commands(doc):
+            words = shlex.split(span)[1:]
+            if "..." in span or any(re.fullmatch(r"[A-Z][A-Z_]+", w) for w in words):
+                continue
+            err = io.StringIO()
+            try:
+                with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+                    parser.parse_args(words)
+            except SystemExit as stop:
+                message = err.getvalue().strip().splitlines()[-1] if err.getvalue().strip() else ""
+                if stop.code != 0 and not any(p in message for p in PARTIAL):
+                    bad.append(f"{doc}:{line}: `{span}`: {message}")
+    assert not bad, "\n".join(bad)
+
+
+def test_markers_sit_on_blocks():
+    """Every ``docs-test`` marker is on the line(s) right above a block, where it takes effect."""
+    for doc in DOCS:
+        text = (ROOT / doc).read_text(encoding="utf-8")
+        found = len(MARKER.findall(text))
+        used = sum((b.skip is not None) + len(b.expect) for b in doc_blocks(doc))
+        assert found == used, f"{doc}: {found - used} docs-test marker(s) not right above a block"
+
+
+def test_marker_rules():
+    skip, expect = _markers('text\n<!-- docs-test: expect "a b" -->\n<!-- docs-test: skip (needs a GPU) -->\n')
+    assert (skip, expect) == ("needs a GPU", ("a b",))
+    with pytest.raises(AssertionError, match="reason"):
+        _markers("<!-- docs-test: skip -->\n")
+
+
+def test_quick_expectations(tmp_path):
+    """The ``expect`` markers of blocks made only of cheap commands (:data:`QUICK_SHELL`) hold
+    in the default suite too (``scenario check whitsunday-shelf`` prints its seabed)."""
+    env = dict(os.environ, MPLBACKEND="Agg")
+    env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
+    checked = 0
+    for doc in DOCS:
+        for b in doc_blocks(doc):
+            lines = shell_lines(b.text) if b.lang in SHELL else []
+            if not b.expect or not lines or not all(re.search(QUICK_SHELL, ln) for ln in lines):
+                continue
+            printed = ""
+            for line in lines:
+                proc = subprocess.run(["bash", "-c", line], cwd=tmp_path, env=env, capture_output=True,
+                                      text=True, timeout=600)
+                assert proc.returncode == 0, f"{doc}:{b.line}: `{line}`: {proc.stderr[-2000:]}"
+                printed += proc.stdout + proc.stderr
+            for want in b.expect:
+                assert want in printed, f"{doc}:{b.line}: did not print {want!r}:\n{printed[-2000:]}"
+            checked += 1
+    assert checked >= 1
