@@ -50,6 +50,8 @@ PLANNER_RANGES: dict[str, tuple[str, float, float]] = {
     "radius": ("int", 1, 5),
     "n_sub": ("int", 1, 64),
     "starts": ("int", 1, 1_000),
+    "large_starts": ("int", 1, 1_000),
+    "large_scale": ("float", 0.0, 1.0),
     "kicks": ("int", 0, 1_000_000),
     "stall": ("int", 1, 1_000_000),
     "restart": ("int", 1, 1_000_000),
