@@ -1,4 +1,5 @@
-"""Every fenced Python and shell block of README.md and docs/*.md runs as written.
+"""Every fenced Python and shell block of README.md, docs/*.md and examples/README.md runs
+as written.
 
 A document's blocks run in order, in one fresh directory per document (so a block
 may use what an earlier block of the same document wrote, as a reader following
@@ -49,7 +50,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = ["README.md", *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md"))]
+DOCS = ["README.md", *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md")), "examples/README.md"]
 SHELL = {"", "bash", "sh", "shell", "console"}
 PYTHON = {"python", "py"}
 NOT_RUN = {"text", "json", "toml"}
