@@ -41,14 +41,15 @@ def wrap(angle: float) -> float:
     return float(math.atan2(math.sin(angle), math.cos(angle)))
 
 
-def rpm_for_speed(params: Remus100Params, speed: float) -> float:
+def rpm_for_speed(params: Remus100Params, speed: float, thrust: tuple[float, float] | None = None) -> float:
     """Propeller speed [rpm] of a steady straight run at ``speed`` [m/s] through still water.
 
-    Thrust ``k_nn n^2 + k_nu n u`` equals the drag ``-X_uu u^2`` (n in rev/s).
+    Thrust ``k_nn n^2 + k_nu n u`` equals the drag ``-X_uu u^2`` (n in rev/s);
+    ``thrust`` is ``params.thrust_coefficients()`` when the caller has it.
     """
     if speed <= 0:
         return 0.0
-    k_nn, k_nu = params.thrust_coefficients()
+    k_nn, k_nu = params.thrust_coefficients() if thrust is None else thrust
     drag = -params.X_uu * speed * speed
     b = k_nu * speed
     n = (-b + math.sqrt(b * b + 4.0 * k_nn * drag)) / (2.0 * k_nn)
@@ -148,6 +149,7 @@ class Autopilot:
         # fin control effectiveness per (m/s)^2: angular acceleration per rad of fin
         self._b_yaw = -p.N_uudr / (p.izz - p.N_rdot)
         self._b_pitch = -p.M_uuds / (p.iyy - p.M_qdot)
+        self._thrust = p.thrust_coefficients()
 
     def command(self, x: FloatArray, heading_d: float, depth_d: float, speed_d: float,
                 dt: float, climb: float = 0.0) -> FloatArray:
@@ -175,7 +177,7 @@ class Autopilot:
         # nose-down (negative theta) to go deeper: depth error z - z_d < 0 gives theta_d < 0
         e_theta = float(x[4]) - theta_d
         delta_s = self.pitch.update(e_theta, -float(x[10]), dt, scale=self._b_pitch * u * u)
-        rpm = self.speed.update(speed_d - float(x[6]), 0.0, dt, feedforward=rpm_for_speed(self.params, speed_d))
+        rpm = self.speed.update(speed_d - float(x[6]), 0.0, dt, feedforward=rpm_for_speed(self.params, speed_d, self._thrust))
         return np.array([delta_r, delta_s, rpm])
 
     @property

@@ -360,11 +360,13 @@ def fly_mission(result: Any, options: FlyOptions | None = None, world: Any = Non
     every = max(1, round(opt.current_period / dt))
     cur = np.zeros(2)
     n_step = 0
+    cur_ned = np.zeros(3)
     while not guide.done and t < t_end_limit:
         pos = np.array([x[1], x[0], x[2]])
         if n_step % every == 0:
             ce, cn = world.current.velocity(t, pos[0], pos[1])
             cur = np.array([float(ce), float(cn)])
+            cur_ned = np.array([cur[1], cur[0], 0.0])
         n_step += 1
         if hold_left > 0 and hold_at is not None:
             g_want = 0.05 * (hold_at[:2] - pos[:2])
@@ -405,7 +407,7 @@ def fly_mission(result: Any, options: FlyOptions | None = None, world: Any = Non
         rec["fin_sat"].append(float(abs(x[12]) >= p.fin_max * 0.999 or abs(x[13]) >= p.fin_max * 0.999))
         rec["prop_sat"].append(float(sat[2] or x[14] >= p.max_rpm * 0.999))
         rec["energy"].append(float(x[15]))
-        x = vm.advance(x, cmd, np.array([cur[1], cur[0], 0.0]), dt)
+        x = vm.advance(x, cmd, cur_ned, dt)
         t += dt
     track = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
     return _assess(result, world, wps, guide, track, t, capture, dt)

@@ -103,6 +103,8 @@ class WaypointGuidance:
         self.reached[0] = True
         self.closest = np.full(n, np.inf)
         self.closest[0] = 0.0
+        self._pts: list[list[float]] = self.points.tolist()  # plain floats: the loop runs at 10 Hz
+        self._times: list[float] | None = None if self.times is None else np.asarray(self.times, float).tolist()
 
     @property
     def missed(self) -> NDArray[np.intp]:
@@ -110,25 +112,26 @@ class WaypointGuidance:
         passed = np.arange(len(self.points)) < (len(self.points) if self.done else self.segment + 1)
         return np.flatnonzero(passed & ~self.reached)
 
-    def _run(self, k: int) -> tuple[FloatArray, FloatArray, float]:
-        a, b = self.points[k, :2], self.points[k + 1, :2]
-        d = b - a
-        length = float(math.hypot(d[0], d[1]))
-        return a, d, length
+    def _run(self, k: int) -> tuple[float, float, float, float, float]:
+        """Start ``(ax, ay)``, direction ``(dx, dy)`` and horizontal length of run ``k`` [m]."""
+        ax, ay = self._pts[k][0], self._pts[k][1]
+        dx, dy = self._pts[k + 1][0] - ax, self._pts[k + 1][1] - ay
+        return ax, ay, dx, dy, math.hypot(dx, dy)
 
     def update(self, xyz: FloatArray, t: float, dt: float) -> GuidanceCommand:
         """Switch waypoints if due and return the command at position ``xyz`` [m], time ``t`` [s].
 
         ``dt`` [s] is the step of the integral state.
         """
-        p = np.asarray(xyz, dtype=float)
+        px, py = float(xyz[0]), float(xyz[1])
         last = len(self.points) - 1
         while not self.done:
             k1 = self.segment + 1
-            dist = float(math.hypot(p[0] - self.points[k1, 0], p[1] - self.points[k1, 1]))
-            self.closest[k1] = min(self.closest[k1], dist)
-            a, d, length = self._run(self.segment)
-            along = float((p[:2] - a) @ d) / length if length > 0 else 0.0
+            dist = math.hypot(px - self._pts[k1][0], py - self._pts[k1][1])
+            if dist < self.closest[k1]:
+                self.closest[k1] = dist
+            ax, ay, dx, dy, length = self._run(self.segment)
+            along = ((px - ax) * dx + (py - ay) * dy) / length if length > 0 else 0.0
             if dist <= self.capture_radius:
                 self.reached[k1] = True
             elif along < length:
@@ -140,24 +143,24 @@ class WaypointGuidance:
             self.segment = k1
             self.y_int = 0.0
         k = min(self.segment, last - 1)
-        a, d, length = self._run(k)
+        ax, ay, dx, dy, length = self._run(k)
         if length > 0:
-            bearing = math.atan2(d[0], d[1])
-            tx, ty = d / length
-            along = float((p[:2] - a) @ d) / length
-            e = float((p[0] - a[0]) * ty - (p[1] - a[1]) * tx)  # right of the run is positive
+            bearing = math.atan2(dx, dy)
+            tx, ty = dx / length, dy / length
+            along = (px - ax) * tx + (py - ay) * ty
+            e = (px - ax) * ty - (py - ay) * tx  # right of the run is positive
         else:
             bearing, along, e = 0.0, 0.0, 0.0
         e_int = e + self.kappa * self.y_int
         heading = bearing - math.atan(e_int / self.lookahead)
         self.y_int += dt * self.lookahead * e / (self.lookahead**2 + e_int**2)
         frac = min(max(along / length, 0.0), 1.0) if length > 0 else 1.0
-        z0, z1 = self.points[k, 2], self.points[k + 1, 2]
-        depth = float(z0 + frac * (z1 - z0))
-        climb = float(math.atan2(z0 - z1, length)) if length > 0 else 0.0
+        z0, z1 = self._pts[k][2], self._pts[k + 1][2]
+        depth = z0 + frac * (z1 - z0)
+        climb = math.atan2(z0 - z1, length) if length > 0 else 0.0
         speed = math.inf
-        if self.times is not None:
-            left = float(self.times[k + 1]) - t
+        if self._times is not None:
+            left = self._times[k + 1] - t
             if left > 1.0:
                 speed = max(length - along, 0.0) / left
         return GuidanceCommand(heading, depth, climb, speed, e, k)
