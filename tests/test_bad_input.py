@@ -202,7 +202,7 @@ SCENARIO_CASES: list[tuple[str, str | bytes, str]] = [
     ("uniform-diagonal-2.83", toml({"current.kind": "uniform", "current.uniform.u": 2.0, "current.uniform.v": 2.0}),
      "current.uniform"),
     ("uniform-above-surge", toml({"current.kind": "uniform", "current.uniform.u": 2.8}), "vehicle.surge_max"),
-    ("vortex-background-diagonal", toml({"current.vortex.u": 1.9, "current.vortex.v": 1.9}), "current.vortex"),
+    ("vortex-background-above-surge", toml({"current.vortex.u": 2.2}), "vehicle.surge_max"),  # 0.54 + 2.2 m/s
     # item 16: absurd magnitudes are errors with their plausible range
     ("bound-sigma-1e308", toml({"network.bound_sigma": 1e308}), "network.bound_sigma"),
     ("sonar-sigma-1e308", toml({"network.sonar_sigma": 1e308}), "network.sonar_sigma"),
