@@ -39,13 +39,14 @@ import statistics
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
 
 from uuvplan.errors import DataFormatError
 from uuvplan.route import plan_route, read_instance
+from uuvplan.route.de_planner import DELS_DEFAULTS, DELSParams
 from uuvplan.route.oplib_solutions import read_oplib_solution
 
 #: Size bands (nodes): (label, lowest, highest).
@@ -148,13 +149,27 @@ def recheck(xy: np.ndarray, scores: np.ndarray, depot: int, limit: float, kind: 
     return length, score, None
 
 
-def _solve(task: tuple[str, str, str, int, int]) -> tuple[Run, str | None]:
-    gen, inst_file, sol_file, n, seed = task
+def parse_params(items: list[str]) -> DELSParams:
+    """``["large_starts=2", "kicks=500"]`` -> the default :class:`DELSParams` with those set."""
+    kinds = {f.name: f.type for f in fields(DELSParams) if f.name != "de"}
+    out: dict[str, float | int] = {}
+    for item in items:
+        name, eq, text = item.partition("=")
+        name = name.strip().replace("-", "_")
+        if not eq or name not in kinds:
+            raise argparse.ArgumentTypeError(f"--param {item!r}: give NAME=VALUE, NAME one of "
+                                             + ", ".join(sorted(kinds)))
+        out[name] = float(text) if kinds[name] in (float, "float") else int(text)
+    return replace(DELS_DEFAULTS, **out)  # type: ignore[arg-type]
+
+
+def _solve(task: tuple[str, str, str, int, int, DELSParams]) -> tuple[Run, str | None]:
+    gen, inst_file, sol_file, n, seed, params = task
     inst = read_instance(inst_file)
     sol = read_oplib_solution(sol_file)
     p = inst.problem
     w, c = time.perf_counter(), time.process_time()
-    r = plan_route(p, "de-ls", np.random.default_rng(seed))
+    r = plan_route(p, "de-ls", np.random.default_rng(seed), params)
     w, c = time.perf_counter() - w, time.process_time() - c
     _, kind = _header(Path(inst_file))
     length, score, why = recheck(p.positions[:, :2], p.values, p.start, p.budget, kind,
@@ -197,7 +212,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--per-instance", action="store_true", help="one line per instance")
     ap.add_argument("--csv", default="", help="write one row per run to this file")
+    ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                    help="override a DELSParams setting (repeatable), e.g. large_starts=2")
     args = ap.parse_args(argv)
+    try:
+        params = parse_params(args.param)
+    except (argparse.ArgumentTypeError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
 
     root = Path(args.oplib)
     if not (root / "instances").is_dir() or not (root / "solutions" / "ea4op").is_dir():
@@ -205,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     gens = [f"gen{g}" for g in parse_seeds(args.gens)]
-    tasks: list[tuple[str, str, str, int, int]] = []
+    tasks: list[tuple[str, str, str, int, int, DELSParams]] = []
     skipped: list[str] = []
     names: dict[str, int] = {}
     for gen in gens:
@@ -236,11 +258,15 @@ def main(argv: list[str] | None = None) -> int:
                 skipped.append(f"{stem} (EA4OP route does not check: {why or f'score {score:g}'})")
                 continue
             names[stem] = n
-            tasks.extend((gen, str(f), str(sol), n, seed) for seed in args.seeds)
+            tasks.extend((gen, str(f), str(sol), n, seed, params) for seed in args.seeds)
     print(f"de-ls on OPLib {args.gens} (EA4OP scores from solutions/ea4op), {len(names)} instances "
           f"of {args.min_nodes}-{args.max_nodes} nodes"
           + (f" (every {args.every}th in size order, offset {args.offset})" if args.every > 1 else "")
           + f", seeds {args.seeds[0]}-{args.seeds[-1]}, {args.workers} worker(s)", flush=True)
+    changed = {f.name: getattr(params, f.name) for f in fields(DELSParams)
+               if f.name != "de" and getattr(params, f.name) != getattr(DELS_DEFAULTS, f.name)}
+    if changed:
+        print("de-ls settings changed: " + ", ".join(f"{k}={v}" for k, v in changed.items()))
     if not tasks:
         print("no instance matched", file=sys.stderr)
         return 2
