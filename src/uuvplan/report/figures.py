@@ -5,8 +5,9 @@ at ``dpi`` dots per inch (default :data:`~uuvplan.report.mapplot.DEFAULT_DPI`;
 200 for a paper).
 
 The maps are drawn in the local frame (x east, y north, metres) with a scale
-bar; a geo-referenced mission (a shipped coast, or a scenario anchor) adds
-longitude/latitude ticks and the place name.  Every layer drawn has a legend
+bar where nothing else is drawn; a geo-referenced mission (a shipped coast, or
+a scenario anchor) adds longitude/latitude ticks at round degree values and
+the place name.  Every layer drawn has a legend
 entry, and the legend sits under the map so it hides nothing.
 """
 
@@ -153,11 +154,14 @@ def kinematics_figure(result: MissionResult, limits: Any) -> Any:
     water-referenced surge and sway, the turn rate at every vertex and
     junction, the through-water speed, all from the one kinematic model in
     the true current) are exactly the quantities the flown-violation check
-    uses.  Limits are dashed red; every flown violation is shaded.  A trace
-    without executed series (schema version 1) falls back to the planned
-    paths' series.  Dotted vertical lines mark the leg boundaries (each leg's
-    start and the last leg's end), numbered over the top panel; the lines
-    carry the gid ``"leg-boundary"``.  Returns the figure.
+    uses.  Limits are dashed red; every flown violation gets a red band and a
+    red triangle on its panel (:func:`_mark_violations`: a violation of one
+    second shows too).  A trace without executed series (schema version 1)
+    falls back to the planned paths' series.  Dotted vertical lines mark the
+    leg boundaries (each leg's start and the last leg's end), numbered over the
+    top panel in as many rows as keep the numbers apart
+    (:func:`leg_label_rows`); the lines carry the gid ``"leg-boundary"``.
+    Returns the figure.
     """
     lim = dict(result.limits) if result.limits else (limits.to_dict() if limits is not None else {})
     panels = [
