@@ -52,7 +52,7 @@ def test_table2_std_and_mean_se_rows_on_a_known_set(tmp_path):
     assert table.stats["residual_time"].std == 0.0
     write_table2(table, tmp_path)
     rows = list(csv.reader((tmp_path / "table2.csv").open()))
-    assert rows[0] == ["trial", "success", *KEYS]
+    assert rows[0] == ["trial", "success", *KEYS, "unused_battery", "hollow", "stations_left"]
     assert [r[0] for r in rows[1:]] == ["1", "2", "3", "4", "STD", "M", "SE"]
     std, mean, se = rows[5], rows[6], rows[7]
     i = 2 + KEYS.index("total_cost")
@@ -83,7 +83,7 @@ def test_paper_table2_reproduces_the_papers_own_std_and_se():
 def test_table_counts_runs_that_raised():
     cols = {k: [1.0, 2.0] for k in KEYS}
     table = table2(_rows(cols), n_runs=3)
-    assert table.n_failed_runs == 1 and "2/3 successful missions, 1 runs raised" == table.summary()
+    assert table.n_failed_runs == 1 and "2/3 successful missions, 0 flagged hollow, 1 runs raised" == table.summary()
 
 
 def test_montecarlo_summary_csv_markdown_and_figure(tmp_path):

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from uuvplan.cli import common
+from uuvplan.cli.mission import timeout_seconds
 from uuvplan.experiments.runner import ExperimentError, ExperimentResult, parse_scheduler
 
 #: Most runs one experiment may ask for (a run is a whole mission: 100,000 runs of ~10 s are
@@ -81,9 +82,15 @@ def _common(p: argparse.ArgumentParser, n: int, out: str) -> None:
         help=f"std of the network's Gaussian transformation [m] (default: {DEFAULT_SIGMA:g})",
     )  # fmt: skip
     p.add_argument(
-        "--timeout", type=common.finite_float, default=None, metavar="SECONDS",
-        help="wall-clock budget of one run; a run past it is stopped and recorded as a "
-        "timeout run (retried on resume)",
+        "--timeout", type=timeout_seconds, default=None, metavar="SECONDS",
+        help="wall-clock budget of one run (inf: none); a run past it has its worker process "
+        "ended and replaced, and is recorded as a timeout run (retried on resume)",
+    )  # fmt: skip
+    p.add_argument(
+        "--only", type=int, default=None, metavar="RUN",
+        help="fly run RUN (numbered from 1) alone again, in this process, on its own random "
+        "stream: compare it with its record in OUT/runs.jsonl and write its mission.json, "
+        "Table I and figures to OUT/runRUN/",
     )  # fmt: skip
     add_planner_options(p)
     p.add_argument("--quiet", action="store_true",
@@ -107,7 +114,12 @@ def _check(args: argparse.Namespace) -> None:
     if not args.sigma >= 0 or args.sigma == float("inf"):
         raise ExperimentError(f"--sigma {args.sigma}: must be a finite distance >= 0 m")
     if args.timeout is not None and not args.timeout > 0:
-        raise ExperimentError(f"--timeout {args.timeout:g}: give a number of seconds > 0")
+        raise ExperimentError(f"--timeout {args.timeout:g}: give a number of seconds > 0 (inf: no budget)")
+    if args.only is not None and not 1 <= args.only <= MAX_RUNS:
+        raise ExperimentError(f"--only {args.only}: give a run number in 1..{MAX_RUNS} (runs are "
+                              "numbered from 1, as in the tables)")
+    if args.only is not None and args.scheduler is not None:
+        raise ExperimentError("--only flies its run in this process; drop --scheduler")
     if args.timeout is not None and args.scheduler is not None:
         # Dask runs tasks in worker threads, where no alarm can stop a run: refuse rather
         # than promise a budget nobody enforces.
@@ -130,8 +142,13 @@ def _params(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _report(exp: ExperimentResult, files: list[Path]) -> None:
+    from uuvplan.experiments.tables import left_text, unused_text
+
     for rec in exp.ok_records:  # finished, but the mission did not succeed: say why
         r = rec.result or {}
+        if r.get("hollow") is True:
+            print(f"  run {rec.index + 1} flagged hollow: {unused_text(r)} of the battery unused, "
+                  f"{left_text(r)}")
         if not r.get("success", True):
             if r.get("verdict"):  # the mission's own verdict, e.g. GOAL REACHED WITH 2 LIMIT VIOLATIONS
                 print(f"  run {rec.index + 1} unsuccessful: {r['verdict']} ({r.get('message', '')})")
@@ -159,6 +176,8 @@ def run_trials_cmd(args: argparse.Namespace) -> int:
     from uuvplan.experiments.tables import compare_with_paper
 
     _check(args)
+    if args.only is not None:
+        return _only("trials", args, _params(args))
     outcome = run_trials(
         args.n, args.seed, params=_params(args), out=args.out, workers=args.workers,
         scheduler=args.scheduler, progress=False if args.quiet else None, timeout=args.timeout,
@@ -176,6 +195,9 @@ def run_montecarlo_cmd(args: argparse.Namespace) -> int:
 
     _check(args)
     stations = parse_station_range(args.stations)
+    if args.only is not None:
+        params = _params(args)
+        return _only("montecarlo", args, {**params, "stations": list(stations)})
     outcome = run_montecarlo(
         args.n, args.seed, stations=stations, params=_params(args), out=args.out,
         workers=args.workers, scheduler=args.scheduler, progress=False if args.quiet else None,
@@ -184,3 +206,56 @@ def run_montecarlo_cmd(args: argparse.Namespace) -> int:
     print(outcome.summary.to_markdown())
     _report(outcome.experiment, outcome.files)
     return 0 if not outcome.experiment.failed_records else 1
+
+
+def _only(name: str, args: argparse.Namespace, params: dict[str, Any]) -> int:
+    """``--only RUN``: fly one run again, compare it with its record, write its report."""
+    from uuvplan.experiments.protocols import replay_run
+    from uuvplan.experiments.store import RUNS_FILE
+    from uuvplan.jsonio import output_error
+    from uuvplan.report.mission_report import write_mission_report
+    from uuvplan.report.table1 import table1_console
+
+    if name == "montecarlo":
+        _check_station_range(params)
+    run = args.only
+    replay = replay_run(name, run - 1, args.seed, params, out=args.out)
+    flight = replay.flight
+    target = args.out / f"run{run}"
+    try:
+        written = write_mission_report(flight.result, flight.mission.world, target,
+                                       limits=flight.mission.vehicle.limits)  # fmt: skip
+    except OSError as exc:
+        raise output_error(Path(exc.filename) if exc.filename else target, exc) from None
+    print(table1_console(flight.result))
+    print()
+    print(f"{name} run {run}: {flight.result.summary()}")
+    runs = args.out / RUNS_FILE
+    if replay.stored is None:
+        print(f"run {run}: no finished record of it in {runs} to compare with")
+    elif replay.identical:
+        print(f"run {run}: bit-identical to its record in {runs} ({replay.compared} values; "
+              "cpu_time and wall_time are measured anew)")
+    else:
+        shown = ", ".join(f"{k} {replay.stored.get(k)!r} -> {flight.record.get(k)!r}"
+                          for k in replay.differences[:4])  # fmt: skip
+        more = f" and {len(replay.differences) - 4} more" if len(replay.differences) > 4 else ""
+        print(f"run {run}: DIFFERS from its record in {runs}: {shown}{more}")
+    print(f"wrote {len(written)} files to {target}/: " + ", ".join(p.name for p in written))
+    if replay.stored is not None and not replay.identical:
+        return 1
+    return 0 if flight.result.success else 1
+
+
+def _check_station_range(params: dict[str, Any]) -> None:
+    from uuvplan.errors import ScenarioError
+    from uuvplan.experiments.protocols import with_station_count
+    from uuvplan.scenario import Scenario
+
+    lo, hi = params["stations"]
+    base = Scenario.from_dict(params["scenario"])
+    for count in (lo, hi):
+        try:
+            with_station_count(base, count)
+        except ScenarioError as exc:
+            raise ExperimentError(f"--stations {lo}-{hi}: {exc}") from None

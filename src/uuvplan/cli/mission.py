@@ -48,14 +48,33 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--html", action="store_true", help="write the interactive viewer mission.html")
     p.add_argument("--quiet", action="store_true",
                    help="no progress (a bar on a terminal, else a line per leg on stderr)")
-    p.add_argument("--timeout", type=common.finite_float, default=None, metavar="SECONDS",
-                   help="wall-clock budget: stop between legs once it is spent (exit status "
+    p.add_argument("--timeout", type=timeout_seconds, default=None, metavar="SECONDS",
+                   help="wall-clock budget (inf: none): stop between legs once it is spent (exit status "
                    f"{TIMEOUT_EXIT}, the partial trace in OUT/mission.json)")
     p.set_defaults(func=run)
 
 
 #: Exit status of a mission stopped by ``--timeout`` (that of coreutils' ``timeout``).
 TIMEOUT_EXIT = 124
+
+
+def timeout_seconds(text: str) -> float | None:
+    """An ``argparse`` type for ``--timeout`` [s] (``mission`` and ``experiment``): ``inf``
+    means no budget (None); a finite budget above
+    :data:`~uuvplan.experiments.alarm.MAX_TIMEOUT` (about 31.7 years) is capped to it,
+    since the system's timers overflow beyond; NaN is refused.  Zero and negative numbers
+    pass, for the command's own one-line error."""
+    from uuvplan.experiments.alarm import MAX_TIMEOUT
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a number of seconds") from None
+    if value != value:
+        raise argparse.ArgumentTypeError("must be a number of seconds > 0 (inf: no budget), got nan")
+    if value == float("inf"):
+        return None
+    return min(value, MAX_TIMEOUT)
 
 
 class _Deadline(BaseException):  # a stop, not an error: no ``except Exception`` swallows it

@@ -32,6 +32,18 @@ value; our default is :data:`DEFAULT_SIGMA`).  Each trial record (:func:`trial_r
 ``success``
     The mission loop's verdict (goal reached in time, no collision, no flown limit
     violation); ``limit_violations`` counts the flown violation records.
+``unused_battery``
+    Residual time over the budget (0..1; 0 for an exhausted battery).
+``stations_left``
+    ``{station (1-based, as a string): reason}`` of the stations not visited (start and
+    goal not counted): ``died``, ``no flyable path``, ``abandoned``, ``blocked``, ``no-go
+    zone`` or ``out of time`` (:meth:`uuvplan.mission.MissionResult.stations_left`);
+    ``left_summary`` counts them per reason.
+``hollow``
+    The mission came home with more than 20 % of its battery while it left stations it
+    could still have tried (:attr:`uuvplan.mission.MissionResult.hollow`): flagged in the
+    tables, not hidden inside "SUCCESS".  Records written before these keys existed show
+    them as unknown.
 
 Monte Carlo (Fig. 12)
 ---------------------
@@ -58,6 +70,7 @@ moved by Gaussian noise as above.  Each record (:func:`montecarlo_record`) adds:
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -184,6 +197,17 @@ def _final_cost(result: Any) -> float | None:
     return None if cost is None else float(cost)
 
 
+def left_record(result: Any) -> dict[str, Any]:
+    """The record keys of what a mission left: ``unused_battery``, ``stations_left``
+    (1-based station numbers as strings), ``hollow`` and ``left_summary``."""
+    return {
+        "unused_battery": float(result.unused_battery_fraction),
+        "stations_left": {str(i + 1): str(r) for i, r in sorted(result.stations_left().items())},
+        "hollow": bool(result.hollow),
+        "left_summary": str(result.left_summary()),
+    }
+
+
 def trial_record(index: int, result: Any) -> dict[str, Any]:
     """The Table II record of one mission (see the module docstring)."""
     return {
@@ -205,6 +229,7 @@ def trial_record(index: int, result: Any) -> dict[str, Any]:
         "route": [int(s) + 1 for s in result.visited_stations],  # 1-based, as the paper
         "message": str(result.message),
         "verdict": str(result.verdict),
+        **left_record(result),
     }
 
 
@@ -261,24 +286,36 @@ def montecarlo_record(index: int, result: Any, n_stations: int, speed: float) ->
         "wall_time": float(result.wall_time),
         "message": str(result.message),
         "verdict": str(result.verdict),
+        **left_record(result),
     }
 
 
 # -- run functions (top level: picklable by reference) ----------------------------------------------
-def trial_run(spec: RunSpec) -> dict[str, Any]:
-    """One Table II trial: transform the network, fly the mission, return its record."""
-    from uuvplan.mission import run_mission
+@dataclass
+class Flight:
+    """One run flown again in this process: the mission (its world and vehicle), its trace
+    and the record the protocol stores for it."""
+
+    mission: Any
+    result: Any
+    record: dict[str, Any]
+
+
+def fly_trial(spec: RunSpec) -> Flight:
+    """One Table II trial: transform the network, fly the mission, make its record."""
+    from uuvplan.mission import Mission
 
     scenario, options, sigma = _setup(spec.params)
     net_seed, mission_seed = spec.child_seeds(2)
     scenario = _perturbed(scenario, np.random.default_rng(net_seed), sigma)
-    result = run_mission(scenario, mission_seed, options=options)
-    return trial_record(spec.index, result)
+    mission = Mission(scenario, mission_seed, options=options)  # what run_mission does
+    result = mission.run()
+    return Flight(mission, result, trial_record(spec.index, result))
 
 
-def montecarlo_run(spec: RunSpec) -> dict[str, Any]:
+def fly_montecarlo(spec: RunSpec) -> Flight:
     """One Monte Carlo run: draw the station count, transform the network, fly, record."""
-    from uuvplan.mission import run_mission
+    from uuvplan.mission import Mission
 
     scenario, options, sigma = _setup(spec.params)
     lo, hi = spec.params["stations"]
@@ -286,8 +323,76 @@ def montecarlo_run(spec: RunSpec) -> dict[str, Any]:
     rng = np.random.default_rng(net_seed)
     n_stations = int(rng.integers(lo, hi + 1))
     scenario = _perturbed(with_station_count(scenario, n_stations), rng, sigma)
-    result = run_mission(scenario, mission_seed, options=options)
-    return montecarlo_record(spec.index, result, n_stations, float(scenario.vehicle.speed))
+    mission = Mission(scenario, mission_seed, options=options)
+    result = mission.run()
+    record = montecarlo_record(spec.index, result, n_stations, float(scenario.vehicle.speed))
+    return Flight(mission, result, record)
+
+
+def trial_run(spec: RunSpec) -> dict[str, Any]:
+    """One Table II trial's record (:func:`fly_trial`)."""
+    return fly_trial(spec).record
+
+
+def montecarlo_run(spec: RunSpec) -> dict[str, Any]:
+    """One Monte Carlo run's record (:func:`fly_montecarlo`)."""
+    return fly_montecarlo(spec).record
+
+
+#: How each protocol flies one run again (for ``--only``).
+FLIGHTS: dict[str, Callable[[RunSpec], Flight]] = {"trials": fly_trial, "montecarlo": fly_montecarlo}
+
+
+@dataclass
+class Replay:
+    """What :func:`replay_run` found: the flight, the stored record (None: none, or not
+    ``ok``) and the keys whose values differ from it (empty: bit-identical)."""
+
+    index: int
+    flight: Flight
+    stored: dict[str, Any] | None
+    differences: list[str]
+    compared: int
+
+    @property
+    def identical(self) -> bool:
+        """True when a stored record exists and every computed value equals it."""
+        return self.stored is not None and not self.differences
+
+
+def replay_run(
+    name: str, index: int, seed: int, params: dict[str, Any], out: str | Path | None = None
+) -> Replay:
+    """Fly run ``index`` (0-based) of experiment ``name`` again, on its own stream.
+
+    The run's spec is the one the experiment gave it (child ``index`` of
+    ``SeedSequence(seed)``), so the mission is the recorded one; with ``out`` its record
+    in ``runs.jsonl`` (read by the strict reader) is compared value by value, measured
+    times (``cpu_time``, ``wall_time``) left out.
+
+    Raises
+    ------
+    ExperimentError
+        An unknown protocol, or an ``out`` that holds a different experiment.
+    """
+    from uuvplan.experiments.records import computed, jsonable
+    from uuvplan.experiments.results import RESULT_CHECKS
+    from uuvplan.experiments.specs import run_spec
+    from uuvplan.experiments.store import RunStore
+
+    if name not in FLIGHTS:
+        raise ExperimentError(f"--only: no protocol {name!r} (trials, montecarlo)")
+    stored = None
+    if out is not None:
+        store = RunStore(out)
+        if store.check_identity({"name": name, "seed": seed, "params": params}):
+            rec = store.load(spawn_prefix=[], result_check=RESULT_CHECKS[name], params=params).get(index)
+            stored = rec.result if rec is not None and rec.ok else None
+    flight = FLIGHTS[name](run_spec(index, seed, params))
+    new = computed(json.loads(json.dumps(jsonable(flight.record))))
+    old = computed(stored) if stored is not None else {}
+    differences = [k for k in sorted(set(new) | set(old)) if new.get(k) != old.get(k)] if stored else []
+    return Replay(index, flight, stored, differences, len(new))
 
 
 # -- protocols -----------------------------------------------------------------------------------
@@ -408,13 +513,20 @@ def run_montecarlo(
 __all__ = [
     "DEFAULT_SIGMA",
     "DEFAULT_STATIONS",
+    "FLIGHTS",
+    "Flight",
     "MonteCarloOutcome",
+    "Replay",
     "TrialsOutcome",
     "experiment_params",
+    "fly_montecarlo",
+    "fly_trial",
+    "left_record",
     "local_cost_ratio",
     "montecarlo_record",
     "montecarlo_run",
     "parse_station_range",
+    "replay_run",
     "run_montecarlo",
     "run_trials",
     "trial_record",

@@ -87,6 +87,10 @@ PAPER_FIG12_RANGES: dict[str, tuple[float, float]] = {
     "mission_cost": (1.17, 1.22),
 }
 
+#: Per-run keys of what a mission left (:func:`uuvplan.experiments.protocols.left_record`):
+#: in both protocols' CSVs after their own columns; missing in records older than them.
+LEFT_COLUMNS: tuple[str, ...] = ("unused_battery", "hollow", "stations_left")
+
 #: Monte Carlo per-run CSV columns, in order.
 MONTECARLO_COLUMNS: tuple[str, ...] = (
     "run",
@@ -104,6 +108,7 @@ MONTECARLO_COLUMNS: tuple[str, ...] = (
     "collisions",
     "exact_gap",
     "cpu_time",
+    *LEFT_COLUMNS,
 )
 
 #: Monte Carlo summary rows: (key, label).
@@ -114,6 +119,7 @@ MONTECARLO_SUMMARY: tuple[tuple[str, str], ...] = (
     ("total_value", "Total value collected"),
     ("visited_stations", "Visited stations #"),
     ("residual_time", "Residual time (s)"),
+    ("unused_battery", "Unused battery (fraction of the budget)"),
     ("global_replans", "Global re-plan #"),
     ("exact_gap", "Optimality gap of the first global plan"),
     ("cpu_time", "Planning CPU time (s)"),
@@ -182,6 +188,49 @@ def _stat_fmt(fmt: str) -> str:
     return "{:." + str(decimals + 1) + "f}"
 
 
+# -- what a run left ---------------------------------------------------------------------------
+def unused_text(row: dict[str, Any]) -> str:
+    """The unused battery of a run as a percentage, ``–`` for records without it."""
+    v = row.get("unused_battery")
+    return "–" if not isinstance(v, int | float) or isinstance(v, bool) else f"{100 * v:.0f} %"
+
+
+def left_text(row: dict[str, Any], limit: int = 6) -> str:
+    """The stations a run left with their reasons, e.g. ``3 left: 2 no flyable path (6, 9), 1 died (4)``;
+    ``–`` for records without them."""
+    left = row.get("stations_left")
+    if not isinstance(left, dict):
+        return "–"
+    if not left:
+        return "none left"
+    by_reason: dict[str, list[str]] = {}
+    for station, reason in left.items():
+        by_reason.setdefault(str(reason), []).append(str(station))
+    parts = []
+    for reason, stations in sorted(by_reason.items(), key=lambda kv: (-len(kv[1]), kv[0])):
+        shown = ", ".join(stations[:limit]) + (", ..." if len(stations) > limit else "")
+        parts.append(f"{len(stations)} {reason} ({shown})")
+    return f"{len(left)} left: " + ", ".join(parts)
+
+
+def left_csv(row: dict[str, Any]) -> str:
+    """``stations_left`` as one CSV cell: ``6:no flyable path;9:died`` (empty: none or unknown)."""
+    left = row.get("stations_left")
+    if not isinstance(left, dict):
+        return ""
+    return ";".join(f"{station}:{reason}" for station, reason in left.items())
+
+
+def n_hollow(rows: Sequence[dict[str, Any]]) -> int:
+    """Runs flagged hollow (records without the flag do not count)."""
+    return sum(1 for r in rows if r.get("hollow") is True)
+
+
+def _left_cells(row: dict[str, Any]) -> list[str]:
+    hollow = row.get("hollow")
+    return [unused_text(row), "" if hollow is None else str(int(bool(hollow))), left_csv(row)]
+
+
 # -- Table II ------------------------------------------------------------------------------------
 @dataclass
 class Table2:
@@ -215,13 +264,16 @@ class Table2:
         """CSV text (written to ``path`` if given): trial rows, then ``STD``, ``M`` and ``SE`` rows."""
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
-        writer.writerow(["trial", "success", *[c[0] for c in self.columns]])
+        writer.writerow(["trial", "success", *[c[0] for c in self.columns], *LEFT_COLUMNS])
         for r in self.rows:
             writer.writerow(
                 [
                     r["run"] + 1,
                     int(bool(r.get("success"))),
                     *[_csv(r.get(k)) for k, _, _ in self.columns],
+                    _csv(r.get("unused_battery")),
+                    "" if r.get("hollow") is None else int(bool(r["hollow"])),
+                    left_csv(r),
                 ]
             )
         for label, attr in (("STD", "std"), ("M", "mean"), ("SE", "se")):
@@ -235,13 +287,14 @@ class Table2:
 
     def to_markdown(self) -> str:
         """Markdown table in the paper's layout: trials, then ``STD`` and ``M ± SE`` rows."""
-        head = ["Experiment #", *[h for _, h, _ in self.columns], "Success"]
+        head = ["Experiment #", *[h for _, h, _ in self.columns], "Success", "Unused battery", "Stations left"]
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for r in self.rows:
             cells = [str(r["run"] + 1), *[_fmt(r.get(k), f) for k, _, f in self.columns]]
-            cells.append("yes" if r.get("success") else "**no**")
+            cells.append(success_text(r))
+            cells += [unused_text(r), left_text(r)]
             lines.append("| " + " | ".join(cells) + " |")
-        std = ["STD", *[_fmt(self.stats[k].std, _stat_fmt(f)) for k, _, f in self.columns], ""]
+        std = ["STD", *[_fmt(self.stats[k].std, _stat_fmt(f)) for k, _, f in self.columns], "", "", ""]
         mse = [
             "M ± SE",
             *[
@@ -249,14 +302,33 @@ class Table2:
                 for k, _, f in self.columns
             ],
             f"{self.n_success}/{len(self.rows)}",
+            _unused_mean(self.rows),
+            f"{n_hollow(self.rows)} flagged hollow",
         ]
         lines += ["| " + " | ".join(std) + " |", "| " + " | ".join(mse) + " |"]
         return "\n".join(lines) + "\n"
 
+    @property
+    def n_hollow(self) -> int:
+        """Trials flagged hollow (most of the battery unused while stations were left)."""
+        return n_hollow(self.rows)
+
     def summary(self) -> str:
-        """One line: successful missions out of trials."""
+        """One line: successful missions out of trials, and how many were flagged hollow."""
         extra = f", {self.n_failed_runs} runs raised" if self.n_failed_runs else ""
-        return f"{self.n_success}/{self.n_runs} successful missions{extra}"
+        return f"{self.n_success}/{self.n_runs} successful missions, {self.n_hollow} flagged hollow{extra}"
+
+
+def success_text(row: dict[str, Any]) -> str:
+    """``yes``, ``**no**``, or ``yes, **hollow**`` for a success that left most of its battery
+    with stations left (:attr:`uuvplan.mission.MissionResult.hollow`)."""
+    text = "yes" if row.get("success") else "**no**"
+    return text + (", **hollow**" if row.get("hollow") is True else "")
+
+
+def _unused_mean(rows: Sequence[dict[str, Any]]) -> str:
+    s = column_stats(r.get("unused_battery") for r in rows)
+    return "–" if s.n == 0 else f"{100 * s.mean:.1f} % (mean)"
 
 
 def _csv(value: Any) -> str:
@@ -361,18 +433,50 @@ class MonteCarloSummary:
         writer.writerow(MONTECARLO_COLUMNS)
         for r in self.rows:
             # runs are numbered from 1 for readers (as in Table II and Fig. 12)
-            writer.writerow([r["run"] + 1 if c == "run" else _csv(r.get(c)) for c in MONTECARLO_COLUMNS])
+            cells = [r["run"] + 1 if c == "run" else _csv(r.get(c)) for c in MONTECARLO_COLUMNS]
+            cells[-len(LEFT_COLUMNS):] = [_csv(r.get("unused_battery")),
+                                          "" if r.get("hollow") is None else int(bool(r["hollow"])),
+                                          left_csv(r)]  # fmt: skip
+            writer.writerow(cells)
         text = buf.getvalue()
         if path is not None:
             Path(path).write_text(text)
         return text
 
+    @property
+    def n_hollow(self) -> int:
+        """Runs flagged hollow (most of the battery unused while stations were left)."""
+        return n_hollow(self.rows)
+
+    def summary(self) -> str:
+        """One line, e.g. ``99/100 successful missions, 2 flagged hollow``."""
+        extra = f", {self.n_failed_runs} runs raised" if self.n_failed_runs else ""
+        return f"{self.n_success}/{self.n_runs} successful missions, {self.n_hollow} flagged hollow{extra}"
+
+    def runs_markdown(self, only_flagged: bool = False) -> str:
+        """Per run: stations, visited, value, unused battery, the stations left with their
+        reasons and the verdict (``only_flagged``: the hollow and unsuccessful runs only)."""
+        rows = [r for r in self.rows if not only_flagged or r.get("hollow") is True or not r.get("success")]
+        if not rows:
+            return ""
+        lines = ["| Run | Stations | Visited | Value | Unused battery | Stations left | Success |",
+                 "|---|---|---|---|---|---|---|"]  # fmt: skip
+        for r in rows:
+            lines.append(
+                f"| {r['run'] + 1} | {_fmt(r.get('n_stations'), '{:.0f}')} | "
+                f"{_fmt(r.get('visited_stations'), '{:.0f}')} | {_fmt(r.get('total_value'), '{:g}')} | "
+                f"{unused_text(r)} | {left_text(r)} | {success_text(r)} |"
+            )
+        return "\n".join(lines) + "\n"
+
     def to_markdown(self) -> str:
-        """Summary table: n, mean ± SE, STD, min / median / max per metric, paper range."""
+        """Summary table (n, mean ± SE, STD, min / median / max per metric, paper range), then
+        the runs flagged hollow or unsuccessful with what they left."""
         lines = [
             f"Runs: {self.n_runs}; finished: {len(self.rows)}; successful missions: "
-            f"{self.n_success}/{len(self.rows)} ({_pct(self.n_success, len(self.rows))}); "
-            f"runs that raised: {self.n_failed_runs}; runs with an exact gap: {self.n_gap}.",
+            f"{self.n_success}/{len(self.rows)} ({_pct(self.n_success, len(self.rows))}), "
+            f"{self.n_hollow} flagged hollow; runs that raised: {self.n_failed_runs}; "
+            f"runs with an exact gap: {self.n_gap}.",
             "",
             "| Metric | n | M ± SE | STD | min | median | max | paper (Fig. 12 text) |",
             "|---|---|---|---|---|---|---|---|",
@@ -381,11 +485,14 @@ class MonteCarloSummary:
             s = self.stats[key]
             rng = PAPER_FIG12_RANGES.get(key)
             paper = f"{rng[0]:g} – {rng[1]:g}" if rng else ""
-            f = "{:.4f}" if key.endswith(("cost", "gap")) else "{:.2f}"
+            f = "{:.4f}" if key.endswith(("cost", "gap")) or key == "unused_battery" else "{:.2f}"
             lines.append(
                 f"| {label} | {s.n} | {_fmt(s.mean, f)} ± {_fmt(s.se, f)} | {_fmt(s.std, f)} | "
                 f"{_fmt(s.minimum, f)} | {_fmt(s.median, f)} | {_fmt(s.maximum, f)} | {paper} |"
             )
+        flagged = self.runs_markdown(only_flagged=True)
+        if flagged:
+            lines += ["", "Runs flagged hollow or unsuccessful:", "", flagged.rstrip("\n")]
         return "\n".join(lines) + "\n"
 
 
@@ -427,7 +534,7 @@ def write_montecarlo(summary: MonteCarloSummary, out: str | Path) -> list[Path]:
     summary.to_csv(csv_path)
     md_path.write_text(
         "# Monte Carlo runs (Fig. 12)\n\nSTD: sample standard deviation (ddof=1); "
-        f"SE = STD / sqrt(n).\n\n{summary.to_markdown()}"
+        f"SE = STD / sqrt(n).\n\n{summary.to_markdown()}\n## Every run\n\n{summary.runs_markdown()}"
     )
     plot_fig12(summary, png_path)
     return [csv_path, md_path, png_path]
