@@ -127,3 +127,20 @@ def test_the_figure_is_written(flown, tmp_path):
 
     path = plot_closed_loop(flown, tmp_path / "closed_loop.png", _world(), dpi=40)
     assert path.stat().st_size > 5000
+
+
+@pytest.mark.slow
+def test_cli_flies_a_mission_planned_for_the_remus100(tmp_path, capsys):
+    from uuvplan.mission import run_mission
+    from uuvplan.scenario import default_scenario
+
+    scenario = default_scenario().replace(vehicle={"model": "remus100"})
+    result = run_mission(scenario, seed=1)
+    result.save(tmp_path / "mission.json")
+    status = main(["fly", str(tmp_path / "mission.json"), "--dpi", "40"])
+    out = capsys.readouterr().out
+    assert "xte rms" in out and "wrote 2 files" in out
+    data = json.loads((tmp_path / "closed_loop.json").read_text())
+    assert status == (0 if data["success"] else 1)
+    assert data["totals"]["xte_max"] < 10.0 and sum(data["contacts"].values()) == 0
+    assert (tmp_path / "closed_loop.png").stat().st_size > 5000

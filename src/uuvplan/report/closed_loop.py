@@ -46,13 +46,18 @@ def closed_loop_figure(flown: Any, world: Any = None) -> Any:
         ax.set_aspect("equal")
         ax.set_xlabel("x east [m]")
         ax.set_ylabel("y north [m]")
+    rows = flown.station_rows
+    labels = [flown.legs[0].from_station if flown.legs else 0] + [g.to_station for g in flown.legs]
+    for row, station in zip(rows, labels, strict=False):
+        ax_map.plot(wp[row, 0], wp[row, 1], "o", ms=4, color="k")
+        ax_map.annotate(str(station + 1), (wp[row, 0], wp[row, 1]), textcoords="offset points",
+                        xytext=(4, 4), fontsize=7)
     ax_map.set_title(f"closed loop: {flown.verdict}", fontsize=10)
     ax_map.legend(loc="upper left", fontsize=8)
     legs = flown.legs
     if legs:
         worst = max(legs, key=lambda g: g.xte_max if np.isfinite(g.xte_max) else -1.0)
         seg = np.asarray(tr["segment"]).astype(int)
-        rows = flown.station_rows
         a, b = rows[worst.index], rows[worst.index + 1]
         sel = (seg >= a) & (seg < b)
         if sel.any():
