@@ -6,7 +6,13 @@ import pytest
 
 from uuvplan.errors import ScenarioError
 from uuvplan.scenario import Scenario, default_scenario
-from uuvplan.vehicle.envelope import YAW_MARGIN, measure_envelope, planned_vehicle, planner_limits
+from uuvplan.vehicle.envelope import (
+    SPEED_MARGIN,
+    YAW_MARGIN,
+    measure_envelope,
+    planned_vehicle,
+    planner_limits,
+)
 
 
 def test_envelope_of_the_remus100():
@@ -19,7 +25,8 @@ def test_envelope_of_the_remus100():
     assert 10.0 < math.degrees(env.turn_rate) < 40.0
     assert env.max_pitch >= math.radians(30.0)
     lim = planner_limits(env)
-    assert lim["speed"] == lim["surge_max"] == env.top_speed
+    assert lim["speed"] == pytest.approx(SPEED_MARGIN * env.top_speed)
+    assert lim["surge_max"] == env.top_speed
     assert lim["yaw_rate_max"] == pytest.approx(math.degrees(env.turn_rate) * YAW_MARGIN)
     assert lim["body_frame"] == "crab"
 
@@ -38,11 +45,11 @@ def test_vehicle_model_remus100_plans_for_the_measured_envelope():
     remus = _with_vehicle(model="remus100")
     planned = planned_vehicle(remus.vehicle)
     env = measure_envelope()
-    assert planned.speed == pytest.approx(env.top_speed)
+    assert planned.speed == pytest.approx(SPEED_MARGIN * env.top_speed)
     assert planned.body_frame == "crab"
     assert planned.yaw_rate_max < kinematic.vehicle.yaw_rate_max
     setup = mission_setup(remus, 1)
-    assert setup.vehicle.speed == pytest.approx(env.top_speed)
+    assert setup.vehicle.speed == pytest.approx(SPEED_MARGIN * env.top_speed)
     assert setup.vehicle.limits.body_frame == "crab"
     assert setup.vehicle.limits.yaw_rate_max == pytest.approx(math.radians(planned.yaw_rate_max))
 

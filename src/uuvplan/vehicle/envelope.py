@@ -13,8 +13,10 @@ trim as the vehicle has it) through three trials:
   makes it unstable in pitch at fixed fins).
 
 :func:`planner_limits` turns it into what the kinematic planner takes
-(``vehicle.model = "remus100"`` in the scenario): speed and surge limit = the
-top speed, the body frame ``crab`` (a torpedo vehicle flies with its hull
+(``vehicle.model = "remus100"`` in the scenario): the speed is the top speed
+times :data:`SPEED_MARGIN` (thrust left to win back the time a turn or a gust
+costs: a plan at the top speed has none, and every loss is lateness), the
+surge limit the top speed, the body frame ``crab`` (a torpedo vehicle flies with its hull
 along its water velocity: the ILOS guidance crabs into a cross current), sway
 = the sway of the steady turn, and the yaw-rate limit = the steady
 full-rudder rate times :data:`YAW_MARGIN`, because an autopilot that turns at
@@ -39,6 +41,8 @@ from uuvplan.vehicle.remus100 import REMUS100, Remus100Params
 
 #: Share of the steady full-rudder yaw rate the planner may use.
 YAW_MARGIN = 0.6
+#: Share of the top speed the planner plans with: thrust left to win back time lost in turns.
+SPEED_MARGIN = 0.95
 
 
 @dataclass(frozen=True)
@@ -122,7 +126,7 @@ def planner_limits(envelope: Envelope) -> dict[str, float | str]:
         ``speed``, ``surge_max``, ``sway_max`` [m/s], ``yaw_rate_max`` [deg/s] and ``body_frame``.
     """
     return {
-        "speed": envelope.top_speed,
+        "speed": envelope.top_speed * SPEED_MARGIN,
         "surge_max": envelope.top_speed,
         "sway_max": max(envelope.turn_sway, 0.05),
         "yaw_rate_max": math.degrees(envelope.turn_rate * YAW_MARGIN),
