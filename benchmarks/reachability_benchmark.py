@@ -42,7 +42,7 @@ from uuvplan.mission import MissionOptions, MissionResult, options_from_scenario
 from uuvplan.mission.planners import path_params
 from uuvplan.mission.rebuild import world_of
 from uuvplan.mission.safety import flyable, frozen_leg, graph_reference
-from uuvplan.path import LegProblem, plan_path
+from uuvplan.path import LegProblem, evaluate_path, plan_path
 from uuvplan.path.graph_planner import GraphParams
 from uuvplan.path.heading_lattice import heading_lattice_path
 from uuvplan.path.maneuvers import turn_round_radius
@@ -66,7 +66,8 @@ def _position_and_entry(result: MissionResult, t: float) -> tuple[np.ndarray, En
     return pos, Entry(heading, heading, 0.0, float(traj[i, 0] - traj[j - 1, 0]))
 
 
-def _leg_problem(result: MissionResult, world: Any, t: float, station: int, entry_on: bool) -> LegProblem:
+def _leg_problem(result: MissionResult, world: Any, t: float, station: int, entry_on: bool,
+                 frozen: bool = True) -> LegProblem:
     pos, entry = _position_and_entry(result, t)
     snap = world.snapshot(t, pos)
     goal = np.asarray(snap.positions, dtype=float)[station].copy()
@@ -80,16 +81,24 @@ def _leg_problem(result: MissionResult, world: Any, t: float, station: int, entr
         entry=entry if entry_on else None, depth_limit=snap.depth_limit,
         exit_radius=turn_round_radius(limits) if station != result.network.goal else None,
     )
-    return frozen_leg(problem, sweep=False)
+    return frozen_leg(problem, sweep=False) if frozen else problem
 
 
-def _reachable(problem: LegProblem, rng: np.random.Generator) -> str | None:
-    """The name of the first independent search that finds a flyable plan, or None."""
+def _reachable(problem: LegProblem, rng: np.random.Generator, truth: LegProblem | None = None) -> str | None:
+    """The name of the first independent search that finds a flyable plan in the frozen
+    ``problem``, or None; with ``truth`` (the same leg in the time-varying world) the name
+    says whether that plan is flyable there too (``... (frozen only)`` otherwise)."""
     d = max(problem.distance, 1.0)
+
+    def named(name: str, plan: Any) -> str:
+        if truth is None or flyable(evaluate_path(truth, plan.points, method=plan.method)):
+            return name
+        return name + " (frozen only)"
+
     try:
-        found = heading_lattice_path(problem, spacing=max(d / 80.0, 15.0), sway_margin=1.0, max_nodes=30000)
+        found = heading_lattice_path(problem, spacing=max(d / 120.0, 10.0), sway_margin=1.0, max_nodes=60000)
         if flyable(found):
-            return "heading-lattice"
+            return named("heading-lattice", found)
     except Exception:
         pass
     hard = GraphParams(spacing=max(d / 40.0, 25.0), radius=3, n_sub=2, hard_limits=True, smooth=False)
@@ -104,7 +113,7 @@ def _reachable(problem: LegProblem, rng: np.random.Generator) -> str | None:
         except Exception:
             continue
         if flyable(plan):
-            return "de-large" + ("-warm" if start is not None else "")
+            return named("de-large" + ("-warm" if start is not None else ""), plan)
     return None
 
 
@@ -116,8 +125,11 @@ def check_left(result: MissionResult, rng: np.random.Generator) -> list[dict[str
         if event.get("event") != "no-flyable-path":
             continue
         t, station = float(event["t"]), int(event["station"])
-        with_entry = _reachable(_leg_problem(result, world, t, station, True), rng)
-        cause = "reachable" if with_entry else None
+        truth = _leg_problem(result, world, t, station, True, frozen=False)
+        with_entry = _reachable(_leg_problem(result, world, t, station, True), rng, truth)
+        cause = None
+        if with_entry is not None:
+            cause = "reachable in the frozen world only" if with_entry.endswith("(frozen only)") else "reachable"
         if with_entry is None:
             cause = "departure" if _reachable(_leg_problem(result, world, t, station, False), rng) else "destination"
         out.append({"t": t, "station": station, "found_by": with_entry, "cause": cause})

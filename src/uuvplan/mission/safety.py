@@ -48,6 +48,8 @@ EVASION_CURRENT_ALLOWANCE = 1.0
 #: Penalties of a plan that concern the vehicle's limits and the land (obstacle contacts
 #: predicted far ahead are the safety logic's business: they change as the prediction sharpens).
 FLYABLE_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land", "exit")
+#: (D / spacing, sway margin) of the heading-lattice tries of a leg no other plan can fly.
+HEADING_LATTICE_TRIES = ((40.0, 0.85), (80.0, 0.95))
 #: Headings [deg] off straight-away-from-the-obstacle an evasive run tries, in order.
 EVASION_TURNS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120)
 
@@ -302,10 +304,21 @@ class LegSafety:
     def _heading_lattice(self, problem: LegProblem, rng: np.random.Generator) -> list[PathResult]:
         """The heading-state lattice's plan (and, when it is flyable, a DE run warm-started from
         it); empty when it finds none."""
-        try:
-            found = heading_lattice_path(problem)
-        except (UuvplanError, ValueError) as exc:
-            log.info("t=%.0f s: heading lattice: %s", problem.t0, exc)
+        found = None
+        d = max(problem.distance, 1.0)
+        # The default lattice first; then one twice as fine with a thinner margin, which finds
+        # the narrow passages between cones of the current (seconds, only on legs nothing else
+        # can fly).
+        for spacing, margin in HEADING_LATTICE_TRIES:
+            try:
+                found = heading_lattice_path(problem, spacing=max(d / spacing, 15.0), sway_margin=margin,
+                                             max_nodes=30000 if spacing > 40 else 9000)
+            except (UuvplanError, ValueError) as exc:
+                log.info("t=%.0f s: heading lattice: %s", problem.t0, exc)
+                continue
+            if flyable(found):
+                break
+        if found is None:
             return []
         out = [found]
         if flyable(found) and self.options.local_method == "de":
