@@ -139,8 +139,19 @@ def test_cli_flies_a_mission_planned_for_the_remus100(tmp_path, capsys):
     result.save(tmp_path / "mission.json")
     status = main(["fly", str(tmp_path / "mission.json"), "--dpi", "40"])
     out = capsys.readouterr().out
-    assert "xte rms" in out and "wrote 2 files" in out
+    assert "xte rms" in out and "wrote 3 files" in out
+    html = (tmp_path / "closed_loop.html").read_text()
+    assert '"flown":' in html and "6-DOF REMUS 100" in html
     data = json.loads((tmp_path / "closed_loop.json").read_text())
     assert status == (0 if data["success"] else 1)
     assert data["totals"]["xte_max"] < 10.0 and sum(data["contacts"].values()) == 0
     assert (tmp_path / "closed_loop.png").stat().st_size > 5000
+
+
+def test_the_viewer_draws_the_flown_track_beside_the_executed_one(flown, tmp_path):
+    from uuvplan.report.viewer import write_mission_html
+
+    page = write_mission_html(_result(2.0), None, tmp_path / "closed_loop.html", n_frames=5, flown=flown)
+    html = page.read_text()
+    assert '"flown":{"t":' in html and "flownUntil" in html
+    assert "6-DOF REMUS 100 (dashed blue): SUCCESS" in html

@@ -20,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "total: cross-track error, arrival against the plan, clearance to land, seabed and obstacles, "
         "fin and propeller saturation and propeller energy. Exit status 0 only when the vehicle "
         "reached the goal within the battery with no contact and no missed waypoint or station, 1 "
-        "otherwise. Writes closed_loop.json and closed_loop.png.",
+        "otherwise. Writes closed_loop.json, closed_loop.png and closed_loop.html (the viewer with both tracks).",
     )
     p.add_argument("result", type=Path, help="mission result JSON (uuvplan mission --out DIR writes DIR/mission.json)")
     p.add_argument("--out", type=Path, default=None,
@@ -32,6 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--lookahead", type=common.finite_float, default=12.0,
                    help="ILOS lookahead distance in metres (default: 12)")
     p.add_argument("--no-figure", action="store_true", help="skip closed_loop.png")
+    p.add_argument("--no-html", action="store_true",
+                   help="skip closed_loop.html (the mission viewer with the flown track beside the plan)")
     p.add_argument("--dpi", type=common.int_range(20, 1200), default=None,
                    help="resolution of the figure in dots per inch (default: 110)")
     p.set_defaults(func=run)
@@ -60,6 +62,11 @@ def run(args: argparse.Namespace) -> int:
         kwargs = {} if args.dpi is None else {"dpi": args.dpi}
         plot_closed_loop(flown, out / "closed_loop.png", world, **kwargs)
         written.append("closed_loop.png")
+    if not args.no_html:
+        from uuvplan.report.viewer import write_mission_html
+
+        write_mission_html(result, world, out / "closed_loop.html", flown=flown)
+        written.append("closed_loop.html")
     print(flown.summary())
     print(f"wrote {len(written)} files to {out}/: {', '.join(written)}")
     return 0 if flown.success else 1

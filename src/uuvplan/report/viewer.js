@@ -113,6 +113,13 @@
     return out;
   }
 
+  // The track a closed-loop flight flew (uuvplan fly), up to time t.
+  function flownUntil(t) {
+    const fl = D.flown, out = [];
+    for (let i = 0; i < fl.t.length && fl.t[i] <= t; i++) out.push(fl.xy[i]);
+    return out;
+  }
+
   // A global route's vertices in frame k: node -1 is where the vehicle was when the
   // plan was made (a re-plan from mid-leg), other nodes are stations where they are now.
   function routePoints(g, pos) {
@@ -364,6 +371,8 @@
 
     // executed trajectory so far
     polyline(trailUntil(t), "#c00", 2, [], 0.9);
+    // the 6-DOF vehicle's flown track so far (closed loop), dashed blue
+    if (D.flown) polyline(flownUntil(t), "#06c", 1.5, [5, 3], 0.9);
 
     // stations
     const st = D.stations;

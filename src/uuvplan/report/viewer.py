@@ -354,6 +354,7 @@ def write_mission_html(
     n_frames: int = 200,
     current_grid: int = 15,
     fps: float = 10.0,
+    flown: Any = None,
 ) -> Path:
     """Write the interactive, self-contained mission page.
 
@@ -372,6 +373,9 @@ def write_mission_html(
         Current arrows per side of the area (``current_grid ** 2`` arrows).
     fps : float
         Frames per second of "play".
+    flown : ClosedLoopResult, optional
+        A closed-loop flight of the mission (:func:`uuvplan.vehicle.fly.fly_mission`): its
+        track is drawn beside the executed one (dashed blue), its verdict in the summary.
 
     Returns
     -------
@@ -386,6 +390,11 @@ def write_mission_html(
         place = place_name(world)
     data = mission_viewer_data(result, source, n_frames=n_frames, current_grid=current_grid, fps=fps,
                                place=place)
+    if flown is not None:
+        track = np.column_stack([flown.track["t"], flown.track["x"], flown.track["y"], flown.track["z"]])
+        kept = rdp_indices(track[:, 1:4], 2.0)
+        data["flown"] = {"t": _r(track[kept, 0], 2), "xy": _r(track[kept, 1:3], 1)}
+        data["summary"] += f" | 6-DOF REMUS 100 (dashed blue): {flown.summary()}"
     # "</" inside a <script> element would end it early; JSON allows the escaped form.
     payload = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
     title = (result.scenario_name or "mission").replace("&", "&amp;").replace("<", "&lt;")
