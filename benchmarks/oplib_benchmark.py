@@ -7,7 +7,9 @@ Reads a folder in OPLib's own layout (github bcamath-ds/OPLib: a clone, or
     FOLDER/solutions/ea4op/gen1/NAME.sol ... gen4/
 
 takes EA4OP's score of every instance from its ``.sol`` file (Kobeaga,
-Merino & Lozano 2018), runs the planner for every seed and prints, per
+Merino & Lozano 2018; EA4OP's route is re-checked on the instance, and where
+OPLib re-generated an instance's scores after the EA4OP runs - 8 of gen3 -
+the route is scored on the instance as it is now), runs the planner for every seed and prints, per
 generation and size band: instances, runs at or above EA4OP's score (and
 instances at or above it for every seed), mean and worst gap [%] (runs
 above EA4OP count as gap 0), median and max seconds (wall clock and CPU of
@@ -163,11 +165,9 @@ def parse_params(items: list[str]) -> DELSParams:
     return replace(DELS_DEFAULTS, **out)  # type: ignore[arg-type]
 
 
-def _solve(task: tuple[str, str, str, int, int, DELSParams]) -> tuple[Run, str | None]:
-    gen, inst_file, sol_file, n, seed, params = task
-    inst = read_instance(inst_file)
-    sol = read_oplib_solution(sol_file)
-    p = inst.problem
+def _solve(task: tuple[str, str, float, int, int, DELSParams]) -> tuple[Run, str | None]:
+    gen, inst_file, ea4op, n, seed, params = task
+    p = read_instance(inst_file).problem
     w, c = time.perf_counter(), time.process_time()
     r = plan_route(p, "de-ls", np.random.default_rng(seed), params)
     w, c = time.perf_counter() - w, time.process_time() - c
@@ -178,7 +178,7 @@ def _solve(task: tuple[str, str, str, int, int, DELSParams]) -> tuple[Run, str |
         why = f"score {score:g} but the planner says {r.value:g}"
     if why is None and not r.feasible:
         why = r.message
-    return Run(gen, Path(inst_file).stem, n, seed, float(r.value), sol.score, w, c, length,
+    return Run(gen, Path(inst_file).stem, n, seed, float(r.value), ea4op, w, c, length,
                p.budget), why
 
 
@@ -227,9 +227,10 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     gens = [f"gen{g}" for g in parse_seeds(args.gens)]
-    tasks: list[tuple[str, str, str, int, int, DELSParams]] = []
+    tasks: list[tuple[str, str, float, int, int, DELSParams]] = []
     skipped: list[str] = []
     names: dict[str, int] = {}
+    rescored: dict[str, tuple[float, float]] = {}
     for gen in gens:
         found = []
         for f in sorted((root / "instances" / gen).glob("*.oplib")):
@@ -254,11 +255,17 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             # EA4OP's own route, re-checked: the score we compare with is a real one
             _, score, why = recheck(p.positions[:, :2], p.values, p.start, p.budget, kind, s.route)
-            if why is not None or abs(score - s.score) > 1e-9:
-                skipped.append(f"{stem} (EA4OP route does not check: {why or f'score {score:g}'})")
+            if why is not None:
+                skipped.append(f"{stem} (EA4OP route does not check: {why})")
                 continue
+            if abs(score - s.score) > 1e-9:
+                # OPLib re-generated 8 gen3 instances' scores after the EA4OP runs (commit
+                # "Fix Gen3 scores"): EA4OP's route, still valid, is scored on the instance as
+                # it is now, and the table marks it
+                rescored[stem] = (s.score, score)
             names[stem] = n
-            tasks.extend((gen, str(f), str(sol), n, seed, params) for seed in args.seeds)
+            ea4op = rescored.get(stem, (s.score, s.score))[1]
+            tasks.extend((gen, str(f), ea4op, n, seed, params) for seed in args.seeds)
     print(f"de-ls on OPLib {args.gens} (EA4OP scores from solutions/ea4op), {len(names)} instances "
           f"of {args.min_nodes}-{args.max_nodes} nodes"
           + (f" (every {args.every}th in size order, offset {args.offset})" if args.every > 1 else "")
@@ -347,6 +354,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {stem}: {top.value:g} > {top.ea4op:g} (+{-top.gap:.2f} %, seed {top.seed}, "
                   f"length {top.length:g} <= {top.limit:g}); {sum(x.value > x.ea4op + 1e-9 for x in mine)}"
                   f"/{len(mine)} seeds above")
+    if rescored:
+        print("\nEA4OP's route scored on the instance as it is now (OPLib fixed the scores "
+              "after the EA4OP runs): " + "; ".join(f"{k} {a:g} -> {b:g}" for k, (a, b) in rescored.items()))
     if skipped:
         print(f"\nnot read ({len(skipped)}): " + "; ".join(skipped))
     return 1 if bad else 0
