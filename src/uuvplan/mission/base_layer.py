@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import itertools
 import logging
-import time
+import threading
 from collections.abc import Callable, Collection, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uuvplan.errors import UuvplanError
+from uuvplan.mission.clock import Stopwatch
 from uuvplan.mission.legtime import LegTimeModel
 from uuvplan.mission.options import MissionOptions
 from uuvplan.mission.planners import route_params
@@ -79,6 +80,10 @@ class BaseLayer:
         self.speculation: Speculation | None = None
         self.pool = ThreadPoolExecutor(max_workers=1) if options.concurrent else None
         self._reported_no_go: set[int] = set()
+        # CPU time [s] of every route plan job, background ones included (adopted or not),
+        # each taken in the thread that ran it (uuvplan.mission.clock).
+        self.cpu_time = 0.0
+        self._cpu_lock = threading.Lock()
 
     def close(self) -> None:
         """Stop the background thread (waits for a running plan)."""
@@ -140,8 +145,10 @@ class BaseLayer:
         self, snap: Any, origin: FloatArray, budget: float, excluded: frozenset[int], t: float,
         rng: np.random.Generator, warm: RouteResult | None, factor: float, goal_ratio: float,
     ) -> PlanJob:
-        """Pose and solve one route problem (runs in the worker thread when concurrent)."""
-        t0 = time.perf_counter()
+        """Pose and solve one route problem (runs in the worker thread when concurrent).
+
+        Its CPU time (of the thread it runs in) is added to :attr:`cpu_time`."""
+        watch = Stopwatch()
         problem, travel = self.route_problem(snap, origin, budget, excluded, t, factor, goal_ratio)
         error = None
         try:
@@ -154,14 +161,17 @@ class BaseLayer:
             error = f"{type(exc).__name__}: {exc}"
             result = RouteResult(route=[], value=0.0, time=float("inf"), cost=float("inf"), feasible=False,
                                  method=self.options.global_method, message=f"planner failed: {error}")
-        return PlanJob(result, problem, travel, time.perf_counter() - t0, error)
+        cpu, wall = watch.cpu, watch.wall
+        with self._cpu_lock:
+            self.cpu_time += cpu
+        return PlanJob(result, problem, travel, cpu, error, wall)
 
     # ------------------------------------------------------------------ plans
     def plan(self, st: VehicleState, reason: str, blocked: Mapping[int, float], current: RoutePlan | None,
              adopted: Speculation | None = None) -> tuple[RoutePlan, float]:
         """Make (or adopt a finished background) global plan from the vehicle's position.
 
-        Returns the plan and its CPU time [s]."""
+        Returns the plan and its CPU time [s] (already in :attr:`cpu_time`)."""
         factor = self.leg_times.factor
         goal_ratio = self.leg_times.goal_ratio
         budget = st.remaining_time - self.reserve
@@ -169,16 +179,17 @@ class BaseLayer:
             snap = self.world.snapshot(st.t, st.position)
             rng = np.random.default_rng(self.seeds.spawn(1)[0])
             warm = current.result if current is not None else None
-            result, problem, travel, cpu, error = self.plan_job(
+            job = self.plan_job(
                 snap, st.position, budget, self.excluded(snap, st.visited, st.missed, blocked, st.t), st.t,
                 rng, warm, factor, goal_ratio,
             )
-            self.charge(cpu)
+            self.charge(job.wall)  # the vehicle waits for the plan: wall-clock time
         else:
-            result, problem, travel, cpu, error = adopted.future.result()
+            job = adopted.future.result()
             factor = adopted.factor
             goal_ratio = adopted.goal_ratio
             reason = f"{reason} (concurrent)"
+        result, problem, travel, cpu, error = job.result, job.problem, job.travel, job.cpu, job.error
         if self.first_problem is None:
             self.first_problem = problem
         if error is not None:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -19,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uuvplan.errors import UuvplanError
+from uuvplan.mission.clock import Stopwatch
 from uuvplan.mission.options import MissionOptions
 from uuvplan.mission.planners import path_params
 from uuvplan.mission.result import LocalPlanRecord
@@ -77,7 +77,7 @@ class InnerLayer:
         ) if options.local_method == "de" else self.params
         self.safety = LegSafety(options, vehicle.limits, self.params, events)
         self.records: list[LocalPlanRecord] = []
-        self.cpu_time = 0.0
+        self.cpu_time = 0.0  # CPU time [s] of every local plan, preview and way-home plan
 
     def leg_problem(self, snap: Any, st: VehicleState, target_xyz: FloatArray, entry: Entry | None,
                     leave_again: bool = False) -> LegProblem:
@@ -155,8 +155,8 @@ class InnerLayer:
     def _solve(self, problem: LegProblem, st: VehicleState, leg: int, reason: str,
                previous: PathResult | None, must_reach: bool) -> tuple[PathResult, float]:
         """The planner on ``problem``, then the safety and flyability fallbacks; the path and
-        its compute time [s], which counts as planning (and is charged)."""
-        t0 = time.perf_counter()
+        its CPU time [s], which counts as planning (its wall-clock time is charged)."""
+        watch = Stopwatch()
         rng = np.random.default_rng(self.seeds.spawn(1)[0])
         params = self.params
         method = self.options.local_method
@@ -190,16 +190,16 @@ class InnerLayer:
             path = self.safety.safer_path(problem, path, rng, leg, previous)
         if not flyable(path):
             path = self.safety.flyable_path(problem, path, rng, leg, must_reach=must_reach)
-        cpu = time.perf_counter() - t0
+        cpu = watch.cpu
         self.cpu_time += cpu
-        self.charge(cpu)
+        self.charge(watch.wall)
         return path, cpu
 
     def way_home(self, st: VehicleState, snap: Any, goal_xyz: FloatArray, entry: Entry | None) -> PathResult | None:
         """A quick plan from the vehicle to the goal (not flown: its time teaches the goal
         ratio); ``None`` when the planner fails.  Its compute time counts as planning."""
         rng = np.random.default_rng(self.seeds.spawn(1)[0])
-        t0 = time.perf_counter()
+        watch = Stopwatch()
         try:
             return plan_path(self.leg_problem(snap, st, goal_xyz, entry), method=self.options.local_method,
                              rng=rng, params=self.home_params)
@@ -207,6 +207,5 @@ class InnerLayer:
             log.info("t=%.0f s: way-home plan failed: %s", st.t, exc)
             return None
         finally:
-            cpu = time.perf_counter() - t0
-            self.cpu_time += cpu
-            self.charge(cpu)
+            self.cpu_time += watch.cpu
+            self.charge(watch.wall)

@@ -159,8 +159,7 @@ class Mission:
             VisitRecord(self.start, 0.0, start_xyz.tolist(), 0.0, float(np.asarray(snap.values)[self.start]))
         ]
         self.state.visited.append(self.start)
-        self.planning_time = 0.0
-        self._t_wall0 = time.perf_counter()
+        self._t_wall0 = time.perf_counter()  # the run's wall clock (MissionResult.wall_time)
         self._plan: RoutePlan | None = None
         self._blocked: dict[int, float] = {}  # station -> time until which it is not planned (an obstacle covers it, or the current stopped the vehicle: retry_after)
         self.done = False
@@ -264,7 +263,7 @@ class Mission:
             success=success,
             message=self.message,
             total_value=total_value,
-            planning_cpu_time=float(self.planning_time),
+            planning_cpu_time=self.planning_time,
             wall_time=float(time.perf_counter() - self._t_wall0),
             stations=self._initial_stations,
             anchor=None if anchor is None else {"lon": float(anchor.lon), "lat": float(anchor.lat)},
@@ -288,17 +287,20 @@ class Mission:
         return float(dataclasses.replace(first, budget=self.budget).cost_of(total_value, used))
 
     # ------------------------------------------------------------------ the layers
+    @property
+    def planning_time(self) -> float:
+        """Planning CPU time [s] so far: both layers, every plan, refinement, preview and
+        way-home plan, and every background route plan (adopted or not), each timed in
+        the thread that ran it (:mod:`uuvplan.mission.clock`)."""
+        return float(self.inner.cpu_time + self.base.cpu_time)
+
     def _global_plan(self, reason: str, adopted: Any = None) -> None:
-        self._plan, cpu = self.base.plan(self.state, reason, self._blocked, self._plan, adopted)
-        self.planning_time += cpu
+        self._plan, _ = self.base.plan(self.state, reason, self._blocked, self._plan, adopted)
 
     def _local_plan(self, leg: int, target: int, snap: Any, kind: str, reason: str,
                     previous: PathResult | None) -> PathResult:
-        before = self.inner.cpu_time
-        path = self.inner.plan(self.state, leg, target, self.goal, snap, kind, reason, previous,
+        return self.inner.plan(self.state, leg, target, self.goal, snap, kind, reason, previous,
                                self.execution.flight.entry)
-        self.planning_time += self.inner.cpu_time - before
-        return path
 
     # ------------------------------------------------------------------ one leg
     def _execute_leg(self, target: int, expected: float) -> LegRecord:
@@ -518,9 +520,7 @@ class Mission:
         estimate = float(self.leg_times.matrix(pair, snap, st.t, goal_ratio=1.0)[0, 1])
         if not home_check_due(st.remaining_time, estimate, self.options.home_check_factor):
             return
-        before = self.inner.cpu_time
         home = self.inner.way_home(st, snap, goal_xyz, self.execution.flight.entry)
-        self.planning_time += self.inner.cpu_time - before
         ratio = None if home is None else goal_ratio_from(float(home.time), estimate)
         if ratio is not None and home is not None:
             self.leg_times.goal_ratio = ratio

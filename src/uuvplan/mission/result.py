@@ -67,7 +67,8 @@ class GlobalPlanRecord:
     cost : float
         Route cost ``C_R`` (eq. 10/16) as defined by the route planner.
     cpu_time : float
-        Wall-clock planning time [s].
+        CPU time of the plan [s] (of the thread that made it, :mod:`uuvplan.mission.clock`;
+        not wall-clock time).
     method : str
         Route planner name.
     reason : str
@@ -263,8 +264,8 @@ class MissionResult:
     success: bool
     message: str
     total_value: float
-    planning_cpu_time: float
-    wall_time: float
+    planning_cpu_time: float  #: planning CPU time of both layers [s] (uuvplan.mission.clock)
+    wall_time: float  #: wall-clock time of the whole run [s] (planning, simulation, recording)
     stations: dict[str, Any]  # initial network: anchors, values, drifting, bounds, start, goal, died
     final_cost: float | None = None  # C_R of the executed route, with the initial problem's scale
     anchor: dict[str, float] | None = None  # {"lon":, "lat":} of the local origin (SW corner)
@@ -443,7 +444,7 @@ class MissionResult:
             f"({100 * self.unused_battery_fraction:.0f} % unused), {self.left_summary()}, "
             f"{self.n_global_replans} global re-plans, {self.n_local_refinements} local refinements, "
             f"{len(self.collisions)} collisions, {len(self.violations)} limit violations, "
-            f"planning CPU {self.planning_cpu_time:.2f} s"
+            f"planning CPU time {self.planning_cpu_time:.2f} s, run wall-clock time {self.wall_time:.2f} s"
         )
 
     # -- tables -------------------------------------------------------------------------------

@@ -137,8 +137,9 @@ class PlanJob(NamedTuple):
     result: RouteResult
     problem: RouteProblem
     travel: FloatArray  #: leg times [s]
-    cpu: float  #: CPU time [s]
+    cpu: float  #: CPU time [s] of the thread that ran the job (uuvplan.mission.clock)
     error: str | None = None  #: the planner's exception, when it raised (``result`` is then infeasible)
+    wall: float = 0.0  #: wall-clock time [s] the job took
 
 
 @dataclass

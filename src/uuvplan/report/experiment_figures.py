@@ -182,6 +182,8 @@ def table2_figure(table: Any, *, paper: Any = None) -> Any:
     groups = [(table, "tab:blue", "ours")] + ([(paper, "0.35", "paper")] if paper is not None else [])
     for ax, (key, header, _) in zip(axes, cols, strict=False):
         for pos, (tab, colour, name) in enumerate(groups, start=1):
+            if key not in tab.stats:  # the paper has no wall-clock column
+                continue
             for success in (True, False):
                 vals = np.array([float(r[key]) for r in tab.rows
                                  if _finite(r.get(key)) and bool(r.get("success")) == success])

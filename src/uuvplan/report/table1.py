@@ -67,7 +67,9 @@ def table1_values(result: MissionResult) -> tuple[list[str], list[list[Cell]]]:
     Rows (first cell the label, then one cell per global plan, then the final
     resultant route): stations (1-based route, ``v`` = the vehicle's position),
     ``T_R`` [s], ``T_M`` [s], total value, number of stations, ``C_R``, CPU
-    time [s], reason, and the exact optimum with its relative gap when the
+    time [s] (of each plan; in the last column the planning CPU time of both
+    layers), the run's wall-clock time [s] (last column only: wall-clock time
+    is never reported as CPU time), reason, and the exact optimum with its relative gap when the
     exact reference ran.  Missing numbers are ``None``.
     """
     header = ["Global Path"] + [_label(p.index) for p in result.global_plans] + ["Final Resultant Global Path"]
@@ -81,6 +83,7 @@ def table1_values(result: MissionResult) -> tuple[list[str], list[list[Cell]]]:
         ["Cost (C_R)", *[float(p.cost) for p in gp],
          None if result.final_cost is None else float(result.final_cost)],
         ["CPU Time (sec)", *[float(p.cpu_time) for p in gp], float(result.planning_cpu_time)],
+        ["Wall-clock Time of the Run (sec)", *[None for _ in gp], float(result.wall_time)],
         ["Reason", *[p.reason for p in gp], result.message],
     ]
     if any(p.exact_value is not None for p in gp):
@@ -97,7 +100,7 @@ def _display(label: str, v: Cell) -> str:
         return v
     if label.startswith(("Time", "Existent")):
         return f"{v:,.0f}"
-    if label.startswith(("Cost", "CPU")):
+    if label.startswith(("Cost", "CPU", "Wall")):
         return f"{v:.3f}"
     return f"{v:g}"
 

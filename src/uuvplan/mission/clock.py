@@ -1,0 +1,48 @@
+"""Compute time of the planners: CPU time as CPU time, wall-clock time as wall-clock time.
+
+A planner call is timed by a :class:`Stopwatch` started in the thread that runs it:
+
+* ``cpu`` [s] is that thread's CPU time (:func:`time.thread_time`, user + system).
+  The concurrent base layer plans in its own worker thread while the main thread
+  flies and refines the legs, so the two layers' CPU times add up to the CPU the
+  planning took, with nothing counted twice.  Process CPU time
+  (:func:`time.process_time`) would not: a delta taken in either thread would hold
+  the other thread's work too.  The planners are single-threaded (numpy and the
+  numba kernels run in the calling thread), so the calling thread's time is all of it.
+* ``wall`` [s] is the elapsed wall-clock time (:func:`time.perf_counter`): what a
+  vehicle waiting for the plan would wait, inflated on a loaded machine by other
+  processes' time slices, so it is charged (``MissionOptions.charge_compute_time``)
+  but never reported as CPU time.
+"""
+
+from __future__ import annotations
+
+import time
+
+
+class Stopwatch:
+    """CPU time of the calling thread and wall-clock time since construction [s].
+
+    Examples
+    --------
+    >>> sw = Stopwatch()
+    >>> _ = sum(range(1000))
+    >>> sw.cpu >= 0.0 and sw.wall >= 0.0
+    True
+    """
+
+    __slots__ = ("_cpu0", "_wall0")
+
+    def __init__(self) -> None:
+        self._cpu0 = time.thread_time()
+        self._wall0 = time.perf_counter()
+
+    @property
+    def cpu(self) -> float:
+        """CPU time [s] the calling thread used since the stopwatch started."""
+        return time.thread_time() - self._cpu0
+
+    @property
+    def wall(self) -> float:
+        """Wall-clock time [s] elapsed since the stopwatch started."""
+        return time.perf_counter() - self._wall0
