@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import sys
+import time
+from pathlib import Path
 from typing import Any
 
 from uuvplan.experiments.runner import RunSpec
@@ -43,3 +47,70 @@ def fake_montecarlo(spec: RunSpec) -> dict[str, Any]:
         "total_value": float(rng.integers(25, 55)),
         "exact_gap": None if spec.index % 2 else float(rng.uniform(0, 0.05)),
     }
+
+
+#: A package whose heavy part is imported lazily, on first use, and that cannot recover
+#: from an interrupted import: the shape of the real failure (``partially initialized
+#: module 'shapely' has no attribute 'lib'`` in every later run of a worker whose import an
+#: alarm interrupted).  ``SLEEP`` [s] is how long the heavy part takes to import.
+LAZY_INIT = '''
+SLEEP = 0.0
+_core = None
+_loading = False
+
+
+def core():
+    global _core, _loading
+    if _loading:
+        raise AttributeError("partially initialized module 'lazypkg' has no attribute 'core' "
+                             "(most likely due to an interrupted import)")
+    if _core is None:
+        import importlib
+
+        _loading = True
+        _core = importlib.import_module("lazypkg._core")
+        _loading = False
+    return _core
+'''
+
+LAZY_CORE = '''
+import time
+
+import lazypkg
+
+time.sleep(lazypkg.SLEEP)
+VALUE = 42
+'''
+
+
+def write_lazy_package(root: Path) -> Path:
+    """Write ``lazypkg`` (see :data:`LAZY_INIT`) under ``root``; returns ``root``."""
+    pkg = root / "lazypkg"
+    pkg.mkdir(parents=True, exist_ok=True)
+    (pkg / "__init__.py").write_text(LAZY_INIT)
+    (pkg / "_core.py").write_text(LAZY_CORE)
+    return root
+
+
+def lazy_import_run(spec: RunSpec) -> dict[str, Any]:
+    """Use ``lazypkg`` from ``params["path"]``; runs in ``slow_at`` import it for ``sleep`` s."""
+    import importlib
+
+    if spec.params["path"] not in sys.path:
+        sys.path.insert(0, spec.params["path"])
+    lazypkg = importlib.import_module("lazypkg")
+    lazypkg.SLEEP = float(spec.params["sleep"]) if spec.index in spec.params.get("slow_at", []) else 0.0
+    value = lazypkg.core().VALUE
+    rng = spec.rng()
+    return {"index": spec.index, "value": value, "draw": float(rng.uniform())}
+
+
+def pid_run(spec: RunSpec) -> dict[str, Any]:
+    """Write this worker's pid to ``params["pid_dir"]/INDEX.pid``; runs in ``hold_at`` then
+    wait ``hold`` seconds (to be killed from outside), the others ``sleep`` seconds."""
+    Path(spec.params["pid_dir"], f"{spec.index}.pid").write_text(str(os.getpid()))
+    if spec.index in spec.params.get("hold_at", []):
+        time.sleep(float(spec.params["hold"]))
+    else:
+        time.sleep(float(spec.params.get("sleep", 0.0)))
+    return {"index": spec.index, "draw": float(spec.rng().uniform())}
