@@ -111,6 +111,14 @@ class DELSParams:
         ``starts`` turns the race off (large instances never race).
     race_kicks : int
         Kicks of every race start.
+    large_starts : int
+        Parallel searches on large instances (over ``GRANULAR_MIN`` allowed
+        stations) instead of ``starts``: a kick there changes a small share
+        of the route, so a few long searches gain more than many short ones.
+    large_scale : float
+        Kick budget per start on large instances: ``kicks * (GRANULAR_MIN /
+        n) ** large_scale`` for ``n`` allowed stations, in [0, 1] (1: the cost
+        of the search about flat in ``n``; 0: the full ``kicks``).
     """
 
     de: DEParams = field(default_factory=lambda: DELS_DE_DEFAULTS)
@@ -122,19 +130,23 @@ class DELSParams:
     accept: float = 0.05
     race: int = 20
     race_kicks: int = 50
+    large_starts: int = 5
+    large_scale: float = 0.5
 
     def __post_init__(self) -> None:
         if not isinstance(self.de, DEParams):
             raise UuvplanError(f"de must be DEParams, got {type(self.de).__name__}")
-        for name in ("starts", "kicks", "stall", "restart", "race", "race_kicks"):
+        for name in ("starts", "kicks", "stall", "restart", "race", "race_kicks", "large_starts"):
             v = getattr(self, name)
-            low = 1 if name in ("starts", "stall", "restart") else 0
+            low = 1 if name in ("starts", "stall", "restart", "large_starts") else 0
             if int(v) != v or v < low:
                 raise UuvplanError(f"{name} must be an integer >= {low}, got {v!r}")
         if not 0.0 < self.strength <= 1.0:
             raise UuvplanError(f"strength must be in (0, 1], got {self.strength!r}")
         if not 0.0 <= self.accept < 1.0:
             raise UuvplanError(f"accept must be in [0, 1), got {self.accept!r}")
+        if not 0.0 <= self.large_scale <= 1.0:
+            raise UuvplanError(f"large_scale must be in [0, 1], got {self.large_scale!r}")
 
 
 #: Most stations one kick removes or adds on instances with a granular neighbourhood
@@ -430,13 +442,14 @@ class MemeticSearch:
         # fewer runs at the best known score); the DE's best route competes at the end
         large = self.nb.shape[1] > 0
         race = not large and params.race > params.starts and params.kicks > 0
-        keys = rng.random((params.race if race else params.starts, self.m))
+        n_starts = params.large_starts if large else params.starts
+        keys = rng.random((params.race if race else n_starts, self.m))
         if large:
             # large instance: every start is the base path filled by a randomised value / time
             # greedy (a random decode packs the budget with a random selection, and the
             # local search does not recover from it on a long route)
-            routes = np.tile(s.base, (params.starts, 1))
-            lengths = np.full(params.starts, s.base.shape[0], dtype=np.int64)
+            routes = np.tile(s.base, (n_starts, 1))
+            lengths = np.full(n_starts, s.base.shape[0], dtype=np.int64)
         else:
             routes, lengths, _, _ = decode_population(keys, s.cand, s.tt, s.base, budget,
                                                       s.values)
@@ -471,7 +484,7 @@ class MemeticSearch:
             # changes at most KICK_MAX stations, a share ~ 1 / n of the route (1,000 stations,
             # seeds 1-3: 3128 mean value at the full tolerance, 3162 at a tolerance of 0.002)
             f = min(1.0, GRANULAR_MIN / self.allowed.shape[0])
-            kicks = max(1, round(kicks * f))
+            kicks = max(1, round(kicks * f ** params.large_scale))
             accept *= f
         if params.de.time_limit is not None and time.perf_counter() - self.t0 >= params.de.time_limit:
             kicks = 0

@@ -178,6 +178,19 @@ def _perturb(r, nr, inr, allowed, tt, nb, pos, val, budget, fwd, bwd, buf, tabu,
 
 
 @njit(cache=True)
+def _positions(n, nb):  # pragma: no cover
+    """The moves' station-position array; on a granular instance with room for the
+    don't-look memory of the order moves (:func:`uuvplan.route.moves._dl_mark`), no
+    neighbours remembered yet."""
+    if nb.shape[1] == 0:
+        return np.zeros(n, dtype=np.int64)
+    pos = np.zeros(5 * n, dtype=np.int64)
+    for k in range(n, 3 * n):
+        pos[k] = -1
+    return pos
+
+
+@njit(cache=True)
 def _better(v, t, bv, bt):  # pragma: no cover
     return v > bv + _EPS * (1.0 + abs(bv)) or (v > bv - _EPS * (1.0 + abs(bv))
                                                and t < bt - _EPS * (1.0 + bt))
@@ -214,7 +227,7 @@ def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall
     bwd = np.zeros(cap + 1)
     buf = np.empty(cap + 1, dtype=np.int64)
     tabu = np.zeros(n, dtype=np.bool_)
-    pos = np.zeros(n, dtype=np.int64)
+    pos = _positions(n, nb)
     keep = np.zeros(n, dtype=np.bool_)
     trial = np.empty(cap, dtype=np.int64)
     inr_tr = np.zeros(n, dtype=np.bool_)
@@ -318,7 +331,7 @@ def _improve(routes, lengths, allowed, tt, nb, val, budget, seed):  # pragma: no
     fwd = np.zeros(cap + 1)
     bwd = np.zeros(cap + 1)
     buf = np.empty(cap + 1, dtype=np.int64)
-    pos = np.zeros(n, dtype=np.int64)
+    pos = _positions(n, nb)
     tabu = np.zeros(n, dtype=np.bool_)
     inr = np.zeros(n, dtype=np.bool_)
     times = np.zeros(routes.shape[0])

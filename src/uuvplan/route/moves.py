@@ -410,6 +410,181 @@ def _g_or_opt(r, nr, tt, buf, nb, kk, inr, pos):  # pragma: no cover
 
 
 @njit(cache=True)
+def _dl_mark(r, nr, pos, n):  # pragma: no cover
+    """Don't-look bits of the granular order moves from the route's edges (see :func:`_tsp_opt`).
+
+    ``pos[n:2n]`` and ``pos[2n:3n]`` hold every station's two route neighbours
+    as the order moves last left them; a station whose neighbours differ now
+    (as an unordered pair: a reversed segment keeps its moves) is marked
+    active for 2-opt (``pos[3n:4n]``) and or-opt (``pos[4n:5n]``).
+    """
+    for k in range(nr):
+        x = r[k]
+        a = r[k - 1] if k > 0 else -1
+        b = r[k + 1] if k < nr - 1 else -1
+        if x == r[0] and x == r[nr - 1]:
+            a, b = r[1], r[nr - 2]
+        la = pos[n + x]
+        lb = pos[2 * n + x]
+        same = (la == a and lb == b) or (la == b and lb == a)
+        if not same:
+            pos[3 * n + x] = 1
+            pos[4 * n + x] = 1
+
+
+@njit(cache=True)
+def _dl_store(r, nr, pos, n):  # pragma: no cover
+    """Remember every route station's two neighbours and clear its bits (the route is optimal)."""
+    for k in range(nr):
+        x = r[k]
+        a = r[k - 1] if k > 0 else -1
+        b = r[k + 1] if k < nr - 1 else -1
+        if x == r[0] and x == r[nr - 1]:
+            a, b = r[1], r[nr - 2]
+        pos[n + x] = a
+        pos[2 * n + x] = b
+        pos[3 * n + x] = 0
+        pos[4 * n + x] = 0
+
+
+@njit(cache=True)
+def _dl_wake(pos, n, x):  # pragma: no cover
+    pos[3 * n + x] = 1
+    pos[4 * n + x] = 1
+
+
+@njit(cache=True)
+def _dl_two_opt(r, nr, tt, fwd, bwd, nb, kk, inr, pos, n):  # pragma: no cover
+    """Granular 2-opt with don't-look bits (Bentley 1992, "Fast algorithms for geometric
+    traveling salesman problems", ORSA J. Comput. 4).
+
+    Only active stations (``pos[3n:4n]``) are scanned: every reversal that
+    gives station ``x`` a new edge to one of its ``kk`` nearest, whichever
+    side of ``x`` that neighbour lies; a station without one goes inactive,
+    the four ends of an applied move become active.  Exact for asymmetric
+    times (prefix sums).  First improvement; ends after a pass without a
+    move.  True if the route changed.
+    """
+    changed = False
+    while True:
+        moved_any = False
+        _set_pos(r, nr, pos)
+        _prefix(r, nr, tt, fwd, bwd)
+        p = 0
+        while p < nr:
+            x = r[p]
+            if pos[3 * n + x] == 0:
+                p += 1
+                continue
+            found = False
+            for q in range(kk):
+                c = nb[x, q]
+                if not inr[c]:
+                    continue
+                qc = pos[c]
+                for case in range(4):
+                    # the new edge (x, c) as (r[i-1], r[j]) or (r[i], r[j+1]), x first or second
+                    if case == 0:
+                        i = p + 1
+                        j = qc
+                    elif case == 1:
+                        i = qc + 1
+                        j = p
+                    elif case == 2:
+                        i = p
+                        j = qc - 1
+                    else:
+                        i = qc
+                        j = p - 1
+                    if c == r[0] and case == 1:
+                        i = 1  # the start (or a closed tour's depot) at position 0
+                        j = p
+                    if i < 1 or j > nr - 2 or j <= i:
+                        continue
+                    a = r[i - 1]
+                    ri = r[i]
+                    rj = r[j]
+                    b = r[j + 1]
+                    old = tt[a, ri] + (fwd[j] - fwd[i]) + tt[rj, b]
+                    new = tt[a, rj] + (bwd[j] - bwd[i]) + tt[ri, b]
+                    if new < old - _EPS * (1.0 + old):
+                        _reverse(r, i, j)
+                        _set_pos(r, nr, pos)
+                        _prefix(r, nr, tt, fwd, bwd)
+                        _dl_wake(pos, n, a)
+                        _dl_wake(pos, n, ri)
+                        _dl_wake(pos, n, rj)
+                        _dl_wake(pos, n, b)
+                        found = True
+                        break
+                if found:
+                    break
+            if found:
+                moved_any = True
+                changed = True
+                continue  # scan this position again
+            if not (x == r[0] and x == r[nr - 1]):
+                pos[3 * n + x] = 0
+            p += 1
+        if not moved_any:
+            return changed
+
+
+@njit(cache=True)
+def _dl_or_opt(r, nr, tt, buf, nb, kk, inr, pos, n):  # pragma: no cover
+    """:func:`_g_or_opt` with don't-look bits: only chains with an active end (``pos[4n:5n]``)
+    are tried, a chain end without a move goes inactive, an applied move wakes the
+    ends of its five touched edges.  True if the route changed."""
+    changed = False
+    improved = True
+    _set_pos(r, nr, pos)
+    while improved:
+        improved = False
+        for seg in range(1, 4):
+            i = 1
+            while i + seg - 1 < nr - 1:
+                j = i + seg - 1
+                si = r[i]
+                sj = r[j]
+                if pos[4 * n + si] == 0 and pos[4 * n + sj] == 0:
+                    i += 1
+                    continue
+                a = r[i - 1]
+                b = r[j + 1]
+                inner, inner_rev = _chain_time(r, i, j, tt)
+                removal = tt[a, si] + inner + tt[sj, b] - tt[a, b]
+                best = removal - _EPS * (1.0 + abs(removal))
+                bp = -1
+                brev = False
+                for end in range(2 if seg > 1 else 1):
+                    x = si if end == 0 else sj
+                    for q in range(kk):
+                        v = nb[x, q]
+                        if not inr[v]:
+                            continue
+                        ea, eb = _edges_at(r, nr, pos, v)
+                        for e in (ea, eb):
+                            if e < 0 or (e >= i - 1 and e <= j):
+                                continue
+                            best, bp, brev = _chain_into_edge(r, e, tt, si, sj, inner, inner_rev,
+                                                              seg > 1, best, bp, brev)
+                if bp >= 0:
+                    u = r[bp]
+                    w = r[bp + 1]
+                    _move_chain(r, nr, buf, i, j, bp, brev)
+                    _set_pos(r, nr, pos)
+                    for y in (a, b, si, sj, u, w):
+                        _dl_wake(pos, n, y)
+                    improved = True
+                    changed = True
+                elif seg == 3:
+                    # no chain of 1-3 from here moves: the chain ends rest
+                    pos[4 * n + si] = 0
+                i += 1
+    return changed
+
+
+@njit(cache=True)
 def _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos):  # pragma: no cover
     """2-opt and or-opt until neither shortens the route.
 
@@ -424,21 +599,34 @@ def _tsp_opt(r, nr, tt, fwd, bwd, buf, nb, inr, pos):  # pragma: no cover
     """
     gran = nb.shape[1] > 0
     kk = min(_ORDER_K, nb.shape[1])
+    n = tt.shape[0]
+    dl = gran and pos.shape[0] >= 5 * n
+    if dl:
+        _dl_mark(r, nr, pos, n)
     first = True
     while True:
-        if gran:
+        if dl:
+            a = _dl_two_opt(r, nr, tt, fwd, bwd, nb, kk, inr, pos, n)
+        elif gran:
             a = _g_two_opt(r, nr, tt, fwd, bwd, nb, kk, inr, pos)
         else:
             a = _two_opt(r, nr, tt, fwd, bwd)
         if not a and not first:
-            return False  # unchanged since an or-opt pass that found no move
+            break  # unchanged since an or-opt pass that found no move
         first = False
-        if gran:
+        if dl:
+            b = _dl_or_opt(r, nr, tt, buf, nb, kk, inr, pos, n)
+        elif gran:
             b = _g_or_opt(r, nr, tt, buf, nb, kk, inr, pos)
         else:
             b = _or_opt(r, nr, tt, buf)
         if not b:
+            if dl:
+                _dl_store(r, nr, pos, n)
             return a
+    if dl:
+        _dl_store(r, nr, pos, n)
+    return False
 
 
 # --------------------------------------------------------------------------- selection moves
