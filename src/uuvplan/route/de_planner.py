@@ -118,7 +118,9 @@ class DELSParams:
     large_scale : float
         Kick budget per start on large instances: ``kicks * (GRANULAR_MIN /
         n) ** large_scale`` for ``n`` allowed stations, in [0, 1] (1: the cost
-        of the search about flat in ``n``; 0: the full ``kicks``).
+        of the search about flat in ``n``; 0: the full ``kicks``); a
+        warm-started re-plan, which searches from the previous plan alone,
+        keeps ``kicks * GRANULAR_MIN / n``.
     """
 
     de: DEParams = field(default_factory=lambda: DELS_DE_DEFAULTS)
@@ -483,8 +485,10 @@ class MemeticSearch:
             # so does the record-to-record tolerance, a share of the route's value: a kick
             # changes at most KICK_MAX stations, a share ~ 1 / n of the route (1,000 stations,
             # seeds 1-3: 3128 mean value at the full tolerance, 3162 at a tolerance of 0.002)
+            # a re-plan from the repaired previous plan searches near it: the budget of the
+            # mission's re-plans stays 128 / n (1,000 stations: ~0.6 s)
             f = min(1.0, GRANULAR_MIN / self.allowed.shape[0])
-            kicks = max(1, round(kicks * f ** params.large_scale))
+            kicks = max(1, round(kicks * f ** (1.0 if warm_ok else params.large_scale)))
             accept *= f
         if params.de.time_limit is not None and time.perf_counter() - self.t0 >= params.de.time_limit:
             kicks = 0
