@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from uuvplan.errors import UuvplanError
 from uuvplan.route import RouteProblem, plan_route
 from uuvplan.route.de_planner import DELSParams, _repair
+from uuvplan.route.ils import _positions
 from uuvplan.route.local_search import neighbour_lists
 from uuvplan.route.moves import _tsp_opt
 
@@ -109,3 +111,63 @@ def test_large_replan_repairs_the_previous_plan() -> None:
     again = plan_route(q, "de-ls", np.random.default_rng(2), DELSParams(kicks=20, stall=10),
                        warm_start=first)
     assert q.check_route(again.route) is None and again.value >= q.route_value(fixed)
+
+
+def _order(tt: np.ndarray, route: list[int], pos: np.ndarray) -> tuple[list[int], float]:
+    nr = len(route)
+    r = np.concatenate([np.asarray(route, dtype=np.int64), np.full(4, -1)])
+    inr = np.zeros(tt.shape[0], dtype=np.bool_)
+    inr[route] = True
+    fwd, bwd = np.zeros(nr + 5), np.zeros(nr + 5)
+    _tsp_opt(r, nr, tt, fwd, bwd, np.empty(nr + 5, np.int64), neighbour_lists(tt), inr, pos)
+    got = r[:nr].tolist()
+    return got, float(tt[got[:-1], got[1:]].sum())
+
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_dont_look_bits_untangle_a_convex_tour(closed: bool) -> None:
+    # the circle of test_granular_two_opt_or_opt_untangle_a_convex_tour, with the don't-look
+    # memory (a position array of 5 n): the same closed-form optimum
+    n = 200
+    _, tt = _circle(n)
+    order = list(range(1, n)) if closed else list(range(1, n - 1))
+    rng = np.random.default_rng(3)
+    for _ in range(8):
+        i, j = sorted(rng.choice(len(order), 2, replace=False))
+        order[i:j + 1] = order[i:j + 1][::-1]
+    route = [0, *order, 0] if closed else [0, *order, n - 1]
+    got, t = _order(tt, route, _positions(n, neighbour_lists(tt)))
+    assert got[0] == 0 and got[-1] == route[-1] and sorted(got) == sorted(route)
+    ref = [0, *range(1, n), 0] if closed else list(range(n))
+    assert t == pytest.approx(float(tt[ref[:-1], ref[1:]].sum()), rel=1e-9)
+
+
+def test_dont_look_bits_rescan_only_what_changed() -> None:
+    # random points: the memory route ends as good as the full granular scans (within a
+    # percent: the bits skip a few moves), and a second call on the unchanged route, or on
+    # one with a station moved, gives a valid route no longer than its input
+    rng = np.random.default_rng(11)
+    n = 300
+    pos = rng.uniform(0, 10_000, (n, 2))
+    tt = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+    route = [0, *rng.permutation(np.arange(1, n - 1)).tolist(), n - 1]
+    nb = neighbour_lists(tt)
+    _, t_full = _order(tt, route, np.zeros(n, np.int64))
+    memory = _positions(n, nb)
+    dl, t_dl = _order(tt, route, memory)
+    assert sorted(dl) == sorted(route) and dl[0] == 0 and dl[-1] == n - 1
+    assert t_dl <= 1.01 * t_full
+    again, t_again = _order(tt, dl, memory)
+    assert again == dl and t_again == pytest.approx(t_dl)
+    moved = [*dl[:10], dl[200], *dl[10:200], *dl[201:]]
+    t_moved = float(tt[moved[:-1], moved[1:]].sum())
+    fixed, t_fixed = _order(tt, moved, memory)
+    assert sorted(fixed) == sorted(moved) and t_fixed <= t_moved + 1e-9
+    assert t_fixed <= t_dl * 1.001
+
+
+def test_large_settings_are_checked() -> None:
+    with pytest.raises(UuvplanError, match="large_scale"):
+        DELSParams(large_scale=1.5)
+    with pytest.raises(UuvplanError, match="large_starts"):
+        DELSParams(large_starts=0)
