@@ -393,3 +393,22 @@ def test_a_registered_current_kind_is_read_built_and_described():
             s.replace(current={"tide": {"speed": 3.0}})
     finally:
         unregister_current_source("tide")
+
+
+def test_replace_types_values_as_the_file_reader_does():
+    """``Scenario.replace`` from Python is typed like a file (issue 23: the class of item 2)."""
+    import numpy as np
+    import pytest as _pytest
+
+    from uuvplan.errors import ScenarioError
+    from uuvplan.scenario import default_scenario
+
+    s = default_scenario()
+    for kw, field in (({"network__start": 5.0}, "network.start"),
+                      ({"obstacles": {"static_count": True}}, "obstacles.static_count"),
+                      ({"area": {"nx": "300"}}, "area.nx")):
+        with _pytest.raises(ScenarioError, match=field):
+            s.replace(**kw)
+    r = s.replace(area={"nx": np.int64(300), "ny": 300}, mission={"time_budget": 3600})
+    assert r.area.nx == 300 and type(r.area.nx) is int
+    assert r.mission.time_budget == 3600.0 and type(r.mission.time_budget) is float

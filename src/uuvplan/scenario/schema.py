@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -63,6 +64,13 @@ MAX_DRIFT_STEPS = 200_000
 MAX_DRIFT_CELLS = 20_000_000
 MAX_OBSTACLE_STEPS = 50_000
 MAX_MAP_CELLS = 40_000_000
+
+
+def _python(value: Any) -> Any:
+    """The Python value a file would give for a numpy scalar or array (``replace`` from code)."""
+    if hasattr(value, "tolist") and type(value).__module__ == "numpy":
+        return value.tolist()
+    return value
 
 
 def check_time_scale(where: str, value: float) -> None:
@@ -774,7 +782,10 @@ class Scenario:
             for k in subchanges:
                 if k not in names:
                     raise ScenarioError(f"{section}.{k}: unknown key (known: {', '.join(sorted(names))})")
-            top[section] = dataclasses.replace(base, **subchanges)
+            # Typed as the file reader types them: 5.0 is not an integer, "no" not a boolean.
+            hints = typing.get_type_hints(type(base))
+            typed = {k: coerce(f"{section}.{k}", hints[k], _python(v)) for k, v in subchanges.items()}
+            top[section] = dataclasses.replace(base, **typed)
         return dataclasses.replace(self, **top)
 
     @property
