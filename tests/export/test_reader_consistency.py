@@ -132,3 +132,70 @@ def test_a_trajectory_moved_onto_land_is_refused_by_the_rebuilt_world():
     tampered = dataclasses.replace(honest, trajectory=traj)
     with pytest.raises(DataFormatError, match=r"trajectory\[\d\]: .* crosses land .* no land contact and says success"):
         world_of(tampered)
+
+
+# -- property-based: whatever is read back agrees with itself ------------------------------------
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_MUTATIONS = st.lists(st.one_of(
+    st.tuples(st.just("total_value"), st.floats(-1e7, 1e7, allow_nan=False)),
+    st.tuples(st.just("visit_value"), st.integers(0, 10), st.floats(-10, 1e6, allow_nan=False)),
+    st.tuples(st.just("visit_station"), st.integers(0, 10), st.integers(0, 5)),
+    st.tuples(st.just("visit_t"), st.integers(0, 10), st.floats(0, 2e4, allow_nan=False)),
+    st.tuples(st.just("duplicate"), st.integers(0, 10)),
+    st.tuples(st.just("drop"), st.integers(0, 10)),
+    st.tuples(st.just("residual"), st.floats(-1e4, 2e4, allow_nan=False)),
+    st.tuples(st.just("reached_goal"), st.booleans()),
+    st.tuples(st.just("planner_failed"), st.booleans()),
+), min_size=1, max_size=4)
+
+
+def _mutate(d: dict, muts: list) -> dict:
+    d = copy.deepcopy(d)
+    visits = d["visits"]
+    for m in muts:
+        kind, *args = m
+        k = args[0] % len(visits) if args and visits and kind.startswith(("visit", "duplicate", "drop")) else None
+        if kind == "total_value":
+            d["total_value"] = args[0]
+        elif kind == "visit_value" and k is not None:
+            visits[k]["value"] = args[1]
+        elif kind == "visit_station" and k is not None:
+            visits[k]["station"] = args[1]
+        elif kind == "visit_t" and k is not None:
+            visits[k]["t"] = args[1]
+        elif kind == "duplicate" and k is not None:
+            visits.insert(k + 1, copy.deepcopy(visits[k]))
+        elif kind == "drop" and k is not None:
+            visits.pop(k)
+        elif kind == "residual":
+            d["residual_time"] = args[0]
+        elif kind == "reached_goal":
+            d["reached_goal"] = args[0]
+        elif kind == "planner_failed" and args[0]:
+            d["events"].append({"t": 1.0, "event": "planner-failed", "layer": "route", "message": "x"})
+    return d
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+@given(_MUTATIONS)
+def test_a_mutated_trace_is_refused_or_consistent(good, muts):
+    d = _mutate(good, muts)
+    try:
+        r = MissionResult.from_dict(d, "m.json")
+    except DataFormatError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith("m.json: ")
+        return
+    values = r.network.values
+    stations = [v.station for v in r.visits]
+    assert len(stations) == len(set(stations))
+    assert all(abs(v.value - float(values[v.station])) <= 1e-9 * max(1.0, abs(v.value)) for v in r.visits)
+    assert abs(r.total_value - sum(v.value for v in r.visits)) <= 1e-6 * max(1.0, abs(r.total_value))
+    assert all(a.t <= b.t for a, b in zip(r.visits, r.visits[1:], strict=False))
+    if r.reached_goal:
+        assert r.visits and r.visits[-1].station == r.network.goal
+    assert r.residual_time <= r.budget - r.trajectory[-1][0] + 1e-6 * r.budget
+    if r.success:
+        assert r.planner_failures == 0 and r.verdict == "SUCCESS"
