@@ -219,3 +219,38 @@ def test_nan_current_cells_are_said_to_be_land_at_load(tmp_path, caplog):
     said = [r.getMessage() for r in caplog.records if "land" in r.getMessage()]
     assert said, caplog.text
     assert "NaN" in said[0] and "%" in said[0]
+
+
+# -- a channel narrower than the water graph's spacing ------------------------------------------
+def _narrows_mask() -> LandMask:
+    """Two basins of a 2 km square (10 m cells) joined by a straight channel one cell wide."""
+    water = np.zeros((200, 200), dtype=bool)
+    water[20:180, 10:90] = True
+    water[20:180, 110:190] = True
+    water[103, 90:110] = True  # y = 1030..1040 m: off every node row of a 100 m graph
+    return LandMask(water, (0.0, 0.0, 2000.0, 2000.0))
+
+
+def test_water_graph_finds_a_channel_narrower_than_its_spacing():
+    mask = _narrows_mask()
+    assert mask.water_bodies()[1] == 1
+    pts = np.array([[500.0, 500.0], [1500.0, 1500.0], [1500.0, 600.0]])
+    for cache in (False, True):
+        d = mask.water_distances(pts, resolution=100.0, cache=cache)
+        assert np.all(np.isfinite(d)), d
+        # the route goes through the channel: longer than the straight line
+        assert d[0, 1] > np.hypot(1000.0, 1000.0)
+    route = mask.water_path(pts[0], pts[1], resolution=100.0)
+    assert not mask.path_touches_land(route[:, 0], route[:, 1])
+    assert np.allclose(route[0], pts[0]) and np.allclose(route[-1], pts[1])
+
+
+def test_water_graph_still_refuses_water_the_bodies_cut_off():
+    mask = _narrows_mask()
+    water = np.array(mask.water)
+    water[103, 100] = False  # close the channel
+    closed = LandMask(water, mask.bounds)
+    d = closed.water_distances(np.array([[500.0, 500.0], [1500.0, 1500.0]]), resolution=100.0, cache=False)
+    assert not np.isfinite(d[0, 1])
+    with pytest.raises(InfeasibleProblemError):
+        closed.water_path(np.array([500.0, 500.0]), np.array([1500.0, 1500.0]), resolution=100.0)

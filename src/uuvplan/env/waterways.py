@@ -17,9 +17,11 @@ are upper bounds of the true shortest water distance.  The edges pass the
 same segment test as every path and flown segment (a corner between two
 diagonal land cells is closed), so at the mask's own resolution the graph
 joins exactly the water of one :meth:`~uuvplan.env.landmask.LandMask.water_bodies`
-body (4-connectivity, the scenario check's notion); a coarser graph may
-still miss a channel narrower than its spacing (an ``inf`` distance between
-points of one body).  Query points are
+body (4-connectivity, the scenario check's notion).  A coarser graph can
+miss a channel narrower than its spacing; two points of one body that it
+cannot join are therefore searched again on finer graphs (the spacing
+halved, down to the mask's cell), so :func:`water_distances` and
+:func:`water_path` call water unreachable exactly when the bodies do.  Query points are
 joined to the nearest nodes they can see (straight segment clear) and to each
 other when the straight segment between them is clear, so in open water the
 distance is exactly the straight line.  Points on land are first snapped to
@@ -329,7 +331,45 @@ def water_distances(
         out = _cached_distances(mask, graph, pts)
     else:
         out = _uncached_distances(mask, graph, pts)
+    out = _through_narrows(mask, pts, out, float(resolution))
     _count(calls=1, seconds=time.perf_counter() - t0)
+    return out
+
+
+def _same_body(mask: LandMask, pts: FloatArray) -> NDArray[np.bool_]:
+    """``(n, n)``: whether two (snapped, in-water) points lie in one body of water."""
+    labels, _ = mask.water_bodies()
+    row, col, inside = mask.cell_index(pts[:, 0], pts[:, 1])
+    body = np.where(inside, labels[row, col], 0)
+    return (body[:, None] == body[None, :]) & (body[:, None] > 0)
+
+
+def _finer(mask: LandMask, resolution: float) -> float | None:
+    """The next finer graph spacing [m] (half, at least the mask's cell), or None at the cell."""
+    cell = float(max(mask.cell_size))
+    return None if resolution <= cell * (1.0 + 1e-9) else max(0.5 * resolution, cell)
+
+
+def _through_narrows(mask: LandMask, pts: FloatArray, out: FloatArray, resolution: float) -> FloatArray:
+    """``out`` with the pairs of one body of water that the graph could not join (a channel
+    narrower than its spacing) searched again on finer graphs (module notes)."""
+    gap = ~np.isfinite(out)
+    if not gap.any():
+        return out
+    gap &= _same_body(mask, pts)
+    if not gap.any():
+        return out
+    out = out.copy()  # the array may be held by the distance cache
+    res = _finer(mask, resolution)
+    while gap.any() and res is not None:
+        idx = np.flatnonzero(gap.any(axis=1))
+        log.info("water graph at %.0f m joins no route between %d point(s) in one body of water; "
+                 "trying %.3g m", resolution, idx.size, res)
+        sub = _uncached_distances(mask, water_graph(mask, res), pts[idx])
+        block = np.ix_(idx, idx)
+        out[block] = np.where(gap[block], sub, out[block])
+        gap &= ~np.isfinite(out)
+        res = _finer(mask, res)
     return out
 
 
@@ -622,6 +662,9 @@ def water_path(mask: LandMask, p: ArrayLike, q: ArrayLike, resolution: float = 1
     src, dst = graph.n, graph.n + 1
     dist, pred = dijkstra(adj, directed=False, indices=src, return_predecessors=True)
     if not np.isfinite(dist[dst]):
+        finer = _finer(mask, float(resolution))
+        if finer is not None and bool(_same_body(mask, pts)[0, 1]):  # a channel narrower than the graph
+            return water_path(mask, pts[0], pts[1], finer)
         raise InfeasibleProblemError(
             f"no water route from ({pts[0, 0]:.0f}, {pts[0, 1]:.0f}) m to "
             f"({pts[1, 0]:.0f}, {pts[1, 1]:.0f}) m; move one end point or use a finer resolution"
