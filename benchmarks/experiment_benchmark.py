@@ -7,6 +7,9 @@ Targets (issue 6, tightened by issue 11):
   runs per minute for 1 and 2 workers (scaling);
 * trials: 30/30 successful missions; our Table II next to the paper's means.
 
+Both print the unused battery and the stations left per run and count the runs flagged
+hollow (most of the battery unused while stations were left; issue 22).
+
 Usage::
 
     .venv/bin/python benchmarks/experiment_benchmark.py                  # full (minutes)
@@ -110,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"100 runs at this rate: {per100:.0f} s ({verdict} the {TARGET_SECONDS_PER_100:.0f} s target)"
         )
-        print(f"failed runs: {len(many.experiment.failed_records)}\n")
+        print(f"failed runs: {len(many.experiment.failed_records)}; {many.summary.summary()}\n")
         print(many.summary.to_markdown())
         ok &= same and not many.experiment.failed_records
 

@@ -17,6 +17,11 @@ seeds.  A run is judged by an independent re-check of what was flown:
   a clean refusal (a one-line error before flying, e.g. a NetCDF file that does not
   cover the mission) is honest too.
 
+The faults of the experiment runner (``worker-killed``, ``timeout-during-import``) fly
+small missions as an experiment on two worker processes; honest there means that exactly
+the injected runs are error runs and every other run is recorded with the result the same
+run has without the fault (a lost or changed run is a false success of the batch).
+
 Usage::
 
     python benchmarks/fault_benchmark.py [--seeds 3] [--fault NAME ...] [--limit 120] [--sonar-interval S]
@@ -538,6 +543,131 @@ def fault_netcdf_partial_field(seed: int, limit: float) -> Outcome:
     return fly("netcdf-partial-field", seed, scenario, dataclasses.replace(world, current=field), FAST, limit)
 
 
+# -- faults of the experiment runner ----------------------------------------------------------------
+#: Runs per faulty experiment (two workers).
+EXPERIMENT_RUNS = 4
+
+#: A package whose heavy part is imported on first use and that cannot recover from an
+#: interrupted import (as shapely's ``lib`` and numba's ``core`` could not): written into a
+#: temporary directory by :func:`fault_timeout_during_import`.
+LAZY_INIT = """
+SLEEP = 0.0
+_core = None
+_loading = False
+
+
+def core():
+    global _core, _loading
+    if _loading:
+        raise AttributeError("partially initialized module 'lazypkg' has no attribute 'core'")
+    if _core is None:
+        import importlib
+
+        _loading = True
+        _core = importlib.import_module("lazypkg._core")
+        _loading = False
+    return _core
+"""
+LAZY_CORE = "import time\n\nimport lazypkg\n\ntime.sleep(lazypkg.SLEEP)\n"
+
+
+class _KillWorker(BaseException):
+    pass
+
+
+def experiment_run(spec: Any) -> dict[str, Any]:
+    """One small mission as an experiment run (top level: the workers import it).
+
+    ``params``: ``kill_at`` (runs whose worker process is killed with ``SIGKILL`` after the
+    first leg), ``lazy`` (``{"path", "slow_at", "sleep"}``: use ``lazypkg`` from ``path``
+    first; runs in ``slow_at`` import it for ``sleep`` s).
+    """
+    import importlib
+    import os
+    import signal
+
+    lazy = spec.params.get("lazy")
+    if lazy:
+        if lazy["path"] not in sys.path:
+            sys.path.insert(0, lazy["path"])
+        pkg: Any = importlib.import_module("lazypkg")
+        pkg.SLEEP = float(lazy["sleep"]) if spec.index in lazy["slow_at"] else 0.0
+        pkg.core()
+
+    def progress(p: Any) -> None:
+        if spec.index in spec.params.get("kill_at", []) and p.legs_done >= 1:
+            os.kill(os.getpid(), signal.SIGKILL)  # mid-mission, as the OOM killer would
+
+    (seed,) = spec.child_seeds(1)
+    result = Mission(small_scenario(), seed, options=FAST, progress=progress).run()
+    return {"run": spec.index, "success": bool(result.success), "verdict": result.verdict,
+            "total_value": float(result.total_value), "residual_time": float(result.residual_time),
+            "route": [v.station + 1 for v in result.visits]}  # fmt: skip
+
+
+def _importable() -> None:
+    """The workers import :func:`experiment_run` by its module's name: as a script that is
+    ``__main__``; loaded by the tests as ``fault_benchmark``, this directory must be on the path."""
+    here = str(Path(__file__).resolve().parent)
+    if __name__ != "__main__" and here not in sys.path:
+        sys.path.append(here)
+
+
+def _experiment_fault(fault: str, seed: int, params: dict[str, Any], injected: set[int],
+                      status: str, budget: bool = False) -> Outcome:  # fmt: skip
+    """Run :data:`EXPERIMENT_RUNS` runs on two workers with a fault in runs ``injected``:
+    honest when exactly those are error runs of ``status`` and every other run is recorded
+    ``ok`` with the result of the same run without the fault (flown in this process).
+    ``budget``: a ``--timeout`` of ten times the slowest clean run (at least 60 s: the
+    machine may be shared), which no run without the fault comes near."""
+    from uuvplan.experiments.records import computed
+    from uuvplan.experiments.runner import run_experiment
+
+    _importable()
+    clean = run_experiment(experiment_run, EXPERIMENT_RUNS, seed, {}, workers=1, progress=False)
+    timeout = max(60.0, 10.0 * max(r.wall_time for r in clean.records)) if budget else None
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        exp = run_experiment(experiment_run, EXPERIMENT_RUNS, seed, params, name=fault, out=tmp,
+                             workers=2, progress=False, timeout=timeout)  # fmt: skip
+        wall = time.perf_counter() - t0
+    problems = []
+    for rec in exp.records:
+        if rec.index in injected:
+            if rec.status != status:
+                problems.append(f"run {rec.index + 1}: recorded {rec.status}, not {status}")
+        elif not rec.ok:
+            err = rec.error or {}
+            problems.append(f"run {rec.index + 1} lost: {err.get('type')}: {str(err.get('message'))[:80]}")
+        elif computed(rec.result) != computed(clean.records[rec.index].result):
+            problems.append(f"run {rec.index + 1} differs from the same run without the fault")
+    if not exp.complete:
+        problems.append(f"{exp.n - len(exp.records)} runs without a record")
+    lost = sum(1 for r in exp.records if not r.ok)
+    verdict = f"{EXPERIMENT_RUNS - lost} RUNS OK, {lost} {status.upper()}"
+    return Outcome(fault, seed, "experiment", verdict, True, problems, detail=f"{wall:.0f} s",
+                   injected={"runs": sorted(injected), "timeout": timeout})  # fmt: skip
+
+
+def fault_worker_killed(seed: int, limit: float) -> Outcome:
+    """An experiment's worker process is killed (``SIGKILL``) after the first leg of run 2:
+    only that run is lost (``WorkerDied``); the pool gets a new worker and the others go on."""
+    return _experiment_fault("worker-killed", seed, {"kill_at": [1]}, {1}, "failed")
+
+
+def fault_timeout_during_import(seed: int, limit: float) -> Outcome:
+    """The first run of each of the two workers is still in a lazy import when its
+    ``--timeout`` fires: those two runs are timeout runs, and the workers that ran them are
+    replaced, so the later runs do not meet a half-imported package."""
+    with tempfile.TemporaryDirectory() as tmp:
+        pkg = Path(tmp) / "lazypkg"
+        pkg.mkdir()
+        (pkg / "__init__.py").write_text(LAZY_INIT)
+        (pkg / "_core.py").write_text(LAZY_CORE)
+        params = {"lazy": {"path": tmp, "slow_at": [0, 1], "sleep": 600.0}}
+        return _experiment_fault("timeout-during-import", seed, params, {0, 1}, "timeout", budget=True)
+
+
 FAULTS: dict[str, Callable[[int, float], Outcome]] = {
     "death-on-route": fault_death_on_route,
     "death-at-target": fault_death_at_target,
@@ -552,6 +682,8 @@ FAULTS: dict[str, Callable[[int, float], Outcome]] = {
     "planner-hangs": fault_planner_hangs,
     "netcdf-partial-file": fault_netcdf_partial_refused,
     "netcdf-partial-field": fault_netcdf_partial_field,
+    "worker-killed": fault_worker_killed,
+    "timeout-during-import": fault_timeout_during_import,
 }
 
 

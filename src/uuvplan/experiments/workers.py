@@ -123,6 +123,9 @@ def forkserver_dies_with_parent(context: Any) -> None:
 def _worker_main(conn: Connection, parent_pid: int) -> None:
     """A worker's life: one task (a pickled ``(fn, spec)``) at a time until told to stop."""
     worker_init(parent_pid)
+    # Ctrl-C reaches the whole process group: the parent stops and ends its workers, which
+    # need not print a traceback each.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     while True:
         try:
             payload = conn.recv_bytes()
