@@ -103,8 +103,20 @@ def test_graph_planner_finds_no_way_across_a_diagonal_line():
     start = np.array([*_cell_centre(mask, 30, 2), 0.0])
     goal = np.array([*_cell_centre(mask, 2, 30), 0.0])
     problem = LegProblem(start=start, goal=goal, land=mask)
-    with pytest.raises(InfeasibleProblemError, match="no water route"):
+    with pytest.raises(InfeasibleProblemError, match="no water route") as err:
         plan_path(problem, method="graph")
+    assert "different bodies of water" in str(err.value)
+
+
+def test_graph_planner_says_when_the_way_is_narrower_than_its_lattice():
+    from uuvplan.path import LegProblem, plan_path
+    from uuvplan.path.graph_planner import GraphParams
+
+    mask = _narrows_mask()
+    problem = LegProblem(start=np.array([500.0, 500.0, 0.0]), goal=np.array([1500.0, 1500.0, 0.0]), land=mask)
+    with pytest.raises(InfeasibleProblemError) as err:
+        plan_path(problem, method="graph", params=GraphParams(spacing=40.0))
+    assert "share one body of water" in str(err.value) and "lattice spacing h = " in str(err.value)
 
 
 # -- the scenario check -----------------------------------------------------------------------

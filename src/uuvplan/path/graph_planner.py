@@ -401,8 +401,13 @@ class NoLatticeRoute(InfeasibleProblemError):
 
 
 def _no_route_reason(problem: LegProblem, params: GraphParams) -> str:
-    """Why the lattice holds no route: the current (a route exists in still water) or the
-    geometry (land, obstacles, bounds)."""
+    """Why the lattice holds no route: water that does not join (the land mask's bodies of
+    water, the one notion of connected water), the current (a route exists in still water) or
+    the geometry (land, obstacles, bounds, a channel narrower than the lattice)."""
+    joined = _one_body(problem)
+    if joined is False:
+        return ("graph planner found no water route from start to goal: they lie in different bodies of "
+                "water (LandMask.water_bodies; no water route exists at all)")
     if not _still(problem.current):
         calm = replace(problem, current=UniformCurrent(0.0, 0.0))
         still = _Lattice(calm, params, 2.0)
@@ -411,7 +416,27 @@ def _no_route_reason(problem: LegProblem, params: GraphParams) -> str:
             return ("graph planner found no route the vehicle can fly against the current (it beats the "
                     f"vehicle's {problem.speed:g} m/s or its limits on every way to the goal); a route "
                     "exists in still water: plan at another time or choose another goal")
+    if joined:
+        h = _Lattice(problem, params, 1.0).h
+        return (f"{_NO_ROUTE} (start and goal share one body of water: the way may be a channel "
+                f"narrower than the lattice spacing h = {h:.1f} m; set a smaller GraphParams.spacing)")
     return _NO_ROUTE
+
+
+def _one_body(problem: LegProblem) -> bool | None:
+    """Whether start and goal lie in one body of water of ``problem.land`` (None: no land, or
+    an end on land or outside the area)."""
+    land = problem.land
+    if land is None:
+        return None
+    x = np.array([problem.start[0], problem.goal[0]], dtype=float)
+    y = np.array([problem.start[1], problem.goal[1]], dtype=float)
+    row, col, inside = land.cell_index(x, y)
+    labels, _ = land.water_bodies()
+    body = np.where(inside, labels[row, col], 0)
+    if body[0] == 0 or body[1] == 0:
+        return None
+    return bool(body[0] == body[1])
 
 
 def _still(current: Any) -> bool:
