@@ -266,3 +266,19 @@ def test_water_graph_still_refuses_water_the_bodies_cut_off():
     assert not np.isfinite(d[0, 1])
     with pytest.raises(InfeasibleProblemError):
         closed.water_path(np.array([500.0, 500.0]), np.array([1500.0, 1500.0]), resolution=100.0)
+
+
+def test_gridded_current_land_is_the_cells_of_its_nan_nodes():
+    # The current is zero exactly where its land mask says land: the nearest node is NaN.
+    from uuvplan.env.gridded import GriddedCurrent
+
+    rng = np.random.default_rng(4)
+    xs, ys = np.linspace(0.0, 1000.0, 21), np.linspace(0.0, 800.0, 17)
+    u = np.full((1, ys.size, xs.size), 0.5)
+    u[0][rng.random(u[0].shape) < 0.3] = np.nan
+    grid = GriddedCurrent(np.array([0.0]), xs, ys, u, np.full_like(u, 0.25))
+    land = grid.land_mask()
+    assert land is not None
+    px, py = rng.uniform(0.0, 1000.0, 4000), rng.uniform(0.0, 800.0, 4000)
+    cu, _ = grid.velocity(0.0, px, py)
+    assert np.array_equal(cu == 0.0, ~land.is_water(px, py))
