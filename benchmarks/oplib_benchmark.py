@@ -212,6 +212,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--per-instance", action="store_true", help="one line per instance")
     ap.add_argument("--csv", default="", help="write one row per run to this file")
+    ap.add_argument("--progress", action="store_true", help="one line per finished run (stderr)")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                     help="override a DELSParams setting (repeatable), e.g. large_starts=2")
     args = ap.parse_args(argv)
@@ -268,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
             tasks.extend((gen, str(f), ea4op, n, seed, params) for seed in args.seeds)
     print(f"de-ls on OPLib {args.gens} (EA4OP scores from solutions/ea4op), {len(names)} instances "
           f"of {args.min_nodes}-{args.max_nodes} nodes"
-          + (f" (every {args.every}th in size order, offset {args.offset})" if args.every > 1 else "")
+          + (f" (every {args.every}-th in size order, offset {args.offset})" if args.every > 1 else "")
           + f", seeds {args.seeds[0]}-{args.seeds[-1]}, {args.workers} worker(s)", flush=True)
     changed = {f.name: getattr(params, f.name) for f in fields(DELSParams)
                if f.name != "de" and getattr(params, f.name) != getattr(DELS_DEFAULTS, f.name)}
@@ -286,6 +287,9 @@ def main(argv: list[str] | None = None) -> int:
         list(pool.map(_warm, range(max(1, args.workers))))
         for run, why in pool.map(_solve, tasks):
             runs.append(run)
+            if args.progress:
+                print(f"[{len(runs)}/{len(tasks)}] {run.instance} seed {run.seed}: {run.value:g} "
+                      f"(EA4OP {run.ea4op:g}), {run.cpu:.2f} s CPU", file=sys.stderr, flush=True)
             if why is not None:
                 print(f"{run.instance} seed {run.seed}: INVALID route: {why}", file=sys.stderr)
                 bad += 1
