@@ -63,7 +63,7 @@ def test_a_registered_planner_flies_a_mission(toy_planners, small_scenario, fast
                                   local_params={"spacing": 10.0})
     result = run_mission(small_scenario(), seed=3, options=options)
     assert result.reached_goal
-    assert {p.method for p in result.local_plans} <= {"straight", "graph", "de"}
+    assert {p.method for p in result.local_plans} <= {"straight", "graph", "de", "heading-lattice"}
     assert any(p.method == "straight" for p in result.local_plans)
     # The scenario validator and the CLI read the same registry.
     from uuvplan.scenario import validate

@@ -45,17 +45,19 @@ import logging
 import math
 import time
 from dataclasses import replace
+from typing import Any
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from uuvplan.env.obstacles import StaticCircles
 from uuvplan.errors import InfeasibleProblemError
 
 from .cost import exit_penalty
 from .evaluate import evaluate_path, resample
-from .graph_planner import GraphParams, _edge_weights, _Lattice, _smoothed, neighbour_offsets
-from .kinematics import body_motion
+from .graph_planner import GraphParams, _Lattice, _smoothed, neighbour_offsets
+from .kinematics import body_motion, segment_motion
 from .problem import LegProblem
 from .result import PathResult
 
@@ -158,6 +160,91 @@ def _sweep_bins(a: float, b: float) -> NDArray[np.intp]:
                      % HEADING_BINS)
 
 
+def _edge_table(problem: LegProblem, lat: _Lattice, src: NDArray[np.intp], dst: NDArray[np.intp],
+                t_dep: FloatArray, n_sub: int) -> FloatArray:
+    """Durations [s] of the edges ``src -> dst`` leaving at ``t_dep``; inf where an edge breaks
+    a limit, cannot be held, touches land, leaves the area or meets an obstacle.
+
+    One pass of the motion model with the departure times given (the node times are
+    estimates anyway), the obstacles as the static circles they sweep over the leg."""
+    assert problem.limits is not None
+    p, q = lat.xyz(src), lat.xyz(dst)
+    f = np.linspace(0.0, 1.0, n_sub + 1)
+    pts = p[:, None, :] + f[None, :, None] * (q - p)[:, None, :]
+    length = np.linalg.norm(q[:, :2] - p[:, :2], axis=1)
+    guess = t_dep[:, None] + f[None, :] * (length / max(problem.speed, 1e-9))[:, None]
+    m = segment_motion(pts, 0.0, problem.speed, problem.current, problem.limits, times=guess, n_pass=1)
+    lim = problem.limits
+    bad = ~m.feasible.all(axis=-1)
+    bad |= (np.abs(m.sway) > lim.sway_max).any(axis=-1) | (m.surge > lim.surge_max + 1e-9).any(axis=-1)
+    xmin, ymin, xmax, ymax = problem.area()
+    bad |= (np.minimum(p[:, 0], q[:, 0]) < xmin) | (np.maximum(p[:, 0], q[:, 0]) > xmax)
+    bad |= (np.minimum(p[:, 1], q[:, 1]) < ymin) | (np.maximum(p[:, 1], q[:, 1]) > ymax)
+    near = ~bad & (lat.land_dist.ravel()[src] <= length)
+    if problem.land is not None and near.any():
+        idx = np.flatnonzero(near)
+        bad[idx[~problem.land.segment_is_clear(p[idx, :2], q[idx, :2])]] = True
+    obstacles = problem.obstacles
+    if isinstance(obstacles, StaticCircles) and obstacles.count:
+        # Distance from every circle's centre to every segment, against its radius, in one go.
+        cx, cy, rad = (np.asarray(a, dtype=float)[None, :] for a in (obstacles.x, obstacles.y, obstacles.radius))
+        dx, dy = (q[:, 0] - p[:, 0])[:, None], (q[:, 1] - p[:, 1])[:, None]
+        wx, wy = cx - p[:, 0, None], cy - p[:, 1, None]
+        u = np.clip((wx * dx + wy * dy) / np.maximum(dx * dx + dy * dy, 1e-12), 0.0, 1.0)
+        gap = np.hypot(wx - u * dx, wy - u * dy) - rad
+        bad |= (gap < 0.0).any(axis=1)
+    dur = m.dt.sum(axis=-1)
+    return np.where(bad, np.inf, np.maximum(dur, 1e-9))
+
+
+def _swept_obstacles(problem: LegProblem) -> Any:
+    """The problem's obstacles as the static circles they cover over the leg (predicted
+    tracks sampled at 8 times over 1.5 times the straight-line time): conservative, cheap."""
+    obstacles = problem.obstacles
+    if not obstacles.count or isinstance(obstacles, StaticCircles):
+        return obstacles
+    horizon = 1.5 * problem.distance / max(problem.speed, 1e-9)
+    cx, cy, r = obstacles.circles(problem.t0 + np.linspace(0.0, horizon, 8))
+    return StaticCircles(np.ravel(cx), np.ravel(cy), np.ravel(r))
+
+
+def _turns_allowed(fly: NDArray[np.bool_], heads: FloatArray) -> NDArray[np.bool_]:
+    """``allowed[node, a, b]``: the turn from direction ``a`` to ``b`` (at most
+    :data:`MAX_TURN`, the short way) sweeps only headings flyable at the node.
+
+    With ``run_ccw[n, i]`` the number of consecutive flyable bins from bin ``i``
+    counter-clockwise (and ``run_cw`` clockwise), a turn of ``s`` bins is allowed when
+    the run from its first bin covers ``s + 1`` bins."""
+    n, nb = fly.shape
+    k = len(heads)
+    run_ccw = np.zeros((n, nb), dtype=np.int32)
+    run_cw = np.zeros((n, nb), dtype=np.int32)
+    cap = math.ceil(MAX_TURN / (2.0 * math.pi / nb)) + 2
+    # Runs capped at what a MAX_TURN turn needs: `cap` shifted ANDs, vectorised over nodes.
+    ok_ccw = fly.copy()
+    ok_cw = fly.copy()
+    for step in range(cap):
+        run_ccw += ok_ccw
+        run_cw += ok_cw
+        ok_ccw = ok_ccw & np.roll(fly, -(step + 1), axis=1)
+        ok_cw = ok_cw & np.roll(fly, step + 1, axis=1)
+    width = 2.0 * math.pi / nb
+    bins = np.round(np.mod(heads, 2.0 * math.pi) / width).astype(np.intp) % nb
+    allowed = np.zeros((n, k, k), dtype=np.bool_)
+    for a in range(k):
+        for b in range(k):
+            delta = math.remainder(float(heads[b] - heads[a]), 2.0 * math.pi)
+            if abs(delta) > MAX_TURN + 1e-9:
+                continue
+            steps = round(abs(delta) / width)
+            end_bin = (bins[a] + (steps if delta >= 0 else -steps)) % nb
+            # Both end headings and every bin between them.
+            need = steps + 1
+            run = run_ccw[:, bins[a]] if delta >= 0 else run_cw[:, bins[a]]
+            allowed[:, a, b] = (run >= need) & fly[:, end_bin] & fly[:, bins[b]]
+    return allowed
+
+
 def _search(problem: LegProblem, lat: _Lattice, params: GraphParams) -> list[int] | None:
     offsets = np.array(neighbour_offsets(params.radius), dtype=np.intp)
     k = len(offsets)
@@ -168,7 +255,8 @@ def _search(problem: LegProblem, lat: _Lattice, params: GraphParams) -> list[int
     xs, ys = lat.x.ravel(), lat.y.ravel()
     t_node = problem.t0 + np.hypot(xs - problem.start[0], ys - problem.start[1]) / cruise
     okf = lat.ok.ravel()
-    # Edges: destination and weight per (node, direction).
+    swept = replace(problem, obstacles=_swept_obstacles(problem))
+    # Edges: destination and duration per (node, direction).
     ia, ic = np.divmod(np.arange(n), lat.nc)
     dst = np.full((n, k), -1, dtype=np.int64)
     weight = np.full((n, k), np.inf)
@@ -180,17 +268,11 @@ def _search(problem: LegProblem, lat: _Lattice, params: GraphParams) -> list[int
         src = np.flatnonzero(valid)
         if src.size == 0:
             continue
-        w, _ = _edge_weights(problem, lat, src, target[src], t_node[src], params.n_sub, True)
         dst[src, j] = target[src]
-        weight[src, j] = np.maximum(w, 1e-9)
+        weight[src, j] = _edge_table(swept, lat, src, target[src], t_node[src], params.n_sub)
     # Turns: allowed[node, a, b].
     fly = _flyable_headings(problem, xs, ys, t_node)
-    allowed = np.zeros((n, k, k), dtype=np.bool_)
-    for a in range(k):
-        for b in range(k):
-            if abs(math.remainder(heads[b] - heads[a], 2.0 * math.pi)) > MAX_TURN + 1e-9:
-                continue
-            allowed[:, a, b] = fly[:, _sweep_bins(float(heads[a]), float(heads[b]))].all(axis=1)
+    allowed = _turns_allowed(fly, heads)
     # First edges: the turn from the flown heading at the start.
     first = np.isfinite(weight[lat.start])
     if problem.entry is not None:
