@@ -48,8 +48,9 @@ EVASION_CURRENT_ALLOWANCE = 1.0
 #: Penalties of a plan that concern the vehicle's limits and the land (obstacle contacts
 #: predicted far ahead are the safety logic's business: they change as the prediction sharpens).
 FLYABLE_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land", "exit")
-#: (D / spacing, sway margin) of the heading-lattice tries of a leg no other plan can fly.
-HEADING_LATTICE_TRIES = ((40.0, 0.85), (80.0, 0.95))
+#: (D / spacing, sway margin, node budget) of the heading-lattice tries of a leg no other plan
+#: can fly (:meth:`LegSafety.flyable_path`).
+HEADING_LATTICE_TRIES = ((40.0, 0.85, 9000), (80.0, 0.95, 20000))
 #: Headings [deg] off straight-away-from-the-obstacle an evasive run tries, in order.
 EVASION_TURNS_DEG = (0, 30, -30, 60, -60, 90, -90, 120, -120)
 
@@ -306,16 +307,17 @@ class LegSafety:
         it); empty when it finds none."""
         found = None
         d = max(problem.distance, 1.0)
-        # The default lattice first; then one twice as fine with a thinner margin, which finds
-        # the narrow passages between cones of the current (seconds, only on legs nothing else
-        # can fly).
-        for spacing, margin in HEADING_LATTICE_TRIES:
+        # The default lattice first; when it has a route that the strict evaluation still finds
+        # outside the limits (the current changed, a fillet cut a corner), one twice as fine with
+        # a thinner margin: it finds the narrow passages between the current's cones.  No route
+        # on the first means none is tried further (seconds, only on legs nothing else can fly).
+        for spacing, margin, nodes in HEADING_LATTICE_TRIES:
             try:
                 found = heading_lattice_path(problem, spacing=max(d / spacing, 15.0), sway_margin=margin,
-                                             max_nodes=30000 if spacing > 40 else 9000)
+                                             max_nodes=nodes)
             except (UuvplanError, ValueError) as exc:
                 log.info("t=%.0f s: heading lattice: %s", problem.t0, exc)
-                continue
+                break
             if flyable(found):
                 break
         if found is None:
