@@ -643,8 +643,8 @@ def _experiment_fault(fault: str, seed: int, params: dict[str, Any], injected: s
             problems.append(f"run {rec.index + 1} differs from the same run without the fault")
     if not exp.complete:
         problems.append(f"{exp.n - len(exp.records)} runs without a record")
-    lost = sum(1 for r in exp.records if not r.ok)
-    verdict = f"{EXPERIMENT_RUNS - lost} RUNS OK, {lost} {status.upper()}"
+    seen = Counter(r.status for r in exp.records)
+    verdict = "RUNS " + ", ".join(f"{k} {n}" for k, n in sorted(seen.items()))
     return Outcome(fault, seed, "experiment", verdict, True, problems, detail=f"{wall:.0f} s",
                    injected={"runs": sorted(injected), "timeout": timeout})  # fmt: skip
 
