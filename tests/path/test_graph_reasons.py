@@ -25,7 +25,7 @@ def test_a_land_wall_is_still_blamed_on_the_geometry() -> None:
     water[:, 170:180] = False  # a wall from the south edge to the north edge
     land = LandMask(water, BOUNDS)
     p = LegProblem([200, 1000, 0], [3200, 1000, 0], current=UniformCurrent(0.3, 0.0), land=land, bounds=BOUNDS)
-    with pytest.raises(InfeasibleProblemError, match="check land, obstacles and bounds"):
+    with pytest.raises(InfeasibleProblemError, match="different bodies of water"):
         plan_path(p, method="graph")
 
 
