@@ -155,3 +155,22 @@ def test_the_viewer_draws_the_flown_track_beside_the_executed_one(flown, tmp_pat
     html = page.read_text()
     assert '"flown":{"t":' in html and "flownUntil" in html
     assert "6-DOF REMUS 100 (dashed blue): SUCCESS" in html
+
+
+def test_a_hold_in_the_plan_is_flown_as_station_keeping_into_the_current():
+    # the plan waits 300 s at station 1 (MissionOptions.goal_wait): samples at one position
+    base = _result(2.0)
+    rows = base.trajectory
+    k = next(i for i, r in enumerate(rows) if abs(r[0] - base.visits[1].t) < 1e-9)
+    held = [[rows[k][0] + s, *rows[k][1:]] for s in (100.0, 200.0, 300.0)]
+    later = [[r[0] + 300.0, *r[1:]] for r in rows[k + 1:]]
+    base.trajectory = rows[: k + 1] + held + later
+    base.visits[2].t += 300.0
+    flown = fly_mission(base, world=_world(current=(0.0, -0.6)))
+    assert flown.reached_goal and not flown.missed_waypoints
+    t = flown.track["t"]
+    hold = (t > rows[k][0] + 60.0) & (t < rows[k][0] + 280.0)
+    assert hold.any()
+    dist = np.hypot(flown.track["x"][hold] - rows[k][1], flown.track["y"][hold] - rows[k][2])
+    assert dist.max() < 40.0  # kept near the point against a 0.6 m/s current
+    assert flown.legs[1].arrival_error == pytest.approx(0.0, abs=0.05 * flown.legs[1].planned_time)
