@@ -174,3 +174,17 @@ def test_a_hold_in_the_plan_is_flown_as_station_keeping_into_the_current():
     dist = np.hypot(flown.track["x"][hold] - rows[k][1], flown.track["y"][hold] - rows[k][2])
     assert dist.max() < 40.0  # kept near the point against a 0.6 m/s current
     assert flown.legs[1].arrival_error == pytest.approx(0.0, abs=0.05 * flown.legs[1].planned_time)
+
+
+def test_land_and_seabed_on_the_track_are_contacts():
+    from uuvplan.env.bathymetry import FlatSeabed
+
+    water = np.ones((300, 300), dtype=bool)
+    water[105:115, 45:55] = False  # a 100 m island across the first run (x 450-550, y 1050-1150)
+    world = _world()
+    world.land = LandMask(water, (0.0, 0.0, 3000.0, 3000.0))
+    world.seabed = FlatSeabed(25.0)  # the second leg runs at 30 m
+    hit = fly_mission(_result(2.0), world=world)
+    assert hit.contacts["land"] >= 1 and hit.contacts["seabed"] >= 1
+    assert hit.legs[0].min_land == 0.0 and hit.legs[1].min_seabed < 0
+    assert not hit.success and "LAND CONTACT" in hit.verdict and "SEABED CONTACT" in hit.verdict
