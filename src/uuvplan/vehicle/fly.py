@@ -271,8 +271,9 @@ class ClosedLoopResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready data (the track at 1 s)."""
-        keep = slice(None, None, max(1, round(1.0 / float(np.median(np.diff(self.track["t"]))))) if
-                     len(self.track["t"]) > 1 else 1)
+        t = np.asarray(self.track["t"])
+        every = max(1, round(1.0 / float(np.median(np.diff(t))))) if t.size > 1 else 1
+        keep = slice(None, None, every)
         return {
             "verdict": self.verdict,
             "success": self.success,
@@ -410,7 +411,9 @@ def fly_mission(result: Any, options: FlyOptions | None = None, world: Any = Non
         x = vm.advance(x, cmd, cur_ned, dt)
         t += dt
     track = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
-    return _assess(result, world, wps, guide, track, t, capture, dt)
+    flown = _assess(result, world, wps, guide, track, t, capture, dt)
+    log.info("fly: %d waypoints, %d control steps: %s", len(points), n_step, flown.summary())
+    return flown
 
 
 def _assess(result: Any, world: Any, wps: Any, guide: WaypointGuidance, track: dict[str, FloatArray],
