@@ -53,7 +53,7 @@ def closed_loop_figure(flown: Any, world: Any = None) -> Any:
         ax_map.annotate(str(station + 1), (wp[row, 0], wp[row, 1]), textcoords="offset points",
                         xytext=(4, 4), fontsize=7)
     ax_map.set_title(f"closed loop: {flown.verdict}", fontsize=10)
-    ax_map.legend(loc="upper left", fontsize=8)
+    ax_map.legend(loc="best", fontsize=8, framealpha=0.8)
     legs = flown.legs
     if legs:
         worst = max(legs, key=lambda g: g.xte_max if np.isfinite(g.xte_max) else -1.0)
