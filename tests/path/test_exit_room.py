@@ -130,3 +130,26 @@ def test_leg_file_key() -> None:
     for bad in (-1, 0, "25", float("inf"), 1e9):
         with pytest.raises(DataFormatError, match="exit_radius"):
             leg_from_dict({**base, "exit_radius": bad})
+
+
+def test_a_charted_no_go_zone_ahead_leaves_no_room_to_turn_like_a_shore():
+    # A station 3 m in front of a static no-go zone, reached heading straight at it (Monte Carlo
+    # run 73 of issue 22: every departure from there was blocked).  Arriving alongside the zone
+    # leaves room; the exact test is shapely's: the turning circles against the zone's disc.
+    from uuvplan.env.obstacles import StaticCircles, UncertainStaticObstacles
+
+    r = turn_round_radius(VehicleLimits())
+    zone_x, zone_y, zone_r = 1000.0, 1000.0, 150.0
+    goal = (zone_x - zone_r - 3.0, zone_y)
+    disc = shapely.Point(zone_x, zone_y).buffer(zone_r, 256)
+    for field in (StaticCircles([zone_x], [zone_y], [zone_r]),
+                  UncertainStaticObstacles([zone_x], [zone_y], [zone_r], [0.0], [[1e-3]], [[0.0]])):
+        problem = LegProblem(start=np.array([200.0, 1000.0, 0.0]), goal=np.array([*goal, 0.0]),
+                             bounds=BOUNDS, obstacles=field, exit_radius=r)
+        assert exit_binds(problem)
+        for heading, blocked in ((0.0, True), (90.0, False), (-90.0, False)):
+            h = np.radians(heading)
+            exact = max(shapely.Point(goal[0] - s * r * np.sin(h), goal[1] + s * r * np.cos(h)).buffer(r, 256)
+                        .distance(disc) for s in (1.0, -1.0))
+            assert (exact <= 0.0) == blocked
+            assert (float(exit_penalty(problem, _arrival(goal, heading))) > 0.0) == blocked

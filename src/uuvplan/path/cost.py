@@ -31,10 +31,11 @@ physical violation measures:
     with room to turn round.  The two circles of radius ``R`` tangent to the
     last segment at the goal (one on each side) are where it can turn at
     half the yaw-rate limit; the measure is ``max(0, R - c) / R`` (0 to 1)
-    with ``c`` the larger of the two centres' land clearance (the same
-    conservative distance as ``land``, and the area edge).  0 when one circle
-    lies in water.  Without it a plan may arrive heading into a shore 10 m
-    away, from where no flyable departure exists.
+    with ``c`` the larger of the two centres' clearance from land (the same
+    conservative distance as ``land``, and the area edge) and from the
+    static obstacles (charted no-go zones at their largest radius).  0 when
+    one circle lies in open water.  Without it a plan may arrive heading into
+    a shore or a no-go zone 10 m away, from where no flyable departure exists.
 
 The flag term makes every feasible path cheaper than every infeasible one of
 similar length.  The collision flag ranks collisions above kinematic excess:
@@ -246,8 +247,34 @@ def exit_binds(problem: LegProblem) -> bool:
     hit = _EXIT_BINDS.get(problem)
     if hit is None:
         g = problem.goal
-        hit = _EXIT_BINDS[problem] = float(land_distance(problem, np.array([g[0]]), np.array([g[1]]))[0]) <= 2.0 * r
+        hit = _EXIT_BINDS[problem] = float(exit_clearance(problem, np.array([g[0]]), np.array([g[1]]))[0]) <= 2.0 * r
     return hit
+
+
+def static_circles(obstacles: object) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Centres and largest radii [m] of the static obstacles in a field (unions searched;
+    moving obstacles left out): the charted no-go zones a station's exit must clear."""
+    from uuvplan.env.obstacles import ObstacleUnion, StaticCircles, UncertainStaticObstacles
+
+    if isinstance(obstacles, ObstacleUnion):
+        parts = [static_circles(f) for f in obstacles.fields]
+        return tuple(np.concatenate([p[i] for p in parts]) if parts else np.zeros(0)  # type: ignore[return-value]
+                     for i in range(3))
+    if isinstance(obstacles, StaticCircles):
+        return np.asarray(obstacles.x, float), np.asarray(obstacles.y, float), np.asarray(obstacles.radius, float)
+    if isinstance(obstacles, UncertainStaticObstacles):
+        return np.asarray(obstacles.x, float), np.asarray(obstacles.y, float), np.asarray(obstacles.max_radius, float)
+    return np.zeros(0), np.zeros(0), np.zeros(0)
+
+
+def exit_clearance(problem: LegProblem, x: FloatArray, y: FloatArray) -> FloatArray:
+    """Lower bound [m] of the distance from ``(x, y)`` to land, the area's edge or a static
+    obstacle (:func:`land_distance`, :func:`static_circles`)."""
+    d = land_distance(problem, x, y)
+    cx, cy, cr = static_circles(problem.obstacles)
+    for ox, oy, rad in zip(cx, cy, cr, strict=True):  # a few charted zones
+        d = np.minimum(d, np.hypot(x - ox, y - oy) - rad)
+    return d
 
 
 def exit_penalty(problem: LegProblem, points: FloatArray) -> FloatArray:
@@ -263,8 +290,8 @@ def exit_penalty(problem: LegProblem, points: FloatArray) -> FloatArray:
     # A vertical or repeated last sample has no direction: no requirement can be judged, none is made.
     safe = np.where(length > 1e-9, length, 1.0)
     ux, uy = d[..., 0] / safe, d[..., 1] / safe
-    left = land_distance(problem, end[..., 0] - r * uy, end[..., 1] + r * ux)
-    right = land_distance(problem, end[..., 0] + r * uy, end[..., 1] - r * ux)
+    left = exit_clearance(problem, end[..., 0] - r * uy, end[..., 1] + r * ux)
+    right = exit_clearance(problem, end[..., 0] + r * uy, end[..., 1] - r * ux)
     deficit = np.clip((r - np.maximum(left, right)) / r, 0.0, 1.0)
     return np.where(length > 1e-9, deficit, 0.0)
 
