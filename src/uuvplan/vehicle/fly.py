@@ -8,7 +8,11 @@ exports carry (:func:`uuvplan.export.waypoints.mission_waypoints`, at
 (:mod:`.dynamics`), the ILOS guidance (:mod:`.guidance`) and the autopilot
 (:mod:`.autopilot`), at a fixed control period.
 
-The wanted water speed is what makes the plan's ground speed along the run
+The ILOS heading is taken as the wanted course over ground and the hull is
+turned into the measured cross current by the crab angle ``asin(c_perp / U)``
+(``FlyOptions.current_feedforward``): with waypoints a few tens of metres apart
+on curves, an integral that restarts from zero on every run is always
+catching up in a strong current.  The wanted water speed is what makes the plan's ground speed along the run
 with the current the vehicle measures at its position (a DVL gives water and
 ground velocity, so the current is known where the vehicle is):
 ``u_d = |U_g t - c|`` for the run's unit tangent ``t``, within the vehicle's
@@ -68,6 +72,11 @@ class FlyOptions:
     current_period : float
         The true current at the vehicle is sampled this often [s] and held in between
         (it changes over hundreds of metres and minutes; 1 s is 2.5 m of travel).
+    current_feedforward : bool
+        Crab into the cross current the vehicle measures (water and ground velocity from
+        its DVL): the ILOS heading is taken as the wanted course and the hull turned by
+        ``asin(c_perp / U)``; the ILOS integral is then left with what the model does not
+        know.  False: ILOS alone (its integral builds the crab on each run, from zero).
     params : Remus100Params
         The vehicle.
     gains : AutopilotGains
@@ -81,6 +90,7 @@ class FlyOptions:
     control_period: float = 0.1
     step: float = DEFAULT_STEP
     current_period: float = 1.0
+    current_feedforward: bool = True
     params: Remus100Params = REMUS100
     gains: AutopilotGains = field(default_factory=AutopilotGains)
 
@@ -388,11 +398,16 @@ def fly_mission(result: Any, options: FlyOptions | None = None, world: Any = Non
             length = float(np.hypot(*run))
             tangent = run / length if length > 0 else np.zeros(2)
             if math.isinf(g.ground_speed):
-                speed, heading = top, g.heading
+                speed = top
             else:
                 # the water speed that makes the plan's ground speed along the run
                 _, speed = _water_velocity_command(g.ground_speed * tangent, cur, top)
-                heading = g.heading
+            heading = g.heading
+            if opt.current_feedforward:
+                # ILOS's heading taken as the wanted course over ground: the hull crabs into
+                # the measured cross current, asin(c_perp / U), the integral mops up the rest
+                c_perp = cur[0] * math.cos(heading) - cur[1] * math.sin(heading)
+                heading -= math.asin(min(max(c_perp / speed, -0.95), 0.95))
             depth_d, climb, xte = g.depth, g.climb, g.cross_track
         cmd = ap.command(x, heading, depth_d, speed, dt, climb)
         sat = ap.saturated
