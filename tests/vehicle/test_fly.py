@@ -188,3 +188,11 @@ def test_land_and_seabed_on_the_track_are_contacts():
     assert hit.contacts["land"] >= 1 and hit.contacts["seabed"] >= 1
     assert hit.legs[0].min_land == 0.0 and hit.legs[1].min_seabed < 0
     assert not hit.success and "LAND CONTACT" in hit.verdict and "SEABED CONTACT" in hit.verdict
+
+
+def test_crabbing_into_the_measured_current_beats_ilos_alone_in_a_strong_cross_current():
+    world = _world(current=(1.2, 0.0))  # 1.2 m/s across the first run, 48 % of the top speed
+    with_ff = fly_mission(_result(2.0), FlyOptions(current_feedforward=True), world=world)
+    alone = fly_mission(_result(2.0), FlyOptions(current_feedforward=False), world=world)
+    assert with_ff.totals()["xte_max"] < alone.totals()["xte_max"]
+    assert with_ff.totals()["xte_max"] < 5.0 and not with_ff.missed_waypoints
