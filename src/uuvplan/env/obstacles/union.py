@@ -43,8 +43,9 @@ class ObstacleUnion(ObstacleField):
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ObstacleUnion:
         """Inverse of :meth:`to_dict`."""
-        # serial imports every model, this one included: import it when first needed.
-        from uuvplan.env.obstacles.serial import obstacles_from_dict
+        # The package's dispatcher (serial imports every model, this one included): through the
+        # package, when first needed, so the modules form no import circle.
+        from uuvplan.env.obstacles import obstacles_from_dict
 
         try:
             return cls(tuple(obstacles_from_dict(d) for d in data["fields"]))
