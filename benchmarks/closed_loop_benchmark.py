@@ -6,7 +6,7 @@ vehicle at 2.82 m/s, and ``"remus100"``, the plan made for the 6-DOF model's
 measured envelope) and each seed, it runs the mission
 (:func:`uuvplan.mission.run_mission`: the kinematic verdict) and flies the
 mission's waypoints with the 6-DOF model, ILOS guidance and the autopilot
-through the true world (:func:`uuvplan.vehicle.fly.fly_mission`: the 6-DOF
+through the true world (:func:`uuvplan.closedloop.fly_mission`: the 6-DOF
 verdict).  One row per mission: the two verdicts, cross-track error max and
 RMS [m], the worst leg's duration against the plan [%], the lateness at the
 goal [s], the smallest clearance to land and to obstacles [m], contacts,
@@ -28,9 +28,9 @@ import argparse
 import math
 import time
 
+from uuvplan.closedloop import fly_mission
 from uuvplan.mission import run_mission
 from uuvplan.scenario import default_scenario, load_scenario
-from uuvplan.vehicle.fly import fly_mission
 
 
 def _seeds(text: str) -> list[int]:

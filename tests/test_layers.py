@@ -1,7 +1,7 @@
 """The package's layers import only downwards.
 
-errors < geo, jsonio, registry < env < optim < route, path < scenario < mission
-< export < report < experiments < cli < __main__.  Every ``import`` counts, also those inside functions (a lazy
+errors < planner_tables < geo, jsonio, registry < env < vehicle < optim < route, path < scenario < mission
+< export < closedloop < report < experiments < cli < __main__.  Every ``import`` counts, also those inside functions (a lazy
 import up the layers is still a dependency).  route and path are peers: neither
 imports the other (the mission joins them).  Within a package, no two modules
 import each other, directly or round a longer circle (imports under
@@ -20,13 +20,15 @@ ROOT = Path(uuvplan.__file__).parent
 #: Rank of each top-level module or package of uuvplan.
 RANK = {
     "errors": 0, "uuvplan": 0,
-    "geo": 0.5, "jsonio": 0.5, "registry": 0.5,
+    "geo": 0.5, "jsonio": 0.5, "registry": 0.5, "planner_tables": 0.25,
     "env": 1,
+    "vehicle": 1.5,
     "optim": 2,
     "route": 3, "path": 3,
     "scenario": 4,
     "mission": 5,
     "export": 6,
+    "closedloop": 6.5,
     "report": 7,
     "experiments": 8,
     "cli": 9,

@@ -18,9 +18,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from uuvplan.errors import ScenarioError
+from uuvplan.planner_tables import PLANNER_OBJECTS, PLANNER_RANGES, field_kinds
 from uuvplan.registry import params_keys, parse_params, planner_names, planner_spec
 from uuvplan.scenario import default_scenario
-from uuvplan.scenario.planner_tables import PLANNER_OBJECTS, PLANNER_RANGES, field_kinds
 
 PLANNERS = [(layer, name) for layer in ("route", "path") for name in planner_names(layer)
             if planner_spec(layer, name).params_type() is not None]

@@ -176,7 +176,7 @@ def parse_params(layer: str, name: str, table: dict[str, Any], where: str = "par
     if unknown:
         raise ScenarioError(f"{where}.{unknown[0]}: unknown parameter of the {name!r} {layer} planner "
                             f"(known: {', '.join(keys)})")
-    from uuvplan.scenario.planner_tables import check_planner_table
+    from uuvplan.planner_tables import check_planner_table
 
     check_planner_table(cls, table, where)  # types and ranges of every key, before the class sees them
     nested = _nested(cls)

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from uuvplan.cli import main
+from uuvplan.closedloop import FlyOptions, fly_mission
 from uuvplan.env.currents import UniformCurrent
 from uuvplan.env.landmask import LandMask
 from uuvplan.env.obstacles import NO_OBSTACLES, StaticCircles
 from uuvplan.mission.result import MissionResult, VisitRecord
-from uuvplan.vehicle.fly import FlyOptions, fly_mission
 
 
 @dataclass

@@ -41,9 +41,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Fly the mission, print the per-leg table and the verdict, write the files; 0 on success."""
+    from uuvplan.closedloop import FlyOptions, fly_mission
     from uuvplan.mission.rebuild import world_of
     from uuvplan.mission.result import MissionResult
-    from uuvplan.vehicle.fly import FlyOptions, fly_mission
 
     options = FlyOptions(tolerance=args.tolerance, capture_radius=args.capture_radius,
                          lookahead=args.lookahead)

@@ -23,7 +23,7 @@ from uuvplan.report.mapplot import DEFAULT_DPI
 
 
 def closed_loop_figure(flown: Any, world: Any = None) -> Any:
-    """The figure of ``flown`` (:class:`uuvplan.vehicle.fly.ClosedLoopResult`) in ``world`` (optional).
+    """The figure of ``flown`` (:class:`uuvplan.closedloop.ClosedLoopResult`) in ``world`` (optional).
 
     Returns
     -------

@@ -374,7 +374,7 @@ def write_mission_html(
     fps : float
         Frames per second of "play".
     flown : ClosedLoopResult, optional
-        A closed-loop flight of the mission (:func:`uuvplan.vehicle.fly.fly_mission`): its
+        A closed-loop flight of the mission (:func:`uuvplan.closedloop.fly_mission`): its
         track is drawn beside the executed one (dashed blue), its verdict in the summary.
 
     Returns

@@ -27,6 +27,7 @@ from typing import Any
 from uuvplan.env.coastline import DEFAULT_COAST
 from uuvplan.env.world import CURRENT_KNOWLEDGE
 from uuvplan.errors import ScenarioError, UuvplanError
+from uuvplan.planner_tables import check_file_table
 from uuvplan.scenario._checks import (
     check,
     check_ranges,
@@ -42,7 +43,6 @@ from uuvplan.scenario._checks import (
     type_name,
     warn,
 )
-from uuvplan.scenario.planner_tables import check_file_table
 from uuvplan.scenario.sources import (
     MAX_CURRENT,
     MAX_DEPTH,

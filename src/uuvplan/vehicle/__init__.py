@@ -1,11 +1,11 @@
-"""Closed-loop execution: a 6-DOF AUV model (the REMUS 100), its guidance and autopilot.
+"""A 6-DOF AUV model (the REMUS 100), its guidance and autopilot.
+
+Flying a saved mission with them is :mod:`uuvplan.closedloop` (``fly_mission``, ``FlyOptions``),
+a layer above the mission and the exports it reads; this package sits just above the
+environment, so the mission can plan with the model's measured envelope (``vehicle.model``).
 
 Public API
 ----------
-``fly_mission(result, options=None, world=None) -> ClosedLoopResult`` (:mod:`.fly`)
-    Fly a saved mission's waypoints with the 6-DOF vehicle through its true world.
-``FlyOptions``
-    Waypoint tolerance, acceptance circle, ILOS lookahead, control period, vehicle.
 ``VehicleModel`` (:mod:`.dynamics`)
     The Fossen-form 6-DOF model in the water-relative velocity, RK4-integrated.
 ``REMUS100``, ``Remus100Params`` (:mod:`.remus100`)
@@ -18,18 +18,13 @@ from __future__ import annotations
 
 from .dynamics import VehicleModel
 from .envelope import Envelope, measure_envelope, planner_limits
-from .fly import ClosedLoopResult, FlownLeg, FlyOptions, fly_mission
 from .remus100 import REMUS100, Remus100Params
 
 __all__ = [
     "REMUS100",
-    "ClosedLoopResult",
     "Envelope",
-    "FlownLeg",
-    "FlyOptions",
     "Remus100Params",
     "VehicleModel",
-    "fly_mission",
     "measure_envelope",
     "planner_limits",
 ]
