@@ -58,12 +58,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--time-limit", type=float, default=20.0, help="exact solver limit per run [s]")
     args = ap.parse_args(argv)
     folder = Path(args.runs)
-    meta = json.loads((folder / "experiment.json").read_text())
+    meta = json.loads((folder / "experiment.json").read_text())["identity"]
     records = {}
     for line in (folder / "runs.jsonl").read_text().splitlines():
         rec = json.loads(line)
-        if rec.get("ok"):
-            records[int(rec["run"])] = rec["result"]
+        if rec.get("status") == "ok":
+            records[int(rec["index"])] = rec["result"]
     wanted = sorted(records)
     if args.only:
         lo, _, hi = args.only.partition("-")
