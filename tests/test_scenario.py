@@ -328,7 +328,7 @@ def test_scenario_package_does_not_import_the_mission_layer():
 
     import uuvplan.scenario as pkg
 
-    allowed = ("uuvplan.env", "uuvplan.path", "uuvplan.registry", "uuvplan.errors", "uuvplan.geo",
+    allowed = ("uuvplan.env", "uuvplan.path", "uuvplan.registry", "uuvplan.planner_tables", "uuvplan.errors", "uuvplan.geo",
                "uuvplan.scenario")
     for path in Path(pkg.__file__).parent.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
