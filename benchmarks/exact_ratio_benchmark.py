@@ -27,24 +27,14 @@ import statistics
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from uuvplan.experiments.protocols import _perturbed, _setup, with_station_count
+from uuvplan.experiments.protocols import montecarlo_mission
 from uuvplan.experiments.specs import run_spec
-from uuvplan.mission import Mission
 from uuvplan.route import ExactParams, plan_route
 
 
 def initial_problem(index: int, seed: int, params: dict) -> tuple[object, int]:
     """The first route problem of Monte Carlo run ``index`` (0-based) and its station count."""
-    spec = run_spec(index, seed, params)
-    scenario, options, sigma = _setup(spec.params)
-    lo, hi = spec.params["stations"]
-    net_seed, mission_seed = spec.child_seeds(2)
-    rng = np.random.default_rng(net_seed)
-    n_stations = int(rng.integers(lo, hi + 1))
-    scenario = _perturbed(with_station_count(scenario, n_stations), rng, sigma)
-    mission = Mission(scenario, mission_seed, options=options)
+    mission, _, n_stations = montecarlo_mission(run_spec(index, seed, params))
     mission._global_plan("initial")  # the base layer builds (and keeps) its first problem
     problem = mission.base.first_problem
     mission.base.close()

@@ -313,8 +313,9 @@ def fly_trial(spec: RunSpec) -> Flight:
     return Flight(mission, result, trial_record(spec.index, result))
 
 
-def fly_montecarlo(spec: RunSpec) -> Flight:
-    """One Monte Carlo run: draw the station count, transform the network, fly, record."""
+def montecarlo_mission(spec: RunSpec) -> tuple[Any, Any, int]:
+    """The mission of one Monte Carlo run, not yet flown: ``(mission, scenario, n_stations)``
+    (the station count drawn and the network transformed on the run's own stream)."""
     from uuvplan.mission import Mission
 
     scenario, options, sigma = _setup(spec.params)
@@ -323,7 +324,12 @@ def fly_montecarlo(spec: RunSpec) -> Flight:
     rng = np.random.default_rng(net_seed)
     n_stations = int(rng.integers(lo, hi + 1))
     scenario = _perturbed(with_station_count(scenario, n_stations), rng, sigma)
-    mission = Mission(scenario, mission_seed, options=options)
+    return Mission(scenario, mission_seed, options=options), scenario, n_stations
+
+
+def fly_montecarlo(spec: RunSpec) -> Flight:
+    """One Monte Carlo run: draw the station count, transform the network, fly, record."""
+    mission, scenario, n_stations = montecarlo_mission(spec)
     result = mission.run()
     record = montecarlo_record(spec.index, result, n_stations, float(scenario.vehicle.speed))
     return Flight(mission, result, record)
