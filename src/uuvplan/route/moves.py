@@ -362,6 +362,34 @@ def _g_two_opt(r, nr, tt, fwd, bwd, nb, kk, inr, pos):  # pragma: no cover
 
 
 @njit(cache=True)
+def _best_chain_move(r, nr, pos, i, j, tt, nb, kk, inr):  # pragma: no cover
+    """The best granular insertion of the chain ``r[i..j]``: ``(bp, brev)``, the edge index it
+    moves into and whether reversed (``bp = -1``: no move shortens the route).  The edges
+    tried touch one of the ``kk`` nearest stations of either chain end (``nb``)."""
+    a = r[i - 1]
+    b = r[j + 1]
+    si = r[i]
+    sj = r[j]
+    inner, inner_rev = _chain_time(r, i, j, tt)
+    removal = tt[a, si] + inner + tt[sj, b] - tt[a, b]
+    best = removal - _EPS * (1.0 + abs(removal))
+    bp = -1
+    brev = False
+    for end in range(2 if j > i else 1):
+        x = si if end == 0 else sj
+        for q in range(kk):
+            v = nb[x, q]
+            if not inr[v]:
+                continue
+            ea, eb = _edges_at(r, nr, pos, v)
+            for p in (ea, eb):
+                if p < 0 or (p >= i - 1 and p <= j):
+                    continue  # no edge, or it touches the chain
+                best, bp, brev = _chain_into_edge(r, p, tt, si, sj, inner, inner_rev, j > i, best, bp, brev)
+    return bp, brev
+
+
+@njit(cache=True)
 def _g_or_opt(r, nr, tt, buf, nb, kk, inr, pos):  # pragma: no cover
     """Granular or-opt: a chain of 1-3 stations moves only next to a neighbour of its ends.
 
@@ -379,27 +407,7 @@ def _g_or_opt(r, nr, tt, buf, nb, kk, inr, pos):  # pragma: no cover
             i = 1
             while i + seg - 1 < nr - 1:
                 j = i + seg - 1
-                a = r[i - 1]
-                b = r[j + 1]
-                si = r[i]
-                sj = r[j]
-                inner, inner_rev = _chain_time(r, i, j, tt)
-                removal = tt[a, si] + inner + tt[sj, b] - tt[a, b]
-                best = removal - _EPS * (1.0 + abs(removal))
-                bp = -1
-                brev = False
-                for end in range(2 if seg > 1 else 1):
-                    x = si if end == 0 else sj
-                    for q in range(kk):
-                        v = nb[x, q]
-                        if not inr[v]:
-                            continue
-                        ea, eb = _edges_at(r, nr, pos, v)
-                        for p in (ea, eb):
-                            if p < 0 or (p >= i - 1 and p <= j):
-                                continue  # no edge, or it touches the chain
-                            best, bp, brev = _chain_into_edge(r, p, tt, si, sj, inner, inner_rev, seg > 1, best,
-                                                              bp, brev)
+                bp, brev = _best_chain_move(r, nr, pos, i, j, tt, nb, kk, inr)
                 if bp >= 0:
                     _move_chain(r, nr, buf, i, j, bp, brev)
                     _set_pos(r, nr, pos)
@@ -551,23 +559,7 @@ def _dl_or_opt(r, nr, tt, buf, nb, kk, inr, pos, n):  # pragma: no cover
                     continue
                 a = r[i - 1]
                 b = r[j + 1]
-                inner, inner_rev = _chain_time(r, i, j, tt)
-                removal = tt[a, si] + inner + tt[sj, b] - tt[a, b]
-                best = removal - _EPS * (1.0 + abs(removal))
-                bp = -1
-                brev = False
-                for end in range(2 if seg > 1 else 1):
-                    x = si if end == 0 else sj
-                    for q in range(kk):
-                        v = nb[x, q]
-                        if not inr[v]:
-                            continue
-                        ea, eb = _edges_at(r, nr, pos, v)
-                        for e in (ea, eb):
-                            if e < 0 or (e >= i - 1 and e <= j):
-                                continue
-                            best, bp, brev = _chain_into_edge(r, e, tt, si, sj, inner, inner_rev,
-                                                              seg > 1, best, bp, brev)
+                bp, brev = _best_chain_move(r, nr, pos, i, j, tt, nb, kk, inr)
                 if bp >= 0:
                     u = r[bp]
                     w = r[bp + 1]
