@@ -114,3 +114,20 @@ def pid_run(spec: RunSpec) -> dict[str, Any]:
     else:
         time.sleep(float(spec.params.get("sleep", 0.0)))
     return {"index": spec.index, "draw": float(spec.rng().uniform())}
+
+
+def small_scenario_file(folder: Path) -> Path:
+    """A real, cheap scenario file (open sea, 6 stations, 1 h, small DE budgets) in ``folder``."""
+    from uuvplan.scenario import default_scenario, write_scenario
+
+    small = default_scenario().replace(
+        area={"width": 3000.0, "height": 3000.0, "depth": 200.0, "nx": 300, "ny": 300},
+        coast={"source": "open"},
+        network={"n_stations": 6, "start": 1, "goal": 6, "mean_lifetime": float("inf")},
+        current={"kind": "uniform", "u": 0.0, "v": 0.0},
+        obstacles={"static_count": 0, "moving_count": 0},
+        mission={"time_budget": 3600.0, "capture_radius": 50.0, "reserve": 0.0},
+        planner={"global_params": {"pop_size": 20, "max_generations": 40},
+                 "local_params": {"pop_size": 16, "max_generations": 25}},
+    )  # fmt: skip
+    return write_scenario(small, Path(folder) / "s.toml")

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 
 import pytest
+from experiment_fakes import small_scenario_file
 
 from uuvplan.cli import main
 from uuvplan.experiments import protocols
@@ -55,19 +56,7 @@ def test_bad_only_is_one_line(argv, tmp_path, capsys):
 @pytest.mark.slow
 @pytest.mark.parametrize("protocol", ["trials", "montecarlo"])
 def test_only_reflies_a_run_bit_identical_and_writes_its_report(tmp_path, capsys, protocol):
-    from uuvplan.scenario import default_scenario, write_scenario
-
-    small = default_scenario().replace(
-        area={"width": 3000.0, "height": 3000.0, "depth": 200.0, "nx": 300, "ny": 300},
-        coast={"source": "open"},
-        network={"n_stations": 6, "start": 1, "goal": 6, "mean_lifetime": float("inf")},
-        current={"kind": "uniform", "u": 0.0, "v": 0.0},
-        obstacles={"static_count": 0, "moving_count": 0},
-        mission={"time_budget": 3600.0, "capture_radius": 50.0, "reserve": 0.0},
-        planner={"global_params": {"pop_size": 20, "max_generations": 40},
-                 "local_params": {"pop_size": 16, "max_generations": 25}},
-    )  # fmt: skip
-    path = write_scenario(small, tmp_path / "s.toml")
+    path = small_scenario_file(tmp_path)
     out = tmp_path / "exp"
     common = ["experiment", protocol, "--scenario", str(path), "--n", "2", "--out", str(out), "--sigma", "100",
               *(["--stations", "5-7"] if protocol == "montecarlo" else [])]  # fmt: skip

@@ -9,7 +9,7 @@ import signal
 import time
 
 import pytest
-from experiment_fakes import lazy_import_run, pid_run, write_lazy_package
+from experiment_fakes import lazy_import_run, pid_run, small_scenario_file, write_lazy_package
 
 from uuvplan.experiments.alarm import MAX_TIMEOUT, sigalrm_after, timeout_budget
 from uuvplan.experiments.runner import ExperimentError, RunStore, probe_run, run_experiment
@@ -123,19 +123,8 @@ def test_experiment_cli_timeout_values(tmp_path, capsys):
 @pytest.mark.slow
 def test_mission_cli_with_a_huge_timeout_flies(tmp_path, capsys):
     from uuvplan.cli import main
-    from uuvplan.scenario import default_scenario, write_scenario
 
-    small = default_scenario().replace(
-        area={"width": 3000.0, "height": 3000.0, "depth": 200.0, "nx": 300, "ny": 300},
-        coast={"source": "open"},
-        network={"n_stations": 6, "start": 1, "goal": 6, "mean_lifetime": float("inf")},
-        current={"kind": "uniform", "u": 0.0, "v": 0.0},
-        obstacles={"static_count": 0, "moving_count": 0},
-        mission={"time_budget": 3600.0, "capture_radius": 50.0, "reserve": 0.0},
-        planner={"global_params": {"pop_size": 20, "max_generations": 40},
-                 "local_params": {"pop_size": 16, "max_generations": 25}},
-    )  # fmt: skip
-    path = write_scenario(small, tmp_path / "s.toml")
+    path = small_scenario_file(tmp_path)
     code = main(["mission", "--scenario", str(path), "--out", str(tmp_path / "m"), "--quiet",
                  "--no-figures", "--timeout", "1e10"])  # fmt: skip
     assert code in (0, 1), capsys.readouterr().err
