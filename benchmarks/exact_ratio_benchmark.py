@@ -48,6 +48,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--time-limit", type=float, default=20.0, help="exact solver limit per run [s]")
     args = ap.parse_args(argv)
     folder = Path(args.runs)
+    if not (folder / "experiment.json").is_file() or not (folder / "runs.jsonl").is_file():
+        ap.error(f"--runs {args.runs}: not a finished `uuvplan experiment montecarlo` folder "
+                 "(experiment.json and runs.jsonl)")
+    if not args.time_limit > 0:
+        ap.error(f"--time-limit {args.time_limit}: give a positive number of seconds")
     meta = json.loads((folder / "experiment.json").read_text())["identity"]
     records = {}
     for line in (folder / "runs.jsonl").read_text().splitlines():
@@ -57,6 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     wanted = sorted(records)
     if args.only:
         lo, _, hi = args.only.partition("-")
+        if not (lo.isdigit() and (hi or lo).isdigit()):
+            ap.error(f"--only {args.only}: give runs as N or LO-HI (1-based)")
         wanted = [i for i in wanted if int(lo) - 1 <= i <= int(hi or lo) - 1]
     print(f"{'run':>4} {'n':>3} {'value':>6} {'exact':>6} {'ratio':>6} {'gap':>6} {'unused%':>7}  left")
     ratios = []

@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from uuvplan.errors import UuvplanError
 from uuvplan.mission import MissionOptions, MissionResult, options_from_scenario, run_mission
 from uuvplan.mission.planners import path_params
 from uuvplan.mission.rebuild import world_of
@@ -160,9 +161,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--save", default=None, help="write each trace to this folder")
     ap.add_argument("--check", action="store_true", help="re-examine every no-flyable-path event")
     args = ap.parse_args(argv)
+    if args.seeds < 1:
+        ap.error(f"--seeds {args.seeds}: give at least 1")
     if args.traces:
         files = sorted(Path(args.traces).glob("*.json"), key=lambda p: (len(p.name), p.name))
-        results = [MissionResult.load(f) for f in files]
+        if not files:
+            ap.error(f"--traces {args.traces}: no mission .json files there")
+        try:
+            results = [MissionResult.load(f) for f in files]
+        except UuvplanError as exc:
+            ap.error(str(exc))
     else:
         results = _fly(args)
     rng = np.random.default_rng(12345)
