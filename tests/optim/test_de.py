@@ -106,3 +106,28 @@ def test_bad_input() -> None:
         minimize(sphere, [0], [1], DEParams())
     with pytest.raises(UuvplanError, match="cost function"):
         minimize(lambda x: np.zeros(1), [0], [1], DEParams(), np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("boundary", ["reflect", "clip", "none"])
+def test_compiled_paper_generation_is_the_numpy_one(boundary: str) -> None:
+    # The compiled trial generation (optim/_kernels.py) draws the same numbers and does the
+    # same arithmetic as _paper, the crossover and _apply_bounds: the same run bit for bit.
+    from uuvplan.optim.de import DifferentialEvolution
+
+    def rastrigin(x: np.ndarray) -> np.ndarray:
+        return 10.0 * x.shape[1] + np.sum(x**2 - 10.0 * np.cos(2.0 * np.pi * x), axis=1)
+
+    params = DEParams(pop_size=30, strategy="paper", boundary=boundary, max_generations=100)
+    lo, hi = -5.0 * np.ones(8), 5.0 * np.ones(8)
+    hi[3] = lo[3]  # a dimension of zero width
+    compiled = DifferentialEvolution(rastrigin, lo, hi, params, np.random.default_rng(4))
+    plain = DifferentialEvolution(rastrigin, lo, hi, params, np.random.default_rng(4))
+    assert compiled._compiled is not None
+    plain._compiled = None
+    for _ in range(100):
+        compiled.step()
+        plain.step()
+    assert np.array_equal(compiled.state.population, plain.state.population)
+    assert np.array_equal(compiled.state.costs, plain.state.costs)
+    if boundary != "none":
+        assert np.all(compiled.state.population >= lo) and np.all(compiled.state.population <= hi)

@@ -62,6 +62,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uuvplan.errors import UuvplanError
+from uuvplan.optim._kernels import BOUNDARY_CODES, paper_trials
 from uuvplan.optim.stop import (
     AnyOf,
     Converged,
@@ -466,6 +467,9 @@ class DifferentialEvolution:
         self._shared_k = params.strategy == "paper"
         dim, npop = lo.size, int(params.pop_size)
         self._idx = np.arange(npop)
+        #: The compiled paper strategy's bounds code (:mod:`uuvplan.optim._kernels`), or None.
+        self._compiled: int | None = (
+            BOUNDARY_CODES.get(params.boundary) if params.strategy == "paper" else None)
 
         pop = lo + rng.random((npop, dim)) * (hi - lo)
         costs: FloatArray | None = None
@@ -514,15 +518,28 @@ class DifferentialEvolution:
         st, rng, params = self.state, self.rng, self.params
         pop, costs = st.population, st.costs
         npop, dim = pop.shape
-        mutant = np.asarray(self._strategy(pop, costs, st.best, float(params.scale), rng),
-                            dtype=float)
-        cross = rng.random((npop, dim)) <= params.crossover
-        if self._shared_k:
-            cross[:, int(rng.integers(dim))] = True
+        if self._compiled is not None:
+            # The paper strategy in one compiled call: the same draws in the same order as
+            # _paper and the crossover below, the same arithmetic (bit-identical trials).
+            keys = rng.random((npop, npop))
+            keys[self._idx, self._idx] = np.inf
+            partners = np.argpartition(keys, 3, axis=1)
+            lam = rng.random((npop, 3))
+            u = rng.random((npop, dim))
+            forced = int(rng.integers(dim))
+            trial = np.empty_like(pop)
+            paper_trials(np.ascontiguousarray(pop), partners, lam, float(params.scale), u, float(params.crossover), forced,
+                         self.lower, self.upper, self._compiled, trial)
         else:
-            cross[self._idx, rng.integers(dim, size=npop)] = True
-        trial = _apply_bounds(np.where(cross, mutant, pop), self.lower, self.upper,
-                              params.boundary, rng)
+            mutant = np.asarray(self._strategy(pop, costs, st.best, float(params.scale), rng),
+                                dtype=float)
+            cross = rng.random((npop, dim)) <= params.crossover
+            if self._shared_k:
+                cross[:, int(rng.integers(dim))] = True
+            else:
+                cross[self._idx, rng.integers(dim, size=npop)] = True
+            trial = _apply_bounds(np.where(cross, mutant, pop), self.lower, self.upper,
+                                  params.boundary, rng)
         c_trial = _evaluate(self.cost_function, trial)
         st.n_evaluations += npop
         better = c_trial <= costs
