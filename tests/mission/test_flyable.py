@@ -143,10 +143,6 @@ def test_default_missions_that_succeed_are_flyable(seed):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "since a planner-failed event is never SUCCESS (0f75ff1, issue 23) this mission reads GOAL REACHED "
-    "WITH 1 PLANNER FAILURE: at t = 4281 s the graph planner finds no water route on leg 8 (start and "
-    "goal in one body of water; a retry at half the spacing found none either) and a stand-in is flown"))
 def test_the_readme_graph_mission_is_flyable():
     # README: `uuvplan mission --seed 7 --global de-ls --local graph`.  Its goal leg once had no
     # flyable graph plan (the entry arc ran into an obstacle) and was flown through a kink; the

@@ -72,18 +72,25 @@ class InnerLayer:
     vehicle : VehicleSpec
         Speed and limits.
     seeds : numpy.random.SeedSequence
-        Parent of every plan's seed (one child per plan, in order).
+        Parent of every flown plan's seed (one child per plan, in order).
     events : EventLog
         Where planner failures and fallbacks are recorded.
     charge : callable
         Charges compute time [s] to the mission clock (when the options say so).
+    unflown_seeds : numpy.random.SeedSequence, optional
+        Parent of the seeds of plans that are never flown (previews, departure tests,
+        way-home estimates), so that whether such a plan was made does not change the
+        seeds of the flown ones; default: a child of ``seeds`` that its own spawns never reach.
     """
 
     def __init__(self, options: MissionOptions, vehicle: VehicleSpec, seeds: np.random.SeedSequence,
-                 events: EventLog, charge: Callable[[float], None]) -> None:
+                 events: EventLog, charge: Callable[[float], None],
+                 unflown_seeds: np.random.SeedSequence | None = None) -> None:
         self.options = options
         self.vehicle = vehicle
         self.seeds = seeds
+        self.unflown_seeds = unflown_seeds if unflown_seeds is not None else np.random.SeedSequence(
+            seeds.entropy, spawn_key=(*seeds.spawn_key, 2**32 - 1))
         self.events = events
         self.charge = charge
         self.spec = planner_spec("path", options.local_method)
@@ -204,16 +211,18 @@ class InnerLayer:
         events, self.events = self.events, EventLog()
         safety_events, self.safety.events = self.safety.events, self.events
         try:
-            return self._solve(problem, st, leg, reason, None, must_reach=must_reach)[0]
+            return self._solve(problem, st, leg, reason, None, must_reach=must_reach, seeds=self.unflown_seeds)[0]
         finally:
             self.events, self.safety.events = events, safety_events
 
     def _solve(self, problem: LegProblem, st: VehicleState, leg: int, reason: str,
-               previous: PathResult | None, must_reach: bool) -> tuple[PathResult, float]:
+               previous: PathResult | None, must_reach: bool,
+               seeds: np.random.SeedSequence | None = None) -> tuple[PathResult, float]:
         """The planner on ``problem``, then the safety and flyability fallbacks; the path and
-        its CPU time [s], which counts as planning (its wall-clock time is charged)."""
+        its CPU time [s], which counts as planning (its wall-clock time is charged).  Its seed
+        is the next child of ``seeds`` (default: the flown plans' stream)."""
         watch = Stopwatch()
-        rng = np.random.default_rng(self.seeds.spawn(1)[0])
+        rng = np.random.default_rng((self.seeds if seeds is None else seeds).spawn(1)[0])
         params = self.params
         method = self.options.local_method
         path = None
@@ -237,11 +246,19 @@ class InnerLayer:
                 # leg stands in, is found unsafe or unflyable below, and the station is left (or
                 # the goal flown honestly).
                 expected = isinstance(exc, UuvplanError)
-                (log.info if expected else log.warning)("t=%.0f s: %s planner failed: %s", st.t, method, exc,
-                                                        exc_info=not expected)
-                message = str(exc) if expected else f"{type(exc).__name__}: {exc}"
-                self.events.add(EventKind.PLANNER_FAILED, st.t, leg=leg, message=message)
                 path = evaluate_path(problem, straight_points(problem), method="straight")
+                if expected and not must_reach and self.safety.target_blocked(
+                        problem.obstacles, np.asarray(problem.goal, dtype=float), problem.t0,
+                        float(path.times[-1] - path.times[0])):
+                    # An obstacle covers the station when the vehicle would get there: no route is
+                    # the right answer, not a failure; the leg's watch leaves it as target-blocked.
+                    log.info("t=%.0f s: %s planner: no route to a station an obstacle covers: %s",
+                             st.t, method, exc)
+                else:
+                    (log.info if expected else log.warning)("t=%.0f s: %s planner failed: %s", st.t, method,
+                                                            exc, exc_info=not expected)
+                    message = str(exc) if expected else f"{type(exc).__name__}: {exc}"
+                    self.events.add(EventKind.PLANNER_FAILED, st.t, leg=leg, message=message)
         if not self.safety.is_safe(path, problem):
             path = self.safety.safer_path(problem, path, rng, leg, previous)
         if not flyable(path):
@@ -254,7 +271,7 @@ class InnerLayer:
     def way_home(self, st: VehicleState, snap: Any, goal_xyz: FloatArray, entry: Entry | None) -> PathResult | None:
         """A quick plan from the vehicle to the goal (not flown: its time teaches the goal
         ratio); ``None`` when the planner fails.  Its compute time counts as planning."""
-        rng = np.random.default_rng(self.seeds.spawn(1)[0])
+        rng = np.random.default_rng(self.unflown_seeds.spawn(1)[0])
         watch = Stopwatch()
         try:
             return plan_path(self.leg_problem(snap, st, goal_xyz, entry), method=self.options.local_method,

@@ -150,7 +150,8 @@ class Mission:
         self.events = EventLog()
         self.leg_times = LegTimeModel(options.leg_time_estimate, self.vehicle.speed, self.vehicle.limits,
                                       options.leg_time_quantile, options.learn_leg_times)
-        self.inner = InnerLayer(options, self.vehicle, setup.local_seeds, self.events, self._charge)
+        self.inner = InnerLayer(options, self.vehicle, setup.local_seeds, self.events, self._charge,
+                                unflown_seeds=setup.unflown_seeds)
         self.base = BaseLayer(self.world, options, self.start, self.goal, self.reserve, setup.global_seeds,
                               self.leg_times, self.events, self._charge)
         self.execution = Execution(self.world, self.state, self.vehicle, options.check_interval, self.events)

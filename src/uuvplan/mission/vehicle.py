@@ -29,6 +29,7 @@ class MissionSetup:
     seed: int | None
     global_seeds: np.random.SeedSequence
     local_seeds: np.random.SeedSequence
+    unflown_seeds: np.random.SeedSequence
     budget: float
     reserve: float
     capture_radius: float
@@ -42,10 +43,12 @@ def scenario_budget(scenario: Any) -> float:
 def mission_setup(scenario: Any, seed: int | np.random.SeedSequence | None, world: Any = None) -> MissionSetup:
     """Build the world (unless given) and split the seed into independent streams.
 
-    The root ``SeedSequence`` spawns three children: the world (when it is
-    built here), the base layer and the inner layer; each plan then spawns
-    its own child, so results do not depend on how many random numbers an
-    earlier plan drew in another layer.
+    The root ``SeedSequence`` spawns four children: the world (when it is
+    built here), the base layer, the inner layer's flown plans and its plans
+    that are never flown (previews, departure tests, way-home estimates); each
+    plan then spawns its own child, so results do not depend on how many random
+    numbers an earlier plan drew in another layer, and a flown plan's seed does
+    not depend on how many unflown plans were made before it.
     """
     if isinstance(seed, np.random.SeedSequence):
         # A copy: spawning from the caller's object would advance its child counter, so
@@ -57,7 +60,8 @@ def mission_setup(scenario: Any, seed: int | np.random.SeedSequence | None, worl
         root = np.random.SeedSequence(seed_value)
     # Child 0 is the world: uuvplan.scenario.world_rng(seed) gives the same stream, so
     # `uuvplan scenario show` draws the world that `uuvplan mission` flies.
-    world_seq, global_seq, local_seq = root.spawn(3)
+    # spawn(4) begins with the same three children as spawn(3) did before the fourth existed.
+    world_seq, global_seq, local_seq, unflown_seq = root.spawn(4)
     if world is None:
         from uuvplan.scenario import build_world
 
@@ -73,6 +77,7 @@ def mission_setup(scenario: Any, seed: int | np.random.SeedSequence | None, worl
         seed=seed_value,
         global_seeds=global_seq,
         local_seeds=local_seq,
+        unflown_seeds=unflown_seq,
         budget=scenario_budget(scenario),
         reserve=float(scenario.mission.reserve),
         capture_radius=float(scenario.mission.capture_radius),
