@@ -99,6 +99,8 @@ GOAL_APPROACH_ATTEMPTS = 10
 APPROACH_ATTEMPTS = 2
 #: Track losses allowed per leg beyond the refinements and approaches.
 TRACK_LOSS_ATTEMPTS = 4
+#: A station's n-th failed leg blocks it for ``retry_after * min(2 ** (n - 1), MAX_RETRY_BACKOFF)`` seconds.
+MAX_RETRY_BACKOFF = 4
 
 
 class Mission:
@@ -162,6 +164,7 @@ class Mission:
         self.state.visited.append(self.start)
         self._t_wall0 = time.perf_counter()  # the run's wall clock (MissionResult.wall_time)
         self._plan: RoutePlan | None = None
+        self._failures: dict[int, int] = {}  # station -> legs to it that found no flyable way (the retry back-off)
         self._blocked: dict[int, float] = {}  # station -> time until which it is not planned (an obstacle covers it, or the current stopped the vehicle: retry_after)
         self.done = False
         self.reached_goal = False
@@ -205,6 +208,8 @@ class Mission:
         if not self._plan.remaining:
             self._finish("route exhausted before the goal")
             return None
+        while self._plan.remaining == [self.goal] and self._wait_for_blocked():
+            self._global_plan("blocked-wait")
         leg = self._execute_leg(self._plan.remaining[0], self._plan.expected[0])
         self._after_leg(leg)
         if self._progress is not None:
@@ -428,6 +433,58 @@ class Mission:
                 path = later
         return path
 
+    def _wait_for_blocked(self) -> bool:
+        """Only the goal is left while stations wait out a block: hold station instead of
+        going home with the battery unused.
+
+        A station is blocked for ``retry_after`` seconds when no flyable path reached it
+        (the current varies in time) and for ``obstacle_horizon`` seconds when an obstacle
+        covered it.  When every open station is blocked the route holds only the goal, and
+        flying home would end the mission with what the battery could still collect.  The
+        vehicle instead holds where it is, at most ``goal_wait`` seconds at a time, until
+        the first block ends, where it can hold in the current it knows (:func:`can_hold`),
+        no known obstacle comes near it meanwhile, the battery covers the wait, a leg to
+        that station and the way on to the goal (the leg-time model) plus the reserve, and
+        the plan home after the wait is flyable.  Returns whether it waited (the caller
+        plans again).
+        """
+        st = self.state
+        snap = self.world.snapshot(st.t, st.position)
+        alive = np.asarray(snap.alive, dtype=bool)
+        positions = np.asarray(snap.positions, dtype=float)
+        no_go = self.base.in_no_go_zone(positions, st.t)
+        waiting = sorted((until, s) for s, until in self._blocked.items()
+                         if until > st.t and alive[s] and s not in st.missed and s not in st.visited
+                         and s not in no_go and s != self.goal)
+        if not waiting:
+            return False
+        pts = np.vstack([st.position[None, :], positions[[s for _, s in waiting]], positions[self.goal][None, :]])
+        travel = self.leg_times.matrix(pts, snap, st.t, goal_index=len(pts) - 1)
+        for k, (until, station) in enumerate(waiting):
+            wait = min(until - st.t, float(self.options.goal_wait))  # then look again
+            need = (until - st.t) + float(travel[0, k + 1] + travel[k + 1, -1]) + self.reserve
+            if not (math.isfinite(wait) and wait >= HOLD_STEP and math.isfinite(need) and st.remaining_time >= need):
+                continue
+            if not can_hold(snap.current, st.position, st.t, wait, self.vehicle):
+                return False
+            times = st.t + np.linspace(0.0, wait, max(2, math.ceil(wait / HOLD_STEP) + 1))
+            here = np.repeat(st.position[None, :], times.size, axis=0)
+            if self.inner.safety.near_contact(snap.obstacles, here, times, st.t):
+                return False
+            # Never wait the way home shut: the plan home after the wait (the world as known now,
+            # the vehicle leaving as it holds, into the current) must be flyable.
+            u, v = snap.current.velocity(st.t + wait, st.position[0], st.position[1])
+            heading = math.atan2(-float(v), -float(u))
+            home = self.inner.preview(st, len(self.legs), self.goal, self.goal, snap, wait,
+                                      Entry(heading, heading, 0.0, HOLD_STEP))
+            if not flyable(home):
+                return False
+            t0 = st.t
+            self.execution.hold(wait)
+            self.events.add(EventKind.WAIT, t0, station=int(station), duration=wait, reason="blocked")
+            return True
+        return False
+
     def _visit(self, target: int) -> bool:
         """Whether the vehicle, at the end of a path, is within the capture radius of the
         target's true position; if so the visit is recorded."""
@@ -451,8 +508,11 @@ class Mission:
                 self._blocked[int(target)] = st.t + self.options.obstacle_horizon
             elif outcome in (LegOutcome.NO_FLYABLE_PATH, LegOutcome.NO_WAY_ON, LegOutcome.ABANDONED) and math.isfinite(
                     self.options.retry_after):
-                # The current that stopped the vehicle varies in time: try again later.
-                self._blocked[int(target)] = st.t + self.options.retry_after
+                # The current that stopped the vehicle varies in time: try again later, and
+                # later still after each failure (a current that holds for hours would otherwise
+                # cost a full plan per station every retry_after seconds).
+                fails = self._failures[int(target)] = self._failures.get(int(target), 0) + 1
+                self._blocked[int(target)] = st.t + self.options.retry_after * min(2 ** (fails - 1), MAX_RETRY_BACKOFF)
             else:
                 st.missed.add(int(target))
         record = LegRecord(

@@ -101,6 +101,10 @@ class MissionOptions:
         leg was abandoned (the track lost again and again), may be planned
         again this many seconds [s] later: the time-varying current that
         stopped the vehicle changes (``inf``: never, the station is given up).
+        Each further failure of the same station doubles the wait, up to four
+        times ``retry_after``.  While every open station waits out such a block
+        the vehicle holds station (``goal_wait`` seconds at a time) rather than
+        fly home with its battery unused.
     goal_wait : float
         When no plan to the goal keeps within the vehicle's limits, the vehicle
         holds station for this long [s] and plans again (the time-varying
