@@ -20,10 +20,11 @@ from numpy.typing import NDArray
 
 from uuvplan.errors import UuvplanError
 from uuvplan.mission.clock import Stopwatch
+from uuvplan.mission.execution import HOLD_STEP
 from uuvplan.mission.options import MissionOptions
 from uuvplan.mission.planners import path_params
 from uuvplan.mission.result import LocalPlanRecord
-from uuvplan.mission.safety import LegSafety, flyable
+from uuvplan.mission.safety import TURN_TO_HOLD, LegSafety, can_hold, flyable, hold_entry
 from uuvplan.mission.state import EventKind, EventLog, VehicleState
 from uuvplan.mission.vehicle import VehicleSpec
 from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path, refine_path
@@ -184,7 +185,9 @@ class InnerLayer:
         of ``onward`` in turn (the next one on the route, then the goal): the first flyable plan
         says yes.  Where the current at the station is within the margin of the sway limit
         every heading is flyable there and nothing is planned (the turning room is the
-        exit test's business, :func:`uuvplan.path.cost.exit_clearance`).
+        exit test's business, :func:`uuvplan.path.cost.exit_clearance`).  When no departure
+        with the arrival's heading is flyable, the same departures after a hold step (the hull
+        turned into the current) are tried: the vehicle may stop and turn there.
         """
         limits = self.vehicle.limits
         pts = np.asarray(path.points, dtype=float)
@@ -202,6 +205,18 @@ class InnerLayer:
         for station in onward:
             problem = self.leg_problem(snap, there, positions[station], entry, leave_again=station != goal)
             if flyable(self._unrecorded(problem, there, leg, "way-on", must_reach=False)):
+                return True
+        # The vehicle may also slow to a hold there and turn into the current (the loop's
+        # turn, Mission._turn_into_current), which opens the other cone.
+        held = hold_entry(snap.current, t_end + HOLD_STEP, end, HOLD_STEP, entry)
+        if held is None or abs(math.remainder(held.heading - entry.heading, math.tau)) < TURN_TO_HOLD:
+            return False
+        if not can_hold(snap.current, end, t_end, HOLD_STEP, self.vehicle):
+            return False
+        later = dataclasses.replace(there, t=t_end + HOLD_STEP)
+        for station in onward:
+            problem = self.leg_problem(snap, later, positions[station], held, leave_again=station != goal)
+            if flyable(self._unrecorded(problem, later, leg, "way-on", must_reach=False)):
                 return True
         return False
 

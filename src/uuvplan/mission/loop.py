@@ -60,7 +60,14 @@ from uuvplan.mission.result import (
     MissionResult,
     VisitRecord,
 )
-from uuvplan.mission.safety import FLYABLE_KEYS, can_hold, flyable, limit_excess
+from uuvplan.mission.safety import (
+    FLYABLE_KEYS,
+    TURN_TO_HOLD,
+    can_hold,
+    flyable,
+    hold_entry,
+    limit_excess,
+)
 from uuvplan.mission.state import (
     EventKind,
     EventLog,
@@ -318,6 +325,10 @@ class Mission:
         from_station = st.station
         snap = self.world.snapshot(st.t, st.position)
         path = self._local_plan(leg_index, target, snap, "plan", "leg", None)
+        if not flyable(path):
+            path, held = self._turn_into_current(leg_index, target, path)
+            if held:
+                snap = self.world.snapshot(st.t, st.position)
         if target == self.goal and not flyable(path):
             path = self._wait_for_a_way(leg_index, target, path)
         if target != self.goal and not flyable(path):
@@ -326,7 +337,8 @@ class Mission:
             return self._leg_record(leg_index, from_station, target, t_start, expected, 0,
                                     LegOutcome.NO_FLYABLE_PATH)
         onward = self._onward()
-        # A station leg never waited: ``snap`` is still what the vehicle knows now.
+        # A station leg waits at most the turn, after which ``snap`` was taken again: it is what
+        # the vehicle knows now.
         if target != self.goal and not self.inner.way_on(st, leg_index, path, onward, self.goal, snap):
             # Arriving by this plan would lock the vehicle in the current's cone: leave the
             # station for now rather than fly into a dead end (docs/flyability.md).
@@ -414,14 +426,11 @@ class Mission:
             if not (math.isfinite(need) and st.remaining_time >= need):
                 break
             snap = self.world.snapshot(st.t, st.position)
-            if not can_hold(snap.current, st.position, st.t, wait, self.vehicle):
+            if not self._can_wait_here(snap, wait):
                 break
             # Only wait for a better way: the plan from here after the wait, in the world as known
             # now (the vehicle holding heads into the current, and leaves that way).
-            u, v = snap.current.velocity(st.t + wait, st.position[0], st.position[1])
-            heading = math.atan2(-float(v), -float(u))
-            later = self.inner.preview(st, leg, target, self.goal, snap, wait,
-                                       Entry(heading, heading, 0.0, HOLD_STEP))
+            later = self.inner.preview(st, leg, target, self.goal, snap, wait, self._held(snap, wait))
             if not _better_way(later, path):
                 break
             t0 = st.t
@@ -432,6 +441,56 @@ class Mission:
                 # The plan made before the wait, for now, is the better one: fly it.
                 path = later
         return path
+
+    def _can_wait_here(self, snap: Any, duration: float) -> bool:
+        """Whether the vehicle can hold station where it is for ``duration`` [s] in the current
+        it knows (:func:`can_hold`) with no known obstacle coming near it meanwhile."""
+        st = self.state
+        if not can_hold(snap.current, st.position, st.t, duration, self.vehicle):
+            return False
+        times = st.t + np.linspace(0.0, duration, max(2, math.ceil(duration / HOLD_STEP) + 1))
+        here = np.repeat(st.position[None, :], times.size, axis=0)
+        return not self.inner.safety.near_contact(snap.obstacles, here, times, st.t)
+
+    def _held(self, snap: Any, duration: float) -> Entry | None:
+        """The entry after holding station ``duration`` [s] from now: hull into the current."""
+        st = self.state
+        return hold_entry(snap.current, st.t + duration, st.position, min(HOLD_STEP, duration),
+                          self.execution.flight.entry)
+
+    def _turn_into_current(self, leg: int, target: int, path: PathResult) -> tuple[PathResult, bool]:
+        """No flyable plan with the heading the vehicle flies: slow to a hold and turn into the
+        current, then plan again, where the plan from there is better.
+
+        In the ``track`` frame a current above the sway limit leaves two cones of flyable
+        headings and no turn joins them under way (docs/flyability.md): a vehicle that arrived
+        flying downstream can leave only downstream.  Holding station, its ground speed falls to
+        zero and its hull turns into the current (the turn's yaw rate flown and checked over the
+        hold step, :meth:`FlightRecorder.record_hold`), which opens the upstream cone.  The
+        plan from the hold, in the world as known now, is made first (not flown); only when it
+        is flyable, or breaks the limits by less, does the vehicle hold ``HOLD_STEP`` seconds
+        and plan again, keeping the better of the two.  Returns the plan and whether it held.
+        """
+        st = self.state
+        entry = self.execution.flight.entry
+        snap = self.world.snapshot(st.t, st.position)
+        turned = self._held(snap, HOLD_STEP)
+        if entry is None or turned is None:
+            return path, False
+        if abs(math.remainder(turned.heading - entry.heading, math.tau)) < TURN_TO_HOLD:
+            return path, False  # already heading into the current: a hold opens nothing new
+        if st.remaining_time < HOLD_STEP + self.reserve or not self._can_wait_here(snap, HOLD_STEP):
+            return path, False
+        later = self.inner.preview(st, leg, target, self.goal, snap, HOLD_STEP, turned)
+        if not _better_way(later, path):
+            return path, False
+        t0 = st.t
+        self.execution.hold(HOLD_STEP)
+        self.events.add(EventKind.WAIT, t0, station=int(target), duration=HOLD_STEP, reason="turn")
+        again = self._local_plan(leg, target, self.world.snapshot(st.t, st.position), "plan", "turn", None)
+        if not flyable(again) and _better_way(later, again):
+            again = later
+        return again, True
 
     def _wait_for_blocked(self) -> bool:
         """Only the goal is left while stations wait out a block: hold station instead of
@@ -465,18 +524,11 @@ class Mission:
             need = (until - st.t) + float(travel[0, k + 1] + travel[k + 1, -1]) + self.reserve
             if not (math.isfinite(wait) and wait >= HOLD_STEP and math.isfinite(need) and st.remaining_time >= need):
                 continue
-            if not can_hold(snap.current, st.position, st.t, wait, self.vehicle):
-                return False
-            times = st.t + np.linspace(0.0, wait, max(2, math.ceil(wait / HOLD_STEP) + 1))
-            here = np.repeat(st.position[None, :], times.size, axis=0)
-            if self.inner.safety.near_contact(snap.obstacles, here, times, st.t):
+            if not self._can_wait_here(snap, wait):
                 return False
             # Never wait the way home shut: the plan home after the wait (the world as known now,
             # the vehicle leaving as it holds, into the current) must be flyable.
-            u, v = snap.current.velocity(st.t + wait, st.position[0], st.position[1])
-            heading = math.atan2(-float(v), -float(u))
-            home = self.inner.preview(st, len(self.legs), self.goal, self.goal, snap, wait,
-                                      Entry(heading, heading, 0.0, HOLD_STEP))
+            home = self.inner.preview(st, len(self.legs), self.goal, self.goal, snap, wait, self._held(snap, wait))
             if not flyable(home):
                 return False
             t0 = st.t

@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import logging
+import math
 from typing import Any
 
 import numpy as np
@@ -36,6 +37,7 @@ from uuvplan.path.graph_planner import GraphParams
 from uuvplan.path.heading_lattice import heading_lattice_path
 from uuvplan.path.kinematics import VehicleLimits
 from uuvplan.path.maneuvers import turn_radius, turn_then_run
+from uuvplan.path.problem import Entry
 
 log = logging.getLogger(__name__)
 
@@ -121,6 +123,25 @@ def can_hold(current: Any, position: FloatArray, t: float, duration: float, vehi
     u, v = current.velocity(times, x, y)
     cruise = min(float(vehicle.speed), float(vehicle.limits.surge_max))
     return bool(np.all(np.hypot(u, v) <= HOLD_MARGIN * cruise))
+
+
+#: Smallest heading change [rad] for which holding station turns the vehicle into another departure.
+TURN_TO_HOLD = math.radians(45.0)
+
+
+def hold_entry(current: Any, t: float, position: FloatArray, step: float, before: Entry | None) -> Entry | None:
+    """The vehicle's entry after holding station at ``position`` [m] until ``t`` [s]: the
+    hull into the current there, the last hold step ``step`` [s] long (what
+    :meth:`~uuvplan.mission.flight.FlightRecorder.record_hold` flies).  In still water the
+    heading of ``before`` (the entry before the hold) is kept; ``None`` without one."""
+    u, v = current.velocity(float(t), float(position[0]), float(position[1]))
+    if float(np.hypot(u, v)) > 1e-9:
+        heading = float(np.arctan2(-float(v), -float(u)))
+    elif before is not None:
+        heading = float(before.heading)
+    else:
+        return None
+    return Entry(heading, heading, 0.0, float(step))
 
 
 def near_contact(obstacles: Any, pts: FloatArray, times: FloatArray, t_now: float, goal_zone: float,
