@@ -16,8 +16,10 @@ rebuilds it: ``uuvplan.mission.rebuild.world_of``):
 
 A left station counts as *reachable* when any of them returns a plan that
 keeps every limit and stays off land (``uuvplan.mission.safety.flyable``).  The
-same searches without the flown heading (``entry = None``) tell whether the
-departure or the destination was the cause.  A ``no-way-on`` event (a station
+vehicle may also hold a step and turn into the current (the mission's own
+manoeuvre): the same searches from that hold count too.  The same searches
+without any heading (``entry = None``) tell whether the departure or the
+destination was the cause.  A ``no-way-on`` event (a station
 left because its flyable way there arrives in a current that lets the vehicle go
 on nowhere: neither to the next station nor to the goal) is re-examined the same
 way from the arrival the mission predicted: it counts as *reachable* when an
@@ -44,9 +46,10 @@ import numpy as np
 
 from uuvplan.errors import UuvplanError
 from uuvplan.mission import MissionOptions, MissionResult, options_from_scenario, run_mission
+from uuvplan.mission.execution import HOLD_STEP
 from uuvplan.mission.planners import path_params
 from uuvplan.mission.rebuild import world_of
-from uuvplan.mission.safety import flyable, frozen_leg, graph_reference
+from uuvplan.mission.safety import flyable, frozen_leg, graph_reference, hold_entry
 from uuvplan.path import LegProblem, evaluate_path, plan_path
 from uuvplan.path.graph_planner import GraphParams
 from uuvplan.path.heading_lattice import heading_lattice_path
@@ -138,9 +141,16 @@ def check_left(result: MissionResult, rng: np.random.Generator) -> list[dict[str
         t, station = float(event["t"]), int(event["station"])
         truth = _leg_problem(result, world, t, station, True, frozen=False)
         with_entry = _reachable(_leg_problem(result, world, t, station, True), rng, truth)
+        if with_entry is None:
+            # The vehicle may also hold a step there, its hull turning into the current.
+            at = _after_hold(result, world, t)
+            if at is not None:
+                truth = _leg_problem(result, world, t, station, True, frozen=False, at=at)
+                with_entry = _reachable(_leg_problem(result, world, t, station, True, at=at), rng, truth)
+                with_entry = None if with_entry is None else with_entry + " after a hold"
         cause = None
         if with_entry is not None:
-            cause = "reachable in the frozen world only" if with_entry.endswith("(frozen only)") else "reachable"
+            cause = "reachable in the frozen world only" if "(frozen only)" in with_entry else "reachable"
         if with_entry is None:
             cause = "departure" if _reachable(_leg_problem(result, world, t, station, False), rng) else "destination"
         out.append({"t": t, "station": station, "found_by": with_entry, "cause": cause})
@@ -148,6 +158,18 @@ def check_left(result: MissionResult, rng: np.random.Generator) -> list[dict[str
         if event.get("event") == "no-way-on":
             out.append(_check_way_on(result, world, event, rng))
     return out
+
+
+def _after_hold(result: MissionResult, world: Any, t: float, where: tuple[float, np.ndarray, Entry | None] | None = None
+                ) -> tuple[float, np.ndarray, Entry] | None:
+    """``(t0, position, entry)`` after holding ``HOLD_STEP`` seconds from ``where`` (default: where
+    the vehicle was at ``t`` [s], the trajectory), its hull into the current as known then."""
+    if where is None:
+        pos, entry = _position_and_entry(result, t)
+        where = (t, pos, entry)
+    t0, pos, entry = where
+    held = hold_entry(world.snapshot(t, pos).current, t0 + HOLD_STEP, pos, HOLD_STEP, entry)
+    return None if held is None else (t0 + HOLD_STEP, pos, held)
 
 
 def _check_way_on(result: MissionResult, world: Any, event: dict[str, Any], rng: np.random.Generator
@@ -158,13 +180,18 @@ def _check_way_on(result: MissionResult, world: Any, event: dict[str, Any], rng:
     heading = float(event["heading"])
     at = (float(event["t_arrival"]), np.asarray(event["arrival"], dtype=float), Entry(heading, heading))
     found = None
-    for onward in event.get("onward", [result.network.goal]):
-        truth = _leg_problem(result, world, t, int(onward), True, frozen=False, at=at)
-        found = _reachable(_leg_problem(result, world, t, int(onward), True, at=at), rng, truth)
+    held = _after_hold(result, world, t, at)
+    for start, tail in ((at, ""), (held, " after a hold")):
+        for onward in event.get("onward", [result.network.goal]) if start is not None else []:
+            truth = _leg_problem(result, world, t, int(onward), True, frozen=False, at=start)
+            found = _reachable(_leg_problem(result, world, t, int(onward), True, at=start), rng, truth)
+            if found is not None:
+                found += tail
+                break
         if found is not None:
             break
-    cause = "no way on" if found is None else ("way on in the frozen world only" if found.endswith(
-        "(frozen only)") else "reachable")
+    cause = "no way on" if found is None else ("way on in the frozen world only" if "(frozen only)" in found
+                                               else "reachable")
     return {"t": t, "station": station, "found_by": found, "cause": cause, "event": "no-way-on"}
 
 
