@@ -468,8 +468,9 @@ class Mission:
         zero and its hull turns into the current (the turn's yaw rate flown and checked over the
         hold step, :meth:`FlightRecorder.record_hold`), which opens the upstream cone.  The
         plan from the hold, in the world as known now, is made first (not flown); only when it
-        is flyable, or breaks the limits by less, does the vehicle hold ``HOLD_STEP`` seconds
-        and plan again, keeping the better of the two.  Returns the plan and whether it held.
+        is flyable, or breaks the limits by less, and the hold and that plan fit the battery,
+        does the vehicle hold ``HOLD_STEP`` seconds and plan again, keeping the better of the
+        two.  Returns the plan and whether it held.
         """
         st = self.state
         entry = self.execution.flight.entry
@@ -482,7 +483,9 @@ class Mission:
         if st.remaining_time < HOLD_STEP + self.reserve or not self._can_wait_here(snap, HOLD_STEP):
             return path, False
         later = self.inner.preview(st, leg, target, self.goal, snap, HOLD_STEP, turned)
-        if not _better_way(later, path):
+        if not _better_way(later, path) or not HOLD_STEP + float(later.time) <= st.remaining_time:
+            # Not better, or it would spend the battery (a goal reached empty fails as surely as
+            # one reached outside the limits; a station's leg would be aborted for the goal).
             return path, False
         t0 = st.t
         self.execution.hold(HOLD_STEP)
