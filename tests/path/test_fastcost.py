@@ -96,7 +96,8 @@ def test_obstacle_table_is_a_tight_lower_bound():
     assert np.max(exact - lower) <= 0.5 * rate * table.step + 1e-6
 
 
-@pytest.mark.parametrize("variant", ["open", "land+obstacles", "entry+exit", "no limits", "crab", "steady"])
+@pytest.mark.parametrize("variant", ["open", "land+obstacles", "entry+exit", "no limits", "crab", "steady",
+                                     "moving obstacles", "pitch limit", "slow"])
 def test_de_hot_path_equals_the_full_evaluation(variant: str) -> None:
     # PathCost.__call__ (what DE calls) takes the kernels' buffers directly; it must give
     # exactly what the full evaluation gives, in every configuration of the leg.
@@ -116,6 +117,16 @@ def test_de_hot_path_equals_the_full_evaluation(variant: str) -> None:
         kw.update(limits=VehicleLimits(surge_max=2.0, sway_max=0.5, yaw_rate_max=0.3, body_frame="crab"))
     elif variant == "steady":
         kw.update(current=LambOseenVortex(3000, 2000, 400, 2000) + UniformCurrent(0.2, 0.1))
+    elif variant == "moving obstacles":  # the fused kernel reads the obstacle table (widened on demand)
+        from uuvplan.env.obstacles import ObstacleUnion, PredictedObstacles
+
+        moving = PredictedObstacles(600.0, [2000.0, 4000.0], [1000.0, 3000.0], [0.3, -0.2], [0.1, -0.4],
+                                    [0.2, 0.0], [0.0, 0.1], [60.0, 90.0], 0.3, 600.0, 0.5)
+        kw.update(land=land, obstacles=ObstacleUnion((moving, obs)), entry=Entry(1.0, 1.0, 0.0, 3.0))
+    elif variant == "pitch limit":
+        kw.update(limits=VehicleLimits(pitch_max=0.2), entry=Entry(0.5, 0.5, 0.0, 3.0))
+    elif variant == "slow":  # a through-water speed below the current: the tables must widen
+        kw.update(speed=0.6)
     p = LegProblem([500, 500, 0], [5500, 3500, 10], t0=600.0, **kw)
     sp, x = population(p, pop=25, seed=4)
     cost = PathCost(p, sp)

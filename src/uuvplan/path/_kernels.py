@@ -92,6 +92,42 @@ def body_velocity(tx: float, ty: float, tz: float, cu: float, cv: float, speed: 
 
 
 @numba.njit(cache=True, nogil=True)
+def cost_velocity(tx: float, ty: float, tz: float, cu: float, cv: float, speed: float, surge_cap: float,
+                  crab: bool, with_pitch: bool) -> tuple[float, float, float, float, float, bool]:
+    """What the path cost reads of :func:`body_velocity`: ``(ground_speed, surge, sway, heading,
+    pitch, holdable)``, the same numbers; the pitch (an ``atan2``) only ``with_pitch``, else 0."""
+    cp = cu * tx + cv * ty
+    c2 = max(cu * cu + cv * cv - cp * cp, 0.0)
+    vmax = speed
+    if crab and surge_cap > 0.0:
+        vmax = min(speed, surge_cap)
+    disc = vmax * vmax - c2
+    q = math.sqrt(max(disc, 0.0))
+    if not crab and surge_cap > 0.0:
+        q = min(q, surge_cap)
+    s = cp + q
+    holdable = disc > 0.0 and s > 0.0
+    pitch = 0.0
+    if crab:
+        wx = s * tx - cu
+        wy = s * ty - cv
+        if with_pitch:
+            wz = s * tz
+            pitch = math.atan2(-wz, math.sqrt(wx * wx + wy * wy))
+        return s, math.sqrt(q * q + c2), 0.0, math.atan2(wy, wx), pitch, holdable
+    th = math.sqrt(tx * tx + ty * ty)
+    if th > 1e-12:
+        heading = math.atan2(ty, tx)
+        sway = (cu * ty - cv * tx) / th
+    else:
+        heading = 0.0
+        sway = -cv
+    if with_pitch:
+        pitch = math.atan2(-tz, th)
+    return s, q, sway, heading, pitch, holdable
+
+
+@numba.njit(cache=True, nogil=True)
 def body_kernel(tx: FloatArray, ty: FloatArray, tz: FloatArray, cu: FloatArray, cv: FloatArray, speed: float,
                  surge_cap: float, crab: bool, out: FloatArray, ok: BoolArray) -> None:
     for i in range(tx.size):
@@ -149,6 +185,9 @@ def current_at(t: float, x: float, y: float, k0: int, knot: float, cx: FloatArra
         l2 = rad * rad
         if r2 > 40.0 * l2:
             factor = 1.0 / r2  # exp(-40) < 5e-18: the core term is below round-off
+        elif r2 >= l2:
+            # 1 - exp(-x) loses under a bit for x >= 1 (exp(-x) <= 1/e) and exp is twice as fast
+            factor = (1.0 - math.exp(-r2 / l2)) / r2
         elif r2 > 1e-12 * l2:
             factor = -math.expm1(-r2 / l2) / r2
         else:
@@ -403,3 +442,247 @@ def climb_profile_kernel(pts: FloatArray, cap: FloatArray, slope: float, out: Fl
         up[n - 1] = z1
         for k in range(n):
             out[p, k] = up[k]
+
+
+@numba.njit(cache=True, nogil=True)
+def population_cost(pts: FloatArray, t0: float, speed: float, cap: float, crab: bool, k0: int, knot: float,
+                    cx: FloatArray, cy: FloatArray, lrel: FloatArray, peak: FloatArray, radius: FloatArray,
+                    strength: FloatArray, u0: float, v0: float, n_iter: int,
+                    has_obs: bool, o_t0: float, o_step: float, ocx: FloatArray, ocy: FloatArray, orad: FloatArray,
+                    o_eps: float,
+                    dist: FloatArray, has_land: bool, area: FloatArray, origin: FloatArray, cell: FloatArray,
+                    lim: FloatArray, has_lim: bool, obs_rate: float, entry: FloatArray, has_entry: bool,
+                    exit_pen: FloatArray, weights: FloatArray, has_pitch: bool, t_ref: float,
+                    out: FloatArray, cost: FloatArray, info: FloatArray) -> int:
+    """:func:`march`, :func:`clearance_kernel`, :func:`penalty_kernel` and the eq. (15) sum in one pass.
+
+    Paths ``pts (P, n, 3)``; fills ``out (9, P)`` (rows as :func:`penalty_kernel`) and
+    ``cost (P,)``, the same numbers as the three kernels and
+    :meth:`uuvplan.path.cost.PathCost._combine` (the same operations in the same order),
+    without the per-segment arrays between them.  ``exit_pen (P,)`` is the ``exit``
+    penalty; ``weights`` = (flag, collision, surge, sway, yaw_rate, infeasible, land,
+    obstacle, exit, pitch); ``has_pitch``: the pitch penalty is a term (a vehicle with a
+    pitch limit).  The obstacle table (``o_*``, as :class:`~uuvplan.path.cost.ObstacleTable`)
+    is read only when ``has_obs``.
+
+    Returns 0, or 1 when a time left the current's table (and every time is finite), else 2
+    when a time left the obstacle table; ``info[0]`` is the latest finite sample time (``t0``
+    when none), ``info[1]`` 1.0 when every time is finite.
+    """
+    npath, n = pts.shape[0], pts.shape[1]
+    ny, nx = dist.shape
+    nk, nob = ocx.shape
+    floor = SPEED_FLOOR_FRACTION * speed
+    inside = True
+    obs_ok = True
+    all_finite = True
+    t_latest = -math.inf
+    ds_a = np.empty(n)
+    dt_a = np.empty(n)
+    times = np.empty(n)
+    feas = np.empty(n, dtype=np.bool_)
+    clear = np.empty(n)
+    for p in range(npath):
+        # --- the march (as `march`), with the kinematic excesses (as `penalty_kernel`)
+        t = t0
+        times[0] = t0
+        s_prev = speed
+        tx, ty, tz = 1.0, 0.0, 0.0
+        e_surge = e_sway = e_yaw = e_inf = e_land = e_obs = e_pitch = 0.0
+        psi_prev = 0.0
+        psi_first = 0.0
+        for k in range(n - 1):
+            ds, ux, uy, uz = segment(pts, p, k)
+            if ds > MIN_SEGMENT:
+                tx, ty, tz = ux, uy, uz
+            elif k == 0:
+                for j in range(1, n - 1):
+                    el, ux, uy, uz = segment(pts, p, j)
+                    if el > MIN_SEGMENT:
+                        tx, ty, tz = ux, uy, uz
+                        break
+            mx = 0.5 * (pts[p, k, 0] + pts[p, k + 1, 0])
+            my = 0.5 * (pts[p, k, 1] + pts[p, k + 1, 1])
+            s = s_prev
+            surge = sway = psi = theta = 0.0
+            held = False
+            for _ in range(n_iter):
+                tm = t + 0.5 * ds / max(s, floor)
+                cu, cv, ok = current_at(tm, mx, my, k0, knot, cx, cy, lrel, peak, radius, strength, u0, v0)
+                if not ok:
+                    inside = False
+                s, surge, sway, psi, theta, held = cost_velocity(tx, ty, tz, cu, cv, speed, cap, crab, has_pitch)
+            dt = ds / max(s, floor)
+            t += dt
+            times[k + 1] = t
+            s_prev = s
+            ds_a[k] = ds
+            dt_a[k] = dt
+            feas[k] = held
+            if has_lim:
+                e_surge += max(surge - lim[0] - LIMIT_TOL, 0.0) * dt
+                e_sway += max(abs(sway) - lim[1] - LIMIT_TOL, 0.0) * dt
+                if has_pitch:
+                    e_pitch += max(abs(theta) - lim[3] - LIMIT_TOL, 0.0) * dt
+                if k > 0:
+                    tau = 0.5 * (dt_a[k - 1] + dt)
+                    yr = turn_rate(psi_prev, psi, dt_a[k - 1], dt)
+                    e_yaw += max(abs(yr) - lim[2] - LIMIT_TOL, 0.0) * tau
+                elif has_entry:
+                    psi_first = psi
+            psi_prev = psi
+        if has_lim and has_entry and n >= 2:
+            tau = 0.5 * (entry[1] + dt_a[0])
+            yr = turn_rate(entry[0], psi_first, entry[1], dt_a[0])
+            e_yaw += max(abs(yr) - lim[2] - LIMIT_TOL, 0.0) * tau
+        for k in range(n):
+            tk = times[k]
+            if math.isfinite(tk):
+                if tk > t_latest:
+                    t_latest = tk
+            else:
+                all_finite = False
+        # --- the obstacle clearance lower bound (as `clearance_kernel`)
+        if has_obs:
+            for k in range(n):
+                sk = (times[k] - o_t0) / o_step
+                if not (sk >= 0.0):
+                    sk = 0.0
+                j = math.floor(sk)
+                if j >= nk - 1:
+                    obs_ok = False
+                    j = nk - 2
+                    sk = float(nk - 1)
+                w = sk - j
+                x = pts[p, k, 0]
+                y = pts[p, k, 1]
+                best = math.inf
+                for o in range(nob):
+                    ox = ocx[j, o] + w * (ocx[j + 1, o] - ocx[j, o])
+                    oy = ocy[j, o] + w * (ocy[j + 1, o] - ocy[j, o])
+                    orr = orad[j, o] + w * (orad[j + 1, o] - orad[j, o])
+                    d = math.sqrt((x - ox) * (x - ox) + (y - oy) * (y - oy)) - orr
+                    if d < best:
+                        best = d
+                clear[k] = best - o_eps
+        # --- land, obstacles and holding (as `penalty_kernel`)
+        t_tot = times[n - 1] - times[0]
+        length = 0.0
+        for k in range(n - 1):
+            length += ds_a[k]
+        safe_t = max(t_tot, 1e-9)
+        safe_l = max(length, 1e-9)
+        dl_prev = 0.0
+        cur_prev = 0.0
+        for k in range(n):
+            x = pts[p, k, 0]
+            y = pts[p, k, 1]
+            edge = min(min(x - area[0], area[2] - x), min(y - area[1], area[3] - y))
+            if has_land:
+                col = math.floor((x - origin[0]) / cell[0])
+                row = math.floor((y - origin[1]) / cell[1])
+                if col >= 0 and col < nx and row >= 0 and row < ny:
+                    dl = dist[int(row), int(col)]
+                else:
+                    dl = -1.0
+                dl = min(dl, edge)
+            else:
+                dl = edge
+            if n >= 3:
+                j = min(max(k, 1), n - 2)
+                ax = pts[p, j - 1, 0] - 2.0 * pts[p, j, 0] + pts[p, j + 1, 0]
+                ay = pts[p, j - 1, 1] - 2.0 * pts[p, j, 1] + pts[p, j + 1, 1]
+                cur = math.sqrt(ax * ax + ay * ay) / 4.0
+            else:
+                cur = 0.0
+            if k > 0:
+                seg = k - 1
+                need = ds_a[seg] + 2.0 * max(cur_prev, cur)
+                if dl_prev + dl <= need:
+                    e_land += ds_a[seg]
+                if not (dl_prev > 0.0 and dl > 0.0):
+                    e_land += ds_a[seg]
+                if has_obs:
+                    c0 = clear[seg]
+                    c1 = clear[seg + 1]
+                    if c0 + c1 <= need + obs_rate * dt_a[seg]:
+                        e_obs += ds_a[seg]
+                    if c0 < 0.0 or c1 < 0.0:
+                        e_obs += ds_a[seg]
+                if not feas[seg]:
+                    e_inf += ds_a[seg]
+            dl_prev = dl
+            cur_prev = cur
+        pen_surge = e_surge / safe_t
+        pen_sway = e_sway / safe_t
+        pen_yaw = e_yaw / safe_t
+        pen_inf = e_inf / safe_l
+        pen_land = e_land / safe_l
+        pen_obs = e_obs / safe_l
+        pen_pitch = e_pitch / safe_t
+        out[0, p] = t_tot
+        out[1, p] = length
+        out[2, p] = pen_surge
+        out[3, p] = pen_sway
+        out[4, p] = pen_yaw
+        out[5, p] = pen_inf
+        out[6, p] = pen_land
+        out[7, p] = pen_obs
+        out[8, p] = pen_pitch
+        # --- eq. (15), term by term in PathCost._combine's order
+        pen_exit = exit_pen[p]
+        graded = 0.0 + weights[2] * pen_surge
+        graded = graded + weights[3] * pen_sway
+        graded = graded + weights[4] * pen_yaw
+        graded = graded + weights[5] * pen_inf
+        graded = graded + weights[6] * pen_land
+        graded = graded + weights[7] * pen_obs
+        graded = graded + weights[8] * pen_exit
+        flag = (pen_surge > 0 or pen_sway > 0 or pen_yaw > 0 or pen_inf > 0 or pen_land > 0 or pen_obs > 0
+                or pen_exit > 0)
+        if has_pitch:
+            graded = graded + weights[9] * pen_pitch
+            flag = flag or pen_pitch > 0
+        hit = pen_land > 0 or pen_obs > 0
+        f_flag = 1.0 if flag else 0.0
+        f_hit = 1.0 if hit else 0.0
+        cost[p] = t_tot + t_ref * (weights[0] * f_flag + weights[1] * f_hit + graded)
+    info[0] = t_latest if t_latest > -math.inf else t0
+    info[1] = 1.0 if all_finite else 0.0
+    if not inside and all_finite:
+        return 1
+    if has_obs and not obs_ok:
+        return 2
+    return 0
+
+
+@numba.njit(cache=True, nogil=True)
+def spline_samples(x: FloatArray, start: FloatArray, e_along: FloatArray, e_cross: FloatArray, leg_length: float,
+                   goal_z: float, basis: FloatArray, first: NDArray[np.intp], last: NDArray[np.intp],
+                   fixed: FloatArray, out: FloatArray) -> None:
+    """Samples ``out (P, n, 3)`` of a leg's spline for decision vectors ``x (P, 2 m)``
+    (:meth:`uuvplan.path.bspline.LegSpline.samples`): the interior control points from the
+    leg-frame coordinates, then ``basis (n, m)`` times them plus ``fixed (n, 3)``, each row
+    summed over its non-zero columns ``first[i] .. last[i] - 1`` only (a cubic row has four)."""
+    npop = x.shape[0]
+    m = x.shape[1] // 2
+    n = basis.shape[0]
+    cp = np.empty((m, 3))
+    for p in range(npop):
+        for j in range(m):
+            a = x[p, 2 * j]
+            c = x[p, 2 * j + 1]
+            cp[j, 0] = start[0] + a * e_along[0] + c * e_cross[0]
+            cp[j, 1] = start[1] + a * e_along[1] + c * e_cross[1]
+            frac = min(max(a / leg_length, 0.0), 1.0) if leg_length > 0.0 else 0.0
+            cp[j, 2] = start[2] + frac * (goal_z - start[2])
+        for i in range(n):
+            ax = ay = az = 0.0
+            for j in range(first[i], last[i]):
+                b = basis[i, j]
+                ax += b * cp[j, 0]
+                ay += b * cp[j, 1]
+                az += b * cp[j, 2]
+            out[p, i, 0] = ax + fixed[i, 0]
+            out[p, i, 1] = ay + fixed[i, 1]
+            out[p, i, 2] = az + fixed[i, 2]

@@ -31,6 +31,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import BSpline
 
+from ._kernels import spline_samples
+
 FloatArray = NDArray[np.float64]
 
 
@@ -50,15 +52,30 @@ def clamped_basis(n_ctrl: int, n_samples: int | ArrayLike, degree: int = 3) -> F
     return BSpline.design_matrix(u, knots, k).toarray()
 
 
+#: Growth of the dense start spacing beyond :data:`DENSE_FLAT_LEADS` lead lengths: the spacing
+#: is ``dense + DENSE_GROWTH * (s - flat)`` at arc ``s``, until it reaches the uniform spacing.
+DENSE_GROWTH = 0.0
+#: Lead lengths from the start over which the dense spacing stays ``dense`` (the turn away
+#: from the entry direction), before it grows by :data:`DENSE_GROWTH`.
+DENSE_FLAT_LEADS = 3.0
+
+
 def sample_parameters(n_ctrl_total: int, n_samples: int, length: float, dense: float | None,
-                      degree: int = 3, dense_spans: int = 1) -> FloatArray:
+                      degree: int = 3, dense_spans: int = 1, growth: float = DENSE_GROWTH,
+                      flat: float = 0.0) -> FloatArray:
     """Spline parameters ``u`` of the samples: ``n_samples`` uniform, plus, with ``dense`` [m], the
     first ``dense_spans`` knot spans sampled about every ``dense`` metres of an estimated arc
-    ``length`` [m].
+    ``length`` [m] over the first ``flat`` metres, the spacing growing by ``growth`` per metre
+    of arc from there.
 
     Heading continuity puts the sharpest turn of a plan right after the start
     (the turn away from the entry direction); a turn-rate test on coarse samples
-    would under-rate it, so those spans get samples as fine as the final path's.
+    would under-rate it, so the start gets samples as fine as the final path's.
+    The turn's curvature is largest at the start and falls off within a few
+    lead lengths (40-150 m), so beyond ``flat`` (:class:`LegSpline`: three
+    lead lengths) the dense spacing grows with the distance (``growth``; 0:
+    ``dense`` over the whole spans) until it meets the uniform spacing, and the rest of the path is sampled evenly at about the
+    uniform spacing: on a 5 km leg about 30 dense samples instead of 250.
     """
     u = np.linspace(0.0, 1.0, n_samples)
     if dense is None:
@@ -66,8 +83,28 @@ def sample_parameters(n_ctrl_total: int, n_samples: int, length: float, dense: f
     k = min(degree, n_ctrl_total - 1)
     n_spans = max(n_ctrl_total - k, 1)
     u_end = min(dense_spans / n_spans, 1.0)
-    n_dense = int(np.clip(np.ceil(u_end * length / max(dense, 1e-3)), 2, 400))
-    merged = np.unique(np.concatenate([u, np.linspace(0.0, u_end, n_dense + 1)]))
+    dense = max(dense, 1e-3)
+    if growth > 0.0 and length > 0.0:
+        coarse = length / max(n_samples - 1, 1)
+        arc_end = u_end * length
+        steps = [0.0]
+        while True:
+            h = dense + growth * max(steps[-1] - flat, 0.0)
+            if steps[-1] >= arc_end or h >= coarse or len(steps) > 400:
+                break
+            steps.append(steps[-1] + h)
+        # The graded start, then even samples about `coarse` apart to the end (the uniform grid
+        # is not merged in: it would leave slivers between the two grids).
+        s_last = steps[-1]
+        m = max(int(np.ceil((length - s_last) / coarse - 1e-9)), 1)
+        tail = s_last + (length - s_last) * np.arange(1, m + 1) / m
+        out = np.concatenate([steps, tail]) / length
+        out[-1] = 1.0
+        return out
+    else:
+        n_dense = int(np.clip(np.ceil(u_end * length / dense), 2, 400))
+        grid = np.linspace(0.0, u_end, n_dense + 1)
+    merged = np.unique(np.concatenate([u, grid]))
     # Two grids meet at values one bit apart: a near-zero segment has no heading of its own.
     keep = np.concatenate([[True], np.diff(merged) > 1e-9])
     keep[-1] = True
@@ -124,11 +161,13 @@ class LegSpline:
         n_total = self.n_ctrl + 1 + n_fixed_front
         dense = self.dense_spacing if self.lead is not None else None
         spans = 1
+        flat = 0.0
         if self.lead is not None:
             e = np.asarray(self.lead, dtype=float)[:2] - s[:2]
             cos_turn = float(np.dot(e, d)) / max(float(np.linalg.norm(e)) * length, 1e-12)
             spans = 2 if cos_turn < 0.5 else 1
-        u = sample_parameters(n_total, self.n_samples, 1.4 * length, dense, self.degree, spans)
+            flat = DENSE_FLAT_LEADS * float(np.linalg.norm(e))
+        u = sample_parameters(n_total, self.n_samples, 1.4 * length, dense, self.degree, spans, flat=flat)
         object.__setattr__(self, "u", u)
         basis = clamped_basis(n_total, u, self.degree)
         object.__setattr__(self, "basis", basis)
@@ -138,7 +177,14 @@ class LegSpline:
             object.__setattr__(self, "lead", lead)
             fixed = fixed + np.outer(basis[:, 1], lead)
         object.__setattr__(self, "_fixed", fixed)
-        object.__setattr__(self, "_binner", np.ascontiguousarray(basis[:, n_fixed_front:-1]))
+        binner = np.ascontiguousarray(basis[:, n_fixed_front:-1])
+        object.__setattr__(self, "_binner", binner)
+        # The non-zero columns of each row (a cubic basis row has at most four), for the kernel.
+        nz = binner != 0.0
+        first = np.where(nz.any(axis=1), np.argmax(nz, axis=1), 0)
+        last = np.where(nz.any(axis=1), binner.shape[1] - np.argmax(nz[:, ::-1], axis=1), 0)
+        object.__setattr__(self, "_rows", (first.astype(np.intp), last.astype(np.intp)))
+        object.__setattr__(self, "_fixed_c", np.ascontiguousarray(fixed, dtype=float))
 
     @property
     def dim(self) -> int:
@@ -173,9 +219,18 @@ class LegSpline:
         return np.concatenate([*front, inner, g], axis=-2)
 
     def samples(self, x: ArrayLike) -> FloatArray:
-        """Path samples ``(..., n_samples, 3)`` [m]: one matmul for the whole population."""
-        inner = self.control_points(x)
-        return np.matmul(self._binner, inner) + self._fixed  # type: ignore[attr-defined]
+        """Path samples ``(..., n_samples, 3)`` [m]: one compiled pass for the whole population
+        (:func:`~uuvplan.path._kernels.spline_samples`)."""
+        xa = np.asarray(x, dtype=float)
+        if xa.shape[-1] != self.dim:
+            raise ValueError(f"decision vectors must have {self.dim} entries, got {xa.shape[-1]}")
+        lead = xa.shape[:-1]
+        flat = np.ascontiguousarray(xa.reshape(-1, self.dim))
+        out = np.empty((flat.shape[0], self._binner.shape[0], 3))  # type: ignore[attr-defined]
+        first, last = self._rows  # type: ignore[attr-defined]
+        spline_samples(flat, self.start, self._ea, self._ec, float(self.leg_length),  # type: ignore[attr-defined]
+                       float(self.goal[2]), self._binner, first, last, self._fixed_c, out)  # type: ignore[attr-defined]
+        return out.reshape((*lead, out.shape[1], 3))
 
     def encode(self, points: ArrayLike) -> FloatArray:
         """Leg-frame coordinates ``(..., 2 k)`` of points ``(..., k, >=2)`` (inverse of the decoding)."""

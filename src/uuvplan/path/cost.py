@@ -65,10 +65,10 @@ from numpy.typing import NDArray
 
 from uuvplan.env.landmask import LandMask
 
-from ._kernels import LIMIT_TOL, clearance_kernel, penalty_kernel
+from ._kernels import LIMIT_TOL, clearance_kernel, penalty_kernel, population_cost
 from .bspline import LegSpline
 from .fastmotion import FastMotion, supports
-from .kinematics import Motion, climb_limited, segment_motion, turn_durations, turn_rates
+from .kinematics import Motion, climb_limited, frame_of, segment_motion, turn_durations, turn_rates
 from .problem import LegProblem
 
 FloatArray = NDArray[np.float64]
@@ -76,6 +76,8 @@ FloatArray = NDArray[np.float64]
 PENALTY_KEYS = ("surge", "sway", "yaw_rate", "infeasible", "land", "obstacle", "exit", "pitch")
 #: The penalties of the compiled :func:`~uuvplan.path._kernels.penalty_kernel` (rows 2-7 of its output).
 _KERNEL_KEYS = PENALTY_KEYS[:6]
+#: A table of no obstacles for :func:`~uuvplan.path._kernels.population_cost` (never read).
+_NO_TABLE = np.zeros((2, 1))
 
 
 
@@ -476,6 +478,7 @@ class PathCost:
     _obstacle_rate: float = field(default=0.0, init=False, repr=False)
     _obstacles: ObstacleTable | None = field(default=None, init=False, repr=False)
     _consts: _KernelConstants | None = field(default=None, init=False, repr=False)
+    _weights: FloatArray = field(default_factory=lambda: np.zeros(10), init=False, repr=False)
 
     def __post_init__(self) -> None:
         self._obstacle_rate = obstacle_rate(self.problem, 4.0 * self.t_ref)
@@ -485,6 +488,9 @@ class PathCost:
             self._fast = FastMotion(self.problem.current, self.problem.t0, 3.0 * self.t_ref)
         if self.fast:
             self._consts = _KernelConstants.of(self.problem, self.tighten)
+        w = self.weights
+        self._weights = np.array([w.flag, w.collision, w.surge, w.sway, w.yaw_rate, w.infeasible, w.land,
+                                  w.obstacle, w.exit, w.pitch], dtype=float)
 
     @property
     def t_ref(self) -> float:
@@ -535,15 +541,51 @@ class PathCost:
         xa = np.asarray(x, dtype=float)
         if self._fast is None or self._consts is None or xa.ndim != 2 or self.spline.n_samples < 2:
             return self.evaluate(xa).cost
-        # The DE hot path: what evaluate computes, straight from the kernels' buffers (no Motion,
-        # no per-call reshapes); the same numbers bit for bit.
-        p = self.problem
+        # The DE hot path: what evaluate computes, in one compiled pass per population
+        # (_kernels.population_cost: the march, the clearance, the penalties and eq. 15 without
+        # the per-segment arrays between them); the same numbers bit for bit.
         pts = np.ascontiguousarray(self._depths(self.spline.samples(xa)))
-        seg, feas, times = self._fast.march(pts, p.speed, p.limits)
-        out = _kernel_penalties(p, pts, seg[0], seg[1], times, seg[4], seg[5], seg[7], seg[8], feas, self._consts,
-                                self._obstacle_rate, self._obstacles)
-        pen = {k: out[2 + i] for i, k in enumerate(_KERNEL_KEYS)}
-        pen["exit"] = exit_penalty(p, pts)
-        if self._consts.has_pitch:
-            pen["pitch"] = out[8]
-        return self._combine(out[0], pen)
+        return self.fused_cost(pts)[0]
+
+    def fused_cost(self, pts: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Cost ``(P,)`` and the rows ``(9, P)`` of :func:`~uuvplan.path._kernels.penalty_kernel`
+        (time, length, penalties) of contiguous paths ``pts (P, n, 3)`` by
+        :func:`~uuvplan.path._kernels.population_cost` (fast vortex march only; counts the
+        evaluations).  The current's and the obstacles' tables are widened as
+        :meth:`FastMotion.march <uuvplan.path.fastmotion.FastMotion.march>` and
+        :meth:`ObstacleTable.clearance` widen them."""
+        p = self.problem
+        fm, c, ot = self._fast, self._consts, self._obstacles
+        assert fm is not None and c is not None
+        npath = pts.shape[0]
+        exit_pen = np.ascontiguousarray(exit_penalty(p, pts), dtype=float).reshape(npath)
+        cap, crab = frame_of(p.limits)
+        has_obs = p.obstacles.count > 0 and ot is not None
+        out = np.empty((9, npath))
+        cost = np.empty(npath)
+        info = np.empty(2)
+        while True:
+            tb = fm.table
+            if has_obs:
+                assert ot is not None
+                obs = (ot.t0, ot.step, ot.cx, ot.cy, ot.r, ot.eps)
+            else:
+                obs = (0.0, 1.0, _NO_TABLE, _NO_TABLE, _NO_TABLE, 0.0)
+            status = population_cost(
+                pts, fm.t0, float(p.speed), cap, crab, tb.k0, tb.knot, tb.cx, tb.cy, tb.lrel, tb.peak, tb.radius,
+                tb.strength, tb.u0, tb.v0, fm.n_iter, has_obs, *obs, c.dist, c.has_land, c.area, c.origin,
+                c.cell, c.lims, c.has_lim, float(self._obstacle_rate), c.entry, c.has_entry, exit_pen,
+                self._weights, c.has_pitch, float(self.t_ref), out, cost, info)
+            if status == 1:  # a slow path ran past the current's table: widen it, redo
+                fm._build(max(2.0 * fm.horizon, 1.2 * (float(info[0]) - fm.t0)))
+                continue
+            if status == 2:  # past the obstacles' table
+                assert ot is not None
+                need = float(info[0]) - ot.t0
+                if need > 1e7:  # hopeless paths (floor speed): the last tabulated circles
+                    break
+                ot._build(max(2.0 * ot.horizon, 1.2 * need))
+                continue
+            break
+        self.n_evaluations += npath
+        return cost, out
