@@ -30,6 +30,7 @@ def test_the_vehicle_holds_until_the_first_block_ends(small_scenario, fast):
     # At most goal_wait (600 s) at a time, until the block ends; then a station is flown, not the goal.
     assert [round(e["duration"]) for e in waits] == [600, 300]
     assert leg is not None and leg.t_start == 900.0 and leg.to_station != mission.goal
+    assert "held station 2 times (900 s)" in mission.result().summary()
 
 
 def test_no_wait_the_battery_cannot_afford(small_scenario, fast):

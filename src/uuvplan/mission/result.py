@@ -440,11 +440,14 @@ class MissionResult:
             status += (f" (FLAGGED: {100 * self.unused_battery_fraction:.0f} % of the battery "
                        "unused with stations left)")
         route = "-".join(str(s + 1) for s in self.visited_stations)
+        waits = [float(e.get("duration", 0.0)) for e in self.events if e.get("event") == "wait"]
+        held = (f"held station {len(waits)} time{'s' if len(waits) != 1 else ''} ({sum(waits):,.0f} s), "
+                if waits else "")
         return (
             f"{status}: visited {len(self.visits)} stations ({route}), value {self.total_value:g}, "
             f"{left} {self.residual_time:.0f} s of {self.budget:.0f} s "
             f"({100 * self.unused_battery_fraction:.0f} % unused), {self.left_summary()}, "
-            f"{self.n_global_replans} global re-plans, {self.n_local_refinements} local refinements, "
+            f"{self.n_global_replans} global re-plans, {self.n_local_refinements} local refinements, {held}"
             f"{len(self.collisions)} collisions, {len(self.violations)} limit violations, "
             f"planning CPU time {self.planning_cpu_time:.2f} s, run wall-clock time {self.wall_time:.2f} s"
         )
