@@ -511,6 +511,8 @@ class Mission:
         plans again).
         """
         st = self.state
+        if not (math.isfinite(self.options.goal_wait) and self.options.goal_wait > 0):
+            return False  # goal_wait = inf (or 0): the vehicle never holds station to wait
         snap = self.world.snapshot(st.t, st.position)
         alive = np.asarray(snap.alive, dtype=bool)
         positions = np.asarray(snap.positions, dtype=float)
@@ -523,9 +525,10 @@ class Mission:
         pts = np.vstack([st.position[None, :], positions[[s for _, s in waiting]], positions[self.goal][None, :]])
         travel = self.leg_times.matrix(pts, snap, st.t, goal_index=len(pts) - 1)
         for k, (until, station) in enumerate(waiting):
-            wait = min(until - st.t, float(self.options.goal_wait))  # then look again
-            need = (until - st.t) + float(travel[0, k + 1] + travel[k + 1, -1]) + self.reserve
-            if not (math.isfinite(wait) and wait >= HOLD_STEP and math.isfinite(need) and st.remaining_time >= need):
+            # At most goal_wait, then look again; at least one hold step (the block may end sooner).
+            wait = max(min(until - st.t, float(self.options.goal_wait)), HOLD_STEP)
+            need = max(until - st.t, wait) + float(travel[0, k + 1] + travel[k + 1, -1]) + self.reserve
+            if not (math.isfinite(wait) and math.isfinite(need) and st.remaining_time >= need):
                 continue
             if not self._can_wait_here(snap, wait):
                 return False

@@ -111,7 +111,8 @@ class MissionOptions:
         current may open a way), as long as it can hold in the current it
         knows and the battery still covers the best plan's time, corrected,
         plus the reserve after the wait; then it flies the best plan it has
-        (``inf``: never wait).
+        (``inf``: never wait).  Also the longest single hold while every open
+        station is blocked (``retry_after``).
     global_params, local_params : dict
         Extra planner parameters passed through to the planners.
     """
