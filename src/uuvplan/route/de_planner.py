@@ -30,7 +30,9 @@ stations) the moves are granular (neighbour lists, see
 filled by a randomised value / time greedy, a kick removes or adds at most
 :data:`KICK_MAX` stations, the kick budget and the acceptance tolerance
 shrink as ``GRANULAR_MIN / n``, there is no race, a shorter route of the same
-value resets the stall count and a warm-started re-plan searches from the
+value resets the stall count, every start's tour is shortened by an iterated
+2-opt / or-opt (``tour_start`` double bridges, :mod:`uuvplan.route.tour`)
+before the kicks, and a warm-started re-plan searches from the
 repaired previous plan alone (:func:`_repair`).
 Design after Kobeaga, Merino & Lozano (2018, EA4OP: add / drop / 2-opt)
 and the iterated local search of Vansteenwegen et al. (2009); see
@@ -122,6 +124,22 @@ class DELSParams:
         ``(KICK_KNEE / n) ** 0.5`` above :data:`KICK_KNEE` stations; a
         warm-started re-plan, which searches from the previous plan alone,
         keeps ``kicks * GRANULAR_MIN / n``.
+    tour_start : int
+        Large instances: iterations of the tour improvement
+        (:func:`uuvplan.route.tour._tour_ils`, a double bridge and the
+        granular 2-opt / or-opt) on every start route after its first local
+        search and on the best route at the end, the local search filling
+        the time it frees (a warm-started
+        re-plan: ``tour_start * GRANULAR_MIN / n`` on the repaired plan, which
+        was improved before).  0: none.
+    tour_kicks : int
+        Large instances: iterations of the tour improvement on every trial
+        route after its kick (each followed by the local search when the
+        tour got shorter).  0 (default): none; it costs about as much as the
+        kick itself per ~20 iterations (see ``docs/route.md``).
+    tour_seg : int
+        Longest segment (stations) a double bridge of the tour improvement
+        moves, >= 1.
     """
 
     de: DEParams = field(default_factory=lambda: DELS_DE_DEFAULTS)
@@ -135,13 +153,17 @@ class DELSParams:
     race_kicks: int = 50
     large_starts: int = 5
     large_scale: float = 0.5
+    tour_start: int = 2000
+    tour_kicks: int = 0
+    tour_seg: int = 30
 
     def __post_init__(self) -> None:
         if not isinstance(self.de, DEParams):
             raise UuvplanError(f"de must be DEParams, got {type(self.de).__name__}")
-        for name in ("starts", "kicks", "stall", "restart", "race", "race_kicks", "large_starts"):
+        for name in ("starts", "kicks", "stall", "restart", "race", "race_kicks", "large_starts",
+                     "tour_start", "tour_kicks", "tour_seg"):
             v = getattr(self, name)
-            low = 1 if name in ("starts", "stall", "restart", "large_starts") else 0
+            low = 1 if name in ("starts", "stall", "restart", "large_starts", "tour_seg") else 0
             if int(v) != v or v < low:
                 raise UuvplanError(f"{name} must be an integer >= {low}, got {v!r}")
         if not 0.0 < self.strength <= 1.0:
@@ -495,6 +517,7 @@ class MemeticSearch:
         out = np.full(self.cap, -1, dtype=np.int64)
         seed = int(rng.integers(1, 2**62))
         kicks, stall, restart, accept = params.kicks, params.stall, params.restart, params.accept
+        tour_start = params.tour_start if large else 0
         if large:
             # a kick on a long route costs O(n k) (the scans of the outside stations): the
             # kick budget shrinks as (128 / n) ** large_scale, and faster above KICK_KNEE
@@ -514,8 +537,10 @@ class MemeticSearch:
             knee = 1.0 if warm_ok else min(1.0, KICK_KNEE / n_ok) ** 0.5
             kicks = max(1, round(kicks * f ** (1.0 if warm_ok else params.large_scale) * knee))
             accept *= f
+            tour_start = round(tour_start * f) if warm_ok else tour_start
         if params.de.time_limit is not None and time.perf_counter() - self.t0 >= params.de.time_limit:
             kicks = 0
+            tour_start = 0
             race = False
         if race:
             starts, start_len, kicks = self._race(starts, start_len, warm_ok, kicks)
@@ -523,7 +548,9 @@ class MemeticSearch:
         nr, _, _, n_kicks = _ils(starts, start_len, self.allowed, s.tt, self.nb, s.values,
                                       budget, problem.start == problem.goal, self.ub, kicks,
                                       stall, restart, params.strength, self.kick_max,
-                                      acc, FILL_NOISE if large else 0.0, not large, seed, out)
+                                      acc, FILL_NOISE if large else 0.0, not large,
+                                      tour_start, params.tour_kicks if large else 0,
+                                      params.tour_seg, seed, out)
         self.n_kicks += n_kicks
         self.n_starts = len(start_len)
         self.ils_route = out[:nr].tolist()
@@ -552,7 +579,7 @@ class MemeticSearch:
             nr, t, v, n_k = _ils(starts[k:k + 1], start_len[k:k + 1], self.allowed, s.tt, self.nb,
                                  s.values, problem.budget, closed, self.ub, params.race_kicks,
                                  params.stall, params.restart, params.strength, self.kick_max,
-                                 acc[k:k + 1], 0.0, True, seed, out)
+                                 acc[k:k + 1], 0.0, True, 0, 0, params.tour_seg, seed, out)
             self.n_kicks += n_k
             found.append((v, t, out[:nr].tolist()))
         # the best distinct routes: most value, then least time, then the earlier start

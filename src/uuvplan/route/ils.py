@@ -34,6 +34,10 @@ Neighbourhoods, after the operators of the best orienteering heuristics:
   (:func:`uuvplan.route.moves._add_cached`); a move then costs O(k) per station instead of
   O(route length), which keeps a kick on a route of 500 stations in the
   milliseconds;
+* tour improvement on large instances (:mod:`uuvplan.route.tour`): the
+  order moves iterated by segment-local double bridges on every start
+  route (and optionally on every trial route), the time it frees filled
+  by the local search;
 * perturbation (iterated local search): remove a chain of consecutive
   stations (the "shake" of Vansteenwegen et al. 2009), remove random
   stations, add random outside stations regardless of the budget, or add
@@ -71,6 +75,7 @@ from .moves import (  # the neighbourhoods (order, selection) and their basics
     _tsp_opt,
     _value,
 )
+from .tour import _tour_ils
 
 __all__: list[str] = []
 
@@ -222,7 +227,8 @@ def _better(v, t, bv, bt):  # pragma: no cover
 
 @njit(cache=True)
 def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall_max,
-         restart, strength, kick_max, acc, fill, value_stall, seed, out):  # pragma: no cover
+         restart, strength, kick_max, acc, fill, value_stall, tour_start, tour_kicks, tour_seg,
+         seed, out):  # pragma: no cover
     """Parallel iterated local searches from the given start routes; best route into ``out``.
 
     Every start (row of ``routes``, ``lengths[s]`` entries, feasible) gets a
@@ -240,6 +246,13 @@ def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall
     ``restart`` kicks without improvement a start returns to its best
     route.  With ``value_stall`` only more value resets a start's stall
     count (a shorter route of the same value still becomes its best).
+    With a granular neighbourhood, ``tour_start`` > 0 and ``tour_kicks`` > 0
+    iterate the order moves (:func:`uuvplan.route.tour._tour_ils`, double
+    bridges of up to ``tour_seg`` stations): ``tour_start`` kicks on every
+    start route after its first local search and on the best route at the
+    end, ``tour_kicks`` on every trial route after its kick, each followed
+    by the local search when the tour got shorter (the time it frees takes
+    more stations).
     Returns (length, time, value, kicks).
     """
     n = tt.shape[0]
@@ -257,6 +270,8 @@ def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall
     for q in range(allowed.shape[0]):
         ok[allowed[q]] = True
     trial = np.empty(cap, dtype=np.int64)
+    save = np.empty(cap, dtype=np.int64)
+    gran = nb.shape[1] > 0
     inr_tr = np.zeros(n, dtype=np.bool_)
     cur = np.empty((ns, cap), dtype=np.int64)
     inr_cur = np.zeros((ns, n), dtype=np.bool_)
@@ -282,6 +297,12 @@ def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall
                          _time(cur[s], nr, tt), tabu, fill, state)
         nr, t = _local_search(cur[s], nr, inr_cur[s], allowed, tt, nb, pos, val, budget, fwd, bwd, buf,
                               tabu, state, False)
+        if gran and tour_start > 0:
+            t2 = _tour_ils(cur[s], nr, tt, fwd, bwd, buf, save, nb, inr_cur[s], pos, state,
+                           tour_start, tour_seg)
+            if t2 < t - _EPS * (1.0 + t):
+                nr, t = _local_search(cur[s], nr, inr_cur[s], allowed, tt, nb, pos, val, budget,
+                                      fwd, bwd, buf, tabu, state, True)
         v = _value(cur[s], nr, val, closed)
         cn[s], ct[s], cv[s] = nr, t, v
         ln[s], lt[s], lv[s] = nr, t, v
@@ -312,6 +333,12 @@ def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall
             if not tt_ <= budget:
                 stall[s] += 1
                 continue
+            if gran and tour_kicks > 0:
+                t2 = _tour_ils(trial, tn, tt, fwd, bwd, buf, save, nb, inr_tr, pos, state,
+                               tour_kicks, tour_seg)
+                if t2 < tt_ - _EPS * (1.0 + tt_):
+                    tn, tt_ = _local_search(trial, tn, inr_tr, allowed, tt, nb, pos, val, budget,
+                                            fwd, bwd, buf, tabu, state, True)
             tv = _value(trial, tn, val, closed)
             if _better(tv, tt_, lv[s], lt[s]):
                 if not value_stall or tv > lv[s] + _EPS * (1.0 + abs(lv[s])):
@@ -345,6 +372,23 @@ def _ils(routes, lengths, allowed, tt, nb, val, budget, closed, ub, iters, stall
                     inr_cur[s, cur[s, k]] = True
         if active == 0:
             break
+    if gran and tour_start > 0 and best_n > 0:
+        # the best route's tour once more (its last kicks ordered it locally only)
+        for k in range(n):
+            inr_tr[k] = False
+        for k in range(best_n):
+            trial[k] = out[k]
+            inr_tr[trial[k]] = True
+        t2 = _tour_ils(trial, best_n, tt, fwd, bwd, buf, save, nb, inr_tr, pos, state,
+                       tour_start, tour_seg)
+        if t2 < best_t - _EPS * (1.0 + best_t):
+            tn, tt_ = _local_search(trial, best_n, inr_tr, allowed, tt, nb, pos, val, budget,
+                                    fwd, bwd, buf, tabu, state, True)
+            tv = _value(trial, tn, val, closed)
+            if tt_ <= budget and _better(tv, tt_, best_v, best_t):
+                best_n, best_t, best_v = tn, tt_, tv
+                for k in range(tn):
+                    out[k] = trial[k]
     return best_n, best_t, best_v, total
 
 
