@@ -235,6 +235,13 @@ def test_spline_samples_have_no_repeated_points():
         for length in (300.0, 3000.0, 7000.0):
             u = sample_parameters(10, n, length, 10.0, dense_spans=2)
             assert u[0] == 0.0 and u[-1] == 1.0 and np.all(np.diff(u) > 1e-9)
+            # the graded start (off by default): the same, and 10 m steps over the flat part
+            for flat in (0.0, 300.0):
+                g = sample_parameters(10, n, length, 10.0, dense_spans=2, growth=0.05, flat=flat)
+                assert g[0] == 0.0 and g[-1] == 1.0 and np.all(np.diff(g) > 1e-9)
+                step = np.diff(g * length)
+                assert step[0] <= max(10.0, length / (n - 1)) + 1e-9
+                assert step.max() <= 1.01 * max(10.0, length / (n - 1)) + 10.0
 
 
 def test_graph_corners_are_judged_at_the_flown_resolution():

@@ -54,6 +54,9 @@ def clamped_basis(n_ctrl: int, n_samples: int | ArrayLike, degree: int = 3) -> F
 
 #: Growth of the dense start spacing beyond :data:`DENSE_FLAT_LEADS` lead lengths: the spacing
 #: is ``dense + DENSE_GROWTH * (s - flat)`` at arc ``s``, until it reaches the uniform spacing.
+#: 0 (default): ``dense`` over the whole spans.  0.05 marches 25-35 % fewer segments with plans
+#: as good, but changed the default missions beyond the 0.5 % of value issue 26 allows
+#: (docs/performance.md), so it is off.
 DENSE_GROWTH = 0.0
 #: Lead lengths from the start over which the dense spacing stays ``dense`` (the turn away
 #: from the entry direction), before it grows by :data:`DENSE_GROWTH`.
@@ -74,8 +77,9 @@ def sample_parameters(n_ctrl_total: int, n_samples: int, length: float, dense: f
     The turn's curvature is largest at the start and falls off within a few
     lead lengths (40-150 m), so beyond ``flat`` (:class:`LegSpline`: three
     lead lengths) the dense spacing grows with the distance (``growth``; 0:
-    ``dense`` over the whole spans) until it meets the uniform spacing, and the rest of the path is sampled evenly at about the
-    uniform spacing: on a 5 km leg about 30 dense samples instead of 250.
+    ``dense`` over the whole spans) until it meets the uniform spacing, and the
+    rest of the path is sampled evenly at about the uniform spacing (with
+    ``growth = 0.05``: on a 5 km leg about 80 dense samples instead of 250).
     """
     u = np.linspace(0.0, 1.0, n_samples)
     if dense is None:
