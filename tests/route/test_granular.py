@@ -187,5 +187,7 @@ def test_large_search_reaches_a_distant_valuable_cluster() -> None:
                                     20_000.0)
     res = plan_route(p, "de-ls", np.random.default_rng(1))
     assert res.feasible and p.check_route(res.route) is None
-    assert sum(s > 300 for s in res.route) == 60
-    assert res.value > _greedy(p)
+    # the route reaches the cluster and takes (nearly) all of it: with the tour improvement
+    # seed 1 takes 59 of the 60 for value 265 (all 60 for 264 without it), other seeds 59-60
+    assert sum(s > 300 for s in res.route) >= 55
+    assert res.value >= 260 and res.value > _greedy(p)

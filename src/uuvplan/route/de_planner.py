@@ -131,7 +131,9 @@ class DELSParams:
         search and on the best route at the end, the local search filling
         the time it frees (a warm-started
         re-plan: ``tour_start * GRANULAR_MIN / n`` on the repaired plan, which
-        was improved before).  0: none.
+        was improved before).  0: none.  The default holds the 1,000-station
+        scenario's first plan at its time (``benchmarks/scale_benchmark.py``,
+        seeds 1-3, CPU: 4.0 s before, 4.1 s with 1,000, 4.8 s with 2,000).
     tour_kicks : int
         Large instances: iterations of the tour improvement on every trial
         route after its kick (each followed by the local search when the
@@ -153,7 +155,7 @@ class DELSParams:
     race_kicks: int = 50
     large_starts: int = 5
     large_scale: float = 0.5
-    tour_start: int = 2000
+    tour_start: int = 1000
     tour_kicks: int = 0
     tour_seg: int = 30
 
