@@ -105,11 +105,17 @@ class LegTimeModel:
         self.learn = learn
         self.ratios: list[float] = []
         self.goal_ratio = 1.0
+        self._factor: tuple[tuple[Any, ...], float] | None = None
 
     @property
     def factor(self) -> float:
-        """The learned leg-time factor (see :func:`learned_factor`)."""
-        return learned_factor(self.ratios, self.quantile, self.learn)
+        """The learned leg-time factor (see :func:`learned_factor`; kept until the ratios or
+        the settings change: the mission asks for it hundreds of times, ``np.quantile``
+        takes 0.3 ms)."""
+        key = (self.quantile, self.learn, *self.ratios)
+        if self._factor is None or self._factor[0] != key:
+            self._factor = (key, learned_factor(self.ratios, self.quantile, self.learn))
+        return self._factor[1]
 
     def record_leg(self, actual: float, expected: float, plan_factor: float) -> None:
         """Learn from a reached leg: ``actual`` [s] against its ``expected`` time [s], which
