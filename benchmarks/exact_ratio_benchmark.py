@@ -6,8 +6,9 @@ stream, :func:`uuvplan.experiments.specs.run_spec`), makes the mission's first
 route problem (the initial network, with the planner's own leg-time estimates
 ``T_ij``, the battery less the reserve) and solves it with the exact
 branch-and-cut (``uuvplan.route`` method ``exact``).  It prints, per run, the
-mission's collected value, the exact optimum, their ratio, the unused battery
-and the stations left; then the mean and worst ratio.
+mission's collected value, the exact optimum, their ratio, the unused battery,
+the stations visited by the mission and by the optimum's route, and the
+stations left; then the mean and worst ratio and the lowest visited fractions.
 
 The ratio is a yardstick, not a bound: the mission re-plans in a changing
 world (stations die and drift, legs take longer than estimated, some stations
@@ -65,8 +66,9 @@ def main(argv: list[str] | None = None) -> int:
         if not (lo.isdigit() and (hi or lo).isdigit()):
             ap.error(f"--only {args.only}: give runs as N or LO-HI (1-based)")
         wanted = [i for i in wanted if int(lo) - 1 <= i <= int(hi or lo) - 1]
-    print(f"{'run':>4} {'n':>3} {'value':>6} {'exact':>6} {'ratio':>6} {'gap':>6} {'unused%':>7}  left")
-    ratios = []
+    print(f"{'run':>4} {'n':>3} {'value':>6} {'exact':>6} {'ratio':>6} {'gap':>6} {'unused%':>7} "
+          f"{'visited':>7} {'exact':>5}  left")
+    ratios, fractions = [], []
     for i in wanted:
         rec = records[i]
         problem, n = initial_problem(i, int(meta["seed"]), meta["params"])
@@ -77,11 +79,16 @@ def main(argv: list[str] | None = None) -> int:
         proved = f"{100 * exact.gap:.1f}%" if exact.gap is not None else "?"
         unused = rec.get("unused_battery")
         unused_s = f"{100 * unused:7.1f}" if isinstance(unused, int | float) else f"{'-':>7}"
-        print(f"{i + 1:>4} {n:>3} {rec['total_value']:6g} {opt:6g} {ratio:6.3f} {proved:>6} {unused_s}  "
-              f"{rec.get('left_summary', '')}", flush=True)
+        # Stations visited (start and goal included) by the mission and by the exact optimum's route.
+        visited = int(rec.get("visited_stations", 0))
+        fractions.append((visited / n, len(exact.route) / n))
+        print(f"{i + 1:>4} {n:>3} {rec['total_value']:6g} {opt:6g} {ratio:6.3f} {proved:>6} {unused_s} "
+              f"{visited:>7} {len(exact.route):>5}  {rec.get('left_summary', '')}", flush=True)
     if ratios:
         print(f"\nruns {len(ratios)}: mission value / exact optimum of the initial network: "
               f"mean {statistics.fmean(ratios):.3f}, worst {min(ratios):.3f}, best {max(ratios):.3f}")
+        print(f"lowest visited fraction: mission {min(f for f, _ in fractions):.2f}, "
+              f"exact optimum of the initial network {min(e for _, e in fractions):.2f}")
     return 0
 
 
