@@ -14,7 +14,7 @@ mission`` process; the water graph itself stays built in both modes), unless
 ``--keep-cache``.  One untimed mission first warms numba's cache and builds
 the graph.
 
-Prints per mission: verdict, value, visits, wall and process CPU seconds
+Prints per mission: verdict, value, visits, re-plans, flown violations and contacts, wall and process CPU seconds
 (CPU is steadier on a shared machine), and the water
 distances' calls, seconds inside, and Dijkstra sources; then per mode the
 median wall, the median water-distance seconds and counts, and whether the
@@ -99,18 +99,22 @@ def _fly(scenario: Any, seed: int, options: Any, mode: str, keep: bool) -> dict[
         land, _ = build_land(scenario, world_rng(scenario.seed).spawn(4)[0])
         waterways.clear_distance_cache(land)
     waterways.reset_distance_stats()
-    nd = gp.ndimage
-    if mode == "on+edt":
-        gp.ndimage = _SharedEdt()  # type: ignore[assignment]
+    # (the graph planner shares the mask's distance transform itself since it stopped importing
+    # scipy.ndimage: on+edt is then the same as on)
+    nd = getattr(gp, "ndimage", None)
+    if mode == "on+edt" and nd is not None:
+        gp.ndimage = _SharedEdt()  # type: ignore[attr-defined]
     try:
         t0, c0 = time.perf_counter(), time.process_time()
         r = run_mission(scenario, seed=seed, options=options)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
-        gp.ndimage = nd
+        if nd is not None:
+            gp.ndimage = nd  # type: ignore[attr-defined]
     st = waterways.distance_stats()
     return {
         "seed": seed, "mode": mode, "wall": wall, "cpu": cpu, "success": r.success, "value": r.total_value,
+        "violations": len(r.violations), "collisions": len(r.collisions),
         "visits": tuple(r.visited_stations), "replans": r.n_global_replans,
         "residual": r.residual_time, "wd_calls": int(st["calls"]), "wd_seconds": st["seconds"],
         "wd_sources": int(st["sources"]),
@@ -281,7 +285,8 @@ def main() -> None:
           f"seeds {args.first_seed}..{args.first_seed + args.seeds - 1}, cache between missions: "
           f"{'kept' if args.keep_cache else 'cleared'}")
     _fly(scenario, args.first_seed, options, "on", args.keep_cache)  # warm-up: numba, graph
-    header = (f"{'seed':>4} {'mode':>6} {'ok':>3} {'value':>6} {'visited':>7} {'replans':>7} {'wall s':>7} {'cpu s':>6} "
+    header = (f"{'seed':>4} {'mode':>6} {'ok':>3} {'value':>6} {'visited':>7} {'replans':>7} {'viol':>4} {'coll':>4} "
+              f"{'wall s':>7} {'cpu s':>6} "
               f"{'wd calls':>8} {'wd s':>6} {'dijkstra':>8}")
     print(header)
     print("-" * len(header))
@@ -292,7 +297,8 @@ def main() -> None:
             row = _fly(scenario, seed, options, mode, args.keep_cache)
             rows.append(row)
             print(f"{seed:>4} {mode:>6} {'yes' if row['success'] else 'NO':>3} "
-                  f"{row['value']:>6g} {len(row['visits']):>7} {row['replans']:>7} {row['wall']:>7.2f} {row['cpu']:>6.2f} "
+                  f"{row['value']:>6g} {len(row['visits']):>7} {row['replans']:>7} {row['violations']:>4} "
+                  f"{row['collisions']:>4} {row['wall']:>7.2f} {row['cpu']:>6.2f} "
                   f"{row['wd_calls']:>8} {row['wd_seconds']:>6.2f} {row['wd_sources']:>8}", flush=True)
     os.environ.pop(waterways.CACHE_ENV, None)
     print()
