@@ -15,7 +15,10 @@ rebuilds it: ``uuvplan.mission.rebuild.world_of``):
   mission's spacing and the full sway limit.
 
 A left station counts as *reachable* when any of them returns a plan that
-keeps every limit and stays off land (``uuvplan.mission.safety.flyable``).  The
+the mission may fly: one that keeps every limit (``uuvplan.mission.safety.flyable``),
+stays off land and meets no known obstacle within the look-ahead
+(``LegSafety.is_safe``; until 2026-12-24 the check ignored obstacles, and three
+"reachable" strong-current stations were reachable only through an obstacle).  The
 vehicle may also hold a step and turn into the current (the mission's own
 manoeuvre): the same searches from that hold count too.  The same searches
 without any heading (``entry = None``) tell whether the departure or the
@@ -49,7 +52,8 @@ from uuvplan.mission import MissionOptions, MissionResult, options_from_scenario
 from uuvplan.mission.execution import HOLD_STEP
 from uuvplan.mission.planners import path_params
 from uuvplan.mission.rebuild import world_of
-from uuvplan.mission.safety import flyable, frozen_leg, graph_reference, hold_entry
+from uuvplan.mission.safety import LegSafety, flyable, frozen_leg, graph_reference, hold_entry
+from uuvplan.mission.state import EventLog
 from uuvplan.path import LegProblem, evaluate_path, plan_path
 from uuvplan.path.graph_planner import GraphParams
 from uuvplan.path.heading_lattice import heading_lattice_path
@@ -98,20 +102,31 @@ def _leg_problem(result: MissionResult, world: Any, t: float, station: int, entr
     return frozen_leg(problem, sweep=False) if frozen else problem
 
 
+#: What the mission may fly: within the limits (``flyable``) and safe (no land, no contact with a
+#: known obstacle within the look-ahead: ``LegSafety.is_safe``, the mission's default options).
+_SAFETY = LegSafety(MissionOptions(), VehicleLimits(), None, EventLog())
+
+
+def _fit(plan: Any, problem: LegProblem) -> bool:
+    """Whether ``plan`` is one the mission may fly in ``problem``: flyable and safe."""
+    return bool(flyable(plan) and _SAFETY.is_safe(plan, problem))
+
+
 def _reachable(problem: LegProblem, rng: np.random.Generator, truth: LegProblem | None = None) -> str | None:
-    """The name of the first independent search that finds a flyable plan in the frozen
-    ``problem``, or None; with ``truth`` (the same leg in the time-varying world) the name
-    says whether that plan is flyable there too (``... (frozen only)`` otherwise)."""
+    """The name of the first independent search that finds a plan the mission may fly (within
+    the limits, off land, clear of the known obstacles) in the frozen ``problem``, or None;
+    with ``truth`` (the same leg in the time-varying world) the name says whether that plan
+    is one there too (``... (frozen only)`` otherwise)."""
     d = max(problem.distance, 1.0)
 
     def named(name: str, plan: Any) -> str:
-        if truth is None or flyable(evaluate_path(truth, plan.points, method=plan.method)):
+        if truth is None or _fit(evaluate_path(truth, plan.points, method=plan.method), truth):
             return name
         return name + " (frozen only)"
 
     try:
         found = heading_lattice_path(problem, spacing=max(d / 120.0, 10.0), sway_margin=1.0, max_nodes=60000)
-        if flyable(found):
+        if _fit(found, problem):
             return named("heading-lattice", found)
     except Exception:
         pass
@@ -126,7 +141,7 @@ def _reachable(problem: LegProblem, rng: np.random.Generator, truth: LegProblem 
             plan = plan_path(problem, method="de", rng=rng, params=big, warm_start=start)
         except Exception:
             continue
-        if flyable(plan):
+        if _fit(plan, problem):
             return named("de-large" + ("-warm" if start is not None else ""), plan)
     return None
 
