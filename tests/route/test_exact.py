@@ -38,7 +38,10 @@ def test_matches_brute_force(seed: int, sym: bool, closed: bool, frac: float, in
         brute_force: Callable[[RouteProblem], float]) -> None:
     p = problem(seed, 7, sym, closed, frac, integer)
     for warm in (True, False):  # with the de-ls cut-off and from scratch
-        r = plan_route(p, "exact", params=ExactParams(time_limit=30, warm_start=warm))
+        # The limit only caps the solve (milliseconds here); it is wide because the de-ls warm
+        # start's first call compiles the route kernels, which on a cold cache under load took
+        # most of a 30 s limit.
+        r = plan_route(p, "exact", params=ExactParams(time_limit=300, warm_start=warm))
         assert r.feasible and p.check_route(r.route) is None
         assert r.value == pytest.approx(brute_force(p), rel=1e-12)
         assert r.gap == 0.0 and r.message.startswith("optimal")
