@@ -59,6 +59,9 @@ PLANNER_RANGES: dict[str, tuple[str, float, float]] = {
     "race_kicks": ("int", 0, 1_000_000),
     "strength": ("float", 1e-6, 1.0),
     "accept": ("float", 0.0, 0.999),
+    "tour_start": ("int", 0, 1_000_000),
+    "tour_kicks": ("int", 0, 1_000_000),
+    "tour_seg": ("int", 1, 100_000),
 }
 #: Planner-table keys that are nested objects in Python and cannot be set from a file.
 PLANNER_OBJECTS = ("de", "weights")
