@@ -17,8 +17,9 @@ rebuilds it: ``uuvplan.mission.rebuild.world_of``):
 A left station counts as *reachable* when any of them returns a plan that
 the mission may fly: one that keeps every limit (``uuvplan.mission.safety.flyable``),
 stays off land and meets no known obstacle within the look-ahead
-(``LegSafety.is_safe``; until 2026-12-24 the check ignored obstacles, and three
-"reachable" strong-current stations were reachable only through an obstacle).  The
+(``LegSafety.is_safe``; until 2026-12-24 the check ignored obstacles, and the three
+"reachable" stations of that day's strong-current flights were reachable only
+through an obstacle).  The
 vehicle may also hold a step and turn into the current (the mission's own
 manoeuvre): the same searches from that hold count too.  The same searches
 without any heading (``entry = None``) tell whether the departure or the
