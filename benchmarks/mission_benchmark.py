@@ -15,8 +15,9 @@ and how many stations were left because no flyable path to them existed.
 Where the time goes: per mission the number of candidate paths the local
 planner evaluated (``paths k``, thousands: DE populations, polish batches,
 checks) and the seconds inside the compiled march through the current
-(``march s``; :class:`uuvplan.path.fastmotion.FastMotion`, counted by a
-wrapper in this script only).  The summary gives the march's cost per
+(``march s``; :class:`uuvplan.path.fastmotion.FastMotion` and the fused DE
+population cost ``PathCost.fused_cost``, which marches, tests clearance and sums
+the penalties in one pass; counted by wrappers in this script only).  The summary gives the march's cost per
 segment, the floor a mission's time rests on with the paper's DE budget.
 
 Usage::
@@ -32,7 +33,7 @@ import time
 from typing import Any
 
 from uuvplan.mission import MissionOptions, options_from_scenario, run_mission
-from uuvplan.path import fastmotion
+from uuvplan.path import cost, fastmotion
 from uuvplan.scenario import default_scenario, load_scenario
 
 #: Paper Table II means over 30 trials (its M +- SE row is shifted by a column; these are
@@ -41,25 +42,36 @@ PAPER = {"value": 40.5, "visited": 10.0, "replans": 4.1, "residual": 356.3, "cpu
 
 
 class _MarchMeter:
-    """Counts the paths and segments :meth:`FastMotion.march` marches, and the seconds it takes
-    (every population cost and every :meth:`FastMotion.motion` goes through it)."""
+    """Counts the paths and segments marched through the current, and the seconds it takes:
+    :meth:`FastMotion.march` (every :meth:`FastMotion.motion`) and the fused DE population
+    cost :meth:`PathCost.fused_cost` (march, clearance and penalties in one compiled pass)."""
 
     def __init__(self) -> None:
         self.paths = self.segments = 0
         self.seconds = 0.0
         self._march = fastmotion.FastMotion.march
+        self._fused = cost.PathCost.fused_cost
         meter = self
+
+        def counted(n_paths: int, n: int, t0: float) -> None:
+            meter.seconds += time.perf_counter() - t0
+            meter.paths += n_paths
+            meter.segments += n_paths * (n - 1)
 
         def march(fm: Any, paths: Any, speed: float, limits: Any) -> Any:
             t0 = time.perf_counter()
             out = meter._march(fm, paths, speed, limits)
-            meter.seconds += time.perf_counter() - t0
-            n_paths, n = paths.shape[0], paths.shape[1]
-            meter.paths += n_paths
-            meter.segments += n_paths * (n - 1)
+            counted(paths.shape[0], paths.shape[1], t0)
+            return out
+
+        def fused(pc: Any, pts: Any) -> Any:
+            t0 = time.perf_counter()
+            out = meter._fused(pc, pts)
+            counted(pts.shape[0], pts.shape[1], t0)
             return out
 
         fastmotion.FastMotion.march = march  # type: ignore[method-assign]
+        cost.PathCost.fused_cost = fused  # type: ignore[method-assign]
 
     def take(self) -> tuple[int, int, float]:
         """(paths, segments, seconds) since the last call."""
