@@ -70,8 +70,8 @@ class _MarchMeter:
             counted(pts.shape[0], pts.shape[1], t0)
             return out
 
-        fastmotion.FastMotion.march = march  # type: ignore[method-assign]
-        cost.PathCost.fused_cost = fused  # type: ignore[method-assign]
+        fastmotion.FastMotion.march = march  # type: ignore[method-assign,assignment]
+        cost.PathCost.fused_cost = fused  # type: ignore[method-assign,assignment]
 
     def take(self) -> tuple[int, int, float]:
         """(paths, segments, seconds) since the last call."""
