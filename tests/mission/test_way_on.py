@@ -100,7 +100,7 @@ def test_the_loop_turns_into_the_current_by_holding(small_scenario, fast):
     mission.execution.flight.entry = Entry(0.0, 0.0, 0.0, 10.0)  # flying east, downstream
     path = mission._local_plan(0, target, snap, "plan", "leg", None)
     assert not flyable(path)  # no turn under way joins the cones
-    turned, held = mission._turn_into_current(0, target, path)
+    turned, held = mission._turn_into_current(0, target, path, snap)
     assert held and flyable(turned)
     assert st.t == HOLD_STEP and mission.execution.flight.violations == []
     assert [e["reason"] for e in mission.events if e.get("event") == "wait"] == ["turn"]

@@ -326,7 +326,7 @@ class Mission:
         snap = self.world.snapshot(st.t, st.position)
         path = self._local_plan(leg_index, target, snap, "plan", "leg", None)
         if not flyable(path):
-            path, held = self._turn_into_current(leg_index, target, path)
+            path, held = self._turn_into_current(leg_index, target, path, snap)
             if held:
                 snap = self.world.snapshot(st.t, st.position)
         if target == self.goal and not flyable(path):
@@ -458,7 +458,7 @@ class Mission:
         return hold_entry(snap.current, st.t + duration, st.position, min(HOLD_STEP, duration),
                           self.execution.flight.entry)
 
-    def _turn_into_current(self, leg: int, target: int, path: PathResult) -> tuple[PathResult, bool]:
+    def _turn_into_current(self, leg: int, target: int, path: PathResult, snap: Any) -> tuple[PathResult, bool]:
         """No flyable plan with the heading the vehicle flies: slow to a hold and turn into the
         current, then plan again, where the plan from there is better.
 
@@ -470,11 +470,11 @@ class Mission:
         plan from the hold, in the world as known now, is made first (not flown); only when it
         is flyable, or breaks the limits by less, and the hold and that plan fit the battery,
         does the vehicle hold ``HOLD_STEP`` seconds and plan again, keeping the better of the
-        two.  Returns the plan and whether it held.
+        two.  ``snap`` is what the vehicle knows now (the leg's snapshot).  Returns the plan and
+        whether it held.
         """
         st = self.state
         entry = self.execution.flight.entry
-        snap = self.world.snapshot(st.t, st.position)
         turned = self._held(snap, HOLD_STEP)
         if entry is None or turned is None:
             return path, False
