@@ -94,8 +94,8 @@ def add_planner_options(p: argparse.ArgumentParser) -> None:
                    help="base-layer route planner (default: the scenario's, else de)")
     p.add_argument("--local", dest="local_method", choices=planner_names("path"), default=None,
                    help="inner-layer path planner (default: the scenario's, else de)")
-    p.add_argument("--estimate", dest="leg_time_estimate", choices=("distance", "land", "current"),
-                   default=None, help="leg-time estimate of the base layer (default: land)")
+    p.add_argument("--estimate", dest="leg_time_estimate", choices=("distance", "land", "current", "flyable"),
+                   default=None, help="leg-time estimate of the base layer (default: flyable)")
     p.add_argument("--concurrent", action="store_true",
                    help="run the base layer in a worker thread while a leg executes")
     p.add_argument("--charge-compute-time", action="store_true",

@@ -238,6 +238,34 @@ def _links(mask: LandMask, graph: _Graph, pts: FloatArray) -> tuple[NDArray[np.i
     return r, c, w
 
 
+def water_edges(mask: LandMask, points_xy: ArrayLike, resolution: float = 100.0
+                ) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.int64]]:
+    """The water graph at ``resolution`` [m] with the query points joined to it, as edges.
+
+    Returns ``(coords, a, b)``: node coordinates ``(graph.n + m, 2)`` [m] (the
+    query points last, snapped off land as :func:`water_distances` does) and
+    the undirected edges ``a[k] - b[k]``, every one a straight segment clear on
+    the fine mask (graph edges, point links, and clear point-to-point pairs).
+    Callers that weight edges by something other than length (the current-aware
+    leg-time estimate) build their own directed graph from them.
+    """
+    pts = _as_points(points_xy)
+    sx, sy = mask.nearest_water(pts[:, 0], pts[:, 1])
+    pts = np.column_stack([sx, sy])
+    graph = water_graph(mask, resolution)
+    base = graph.adjacency.tocoo()
+    upper = base.row < base.col
+    lr, lc, _ = _links(mask, graph, pts)
+    m = len(pts)
+    iu, ju = np.triu_indices(m, k=1)
+    if iu.size:
+        clear = ~mask._segments_touch_land(pts[iu, 0], pts[iu, 1], pts[ju, 0], pts[ju, 1])
+        iu, ju = iu[clear], ju[clear]
+    a = np.concatenate([base.row[upper], graph.n + lr, graph.n + iu]).astype(np.int64)
+    b = np.concatenate([base.col[upper], lc, graph.n + ju]).astype(np.int64)
+    return np.vstack([graph.coords, pts]), a, b
+
+
 def _augmented(mask: LandMask, graph: _Graph, pts: FloatArray) -> Any:
     """Graph plus one node per query point (indices ``graph.n + i``)."""
     from scipy.sparse import coo_matrix

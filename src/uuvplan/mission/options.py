@@ -7,7 +7,7 @@ from typing import Any
 
 from uuvplan.errors import ScenarioError
 
-LEG_TIME_ESTIMATES = ("distance", "land", "current")
+LEG_TIME_ESTIMATES = ("distance", "land", "current", "flyable")
 
 
 @dataclass(frozen=True)
@@ -22,8 +22,11 @@ class MissionOptions:
     leg_time_estimate : str
         How the base layer estimates leg times ``T_ij``: ``distance`` (paper
         eq. 8: straight 3-D distance / speed), ``land`` (shortest water-only
-        route around land / speed) or ``current`` (``land`` corrected by the
-        current along the straight leg at planning time).
+        route around land / speed), ``current`` (``land`` corrected by the
+        current along the straight leg at planning time) or ``flyable`` (the
+        default: the fastest route over water the vehicle can fly in the
+        current known at planning time, within its sway limit; see
+        :mod:`uuvplan.mission.estimates`).
     concurrent : bool
         Run the base layer in a worker thread while the vehicle executes a leg
         (paper Sec. III-C): it re-plans from the leg's target with the time the
@@ -119,7 +122,7 @@ class MissionOptions:
 
     global_method: str = "de"
     local_method: str = "de"
-    leg_time_estimate: str = "land"
+    leg_time_estimate: str = "flyable"
     concurrent: bool = False
     charge_compute_time: bool = False
     exact_reference: bool = False
