@@ -71,10 +71,13 @@ def _recheck(result: MissionResult, world, speed: float) -> dict[str, int]:
         own += step
         tt += step
     bad["time"] = int(np.sum(np.abs(own - dt) > 5e-3 * dt + 1e-3))
-    # Turn rate at every vertex, across plan junctions too.
+    # Turn rate at every vertex, across plan junctions too.  Where the vehicle held station
+    # between two segments (rows at one position: dropped above), it turned during the hold
+    # too: the turn is spread over the hold as well.
     psi = np.arctan2(tan[:, 1], tan[:, 0])
     dpsi = (np.diff(psi) + np.pi) % (2 * np.pi) - np.pi
-    rate = dpsi / (0.5 * (dt[:-1] + dt[1:]))
+    held = np.maximum(t0[1:] - (t0[:-1] + dt[:-1]), 0.0)
+    rate = dpsi / (0.5 * (dt[:-1] + dt[1:]) + held)
     bad["yaw_rate"] = int(np.sum(np.abs(rate) > lim["yaw_rate_max"] + YAW_SLACK))
     # Land along the segments, 1 m apart.
     n_sub = np.maximum(1, np.ceil(ds)).astype(int)
@@ -143,15 +146,12 @@ def test_default_missions_that_succeed_are_flyable(seed):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "its planner failure is gone (a station an obstacle covers: tests/mission/test_covered_station.py), "
-    "but since the unflown plans' own seed stream and the holds (2026-12-24) the flight after t = 11,287 s "
-    "differs and its goal leg is flown with one 3 s yaw-rate excess (0.65 against 0.30 rad/s): no wait "
-    "for a flyable way home is taken there (the preview after the wait is not better)"))
 def test_the_readme_graph_mission_is_flyable():
     # README: `uuvplan mission --seed 7 --global de-ls --local graph`.  Its goal leg once had no
     # flyable graph plan (the entry arc ran into an obstacle) and was flown through a kink; the
-    # goal leg now gets the DE run as a last resort.
+    # goal leg now gets the DE run as a last resort.  It was a strict xfail from 2026-12-24 (a 3 s
+    # yaw-rate excess on its goal leg) until the flyable leg-time estimate kept its route off
+    # the legs the current closes.
     from uuvplan.mission import MissionOptions
 
     result, mission = _fly(default_scenario(), 7, MissionOptions(global_method="de-ls", local_method="graph"))

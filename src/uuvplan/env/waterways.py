@@ -238,32 +238,43 @@ def _links(mask: LandMask, graph: _Graph, pts: FloatArray) -> tuple[NDArray[np.i
     return r, c, w
 
 
-def water_edges(mask: LandMask, points_xy: ArrayLike, resolution: float = 100.0
+def water_edges(mask: LandMask, points_xy: ArrayLike, resolution: float = 100.0, *,
+                grid: bool = True, pair_range: float | None = None
                 ) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.int64]]:
     """The water graph at ``resolution`` [m] with the query points joined to it, as edges.
 
     Returns ``(coords, a, b)``: node coordinates ``(graph.n + m, 2)`` [m] (the
     query points last, snapped off land as :func:`water_distances` does) and
     the undirected edges ``a[k] - b[k]``, every one a straight segment clear on
-    the fine mask (graph edges, point links, and clear point-to-point pairs).
-    Callers that weight edges by something other than length (the current-aware
-    leg-time estimate) build their own directed graph from them.
+    the fine mask: the graph's own edges (``grid=False`` leaves them out, for a
+    caller that keeps them), the point links, and the clear point-to-point
+    pairs (only those at most ``pair_range`` [m] apart when it is given: a
+    large network's far pairs go through the graph).  Callers that weight edges
+    by something other than length (the current-aware leg-time estimate) build
+    their own directed graph from them.
     """
     pts = _as_points(points_xy)
     sx, sy = mask.nearest_water(pts[:, 0], pts[:, 1])
     pts = np.column_stack([sx, sy])
     graph = water_graph(mask, resolution)
-    base = graph.adjacency.tocoo()
-    upper = base.row < base.col
     lr, lc, _ = _links(mask, graph, pts)
     m = len(pts)
     iu, ju = np.triu_indices(m, k=1)
+    if pair_range is not None and iu.size:
+        near = np.hypot(*(pts[iu] - pts[ju]).T) <= pair_range
+        iu, ju = iu[near], ju[near]
     if iu.size:
         clear = ~mask._segments_touch_land(pts[iu, 0], pts[iu, 1], pts[ju, 0], pts[ju, 1])
         iu, ju = iu[clear], ju[clear]
-    a = np.concatenate([base.row[upper], graph.n + lr, graph.n + iu]).astype(np.int64)
-    b = np.concatenate([base.col[upper], lc, graph.n + ju]).astype(np.int64)
-    return np.vstack([graph.coords, pts]), a, b
+    a = [graph.n + lr, graph.n + iu]
+    b = [lc, graph.n + ju]
+    if grid:
+        base = graph.adjacency.tocoo()
+        upper = base.row < base.col
+        a.insert(0, base.row[upper])
+        b.insert(0, base.col[upper])
+    return (np.vstack([graph.coords, pts]), np.concatenate(a).astype(np.int64),
+            np.concatenate(b).astype(np.int64))
 
 
 def _augmented(mask: LandMask, graph: _Graph, pts: FloatArray) -> Any:

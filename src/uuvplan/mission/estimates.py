@@ -43,6 +43,7 @@ asymmetric (``current``).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -64,6 +65,12 @@ FLOW_GRID = 200.0
 #: :data:`DIRECT_RANGE` graph spacings); the rest go through the graph (at most ~2.7 % longer).
 DIRECT_STATIONS = 120
 DIRECT_RANGE = 6.0
+#: The ``flyable`` estimate freezes the current at the planning time rounded to this [s]
+#: (the current's periods are hours: a vortex field's default ``time_scale`` is 2 h).
+FLOW_TIME_STEP = 300.0
+#: Timed grids, and answers, kept by a :class:`FlyableGraphCache`.
+FLOW_CACHE = 4
+FLOW_ANSWERS = 64
 
 
 def distance_times(positions: FloatArray, speed: float) -> FloatArray:
@@ -118,41 +125,26 @@ def current_times(
     return out
 
 
-def flyable_times(
-    positions: FloatArray,
-    speed: float,
-    land: LandMask,
-    current: CurrentField,
-    t: float,
-    limits: Any = None,
-    resolution: float = FLOW_GRID,
-) -> FloatArray:
-    """The ``flyable`` estimate [s] (module docstring) in the current frozen at ``t`` [s].
+@dataclass(frozen=True)
+class _Edges:
+    """Directed edges of the ``flyable`` estimate's graph, timed in a frozen current.
 
-    ``speed`` is the through-water speed [m/s]; ``limits`` (``VehicleLimits``)
-    gives the surge cap, the body frame and ``sway_max`` [m/s] (None: no
-    sway limit, only holdability).
+    ``src``, ``dst`` node indices, ``time`` [s] (only edges the vehicle can fly), ``tan``
+    their unit directions ``(k, 2)``.
     """
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import dijkstra
 
-    from uuvplan.env.waterways import water_edges
+    src: NDArray[np.int64]
+    dst: NDArray[np.int64]
+    time: FloatArray
+    tan: FloatArray
+
+
+def _timed_edges(coords: FloatArray, a: NDArray[np.int64], b: NDArray[np.int64], speed: float,
+                 current: CurrentField, t: float, limits: Any, resolution: float) -> _Edges:
+    """Both directions of the undirected edges ``a - b``, keeping those the vehicle can fly."""
     from uuvplan.path._kernels import SPEED_FLOOR_FRACTION
     from uuvplan.path.kinematics import body_motion
 
-    p = np.asarray(positions, dtype=float)
-    n = p.shape[0]
-    cruise = cruise_speed(speed, limits)
-    base = land_times(p, cruise, land)
-    if n < 2:
-        return base
-    coords, a, b = water_edges(land, p[:, :2], resolution)
-    n_nodes = len(coords) - n
-    if n > DIRECT_STATIONS:
-        direct = (a >= n_nodes) & (b >= n_nodes)
-        near = np.hypot(*(coords[a] - coords[b]).T) <= DIRECT_RANGE * resolution
-        keep = ~direct | near
-        a, b = a[keep], b[keep]
     src = np.concatenate([a, b])
     dst = np.concatenate([b, a])
     delta = coords[dst] - coords[src]
@@ -161,55 +153,221 @@ def flyable_times(
     # piece's midpoint: a long direct leg crosses more than one stream.
     pieces = np.maximum(1, np.ceil(length / resolution)).astype(np.int64)
     edge = np.repeat(np.arange(src.size), pieces)
-    first = np.concatenate([[0], np.cumsum(pieces)[:-1]])
+    first = np.cumsum(pieces) - pieces
     k = np.arange(edge.size) - np.repeat(first, pieces)
     frac = (k + 0.5) / pieces[edge]
     mid = coords[src][edge] + frac[:, None] * delta[edge]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        tan = np.where(length[:, None] > 0, delta / np.maximum(length, 1e-12)[:, None], 0.0)
+    tan = delta / np.maximum(length, 1e-12)[:, None]
     tangent = np.column_stack([tan[edge], np.zeros(edge.size)])
-    cu, cv = current.velocity(np.full(edge.size, float(t)), mid[:, 0], mid[:, 1])
-    ground, _, _, sway, _, _, _, held = body_motion(tangent, np.asarray(cu), np.asarray(cv), speed, limits)
+    cu, cv = current.velocity(float(t), mid[:, 0], mid[:, 1])
+    shape = (edge.size,)
+    ground, _, _, sway, _, _, _, held = body_motion(
+        tangent, np.broadcast_to(np.asarray(cu, dtype=float), shape), np.broadcast_to(np.asarray(cv, dtype=float), shape),
+        speed, limits)
     ok = held & (ground > SPEED_FLOOR_FRACTION * speed)
-    sway_max: float | None = getattr(limits, "sway_max", None)
+    sway_max = getattr(limits, "sway_max", None)
     if sway_max is not None:
         ok &= np.abs(sway) <= float(sway_max)
     piece_time = (length[edge] / pieces[edge]) / np.where(ok, ground, 1.0)
     edge_time = np.bincount(edge, weights=piece_time, minlength=src.size)
     edge_ok = np.bincount(edge, weights=(~ok).astype(float), minlength=src.size) == 0
-    src, dst, edge_time, tan = src[edge_ok], dst[edge_ok], edge_time[edge_ok], tan[edge_ok]
-    n_all = len(coords)
-    # A track-frame vehicle in a cross current above its sway limit may head only into two
-    # cones, along and against the current; turning from one into the other sweeps headings
-    # it cannot hold.  The graph's corners would hide that, so every node is split in two
-    # states, the cone the vehicle heads in there (0: with the current, 1: against it), and
-    # an edge joins the states its direction has at its two ends.  Where the current is
-    # within the sway limit any heading is holdable: the two states are joined at no cost.
-    node_u, node_v = current.velocity(np.full(n_all, float(t)), coords[:, 0], coords[:, 1])
-    node_c = np.column_stack([np.asarray(node_u, dtype=float), np.asarray(node_v, dtype=float)])
-    coned = (sway_max is not None and getattr(limits, "body_frame", "track") == "track")
-    strong = np.hypot(node_c[:, 0], node_c[:, 1]) > (float(sway_max) if coned else np.inf)
-    against_at_src = (np.einsum("ij,ij->i", tan, node_c[src]) < 0) & strong[src]
-    against_at_dst = (np.einsum("ij,ij->i", tan, node_c[dst]) < 0) & strong[dst]
-    weak = np.flatnonzero(~strong)
-    rows = np.concatenate([2 * src + against_at_src, 2 * weak, 2 * weak + 1])
-    cols = np.concatenate([2 * dst + against_at_dst, 2 * weak + 1, 2 * weak])
+    return _Edges(src[edge_ok], dst[edge_ok], edge_time[edge_ok], tan[edge_ok])
+
+
+@dataclass(frozen=True)
+class _States:
+    """Edges between the cone states of the ``flyable`` estimate's graph (state ``2 v`` heads
+    with the current at node ``v``, ``2 v + 1`` against it): ``rows -> cols``, weights [s]."""
+
+    rows: NDArray[np.int64]
+    cols: NDArray[np.int64]
+    w: FloatArray
+
+
+def _strong(node_c: FloatArray, limits: Any) -> NDArray[np.bool_]:
+    """Nodes where a track-frame vehicle's cross current can exceed its sway limit."""
+    sway_max = getattr(limits, "sway_max", None)
+    if sway_max is None or getattr(limits, "body_frame", "track") != "track":
+        return np.zeros(len(node_c), dtype=bool)
+    return np.asarray(np.hypot(node_c[:, 0], node_c[:, 1]) > float(sway_max))
+
+
+def _cone_states(edges: _Edges, node_c: FloatArray, strong: NDArray[np.bool_], nodes: NDArray[np.int64]
+                 ) -> _States:
+    """The state edges of ``edges`` (and the free change of cone at the weak ones of ``nodes``).
+
+    A track-frame vehicle in a cross current above its sway limit may head only into two
+    cones, along and against the current; turning from one into the other sweeps headings
+    it cannot hold.  The graph's corners would hide that, so every node is split in two
+    states, the cone the vehicle heads in there, and an edge joins the states its direction
+    has at its two ends.  Where the current is within the sway limit any heading is
+    holdable: the two states are joined at no cost.
+    """
+    src, dst, tan = edges.src, edges.dst, edges.tan
+    against_src = (np.einsum("ij,ij->i", tan, node_c[src]) < 0) & strong[src]
+    against_dst = (np.einsum("ij,ij->i", tan, node_c[dst]) < 0) & strong[dst]
+    weak = nodes[~strong[nodes]]
     # csgraph drops explicit zeros: a coincident pair (and a free change of cone) gets a
     # tiny positive weight.
-    w = np.maximum(np.concatenate([edge_time, np.zeros(2 * weak.size)]), 1e-9)
-    graph = csr_matrix((w, (rows, cols)), shape=(2 * n_all, 2 * n_all))
-    # The vehicle may leave a station in either cone (it can hold there and turn); it
-    # arrives in either.
+    return _States(
+        rows=np.concatenate([2 * src + against_src, 2 * weak, 2 * weak + 1]),
+        cols=np.concatenate([2 * dst + against_dst, 2 * weak + 1, 2 * weak]),
+        w=np.maximum(np.concatenate([edges.time, np.zeros(2 * weak.size)]), 1e-9),
+    )
+
+
+class FlyableGraphCache:
+    """The grid part of the ``flyable`` estimate (its timed cone-state edges and node
+    currents) per evaluation time, so that the many small queries of one mission (a route
+    review, the way home) search it without timing its tens of thousands of edges again;
+    and the last answers.
+
+    Only the last :data:`FLOW_CACHE` grids and :data:`FLOW_ANSWERS` answers are kept.
+    """
+
+    def __init__(self) -> None:
+        self._entries: dict[tuple[Any, ...], tuple[Any, CurrentField, _States, FloatArray]] = {}
+        self._answers: dict[tuple[Any, ...], tuple[Any, CurrentField, FloatArray]] = {}
+
+    def answer(self, key: tuple[Any, ...], land: LandMask, current: CurrentField) -> FloatArray | None:
+        """A copy of the matrix stored under ``key`` for this ``land`` and ``current``, or None."""
+        hit = self._answers.get(key)
+        if hit is None or hit[0] is not land or hit[1] is not current:
+            return None
+        return hit[2].copy()
+
+    def keep(self, key: tuple[Any, ...], land: LandMask, current: CurrentField, out: FloatArray) -> None:
+        """Store the matrix ``out`` under ``key`` (the oldest answer goes first)."""
+        if len(self._answers) >= FLOW_ANSWERS:
+            self._answers.pop(next(iter(self._answers)))
+        self._answers[key] = (land, current, out.copy())
+
+    def grid(self, land: LandMask, speed: float, current: CurrentField, t: float, limits: Any,
+             resolution: float) -> tuple[FloatArray, _States, FloatArray]:
+        """``(coords, state edges, node currents (n, 2) [m/s])`` of the water graph at ``t`` [s]."""
+        from uuvplan.env.waterways import water_graph
+
+        graph = water_graph(land, resolution)
+        key = (id(graph), id(current), float(resolution), float(t), float(speed), repr(limits))
+        hit = self._entries.get(key)
+        # The entry holds its graph and current, so their ids cannot be reused while it lives.
+        if hit is None or hit[0] is not graph or hit[1] is not current:
+            base = graph.adjacency.tocoo()
+            upper = base.row < base.col
+            edges = _timed_edges(graph.coords, base.row[upper].astype(np.int64), base.col[upper].astype(np.int64),
+                                 speed, current, t, limits, resolution)
+            node_c = _node_current(current, t, graph.coords)
+            states = _cone_states(edges, node_c, _strong(node_c, limits), np.arange(graph.n, dtype=np.int64))
+            hit = (graph, current, states, node_c)
+            if len(self._entries) >= FLOW_CACHE:
+                self._entries.pop(next(iter(self._entries)))
+            self._entries[key] = hit
+        return graph.coords, hit[2], hit[3]
+
+
+def _node_current(current: CurrentField, t: float, xy: FloatArray) -> FloatArray:
+    u, v = current.velocity(float(t), xy[:, 0], xy[:, 1])
+    shape = (len(xy),)
+    return np.column_stack([np.broadcast_to(np.asarray(u, dtype=float), shape),
+                            np.broadcast_to(np.asarray(v, dtype=float), shape)])
+
+
+def _joined(land: LandMask, resolution: float, n_all: int, a: NDArray[np.int64], b: NDArray[np.int64],
+            stations: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """``(n, n)``: whether two stations are joined by the coarse water graph in still water:
+    the grid's own edges (at ``resolution`` [m]) and the links and pairs ``a - b``."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from uuvplan.env.waterways import water_graph
+
+    grid = water_graph(land, resolution).adjacency.tocoo()
+    rows = np.concatenate([grid.row, a])
+    cols = np.concatenate([grid.col, b])
+    graph = coo_matrix((np.ones(rows.size), (rows, cols)), shape=(n_all, n_all))
+    _, labels = connected_components(graph, directed=False)
+    label = labels[stations]
+    return np.asarray(label[:, None] == label[None, :])
+
+
+def flow_time(t: float) -> float:
+    """The time [s] the ``flyable`` estimate freezes the current at: ``t`` rounded to
+    :data:`FLOW_TIME_STEP` (the current's periods are hours; the rounding lets the queries
+    of one stretch of the mission share one timed graph)."""
+    return float(round(float(t) / FLOW_TIME_STEP) * FLOW_TIME_STEP)
+
+
+def flyable_times(
+    positions: FloatArray,
+    speed: float,
+    land: LandMask,
+    current: CurrentField,
+    t: float,
+    limits: Any = None,
+    resolution: float = FLOW_GRID,
+    cache: FlyableGraphCache | None = None,
+) -> FloatArray:
+    """The ``flyable`` estimate [s] (module docstring) in the current frozen at ``t`` [s].
+
+    ``speed`` is the through-water speed [m/s]; ``limits`` (``VehicleLimits``)
+    gives the surge cap, the body frame and ``sway_max`` [m/s] (None: no
+    sway limit, only holdability).  The current is evaluated at exactly ``t``
+    (callers round it with :func:`flow_time` to share a ``cache``).
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from uuvplan.env.waterways import water_edges
+
+    p = np.asarray(positions, dtype=float)
+    n = p.shape[0]
+    cruise = cruise_speed(speed, limits)
+    if n < 2:
+        return land_times(p, cruise, land)
+    # The same query in the same frozen current (a leg's repeated look at its way on to the
+    # goal) gets the same answer: the positions are compared exactly.
+    key = (p.tobytes(), p.shape, float(t), float(speed), repr(limits), float(resolution))
+    if cache is not None:
+        hit = cache.answer(key, land, current)
+        if hit is not None:
+            return hit
+    coords_grid, grid, grid_current = (cache or FlyableGraphCache()).grid(land, speed, current, t, limits, resolution)
+    n_nodes = len(coords_grid)
+    coords, a, b = water_edges(land, p[:, :2], resolution, grid=False,
+                               pair_range=None if n <= DIRECT_STATIONS else DIRECT_RANGE * resolution)
+    extra = _timed_edges(coords, a, b, speed, current, t, limits, resolution)
+    node_c = np.vstack([grid_current, _node_current(current, t, coords[n_nodes:])])
     stations = n_nodes + np.arange(n)
-    reach = dijkstra(graph, directed=True, indices=np.concatenate([2 * stations, 2 * stations + 1]))
-    reach = np.minimum(reach[:n], reach[n:])
+    linked = _cone_states(extra, node_c, _strong(node_c, limits), stations)
+    n_all = len(coords)
+    # The vehicle may leave a station in either cone (it can hold there and turn): each
+    # station gets a departure state (after the 2 * n_all cone states) joined to both of its
+    # cone states, so that only a departure, not a pass through a station, turns for free.
+    depart = 2 * n_all + np.arange(n)
+    rows = np.concatenate([grid.rows, linked.rows, depart, depart])
+    cols = np.concatenate([grid.cols, linked.cols, 2 * stations, 2 * stations + 1])
+    w = np.concatenate([grid.w, linked.w, np.full(2 * n, 1e-9)])
+    size = 2 * n_all + n
+    graph = csr_matrix((w, (rows, cols)), shape=(size, size))
+    reach = dijkstra(graph, directed=True, indices=depart)
     flow = np.minimum(reach[:, 2 * stations], reach[:, 2 * stations + 1])
     # The depth change is combined as the ``land`` estimate combines it: scale by the ratio
     # of the 3-D to the horizontal still-water time.
     horizontal = np.maximum(np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1]), 1e-9)
-    depth = np.where(base > 0, np.sqrt(1.0 + ((p[:, None, 2] - p[None, :, 2]) / horizontal) ** 2), 1.0)
-    out = np.where(np.isfinite(flow), flow * depth, base * UNHOLDABLE_FACTOR)
+    depth = np.sqrt(1.0 + ((p[:, None, 2] - p[None, :, 2]) / horizontal) ** 2)
+    out = flow * depth
     np.fill_diagonal(out, 0.0)
+    closed = ~np.isfinite(out)
+    if closed.any():
+        # The water distances cost a search per new point: only where a pair has no route.
+        land_estimate = land_times(p, cruise, land)
+        # A pair the coarse graph cannot join even in still water lies beyond a channel
+        # narrower than its spacing (the land estimate searches finer graphs there): the
+        # current is not what closes it, so it keeps the land estimate unpenalised.
+        joined = _joined(land, resolution, len(coords), a, b, stations)
+        out[closed] = np.where(joined[closed], land_estimate[closed] * UNHOLDABLE_FACTOR, land_estimate[closed])
+    if cache is not None:
+        cache.keep(key, land, current, out)
     return out
 
 
@@ -227,11 +385,14 @@ def leg_time_matrix(
     current: CurrentField | None = None,
     t: float = 0.0,
     limits: Any = None,
+    cache: FlyableGraphCache | None = None,
 ) -> FloatArray:
     """Leg-time matrix [s] by the named model (see the module docstring).
 
     ``speed`` is the through-water speed [m/s]; ``limits`` (``VehicleLimits``)
-    throttles it to the surge limit, as the inner layer flies.
+    throttles it to the surge limit, as the inner layer flies.  The
+    ``flyable`` model freezes the current at :func:`flow_time` of ``t`` and
+    reuses the timed grid of ``cache`` when given.
     """
     cruise = cruise_speed(speed, limits)
     if model == "distance" or land is None:
@@ -245,5 +406,5 @@ def leg_time_matrix(
     if model == "flyable":
         if current is None:
             return land_times(positions, cruise, land)
-        return flyable_times(positions, speed, land, current, t, limits=limits)
+        return flyable_times(positions, speed, land, current, flow_time(t), limits=limits, cache=cache)
     raise ValueError(f"unknown leg-time model {model!r}")

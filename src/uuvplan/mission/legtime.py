@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from uuvplan.mission.estimates import leg_time_matrix
+from uuvplan.mission.estimates import FlyableGraphCache, leg_time_matrix
 from uuvplan.path.kinematics import VehicleLimits
 
 FloatArray = NDArray[np.float64]
@@ -86,11 +86,12 @@ class LegTimeModel:
     Parameters
     ----------
     method : str
-        The estimate (``"distance"``, ``"land"``, ``"current"``; see :mod:`uuvplan.mission.estimates`).
+        The estimate (``"distance"``, ``"land"``, ``"current"``, ``"flyable"``; see
+        :mod:`uuvplan.mission.estimates`).
     speed : float
         Through-water speed [m/s].
     limits : VehicleLimits
-        The vehicle's limits (for the ``current`` estimate).
+        The vehicle's limits (for the ``current`` and ``flyable`` estimates).
     quantile : float
         Quantile of the learned factor.
     learn : bool
@@ -106,6 +107,7 @@ class LegTimeModel:
         self.ratios: list[float] = []
         self.goal_ratio = 1.0
         self._factor: tuple[tuple[Any, ...], float] | None = None
+        self._flow_cache = FlyableGraphCache()
 
     @property
     def factor(self) -> float:
@@ -135,6 +137,7 @@ class LegTimeModel:
         """
         travel = leg_time_matrix(
             self.method, positions, self.speed, land=snap.land, current=snap.current, t=t, limits=self.limits,
+            cache=self._flow_cache,
         )
         return corrected(travel, self.factor if factor is None else factor, goal_index,
                          self.goal_ratio if goal_ratio is None else goal_ratio)
