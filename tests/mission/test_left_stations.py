@@ -58,14 +58,26 @@ def _reachability_benchmark():
 
 
 @pytest.mark.slow
-def test_no_station_is_left_that_an_independent_search_reaches():
+@pytest.mark.parametrize("seed", [6, 9])
+def test_no_station_is_left_that_an_independent_search_reaches(seed):
     # Seed 9 is the default world whose east lies in a 0.6-0.8 m/s stream: in the track frame
     # stations there are out of reach for the vehicle, and the mission must not leave any that
     # a larger DE run or a finer heading lattice (the world frozen at that instant) can fly to.
+    # Seed 6 once left a station whose drift made a refinement unflyable, on a flyable plan
+    # that still led there.
     import numpy as np
 
     scenario = default_scenario()
-    result = run_mission(scenario, seed=9, options=options_from_scenario(scenario))
+    result = run_mission(scenario, seed=seed, options=options_from_scenario(scenario))
     checks = _reachability_benchmark().check_left(result, np.random.default_rng(0))
-    assert checks, "seed 9 leaves stations for want of a flyable path"
     assert [c for c in checks if c["cause"] == "reachable"] == []
+
+
+@pytest.mark.slow
+def test_the_route_keeps_off_a_stream_the_vehicle_cannot_cross():
+    # Seed 9 with the land estimate planned into the stream and left three stations for want of
+    # a flyable path (five events); the flyable estimate (docs/mission.md) sees the stream.
+    scenario = default_scenario()
+    result = run_mission(scenario, seed=9, options=options_from_scenario(scenario))
+    assert result.success
+    assert not [e for e in result.events if e["event"] == "no-flyable-path"]

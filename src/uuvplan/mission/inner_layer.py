@@ -163,6 +163,22 @@ class InnerLayer:
         )
         return path
 
+    def rest_flyable(self, st: VehicleState, snap: Any, path: PathResult, entry: Entry | None) -> bool:
+        """Whether the rest of ``path`` (from its sample nearest the vehicle) is still one the
+        vehicle may fly, in the world as known now (``snap``): within the limits, off land and
+        clear of the known obstacles (its end is where the path ends, not the station)."""
+        pts = np.asarray(path.points, dtype=float)
+        k0 = int(np.argmin(np.linalg.norm(pts - st.position, axis=1)))
+        rest = np.vstack([st.position[None, :], pts[k0 + 1:]]) if k0 + 1 < len(pts) else pts[k0:]
+        if rest.shape[0] < 2:
+            return True
+        problem = self.leg_problem(snap, st, rest[-1], entry)
+        try:
+            again = evaluate_path(problem, rest, method=path.method)
+        except (UuvplanError, ValueError):
+            return False
+        return bool(flyable(again) and self.safety.is_safe(again, problem))
+
     def preview(self, st: VehicleState, leg: int, target: int, goal: int, snap: Any, delay: float,
                 entry: Entry | None) -> PathResult:
         """The plan to ``target`` were the vehicle to start ``delay`` [s] later from where it is,

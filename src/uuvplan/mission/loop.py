@@ -393,7 +393,16 @@ class Mission:
                 self.events.add(EventKind.TARGET_DIED, st.t, station=int(target))
                 result = LegOutcome.TARGET_DIED
                 break
+            flown = path
             path = self._local_plan(leg_index, target, snap, "refine", reason, path)
+            if (target != self.goal and not flyable(path) and reason is FollowOutcome.TARGET_MOVED
+                    and self.inner.rest_flyable(st, snap, flown, self.execution.flight.entry)):
+                # The station drifted where no flyable plan reaches from here, but the plan being
+                # flown still is flyable: fly it to its end and look again from there (the
+                # approach) rather than leave a station the vehicle is on its way to.
+                path = flown
+                watching = False
+                continue
             if target != self.goal and not flyable(path):
                 self.events.add(EventKind.NO_FLYABLE_PATH, st.t, station=int(target))
                 result = LegOutcome.NO_FLYABLE_PATH
