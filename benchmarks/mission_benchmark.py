@@ -87,7 +87,7 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--global", dest="global_method", default=None)
     ap.add_argument("--local", dest="local_method", default=None)
-    ap.add_argument("--estimate", dest="leg_time_estimate", default=None, choices=("distance", "land", "current"))
+    ap.add_argument("--estimate", dest="leg_time_estimate", default=None, choices=("distance", "land", "current", "flyable"))
     ap.add_argument("--scenario", default=None, help="a shipped scenario name or a .toml file (default: embedded)")
     args = ap.parse_args()
     scenario = default_scenario() if args.scenario is None else load_scenario(args.scenario)
