@@ -516,8 +516,8 @@ class Mission:
         the first block ends, where it can hold in the current it knows (:func:`can_hold`),
         no known obstacle comes near it meanwhile, the battery covers the wait, a leg to
         that station and the way on to the goal (the leg-time model) plus the reserve, and
-        the plan home after the wait is flyable.  Returns whether it waited (the caller
-        plans again).
+        the plan home after the wait is flyable (or the way home now is shut too).  Returns
+        whether it waited (the caller plans again).
         """
         st = self.state
         if not (math.isfinite(self.options.goal_wait) and self.options.goal_wait > 0):
@@ -540,12 +540,20 @@ class Mission:
             if not (math.isfinite(wait) and math.isfinite(need) and st.remaining_time >= need):
                 continue
             if not self._can_wait_here(snap, wait):
+                log.info("t=%.0f s: stations wait out a block, but the vehicle cannot hold here", st.t)
                 return False
             # Never wait the way home shut: the plan home after the wait (the world as known now,
-            # the vehicle leaving as it holds, into the current) must be flyable.
+            # the vehicle leaving as it holds, into the current) must be flyable, unless the way
+            # home is shut now too (going home now is flown outside the limits for certain, while
+            # the current that shuts it varies in time; the two plans' excesses differ by noise).
             home = self.inner.preview(st, len(self.legs), self.goal, self.goal, snap, wait, self._held(snap, wait))
             if not flyable(home):
-                return False
+                now = self.inner.preview(st, len(self.legs), self.goal, self.goal, snap, 0.0,
+                                         self.execution.flight.entry)
+                if flyable(now):
+                    log.info("t=%.0f s: stations wait out a block, but the way home would be shut after the wait",
+                             st.t)
+                    return False
             t0 = st.t
             self.execution.hold(wait)
             self.events.add(EventKind.WAIT, t0, station=int(station), duration=wait, reason="blocked")
