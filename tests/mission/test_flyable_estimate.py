@@ -104,3 +104,22 @@ def test_a_channel_narrower_than_the_graph_keeps_the_land_estimate() -> None:
     want = land_times(pts, SPEED, land)
     assert np.isfinite(want[0, 1])
     np.testing.assert_allclose(est, want, rtol=1e-12)
+
+
+def test_a_wide_area_gets_a_coarser_graph_of_bounded_size() -> None:
+    from uuvplan.mission.estimates import FLOW_GRID, flow_resolution
+
+    # The default 10 km area: the default spacing; 12 km: 50 nodes a side.
+    assert flow_resolution(LandMask.all_water((0.0, 0.0, 10000.0, 10000.0), shape=(100, 100))) == FLOW_GRID
+    assert flow_resolution(SEA) == 240.0
+    wide = LandMask.all_water((0.0, 0.0, 70000.0, 50000.0), shape=(700, 500))
+    assert flow_resolution(wide) == 1400.0
+    rng = np.random.default_rng(3)
+    pts = np.column_stack([rng.uniform(0, 70000, 300), rng.uniform(0, 50000, 300), np.zeros(300)])
+    est = leg_time_matrix("flyable", pts, SPEED, land=wide, current=UniformCurrent(0.3, 0.0), limits=LIMITS)
+    # Open water, a current within the sway limit: never faster than the straight line with the
+    # whole current behind, never slower than the coarse graph's detour against it.
+    straight = np.hypot(*(pts[:, None, :2] - pts[None, :, :2]).transpose(2, 0, 1))
+    off = ~np.eye(300, dtype=bool)
+    assert np.all(est[off] >= straight[off] / (SPEED + 0.3) * (1 - 1e-9))
+    assert np.all(est[off] <= straight[off] / (SPEED - 0.3) * 1.03 + 2 * 1400.0 / (SPEED - 0.3))

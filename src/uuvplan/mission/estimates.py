@@ -22,7 +22,8 @@ Three models, selected by :attr:`MissionOptions.leg_time_estimate`:
     declaring them impossible (the local planner may still find a way).
 
 ``flyable``
-    The fastest route on a coarse water graph (:data:`FLOW_GRID` spacing,
+    The fastest route on a coarse water graph (:data:`FLOW_GRID` spacing, coarser
+    in an area wider than :data:`FLOW_NODES_PER_SIDE` of them,
     the stations joined to it and to each other where the straight segment
     is clear) over segments the vehicle can fly in the current it knows at
     planning time: holdable, within the sway limit (in the ``track`` frame
@@ -61,6 +62,9 @@ WATER_GRID = 100.0
 #: Grid spacing [m] of the graph of the ``flyable`` estimate: coarser than :data:`WATER_GRID`
 #: because its edge weights change with the current, so it is searched afresh at every plan.
 FLOW_GRID = 200.0
+#: At most this many graph nodes along the area's longer side: a larger area gets a coarser
+#: graph (a 70 km side, 1.4 km), so that the estimate's cost does not grow with the area.
+FLOW_NODES_PER_SIDE = 50
 #: Networks of more stations than this join only nearby stations directly (within
 #: :data:`DIRECT_RANGE` graph spacings); the rest go through the graph (at most ~2.7 % longer).
 DIRECT_STATIONS = 120
@@ -290,6 +294,13 @@ def _joined(land: LandMask, resolution: float, n_all: int, a: NDArray[np.int64],
     return np.asarray(label[:, None] == label[None, :])
 
 
+def flow_resolution(land: LandMask) -> float:
+    """The ``flyable`` estimate's graph spacing [m] over ``land``'s area: :data:`FLOW_GRID`, or
+    the longer side over :data:`FLOW_NODES_PER_SIDE` when that is coarser."""
+    xmin, ymin, xmax, ymax = land.bounds
+    return float(max(FLOW_GRID, max(xmax - xmin, ymax - ymin) / FLOW_NODES_PER_SIDE))
+
+
 def flow_time(t: float) -> float:
     """The time [s] the ``flyable`` estimate freezes the current at: ``t`` rounded to
     :data:`FLOW_TIME_STEP` (the current's periods are hours; the rounding lets the queries
@@ -406,5 +417,6 @@ def leg_time_matrix(
     if model == "flyable":
         if current is None:
             return land_times(positions, cruise, land)
-        return flyable_times(positions, speed, land, current, flow_time(t), limits=limits, cache=cache)
+        return flyable_times(positions, speed, land, current, flow_time(t), limits=limits,
+                             resolution=flow_resolution(land), cache=cache)
     raise ValueError(f"unknown leg-time model {model!r}")
