@@ -257,7 +257,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r.seed!s:>5} {verdict:>8} {r.total_value:6g} {len(r.visits):>4}/{n:<3} "
               f"{100 * r.unused_battery_fraction:8.1f} {'yes' if r.hollow else 'no':>6}  {r.left_summary()}")
         if args.check:
-            for c in check_left(r, rng):
+            try:
+                checks = check_left(r, rng)
+            except UuvplanError as exc:  # e.g. an experiment's trace: its world cannot be rebuilt alone
+                print(f"      not re-checked: {exc}")
+                continue
+            for c in checks:
                 events_total += 1
                 reach_total += c["cause"] == "reachable"
                 causes[c["cause"]] = causes.get(c["cause"], 0) + 1
