@@ -257,14 +257,20 @@ def water_edges(mask: LandMask, points_xy: ArrayLike, resolution: float = 100.0,
     sx, sy = mask.nearest_water(pts[:, 0], pts[:, 1])
     pts = np.column_stack([sx, sy])
     graph = water_graph(mask, resolution)
-    lr, lc, _ = _links(mask, graph, pts)
     m = len(pts)
+    # A point's links and a pair's clearance depend on those points only: the distance
+    # cache's entries (keyed by the exact coordinates) serve here too.
+    cache = _distance_cache(graph)
+    keys = [pts[i].tobytes() for i in range(m)]
+    links = _point_links(mask, graph, cache, pts, keys) if graph.n else [(np.zeros(0, dtype=np.int64), np.zeros(0))] * m
+    lr = np.concatenate([np.full(c.size, i, dtype=np.int64) for i, (c, _) in enumerate(links)]) if m else np.zeros(0, dtype=np.int64)
+    lc = np.concatenate([c for c, _ in links]).astype(np.int64) if m else np.zeros(0, dtype=np.int64)
     iu, ju = np.triu_indices(m, k=1)
     if pair_range is not None and iu.size:
         near = np.hypot(*(pts[iu] - pts[ju]).T) <= pair_range
         iu, ju = iu[near], ju[near]
     if iu.size:
-        clear = ~mask._segments_touch_land(pts[iu, 0], pts[iu, 1], pts[ju, 0], pts[ju, 1])
+        clear = _pairs_clear(mask, cache, pts, keys, iu, ju)
         iu, ju = iu[clear], ju[clear]
     a = [graph.n + lr, graph.n + iu]
     b = [lc, graph.n + ju]
