@@ -27,7 +27,8 @@ value.
 On large instances (over :data:`~uuvplan.route.local_search.GRANULAR_MIN`
 stations) the moves are granular (neighbour lists, see
 :mod:`uuvplan.route.ils`), phase 1 is skipped, the starts are the base path
-filled by a randomised value / time greedy, a kick removes or adds at most
+(the last :data:`ANCHORED_STARTS` of them through a random anchor region,
+:func:`_anchored`) filled by a randomised value / time greedy, a kick removes or adds at most
 :data:`KICK_MAX` stations, the kick budget and the acceptance tolerance
 shrink as ``GRANULAR_MIN / n``, there is no race, a shorter route of the same
 value resets the stall count, every start's tour is shortened by an iterated
@@ -324,6 +325,51 @@ def _repair(problem: RouteProblem, route: list[int]) -> list[int]:
     return out
 
 
+#: Random allowed stations of which the one with the most valuable region anchors a start
+#: of a large instance (see :func:`_anchored`).
+ANCHOR_TRIES = 2
+
+#: Starts of a large instance (first plans) that begin at an anchor region, the others
+#: being the base path alone.
+ANCHORED_STARTS = 2
+
+
+def _anchored(problem: RouteProblem, base: list[int], allowed: NDArray[np.int64],
+              region_value: NDArray[np.float64], nb: NDArray[np.int64],
+              rng: np.random.Generator) -> list[int]:
+    """The base path through an anchor region: a start of a large instance.
+
+    The anchor is the allowed station of most ``region_value`` (its value
+    plus its neighbours', ``nb``) among :data:`ANCHOR_TRIES` drawn from
+    ``rng``; it and its allowed neighbours are inserted at their cheapest
+    positions while the budget [s] holds.  The value / time greedy that
+    fills a start grows the route outwards from the depot, so every start
+    took the same side of a clustered instance: OPLib's p654-gen3-50 (scores
+    growing with the distance from the depot) has two ways from the depot to
+    its far corner, and 4 of 5 seeds took the one that misses a cluster
+    worth about 25 % of the best score.  Starts through random anchor regions
+    reach different sides, and the best of the parallel searches wins.
+    """
+    tt, budget = problem.travel_time, problem.budget
+    ok = np.zeros(tt.shape[0], dtype=bool)
+    ok[allowed] = True
+    picks = rng.integers(0, allowed.shape[0], size=ANCHOR_TRIES)
+    a = int(allowed[picks[int(np.argmax(region_value[picks]))]])
+    route = list(base)
+    t = problem.route_time(route)
+    for c in [a, *nb[a].tolist()]:
+        if not ok[c] or c in route:
+            continue
+        r = np.asarray(route)
+        d = tt[r[:-1], c] + tt[c, r[1:]] - tt[r[:-1], r[1:]]
+        e = int(np.argmin(d))
+        if not t + d[e] <= budget:
+            continue
+        route.insert(e + 1, c)
+        t += float(d[e])
+    return route
+
+
 def _tolerances(accept: float, ns: int, large: bool) -> NDArray[np.float64]:
     """Record-to-record tolerance of each of ``ns`` starts (shares of the start's best value).
 
@@ -487,21 +533,32 @@ class MemeticSearch:
         race = not large and params.race > params.starts and params.kicks > 0
         n_starts = params.large_starts if large else params.starts
         keys = rng.random((params.race if race else n_starts, self.m))
-        if large:
-            # large instance: every start is the base path filled by a randomised value / time
-            # greedy (a random decode packs the budget with a random selection, and the
-            # local search does not recover from it on a long route)
-            routes = np.tile(s.base, (n_starts, 1))
-            lengths = np.full(n_starts, s.base.shape[0], dtype=np.int64)
-        else:
-            routes, lengths, _, _ = decode_population(keys, s.cand, s.tt, s.base, budget,
-                                                      s.values)
-        rows = list(range(keys.shape[0]))
         warm = self.warm_start
         warm_route = list(warm.route) if warm is not None and warm.route else []
         if large and warm_route:
             warm_route = _repair(problem, warm_route)
         warm_ok = bool(warm_route) and problem.check_route(warm_route) is None
+        if large:
+            # large instance: every start is the base path filled by a randomised value / time
+            # greedy (a random decode packs the budget with a random selection, and the
+            # local search does not recover from it on a long route); the last ANCHORED_STARTS
+            # starts first take an anchor region (see _anchored)
+            base_list = s.base.tolist()
+            region_value = s.values[self.allowed] + s.values[self.nb[self.allowed]].sum(axis=1)
+            # (none on a re-plan, which searches from the previous plan alone)
+            n_anc = 0 if warm_ok else min(ANCHORED_STARTS, n_starts - 1)
+            anchored = [base_list] * (n_starts - n_anc) + [
+                _anchored(problem, base_list, self.allowed, region_value, self.nb, rng)
+                for _ in range(n_anc)]
+            width = max(len(a) for a in anchored)
+            routes = np.full((n_starts, width), -1, dtype=np.int64)
+            for k, a in enumerate(anchored):
+                routes[k, : len(a)] = a
+            lengths = np.array([len(a) for a in anchored], dtype=np.int64)
+        else:
+            routes, lengths, _, _ = decode_population(keys, s.cand, s.tt, s.base, budget,
+                                                      s.values)
+        rows = list(range(keys.shape[0]))
         if large and warm_ok:
             # a re-plan of a large instance repairs the previous plan and searches around it
             # only (the old plan is near the new optimum: a leg flown, a few stations changed)
