@@ -238,20 +238,20 @@ def _links(mask: LandMask, graph: _Graph, pts: FloatArray) -> tuple[NDArray[np.i
     return r, c, w
 
 
-def water_edges(mask: LandMask, points_xy: ArrayLike, resolution: float = 100.0, *,
-                grid: bool = True, pair_range: float | None = None
+def water_links(mask: LandMask, points_xy: ArrayLike, resolution: float = 100.0, *,
+                pair_range: float | None = None
                 ) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.int64]]:
-    """The water graph at ``resolution`` [m] with the query points joined to it, as edges.
+    """How query points join the water graph at ``resolution`` [m], as undirected edges.
 
     Returns ``(coords, a, b)``: node coordinates ``(graph.n + m, 2)`` [m] (the
-    query points last, snapped off land as :func:`water_distances` does) and
-    the undirected edges ``a[k] - b[k]``, every one a straight segment clear on
-    the fine mask: the graph's own edges (``grid=False`` leaves them out, for a
-    caller that keeps them), the point links, and the clear point-to-point
-    pairs (only those at most ``pair_range`` [m] apart when it is given: a
-    large network's far pairs go through the graph).  Callers that weight edges
-    by something other than length (the current-aware leg-time estimate) build
-    their own directed graph from them.
+    graph's nodes, then the query points, snapped off land as
+    :func:`water_distances` does) and the edges ``a[k] - b[k]``: each point's
+    links to the graph nodes it sees and the clear point-to-point pairs (only
+    those at most ``pair_range`` [m] apart when it is given: a large network's
+    far pairs go through the graph), every one a straight segment clear on the
+    fine mask.  The graph's own edges are ``water_graph(mask, resolution).adjacency``.
+    Callers that weight edges by something other than length (the current-aware
+    leg-time estimate) build their own directed graph from these.
     """
     pts = _as_points(points_xy)
     sx, sy = mask.nearest_water(pts[:, 0], pts[:, 1])
@@ -262,9 +262,10 @@ def water_edges(mask: LandMask, points_xy: ArrayLike, resolution: float = 100.0,
     # cache's entries (keyed by the exact coordinates) serve here too.
     cache = _distance_cache(graph)
     keys = [pts[i].tobytes() for i in range(m)]
-    links = _point_links(mask, graph, cache, pts, keys) if graph.n else [(np.zeros(0, dtype=np.int64), np.zeros(0))] * m
-    lr = np.concatenate([np.full(c.size, i, dtype=np.int64) for i, (c, _) in enumerate(links)]) if m else np.zeros(0, dtype=np.int64)
-    lc = np.concatenate([c for c, _ in links]).astype(np.int64) if m else np.zeros(0, dtype=np.int64)
+    links = _point_links(mask, graph, cache, pts, keys) if graph.n and m else []
+    empty = np.zeros(0, dtype=np.int64)
+    lr = np.concatenate([empty] + [np.full(c.size, i, dtype=np.int64) for i, (c, _) in enumerate(links)])
+    lc = np.concatenate([empty] + [c.astype(np.int64) for c, _ in links])
     iu, ju = np.triu_indices(m, k=1)
     if pair_range is not None and iu.size:
         near = np.hypot(*(pts[iu] - pts[ju]).T) <= pair_range
@@ -272,15 +273,9 @@ def water_edges(mask: LandMask, points_xy: ArrayLike, resolution: float = 100.0,
     if iu.size:
         clear = _pairs_clear(mask, cache, pts, keys, iu, ju)
         iu, ju = iu[clear], ju[clear]
-    a = [graph.n + lr, graph.n + iu]
-    b = [lc, graph.n + ju]
-    if grid:
-        base = graph.adjacency.tocoo()
-        upper = base.row < base.col
-        a.insert(0, base.row[upper])
-        b.insert(0, base.col[upper])
-    return (np.vstack([graph.coords, pts]), np.concatenate(a).astype(np.int64),
-            np.concatenate(b).astype(np.int64))
+    a = np.concatenate([graph.n + lr, graph.n + iu]).astype(np.int64)
+    b = np.concatenate([lc, graph.n + ju]).astype(np.int64)
+    return np.vstack([graph.coords, pts]), a, b
 
 
 def _augmented(mask: LandMask, graph: _Graph, pts: FloatArray) -> Any:

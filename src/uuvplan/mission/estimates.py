@@ -328,7 +328,7 @@ def flyable_times(
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    from uuvplan.env.waterways import water_edges
+    from uuvplan.env.waterways import water_links
 
     p = np.asarray(positions, dtype=float)
     n = p.shape[0]
@@ -344,7 +344,7 @@ def flyable_times(
             return hit
     coords_grid, grid, grid_current = (cache or FlyableGraphCache()).grid(land, speed, current, t, limits, resolution)
     n_nodes = len(coords_grid)
-    coords, a, b = water_edges(land, p[:, :2], resolution, grid=False,
+    coords, a, b = water_links(land, p[:, :2], resolution,
                                pair_range=None if n <= DIRECT_STATIONS else DIRECT_RANGE * resolution)
     extra = _timed_edges(coords, a, b, speed, current, t, limits, resolution)
     node_c = np.vstack([grid_current, _node_current(current, t, coords[n_nodes:])])
