@@ -120,9 +120,16 @@ def forkserver_dies_with_parent(context: Any) -> None:
         context.set_forkserver_preload([*preload, module])
 
 
-def _worker_main(conn: Connection, parent_pid: int) -> None:
-    """A worker's life: one task (a pickled ``(fn, spec)``) at a time until told to stop."""
+def _worker_main(conn: Connection, parent_pid: int, threads: int = 1) -> None:
+    """A worker's life: one task (a pickled ``(fn, spec)``) at a time until told to stop.
+
+    ``threads``: the threads each of its runs may split a population's cost over (the
+    pool's share of the cores, :mod:`uuvplan.path.threads`).
+    """
     worker_init(parent_pid)
+    from uuvplan.path.threads import set_cost_threads
+
+    set_cost_threads(threads)
     # Ctrl-C reaches the whole process group: the parent stops and ends its workers, which
     # need not print a traceback each.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -181,6 +188,10 @@ class WorkerPool:
 
     def __init__(self, n: int) -> None:
         self.n = int(n)
+        from uuvplan.path.threads import available_cores
+
+        #: Threads per worker for a population's cost: the workers already fill the cores.
+        self.threads = max(1, available_cores() // max(self.n, 1))
         method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
         self._context: Any = multiprocessing.get_context(method)
         if method == "forkserver":
@@ -200,7 +211,7 @@ class WorkerPool:
     def _start(self) -> _Worker:
         parent, child = self._context.Pipe(duplex=True)
         # daemon: at interpreter exit a worker is terminated, never waited for
-        process = self._context.Process(target=_worker_main, args=(child, os.getpid()), daemon=True,
+        process = self._context.Process(target=_worker_main, args=(child, os.getpid(), self.threads), daemon=True,
                                         name=f"uuvplan-worker-{self.started + 1}")  # fmt: skip
         process.start()
         child.close()

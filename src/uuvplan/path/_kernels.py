@@ -467,7 +467,9 @@ def population_cost(pts: FloatArray, t0: float, speed: float, cap: float, crab: 
 
     Returns 0, or 1 when a time left the current's table (and every time is finite), else 2
     when a time left the obstacle table; ``info[0]`` is the latest finite sample time (``t0``
-    when none), ``info[1]`` 1.0 when every time is finite.
+    when none), ``info[1]`` 1.0 when every time is finite, ``info[2]`` 1.0 when every time
+    is inside the current's table, ``info[3]`` 1.0 when inside the obstacle table (so that
+    the results of a population split into parts combine into this status).
     """
     npath, n = pts.shape[0], pts.shape[1]
     ny, nx = dist.shape
@@ -649,6 +651,8 @@ def population_cost(pts: FloatArray, t0: float, speed: float, cap: float, crab: 
         cost[p] = t_tot + t_ref * (weights[0] * f_flag + weights[1] * f_hit + graded)
     info[0] = t_latest if t_latest > -math.inf else t0
     info[1] = 1.0 if all_finite else 0.0
+    info[2] = 1.0 if inside else 0.0
+    info[3] = 1.0 if obs_ok else 0.0
     if not inside and all_finite:
         return 1
     if has_obs and not obs_ok:

@@ -59,6 +59,8 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass, field
+from functools import partial
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -70,6 +72,7 @@ from .bspline import LegSpline
 from .fastmotion import FastMotion, supports
 from .kinematics import Motion, climb_limited, frame_of, segment_motion, turn_durations, turn_rates
 from .problem import LegProblem
+from .threads import chunks, map_chunks
 
 FloatArray = NDArray[np.float64]
 
@@ -443,6 +446,17 @@ def fast_penalties(
     return out[0].reshape(lead), out[1].reshape(lead), pen
 
 
+def _cost_part(pts: FloatArray, exit_pen: FloatArray, before: tuple[Any, ...], after: tuple[Any, ...], a: int, b: int
+               ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Rows, costs and flags of paths ``pts[a:b]`` by one call of
+    :func:`~uuvplan.path._kernels.population_cost` (its arguments before and after the
+    exit penalty in ``before`` and ``after``)."""
+    rows, cost, info = np.empty((9, b - a)), np.empty(b - a), np.empty(4)
+    # (mypy cannot count the starred arguments against numba's dispatcher stub)
+    population_cost(pts[a:b], *before, exit_pen[a:b], *after, rows, cost, info)  # type: ignore[call-arg]
+    return rows, cost, info
+
+
 @dataclass
 class PathCost:
     """Callable eq. (15) cost of decision vectors ``(pop, dim)`` for one leg.
@@ -563,7 +577,9 @@ class PathCost:
         has_obs = p.obstacles.count > 0 and ot is not None
         out = np.empty((9, npath))
         cost = np.empty(npath)
-        info = np.empty(2)
+        # The paths are independent: a population is split over threads (the kernel
+        # releases the GIL), each part into its own arrays, the same numbers as one call.
+        ranges = chunks(npath)
         while True:
             tb = fm.table
             if has_obs:
@@ -571,21 +587,28 @@ class PathCost:
                 obs = (ot.t0, ot.step, ot.cx, ot.cy, ot.r, ot.eps)
             else:
                 obs = (0.0, 1.0, _NO_TABLE, _NO_TABLE, _NO_TABLE, 0.0)
-            status = population_cost(
-                pts, fm.t0, float(p.speed), cap, crab, tb.k0, tb.knot, tb.cx, tb.cy, tb.lrel, tb.peak, tb.radius,
-                tb.strength, tb.u0, tb.v0, fm.n_iter, has_obs, *obs, c.dist, c.has_land, c.area, c.origin,
-                c.cell, c.lims, c.has_lim, float(self._obstacle_rate), c.entry, c.has_entry, exit_pen,
-                self._weights, c.has_pitch, float(self.t_ref), out, cost, info)
-            if status == 1:  # a slow path ran past the current's table: widen it, redo
-                fm._build(max(2.0 * fm.horizon, 1.2 * (float(info[0]) - fm.t0)))
+
+            before = (fm.t0, float(p.speed), cap, crab, tb.k0, tb.knot, tb.cx, tb.cy, tb.lrel, tb.peak, tb.radius,
+                      tb.strength, tb.u0, tb.v0, fm.n_iter, has_obs, *obs, c.dist, c.has_land, c.area, c.origin,
+                      c.cell, c.lims, c.has_lim, float(self._obstacle_rate), c.entry, c.has_entry)
+            after = (self._weights, c.has_pitch, float(self.t_ref))
+            parts = map_chunks(partial(_cost_part, pts, exit_pen, before, after), ranges)
+            infos = np.array([info for _, _, info in parts])
+            latest = float(infos[:, 0].max())
+            all_finite, inside, obs_ok = (bool(infos[:, i].all()) for i in (1, 2, 3))
+            if not inside and all_finite:  # a slow path ran past the current's table: widen it, redo
+                fm._build(max(2.0 * fm.horizon, 1.2 * (latest - fm.t0)))
                 continue
-            if status == 2:  # past the obstacles' table
+            if has_obs and not obs_ok:  # past the obstacles' table
                 assert ot is not None
-                need = float(info[0]) - ot.t0
+                need = latest - ot.t0
                 if need > 1e7:  # hopeless paths (floor speed): the last tabulated circles
                     break
                 ot._build(max(2.0 * ot.horizon, 1.2 * need))
                 continue
             break
+        for (a, b), (o, k, _) in zip(ranges, parts, strict=True):
+            out[:, a:b] = o
+            cost[a:b] = k
         self.n_evaluations += npath
         return cost, out

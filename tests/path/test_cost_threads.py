@@ -1,0 +1,68 @@
+"""A population's cost split over threads is the one-thread result, bit for bit."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from uuvplan.env.currents import VortexField
+from uuvplan.env.landmask import LandMask
+from uuvplan.env.obstacles import StaticCircles
+from uuvplan.path import LegProblem, threads
+from uuvplan.path.bspline import LegSpline
+from uuvplan.path.cost import PathCost
+
+BOUNDS = (0.0, 0.0, 6000.0, 4000.0)
+
+
+@pytest.fixture(autouse=True)
+def _default_threads():
+    yield
+    threads.set_cost_threads(None)
+
+
+def _cost_and_population(pop: int) -> tuple[PathCost, np.ndarray]:
+    field = VortexField.random(np.random.default_rng(3), BOUNDS, 4, peak_speed=(0.4, 1.0), time_scale=3600.0)
+    land = LandMask.from_polygons([np.array([[2500, 1200], [3200, 1200], [3200, 2600], [2500, 2600]])], BOUNDS,
+                                  (400, 600))
+    obs = StaticCircles(np.array([1500.0, 4200.0]), np.array([800.0, 2800.0]), np.array([150.0, 200.0]))
+    p = LegProblem([500, 500, 0], [5500, 3500, 0], current=field, land=land, obstacles=obs, bounds=BOUNDS)
+    sp = LegSpline(p.start, p.goal, 6, 80)
+    lo, hi = sp.corridor(0.4 * p.distance, 0.1 * p.distance)
+    x = lo + np.random.default_rng(5).random((pop, sp.dim)) * (hi - lo)
+    return PathCost(p, sp), x
+
+
+@pytest.mark.parametrize("pop", [7, 30, 61])
+def test_split_population_is_bit_identical(pop):
+    results = []
+    for n in (1, 2, 3):
+        threads.set_cost_threads(n)
+        cost, x = _cost_and_population(pop)  # a fresh cost: its tables widen the same way
+        pts = np.ascontiguousarray(cost.spline.samples(x))
+        results.append(cost.fused_cost(pts))
+        assert cost.n_evaluations == pop
+    for c, rows in results[1:]:
+        assert np.array_equal(c, results[0][0]) and np.array_equal(rows, results[0][1])
+
+
+def test_chunks_cover_the_rows_once():
+    threads.set_cost_threads(3)
+    for n in (0, 1, 7, 8, 16, 30, 31, 100):
+        ranges = threads.chunks(n)
+        assert ranges[0][0] == 0 and ranges[-1][1] == n
+        assert all(a[1] == b[0] for a, b in itertools.pairwise(ranges))
+        assert len(ranges) == max(1, min(3, n // threads.MIN_CHUNK))
+
+
+def test_thread_count_from_environment(monkeypatch, caplog):
+    threads.set_cost_threads(None)
+    monkeypatch.setenv(threads.THREADS_ENV, "3")
+    assert threads.cost_threads() == 3
+    monkeypatch.setenv(threads.THREADS_ENV, "many")
+    assert threads.cost_threads() == min(threads.DEFAULT_MAX_THREADS, threads.available_cores())
+    assert threads.THREADS_ENV in caplog.text
+    with pytest.raises(ValueError, match="threads"):
+        threads.set_cost_threads(0)
