@@ -152,3 +152,19 @@ def test_stop_ends_the_child_and_its_file_in_progress(tmp_path, monkeypatch, sin
     worker.stop()
     assert worker._process.exitcode is not None  # ended, not left running
     assert not partial.exists()
+
+
+def test_idle_cost_threads_do_not_stop_the_worker(monkeypatch, single_threaded):
+    # The population cost's thread pool (uuvplan.path.threads) outlives the flight: the worker
+    # ends its idle threads before it decides, so a mission's report still forks.
+    from uuvplan.path import threads
+
+    monkeypatch.setenv(figure_worker.WORKER_ENV, "1")
+    threads.set_cost_threads(2)
+    try:
+        assert threads.map_chunks(lambda a, b: a, [(0, 1), (1, 2)]) == [0, 1]
+        assert threading.active_count() > 1
+        assert figure_worker.worker_possible()
+        assert threading.active_count() == 1
+    finally:
+        threads.set_cost_threads(None)

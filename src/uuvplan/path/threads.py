@@ -108,3 +108,13 @@ def map_chunks(fn: Callable[[int, int], T], ranges: Sequence[tuple[int, int]]) -
     futures = [pool.submit(fn, a, b) for a, b in ranges[1:]]
     first = fn(*ranges[0])
     return [first, *(f.result() for f in futures)]
+
+
+def release() -> None:
+    """End the pool's threads (they are idle between populations; a later split starts them
+    again).  A process that forks (the report's figure worker) must hold no other thread."""
+    global _pool, _pool_size
+    with _lock:
+        if _pool is not None and _pool_pid == os.getpid():
+            _pool.shutdown(wait=True)
+        _pool, _pool_size = None, 0

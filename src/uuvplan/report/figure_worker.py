@@ -44,7 +44,11 @@ def _cpus() -> int:
 
 def _single_threaded() -> bool:
     """No other Python thread and no numba threading layer (whose native threads a fork
-    would leave behind holding their locks)."""
+    would leave behind holding their locks).  The idle threads of the population cost
+    (:mod:`uuvplan.path.threads`) are ended first."""
+    threads = sys.modules.get("uuvplan.path.threads")
+    if threads is not None:
+        threads.release()
     if threading.active_count() > 1:
         return False
     numba = sys.modules.get("numba")
