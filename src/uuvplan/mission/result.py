@@ -15,7 +15,8 @@ are 0-based internally; the paper's 1-based labels appear only in reports.
 from __future__ import annotations
 
 import enum
-from dataclasses import asdict, dataclass, field, fields
+import math
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,24 @@ READABLE_VERSIONS = (1, 2, 3)
 
 
 def _plain(value: Any) -> Any:
-    """Convert numpy scalars/arrays (recursively) into JSON-friendly Python objects."""
+    """Convert records (dataclasses), numpy scalars/arrays (recursively) into JSON-friendly
+    Python objects; a non-finite float becomes None (NaN) or ``"inf"`` / ``"-inf"``.
+
+    A trace holds hundreds of thousands of floats (the trajectory, the flown series), so
+    plain lists of finite floats are copied whole after one vectorised check.
+    """
+    kind = type(value)
+    if kind is float:
+        return value if math.isfinite(value) else _non_finite(value)
+    if kind is int or kind is str or kind is bool or value is None:
+        return value
+    if kind is list or kind is tuple:
+        series = _finite_series(value)
+        return series if series is not None else [_plain(v) for v in value]
+    if kind is dict:
+        return {str(k): _plain(v) for k, v in value.items()}
+    if is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in fields(value)}
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, np.generic):
@@ -37,9 +55,32 @@ def _plain(value: Any) -> Any:
         return {str(k): _plain(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
         return [_plain(v) for v in value]
-    if isinstance(value, float) and not np.isfinite(value):
-        return None if np.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, float) and not math.isfinite(value):
+        return _non_finite(value)
     return value
+
+
+def _non_finite(value: float) -> Any:
+    return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
+
+
+def _finite_series(value: list[Any] | tuple[Any, ...]) -> list[Any] | None:
+    """A copy of ``value`` when it is a list of finite Python floats, or of such rows of one
+    length; else None (the caller converts it item by item)."""
+    if not value:
+        return None
+    first = type(value[0])
+    if first is float:
+        if not all(type(v) is float for v in value):
+            return None
+        return list(value) if bool(np.isfinite(np.fromiter(value, float, len(value))).all()) else None
+    if first is list:
+        width = len(value[0])
+        if not all(type(r) is list and len(r) == width and all(type(v) is float for v in r) for r in value):
+            return None
+        flat = np.fromiter((v for r in value for v in r), float, len(value) * width)
+        return [list(r) for r in value] if bool(np.isfinite(flat).all()) else None
+    return None
 
 
 @dataclass
@@ -481,7 +522,7 @@ class MissionResult:
     # -- serialisation ------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
-        return _plain(asdict(self))
+        return _plain(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], name: str = "mission result") -> MissionResult:
