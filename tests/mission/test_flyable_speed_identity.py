@@ -1,0 +1,106 @@
+"""The ``flyable`` estimate's faster parts give the plain construction's results bit for bit.
+
+The estimate caches the grid's edge pieces (they do not depend on the time), keeps the grid's
+state edges as a CSR matrix per timed grid and searches it with the stations' edges beside it
+in its own Dijkstra, which stops once the stations are settled (issue #26).  Each of these is
+compared here with the straightforward version: one sparse matrix of all the edges searched
+by ``scipy.sparse.csgraph.dijkstra``, a fresh cache per call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from uuvplan.env.currents import LambOseenVortex, UniformCurrent
+from uuvplan.env.landmask import LandMask
+from uuvplan.mission import estimates
+from uuvplan.mission.estimates import FlyableGraphCache, flyable_times
+from uuvplan.path.kinematics import VehicleLimits
+
+SPEED = 2.0
+LIMITS = VehicleLimits(surge_max=SPEED, sway_max=0.5, body_frame="track")
+BOUNDS = (-6000.0, -6000.0, 6000.0, 6000.0)
+ISLAND = LandMask.from_polygons(
+    [np.array([[-500.0, -1500.0], [500.0, -1500.0], [500.0, 1500.0], [-500.0, 1500.0]])],
+    BOUNDS, shape=(240, 240))
+# A vortex of 1 m/s peak (above the sway limit: both cones matter) in a weak drift.
+CURRENT = LambOseenVortex(2500.0, 0.0, 1500.0, 15000.0) + UniformCurrent(0.2, -0.1)
+# A uniform cross current above the sway limit: a track-frame vehicle holds only two cones.
+STREAM = UniformCurrent(0.8, 0.0)
+
+
+def _stations(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-5500.0, 5500.0, (8 * n, 2))
+    xy = xy[ISLAND.is_water(xy[:, 0], xy[:, 1])][:n]
+    return np.column_stack([xy, rng.uniform(0.0, 40.0, len(xy))])
+
+
+def _scipy_search(grid: estimates._Grid, extra: tuple[np.ndarray, np.ndarray, np.ndarray],
+                  sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """The plain search: one sparse matrix of all the edges (duplicates summed), scipy."""
+    n_grid = grid.indptr.size - 1
+    size = extra[0].size - 1
+    rows = np.concatenate([np.repeat(np.arange(n_grid), np.diff(grid.indptr)),
+                           np.repeat(np.arange(size), np.diff(extra[0]))])
+    cols = np.concatenate([grid.indices, extra[1]])
+    graph = csr_matrix((np.concatenate([grid.data, extra[2]]), (rows, cols)), shape=(size, size))
+    return np.asarray(dijkstra(graph, directed=True, indices=sources)[:, targets])
+
+
+@pytest.mark.parametrize("current", [CURRENT, STREAM], ids=["vortex", "stream"])
+@pytest.mark.parametrize("limits", [LIMITS, VehicleLimits(surge_max=SPEED, sway_max=0.5, body_frame="crab"), None],
+                         ids=["track", "crab", "none"])
+def test_the_search_and_the_caches_change_no_bit(monkeypatch: pytest.MonkeyPatch, limits: object,
+                                                 current: object) -> None:
+    cache = FlyableGraphCache()
+    queries = [(_stations(n, seed), t) for seed, (n, t) in enumerate(
+        [(2, 0.0), (2, 0.0), (5, 0.0), (2, 300.0), (12, 300.0), (3, 1800.0), (2, 0.0)])]
+    fast = [flyable_times(p, SPEED, ISLAND, current, t, limits, cache=cache) for p, t in queries]
+    monkeypatch.setattr(estimates, "_search", _scipy_search)
+    plain = [flyable_times(p, SPEED, ISLAND, current, t, limits) for p, t in queries]
+    for f, p in zip(fast, plain, strict=True):
+        assert f.shape == p.shape
+        assert np.array_equal(f, p)
+    if current is STREAM and limits is LIMITS:
+        # The stream closes some pairs: the comparison covered the estimate's fallback too.
+        land = estimates.land_times(queries[4][0], SPEED, ISLAND)
+        assert np.any(np.isclose(fast[4], land * estimates.UNHOLDABLE_FACTOR, rtol=1e-12) & (land > 0))
+
+
+def test_the_search_equals_scipy_on_random_graphs() -> None:
+    rng = np.random.default_rng(7)
+    for trial in range(20):
+        n_grid, size = 60, 80
+        k = 400
+        # Grid edges among the first n_grid states, extras touching the others; a few
+        # weights tiny (as the free changes of cone) and some states unreachable.
+        gr, gc = rng.integers(0, n_grid, k), rng.integers(0, n_grid, k)
+        keep = gr != gc
+        gw = rng.uniform(1e-9, 50.0, k)[keep] * np.where(rng.random(keep.sum()) < 0.1, 1e-8, 1.0)
+        block = csr_matrix((gw, (gr[keep], gc[keep])), shape=(n_grid, n_grid))
+        grid = estimates._Grid(np.zeros((n_grid // 2, 2)), np.zeros((n_grid // 2, 2)),
+                               block.indptr, block.indices, block.data)
+        m = 60
+        er = np.concatenate([rng.integers(n_grid, size, m // 2), rng.integers(0, n_grid, m // 2)])
+        ec = np.concatenate([rng.integers(0, size, m // 2), rng.integers(n_grid, size, m // 2)])
+        ew = rng.uniform(1e-9, 50.0, m)
+        extra = estimates._extra_csr(er.astype(np.int64), ec.astype(np.int64), ew, size)
+        sources = rng.choice(np.arange(n_grid, size), 3, replace=False).astype(np.int64)
+        targets = rng.choice(size, 1 + trial % 7, replace=False).astype(np.int64)
+        got = estimates._search(grid, extra, sources, targets)
+        assert np.array_equal(got, _scipy_search(grid, extra, sources, targets))
+
+
+def test_a_repeated_extra_edge_is_summed_as_a_sparse_matrix_sums_it() -> None:
+    rows = np.array([3, 1, 3, 0, 3], dtype=np.int64)
+    cols = np.array([2, 0, 2, 3, 1], dtype=np.int64)
+    w = np.array([1.0, 2.0, 0.5, 4.0, 3.0])
+    indptr, indices, data = estimates._extra_csr(rows, cols, w, 5)
+    want = csr_matrix((w, (rows, cols)), shape=(5, 5))
+    assert np.array_equal(indptr, want.indptr)
+    assert np.array_equal(indices, want.indices)
+    assert np.array_equal(data, want.data)
