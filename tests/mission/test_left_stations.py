@@ -13,7 +13,8 @@ import pytest
 from uuvplan.mission import options_from_scenario, run_mission
 from uuvplan.scenario import default_scenario
 
-REASONS = {"died", "no flyable path", "abandoned", "blocked", "no-go zone", "out of time"}
+REASONS = {"died", "no flyable path", "no way on", "abandoned", "blocked", "no-go zone", "closed by current",
+           "out of time"}
 
 
 @pytest.fixture(scope="module")
@@ -81,3 +82,48 @@ def test_the_route_keeps_off_a_stream_the_vehicle_cannot_cross():
     result = run_mission(scenario, seed=9, options=options_from_scenario(scenario))
     assert result.success
     assert not [e for e in result.events if e["event"] == "no-flyable-path"]
+
+
+def test_a_station_the_current_closes_is_left_for_that_until_it_opens(short_mission):
+    r = short_mission
+    left = r.stations_left()
+    timed_out = [s for s, why in left.items() if why == "out of time"]
+    others = [s for s, why in left.items() if why != "died" and s not in timed_out[:1]]
+    if not timed_out or not others:
+        pytest.skip("the short mission left no two live stations")
+    a, b = others[0], timed_out[0]
+    closed = {"t": 10.0, "event": "stations-closed-by-current", "stations": [a, b], "reopened": []}
+    opened = {"t": 20.0, "event": "stations-closed-by-current", "stations": [], "reopened": [b]}
+    marked = dataclasses.replace(r, events=[*r.events, closed])
+    assert marked.stations_left()[a] == marked.stations_left()[b] == "closed by current"
+    assert "closed by current" in marked.left_summary()
+    again = dataclasses.replace(r, events=[*r.events, closed, opened])
+    assert again.stations_left()[a] == "closed by current" and again.stations_left()[b] == "out of time"
+
+
+def test_closed_stations_are_those_no_chain_of_flyable_legs_reaches():
+    # Nodes: stations 0-4, goal 5, the vehicle's node 6.  Stations 1 and 2 join each other
+    # but nothing flies into the pair (a pocket): both are closed although each one can be
+    # entered from the other; station 3 cannot be left towards the goal; 4 is routed.
+    import numpy as np
+
+    from uuvplan.mission.base_layer import BaseLayer
+    from uuvplan.mission.state import EventLog
+    from uuvplan.route import RouteProblem
+
+    n, goal, start = 6, 5, 6
+    closed = np.zeros((n + 1, n + 1), dtype=bool)
+    for i in (1, 2):
+        closed[[0, 3, 4, 5, 6], i] = True
+    closed[3, :] = True
+    layer = object.__new__(BaseLayer)
+    layer.n, layer.goal, layer.events, layer._reported_closed = n, goal, EventLog(), frozenset()
+    problem = RouteProblem(positions=np.zeros((n + 1, 3)), values=np.ones(n + 1), travel_time=np.ones((n + 1, n + 1)),
+                           start=start, goal=goal, budget=100.0, excluded=frozenset())
+    layer._report_closed(0.0, problem, closed, routed={4})
+    assert layer.events[-1]["stations"] == [1, 2, 3] and layer.events[-1]["reopened"] == []
+    closed[:] = False
+    layer._report_closed(60.0, problem, closed, routed=set())
+    assert layer.events[-1]["stations"] == [] and layer.events[-1]["reopened"] == [1, 2, 3]
+    layer._report_closed(90.0, problem, closed, routed=set())
+    assert len(layer.events) == 2  # nothing changed: no event

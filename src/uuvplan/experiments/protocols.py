@@ -36,8 +36,9 @@ value; our default is :data:`DEFAULT_SIGMA`).  Each trial record (:func:`trial_r
     Residual time over the budget (0..1; 0 for an exhausted battery).
 ``stations_left``
     ``{station (1-based, as a string): reason}`` of the stations not visited (start and
-    goal not counted): ``died``, ``no flyable path``, ``abandoned``, ``blocked``, ``no-go
-    zone`` or ``out of time`` (:meth:`uuvplan.mission.MissionResult.stations_left`);
+    goal not counted): ``died``, ``no flyable path``, ``no way on``, ``abandoned``,
+    ``blocked``, ``no-go zone``, ``closed by current`` or ``out of time``
+    (:meth:`uuvplan.mission.MissionResult.stations_left`);
     ``left_summary`` counts them per reason.
 ``hollow``
     The mission came home with more than 20 % of its battery while it left stations it

@@ -15,7 +15,8 @@ import math
 from typing import Any
 
 #: Why a station was left (:meth:`uuvplan.mission.MissionResult.stations_left`).
-LEFT_REASONS = frozenset({"died", "no flyable path", "no way on", "abandoned", "blocked", "no-go zone", "out of time"})
+LEFT_REASONS = frozenset({"died", "no flyable path", "no way on", "abandoned", "blocked", "no-go zone",
+                          "closed by current", "out of time"})
 
 #: Integer counts >= 0.
 COUNT_KEYS = ("global_replans", "visited_stations", "local_refinements", "collisions", "limit_violations")

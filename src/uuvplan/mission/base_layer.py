@@ -80,6 +80,7 @@ class BaseLayer:
         self.speculation: Speculation | None = None
         self.pool = ThreadPoolExecutor(max_workers=1) if options.concurrent else None
         self._reported_no_go: set[int] = set()
+        self._reported_closed: frozenset[int] = frozenset()
         # CPU time [s] of every route plan job, background ones included (adopted or not),
         # each taken in the thread that ran it (uuvplan.mission.clock).
         self.cpu_time = 0.0
@@ -122,14 +123,17 @@ class BaseLayer:
     def route_problem(
         self, snap: Any, origin: FloatArray, budget: float, excluded: frozenset[int], t: float,
         factor: float, goal_ratio: float,
-    ) -> tuple[RouteProblem, FloatArray]:
-        """The route problem from ``origin`` (virtual node ``n``) over the known network.
+    ) -> tuple[RouteProblem, FloatArray, NDArray[np.bool_]]:
+        """The route problem from ``origin`` (virtual node ``n``) over the known network, its
+        leg times [s] and the legs the current closes (``(n + 1, n + 1)`` bool).
 
         Reads no mutable mission state (``excluded`` and ``factor`` are passed in),
         so the concurrent base layer can build it in its worker thread."""
         positions = np.vstack([np.asarray(snap.positions, dtype=float), origin[None, :]])
         values = np.append(np.asarray(snap.values, dtype=float), 0.0)
-        travel = self.leg_times.matrix(positions, snap, t, factor, goal_index=self.goal, goal_ratio=goal_ratio)
+        closed = np.zeros((len(positions), len(positions)), dtype=bool)
+        travel = self.leg_times.matrix(positions, snap, t, factor, goal_index=self.goal, goal_ratio=goal_ratio,
+                                       closed_out=closed)
         problem = RouteProblem(
             positions=positions,
             values=values,
@@ -139,7 +143,7 @@ class BaseLayer:
             budget=max(budget, 0.0),
             excluded=excluded,
         )
-        return problem, travel
+        return problem, travel, closed
 
     def plan_job(
         self, snap: Any, origin: FloatArray, budget: float, excluded: frozenset[int], t: float,
@@ -149,7 +153,7 @@ class BaseLayer:
 
         Its CPU time (of the thread it runs in) is added to :attr:`cpu_time`."""
         watch = Stopwatch()
-        problem, travel = self.route_problem(snap, origin, budget, excluded, t, factor, goal_ratio)
+        problem, travel, closed = self.route_problem(snap, origin, budget, excluded, t, factor, goal_ratio)
         error = None
         try:
             result = plan_route(
@@ -164,7 +168,7 @@ class BaseLayer:
         cpu, wall = watch.cpu, watch.wall
         with self._cpu_lock:
             self.cpu_time += cpu
-        return PlanJob(result, problem, travel, cpu, error, wall)
+        return PlanJob(result, problem, travel, cpu, error, wall, closed)
 
     # ------------------------------------------------------------------ plans
     def plan(self, st: VehicleState, reason: str, blocked: Mapping[int, float], current: RoutePlan | None,
@@ -202,6 +206,8 @@ class BaseLayer:
             self.events.add(EventKind.SAFETY, st.t, detail=result.message)
             log.warning("t=%.0f s: no feasible route within T_M; heading for the goal", st.t)
         stations = route[1:]
+        if job.closed is not None:
+            self._report_closed(st.t, problem, job.closed, set(stations))
         expected = [float(travel[a, b]) for a, b in itertools.pairwise(route)]
         value = float(sum(problem.values[s] for s in stations))
         exact_value = exact_gap = None
@@ -232,6 +238,37 @@ class BaseLayer:
             st.remaining_time, value,
         )
         return RoutePlan(record, result, list(stations), expected, factor=factor, goal_ratio=goal_ratio), cpu
+
+    def _report_closed(self, t: float, problem: RouteProblem, closed: NDArray[np.bool_], routed: set[int]) -> None:
+        """Say which open stations the current closes, and which it has opened again
+        (``stations-closed-by-current``: ``stations`` newly closed, ``reopened``; read by
+        :meth:`~uuvplan.mission.result.MissionResult.stations_left`).
+
+        A station is closed when the leg-time estimate's flyable legs (between the vehicle,
+        the open stations and the goal) lead from the vehicle to it and from it to the goal
+        by no chain at all: the route planner then sees it only at the penalised ``land``
+        time, and a station left that way was not left for want of battery.  Routed stations
+        are not counted (the local planner is still to try them); a station excluded for
+        another reason keeps its mark until it is open and not closed.
+        """
+        from scipy.sparse import csr_matrix
+        from scipy.sparse.csgraph import breadth_first_order
+
+        open_ = [i for i in range(self.n) if i not in problem.excluded and i != self.goal]
+        nodes = np.array([problem.start, *open_, self.goal])
+        flyable = csr_matrix(~closed[np.ix_(nodes, nodes)])
+        ahead = set(nodes[breadth_first_order(flyable, 0, directed=True, return_predecessors=False)].tolist())
+        behind = set(nodes[breadth_first_order(flyable.T.tocsr(), len(nodes) - 1, directed=True,
+                                                return_predecessors=False)].tolist())
+        now = frozenset(i for i in open_ if i not in routed and not (i in ahead and i in behind))
+        reopened = frozenset(i for i in self._reported_closed - now if i in open_)
+        new = now - self._reported_closed
+        if new or reopened:
+            if new:
+                log.info("t=%.0f s: the current closes stations %s (no flyable route in or out)",
+                         t, sorted(s + 1 for s in new))
+            self.events.add(EventKind.CLOSED_BY_CURRENT, t, stations=sorted(new), reopened=sorted(reopened))
+            self._reported_closed = (self._reported_closed - reopened) | now
 
     def _route_of(self, result: RouteResult, problem: RouteProblem) -> list[int] | None:
         if result.feasible and result.route and result.route[0] == problem.start and result.route[-1] == self.goal:

@@ -454,21 +454,25 @@ class FlyableGraphCache:
 
     def __init__(self) -> None:
         self._entries: dict[tuple[Any, ...], tuple[Any, CurrentField, _Grid]] = {}
-        self._answers: dict[tuple[Any, ...], tuple[Any, CurrentField, FloatArray]] = {}
+        self._answers: dict[tuple[Any, ...], tuple[Any, CurrentField, FloatArray, NDArray[np.bool_]]] = {}
         self._pieces: dict[tuple[int, float], tuple[Any, _Pieces]] = {}
 
-    def answer(self, key: tuple[Any, ...], land: LandMask, current: CurrentField) -> FloatArray | None:
-        """A copy of the matrix stored under ``key`` for this ``land`` and ``current``, or None."""
+    def answer(self, key: tuple[Any, ...], land: LandMask, current: CurrentField
+               ) -> tuple[FloatArray, NDArray[np.bool_]] | None:
+        """Copies of the matrix and its closed pairs stored under ``key`` for this ``land``
+        and ``current``, or None."""
         hit = self._answers.get(key)
         if hit is None or hit[0] is not land or hit[1] is not current:
             return None
-        return hit[2].copy()
+        return hit[2].copy(), hit[3].copy()
 
-    def keep(self, key: tuple[Any, ...], land: LandMask, current: CurrentField, out: FloatArray) -> None:
-        """Store the matrix ``out`` under ``key`` (the oldest answer goes first)."""
+    def keep(self, key: tuple[Any, ...], land: LandMask, current: CurrentField, out: FloatArray,
+             closed: NDArray[np.bool_]) -> None:
+        """Store the matrix ``out`` and its closed pairs under ``key`` (the oldest answer goes
+        first)."""
         if len(self._answers) >= FLOW_ANSWERS:
             self._answers.pop(next(iter(self._answers)))
-        self._answers[key] = (land, current, out.copy())
+        self._answers[key] = (land, current, out.copy(), closed.copy())
 
     def pieces(self, graph: Any, resolution: float) -> _Pieces:
         """The edge pieces of the water graph ``graph`` (at ``resolution`` [m]): they depend on
@@ -558,6 +562,7 @@ def flyable_times(
     limits: Any = None,
     resolution: float = FLOW_GRID,
     cache: FlyableGraphCache | None = None,
+    closed_out: NDArray[np.bool_] | None = None,
 ) -> FloatArray:
     """The ``flyable`` estimate [s] (module docstring) in the current frozen at ``t`` [s].
 
@@ -565,12 +570,17 @@ def flyable_times(
     gives the surge cap, the body frame and ``sway_max`` [m/s] (None: no
     sway limit, only holdability).  The current is evaluated at exactly ``t``
     (callers round it with :func:`flow_time` to share a ``cache``).
+    ``closed_out`` (an ``(n, n)`` bool array), when given, is set to the pairs
+    the current closes (no flyable route; they get the penalised ``land``
+    estimate).
     """
     from uuvplan.env.waterways import water_links
 
     p = np.asarray(positions, dtype=float)
     n = p.shape[0]
     cruise = cruise_speed(speed, limits)
+    if closed_out is not None:
+        closed_out[...] = False
     if n < 2:
         return land_times(p, cruise, land)
     # The same query in the same frozen current (a leg's repeated look at its way on to the
@@ -579,7 +589,9 @@ def flyable_times(
     if cache is not None:
         hit = cache.answer(key, land, current)
         if hit is not None:
-            return hit
+            if closed_out is not None:
+                closed_out[...] = hit[1]
+            return hit[0]
     grid = (cache or FlyableGraphCache()).grid(land, speed, current, t, limits, resolution)
     n_nodes = len(grid.coords)
     coords, a, b = water_links(land, p[:, :2], resolution,
@@ -609,6 +621,7 @@ def flyable_times(
     out = flow * depth
     np.fill_diagonal(out, 0.0)
     closed = ~np.isfinite(out)
+    by_current = np.zeros((n, n), dtype=bool)
     if closed.any():
         # The water distances cost a search per new point: only where a pair has no route.
         land_estimate = land_times(p, cruise, land)
@@ -617,8 +630,11 @@ def flyable_times(
         # current is not what closes it, so it keeps the land estimate unpenalised.
         joined = _joined(land, resolution, len(coords), a, b, stations)
         out[closed] = np.where(joined[closed], land_estimate[closed] * UNHOLDABLE_FACTOR, land_estimate[closed])
+        by_current = closed & joined
+    if closed_out is not None:
+        closed_out[...] = by_current
     if cache is not None:
-        cache.keep(key, land, current, out)
+        cache.keep(key, land, current, out, by_current)
     return out
 
 
@@ -637,15 +653,20 @@ def leg_time_matrix(
     t: float = 0.0,
     limits: Any = None,
     cache: FlyableGraphCache | None = None,
+    closed_out: NDArray[np.bool_] | None = None,
 ) -> FloatArray:
     """Leg-time matrix [s] by the named model (see the module docstring).
 
     ``speed`` is the through-water speed [m/s]; ``limits`` (``VehicleLimits``)
     throttles it to the surge limit, as the inner layer flies.  The
     ``flyable`` model freezes the current at :func:`flow_time` of ``t`` and
-    reuses the timed grid of ``cache`` when given.
+    reuses the timed grid of ``cache`` when given; it alone fills ``closed_out``
+    (``(n, n)`` bool: the pairs the current closes, see :func:`flyable_times`), which the
+    other models leave all False.
     """
     cruise = cruise_speed(speed, limits)
+    if closed_out is not None:
+        closed_out[...] = False
     if model == "distance" or land is None:
         return distance_times(positions, cruise)
     if model == "land":
@@ -658,5 +679,5 @@ def leg_time_matrix(
         if current is None:
             return land_times(positions, cruise, land)
         return flyable_times(positions, speed, land, current, flow_time(t), limits=limits,
-                             resolution=flow_resolution(land), cache=cache)
+                             resolution=flow_resolution(land), cache=cache, closed_out=closed_out)
     raise ValueError(f"unknown leg-time model {model!r}")

@@ -128,16 +128,18 @@ class LegTimeModel:
     def matrix(
         self, positions: FloatArray, snap: Any, t: float, factor: float | None = None,
         goal_index: int | None = None, goal_ratio: float | None = None,
+        closed_out: NDArray[np.bool_] | None = None,
     ) -> FloatArray:
         """Leg-time estimates [s] between ``positions`` in the world as known (``snap``) at ``t``.
 
         Times the learned correction (``factor``; default: the current
         :attr:`factor`); legs into ``goal_index`` also get the way-home
-        correction (``goal_ratio``; default: the learned one).
+        correction (``goal_ratio``; default: the learned one).  ``closed_out`` (``(n, n)``
+        bool), when given, is set to the pairs the current closes (the ``flyable`` model).
         """
         travel = leg_time_matrix(
             self.method, positions, self.speed, land=snap.land, current=snap.current, t=t, limits=self.limits,
-            cache=self._flow_cache,
+            cache=self._flow_cache, closed_out=closed_out,
         )
         return corrected(travel, self.factor if factor is None else factor, goal_index,
                          self.goal_ratio if goal_ratio is None else goal_ratio)

@@ -396,9 +396,11 @@ class MissionResult:
 
         The reason is the last word the mission had on the station: ``died`` (it left the
         network before the mission ended), ``no flyable path``, ``abandoned`` (its leg ran
-        out of re-planning budget), ``blocked`` (an obstacle covered it), ``no-go zone``, or
-        ``out of time`` (never routed or dropped from the route: the battery did not cover
-        it).  Start and goal are not counted.
+        out of re-planning budget), ``blocked`` (an obstacle covered it), ``no-go zone``,
+        ``closed by current`` (the leg-time estimate found no flyable route into or out of
+        it when the route was last planned, so the route planner saw it only at a penalised
+        time), or ``out of time`` (never routed or dropped from the route: the battery did
+        not cover it).  Start and goal are not counted.
         """
         net = self.network
         visited = set(self.visited_stations)
@@ -417,6 +419,12 @@ class MissionResult:
             elif kind == "station-in-no-go-zone":
                 for s in event.get("stations", []):
                     last[int(s)] = "no-go zone"
+            elif kind == "stations-closed-by-current":
+                for s in event.get("reopened", []):
+                    if last.get(int(s)) == "closed by current":
+                        del last[int(s)]
+                for s in event.get("stations", []):
+                    last[int(s)] = "closed by current"
             elif kind == "target-died" and "station" in event:
                 last[int(event["station"])] = "died"
         out: dict[int, str] = {}

@@ -79,6 +79,7 @@ class EventKind(enum.StrEnum):
     PLANNER_FAILED = "planner-failed"
     SAFETY = "safety"
     STATION_IN_NO_GO_ZONE = "station-in-no-go-zone"
+    CLOSED_BY_CURRENT = "stations-closed-by-current"
     WAY_HOME = "way-home"
     WAIT = "wait"
 
@@ -141,6 +142,8 @@ class PlanJob(NamedTuple):
     cpu: float  #: CPU time [s] of the thread that ran the job (uuvplan.mission.clock)
     error: str | None = None  #: the planner's exception, when it raised (``result`` is then infeasible)
     wall: float = 0.0  #: wall-clock time [s] the job took
+    #: ``(n + 1, n + 1)`` bool: the legs of ``travel`` the current closes (no flyable route)
+    closed: NDArray[np.bool_] | None = None
 
 
 @dataclass
