@@ -146,3 +146,36 @@ def test_open_sea_water_distances_are_straight_without_a_graph() -> None:
     np.testing.assert_allclose(d, ref, rtol=1e-15, atol=1e-9)
     assert np.array_equal(d, d.T) and not np.diag(d).any()
     assert not mask._cache.get("graphs")  # no coarse graph was built
+
+
+@pytest.mark.parametrize("with_current", [True, False])
+def test_compiled_obstacle_drift_is_the_python_loop(with_current, monkeypatch):
+    # The compiled truth of the moving obstacles (env/_kernels.drift_steps) against the
+    # simulate loop it replaces, on a real coast and a time-varying vortex field: the same
+    # tracks bit for bit, and the generator left in the same state.
+    from uuvplan.env.obstacles import moving
+    from uuvplan.env.obstacles.moving import MovingObstacles
+    from uuvplan.scenario import default_scenario
+    from uuvplan.scenario.build import build_land
+
+    sc = default_scenario()
+    land, _ = build_land(sc, np.random.default_rng(0))
+    current = (VortexField.random(np.random.default_rng(4), land.bounds, 4, peak_speed=(0.3, 0.9))
+               if with_current else None)
+    start = np.array([[3000.0, 5000.0], [6000.0, 2000.0], [7500.0, 6400.0], [1500.0, 3000.0]])
+    start = start[land.is_water(start[:, 0], start[:, 1])]
+
+    def simulate(compiled: bool) -> tuple[MovingObstacles, float]:
+        if not compiled:
+            monkeypatch.setattr(moving, "_compiled_drift", lambda *args: False)
+        rng = np.random.default_rng(11)
+        out = MovingObstacles.simulate(rng, start, 80.0, land=land, current=current, horizon=7200.0, dt=30.0)
+        monkeypatch.undo()
+        return out, float(rng.random())
+
+    ref, after_ref = simulate(False)
+    fast, after_fast = simulate(True)
+    for name in ("px", "py", "vx", "vy", "cu", "cv"):
+        assert np.array_equal(getattr(ref, name), getattr(fast, name)), name
+    assert after_ref == after_fast
+    assert ref.current_scale == fast.current_scale

@@ -3,7 +3,9 @@
 * :func:`segments_touch_land`, the segment-against-raster test of
   :class:`uuvplan.env.landmask.LandMask`;
 * :func:`vortex_sum`, the sum of Lamb-Oseen vortices (paper eq. 5) of
-  :class:`uuvplan.env.currents.VortexField`.
+  :class:`uuvplan.env.currents.VortexField`;
+* :func:`drift_steps`, the truth of the moving obstacles in such a field
+  (:meth:`uuvplan.env.obstacles.MovingObstacles.simulate`).
 
 :func:`segments_touch_land` samples every segment at ``n_sub + 1`` points
 at most half a cell apart; a sample on land or outside the area touches,
@@ -95,30 +97,89 @@ def vortex_sum(x: FloatArray, y: FloatArray, cx: FloatArray, cy: FloatArray, rad
     differ by one now and then).
     """
     m = x.size
-    nv = cx.shape[1]
     u = np.empty(m)
     v = np.empty(m)
-    two_pi = 2.0 * np.pi
     per_point = rows.size > 0
     for p in range(m):
-        q = rows[p] if per_point else 0
-        u_first = v_first = 0.0
-        u_rest = v_rest = 0.0
-        for i in range(nv):
-            dx = x[p] - cx[q, i]
-            dy = y[p] - cy[q, i]
-            r2 = dx * dx + dy * dy
-            l2 = radius[q, i] * radius[q, i]
-            if r2 > 1e-12 * l2:
-                factor = -math.expm1(-r2 / l2) / r2
-            else:  # the centre: the limit of the formula
-                factor = 1.0 / l2
-            k = strength[q, i] * factor / two_pi
-            if i == 0:
-                u_first, v_first = -k * dy, k * dx
-            else:
-                u_rest += -k * dy
-                v_rest += k * dx
-        u[p] = u_first + u_rest if nv > 1 else u_first
-        v[p] = v_first + v_rest if nv > 1 else v_first
+        u[p], v[p] = _vortex_point(x[p], y[p], cx, cy, radius, strength, rows[p] if per_point else 0)
     return u, v
+
+
+@numba.njit(cache=True, nogil=True)
+def _vortex_point(x: float, y: float, cx: FloatArray, cy: FloatArray, radius: FloatArray, strength: FloatArray,
+                  q: int) -> tuple[float, float]:
+    """:func:`vortex_sum` at one point ``(x, y)`` [m] with the parameters of row ``q``."""
+    nv = cx.shape[1]
+    two_pi = 2.0 * np.pi
+    u_first = v_first = 0.0
+    u_rest = v_rest = 0.0
+    for i in range(nv):
+        dx = x - cx[q, i]
+        dy = y - cy[q, i]
+        r2 = dx * dx + dy * dy
+        l2 = radius[q, i] * radius[q, i]
+        if r2 > 1e-12 * l2:
+            factor = -math.expm1(-r2 / l2) / r2
+        else:  # the centre: the limit of the formula
+            factor = 1.0 / l2
+        k = strength[q, i] * factor / two_pi
+        if i == 0:
+            u_first, v_first = -k * dy, k * dx
+        else:
+            u_rest += -k * dy
+            v_rest += k * dx
+    if nv == 0:
+        return 0.0, 0.0
+    return (u_first + u_rest, v_first + v_rest) if nv > 1 else (u_first, v_first)
+
+
+@numba.njit(cache=True, nogil=True)
+def drift_steps(p0: FloatArray, v0: FloatArray, kicks: FloatArray, a: float, b: float, dt: float,
+                at_step: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+                at_mid: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+                water: BoolArray, has_land: bool, xmin: float, ymin: float, cdx: float, cdy: float,
+                pos: FloatArray, vel: FloatArray, cur: FloatArray) -> None:
+    """The loop of :meth:`uuvplan.env.obstacles.MovingObstacles.simulate` in a vortex field:
+    its arithmetic, step for step.
+
+    ``p0, v0 (n, 2)``: start positions [m] and own velocities [m/s]; ``kicks (nt - 1, n, 2)``
+    the standard normal draws of the steps; ``a, b`` the OU decay and kick scale; the vortex
+    parameters ``(cx, cy, radius, strength)`` at every step time (``at_step``, ``(nt, nv)``
+    each) and half a step later (``at_mid``, ``(nt - 1, nv)``).  Fills ``pos``, ``vel`` and
+    ``cur`` ``(nt, n, 2)``.  A step ending on land (or whose midpoint is) is refused and the
+    own velocity reversed (``has_land``).
+    """
+    nt, n = pos.shape[0], pos.shape[1]
+    ny, nx = water.shape
+    p = p0.copy()
+    v = v0.copy()
+    cx, cy, rad, st = at_step
+    mx, my, mrad, mst = at_mid
+    for k in range(nt):
+        for j in range(n):
+            pos[k, j, 0], pos[k, j, 1] = p[j, 0], p[j, 1]
+            vel[k, j, 0], vel[k, j, 1] = v[j, 0], v[j, 1]
+            cur[k, j, 0], cur[k, j, 1] = _vortex_point(p[j, 0], p[j, 1], cx, cy, rad, st, k)
+        if k == nt - 1:
+            break
+        for j in range(n):
+            c0x, c0y = cur[k, j, 0], cur[k, j, 1]
+            vnx = a * v[j, 0] + b * kicks[k, j, 0]
+            vny = a * v[j, 1] + b * kicks[k, j, 1]
+            midx = p[j, 0] + 0.5 * dt * (v[j, 0] + c0x)
+            midy = p[j, 1] + 0.5 * dt * (v[j, 1] + c0y)
+            cmx, cmy = _vortex_point(midx, midy, mx, my, mrad, mst, k)
+            pnx = p[j, 0] + dt * (0.5 * (v[j, 0] + vnx) + cmx)
+            pny = p[j, 1] + dt * (0.5 * (v[j, 1] + vny) + cmy)
+            ok = True
+            if has_land:
+                r, c, inside = _cell(pnx, pny, xmin, ymin, cdx, cdy, ny, nx)
+                ok = inside and water[r, c]
+                if ok:
+                    r, c, inside = _cell(0.5 * (p[j, 0] + pnx), 0.5 * (p[j, 1] + pny), xmin, ymin, cdx, cdy, ny, nx)
+                    ok = inside and water[r, c]
+            if ok:
+                p[j, 0], p[j, 1] = pnx, pny
+                v[j, 0], v[j, 1] = vnx, vny
+            else:
+                v[j, 0], v[j, 1] = -vnx, -vny

@@ -156,6 +156,10 @@ class MovingObstacles(ObstacleField):
         vel = np.empty((nt, n, 2))
         cur = np.zeros((nt, n, 2))
 
+        if _compiled_drift(current, nt, n, rng, p, v, a, b, dt, t0, land, pos, vel, cur):
+            return cls._from_tracks(t0, dt, pos, vel, cur, radius, n, speed_sigma, time_scale, current_scale,
+                                    current_uncertainty, confidence, land, current, horizon)
+
         def flow(t: float, q: FloatArray) -> FloatArray:
             if current is None:
                 return np.zeros_like(q)
@@ -179,6 +183,14 @@ class MovingObstacles(ObstacleField):
                 p_new = np.where(ok[:, None], p_new, p)
                 v_new = np.where(ok[:, None], v_new, -v_new)
             p, v = p_new, v_new
+        return cls._from_tracks(t0, dt, pos, vel, cur, radius, n, speed_sigma, time_scale, current_scale,
+                                current_uncertainty, confidence, land, current, horizon)
+
+    @classmethod
+    def _from_tracks(cls, t0: float, dt: float, pos: FloatArray, vel: FloatArray, cur: FloatArray, radius: ArrayLike,
+                     n: int, speed_sigma: float, time_scale: float, current_scale: float | None,
+                     current_uncertainty: float, confidence: float, land: LandMask | None,
+                     current: CurrentField | None, horizon: float) -> MovingObstacles:
         if current_scale is None:
             current_scale = _current_scale(current, land, pos, t0, horizon)
         return cls(
@@ -356,3 +368,37 @@ def _current_scale(
     gx, gy = np.meshgrid(np.linspace(xmin, xmax, 41), np.linspace(ymin, ymax, 41))
     ts = np.linspace(t0, t0 + horizon, 9)[:, None, None]
     return float(np.max(current.speed(ts, gx[None], gy[None])))
+
+
+def _compiled_drift(current: CurrentField | None, nt: int, n: int, rng: np.random.Generator, p: FloatArray,
+                    v: FloatArray, a: float, b: float, dt: float, t0: float, land: LandMask | None,
+                    pos: FloatArray, vel: FloatArray, cur: FloatArray) -> bool:
+    """Fill ``pos, vel, cur`` by the compiled loop (:func:`uuvplan.env._kernels.drift_steps`)
+    when the current is a plain :class:`~uuvplan.env.currents.VortexField` (or none), with
+    the same draws from ``rng`` and the same arithmetic as the Python loop of
+    :meth:`MovingObstacles.simulate`; False (nothing drawn) for any other field."""
+    from uuvplan.env.currents import VortexField
+
+    if current is not None and type(current) is not VortexField:
+        return False
+    from uuvplan.env._kernels import drift_steps
+
+    # One draw of all the kicks: the generator fills them in the order the loop draws them.
+    kicks = rng.normal(size=(max(nt - 1, 0), n, 2))
+    t_step = t0 + np.arange(nt) * dt
+    def table(t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        if current is None:
+            none = np.zeros((t.size, 0))
+            return none, none, none, none
+        cx, cy, radius, strength = (np.ascontiguousarray(x, dtype=float) for x in current.parameters(t))
+        return cx, cy, radius, strength
+
+    at_step, at_mid = table(t_step), table(t_step[:-1] + 0.5 * dt)
+    if land is None:
+        water, origin, cell = np.zeros((1, 1), dtype=bool), (0.0, 0.0), (1.0, 1.0)
+    else:
+        water, origin, cell = np.ascontiguousarray(land.water), land.bounds[:2], land.cell_size
+    drift_steps(np.ascontiguousarray(p), np.ascontiguousarray(v), kicks, float(a), float(b), float(dt), at_step,
+                at_mid, water, land is not None, float(origin[0]), float(origin[1]), float(cell[0]),
+                float(cell[1]), pos, vel, cur)
+    return True
