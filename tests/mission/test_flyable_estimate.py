@@ -20,7 +20,8 @@ import pytest
 
 from uuvplan.env.currents import UniformCurrent
 from uuvplan.env.landmask import LandMask
-from uuvplan.mission.estimates import UNHOLDABLE_FACTOR, flyable_times, land_times, leg_time_matrix
+from uuvplan.mission.estimates import UNHOLDABLE_FACTOR, land_times, leg_time_matrix
+from uuvplan.mission.flyable import flyable_times
 from uuvplan.path.kinematics import VehicleLimits
 
 SPEED = 2.0
@@ -107,7 +108,7 @@ def test_a_channel_narrower_than_the_graph_keeps_the_land_estimate() -> None:
 
 
 def test_a_wide_area_gets_a_coarser_graph_of_bounded_size() -> None:
-    from uuvplan.mission.estimates import FLOW_GRID, flow_resolution
+    from uuvplan.mission.flyable import FLOW_GRID, flow_resolution
 
     # The default 10 km area: the default spacing; 12 km: 50 nodes a side.
     assert flow_resolution(LandMask.all_water((0.0, 0.0, 10000.0, 10000.0), shape=(100, 100))) == FLOW_GRID

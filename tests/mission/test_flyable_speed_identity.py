@@ -16,8 +16,8 @@ from scipy.sparse.csgraph import dijkstra
 
 from uuvplan.env.currents import LambOseenVortex, UniformCurrent
 from uuvplan.env.landmask import LandMask
-from uuvplan.mission import estimates
-from uuvplan.mission.estimates import FlyableGraphCache, flyable_times
+from uuvplan.mission import estimates, flyable
+from uuvplan.mission.flyable import FlyableGraphCache, flyable_times
 from uuvplan.path.kinematics import VehicleLimits
 
 SPEED = 2.0
@@ -39,7 +39,7 @@ def _stations(n: int, seed: int) -> np.ndarray:
     return np.column_stack([xy, rng.uniform(0.0, 40.0, len(xy))])
 
 
-def _scipy_search(grid: estimates._Grid, extra: tuple[np.ndarray, np.ndarray, np.ndarray],
+def _scipy_search(grid: flyable._Grid, extra: tuple[np.ndarray, np.ndarray, np.ndarray],
                   sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
     """The plain search: one sparse matrix of all the edges (duplicates summed), scipy."""
     n_grid = grid.indptr.size - 1
@@ -60,7 +60,7 @@ def test_the_search_and_the_caches_change_no_bit(monkeypatch: pytest.MonkeyPatch
     queries = [(_stations(n, seed), t) for seed, (n, t) in enumerate(
         [(2, 0.0), (2, 0.0), (5, 0.0), (2, 300.0), (12, 300.0), (3, 1800.0), (2, 0.0)])]
     fast = [flyable_times(p, SPEED, ISLAND, current, t, limits, cache=cache) for p, t in queries]
-    monkeypatch.setattr(estimates, "_search", _scipy_search)
+    monkeypatch.setattr(flyable, "_search", _scipy_search)
     plain = [flyable_times(p, SPEED, ISLAND, current, t, limits) for p, t in queries]
     for f, p in zip(fast, plain, strict=True):
         assert f.shape == p.shape
@@ -82,16 +82,16 @@ def test_the_search_equals_scipy_on_random_graphs() -> None:
         keep = gr != gc
         gw = rng.uniform(1e-9, 50.0, k)[keep] * np.where(rng.random(keep.sum()) < 0.1, 1e-8, 1.0)
         block = csr_matrix((gw, (gr[keep], gc[keep])), shape=(n_grid, n_grid))
-        grid = estimates._Grid(np.zeros((n_grid // 2, 2)), np.zeros((n_grid // 2, 2)),
+        grid = flyable._Grid(np.zeros((n_grid // 2, 2)), np.zeros((n_grid // 2, 2)),
                                block.indptr, block.indices, block.data)
         m = 60
         er = np.concatenate([rng.integers(n_grid, size, m // 2), rng.integers(0, n_grid, m // 2)])
         ec = np.concatenate([rng.integers(0, size, m // 2), rng.integers(n_grid, size, m // 2)])
         ew = rng.uniform(1e-9, 50.0, m)
-        extra = estimates._extra_csr(er.astype(np.int64), ec.astype(np.int64), ew, size)
+        extra = flyable._extra_csr(er.astype(np.int64), ec.astype(np.int64), ew, size)
         sources = rng.choice(np.arange(n_grid, size), 3, replace=False).astype(np.int64)
         targets = rng.choice(size, 1 + trial % 7, replace=False).astype(np.int64)
-        got = estimates._search(grid, extra, sources, targets)
+        got = flyable._search(grid, extra, sources, targets)
         assert np.array_equal(got, _scipy_search(grid, extra, sources, targets))
 
 
@@ -99,7 +99,7 @@ def test_a_repeated_extra_edge_is_summed_as_a_sparse_matrix_sums_it() -> None:
     rows = np.array([3, 1, 3, 0, 3], dtype=np.int64)
     cols = np.array([2, 0, 2, 3, 1], dtype=np.int64)
     w = np.array([1.0, 2.0, 0.5, 4.0, 3.0])
-    indptr, indices, data = estimates._extra_csr(rows, cols, w, 5)
+    indptr, indices, data = flyable._extra_csr(rows, cols, w, 5)
     want = csr_matrix((w, (rows, cols)), shape=(5, 5))
     assert np.array_equal(indptr, want.indptr)
     assert np.array_equal(indices, want.indices)

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from uuvplan.mission.estimates import FlyableGraphCache, leg_time_matrix
+from uuvplan.mission.estimates import leg_time_matrix
+from uuvplan.mission.flyable import FlyableGraphCache
 from uuvplan.path.kinematics import VehicleLimits
 
 FloatArray = NDArray[np.float64]
