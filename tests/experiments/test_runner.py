@@ -145,3 +145,20 @@ def test_bad_counts():
         run_experiment(probe_run, 0, 1, progress=False)
     with pytest.raises(ExperimentError, match="--workers"):
         run_experiment(probe_run, 2, 1, workers=0, progress=False)
+
+
+def _cost_threads_run(spec: RunSpec) -> dict:
+    from uuvplan.path.threads import cost_threads
+
+    return {"threads": cost_threads()}
+
+
+def test_each_worker_splits_a_population_over_its_share_of_the_cores():
+    # Workers fill the cores already: each gets cores // workers threads for a population's
+    # cost (uuvplan.path.threads); one run at a time in this process gets the default.
+    from uuvplan.path.threads import DEFAULT_MAX_THREADS, available_cores
+
+    pool = run_experiment(_cost_threads_run, 3, 1, {}, workers=2, progress=False)
+    assert [r["threads"] for _, r in _results(pool).values()] == [max(1, available_cores() // 2)] * 3
+    serial = run_experiment(_cost_threads_run, 2, 1, {}, workers=1, progress=False)
+    assert [r["threads"] for _, r in _results(serial).values()] == [min(DEFAULT_MAX_THREADS, available_cores())] * 2

@@ -207,6 +207,16 @@ def computed(result: dict[str, Any] | None) -> dict[str, Any]:
     return {k: v for k, v in (result or {}).items() if k not in TIMING_KEYS}
 
 
+def execute_run_one_thread(fn: Callable[[RunSpec], dict[str, Any]], spec: RunSpec) -> dict[str, Any]:
+    """:func:`execute_run` with a population's cost on one thread (:mod:`uuvplan.path.threads`):
+    for executors that run several runs at once in a process (a Dask worker's threads), where
+    the runs already fill the cores."""
+    from uuvplan.path.threads import set_cost_threads
+
+    set_cost_threads(1)
+    return execute_run(fn, spec)
+
+
 def execute_run(
     fn: Callable[[RunSpec], dict[str, Any]], spec: RunSpec, timeout: float | None = None
 ) -> dict[str, Any]:

@@ -49,6 +49,7 @@ from uuvplan.experiments.records import (
     RunRecord,
     error_dict,
     execute_run,
+    execute_run_one_thread,
     read_record,
 )
 from uuvplan.experiments.results import RESULT_CHECKS
@@ -358,7 +359,8 @@ def _execute_all(
         for spec in specs:
             yield _from_worker(execute_run(fn, spec), spec)
         return
-    futures = {ex.submit(execute_run, fn, spec): spec for spec in specs}
+    # Other executors (a Dask cluster) may run several runs at once per process.
+    futures = {ex.submit(execute_run_one_thread, fn, spec): spec for spec in specs}
     try:
         for fut in cf.as_completed(futures):
             spec = futures[fut]
