@@ -21,6 +21,10 @@ median wall, the median water-distance seconds and counts, and whether the
 two modes made the same decisions (same visits, value, success and re-plans
 per seed).
 
+``--threads 1,2`` flies every mode once per thread count of the population cost
+(:mod:`uuvplan.path.threads`; the results are the same, bit for bit, so the decisions
+must agree): the wall-clock gain of the second core on the same missions.
+
 ``--command`` times the whole ``uuvplan mission --out DIR`` command instead
 (default scenario and seed, ``--runs`` runs after one untimed warm-up, warm numba
 cache), twice per run: as the real command in a fresh process (its wall time, and
@@ -39,6 +43,7 @@ checkout's ``src`` (``PYTHONPATH``), e.g. ``git archive HEAD src | tar -x -C
 Usage::
 
     python benchmarks/mission_speed.py [--seeds 10] [--first-seed 1] [--mode both|all|on|off] [--keep-cache]
+    python benchmarks/mission_speed.py --mode on --threads 1,2
     python benchmarks/mission_speed.py --command [--runs 5] [--extra "--export qgc-plan,kml --html"] [--src DIR]
 """
 
@@ -92,8 +97,12 @@ def _fly(scenario: Any, seed: int, options: Any, mode: str, keep: bool) -> dict[
     import uuvplan.path.graph_planner as gp
     from uuvplan.env import waterways
     from uuvplan.mission import run_mission
+    from uuvplan.path.threads import set_cost_threads
     from uuvplan.scenario import build_land, world_rng
 
+    mode_name = mode
+    mode, _, threads = mode.partition("@")
+    set_cost_threads(int(threads) if threads else None)
     os.environ[waterways.CACHE_ENV] = "0" if mode == "off" else "1"
     if not keep:
         land, _ = build_land(scenario, world_rng(scenario.seed).spawn(4)[0])
@@ -113,7 +122,7 @@ def _fly(scenario: Any, seed: int, options: Any, mode: str, keep: bool) -> dict[
             gp.ndimage = nd  # type: ignore[attr-defined]
     st = waterways.distance_stats()
     return {
-        "seed": seed, "mode": mode, "wall": wall, "cpu": cpu, "success": r.success, "value": r.total_value,
+        "seed": seed, "mode": mode_name, "wall": wall, "cpu": cpu, "success": r.success, "value": r.total_value,
         "violations": len(r.violations), "collisions": len(r.collisions),
         "visits": tuple(r.visited_stations), "replans": r.n_global_replans,
         "residual": r.residual_time, "wd_calls": int(st["calls"]), "wd_seconds": st["seconds"],
@@ -268,6 +277,9 @@ def main() -> None:
                     help="both: off and on; all: also on+edt (a preview of the graph planner sharing "
                          "LandMask.distance_to_land())")
     ap.add_argument("--keep-cache", action="store_true", help="keep the distance cache between missions")
+    ap.add_argument("--threads", default=None,
+                    help="thread counts of a population's cost to compare, e.g. '1,2' (each mode once per "
+                         "count; default: the package's default)")
     ap.add_argument("--scenario", default=None, help="a shipped scenario name or a .toml file (default: embedded)")
     ap.add_argument("--command", action="store_true",
                     help="time the whole `uuvplan mission --out DIR` command instead, split into its parts")
@@ -281,10 +293,12 @@ def main() -> None:
     scenario = default_scenario() if args.scenario is None else load_scenario(args.scenario)
     options = options_from_scenario(scenario)
     modes = {"both": ("off", "on"), "all": ("off", "on", "on+edt"), "on": ("on",), "off": ("off",)}[args.mode]
+    if args.threads:
+        modes = tuple(f"{m}@{int(n)}" for m in modes for n in args.threads.split(","))
     print(f"scenario {scenario.name} ({scenario.coast.source}), leg-time estimate={options.leg_time_estimate}, "
           f"seeds {args.first_seed}..{args.first_seed + args.seeds - 1}, cache between missions: "
           f"{'kept' if args.keep_cache else 'cleared'}")
-    _fly(scenario, args.first_seed, options, "on", args.keep_cache)  # warm-up: numba, graph
+    _fly(scenario, args.first_seed, options, modes[-1], args.keep_cache)  # warm-up: numba, graph
     header = (f"{'seed':>4} {'mode':>6} {'ok':>3} {'value':>6} {'visited':>7} {'replans':>7} {'viol':>4} {'coll':>4} "
               f"{'wall s':>7} {'cpu s':>6} "
               f"{'wd calls':>8} {'wd s':>6} {'dijkstra':>8}")
