@@ -27,7 +27,10 @@ destination was the cause.  A ``no-way-on`` event (a station
 left because its flyable way there arrives in a current that lets the vehicle go
 on nowhere: neither to the next station nor to the goal) is re-examined the same
 way from the arrival the mission predicted: it counts as *reachable* when an
-independent search flies on from there.
+independent search flies on from there.  A station left ``closed by current``
+(the base layer found no chain of flyable legs to it and on to the goal) is
+re-examined at the plan that closed it: *reachable* when the searches fly from
+where the vehicle was to it and from it to the goal.
 
 Usage::
 
@@ -173,6 +176,40 @@ def check_left(result: MissionResult, rng: np.random.Generator) -> list[dict[str
     for event in result.events:
         if event.get("event") == "no-way-on":
             out.append(_check_way_on(result, world, event, rng))
+    out += _check_closed(result, world, rng)
+    return out
+
+
+def _check_closed(result: MissionResult, world: Any, rng: np.random.Generator) -> list[dict[str, Any]]:
+    """Every station left ``closed by current`` re-examined at the plan that closed it: does an
+    independent search fly from where the vehicle was to it (or after a hold), and from it to
+    the goal?  ``reachable`` when both legs are found (the estimate's closure was wrong)."""
+    left = result.stations_left()
+    closed_at: dict[int, float] = {}
+    for event in result.events:
+        if event.get("event") == "stations-closed-by-current":
+            for s in event.get("stations", []):
+                closed_at[int(s)] = float(event["t"])
+    goal = result.network.goal
+    out = []
+    for station, t in sorted(closed_at.items()):
+        if left.get(station) != "closed by current":
+            continue
+        truth = _leg_problem(result, world, t, station, True, frozen=False)
+        into = _reachable(_leg_problem(result, world, t, station, True), rng, truth)
+        at = _after_hold(result, world, t) if into is None else None
+        if at is not None:
+            truth = _leg_problem(result, world, t, station, True, frozen=False, at=at)
+            into = _reachable(_leg_problem(result, world, t, station, True, at=at), rng, truth)
+        onward = None
+        if into is not None:
+            there = (t, np.asarray(world.snapshot(t).positions, dtype=float)[station], None)
+            truth = _leg_problem(result, world, t, goal, False, frozen=False, at=there)
+            onward = _reachable(_leg_problem(result, world, t, goal, False, at=there), rng, truth)
+        found = None if into is None or onward is None else f"{into}; on to the goal: {onward}"
+        cause = "closed" if found is None else ("reachable in the frozen world only" if "(frozen only)" in found
+                                                else "reachable")
+        out.append({"t": t, "station": station, "found_by": found, "cause": cause, "event": "closed-by-current"})
     return out
 
 
@@ -276,7 +313,7 @@ def main(argv: list[str] | None = None) -> int:
           f"flown violations {sum(len(r.violations) for r in results)}, "
           f"contacts {sum(len(r.collisions) for r in results)}")
     if args.check:
-        print(f"no-flyable-path and no-way-on events {events_total}: " + ", ".join(f"{v} {k}" for k, v in sorted(causes.items()))
+        print(f"no-flyable-path, no-way-on and closed-by-current events {events_total}: " + ", ".join(f"{v} {k}" for k, v in sorted(causes.items()))
               + f"; reachable by an independent search: {reach_total}")
     return 0
 

@@ -84,6 +84,26 @@ def test_the_route_keeps_off_a_stream_the_vehicle_cannot_cross():
     assert not [e for e in result.events if e["event"] == "no-flyable-path"]
 
 
+@pytest.mark.slow
+def test_stations_left_closed_by_current_are_out_of_reach_of_an_independent_search():
+    # Strong-current seed 9 leaves stations 4 and 5 "closed by current": the flyable estimate
+    # found no chain of flyable legs to them and on to the goal.  The reachability benchmark's
+    # searches (a larger DE run, a finer heading lattice, after a hold too) in the world
+    # frozen at the plan that closed them agree: neither the way there nor on is flyable.
+    import numpy as np
+
+    from uuvplan.mission.rebuild import world_of
+    from uuvplan.scenario import load_scenario
+
+    scenario = load_scenario("strong-current")
+    result = run_mission(scenario, seed=9, options=options_from_scenario(scenario))
+    closed = sorted(s for s, why in result.stations_left().items() if why == "closed by current")
+    assert closed
+    checks = _reachability_benchmark()._check_closed(result, world_of(result), np.random.default_rng(0))
+    assert sorted(c["station"] for c in checks) == closed
+    assert [c for c in checks if c["cause"] != "closed"] == []
+
+
 def test_a_station_the_current_closes_is_left_for_that_until_it_opens(short_mission):
     r = short_mission
     left = r.stations_left()
