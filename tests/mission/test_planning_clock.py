@@ -30,8 +30,12 @@ class _FakeThreadClock:
 
 @pytest.fixture
 def counted(monkeypatch):
-    """Fake CPU clock, and a count of every planner call that is timed."""
+    """Fake CPU clock, and a count of every planner call that is timed (a population's cost
+    on the calling thread alone: the pool's share is tested on its own below)."""
+    from uuvplan.path import threads
+
     monkeypatch.setattr(time, "thread_time", _FakeThreadClock())
+    monkeypatch.setattr(threads, "_threads", 1)
     calls = {"route": 0, "path": 0}
     lock = threading.Lock()
 
@@ -89,3 +93,17 @@ def test_table1_and_table2_label_cpu_and_wall_time(small_scenario, fast):
     md = table2([trial_record(0, result), trial_record(1, result)]).to_markdown()
     header = md.splitlines()[0]
     assert "Planning CPU time (s)" in header and "Run wall-clock time (s)" in header
+
+
+@pytest.mark.parametrize("parts", [2, 3])
+def test_the_cost_pool_s_cpu_time_counts_for_the_thread_that_asked(monkeypatch, parts):
+    # A population split over the pool (uuvplan.path.threads): the stopwatch of the calling
+    # thread holds its own CPU time (1 s on the fake clock) and each pool task's (1 s each).
+    from uuvplan.mission.clock import Stopwatch
+    from uuvplan.path import threads
+
+    monkeypatch.setattr(time, "thread_time", _FakeThreadClock())
+    monkeypatch.setattr(threads, "_threads", parts)
+    sw = Stopwatch()
+    assert threads.map_chunks(lambda a, b: b - a, [(i, i + 1) for i in range(parts)]) == [1] * parts
+    assert sw.cpu == pytest.approx(1.0 + (parts - 1))

@@ -7,8 +7,11 @@ A planner call is timed by a :class:`Stopwatch` started in the thread that runs 
   flies and refines the legs, so the two layers' CPU times add up to the CPU the
   planning took, with nothing counted twice.  Process CPU time
   (:func:`time.process_time`) would not: a delta taken in either thread would hold
-  the other thread's work too.  The planners are single-threaded (numpy and the
-  numba kernels run in the calling thread), so the calling thread's time is all of it.
+  the other thread's work too.  numpy and most numba kernels run in the calling
+  thread; a DE population's cost may be split over a small thread pool
+  (:mod:`uuvplan.path.threads`), whose CPU time is counted for the thread that asked
+  for it (:func:`~uuvplan.path.threads.borrowed_cpu`), so the stopwatch still holds
+  all of a planner call's CPU time.
 * ``wall`` [s] is the elapsed wall-clock time (:func:`time.perf_counter`): what a
   vehicle waiting for the plan would wait, inflated on a loaded machine by other
   processes' time slices, so it is charged (``MissionOptions.charge_compute_time``)
@@ -17,11 +20,20 @@ A planner call is timed by a :class:`Stopwatch` started in the thread that runs 
 
 from __future__ import annotations
 
+import sys
 import time
 
 
+def _thread_cpu() -> float:
+    """The calling thread's CPU time [s] plus what the cost pool spent for it (the pool's
+    module is not imported here: where it was never imported it spent nothing)."""
+    threads = sys.modules.get("uuvplan.path.threads")
+    return time.thread_time() + (threads.borrowed_cpu() if threads is not None else 0.0)
+
+
 class Stopwatch:
-    """CPU time of the calling thread and wall-clock time since construction [s].
+    """CPU time of the calling thread (and of the cost pool for it) and wall-clock time
+    since construction [s].
 
     Examples
     --------
@@ -34,13 +46,14 @@ class Stopwatch:
     __slots__ = ("_cpu0", "_wall0")
 
     def __init__(self) -> None:
-        self._cpu0 = time.thread_time()
+        self._cpu0 = _thread_cpu()
         self._wall0 = time.perf_counter()
 
     @property
     def cpu(self) -> float:
-        """CPU time [s] the calling thread used since the stopwatch started."""
-        return time.thread_time() - self._cpu0
+        """CPU time [s] the calling thread used since the stopwatch started (with the cost
+        pool's share of its populations)."""
+        return _thread_cpu() - self._cpu0
 
     @property
     def wall(self) -> float:

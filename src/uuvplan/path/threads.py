@@ -17,6 +17,7 @@ from __future__ import annotations
 import logging
 import os
 import threading
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import TypeVar
@@ -39,6 +40,8 @@ _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
 _pool_pid = 0
 _threads: int | None = None
+#: Per calling thread: CPU time [s] the pool spent for it (``cpu``).
+_borrowed = threading.local()
 
 
 def available_cores() -> int:
@@ -99,15 +102,30 @@ def _executor(size: int) -> ThreadPoolExecutor:
         return _pool
 
 
+def borrowed_cpu() -> float:
+    """CPU time [s] the pool's threads have spent on the calling thread's populations so far
+    (:class:`uuvplan.mission.clock.Stopwatch` adds it to the thread's own CPU time)."""
+    return float(getattr(_borrowed, "cpu", 0.0))
+
+
+def _timed(fn: Callable[[int, int], T], a: int, b: int) -> tuple[T, float]:
+    c0 = time.thread_time()
+    out = fn(a, b)
+    return out, time.thread_time() - c0
+
+
 def map_chunks(fn: Callable[[int, int], T], ranges: Sequence[tuple[int, int]]) -> list[T]:
     """``[fn(start, stop) for each range]``, the first in this thread and the others in the
-    pool's threads (``fn`` must release the GIL to gain anything)."""
+    pool's threads (``fn`` must release the GIL to gain anything); the pool threads' CPU
+    time is counted for this thread (:func:`borrowed_cpu`)."""
     if len(ranges) <= 1:
         return [fn(a, b) for a, b in ranges]
     pool = _executor(len(ranges) - 1)
-    futures = [pool.submit(fn, a, b) for a, b in ranges[1:]]
+    futures = [pool.submit(_timed, fn, a, b) for a, b in ranges[1:]]
     first = fn(*ranges[0])
-    return [first, *(f.result() for f in futures)]
+    rest = [f.result() for f in futures]
+    _borrowed.cpu = borrowed_cpu() + sum(cpu for _, cpu in rest)
+    return [first, *(out for out, _ in rest)]
 
 
 def release() -> None:
