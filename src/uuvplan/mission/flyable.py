@@ -33,11 +33,11 @@ from numpy.typing import NDArray
 
 from uuvplan.env.currents import CurrentField
 from uuvplan.env.landmask import LandMask
-from uuvplan.mission.estimates import UNHOLDABLE_FACTOR, cruise_speed, land_times
+from uuvplan.mission.leg_models import UNHOLDABLE_FACTOR, cruise_speed, land_times
 
 FloatArray = NDArray[np.float64]
 
-#: Grid spacing [m] of the graph of the ``flyable`` estimate: coarser than :data:`~uuvplan.mission.estimates.WATER_GRID`
+#: Grid spacing [m] of the graph of the ``flyable`` estimate: coarser than :data:`~uuvplan.mission.leg_models.WATER_GRID`
 #: because its edge weights change with the current, so it is searched afresh at every plan.
 FLOW_GRID = 200.0
 #: At most this many graph nodes along the area's longer side: a larger area gets a coarser
