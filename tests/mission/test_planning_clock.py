@@ -106,4 +106,4 @@ def test_the_cost_pool_s_cpu_time_counts_for_the_thread_that_asked(monkeypatch, 
     monkeypatch.setattr(threads, "_threads", parts)
     sw = Stopwatch()
     assert threads.map_chunks(lambda a, b: b - a, [(i, i + 1) for i in range(parts)]) == [1] * parts
-    assert sw.cpu == pytest.approx(1.0 + (parts - 1))
+    assert sw.cpu == pytest.approx(1.0 + (parts - 1))  # (earlier real CPU seconds in the sum)

@@ -24,11 +24,11 @@ import sys
 import time
 
 
-def _thread_cpu() -> float:
-    """The calling thread's CPU time [s] plus what the cost pool spent for it (the pool's
-    module is not imported here: where it was never imported it spent nothing)."""
+def _borrowed() -> float:
+    """What the cost pool spent for the calling thread [s] (the pool's module is not
+    imported here: where it was never imported it spent nothing)."""
     threads = sys.modules.get("uuvplan.path.threads")
-    return time.thread_time() + (threads.borrowed_cpu() if threads is not None else 0.0)
+    return threads.borrowed_cpu() if threads is not None else 0.0
 
 
 class Stopwatch:
@@ -43,17 +43,18 @@ class Stopwatch:
     True
     """
 
-    __slots__ = ("_cpu0", "_wall0")
+    __slots__ = ("_borrowed0", "_cpu0", "_wall0")
 
     def __init__(self) -> None:
-        self._cpu0 = _thread_cpu()
+        self._cpu0 = time.thread_time()
+        self._borrowed0 = _borrowed()
         self._wall0 = time.perf_counter()
 
     @property
     def cpu(self) -> float:
         """CPU time [s] the calling thread used since the stopwatch started (with the cost
-        pool's share of its populations)."""
-        return _thread_cpu() - self._cpu0
+        pool's share of its populations; each clock's difference taken on its own)."""
+        return (time.thread_time() - self._cpu0) + (_borrowed() - self._borrowed0)
 
     @property
     def wall(self) -> float:
