@@ -25,6 +25,7 @@ The timed grid is cached per :data:`FLOW_TIME_STEP` of mission time
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -375,10 +376,13 @@ class FlyableGraphCache:
     edges again; the grid's edge pieces, which do not depend on the time (a new time bucket
     only samples the current and times them); and the last answers.
 
-    Only the last :data:`FLOW_CACHE` grids and :data:`FLOW_ANSWERS` answers are kept.
+    Only the last :data:`FLOW_CACHE` grids and :data:`FLOW_ANSWERS` answers are kept.  The
+    concurrent base layer asks from its worker thread while the main thread flies: a lock
+    guards the stores (evicting the oldest entry iterates a dict another thread may change).
     """
 
     def __init__(self) -> None:
+        self._lock = threading.RLock()
         self._entries: dict[tuple[Any, ...], tuple[Any, CurrentField, _Grid]] = {}
         self._answers: dict[tuple[Any, ...], tuple[Any, CurrentField, FloatArray, NDArray[np.bool_]]] = {}
         self._pieces: dict[tuple[int, float], tuple[Any, _Pieces]] = {}
@@ -387,7 +391,8 @@ class FlyableGraphCache:
                ) -> tuple[FloatArray, NDArray[np.bool_]] | None:
         """Copies of the matrix and its closed pairs stored under ``key`` for this ``land``
         and ``current``, or None."""
-        hit = self._answers.get(key)
+        with self._lock:
+            hit = self._answers.get(key)
         if hit is None or hit[0] is not land or hit[1] is not current:
             return None
         return hit[2].copy(), hit[3].copy()
@@ -396,35 +401,42 @@ class FlyableGraphCache:
              closed: NDArray[np.bool_]) -> None:
         """Store the matrix ``out`` and its closed pairs under ``key`` (the oldest answer goes
         first)."""
-        if len(self._answers) >= FLOW_ANSWERS:
-            self._answers.pop(next(iter(self._answers)))
-        self._answers[key] = (land, current, out.copy(), closed.copy())
+        with self._lock:
+            if len(self._answers) >= FLOW_ANSWERS:
+                self._answers.pop(next(iter(self._answers)))
+            self._answers[key] = (land, current, out.copy(), closed.copy())
 
     def pieces(self, graph: Any, resolution: float) -> _Pieces:
         """The edge pieces of the water graph ``graph`` (at ``resolution`` [m]): they depend on
         its geometry only, so every timed grid of a mission shares them."""
         key = (id(graph), float(resolution))
-        hit = self._pieces.get(key)
-        # The entry holds its graph, so that its id cannot be reused while it lives.
-        if hit is None or hit[0] is not graph:
-            base = graph.adjacency.tocoo()
-            upper = base.row < base.col
-            hit = (graph, _pieces(graph.coords, base.row[upper].astype(np.int64), base.col[upper].astype(np.int64),
-                                  resolution))
-            if len(self._pieces) >= FLOW_CACHE:
-                self._pieces.pop(next(iter(self._pieces)))
-            self._pieces[key] = hit
+        with self._lock:
+            hit = self._pieces.get(key)
+            # The entry holds its graph, so that its id cannot be reused while it lives.
+            if hit is None or hit[0] is not graph:
+                base = graph.adjacency.tocoo()
+                upper = base.row < base.col
+                hit = (graph, _pieces(graph.coords, base.row[upper].astype(np.int64),
+                                      base.col[upper].astype(np.int64), resolution))
+                if len(self._pieces) >= FLOW_CACHE:
+                    self._pieces.pop(next(iter(self._pieces)))
+                self._pieces[key] = hit
         return hit[1]
 
     def grid(self, land: LandMask, speed: float, current: CurrentField, t: float, limits: Any,
              resolution: float) -> _Grid:
         """The timed state graph of the water graph at ``resolution`` [m] at ``t`` [s]."""
-        from scipy.sparse import csr_matrix
-
         from uuvplan.env.waterways import water_graph
 
         graph = water_graph(land, resolution)
         key = (id(graph), id(current), float(resolution), float(t), float(speed), repr(limits))
+        with self._lock:
+            return self._grid(key, graph, speed, current, t, limits, resolution)
+
+    def _grid(self, key: tuple[Any, ...], graph: Any, speed: float, current: CurrentField, t: float,
+              limits: Any, resolution: float) -> _Grid:
+        from scipy.sparse import csr_matrix
+
         hit = self._entries.get(key)
         # The entry holds its graph and current, so their ids cannot be reused while it lives.
         if hit is None or hit[0] is not graph or hit[1] is not current:
