@@ -155,7 +155,7 @@ class DELSParams:
     race: int = 20
     race_kicks: int = 50
     large_starts: int = 5
-    large_scale: float = 0.5
+    large_scale: float = 0.2
     tour_start: int = 1000
     tour_kicks: int = 0
     tour_seg: int = 30
@@ -184,8 +184,11 @@ KICK_MAX = 30
 
 #: Allowed stations above which the kick budget per start of a first plan falls as
 #: ``(KICK_KNEE / n) ** 0.5`` (a kick costs about O(n) there, so the search time grows as
-#: about ``sqrt(n)``: ~5 s of one core at 1,000 stations, within 60 s at OPLib's 7,397).
-KICK_KNEE = 1000
+#: about ``sqrt(n)``): with ``large_scale`` 0.2, 600 holds OPLib's 1,000-node instances at
+#: 514 kicks a start (663 with 1,000: dsj1000-gen3-50 took 10.5 s of CPU on a loaded
+#: machine, 5.6 s with the former ``large_scale`` 0.5 and 358 kicks) and 7,397 nodes
+#: within 60 s.
+KICK_KNEE = 600
 
 #: Noise of the randomised greedy that fills the starts of large instances (see ``_ils``).
 FILL_NOISE = 0.5
@@ -582,9 +585,15 @@ class MemeticSearch:
             # kick budget shrinks as (128 / n) ** large_scale, and faster above KICK_KNEE
             # (OPLib gen2-3 of 401-1,000 nodes, 12 instances, seeds 1-2, every random add a
             # region: large_scale 0.2 mean gap to EA4OP 0.53 %, CPU median 3.4 s; 0.5 0.84 %,
-            # 2.1 s; 0.5 without regions 1.55 %; half regions, as now, at 0.2: 0.65 %; the
-            # default stays 0.5: 0.2 doubles the first plan of the 1,000-station scenario of
-            # benchmarks/scale_benchmark.py, 3.8 s -> 7.3 s CPU, for 3225 against 3178)
+            # 2.1 s; 0.5 without regions 1.55 %; half regions, as now, at 0.2: 0.65 %);
+            # the default is 0.2 since the tour improvement and the anchored starts (issue
+            # 27: OPLib gen2-4 of 400-1,000 nodes, 39 instances, seeds 1-2: 16 -> 20 of 78
+            # runs at or above EA4OP, mean gap 0.86 -> 0.66 %, CPU max 5.2 -> 8.4 s with
+            # KICK_KNEE 600; the knee of 1,000 gave 0.63 % but up to 10.5 s; 4 starts at 0.1
+            # or 3 at 0.05, the same kicks in fewer searches, lost a far cluster of
+            # p654-gen3-50 in one of its two runs); the first plan of the 1,000-station
+            # scenario of benchmarks/scale_benchmark.py takes 1.4x (seeds 1-3: 4.0 s -> 5.7 s
+            # CPU, 3220 -> 3249 mean value)
             # (stall and restart stay: with local kicks an improvement is rarer, not likelier);
             # so does the record-to-record tolerance, a share of the route's value: a kick
             # changes at most KICK_MAX stations, a share ~ 1 / n of the route (1,000 stations,
