@@ -105,10 +105,11 @@ def vortex_sum(x: FloatArray, y: FloatArray, cx: FloatArray, cy: FloatArray, rad
     return u, v
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _vortex_point(x: float, y: float, cx: FloatArray, cy: FloatArray, radius: FloatArray, strength: FloatArray,
                   q: int) -> tuple[float, float]:
-    """:func:`vortex_sum` at one point ``(x, y)`` [m] with the parameters of row ``q``."""
+    """:func:`vortex_sum` at one point ``(x, y)`` [m] with the parameters of row ``q`` (inlined
+    into its callers: a call per point doubled :func:`vortex_sum`'s time)."""
     nv = cx.shape[1]
     two_pi = 2.0 * np.pi
     u_first = v_first = 0.0

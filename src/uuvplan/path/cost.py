@@ -575,8 +575,6 @@ class PathCost:
         exit_pen = np.ascontiguousarray(exit_penalty(p, pts), dtype=float).reshape(npath)
         cap, crab = frame_of(p.limits)
         has_obs = p.obstacles.count > 0 and ot is not None
-        out = np.empty((9, npath))
-        cost = np.empty(npath)
         # The paths are independent: a population is split over threads (the kernel
         # releases the GIL), each part into its own arrays, the same numbers as one call.
         ranges = chunks(npath)
@@ -593,9 +591,9 @@ class PathCost:
                       c.cell, c.lims, c.has_lim, float(self._obstacle_rate), c.entry, c.has_entry)
             after = (self._weights, c.has_pitch, float(self.t_ref))
             parts = map_chunks(partial(_cost_part, pts, exit_pen, before, after), ranges)
-            infos = np.array([info for _, _, info in parts])
-            latest = float(infos[:, 0].max())
-            all_finite, inside, obs_ok = (bool(infos[:, i].all()) for i in (1, 2, 3))
+            infos = [info for _, _, info in parts]
+            latest = max(float(info[0]) for info in infos)
+            all_finite, inside, obs_ok = (all(info[i] > 0.0 for info in infos) for i in (1, 2, 3))
             if not inside and all_finite:  # a slow path ran past the current's table: widen it, redo
                 fm._build(max(2.0 * fm.horizon, 1.2 * (latest - fm.t0)))
                 continue
@@ -607,8 +605,12 @@ class PathCost:
                 ot._build(max(2.0 * ot.horizon, 1.2 * need))
                 continue
             break
+        self.n_evaluations += npath
+        if len(parts) == 1:
+            return parts[0][1], parts[0][0]
+        out = np.empty((9, npath))
+        cost = np.empty(npath)
         for (a, b), (o, k, _) in zip(ranges, parts, strict=True):
             out[:, a:b] = o
             cost[a:b] = k
-        self.n_evaluations += npath
         return cost, out
