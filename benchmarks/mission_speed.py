@@ -21,9 +21,10 @@ median wall, the median water-distance seconds and counts, and whether the
 two modes made the same decisions (same visits, value, success and re-plans
 per seed).
 
-``--threads 1,2`` flies every mode once per thread count of the population cost
-(:mod:`uuvplan.path.threads`; the results are the same, bit for bit, so the decisions
-must agree): the wall-clock gain of the second core on the same missions.
+``--threads 1,2,auto`` flies every mode once per thread count of the population cost
+(:mod:`uuvplan.path.threads`; a number: always that many; ``auto``: the default, a
+split only where it is measured to pay; the results are the same, bit for bit, so the
+decisions must agree): the wall-clock gain of the second core on the same missions.
 
 ``--command`` times the whole ``uuvplan mission --out DIR`` command instead
 (default scenario and seed, ``--runs`` runs after one untimed warm-up, warm numba
@@ -43,7 +44,7 @@ checkout's ``src`` (``PYTHONPATH``), e.g. ``git archive HEAD src | tar -x -C
 Usage::
 
     python benchmarks/mission_speed.py [--seeds 10] [--first-seed 1] [--mode both|all|on|off] [--keep-cache]
-    python benchmarks/mission_speed.py --mode on --threads 1,2
+    python benchmarks/mission_speed.py --mode on --threads 1,2,auto
     python benchmarks/mission_speed.py --command [--runs 5] [--extra "--export qgc-plan,kml --html"] [--src DIR]
 """
 
@@ -102,7 +103,9 @@ def _fly(scenario: Any, seed: int, options: Any, mode: str, keep: bool) -> dict[
 
     mode_name = mode
     mode, _, threads = mode.partition("@")
-    set_cost_threads(int(threads) if threads else None)
+    # "auto": the default (at most 2 threads, split where measured to pay); a number: always
+    # that many
+    set_cost_threads(int(threads) if threads and threads != "auto" else None)
     os.environ[waterways.CACHE_ENV] = "0" if mode == "off" else "1"
     if not keep:
         land, _ = build_land(scenario, world_rng(scenario.seed).spawn(4)[0])
@@ -278,8 +281,9 @@ def main() -> None:
                          "LandMask.distance_to_land())")
     ap.add_argument("--keep-cache", action="store_true", help="keep the distance cache between missions")
     ap.add_argument("--threads", default=None,
-                    help="thread counts of a population's cost to compare, e.g. '1,2' (each mode once per "
-                         "count; default: the package's default)")
+                    help="thread counts of a population's cost to compare, e.g. '1,2,auto' (each mode once "
+                         "per count; 'auto': the package's default, a split only where measured to pay; "
+                         "default: the package's default)")
     ap.add_argument("--scenario", default=None, help="a shipped scenario name or a .toml file (default: embedded)")
     ap.add_argument("--command", action="store_true",
                     help="time the whole `uuvplan mission --out DIR` command instead, split into its parts")
@@ -294,7 +298,10 @@ def main() -> None:
     options = options_from_scenario(scenario)
     modes = {"both": ("off", "on"), "all": ("off", "on", "on+edt"), "on": ("on",), "off": ("off",)}[args.mode]
     if args.threads:
-        modes = tuple(f"{m}@{int(n)}" for m in modes for n in args.threads.split(","))
+        counts = [n.strip() for n in args.threads.split(",")]
+        if any(n != "auto" and not (n.isdigit() and int(n) >= 1) for n in counts):
+            ap.error("--threads: a comma-separated list of integers >= 1 or 'auto', e.g. '1,2,auto'")
+        modes = tuple(f"{m}@{n}" for m in modes for n in counts)
     print(f"scenario {scenario.name} ({scenario.coast.source}), leg-time estimate={options.leg_time_estimate}, "
           f"seeds {args.first_seed}..{args.first_seed + args.seeds - 1}, cache between missions: "
           f"{'kept' if args.keep_cache else 'cleared'}")

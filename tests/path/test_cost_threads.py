@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import time
 
 import numpy as np
 import pytest
@@ -66,3 +67,49 @@ def test_thread_count_from_environment(monkeypatch, caplog):
     assert threads.THREADS_ENV in caplog.text
     with pytest.raises(ValueError, match="threads"):
         threads.set_cost_threads(0)
+
+
+def _probe(chooser: threads.SplitChooser, split_rate: float, unsplit_rate: float) -> None:
+    """One probe's calls, split and unsplit as the chooser asks, at the given seconds per unit."""
+    for _ in range(threads.PROBE_CALLS):
+        split = chooser.want_split()
+        chooser.record(split, (split_rate if split else unsplit_rate) * 1000.0, 1000.0)
+
+
+def test_a_split_is_kept_only_where_it_is_measured_to_pay():
+    faster = threads.SplitChooser()
+    _probe(faster, split_rate=0.6, unsplit_rate=1.0)
+    assert faster.want_split()
+    same = threads.SplitChooser()
+    _probe(same, split_rate=0.98, unsplit_rate=1.0)  # a 2 % gain does not pay for the second core
+    assert not same.want_split()
+    # the choice holds until the next probe, which may change it (the host's load changed)
+    for _ in range(threads.REPROBE_EVERY - threads.PROBE_CALLS):
+        assert not same.want_split()
+        same.record(False, 1.0, 1.0)
+    _probe(same, split_rate=0.5, unsplit_rate=1.0)
+    assert same.want_split()
+
+
+def test_the_default_probes_then_follows_the_measurement(monkeypatch):
+    monkeypatch.delenv(threads.THREADS_ENV, raising=False)
+    monkeypatch.setattr(threads, "available_cores", lambda: 2)
+    monkeypatch.setattr(threads, "_chooser", threads.SplitChooser())
+    threads.set_cost_threads(None)
+    assert not threads.threads_forced() and threads.splittable(30) and not threads.splittable(15)
+    seen = set()
+    for _ in range(threads.PROBE_CALLS):
+        ranges = threads.chunks(30)
+        seen.add(len(ranges))
+        # the split is slower here: the chooser must fall back to one thread
+        delay = 0.002 if len(ranges) > 1 else 0.0
+        threads.map_chunks(lambda a, b, delay=delay: time.sleep(delay), ranges, work=30.0)
+    assert seen == {1, 2}
+    assert threads.chunks(30) == [(0, 30)]
+    threads.set_cost_threads(2)  # a fixed count is always used
+    assert threads.threads_forced() and threads.chunks(30) == [(0, 15), (15, 30)]
+    monkeypatch.setenv(threads.THREADS_ENV, "2")
+    threads.set_cost_threads(None)
+    assert threads.threads_forced()
+    threads.set_cost_threads(2, measured=True)
+    assert not threads.threads_forced()

@@ -124,12 +124,13 @@ def _worker_main(conn: Connection, parent_pid: int, threads: int = 1) -> None:
     """A worker's life: one task (a pickled ``(fn, spec)``) at a time until told to stop.
 
     ``threads``: the threads each of its runs may split a population's cost over (the
-    pool's share of the cores, :mod:`uuvplan.path.threads`).
+    pool's share of the cores, :mod:`uuvplan.path.threads`), at most: a split is made
+    where it is measured to pay.
     """
     worker_init(parent_pid)
     from uuvplan.path.threads import set_cost_threads
 
-    set_cost_threads(threads)
+    set_cost_threads(threads, measured=True)
     # Ctrl-C reaches the whole process group: the parent stops and ends its workers, which
     # need not print a traceback each.
     signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -590,7 +590,8 @@ class PathCost:
                       tb.strength, tb.u0, tb.v0, fm.n_iter, has_obs, *obs, c.dist, c.has_land, c.area, c.origin,
                       c.cell, c.lims, c.has_lim, float(self._obstacle_rate), c.entry, c.has_entry)
             after = (self._weights, c.has_pitch, float(self.t_ref))
-            parts = map_chunks(partial(_cost_part, pts, exit_pen, before, after), ranges)
+            parts = map_chunks(partial(_cost_part, pts, exit_pen, before, after), ranges,
+                               work=float(npath * pts.shape[1]))
             infos = [info for _, _, info in parts]
             latest = max(float(info[0]) for info in infos)
             all_finite, inside, obs_ok = (all(info[i] > 0.0 for info in infos) for i in (1, 2, 3))

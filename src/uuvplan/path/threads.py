@@ -6,10 +6,19 @@ population can be split over a few threads and the results are the same numbers,
 bit, as one call over all of them.  The DE cost is about a third of a default mission's
 time, and a single mission otherwise runs on one core.
 
-How many threads: ``UUVPLAN_THREADS`` when set (an integer >= 1), else
-:data:`DEFAULT_MAX_THREADS` or the cores this process may run on, whichever is fewer.
-Worker processes of an experiment get ``cores // workers`` (at least 1) from their pool
-(:mod:`uuvplan.experiments.workers`): the runs already fill the cores there.
+How many threads: ``UUVPLAN_THREADS`` when set (an integer >= 1: always that many),
+else at most :data:`DEFAULT_MAX_THREADS` or the cores this process may run on, whichever
+is fewer, and then only where splitting is measured to pay (:class:`SplitChooser`).
+Worker processes of an experiment get at most ``cores // workers`` (at least 1) from
+their pool (:mod:`uuvplan.experiments.workers`): the runs already fill the cores there.
+
+Why measure: the gain depends on the host.  On one 2-vCPU virtual machine the split took
+a default mission from 4.8 to 4.0 s; on another of the same kind it gained nothing in a
+mission (3.76 against 3.75 s median over seeds 1-10) and cost 24 % more CPU time,
+although the same split of a population evaluated in a tight loop ran 1.3x faster there:
+between two populations the DE's Python work lets the idle second vCPU sleep, and waking
+it takes about as long as the half of a population it is handed.  Which way a split goes
+changes no number of the result (the parts are the same arithmetic), only the time.
 """
 
 from __future__ import annotations
@@ -40,6 +49,9 @@ _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
 _pool_pid = 0
 _threads: int | None = None
+#: True when ``_threads`` (or the environment) fixes the count; False: at most that many,
+#: split only where measured to pay.
+_forced = False
 #: Per calling thread: CPU time [s] the pool spent for it (``cpu``).
 _borrowed = threading.local()
 
@@ -67,26 +79,106 @@ def _from_env() -> int | None:
 
 
 def cost_threads() -> int:
-    """Threads a population's cost is split over (module docstring)."""
+    """Most threads a population's cost is split over (module docstring)."""
     if _threads is not None:
         return _threads
     env = _from_env()
     return env if env is not None else min(DEFAULT_MAX_THREADS, available_cores())
 
 
-def set_cost_threads(n: int | None) -> None:
-    """Use ``n`` threads (>= 1) for a population's cost from now on; None: the default."""
-    global _threads
+def threads_forced() -> bool:
+    """True when :func:`cost_threads` is used for every population (``UUVPLAN_THREADS`` or
+    :func:`set_cost_threads` with ``measured=False``); False when a split is made only where
+    :class:`SplitChooser` has measured it to pay."""
+    if _threads is not None:
+        return _forced
+    return _from_env() is not None
+
+
+def set_cost_threads(n: int | None, *, measured: bool = False) -> None:
+    """Use ``n`` threads (>= 1) for a population's cost from now on; None: the default.
+
+    ``measured=True`` makes ``n`` a ceiling: populations are split only where the split is
+    measured to be faster (:class:`SplitChooser`), as by default.
+    """
+    global _threads, _forced
     if n is not None and (int(n) != n or n < 1):
         raise ValueError(f"threads must be an integer >= 1, got {n!r}")
     _threads = None if n is None else int(n)
+    _forced = n is not None and not measured
+
+
+#: A split is kept when it takes at most this fraction of the unsplit wall time per unit of
+#: work (the second thread's CPU time is the price of the rest).
+SPLIT_GAIN = 0.9
+#: Splittable populations per probe: the first ones and every :data:`REPROBE_EVERY`-th
+#: stretch alternate between split and unsplit, timed, and the rest follow the faster.
+PROBE_CALLS = 64
+#: Splittable populations between the starts of two probes (the host's load changes).
+REPROBE_EVERY = 1024
+
+
+class SplitChooser:
+    """Whether to split a population, from the wall time per unit of work each way.
+
+    Probes alternate split and unsplit calls (consecutive populations of one DE are
+    nearly the same work, so the two halves of a probe meet the same legs), then the
+    choice holds until the next probe.  Which way a call goes changes no result.
+    """
+
+    def __init__(self) -> None:
+        self.calls = 0
+        self.split = False
+        self._sums = {False: [0.0, 0.0], True: [0.0, 0.0]}  # wall [s], work
+
+    def _phase(self) -> int:
+        return self.calls % REPROBE_EVERY
+
+    def want_split(self) -> bool:
+        """Split the next splittable population?"""
+        phase = self._phase()
+        if phase < PROBE_CALLS:
+            return phase % 2 == 1
+        return self.split
+
+    def record(self, split: bool, wall: float, work: float) -> None:
+        """Count a splittable population's call: split or not, its wall time [s] and work
+        (rows x samples)."""
+        phase = self._phase()
+        self.calls += 1
+        if phase >= PROBE_CALLS:
+            return
+        acc = self._sums[split]
+        acc[0] += wall
+        acc[1] += max(work, 1.0)
+        if phase == PROBE_CALLS - 1:
+            (w1, n1), (w2, n2) = self._sums[False], self._sums[True]
+            self.split = n1 > 0 and n2 > 0 and (w2 / n2) <= SPLIT_GAIN * (w1 / n1)
+            log.debug("population split %s: %.3g s per unit unsplit, %.3g split",
+                      "kept" if self.split else "not kept", w1 / max(n1, 1.0), w2 / max(n2, 1.0))
+            self._sums = {False: [0.0, 0.0], True: [0.0, 0.0]}
+
+
+_chooser = SplitChooser()
 
 
 def chunks(n_rows: int) -> list[tuple[int, int]]:
-    """Row ranges ``[(start, stop), ...]`` covering ``n_rows`` rows, one per thread used."""
+    """Row ranges ``[(start, stop), ...]`` covering ``n_rows`` rows, one per thread used
+    (one range where a split is possible but not measured to pay)."""
     parts = max(1, min(cost_threads(), n_rows // MIN_CHUNK))
+    if parts > 1 and not threads_forced():
+        with _lock:
+            split = _chooser.want_split()
+        if not split:
+            parts = 1
     bounds = [round(i * n_rows / parts) for i in range(parts + 1)]
     return [(bounds[i], bounds[i + 1]) for i in range(parts)]
+
+
+def splittable(n_rows: int) -> bool:
+    """Whether a population of ``n_rows`` rows is one the chooser decides on (more than one
+    thread allowed, enough rows, the count not forced)."""
+    return min(cost_threads(), n_rows // MIN_CHUNK) > 1 and not threads_forced()
 
 
 def _executor(size: int) -> ThreadPoolExecutor:
@@ -114,10 +206,23 @@ def _timed(fn: Callable[[int, int], T], a: int, b: int) -> tuple[T, float]:
     return out, time.thread_time() - c0
 
 
-def map_chunks(fn: Callable[[int, int], T], ranges: Sequence[tuple[int, int]]) -> list[T]:
+def map_chunks(fn: Callable[[int, int], T], ranges: Sequence[tuple[int, int]], work: float | None = None
+               ) -> list[T]:
     """``[fn(start, stop) for each range]``, the first in this thread and the others in the
     pool's threads (``fn`` must release the GIL to gain anything); the pool threads' CPU
-    time is counted for this thread (:func:`borrowed_cpu`)."""
+    time is counted for this thread (:func:`borrowed_cpu`).  With ``work`` (rows x
+    samples) a splittable population's wall time is given to the chooser."""
+    if work is not None and ranges and splittable(ranges[-1][1] - ranges[0][0]):
+        t0 = time.perf_counter()
+        out = _map(fn, ranges)
+        wall = time.perf_counter() - t0
+        with _lock:
+            _chooser.record(len(ranges) > 1, wall, work)
+        return out
+    return _map(fn, ranges)
+
+
+def _map(fn: Callable[[int, int], T], ranges: Sequence[tuple[int, int]]) -> list[T]:
     if len(ranges) <= 1:
         return [fn(a, b) for a, b in ranges]
     pool = _executor(len(ranges) - 1)
