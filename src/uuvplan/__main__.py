@@ -1,5 +1,5 @@
-"""``python -m uuvplan``: the command line (:func:`uuvplan.cli.main`)."""
+"""``python -m uuvplan``: the command line (:func:`uuvplan.cli.console_main`)."""
 
-from uuvplan.cli import main
+from uuvplan.cli import console_main
 
-raise SystemExit(main())
+console_main()

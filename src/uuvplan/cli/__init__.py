@@ -75,6 +75,39 @@ def build_parser(only: str | None = None, *, stubs: bool = False) -> argparse.Ar
     return parser
 
 
+def console_main() -> None:
+    """The ``uuvplan`` console script (and ``python -m uuvplan``): :func:`main`, then a quick exit.
+
+    When a command has returned, its files are written and closed; what a normal exit
+    adds is the interpreter tearing down every module and object, about 0.5 s after a
+    mission (numba's compiled kernels, matplotlib, the mission's arrays), 0.15 s after a
+    command that only imported the planner.  So the exit handlers run as at a normal exit
+    (logging's flush, multiprocessing's and Dask's clean-up), the output streams are
+    flushed, and the process ends there.  Where a thread other than the main one is still
+    running (a library's), the normal exit is taken, which waits for it.
+    """
+    rc = main()
+    _exit_now(rc)
+
+
+def _exit_now(rc: int) -> None:
+    import atexit
+    import threading
+
+    pool = sys.modules.get("uuvplan.path.threads")  # (not imported by every command)
+    if pool is not None:
+        pool.release()  # the idle cost pool's threads, which a normal exit would join
+    if any(t.is_alive() and not t.daemon for t in threading.enumerate() if t is not threading.main_thread()):
+        raise SystemExit(rc)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing more can be shown
+            pass
+    os._exit(rc)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``uuvplan`` console script; returns the exit status."""
     # a sub-command's run imports only its own module (start-up time of `uuvplan op solve`)
