@@ -262,3 +262,38 @@ def test_event_log_writes_plain_json():
     log = EventLog()
     log.add(EventKind.REFINE, 12.5, reason=FollowOutcome.OBSTACLE, station=3)
     assert json.loads(json.dumps(log)) == [{"t": 12.5, "event": "refine", "reason": "obstacle", "station": 3}]
+
+
+class _OnwardTimes:
+    """A leg-time model whose target -> goal estimate is set by the test; counts its calls."""
+
+    factor = 1.0
+
+    def __init__(self, onward: float) -> None:
+        self.onward = onward
+        self.calls = 0
+
+    def matrix(self, positions, snap, t, goal_index):
+        self.calls += 1
+        return np.array([[0.0, self.onward], [self.onward, 0.0]])
+
+
+def test_the_goal_danger_check_skips_the_estimate_only_far_from_the_threshold():
+    from types import SimpleNamespace
+
+    from uuvplan.mission.watch import ONWARD_MARGIN, ONWARD_SLACK, LegWatch
+
+    times = _OnwardTimes(onward=1000.0)
+    state = SimpleNamespace(t=0.0, remaining_time=10_000.0)
+    watch = LegWatch(None, state, None, OPTIONS, None, times, 360.0, goal=1, target=0, capture_radius=50.0,
+                     events=None)
+    snap = SimpleNamespace(positions=np.zeros((2, 3)))
+    path = SimpleNamespace(times=np.array([0.0, 500.0]))
+    assert not watch._goal_in_danger(snap, path, 0) and times.calls == 1  # the first check estimates
+    assert not watch._goal_in_danger(snap, path, 0) and times.calls == 1  # far from it: skipped
+    # closer than the margin: estimated again, and a doubled estimate is seen at once
+    state.remaining_time = 500.0 + ONWARD_MARGIN * 1000.0 + ONWARD_SLACK + 360.0 - 1.0
+    times.onward = 2000.0
+    assert not watch._goal_in_danger(snap, path, 0) and times.calls == 2
+    state.remaining_time = 500.0 + 2000.0 + 360.0 - 1.0
+    assert watch._goal_in_danger(snap, path, 0) and times.calls == 3

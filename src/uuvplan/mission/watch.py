@@ -35,6 +35,15 @@ FloatArray = NDArray[np.float64]
 
 #: A sensed obstacle whose radius grew by more than this [m] since the last look counts as new.
 SONAR_GROWTH = 1.0
+#: The goal-danger check skips the onward estimate while the time left exceeds the leg's
+#: rest plus this many times the onward time last estimated in this leg, plus
+#: :data:`ONWARD_SLACK` (and the reserve).  Between two checks of one leg the estimate
+#: moves by the target's drift and a new current bucket, tens of seconds; a pair the
+#: estimate newly closes reads as twice its still-water time, at most about 2.5 times a
+#: following-current estimate: far from the margin.
+ONWARD_MARGIN = 3.0
+#: See :data:`ONWARD_MARGIN` [s].
+ONWARD_SLACK = 900.0
 
 
 class LegWatch:
@@ -79,6 +88,7 @@ class LegWatch:
         self.capture_radius = capture_radius
         self.events = events
         self._seen: dict[int, float] = {}
+        self._onward: float | None = None  # the onward time [s] last estimated in this leg
 
     def before_start(self, path: PathResult, k0: int, watch: bool) -> FollowOutcome | None:
         """The check before following ``path`` from its sample ``k0``: the target blocked."""
@@ -190,8 +200,14 @@ class LegWatch:
         (the leg-time estimate) must leave the reserve in hand."""
         st = self.state
         rest = float(path.times[-1] - path.times[k]) * self.leg_times.factor
+        if self._onward is not None and math.isfinite(self._onward) and not goal_in_danger(
+                rest, ONWARD_MARGIN * self._onward + ONWARD_SLACK, st.remaining_time, self.reserve):
+            # far from the threshold: the estimate (a graph search from the drifting target,
+            # a new point at every check) cannot have moved this far since it was made
+            return False
         positions = np.asarray(snap.positions, dtype=float)[[self.target, self.goal]]
         onward = float(self.leg_times.matrix(positions, snap, st.t, goal_index=1)[0, 1])
+        self._onward = onward
         return goal_in_danger(rest, onward, st.remaining_time, self.reserve)
 
     def _disturbance(self, path: PathResult, k: int, snap: Any) -> FollowOutcome | None:
