@@ -1,5 +1,10 @@
-"""``python -m uuvplan``: the command line (:func:`uuvplan.cli.console_main`)."""
+"""``python -m uuvplan``: the command line (:func:`uuvplan.cli.main`).
 
-from uuvplan.cli import console_main
+It exits the normal way (not :func:`uuvplan.cli.console_main`'s quick exit): it may run
+under another program, ``python -m cProfile -m uuvplan`` or ``runpy``, that still has
+work after it.
+"""
 
-console_main()
+from uuvplan.cli import main
+
+raise SystemExit(main())

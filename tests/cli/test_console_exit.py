@@ -61,3 +61,23 @@ def test_a_running_thread_gets_the_normal_exit_which_waits_for_it(tmp_path):
         _exit_now(0)
     """, tmp_path)
     assert p.returncode == 0 and (tmp_path / "mark").read_text() == "done"
+
+
+def test_a_closed_stdout_is_no_error(tmp_path):
+    p = subprocess.run(f"{sys.executable} -c 'from uuvplan.cli import _exit_now; _exit_now(0)' >&-",
+                       shell=True, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and p.stderr == ""
+
+
+def test_under_a_profiler_the_normal_exit_lets_it_finish(tmp_path):
+    p = _run_exit("""
+        import atexit, sys
+        from uuvplan.cli import _exit_now
+        sys.setprofile(lambda *a: None)
+        try:
+            _exit_now(0)
+        except SystemExit:
+            open({out!r}, "w").write("normal exit")
+            raise
+    """, tmp_path)
+    assert p.returncode == 0 and (tmp_path / "mark").read_text() == "normal exit"

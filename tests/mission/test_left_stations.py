@@ -147,3 +147,25 @@ def test_closed_stations_are_those_no_chain_of_flyable_legs_reaches():
     assert layer.events[-1]["stations"] == [] and layer.events[-1]["reopened"] == [1, 2, 3]
     layer._report_closed(90.0, problem, closed, routed=set())
     assert len(layer.events) == 2  # nothing changed: no event
+
+
+def test_a_station_reached_only_through_the_goal_or_back_through_the_vehicle_is_closed():
+    # Station 0: vehicle -> 0 closed, but vehicle -> goal -> 0 -> goal open (a route ends at the
+    # goal, so that chain is none).  Station 1: 1 -> goal closed, 1 -> vehicle -> goal open
+    # (a route never comes back to the vehicle's node).
+    import numpy as np
+
+    from uuvplan.mission.base_layer import BaseLayer
+    from uuvplan.mission.state import EventLog
+    from uuvplan.route import RouteProblem
+
+    n, goal, start = 3, 2, 3
+    closed = np.ones((n + 1, n + 1), dtype=bool)
+    for a, b in [(start, goal), (goal, 0), (0, goal), (start, 1), (1, start)]:
+        closed[a, b] = False
+    layer = object.__new__(BaseLayer)
+    layer.n, layer.goal, layer.events, layer._reported_closed = n, goal, EventLog(), frozenset()
+    problem = RouteProblem(positions=np.zeros((n + 1, 3)), values=np.ones(n + 1), travel_time=np.ones((n + 1, n + 1)),
+                           start=start, goal=goal, budget=100.0, excluded=frozenset())
+    layer._report_closed(0.0, problem, closed, routed=set())
+    assert layer.events[-1]["stations"] == [0, 1]

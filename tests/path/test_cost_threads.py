@@ -113,3 +113,37 @@ def test_the_default_probes_then_follows_the_measurement(monkeypatch):
     assert threads.threads_forced()
     threads.set_cost_threads(2, measured=True)
     assert not threads.threads_forced()
+
+
+def test_a_probe_leaves_out_each_way_s_first_call():
+    # The process's first call loads the compiled kernel: slow, and unsplit.  It must not make
+    # the split look faster than it is.
+    chooser = threads.SplitChooser()
+    for i in range(threads.PROBE_CALLS):
+        split = chooser.want_split()
+        slow = 50.0 if i == 0 else 1.0
+        chooser.record(split, slow * (1.0 if split else 0.99), 1.0)
+    assert not chooser.want_split()
+
+
+def test_an_invalid_thread_count_is_warned_about_once(monkeypatch, caplog):
+    threads.set_cost_threads(None)
+    monkeypatch.setenv(threads.THREADS_ENV, "lots")
+    for _ in range(5):
+        threads.cost_threads()
+        threads.threads_forced()
+    assert caplog.text.count(threads.THREADS_ENV) == 1
+
+
+def test_one_thread_here_holds_for_this_thread_only(monkeypatch):
+    import threading
+
+    monkeypatch.delenv(threads.THREADS_ENV, raising=False)
+    threads.set_cost_threads(2)
+    seen = []
+    with threads.one_thread_here():
+        assert threads.cost_threads() == 1 and threads.chunks(30) == [(0, 30)]
+        other = threading.Thread(target=lambda: seen.append(threads.cost_threads()))
+        other.start()
+        other.join()
+    assert seen == [2] and threads.cost_threads() == 2

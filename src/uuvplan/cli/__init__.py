@@ -76,7 +76,7 @@ def build_parser(only: str | None = None, *, stubs: bool = False) -> argparse.Ar
 
 
 def console_main() -> None:
-    """The ``uuvplan`` console script (and ``python -m uuvplan``): :func:`main`, then a quick exit.
+    """The ``uuvplan`` console script: :func:`main`, then a quick exit.
 
     When a command has returned, its files are written and closed; what a normal exit
     adds is the interpreter tearing down every module and object, about 0.5 s after a
@@ -84,7 +84,9 @@ def console_main() -> None:
     command that only imported the planner.  So the exit handlers run as at a normal exit
     (logging's flush, multiprocessing's and Dask's clean-up), the output streams are
     flushed, and the process ends there.  Where a thread other than the main one is still
-    running (a library's), the normal exit is taken, which waits for it.
+    running (a library's), or a profiler or tracer watches the process, the normal exit is
+    taken.  ``python -m uuvplan`` keeps the normal exit: it may run under another program
+    (``python -m cProfile -m uuvplan``, ``runpy``) that still has work after it.
     """
     rc = main()
     _exit_now(rc)
@@ -97,10 +99,14 @@ def _exit_now(rc: int) -> None:
     pool = sys.modules.get("uuvplan.path.threads")  # (not imported by every command)
     if pool is not None:
         pool.release()  # the idle cost pool's threads, which a normal exit would join
-    if any(t.is_alive() and not t.daemon for t in threading.enumerate() if t is not threading.main_thread()):
+    watched = sys.getprofile() is not None or sys.gettrace() is not None
+    if watched or any(t.is_alive() and not t.daemon for t in threading.enumerate()
+                      if t is not threading.main_thread()):
         raise SystemExit(rc)
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
+        if stream is None:  # started with the descriptor closed (`uuvplan ... >&-`)
+            continue
         try:
             stream.flush()
         except (OSError, ValueError):  # a closed pipe or stream: nothing more can be shown

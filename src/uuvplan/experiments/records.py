@@ -210,11 +210,13 @@ def computed(result: dict[str, Any] | None) -> dict[str, Any]:
 def execute_run_one_thread(fn: Callable[[RunSpec], dict[str, Any]], spec: RunSpec) -> dict[str, Any]:
     """:func:`execute_run` with a population's cost on one thread (:mod:`uuvplan.path.threads`):
     for executors that run several runs at once in a process (a Dask worker's threads), where
-    the runs already fill the cores."""
-    from uuvplan.path.threads import set_cost_threads
+    the runs already fill the cores.  It holds for the run's thread only
+    (:func:`~uuvplan.path.threads.one_thread_here`): the process's own setting is not
+    changed (a thread pool of the caller's process is such an executor too)."""
+    from uuvplan.path.threads import one_thread_here
 
-    set_cost_threads(1)
-    return execute_run(fn, spec)
+    with one_thread_here():
+        return execute_run(fn, spec)
 
 
 def execute_run(

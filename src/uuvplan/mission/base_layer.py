@@ -256,10 +256,16 @@ class BaseLayer:
 
         open_ = [i for i in range(self.n) if i not in problem.excluded and i != self.goal]
         nodes = np.array([problem.start, *open_, self.goal])
-        flyable = csr_matrix(~closed[np.ix_(nodes, nodes)])
-        ahead = set(nodes[breadth_first_order(flyable, 0, directed=True, return_predecessors=False)].tolist())
-        behind = set(nodes[breadth_first_order(flyable.T.tocsr(), len(nodes) - 1, directed=True,
-                                                return_predecessors=False)].tolist())
+        legs = ~closed[np.ix_(nodes, nodes)]
+        # A route neither passes through the goal (it ends there) nor comes back to the vehicle.
+        out_of = legs.copy()
+        out_of[-1, :] = False
+        into = legs.copy()
+        into[:, 0] = False
+        ahead = set(nodes[breadth_first_order(csr_matrix(out_of), 0, directed=True,
+                                              return_predecessors=False)].tolist())
+        behind = set(nodes[breadth_first_order(csr_matrix(into.T), len(nodes) - 1, directed=True,
+                                               return_predecessors=False)].tolist())
         now = frozenset(i for i in open_ if i not in routed and not (i in ahead and i in behind))
         reopened = frozenset(i for i in self._reported_closed - now if i in open_)
         new = now - self._reported_closed

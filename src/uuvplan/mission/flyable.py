@@ -220,7 +220,10 @@ class _Grid:
 def _extra_csr(rows: NDArray[np.int64], cols: NDArray[np.int64], w: FloatArray, size: int
                ) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray]:
     """The edges ``rows -> cols`` (weights ``w`` [s]) as CSR arrays ``(indptr, indices, data)``
-    over ``size`` states, a repeated edge summed (as a sparse matrix sums it)."""
+    over ``size`` states, a repeated edge summed (as a sparse matrix sums it; with two copies
+    the sum is scipy's to the bit, with three or more the order of the additions may differ
+    in the last bit; the station links and pairs are not meant to repeat an edge more than
+    twice)."""
     order = np.lexsort((cols, rows))
     r, c, x = rows[order], cols[order], w[order]
     first = np.ones(r.size, dtype=bool)
@@ -431,25 +434,32 @@ class FlyableGraphCache:
         graph = water_graph(land, resolution)
         key = (id(graph), id(current), float(resolution), float(t), float(speed), repr(limits))
         with self._lock:
-            return self._grid(key, graph, speed, current, t, limits, resolution)
+            hit = self._entries.get(key)
+        # The entry holds its graph and current, so their ids cannot be reused while it lives.
+        if hit is not None and hit[0] is graph and hit[1] is current:
+            return hit[2]
+        # Built outside the lock (tens of thousands of edges timed): a thread asking for another
+        # grid meanwhile does not wait for this one.  Two threads building the same grid build
+        # the same numbers; the first stored is kept.
+        built = (graph, current, self._build_grid(graph, speed, current, t, limits, resolution))
+        with self._lock:
+            hit = self._entries.get(key)
+            if hit is None or hit[0] is not graph or hit[1] is not current:
+                if len(self._entries) >= FLOW_CACHE:
+                    self._entries.pop(next(iter(self._entries)))
+                self._entries[key] = hit = built
+        return hit[2]
 
-    def _grid(self, key: tuple[Any, ...], graph: Any, speed: float, current: CurrentField, t: float,
-              limits: Any, resolution: float) -> _Grid:
+    def _build_grid(self, graph: Any, speed: float, current: CurrentField, t: float, limits: Any,
+                    resolution: float) -> _Grid:
         from scipy.sparse import csr_matrix
 
-        hit = self._entries.get(key)
-        # The entry holds its graph and current, so their ids cannot be reused while it lives.
-        if hit is None or hit[0] is not graph or hit[1] is not current:
-            edges = _time_pieces(self.pieces(graph, resolution), speed, current, t, limits)
-            node_c = _node_current(current, t, graph.coords)
-            states = _cone_states(edges, node_c, _strong(node_c, limits), np.arange(graph.n, dtype=np.int64))
-            n_states = 2 * graph.n
-            block = csr_matrix((states.w, (states.rows, states.cols)), shape=(n_states, n_states))
-            hit = (graph, current, _Grid(graph.coords, node_c, block.indptr, block.indices, block.data))
-            if len(self._entries) >= FLOW_CACHE:
-                self._entries.pop(next(iter(self._entries)))
-            self._entries[key] = hit
-        return hit[2]
+        edges = _time_pieces(self.pieces(graph, resolution), speed, current, t, limits)
+        node_c = _node_current(current, t, graph.coords)
+        states = _cone_states(edges, node_c, _strong(node_c, limits), np.arange(graph.n, dtype=np.int64))
+        n_states = 2 * graph.n
+        block = csr_matrix((states.w, (states.rows, states.cols)), shape=(n_states, n_states))
+        return _Grid(graph.coords, node_c, block.indptr, block.indices, block.data)
 
 
 def _node_current(current: CurrentField, t: float, xy: FloatArray) -> FloatArray:

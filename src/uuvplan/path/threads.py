@@ -10,7 +10,9 @@ How many threads: ``UUVPLAN_THREADS`` when set (an integer >= 1: always that man
 else at most :data:`DEFAULT_MAX_THREADS` or the cores this process may run on, whichever
 is fewer, and then only where splitting is measured to pay (:class:`SplitChooser`).
 Worker processes of an experiment get at most ``cores // workers`` (at least 1) from
-their pool (:mod:`uuvplan.experiments.workers`): the runs already fill the cores there.
+their pool (:mod:`uuvplan.experiments.workers`), in place of ``UUVPLAN_THREADS``: the
+runs already fill the cores there; runs on other executors one
+(:func:`one_thread_here`).
 
 Why measure: the gain depends on the host.  On one 2-vCPU virtual machine the split took
 a default mission from 4.8 to 4.0 s; on another of the same kind it gained nothing in a
@@ -23,11 +25,15 @@ changes no number of the result (the parts are the same arithmetic), only the ti
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import logging
+import math
 import os
+import statistics
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import TypeVar
 
@@ -65,7 +71,13 @@ def available_cores() -> int:
 
 
 def _from_env() -> int | None:
-    raw = os.environ.get(THREADS_ENV)
+    return _parse_env(os.environ.get(THREADS_ENV))
+
+
+@functools.lru_cache(maxsize=8)
+def _parse_env(raw: str | None) -> int | None:
+    """``UUVPLAN_THREADS``'s value as a count (None: unset or invalid); cached per value, so
+    that an invalid one is warned about once, not at every population."""
     if raw is None or raw.strip() == "":
         return None
     try:
@@ -78,8 +90,28 @@ def _from_env() -> int | None:
     return n
 
 
+#: Per thread: a count set by :func:`one_thread_here` (None: the process's setting).
+_here = threading.local()
+
+
+@contextlib.contextmanager
+def one_thread_here() -> Iterator[None]:
+    """Inside the block, this thread's populations are computed on this thread alone,
+    whatever the process's setting (runs of an executor that runs several at once in one
+    process, a Dask worker's threads: the runs already fill the cores)."""
+    saved = getattr(_here, "threads", None)
+    _here.threads = 1
+    try:
+        yield
+    finally:
+        _here.threads = saved
+
+
 def cost_threads() -> int:
     """Most threads a population's cost is split over (module docstring)."""
+    here = getattr(_here, "threads", None)
+    if here is not None:
+        return int(here)
     if _threads is not None:
         return _threads
     env = _from_env()
@@ -88,8 +120,10 @@ def cost_threads() -> int:
 
 def threads_forced() -> bool:
     """True when :func:`cost_threads` is used for every population (``UUVPLAN_THREADS`` or
-    :func:`set_cost_threads` with ``measured=False``); False when a split is made only where
-    :class:`SplitChooser` has measured it to pay."""
+    :func:`set_cost_threads` with ``measured=False``, or :func:`one_thread_here`); False when
+    a split is made only where :class:`SplitChooser` has measured it to pay."""
+    if getattr(_here, "threads", None) is not None or (_threads is not None and _forced):
+        return True
     if _threads is not None:
         return _forced
     return _from_env() is not None
@@ -129,7 +163,7 @@ class SplitChooser:
     def __init__(self) -> None:
         self.calls = 0
         self.split = False
-        self._sums = {False: [0.0, 0.0], True: [0.0, 0.0]}  # wall [s], work
+        self._rates: dict[bool, list[float]] = {False: [], True: []}  # wall [s] per unit of work
 
     def _phase(self) -> int:
         return self.calls % REPROBE_EVERY
@@ -148,15 +182,18 @@ class SplitChooser:
         self.calls += 1
         if phase >= PROBE_CALLS:
             return
-        acc = self._sums[split]
-        acc[0] += wall
-        acc[1] += max(work, 1.0)
+        # Each way's first call of a probe is left out (the process's first call loads the
+        # compiled kernel, a pool's first starts its thread), and the medians are compared
+        # (a collector's pause or a page fault in one call does not decide).
+        if phase >= 2:
+            self._rates[split].append(wall / max(work, 1.0))
         if phase == PROBE_CALLS - 1:
-            (w1, n1), (w2, n2) = self._sums[False], self._sums[True]
-            self.split = n1 > 0 and n2 > 0 and (w2 / n2) <= SPLIT_GAIN * (w1 / n1)
-            log.debug("population split %s: %.3g s per unit unsplit, %.3g split",
-                      "kept" if self.split else "not kept", w1 / max(n1, 1.0), w2 / max(n2, 1.0))
-            self._sums = {False: [0.0, 0.0], True: [0.0, 0.0]}
+            one, two = self._rates[False], self._rates[True]
+            self.split = bool(one and two) and statistics.median(two) <= SPLIT_GAIN * statistics.median(one)
+            log.debug("population split %s: %.3g s per unit unsplit, %.3g split", "kept" if self.split
+                      else "not kept", statistics.median(one) if one else math.nan,
+                      statistics.median(two) if two else math.nan)
+            self._rates = {False: [], True: []}
 
 
 _chooser = SplitChooser()
@@ -181,17 +218,17 @@ def splittable(n_rows: int) -> bool:
     return min(cost_threads(), n_rows // MIN_CHUNK) > 1 and not threads_forced()
 
 
-def _executor(size: int) -> ThreadPoolExecutor:
+def _executor_locked(size: int) -> ThreadPoolExecutor:
+    """The pool with at least ``size`` threads; the caller holds ``_lock``."""
     global _pool, _pool_size, _pool_pid
-    with _lock:
-        # A forked child inherits the pool but not its threads: it would wait forever.
-        if _pool is None or _pool_size < size or _pool_pid != os.getpid():
-            if _pool is not None and _pool_pid == os.getpid():
-                _pool.shutdown(wait=False)
-            _pool = ThreadPoolExecutor(max_workers=size, thread_name_prefix="uuvplan-cost")
-            _pool_size = size
-            _pool_pid = os.getpid()
-        return _pool
+    # A forked child inherits the pool but not its threads: it would wait forever.
+    if _pool is None or _pool_size < size or _pool_pid != os.getpid():
+        if _pool is not None and _pool_pid == os.getpid():
+            _pool.shutdown(wait=False)  # (its queued work still runs)
+        _pool = ThreadPoolExecutor(max_workers=size, thread_name_prefix="uuvplan-cost")
+        _pool_size = size
+        _pool_pid = os.getpid()
+    return _pool
 
 
 def borrowed_cpu() -> float:
@@ -225,8 +262,11 @@ def map_chunks(fn: Callable[[int, int], T], ranges: Sequence[tuple[int, int]], w
 def _map(fn: Callable[[int, int], T], ranges: Sequence[tuple[int, int]]) -> list[T]:
     if len(ranges) <= 1:
         return [fn(a, b) for a, b in ranges]
-    pool = _executor(len(ranges) - 1)
-    futures = [pool.submit(_timed, fn, a, b) for a, b in ranges[1:]]
+    with _lock:
+        # submitted under the lock: a release() or a larger pool from another thread cannot
+        # shut this pool down between its lookup and the submits
+        pool = _executor_locked(len(ranges) - 1)
+        futures = [pool.submit(_timed, fn, a, b) for a, b in ranges[1:]]
     first = fn(*ranges[0])
     rest = [f.result() for f in futures]
     _borrowed.cpu = borrowed_cpu() + sum(cpu for _, cpu in rest)
