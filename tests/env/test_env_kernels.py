@@ -179,3 +179,21 @@ def test_compiled_obstacle_drift_is_the_python_loop(with_current, monkeypatch):
         assert np.array_equal(getattr(ref, name), getattr(fast, name)), name
     assert after_ref == after_fast
     assert ref.current_scale == fast.current_scale
+
+
+def test_static_circles_clearance_is_the_numpy_formula_bit_for_bit():
+    from uuvplan.env.obstacles import StaticCircles
+    from uuvplan.env.obstacles.base import ObstacleField
+
+    rng = np.random.default_rng(11)
+    for n in (0, 1, 3, 40):
+        obs = StaticCircles(rng.uniform(0, 1e4, n), rng.uniform(0, 1e4, n), rng.uniform(10, 300, n))
+        for shape in ((7,), (300, 17), (1,)):
+            x, y = rng.uniform(-100, 1e4, shape), rng.uniform(-100, 1e4, shape)
+            if x.size > 5:
+                x.flat[3] = np.nan  # NaN propagates, as numpy's minimum does
+            t = rng.uniform(0, 100, shape)
+            for when in (t, 0.0):
+                ref = ObstacleField.clearance(obs, when, x, y)  # the generic (points, circles) formula
+                got = obs.clearance(when, x, y)
+                assert got.shape == ref.shape and np.array_equal(got, ref, equal_nan=True)

@@ -184,3 +184,22 @@ def drift_steps(p0: FloatArray, v0: FloatArray, kicks: FloatArray, a: float, b: 
                 v[j, 0], v[j, 1] = vnx, vny
             else:
                 v[j, 0], v[j, 1] = -vnx, -vny
+
+
+@numba.njit(cache=True, nogil=True)
+def circles_clearance(x: FloatArray, y: FloatArray, cx: FloatArray, cy: FloatArray, r: FloatArray,
+                      out: FloatArray) -> None:
+    """``out[i] = min_j (hypot(x[i] - cx[j], y[i] - cy[j]) - r[j])`` [m], ``inf`` without
+    circles, NaN where a distance is NaN: what ``(np.hypot(x[:, None] - cx, y[:, None] - cy)
+    - r).min(axis=1)`` gives, bit for bit (the same C ``hypot``; a minimum is exact), without
+    its ``(points, circles)`` arrays (:meth:`uuvplan.env.obstacles.StaticCircles.clearance`)."""
+    for i in range(x.size):
+        best = math.inf
+        for j in range(cx.size):
+            d = math.hypot(x[i] - cx[j], y[i] - cy[j]) - r[j]
+            if d != d:
+                best = d
+                break
+            if d < best:
+                best = d
+        out[i] = best

@@ -246,9 +246,7 @@ def _may_touch_static(obstacles: Any, pts: FloatArray, length: FloatArray) -> ND
     if not isinstance(obstacles, StaticCircles):
         return np.ones(len(length), dtype=bool)
     mid = 0.5 * (pts[:, 0, :2] + pts[:, -1, :2])
-    gap = np.full(len(length), np.inf)
-    for cx, cy, rad in zip(obstacles.x, obstacles.y, obstacles.radius, strict=True):  # a few dozen circles
-        gap = np.minimum(gap, np.hypot(mid[:, 0] - cx, mid[:, 1] - cy) - rad)
+    gap = obstacles.clearance(0.0, mid[:, 0], mid[:, 1])  # (compiled, no per-circle arrays)
     return np.asarray(gap <= 0.5 * length + 1e-6)
 
 

@@ -41,6 +41,20 @@ class StaticCircles(ObstacleField):
             np.broadcast_to(self.radius, shape),
         )
 
+    def clearance(self, t: ArrayLike, x: ArrayLike, y: ArrayLike) -> FloatArray:
+        """As :meth:`ObstacleField.clearance <uuvplan.env.obstacles.base.ObstacleField.clearance>`
+        (the same numbers), by a compiled loop over the circles: no ``(points, circles)``
+        arrays (the graph planner tests a lattice's every edge, densified, against them)."""
+        from uuvplan.env._kernels import circles_clearance
+
+        _, xa, ya = np.broadcast_arrays(  # (the time only shapes the answer: the circles stay)
+            np.asarray(t, dtype=float), np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        )
+        out = np.empty(xa.shape)
+        circles_clearance(np.ascontiguousarray(xa).reshape(-1), np.ascontiguousarray(ya).reshape(-1),
+                          self.x, self.y, self.radius, out.reshape(-1))
+        return out
+
     def to_dict(self) -> dict[str, Any]:
         return {"type": "static", "x": self.x.tolist(), "y": self.y.tolist(), "radius": self.radius.tolist()}
 
