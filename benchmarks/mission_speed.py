@@ -28,7 +28,8 @@ decisions must agree): the wall-clock gain of the second core on the same missio
 
 ``--command`` times the whole ``uuvplan mission --out DIR`` command instead
 (default scenario and seed, ``--runs`` runs after one untimed warm-up, warm numba
-cache), twice per run: as the real command in a fresh process (its wall time, and
+cache), twice per run: as the real command in a fresh process (the console script's
+entry, ``uuvplan.cli.console_main``, where the checkout has it; its wall time, and
 its CPU time, user + sys, from ``getrusage``), and again in a fresh process
 of this script that runs the same command (``uuvplan.cli.main``) with each part
 timed: the imports of the CLI and the planner, the imports of the output
@@ -224,7 +225,11 @@ def _command(args: argparse.Namespace) -> None:
         env["PYTHONPATH"] = str(Path(args.src).resolve()) + os.pathsep + env.get("PYTHONPATH", "")
     extra = shlex.split(args.extra)
     tmp = Path(tempfile.mkdtemp(prefix="mission_speed_"))
-    command = [sys.executable, "-m", "uuvplan", "mission", "--quiet", "--out", str(tmp / "whole"), *extra]
+    # The console script's own entry (its quick exit; `python -m uuvplan` exits the normal way),
+    # or `main` in a checkout from before it.
+    entry = ("import sys, uuvplan.cli as c; f = getattr(c, 'console_main', None); "
+             "sys.exit(f() if f else c.main())")
+    command = [sys.executable, "-c", entry, "mission", "--quiet", "--out", str(tmp / "whole"), *extra]
     split = [sys.executable, __file__, "--split-child", "--", "mission", "--quiet", "--out", str(tmp / "split"), *extra]
     where = args.src or "this checkout"
     print(f"`uuvplan mission --out DIR {args.extra}`, default scenario, {args.runs} runs, src: {where}")
