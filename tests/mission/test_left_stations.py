@@ -169,3 +169,27 @@ def test_a_station_reached_only_through_the_goal_or_back_through_the_vehicle_is_
                            start=start, goal=goal, budget=100.0, excluded=frozenset())
     layer._report_closed(0.0, problem, closed, routed=set())
     assert layer.events[-1]["stations"] == [0, 1]
+
+
+def test_a_closed_station_blocked_in_between_is_announced_again_when_it_reopens_still_closed():
+    import dataclasses
+
+    import numpy as np
+
+    from uuvplan.mission.base_layer import BaseLayer
+    from uuvplan.mission.state import EventLog
+    from uuvplan.route import RouteProblem
+
+    n, goal, start = 3, 2, 3
+    closed = np.zeros((n + 1, n + 1), dtype=bool)
+    closed[:, 0] = True  # nothing flies into station 0
+    layer = object.__new__(BaseLayer)
+    layer.n, layer.goal, layer.events, layer._reported_closed = n, goal, EventLog(), frozenset()
+    problem = RouteProblem(positions=np.zeros((n + 1, 3)), values=np.ones(n + 1), travel_time=np.ones((n + 1, n + 1)),
+                           start=start, goal=goal, budget=100.0, excluded=frozenset())
+    layer._report_closed(0.0, problem, closed, routed=set())
+    assert layer.events[-1]["stations"] == [0]
+    layer.events.add("target-blocked", 10.0, station=0)  # (what the mission records meanwhile)
+    layer._report_closed(20.0, dataclasses.replace(problem, excluded=frozenset({0})), closed, routed=set())
+    layer._report_closed(30.0, problem, closed, routed=set())
+    assert layer.events[-1]["event"] == "stations-closed-by-current" and layer.events[-1]["stations"] == [0]

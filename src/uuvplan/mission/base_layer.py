@@ -248,8 +248,9 @@ class BaseLayer:
         the open stations and the goal) lead from the vehicle to it and from it to the goal
         by no chain at all: the route planner then sees it only at the penalised ``land``
         time, and a station left that way was not left for want of battery.  Routed stations
-        are not counted (the local planner is still to try them); a station excluded for
-        another reason keeps its mark until it is open and not closed.
+        are not counted (the local planner is still to try them).  A station excluded for
+        another reason (blocked, visited, dead) loses its mark: that reason is its last
+        word, and should it be open again and still closed, it is announced again.
         """
         from scipy.sparse import csr_matrix
         from scipy.sparse.csgraph import breadth_first_order
@@ -266,6 +267,7 @@ class BaseLayer:
                                               return_predecessors=False)].tolist())
         behind = set(nodes[breadth_first_order(csr_matrix(into.T), len(nodes) - 1, directed=True,
                                                return_predecessors=False)].tolist())
+        self._reported_closed = self._reported_closed & frozenset(open_)
         now = frozenset(i for i in open_ if i not in routed and not (i in ahead and i in behind))
         reopened = frozenset(i for i in self._reported_closed - now if i in open_)
         new = now - self._reported_closed
