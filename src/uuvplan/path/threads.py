@@ -122,7 +122,7 @@ def threads_forced() -> bool:
     """True when :func:`cost_threads` is used for every population (``UUVPLAN_THREADS`` or
     :func:`set_cost_threads` with ``measured=False``, or :func:`one_thread_here`); False when
     a split is made only where :class:`SplitChooser` has measured it to pay."""
-    if getattr(_here, "threads", None) is not None or (_threads is not None and _forced):
+    if getattr(_here, "threads", None) is not None:
         return True
     if _threads is not None:
         return _forced
@@ -203,7 +203,7 @@ def chunks(n_rows: int) -> list[tuple[int, int]]:
     """Row ranges ``[(start, stop), ...]`` covering ``n_rows`` rows, one per thread used
     (one range where a split is possible but not measured to pay)."""
     parts = max(1, min(cost_threads(), n_rows // MIN_CHUNK))
-    if parts > 1 and not threads_forced():
+    if splittable(n_rows):
         with _lock:
             split = _chooser.want_split()
         if not split:
