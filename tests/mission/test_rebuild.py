@@ -109,3 +109,46 @@ def test_the_network_record_is_the_truths(saved):
     np.testing.assert_array_equal(np.asarray(net.death_times), np.asarray(truth.network.death_times))
     assert (net.start, net.goal) == (0, len(net.anchors) - 1)
     assert len(net.values) == len(net.drifting) == len(net.drift_bounds) == len(net.anchors)
+
+
+def test_an_experiment_run_seeded_by_a_seed_sequence_rebuilds_its_world(tmp_path):
+    """An experiment flies each run from a child SeedSequence (no integer seed): the trace
+    records that sequence, so its world is rebuilt too (the reachability check of a Monte
+    Carlo run needs it)."""
+    from tests.mission.conftest import FAST, _small_scenario
+
+    scenario = _small_scenario(obstacles={"static_count": 1, "moving_count": 1})
+    child = np.random.SeedSequence(7).spawn(3)[2].spawn(2)[1]
+    result = run_mission(scenario, child, options=FAST)
+    assert result.seed is None
+    assert result.seed_sequence == {"entropy": 7, "spawn_key": [2, 1]}
+    path = tmp_path / "run.json"
+    result.save(path)
+    loaded = MissionResult.load(path)
+    assert loaded.seed_sequence == result.seed_sequence
+    flown = mission_setup(scenario, child, None).world
+    again = world_of(loaded)
+    for t in (0.0, 1500.0):
+        np.testing.assert_array_equal(np.asarray(again.snapshot(t).positions), np.asarray(flown.snapshot(t).positions))
+        np.testing.assert_array_equal(
+            np.asarray(again.moving_obstacles.circles(t)), np.asarray(flown.moving_obstacles.circles(t)))
+    # a different spawn key is another world: the stations differ
+    other = mission_setup(scenario, np.random.SeedSequence(7).spawn(3)[1].spawn(2)[1], None).world
+    assert not np.array_equal(np.asarray(other.snapshot(0.0).anchors), np.asarray(again.snapshot(0.0).anchors))
+
+
+@pytest.mark.parametrize("bad, says", [
+    ({"entropy": -1, "spawn_key": []}, "seed_sequence.entropy"),
+    ({"entropy": 1}, "exactly 'entropy' and 'spawn_key'"),
+    ({"entropy": 1, "spawn_key": ["a"]}, "seed_sequence.spawn_key"),
+    ("12", "seed_sequence"),
+])
+def test_a_malformed_seed_sequence_is_one_line_naming_it(saved, tmp_path, bad, says):
+    _, _, path = saved
+    data = json.loads(path.read_text())
+    data["seed_sequence"] = bad
+    broken = tmp_path / "broken.json"
+    broken.write_text(json.dumps(data))
+    with pytest.raises(DataFormatError, match=says) as err:
+        MissionResult.load(broken)
+    assert "\n" not in str(err.value)

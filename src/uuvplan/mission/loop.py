@@ -145,6 +145,7 @@ class Mission:
         self.world = setup.world
         self.vehicle: VehicleSpec = setup.vehicle
         self.seed = setup.seed
+        self._seed_sequence = setup.seed_sequence
         self.budget = setup.budget
         self.reserve = options.reserve if options.reserve is not None else setup.reserve
         self.capture_radius = options.capture_radius if options.capture_radius is not None else setup.capture_radius
@@ -262,6 +263,7 @@ class Mission:
         return MissionResult(
             scenario_name=str(getattr(self.scenario, "name", "scenario")),
             seed=self.seed,
+            seed_sequence=self._seed_sequence,
             options=self.options.to_dict(),
             budget=self.budget,
             global_plans=[copy.copy(g) for g in self.global_plans],  # the last one still counts its legs

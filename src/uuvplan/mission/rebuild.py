@@ -2,7 +2,8 @@
 
 A :class:`~uuvplan.mission.result.MissionResult` records the scenario whose
 world was flown (``scenario``: the text of its TOML file, with absolute file
-paths) and the root ``seed``; the world is child 0 of ``SeedSequence(seed)``
+paths) and the root ``seed`` (or, for an experiment's run, its root ``seed_sequence``);
+the world is child 0 of ``SeedSequence(seed)``
 (:func:`uuvplan.scenario.world_rng`), so the same world is built again, bit for
 bit, on a machine that has the scenario's files.  Exports use it for the depth
 limit of the seabed; checks use it to re-fly a trace against the truth, and
@@ -52,22 +53,41 @@ def scenario_of(result: MissionResult) -> Any:
         raise DataFormatError(f"the mission trace's scenario does not load: {exc}") from None
 
 
+def root_seed(result: MissionResult) -> Any:
+    """The mission's root ``numpy.random.SeedSequence`` (from ``seed``, or from ``seed_sequence``
+    for an experiment's run), or ``None`` when the trace records neither."""
+    import numpy as np
+
+    if result.seed is not None:
+        return np.random.SeedSequence(int(result.seed))
+    if result.seed_sequence is not None:
+        return np.random.SeedSequence(int(result.seed_sequence["entropy"]),
+                                      spawn_key=tuple(int(k) for k in result.seed_sequence["spawn_key"]))
+    return None
+
+
 def world_of(result: MissionResult) -> Any:
     """The world ``result`` was flown in, built again from its scenario and seed.
 
     Raises
     ------
     DataFormatError
-        When the trace records no scenario or no integer seed, or a file the
+        When the trace records no scenario or no seed, or a file the
         scenario names (chart, NetCDF current or seabed) cannot be read.
     """
-    from uuvplan.scenario import build_world, world_rng
+    import numpy as np
+
+    from uuvplan.scenario import build_world
 
     scenario = scenario_of(result)
-    if result.seed is None:
-        raise DataFormatError(f"the mission trace records no integer seed (it was run from a SeedSequence); {FIX}")
+    root = root_seed(result)
+    if root is None:
+        raise DataFormatError(f"the mission trace records no seed (written by an older version from a "
+                              f"SeedSequence); {FIX}")
     try:
-        world = build_world(scenario, world_rng(int(result.seed)))
+        # child 0 of the root sequence (uuvplan.scenario.world_rng for an integer seed)
+        world = build_world(scenario, np.random.default_rng(np.random.SeedSequence(
+            root.entropy, spawn_key=root.spawn_key).spawn(1)[0]))
     except UuvplanError as exc:
         raise DataFormatError(f"the world of the mission trace cannot be rebuilt: {exc}") from None
     check_against_world(result, world)

@@ -329,6 +329,10 @@ class MissionResult:
     #: then empty) and for a mission stopped before its end (``message`` says by what, e.g.
     #: ``--timeout``).  Traces without the key are finished ones.
     finished: bool = True
+    #: The root ``SeedSequence`` of a mission seeded by one (an experiment's run: ``seed`` is
+    #: then ``None``), as ``{"entropy": int, "spawn_key": [int, ...]}``, so that its world can be
+    #: rebuilt as well (:func:`uuvplan.mission.rebuild.world_of`); ``None`` for an integer seed.
+    seed_sequence: dict[str, Any] | None = None
     schema_version: int = SCHEMA_VERSION
 
     # -- derived quantities -------------------------------------------------------------------

@@ -250,6 +250,16 @@ def _anchor(v: Any, at: str) -> dict[str, Any] | None:
     return dict(v)
 
 
+def _seed_sequence(v: Any, at: str) -> dict[str, Any] | None:
+    """``{"entropy": int, "spawn_key": [int, ...]}`` of a mission seeded by a SeedSequence."""
+    if v is None:
+        return None
+    if not isinstance(v, dict) or set(v) != {"entropy", "spawn_key"}:
+        raise _Bad(at, f"must be an object with exactly 'entropy' and 'spawn_key', got {_kind(v)}")
+    return {"entropy": integer(0, 2**128)(v["entropy"], f"{at}.entropy"),
+            "spawn_key": listof(integer(0, 2**32))(v["spawn_key"], f"{at}.spawn_key")}
+
+
 def _area_bounds(v: Any, at: str) -> list[float]:
     bounds = listof(COORD)(v, at)
     if bounds and len(bounds) != 4:
@@ -319,6 +329,7 @@ def _stations(v: Any, at: str) -> dict[str, Any]:
 TOP_FIELDS: dict[str, Check] = {
     "scenario_name": text,
     "seed": optional(integer(0, 2**128)),
+    "seed_sequence": _seed_sequence,
     "options": mapping(anything),
     "budget": number(1e-9, MAX_TIME),
     "trajectory": _trajectory,

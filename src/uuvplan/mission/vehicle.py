@@ -27,6 +27,8 @@ class MissionSetup:
     world: Any
     vehicle: VehicleSpec
     seed: int | None
+    #: ``{"entropy", "spawn_key"}`` of a root SeedSequence (``seed`` is then None), else None.
+    seed_sequence: dict[str, Any] | None
     global_seeds: np.random.SeedSequence
     local_seeds: np.random.SeedSequence
     unflown_seeds: np.random.SeedSequence
@@ -55,7 +57,12 @@ def mission_setup(scenario: Any, seed: int | np.random.SeedSequence | None, worl
         # the same SeedSequence passed twice would give two different missions.
         root = np.random.SeedSequence(seed.entropy, spawn_key=seed.spawn_key, pool_size=seed.pool_size)
         seed_value: int | None = None
+        entropy = seed.entropy
+        seed_record: dict[str, Any] | None = (
+            {"entropy": int(entropy), "spawn_key": [int(k) for k in seed.spawn_key]}
+            if isinstance(entropy, (int, np.integer)) and seed.pool_size == 4 else None)  # else not rebuildable
     else:
+        seed_record = None
         seed_value = int(scenario.seed) if seed is None else int(seed)
         root = np.random.SeedSequence(seed_value)
     # Child 0 is the world: uuvplan.scenario.world_rng(seed) gives the same stream, so
@@ -75,6 +82,7 @@ def mission_setup(scenario: Any, seed: int | np.random.SeedSequence | None, worl
         world=world,
         vehicle=VehicleSpec(speed=float(v.speed), limits=limits),
         seed=seed_value,
+        seed_sequence=seed_record,
         global_seeds=global_seq,
         local_seeds=local_seq,
         unflown_seeds=unflown_seq,

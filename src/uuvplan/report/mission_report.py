@@ -157,19 +157,20 @@ def rebuild_world(result: MissionResult, scenario: Any = None) -> tuple[Any, Any
     Raises
     ------
     ScenarioError
-        The trace has no integer seed, names another scenario, or the rebuilt
+        The trace records no seed, names another scenario, or the rebuilt
         world's stations are not the ones the trace recorded.
     """
-    from uuvplan.mission.rebuild import scenario_of
+    from uuvplan.mission.rebuild import root_seed, scenario_of
     from uuvplan.mission.vehicle import mission_setup
     from uuvplan.scenario import default_scenario
 
     if scenario is None:
         # The trace records its scenario (schema 3); older traces: the embedded default.
         scenario = scenario_of(result) if result.scenario is not None else default_scenario()
-    if result.seed is None:
+    root = root_seed(result)
+    if root is None:
         raise ScenarioError(
-            "the mission result has no integer seed (flown from a SeedSequence), so its world "
+            "the mission result records no seed (flown from a SeedSequence by an older version), so its world "
             "cannot be rebuilt; use --no-figures (the viewer then draws the trace alone)"
         )
     if result.scenario_name != scenario.name:
@@ -177,14 +178,14 @@ def rebuild_world(result: MissionResult, scenario: Any = None) -> tuple[Any, Any
             f"the mission was flown in scenario '{result.scenario_name}', not '{scenario.name}'; "
             "give its file with --scenario FILE"
         )
-    setup = mission_setup(scenario, int(result.seed))
+    setup = mission_setup(scenario, int(result.seed) if result.seed is not None else root)
     recorded = np.asarray((result.stations or {}).get("anchors", []), dtype=float)
     rebuilt = np.asarray(setup.world.snapshot(0.0).anchors, dtype=float)
     # the whole world (current, obstacles, drift) comes from the same seed stream, so the
     # stations are a fingerprint of it
     if recorded.shape != rebuilt.shape or not np.allclose(recorded, rebuilt, rtol=0.0, atol=1e-6):
         raise ScenarioError(
-            f"scenario '{scenario.name}' with seed {result.seed} does not rebuild this mission's "
+            f"scenario '{scenario.name}' with seed {result.seed if result.seed is not None else result.seed_sequence} does not rebuild this mission's "
             "stations; give the scenario file it was flown in with --scenario "
             "(and --currents FILE.nc if it used one)"
         )
