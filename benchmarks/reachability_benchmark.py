@@ -37,6 +37,13 @@ Usage::
     python benchmarks/reachability_benchmark.py --seeds 10 [--scenario strong-current] [--check]
     python benchmarks/reachability_benchmark.py --traces DIR --check   # missions saved earlier
     python benchmarks/reachability_benchmark.py --seeds 10 --save DIR  # keep the traces
+    python benchmarks/reachability_benchmark.py --montecarlo 1-100 --check --workers 2
+        # the runs of `uuvplan experiment montecarlo --n 100 --stations 20-50 --seed 1`,
+        # flown again on their own streams (bit-identical to the experiment's records)
+
+With ``--montecarlo`` each run is flown and checked in a worker process (the
+checks' DE draws from ``default_rng([12345, run])``, so a run's check does not
+depend on which others were asked for).
 """
 
 from __future__ import annotations
@@ -248,6 +255,43 @@ def _check_way_on(result: MissionResult, world: Any, event: dict[str, Any], rng:
     return {"t": t, "station": station, "found_by": found, "cause": cause, "event": "no-way-on"}
 
 
+def _montecarlo_one(job: tuple[int, int, str, bool, str | None]) -> tuple[MissionResult, list[dict[str, Any]] | None]:
+    """Fly Monte Carlo run ``index`` (0-based) of the experiment with ``seed`` and station
+    range ``stations`` again (``uuvplan.experiments.protocols.fly_montecarlo``) and check it."""
+    from uuvplan.experiments.protocols import experiment_params, fly_montecarlo, parse_station_range
+    from uuvplan.experiments.specs import run_spec
+
+    index, seed, stations, check, save = job
+    params = {**experiment_params(), "stations": list(parse_station_range(stations))}
+    result = fly_montecarlo(run_spec(index, seed, params)).result
+    if save:
+        result.save(Path(save) / f"run{index + 1}.json")
+    checks = check_left(result, np.random.default_rng([12345, index])) if check else None
+    return result, checks
+
+
+def _montecarlo(args: argparse.Namespace) -> list[tuple[str, MissionResult, list[dict[str, Any]] | None]]:
+    """The ``--montecarlo`` runs, flown (and checked) on ``--workers`` processes."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    lo, _, hi = args.montecarlo.partition("-")
+    try:
+        first, last = int(lo), int(hi or lo)
+    except ValueError:
+        raise SystemExit(f"--montecarlo {args.montecarlo}: give runs as N or FIRST-LAST (1-based)") from None
+    if not 1 <= first <= last:
+        raise SystemExit(f"--montecarlo {args.montecarlo}: give runs as N or FIRST-LAST with 1 <= FIRST <= LAST")
+    if args.save:
+        Path(args.save).mkdir(parents=True, exist_ok=True)
+    jobs = [(i - 1, args.mc_seed, args.stations, args.check, args.save) for i in range(first, last + 1)]
+    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
+        out = []
+        for (index, *_), (result, checks) in zip(jobs, pool.map(_montecarlo_one, jobs), strict=True):
+            print(f"# run {index + 1}: {result.wall_time:.1f} s", file=sys.stderr, flush=True)
+            out.append((f"r{index + 1}", result, checks))
+    return out
+
+
 def _fly(args: argparse.Namespace) -> list[MissionResult]:
     scenario = load_scenario(args.scenario) if args.scenario else default_scenario()
     results = []
@@ -271,31 +315,43 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--traces", default=None, help="a folder of mission.json traces to read instead of flying")
     ap.add_argument("--save", default=None, help="write each trace to this folder")
     ap.add_argument("--check", action="store_true", help="re-examine every no-flyable-path and no-way-on event")
+    ap.add_argument("--montecarlo", default=None, metavar="RUNS",
+                    help="fly these runs (N or FIRST-LAST, 1-based) of `uuvplan experiment montecarlo` instead")
+    ap.add_argument("--mc-seed", type=int, default=1, help="the Monte Carlo experiment's seed (default 1)")
+    ap.add_argument("--stations", default="20-50", help="the Monte Carlo station range (default 20-50)")
+    ap.add_argument("--workers", type=int, default=1, help="processes for --montecarlo (default 1)")
     args = ap.parse_args(argv)
     if args.seeds < 1:
         ap.error(f"--seeds {args.seeds}: give at least 1")
+    labels: list[str] | None = None
     if args.traces:
         files = sorted(Path(args.traces).glob("*.json"), key=lambda p: (len(p.name), p.name))
         if not files:
             ap.error(f"--traces {args.traces}: no mission .json files there")
         try:
             results = [MissionResult.load(f) for f in files]
+            labels = [f.stem for f in files]
         except UuvplanError as exc:
             ap.error(str(exc))
+    elif args.montecarlo:
+        flown = _montecarlo(args)
     else:
         results = _fly(args)
+    if not args.montecarlo:
+        flown = [(labels[i] if labels else str(r.seed), r, None) for i, r in enumerate(results)]
     rng = np.random.default_rng(12345)
     print(f"{'seed':>5} {'verdict':>8} {'value':>6} {'visited':>8} {'unused%':>8} {'hollow':>6}  left")
     reach_total = events_total = 0
     causes: dict[str, int] = {}
-    for r in results:
+    results = [r for _, r, _ in flown]
+    for label, r, done in flown:
         n = len(r.network.values)
         verdict = "SUCCESS" if r.success else "FAIL"
-        print(f"{r.seed!s:>5} {verdict:>8} {r.total_value:6g} {len(r.visits):>4}/{n:<3} "
+        print(f"{label:>5} {verdict:>8} {r.total_value:6g} {len(r.visits):>4}/{n:<3} "
               f"{100 * r.unused_battery_fraction:8.1f} {'yes' if r.hollow else 'no':>6}  {r.left_summary()}")
         if args.check:
             try:
-                checks = check_left(r, rng)
+                checks = done if done is not None else check_left(r, rng)
             except UuvplanError as exc:  # e.g. an experiment's trace: its world cannot be rebuilt alone
                 print(f"      not re-checked: {exc}")
                 continue
