@@ -274,16 +274,20 @@ def _montecarlo(args: argparse.Namespace) -> list[tuple[str, MissionResult, list
     """The ``--montecarlo`` runs, flown (and checked) on ``--workers`` processes."""
     from concurrent.futures import ProcessPoolExecutor
 
-    lo, _, hi = args.montecarlo.partition("-")
-    try:
-        first, last = int(lo), int(hi or lo)
-    except ValueError:
-        raise SystemExit(f"--montecarlo {args.montecarlo}: give runs as N or FIRST-LAST (1-based)") from None
-    if not 1 <= first <= last:
-        raise SystemExit(f"--montecarlo {args.montecarlo}: give runs as N or FIRST-LAST with 1 <= FIRST <= LAST")
+    runs: list[int] = []
+    for part in args.montecarlo.split(","):
+        lo, _, hi = part.partition("-")
+        try:
+            first, last = int(lo), int(hi or lo)
+        except ValueError:
+            raise SystemExit(f"--montecarlo {args.montecarlo}: give runs as N, FIRST-LAST or a comma list "
+                             f"of those (1-based)") from None
+        if not 1 <= first <= last:
+            raise SystemExit(f"--montecarlo {args.montecarlo}: give runs as N or FIRST-LAST with 1 <= FIRST <= LAST")
+        runs += range(first, last + 1)
     if args.save:
         Path(args.save).mkdir(parents=True, exist_ok=True)
-    jobs = [(i - 1, args.mc_seed, args.stations, args.check, args.save) for i in range(first, last + 1)]
+    jobs = [(i - 1, args.mc_seed, args.stations, args.check, args.save) for i in runs]
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
         out = []
         for (index, *_), (result, checks) in zip(jobs, pool.map(_montecarlo_one, jobs), strict=True):
@@ -316,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--save", default=None, help="write each trace to this folder")
     ap.add_argument("--check", action="store_true", help="re-examine every no-flyable-path and no-way-on event")
     ap.add_argument("--montecarlo", default=None, metavar="RUNS",
-                    help="fly these runs (N or FIRST-LAST, 1-based) of `uuvplan experiment montecarlo` instead")
+                    help="fly these runs (N, FIRST-LAST or a comma list, 1-based) of `uuvplan experiment montecarlo` instead")
     ap.add_argument("--mc-seed", type=int, default=1, help="the Monte Carlo experiment's seed (default 1)")
     ap.add_argument("--stations", default="20-50", help="the Monte Carlo station range (default 20-50)")
     ap.add_argument("--workers", type=int, default=1, help="processes for --montecarlo (default 1)")

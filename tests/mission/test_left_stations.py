@@ -59,16 +59,20 @@ def _reachability_benchmark():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [6, 9])
-def test_no_station_is_left_that_an_independent_search_reaches(seed):
+@pytest.mark.parametrize("name, seed", [("default", 6), ("default", 9), ("strong-current", 1)])
+def test_no_station_is_left_that_an_independent_search_reaches(name, seed):
     # Seed 9 is the default world whose east lies in a 0.6-0.8 m/s stream: in the track frame
     # stations there are out of reach for the vehicle, and the mission must not leave any that
     # a larger DE run or a finer heading lattice (the world frozen at that instant) can fly to.
     # Seed 6 once left a station whose drift made a refinement unflyable, on a flyable plan
-    # that still led there.
+    # that still led there.  Strong-current seed 1 left station 7 at t = 6,652 s: DE in the
+    # time-varying leg settled on a slow path whose arrival a moving obstacle covers; the same
+    # DE in the leg frozen at its start finds the fast one (safety.LegSafety._frozen_de).
     import numpy as np
 
-    scenario = default_scenario()
+    from uuvplan.scenario import load_scenario
+
+    scenario = default_scenario() if name == "default" else load_scenario(name)
     result = run_mission(scenario, seed=seed, options=options_from_scenario(scenario))
     checks = _reachability_benchmark().check_left(result, np.random.default_rng(0))
     assert [c for c in checks if c["cause"] == "reachable"] == []

@@ -319,6 +319,17 @@ class LegSafety:
                 log.info("flyable re-plan failed: %s", exc)
         rank = functools.partial(self._flyable_rank, problem)
         best = min(candidates, key=rank)
+        if de_local and lattice is not None and not (flyable(best) and self.is_safe(best, problem)):
+            # DE in the time-varying leg can settle on a slow path whose arrival a moving
+            # obstacle covers, or on one that grazes a limit, while a fast path exists: the
+            # obstacles' and the current's forecasts make its landscape rugged.  The same
+            # search in the leg frozen at its start (the current as known now, the obstacles
+            # where they are now: a steady landscape, the lattice's own) is cheap, and its plan
+            # is evaluated strictly in the real leg, so only a plan that holds there counts.
+            frozen = self._frozen_de(problem, lattice, rng)
+            if frozen is not None:
+                candidates.append(frozen)
+                best = min(candidates, key=rank)
         if not (flyable(best) and self.is_safe(best, problem)):
             # No plan so far is flyable: the positional lattice's corners may turn through
             # headings the current forbids, or its D/40 steps miss a narrow passage between the
@@ -329,6 +340,19 @@ class LegSafety:
             best = min(candidates, key=rank)
         self.events.add(EventKind.UNFLYABLE_PLAN, problem.t0, leg=leg, resolved=flyable(best), method=best.method)
         return best
+
+    def _frozen_de(self, problem: LegProblem, lattice: PathResult, rng: np.random.Generator) -> PathResult | None:
+        """DE (the mission's own settings) in ``problem`` frozen at its start
+        (:func:`frozen_leg`, obstacles where they are at ``t0``), warm-started from
+        ``lattice``, evaluated in ``problem``; ``None`` when the planner fails."""
+        params = path_params("de", self.options.local_params)
+        try:
+            plan = plan_path(frozen_leg(problem, sweep=False), method="de", rng=rng, params=params,
+                             warm_start=lattice)
+            return evaluate_path(problem, plan.points, method="de-frozen", message=plan.message)
+        except (UuvplanError, ValueError) as exc:
+            log.info("t=%.0f s: DE in the frozen leg failed: %s", problem.t0, exc)
+            return None
 
     def _flyable_rank(self, problem: LegProblem, c: PathResult) -> tuple[bool, bool, bool, float, float]:
         return on_land(c), not self.is_safe(c, problem), not flyable(c), limit_excess(c), c.time

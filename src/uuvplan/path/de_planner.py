@@ -419,7 +419,20 @@ def de_path(
         if turned is None or _rank(direct) <= _rank(turned):
             return direct
         return turned
-    return _de_path(problem, rng, params, warm_start, t_start)
+    direct = _de_path(problem, rng, params, warm_start, t_start)
+    if direct.feasible or problem.entry is None:
+        return direct
+    # The goal is ahead but the way is not (a coast to go round the other way, a vortex to
+    # pass on its far side): the plan folds back at its start, and that fold breaks the
+    # yaw-rate limit.  Turn round on an arc towards where the plan heads, then plan from there.
+    bearing = _departure_bearing(problem, direct.points)
+    if bearing is None or _turn_from_entry(problem, bearing) <= TURN_FIRST_ANGLE:
+        return direct
+    turned = _turn_first(problem, rng, params, warm_start, bearing)
+    if turned is not None and _rank(turned) < _rank(direct):
+        turned.wall_time = time.perf_counter() - t_start
+        return turned
+    return direct
 
 
 #: Entry turns towards the goal above this [rad] start with an arc (:func:`_turn_first`).
@@ -433,12 +446,39 @@ def _turn_to_goal(problem: LegProblem) -> float:
     d = problem.goal[:2] - problem.start[:2]
     if float(np.hypot(*d)) < 1e-9:
         return 0.0
-    turn = np.arctan2(d[1], d[0]) - problem.entry.track_heading
+    return _turn_from_entry(problem, float(np.arctan2(d[1], d[0])))
+
+
+def _turn_from_entry(problem: LegProblem, bearing: float) -> float:
+    """The turn [rad] from the entry direction onto ``bearing`` [rad] (0 from rest)."""
+    if problem.entry is None:
+        return 0.0
+    turn = bearing - problem.entry.track_heading
     return float(abs((turn + np.pi) % (2.0 * np.pi) - np.pi))
 
 
+#: Where a plan's departure direction is read: this many turn radii along it.
+DEPARTURE_RADII = 4.0
+
+
+def _departure_bearing(problem: LegProblem, points: FloatArray) -> float | None:
+    """The bearing [rad] from the start to the first point of ``points`` that lies
+    :data:`DEPARTURE_RADII` turn radii away (beyond the fold of a plan that doubles back);
+    ``None`` when the plan never gets that far from the start."""
+    from .maneuvers import turn_round_radius
+
+    reach = DEPARTURE_RADII * (turn_round_radius(problem.limits) or 25.0)
+    d = np.asarray(points, dtype=float)[:, :2] - problem.start[:2]
+    far = np.flatnonzero(np.hypot(d[:, 0], d[:, 1]) >= reach)
+    if far.size == 0:
+        return None
+    x, y = d[int(far[0])]
+    return float(np.arctan2(y, x))
+
+
 def _turn_first(
-    problem: LegProblem, rng: np.random.Generator, params: DEPathParams, warm_start: Any
+    problem: LegProblem, rng: np.random.Generator, params: DEPathParams, warm_start: Any,
+    bearing: float | None = None,
 ) -> PathResult | None:
     """A plan that first turns round on an arc, then follows a spline from the arc's end.
 
@@ -448,6 +488,7 @@ def _turn_first(
     ``2 (surge_max + 1 m/s) / yaw_rate_max`` (half the limit at the fastest
     likely ground speed) turns the vehicle towards the goal; the rest is an
     ordinary leg from there, posed with the arc's last segment as its entry.
+    ``bearing`` [rad] is the direction to turn onto (default: the goal's).
     The arc turns the short way, else the long way (a coast on the short
     side), then both at half the radius.  The whole path is evaluated in the
     original problem.  None when no arc can be flown (each leaves the water or
@@ -459,8 +500,9 @@ def _turn_first(
     assert problem.entry is not None
     lim = problem.limits
     base_radius = turn_round_radius(lim) or 25.0
-    d = problem.goal[:2] - problem.start[:2]
-    bearing = float(np.arctan2(d[1], d[0]))
+    if bearing is None:  # towards the goal; else where the direct plan heads (de_path)
+        d = problem.goal[:2] - problem.start[:2]
+        bearing = float(np.arctan2(d[1], d[0]))
     # The short way round, else the other way (a coast on that side); then both on a tighter arc
     # (at the yaw limit for a 1 m/s following current: near a shore the room is short).
     for radius, long_way in ((base_radius, False), (base_radius, True), (base_radius / 2, False),
