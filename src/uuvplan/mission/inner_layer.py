@@ -24,7 +24,7 @@ from uuvplan.mission.execution import HOLD_STEP
 from uuvplan.mission.options import MissionOptions
 from uuvplan.mission.planners import path_params
 from uuvplan.mission.result import LocalPlanRecord
-from uuvplan.mission.safety import TURN_TO_HOLD, LegSafety, can_hold, flyable, hold_entry
+from uuvplan.mission.safety import LegSafety, can_hold, flyable, hold_entry
 from uuvplan.mission.state import EventKind, EventLog, VehicleState
 from uuvplan.mission.vehicle import VehicleSpec
 from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path, refine_path
@@ -223,9 +223,10 @@ class InnerLayer:
             if flyable(self._unrecorded(problem, there, leg, "way-on", must_reach=False)):
                 return True
         # The vehicle may also slow to a hold there and turn into the current (the loop's
-        # turn, Mission._turn_into_current), which opens the other cone.
+        # turn, Mission._turn_into_current), which opens the other cone, and leave from the
+        # stop in any direction (the turn spread over the hold).
         held = hold_entry(snap.current, t_end + HOLD_STEP, end, HOLD_STEP, entry)
-        if held is None or abs(math.remainder(held.heading - entry.heading, math.tau)) < TURN_TO_HOLD:
+        if held is None:
             return False
         if not can_hold(snap.current, end, t_end, HOLD_STEP, self.vehicle):
             return False

@@ -62,7 +62,6 @@ from uuvplan.mission.result import (
 )
 from uuvplan.mission.safety import (
     FLYABLE_KEYS,
-    TURN_TO_HOLD,
     can_hold,
     flyable,
     hold_entry,
@@ -478,6 +477,9 @@ class Mission:
         flying downstream can leave only downstream.  Holding station, its ground speed falls to
         zero and its hull turns into the current (the turn's yaw rate flown and checked over the
         hold step, :meth:`FlightRecorder.record_hold`), which opens the upstream cone.  The
+        hold also lets a vehicle that already heads into the current leave in another direction:
+        stopped, it turns over the hold step (a pivot at a few deg/s) instead of on a kink at
+        the start of its track (Monte Carlo run 52 left station 40 at t = 508 s for that).  The
         plan from the hold, in the world as known now, is made first (not flown); only when it
         is flyable, or breaks the limits by less, and the hold and that plan fit the battery,
         does the vehicle hold ``HOLD_STEP`` seconds and plan again, keeping the better of the
@@ -489,8 +491,6 @@ class Mission:
         turned = self._held(snap, HOLD_STEP)
         if entry is None or turned is None:
             return path, False
-        if abs(math.remainder(turned.heading - entry.heading, math.tau)) < TURN_TO_HOLD:
-            return path, False  # already heading into the current: a hold opens nothing new
         if st.remaining_time < HOLD_STEP + self.reserve or not self._can_wait_here(snap, HOLD_STEP):
             return path, False
         later = self.inner.preview(st, leg, target, self.goal, snap, HOLD_STEP, turned)

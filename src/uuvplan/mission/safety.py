@@ -22,7 +22,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import logging
-import math
 from typing import Any
 
 import numpy as np
@@ -124,9 +123,6 @@ def can_hold(current: Any, position: FloatArray, t: float, duration: float, vehi
     cruise = min(float(vehicle.speed), float(vehicle.limits.surge_max))
     return bool(np.all(np.hypot(u, v) <= HOLD_MARGIN * cruise))
 
-
-#: Smallest heading change [rad] for which holding station turns the vehicle into another departure.
-TURN_TO_HOLD = math.radians(45.0)
 
 
 def hold_entry(current: Any, t: float, position: FloatArray, step: float, before: Entry | None) -> Entry | None:
