@@ -1,10 +1,11 @@
 """Waiting for a way to the goal (``MissionOptions.goal_wait``) and holding station.
 
-The scenario: start and goal 2 km apart east-west, and a 2 m/s current from the north
-that stops at t = 400 s.  Crossing it breaks the 0.5 m/s sway limit (the cross-track
-current is the sway when the hull points along the track; a zig-zag within 14 deg of
-north-south would leave the 3 km area), so no plan to the goal is flyable at first; ten
-minutes later one is.  The vehicle should hold station, then fly.
+The scenario: start and goal 2 km apart east-west, 200 m from the north edge of a 3 x 2 km
+area, and a 2 m/s current from the north that stops at t = 400 s.  Crossing it breaks the
+0.5 m/s sway limit (the cross-track current is the sway when the hull points along the
+track; a track within 14 deg of north-south, upstream or downstream until the current
+stops, would leave the area), so no plan to the goal is flyable at first; ten minutes later
+one is.  The vehicle should hold station, then fly.
 
 The flown trace is re-checked independently: the sway of every moving segment is
 recomputed from the trajectory and the true current (the current's component normal to
@@ -59,8 +60,15 @@ def _flown_sway(trajectory, current) -> float:
 def blocked_goal():
     from tests.mission.conftest import FAST, _small_scenario
 
-    scenario = _small_scenario(network={"n_stations": 2, "start": 1, "goal": 2, "mean_lifetime": float("inf"),
-                                        "stations": [[500.0, 1500.0, 0.0, 1.0], [2500.0, 1500.0, 0.0, 1.0]]})
+    # 200 m from the north edge of a 2 km high area: neither the upstream cone (at least 0.73 m/s
+    # north for 400 s, 290 m) nor the downstream one (1.9 km south) stays in the area until the
+    # current stops.  (In the middle of a 3 km square a plan upstream, then east once the
+    # current stops, is flyable from the start, and the improved planner found it.)
+    scenario = _small_scenario(
+        area={"width": 3000.0, "height": 2000.0, "depth": 200.0, "nx": 300, "ny": 200},
+        obstacles={"static_count": 0, "moving_count": 0, "static_radius_max": 150.0},
+        network={"n_stations": 2, "start": 1, "goal": 2, "mean_lifetime": float("inf"),
+                 "stations": [[500.0, 1800.0, 0.0, 1.0], [2500.0, 1800.0, 0.0, 1.0]]})
     world = build_world(scenario, np.random.default_rng(3))
     current = _NorthWindUntil(2.0, 400.0)
     return scenario, dataclasses.replace(world, current=current), current, FAST

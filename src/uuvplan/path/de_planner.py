@@ -671,6 +671,23 @@ def _de_path(
         control_points=spline.all_control_points(best_x),
         message="; ".join(notes),
     )
+    if params.polish and _marginal(out):
+        # The optimisation samples the spline coarsely; the returned path, sampled at the final
+        # spacing, can show a small yaw-rate or sway excess the coarse samples smoothed over (a
+        # tight turn at the start or the end).  Polish once more on the final samples, where
+        # the cost sees what the strict evaluation sees.
+        fine_cost = PathCost(problem, fine, params.weights)
+        fx = float(fine_cost(best_x[None, :])[0])
+        fine_x, fine_c, k_eval = polish(fine_cost, best_x, fx, lower, upper, rng)
+        n_eval += k_eval + 1
+        if fine_c < fx:
+            mended = evaluate_path(
+                problem, fine.samples(fine_x), method="de", history=history, n_evaluations=n_eval,
+                control_points=spline.all_control_points(fine_x),
+                message="; ".join([*notes, f"polished on the final samples ({k_eval} evaluations)"]),
+            )
+            if _rank(mended) <= _rank(out) and (mended.feasible or not out.feasible):
+                best_x, out = fine_x, mended
     if lattice_path is not None and _rank(lattice_path[1]) < _rank(out):  # ties keep the spline
         # The spline could not follow a winding detour (a coastline with several capes) but
         # the lattice route is cleaner: return that polyline, resampled at final_spacing.
@@ -682,6 +699,17 @@ def _de_path(
     out.wall_time = time.perf_counter() - t_start
     out.population = res.population  # type: ignore[attr-defined]
     return out
+
+
+def _marginal(r: PathResult) -> bool:
+    """Whether ``r`` breaks only a kinematic limit, and by little (:data:`MARGINAL`): no land,
+    obstacle, unholdable segment or missing room to turn round at the end."""
+    pen = r.penalties
+    if r.feasible or not np.isfinite(r.time):
+        return False
+    if any(float(pen.get(k, 0.0)) > 0.0 for k in ("infeasible", "land", "obstacle", "exit")):
+        return False
+    return all(float(pen.get(k, 0.0)) <= lim for k, lim in MARGINAL.items())
 
 
 def _rank(r: PathResult) -> tuple[bool, bool]:
