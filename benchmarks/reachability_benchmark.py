@@ -23,7 +23,11 @@ through an obstacle).  The
 vehicle may also hold a step and turn into the current (the mission's own
 manoeuvre): the same searches from that hold count too.  The same searches
 without any heading (``entry = None``) tell whether the departure or the
-destination was the cause.  A ``no-way-on`` event (a station
+destination was the cause.  The vehicle's heading at the instant is the flown
+one: the last segment it flew, or, after a hold, the hull into the current with that
+hold step's length (until 2026-12-24 a hold was skipped over, so the check gave the
+vehicle the heading it had before the hold and the whole hold to turn from it, and
+called strong-current seed 1's station 15 at t = 4,166 s reachable).  A ``no-way-on`` event (a station
 left because its flyable way there arrives in a current that lets the vehicle go
 on nowhere: neither to the next station nor to the goal) is re-examined the same
 way from the arrival the mission predicted: it counts as *reachable* when an
@@ -79,6 +83,9 @@ def _position_and_entry(result: MissionResult, t: float) -> tuple[np.ndarray, En
     i = int(np.searchsorted(traj[:, 0], t, side="right")) - 1
     i = max(0, min(i, len(traj) - 1))
     pos = traj[i, 1:4].copy()
+    held = _held_entry(result, t)
+    if held is not None:
+        return pos, held
     j = i
     while j > 0 and np.hypot(*(traj[i, 1:3] - traj[j - 1, 1:3])) < 1e-6:
         j -= 1
@@ -87,6 +94,26 @@ def _position_and_entry(result: MissionResult, t: float) -> tuple[np.ndarray, En
     d = traj[i, 1:3] - traj[j - 1, 1:3]
     heading = math.atan2(d[1], d[0])
     return pos, Entry(heading, heading, 0.0, float(traj[i, 0] - traj[j - 1, 0]))
+
+
+def _held_entry(result: MissionResult, t: float) -> Entry | None:
+    """The entry after a hold that ended at ``t`` [s] (the flown series' last stretch before
+    ``t`` has no ground speed): the hull into the current, that step's length, as the flight
+    recorder leaves it (a vehicle that has held station does not carry the heading of the
+    segment it flew before the hold); ``None`` when the vehicle was under way."""
+    ex = result.executed
+    if not ex or not ex.get("t_turn"):
+        return None
+    start = np.asarray(ex["t_turn"], dtype=float)
+    dt = np.asarray(ex["dt"], dtype=float)
+    done = np.flatnonzero(start + dt <= t + 1e-6)
+    if done.size == 0:
+        return None
+    k = int(done[-1])
+    if float(ex["ground_speed"][k]) > 1e-9 or abs(float(start[k] + dt[k]) - t) > 1e-3:
+        return None
+    h = float(ex["heading"][k])
+    return Entry(h, h, 0.0, float(dt[k]))
 
 
 def _leg_problem(result: MissionResult, world: Any, t: float, station: int, entry_on: bool,
