@@ -197,3 +197,23 @@ def test_a_closed_station_blocked_in_between_is_announced_again_when_it_reopens_
     layer._report_closed(20.0, dataclasses.replace(problem, excluded=frozenset({0})), closed, routed=set())
     layer._report_closed(30.0, problem, closed, routed=set())
     assert layer.events[-1]["event"] == "stations-closed-by-current" and layer.events[-1]["stations"] == [0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("run", [12, 17, 28, 45, 47, 49, 52, 74])
+def test_no_monte_carlo_run_leaves_a_station_an_independent_search_reaches(run):
+    # The runs of `uuvplan experiment montecarlo --n 100 --stations 20-50 --seed 1` that left
+    # such a station on 2026-12-24 (the reachability benchmark's --montecarlo): a fold at the
+    # start of a departure (12), a small yaw excess the coarse samples had hidden (17, 52: the
+    # polish on the final samples), a departure a stopped vehicle leaves by pivoting (45);
+    # 28, 47, 49 and 74 went with the frozen-leg DE and the fold's arc.  The check rebuilds
+    # each run's world from its trace alone.
+    import numpy as np
+
+    from uuvplan.experiments.protocols import experiment_params, fly_montecarlo
+    from uuvplan.experiments.specs import run_spec
+
+    params = {**experiment_params(), "stations": [20, 50]}
+    result = fly_montecarlo(run_spec(run - 1, 1, params)).result
+    checks = _reachability_benchmark().check_left(result, np.random.default_rng([12345, run - 1]))
+    assert [c for c in checks if c["cause"] == "reachable"] == []
