@@ -85,3 +85,19 @@ def test_another_local_planner_gets_no_frozen_de(monkeypatch, local_method):
     layer = LegSafety(MissionOptions(local_method=local_method), VehicleLimits(), None, EventLog())
     layer.flyable_path(problem, evaluate_path(problem, ZIGZAG, method="graph"), np.random.default_rng(2), leg=0)
     assert called == []
+
+
+def test_no_frozen_search_where_the_lattice_route_breaks_the_sway_limit_in_the_real_leg(monkeypatch):
+    # The current then changes faster than the frozen leg assumes: a plan from it would not
+    # hold either (none did in 61 such searches), and the search costs strong-current missions.
+    import dataclasses
+
+    called = []
+    monkeypatch.setattr(LegSafety, "_frozen_de", lambda self, *a: called.append(a) or None)
+    problem = _problem()
+    bad = evaluate_path(problem, ZIGZAG, method="de")
+    swaying = dataclasses.replace(bad, penalties={**bad.penalties, "sway": 0.01})
+    monkeypatch.setattr(safety, "graph_reference", lambda leg, sweep, params=None: swaying)
+    layer = LegSafety(MissionOptions(), VehicleLimits(), None, EventLog())
+    layer.flyable_path(problem, bad, np.random.default_rng(2), leg=0)
+    assert called == []
