@@ -132,6 +132,11 @@ def test_an_experiment_run_seeded_by_a_seed_sequence_rebuilds_its_world(tmp_path
         np.testing.assert_array_equal(np.asarray(again.snapshot(t).positions), np.asarray(flown.snapshot(t).positions))
         np.testing.assert_array_equal(
             np.asarray(again.moving_obstacles.circles(t)), np.asarray(flown.moving_obstacles.circles(t)))
+    # the report's rebuild (figures, exports) takes the same world
+    from uuvplan.report.mission_report import rebuild_world
+
+    reported, _ = rebuild_world(loaded)
+    np.testing.assert_array_equal(np.asarray(reported.snapshot(0.0).anchors), np.asarray(flown.snapshot(0.0).anchors))
     # a different spawn key is another world: the stations differ
     other = mission_setup(scenario, np.random.SeedSequence(7).spawn(3)[1].spawn(2)[1], None).world
     assert not np.array_equal(np.asarray(other.snapshot(0.0).anchors), np.asarray(again.snapshot(0.0).anchors))
