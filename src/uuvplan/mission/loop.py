@@ -479,7 +479,7 @@ class Mission:
         hold step, :meth:`FlightRecorder.record_hold`), which opens the upstream cone.  The
         hold also lets a vehicle that already heads into the current leave in another direction:
         stopped, it turns over the hold step (a pivot at a few deg/s) instead of on a kink at
-        the start of its track (Monte Carlo run 52 left station 40 at t = 508 s for that).  The
+        the start of its track (Monte Carlo run 45 left station 25 at t = 12,441 s for that).  The
         plan from the hold, in the world as known now, is made first (not flown); only when it
         is flyable, or breaks the limits by less, and the hold and that plan fit the battery,
         does the vehicle hold ``HOLD_STEP`` seconds and plan again, keeping the better of the

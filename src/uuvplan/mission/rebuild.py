@@ -86,8 +86,7 @@ def world_of(result: MissionResult) -> Any:
                               f"SeedSequence); {FIX}")
     try:
         # child 0 of the root sequence (uuvplan.scenario.world_rng for an integer seed)
-        world = build_world(scenario, np.random.default_rng(np.random.SeedSequence(
-            root.entropy, spawn_key=root.spawn_key).spawn(1)[0]))
+        world = build_world(scenario, np.random.default_rng(root.spawn(1)[0]))
     except UuvplanError as exc:
         raise DataFormatError(f"the world of the mission trace cannot be rebuilt: {exc}") from None
     check_against_world(result, world)

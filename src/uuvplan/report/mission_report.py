@@ -178,7 +178,7 @@ def rebuild_world(result: MissionResult, scenario: Any = None) -> tuple[Any, Any
             f"the mission was flown in scenario '{result.scenario_name}', not '{scenario.name}'; "
             "give its file with --scenario FILE"
         )
-    setup = mission_setup(scenario, int(result.seed) if result.seed is not None else root)
+    setup = mission_setup(scenario, root)  # the same world as from the integer seed itself
     recorded = np.asarray((result.stations or {}).get("anchors", []), dtype=float)
     rebuilt = np.asarray(setup.world.snapshot(0.0).anchors, dtype=float)
     # the whole world (current, obstacles, drift) comes from the same seed stream, so the
