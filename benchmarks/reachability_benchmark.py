@@ -315,7 +315,7 @@ def _montecarlo(args: argparse.Namespace) -> list[tuple[str, MissionResult, list
     if args.save:
         Path(args.save).mkdir(parents=True, exist_ok=True)
     jobs = [(i - 1, args.mc_seed, args.stations, args.check, args.save) for i in runs]
-    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
         out = []
         for (index, *_), (result, checks) in zip(jobs, pool.map(_montecarlo_one, jobs), strict=True):
             print(f"# run {index + 1}: {result.wall_time:.1f} s", file=sys.stderr, flush=True)
@@ -354,6 +354,18 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.seeds < 1:
         ap.error(f"--seeds {args.seeds}: give at least 1")
+    if args.montecarlo:
+        from uuvplan.experiments.errors import ExperimentError
+        from uuvplan.experiments.protocols import parse_station_range
+
+        try:
+            parse_station_range(args.stations)
+        except ExperimentError as exc:
+            ap.error(str(exc))
+        if args.mc_seed < 0:
+            ap.error(f"--mc-seed {args.mc_seed}: give an integer >= 0")
+        if args.workers < 1:
+            ap.error(f"--workers {args.workers}: give at least 1")
     labels: list[str] | None = None
     if args.traces:
         files = sorted(Path(args.traces).glob("*.json"), key=lambda p: (len(p.name), p.name))
