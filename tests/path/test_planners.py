@@ -233,9 +233,9 @@ def test_spline_samples_have_no_repeated_points():
 
     for n in range(24, 400, 13):
         for length in (300.0, 3000.0, 7000.0):
-            u = sample_parameters(10, n, length, 10.0, dense_spans=2)
+            u = sample_parameters(10, n, length, 10.0, dense_spans=2, growth=0.0)
             assert u[0] == 0.0 and u[-1] == 1.0 and np.all(np.diff(u) > 1e-9)
-            # the graded start (off by default): the same, and 10 m steps over the flat part
+            # the graded start (the default, bspline.DENSE_GROWTH): the same, and 10 m steps over the flat part
             for flat in (0.0, 300.0):
                 g = sample_parameters(10, n, length, 10.0, dense_spans=2, growth=0.05, flat=flat)
                 assert g[0] == 0.0 and g[-1] == 1.0 and np.all(np.diff(g) > 1e-9)
@@ -335,3 +335,24 @@ def test_straightening_removes_the_staircase_but_keeps_the_passage():
     # The route still passes north of the island (its passage is kept).
     mid = np.interp(1000.0, out[:, 0], out[:, 1])
     assert mid > 300.0
+
+
+def test_leg_spline_grades_its_dense_start():
+    # The start is sampled at the final spacing over three lead lengths (the turn away from the
+    # entry), then the spacing grows by DENSE_GROWTH per metre until it meets the uniform one:
+    # fewer segments per candidate than 10 m over the whole first span(s), the same start.
+    from uuvplan.path import bspline
+    from uuvplan.path.bspline import LegSpline, sample_parameters
+
+    assert bspline.DENSE_GROWTH > 0.0
+    start, goal, lead = np.array([0.0, 0, 0]), np.array([4000.0, 0, 0]), np.array([-40.0, 30.0, 0])
+    s = LegSpline(start, goal, 6, 85, lead=lead, dense_spacing=10.0)
+    flat = bspline.DENSE_FLAT_LEADS * 50.0
+    n_total = 6 + 1 + 2
+    graded, even = (sample_parameters(n_total, 85, 1.4 * 4000.0, 10.0, 3, 2, growth=g, flat=flat) for g in (0.05, 0.0))
+    assert np.array_equal(s.u, graded)
+    assert len(graded) < 0.8 * len(even)
+    arc = np.diff(graded) * 1.4 * 4000.0
+    n_flat = int(flat // 10.0)
+    assert np.allclose(arc[:n_flat], 10.0)
+    assert np.all(np.diff(arc[n_flat:np.argmax(arc)]) >= -1e-9)  # then it only grows

@@ -107,6 +107,9 @@ def graph_reference(problem: LegProblem, sweep: bool | None, params: GraphParams
     return evaluate_path(problem, plan_path(frozen, method="graph", params=params).points, method="graph")
 
 
+#: The land fallback's lattice spacing is the leg's length over this (at least 20 m).
+LAND_LATTICE_STEPS = 60.0
+
 #: A vehicle holds station only where the current it knows stays below this share of its
 #: cruise speed ``min(V, surge_max)`` (the rest is margin for what the forecast misses).
 HOLD_MARGIN = 0.8
@@ -245,8 +248,13 @@ class LegSafety:
             if on_land(path):
                 # The graph reference only for land (absolute); predicted obstacle contacts
                 # are left to a fresh plan and to the refinements as the prediction sharpens.
+                # The lattice at D/60 with two current samples per edge: a land fallback needs the
+                # water route round the coast, not the reference's D/120 optimum (a quarter of
+                # the nodes, an eighth of the edge time; issue 26).
+                land_lattice = GraphParams(spacing=max(problem.distance / LAND_LATTICE_STEPS, 20.0), n_sub=2,
+                                           smooth=False)
                 for sweep in (True, False):
-                    attempts.append(functools.partial(graph_reference, problem, sweep))
+                    attempts.append(functools.partial(graph_reference, problem, sweep, land_lattice))
             for attempt in attempts:
                 try:
                     alt = attempt()

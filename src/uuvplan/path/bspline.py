@@ -54,10 +54,10 @@ def clamped_basis(n_ctrl: int, n_samples: int | ArrayLike, degree: int = 3) -> F
 
 #: Growth of the dense start spacing beyond :data:`DENSE_FLAT_LEADS` lead lengths: the spacing
 #: is ``dense + DENSE_GROWTH * (s - flat)`` at arc ``s``, until it reaches the uniform spacing.
-#: 0 (default): ``dense`` over the whole spans.  0.05 marches 25-35 % fewer segments with plans
-#: as good, but changed the default missions beyond the 0.5 % of value issue 26 allows
-#: (docs/performance.md), so it is off.
-DENSE_GROWTH = 0.0
+#: 0: ``dense`` over the whole spans.  The default 0.05 marches a fifth fewer segments per DE
+#: candidate with plans as good; default seeds 1-10 and the 100 Monte Carlo runs keep their
+#: statistics (docs/performance.md, issue 26).
+DENSE_GROWTH = 0.05
 #: Lead lengths from the start over which the dense spacing stays ``dense`` (the turn away
 #: from the entry direction), before it grows by :data:`DENSE_GROWTH`.
 DENSE_FLAT_LEADS = 3.0
