@@ -36,7 +36,9 @@ the spline still collides and the lattice route does not, the lattice
 route is returned.
 
 Sampling: the optimisation samples the spline every
-``min(50 m, D / 60, smallest obstacle radius)``.  The cost's land and
+``min(50 m, D / 60, smallest obstacle radius)``, and after an entry its start
+every 10 m over three lead lengths, the spacing then growing by 5 % of the arc
+(:func:`~uuvplan.path.bspline.sample_parameters`).  The cost's land and
 obstacle tests are conservative at any spacing (:mod:`uuvplan.path.cost`),
 so no land cell or obstacle can be jumped over.  The final path is resampled at <= 10 m and evaluated
 strictly (:func:`~uuvplan.path.evaluate.evaluate_path`).
