@@ -228,6 +228,12 @@ def _window_stop(params: DEPathParams, cost: PathCost) -> Any:
     return stop
 
 
+#: Perturbations per polish iteration.  15, not the DE population's 30: the step (x1.5 on a
+#: success, x0.6 otherwise) adapts as well on half the candidates (0.03 % of path time on
+#: recorded mission legs), and the polish was a tenth of a Monte Carlo run's time (issue 26).
+POLISH_BATCH = 15
+
+
 def polish(
     cost: PathCost,
     x: FloatArray,
@@ -235,14 +241,14 @@ def polish(
     lower: FloatArray,
     upper: FloatArray,
     rng: np.random.Generator,
-    batch: int = 30,
+    batch: int = POLISH_BATCH,
     max_iter: int = 30,
     step: float = 0.02,
 ) -> tuple[FloatArray, float, int]:
     """Local refinement of the best individual by a (1 + lambda) evolution strategy.
 
     Each iteration evaluates ``batch`` Gaussian perturbations of ``x`` (one
-    vectorised cost call).  The step (initially ``step * D`` metres) grows by
+    vectorised cost call; :data:`POLISH_BATCH`).  The step (initially ``step * D`` metres) grows by
     1.5 on success and shrinks by 0.6 on failure; the search stops below 0.5 m
     or after ``max_iter`` iterations.  Because a feasible path is cheaper than
     every infeasible one by ``T_ref`` (cost flag), this repairs a small
