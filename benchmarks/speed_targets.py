@@ -1,0 +1,192 @@
+"""The four speed targets of issue 26, before and after, alternating, with the statistics that must hold.
+
+Measures, for this checkout ("after") and optionally another one ("before", ``--src DIR``: its
+``src`` directory, e.g. ``git worktree add /tmp/base <commit>`` then ``--src /tmp/base/src``),
+each in fresh processes (``PYTHONPATH``), in alternating order (``--rounds``: the order flips
+every round, so that a changing machine load hits both alike):
+
+1. the default mission: wall time per mission over seeds 1-``--seeds`` (one process, the
+   default thread choice), median; target <= 2 s;
+2. the whole ``uuvplan mission --out DIR`` command on the embedded scenario, median of
+   ``--command-runs`` fresh processes after one untimed one; target <= 4 s;
+3. the Monte Carlo, ``uuvplan experiment montecarlo --n 100 --stations 20-50 --seed 1
+   --workers 2``, wall time of the command; target <= 150 s;
+4. the ``strong-current`` scenario: median wall per mission over its seeds 1-``--strong-seeds``;
+   target <= 20 s.
+
+Then the statistics issue 26 says may not get worse, per version and paired run by run (default
+seeds and Monte Carlo runs): successes, mean value, flown violations and contacts; and whether
+the two versions made the same missions.  Numba's cache is warmed for each checkout first
+(one untimed default mission).  A part is skipped with ``--seeds 0``, ``--command-runs 0``,
+``--mc-runs 0`` or ``--strong-seeds 0``.  Timings are wall clock on a shared machine: compare
+columns of one run of this script only.
+
+    .venv/bin/python benchmarks/speed_targets.py --src /tmp/base/src --rounds 2
+    .venv/bin/python benchmarks/speed_targets.py --mc-runs 0 --strong-seeds 0     # quick: default and command
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+TARGETS = {"default": 2.0, "command": 4.0, "montecarlo": 150.0, "strong": 20.0}
+#: The sizes the targets are stated for (seeds, runs); other sizes print no verdict.
+ISSUE_SIZES = {"default": 10, "montecarlo": 100, "strong": 10}
+HERE = Path(__file__).resolve().parent.parent
+
+#: Flies seeds of a scenario in this process; prints one JSON line per mission.
+_MISSIONS = """
+import json, sys, time
+from uuvplan.mission import options_from_scenario, run_mission
+from uuvplan.scenario import default_scenario, load_scenario
+name = sys.argv[1]
+scenario = default_scenario() if name == "default" else load_scenario(name)
+options = options_from_scenario(scenario)
+for seed in map(int, sys.argv[2:]):
+    t = time.perf_counter()
+    r = run_mission(scenario, seed=seed, options=options)
+    print(json.dumps({"seed": seed, "wall": time.perf_counter() - t, "value": float(r.total_value),
+                      "success": bool(r.success), "violations": len(r.violations or []),
+                      "contacts": len(r.collisions or []), "visits": [int(v.station) for v in r.visits]}),
+          flush=True)
+"""
+
+
+def _env(src: str | None) -> dict[str, str]:
+    env = dict(os.environ)
+    if src:
+        env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
+def _missions(src: str | None, scenario: str, seeds: int) -> list[dict]:
+    out = subprocess.run([sys.executable, "-c", _MISSIONS, scenario, *map(str, range(1, seeds + 1))],
+                         env=_env(src), capture_output=True, text=True, check=True, cwd=HERE)
+    return [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
+
+
+def _command(src: str | None, runs: int) -> list[float]:
+    walls = []
+    with tempfile.TemporaryDirectory(prefix="uuvplan-speed-") as tmp:
+        for k in range(runs + 1):
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "uuvplan", "mission", "--out", str(Path(tmp) / f"out{k}")],
+                           env=_env(src), capture_output=True, check=True, cwd=HERE)
+            if k:  # the first run is untimed (file cache, numba's cache index)
+                walls.append(time.perf_counter() - t)
+    return walls
+
+
+def _montecarlo(src: str | None, runs: int, workers: int) -> tuple[float, dict[int, dict]]:
+    with tempfile.TemporaryDirectory(prefix="uuvplan-speed-") as tmp:
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "uuvplan", "experiment", "montecarlo", "--n", str(runs),
+                        "--stations", "20-50", "--seed", "1", "--workers", str(workers), "--out", tmp],
+                       env=_env(src), capture_output=True, check=True, cwd=HERE)
+        wall = time.perf_counter() - t
+        records = {}
+        for line in (Path(tmp) / "runs.jsonl").read_text().splitlines():
+            row = json.loads(line)
+            records[int(row["index"])] = row.get("result") or {}
+    return wall, records
+
+
+def _stats(rows: list[dict]) -> str:
+    if not rows:
+        return "-"
+    value = statistics.mean(r["value"] for r in rows)
+    return (f"{sum(r['success'] for r in rows)}/{len(rows)} success, mean value {value:.2f}, "
+            f"violations {sum(r['violations'] for r in rows)}, contacts {sum(r['contacts'] for r in rows)}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--src", default=None, help="the 'before' checkout's src directory (default: none)")
+    ap.add_argument("--rounds", type=int, default=1)
+    ap.add_argument("--seeds", type=int, default=10, help="default-mission seeds (0: skip)")
+    ap.add_argument("--command-runs", type=int, default=5, help="timed runs of the command (0: skip)")
+    ap.add_argument("--mc-runs", type=int, default=100, help="Monte Carlo runs (0: skip)")
+    ap.add_argument("--mc-workers", type=int, default=2)
+    ap.add_argument("--strong-seeds", type=int, default=10, help="strong-current seeds (0: skip)")
+    args = ap.parse_args(argv)
+    if args.src is not None and not (Path(args.src) / "uuvplan").is_dir():
+        print(f"error: --src {args.src} holds no uuvplan package (give the checkout's src directory)",
+              file=sys.stderr)
+        return 2
+    versions = {"after": None} if args.src is None else {"before": args.src, "after": None}
+    for src in versions.values():
+        _missions(src, "default", 1)  # numba's cache warm for this checkout
+    times: dict[tuple[str, str], list[float]] = {}
+    missions: dict[tuple[str, str], list[dict]] = {}
+    mc: dict[str, dict[int, dict]] = {}
+    for r in range(args.rounds):
+        order = list(versions) if r % 2 == 0 else list(versions)[::-1]
+        for name in order:
+            src = versions[name]
+            if args.seeds:
+                rows = _missions(src, "default", args.seeds)
+                times.setdefault((name, "default"), []).append(statistics.median(x["wall"] for x in rows))
+                missions[(name, "default")] = rows
+            if args.command_runs:
+                times.setdefault((name, "command"), []).append(statistics.median(_command(src, args.command_runs)))
+            if args.mc_runs:
+                wall, records = _montecarlo(src, args.mc_runs, args.mc_workers)
+                times.setdefault((name, "montecarlo"), []).append(wall)
+                mc[name] = records
+            if args.strong_seeds:
+                rows = _missions(src, "strong-current", args.strong_seeds)
+                times.setdefault((name, "strong"), []).append(statistics.median(x["wall"] for x in rows))
+                missions[(name, "strong")] = rows
+            print(f"round {r + 1}: {name} measured", file=sys.stderr, flush=True)
+    labels = {"default": f"default seeds 1-{args.seeds}, median wall per mission",
+              "command": f"`uuvplan mission --out DIR`, median of {args.command_runs}",
+              "montecarlo": f"Monte Carlo, {args.mc_runs} runs, {args.mc_workers} workers, wall",
+              "strong": f"strong current seeds 1-{args.strong_seeds}, median wall per mission"}
+    print("| target | " + " | ".join(versions) + " | target | met (after, every round) |")
+    print("|---" * (len(versions) + 3) + "|")
+    for part, label in labels.items():
+        if ("after", part) not in times:
+            continue
+        cells = [" / ".join(f"{x:.2f} s" for x in times[(name, part)]) for name in versions]
+        sizes = {"default": args.seeds, "command": args.command_runs, "montecarlo": args.mc_runs,
+                 "strong": args.strong_seeds}
+        if part in ISSUE_SIZES and sizes[part] != ISSUE_SIZES[part]:
+            met = f"n/a (the target is for {ISSUE_SIZES[part]})"
+        else:
+            met = "yes" if all(x <= TARGETS[part] for x in times[("after", part)]) else "no"
+        print(f"| {label} | " + " | ".join(cells) + f" | <= {TARGETS[part]:g} s | {met} |")
+    print()
+    for part in ("default", "strong"):
+        for name in versions:
+            if (name, part) in missions:
+                print(f"{part} {name}: {_stats(missions[(name, part)])}")
+        if len(versions) == 2 and ("before", part) in missions:
+            a, b = missions[("before", part)], missions[("after", part)]
+            same = all(x["visits"] == y["visits"] and x["value"] == y["value"] for x, y in zip(a, b, strict=True))
+            print(f"{part}: values before {[int(x['value']) for x in a]}, after {[int(y['value']) for y in b]}; "
+                  f"the same missions: {'yes' if same else 'no'}")
+    for name, records in mc.items():
+        ok = [r for r in records.values() if r]
+        print(f"montecarlo {name}: {sum(bool(r.get('success')) for r in ok)}/{len(records)} success, mean value "
+              f"{statistics.mean(float(r.get('total_value') or 0.0) for r in ok):.2f}, violations "
+              f"{sum(int(r.get('limit_violations') or 0) for r in ok)}, contacts "
+              f"{sum(int(r.get('collisions') or 0) for r in ok)}")
+    if len(mc) == 2:
+        old, new = mc["before"], mc["after"]
+        keys = sorted(set(old) & set(new))
+        up = sum(float(new[k].get("total_value") or 0) > float(old[k].get("total_value") or 0) for k in keys)
+        down = sum(float(new[k].get("total_value") or 0) < float(old[k].get("total_value") or 0) for k in keys)
+        print(f"montecarlo paired: {up} runs better, {down} worse, {len(keys) - up - down} the same value")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
