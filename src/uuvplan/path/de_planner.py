@@ -228,10 +228,11 @@ def _window_stop(params: DEPathParams, cost: PathCost) -> Any:
     return stop
 
 
-#: Perturbations per polish iteration.  15, not the DE population's 30: the step (x1.5 on a
-#: success, x0.6 otherwise) adapts as well on half the candidates (0.03 % of path time on
-#: recorded mission legs), and the polish was a tenth of a Monte Carlo run's time (issue 26).
-POLISH_BATCH = 15
+#: Perturbations per polish iteration.  15 instead of 30 saved about a tenth of a Monte Carlo
+#: run and kept the missions' statistics, but it repairs a small limit excess less often:
+#: Monte Carlo run 17's left station was flyable in 3 of 8 seeds with 15 (6 with 15 here and
+#: 30 on the final samples), 7 of 8 with 30 (issue 26; tests/path/test_fine_polish.py).
+POLISH_BATCH = 30
 
 
 def polish(
