@@ -117,6 +117,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mc-workers", type=int, default=2)
     ap.add_argument("--strong-seeds", type=int, default=10, help="strong-current seeds (0: skip)")
     args = ap.parse_args(argv)
+    counts = {"--rounds": (args.rounds, 1), "--seeds": (args.seeds, 0), "--command-runs": (args.command_runs, 0),
+              "--mc-runs": (args.mc_runs, 0), "--mc-workers": (args.mc_workers, 1),
+              "--strong-seeds": (args.strong_seeds, 0)}
+    for flag, (value, least) in counts.items():
+        if value < least:
+            print(f"error: {flag} must be at least {least}, got {value}", file=sys.stderr)
+            return 2
     if args.src is not None and not (Path(args.src) / "uuvplan").is_dir():
         print(f"error: --src {args.src} holds no uuvplan package (give the checkout's src directory)",
               file=sys.stderr)
