@@ -15,9 +15,13 @@ instances at or above it for every seed), mean and worst gap [%] (runs
 above EA4OP count as gap 0), median and max seconds (wall clock and CPU of
 the worker process).  Then every instance with a run below EA4OP, every
 instance where a run beat it (a new best known: the route re-checked with
-TSPLIB integer distances computed here from the file's coordinates), and
-the instances the reader cannot load (GEO and EXPLICIT weights, more than
-``uuvplan.route.instances.MAX_NODES`` nodes).
+TSPLIB integer distances computed here from the file's coordinates, per leg;
+EXPLICIT instances have no coordinates, their routes are measured on the
+file's matrix as the reader built it), and the instances the reader cannot
+load (more than ``uuvplan.route.instances.MAX_NODES`` nodes).  EA4OP's own
+route must measure its ``ROUTE_COST`` exactly (all 344 OPLib instances do),
+which checks the reader's distances, the EXPLICIT matrices included, against
+EA4OP's own; an instance where it does not is listed and left out.
 
     .venv/bin/python benchmarks/oplib_benchmark.py --oplib /tmp/oplib             # <= 1,000 nodes, seeds 1-5
     .venv/bin/python benchmarks/oplib_benchmark.py --oplib /tmp/oplib --min-nodes 1001 --max-nodes 8000
@@ -36,6 +40,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import itertools
 import math
 import statistics
 import sys
@@ -119,8 +124,33 @@ def _header(path: Path) -> tuple[int, str]:
     return n, kind
 
 
-def tsplib_length(xy: np.ndarray, route: list[int], kind: str) -> float:
-    """Route length with TSPLIB's integer distances (TSPLIB 95, sec. 2), computed per leg."""
+def _geo_leg(a: tuple[float, float], b: tuple[float, float]) -> float:
+    """TSPLIB's GEO distance of one leg [km] (TSPLIB 95, sec. 2.4), in scalar math."""
+    def rad(v: float) -> float:
+        deg = float(int(v))  # C's cast, towards zero
+        return 3.141592 * (deg + 5.0 * (v - deg) / 3.0) / 180.0
+    lat_a, lon_a, lat_b, lon_b = rad(a[0]), rad(a[1]), rad(b[0]), rad(b[1])
+    q1 = math.cos(lon_a - lon_b)
+    q2 = math.cos(lat_a - lat_b)
+    q3 = math.cos(lat_a + lat_b)
+    c = max(-1.0, min(1.0, 0.5 * ((1.0 + q1) * q2 - (1.0 - q1) * q3)))
+    return float(int(6378.388 * math.acos(c) + 1.0))
+
+
+def tsplib_length(xy: np.ndarray, route: list[int], kind: str,
+                  matrix: np.ndarray | None = None) -> float:
+    """Route length with TSPLIB's integer distances (TSPLIB 95, sec. 2), computed per leg.
+
+    ``EXPLICIT``: the legs of ``matrix`` (the file's weights; there are no
+    coordinates to compute them from).
+    """
+    if kind == "EXPLICIT":
+        if matrix is None:
+            raise ValueError("EXPLICIT weights need the matrix")
+        return float(sum(matrix[i, j] for i, j in itertools.pairwise(route)))
+    if kind == "GEO":
+        return float(sum(0.0 if i == j else _geo_leg(tuple(xy[i]), tuple(xy[j]))
+                         for i, j in itertools.pairwise(route)))
     a, b = xy[route[:-1]], xy[route[1:]]
     dx, dy = a[:, 0] - b[:, 0], a[:, 1] - b[:, 1]
     if kind == "EUC_2D":
@@ -137,14 +167,14 @@ def tsplib_length(xy: np.ndarray, route: list[int], kind: str) -> float:
 
 
 def recheck(xy: np.ndarray, scores: np.ndarray, depot: int, limit: float, kind: str,
-            route: list[int]) -> tuple[float, float, str | None]:
+            route: list[int], matrix: np.ndarray | None = None) -> tuple[float, float, str | None]:
     """Length, score and what is wrong (None: a valid closed tour within the limit)."""
     if len(route) < 2 or route[0] != depot or route[-1] != depot:
         return math.nan, math.nan, "does not start and end at the depot"
     inner = route[1:-1]
     if len(set(inner)) != len(inner) or depot in inner:
         return math.nan, math.nan, "repeats a node"
-    length = tsplib_length(xy, route, kind)
+    length = tsplib_length(xy, route, kind, matrix)
     score = float(scores[route[:-1]].sum())
     if length > limit:
         return length, score, f"length {length:g} over the limit {limit:g}"
@@ -173,7 +203,7 @@ def _solve(task: tuple[str, str, float, int, int, DELSParams]) -> tuple[Run, str
     w, c = time.perf_counter() - w, time.process_time() - c
     _, kind = _header(Path(inst_file))
     length, score, why = recheck(p.positions[:, :2], p.values, p.start, p.budget, kind,
-                                 list(r.route))
+                                 list(r.route), p.travel_time)
     if why is None and abs(score - r.value) > 1e-9:
         why = f"score {score:g} but the planner says {r.value:g}"
     if why is None and not r.feasible:
@@ -209,6 +239,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="every K-th instance of a generation in size order (a subset)")
     ap.add_argument("--offset", type=int, default=0, help="which of every K (0..K-1)")
     ap.add_argument("--pattern", default="", help="only instances whose name contains this")
+    ap.add_argument("--weights", default="", metavar="TYPES",
+                    help="only these EDGE_WEIGHT_TYPEs, e.g. GEO,EXPLICIT (default: all)")
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--per-instance", action="store_true", help="one line per instance")
     ap.add_argument("--csv", default="", help="write one row per run to this file")
@@ -227,6 +259,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --oplib: {root} has no instances/ and solutions/ea4op/ (OPLib's layout)",
               file=sys.stderr)
         return 2
+    known = ("EUC_2D", "CEIL_2D", "ATT", "GEO", "EXPLICIT")
+    weight_types = {w.strip().upper() for w in args.weights.split(",") if w.strip()}
+    if weight_types - set(known):
+        print(f"error: --weights: unknown {', '.join(sorted(weight_types - set(known)))} "
+              f"(give some of {', '.join(known)})", file=sys.stderr)
+        return 2
     gens = [f"gen{g}" for g in parse_seeds(args.gens)]
     tasks: list[tuple[str, str, float, int, int, DELSParams]] = []
     skipped: list[str] = []
@@ -239,6 +277,8 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             n, kind = _header(f)
             if not args.min_nodes <= n <= args.max_nodes:
+                continue
+            if weight_types and kind not in weight_types:
                 continue
             found.append((n, f.stem, f, kind))
         found.sort()
@@ -255,7 +295,10 @@ def main(argv: list[str] | None = None) -> int:
                 skipped.append(f"{stem} ({str(exc).split(': ', 1)[-1][:60]})")
                 continue
             # EA4OP's own route, re-checked: the score we compare with is a real one
-            _, score, why = recheck(p.positions[:, :2], p.values, p.start, p.budget, kind, s.route)
+            length, score, why = recheck(p.positions[:, :2], p.values, p.start, p.budget, kind,
+                                         s.route, p.travel_time)
+            if why is None and abs(length - s.cost) > 1e-9:
+                why = f"length {length:g}, its ROUTE_COST {s.cost:g}"
             if why is not None:
                 skipped.append(f"{stem} (EA4OP route does not check: {why})")
                 continue

@@ -175,7 +175,7 @@ def test_readers() -> None:
     ("15\t1\n1\t2\t0\n3\tx\t0\n", 3),
     ("15\t1\n1\t2\t0\n", 2),
     ("abc\n1 2 0\n3 4 0\n", 1),
-    ("NAME : a\nDIMENSION : 2\nCOST_LIMIT : 5\nEDGE_WEIGHT_TYPE : GEO\nNODE_COORD_SECTION\n"
+    ("NAME : a\nDIMENSION : 2\nCOST_LIMIT : 5\nEDGE_WEIGHT_TYPE : EUC_3D\nNODE_COORD_SECTION\n"
      "1 0 0\n2 1 1\nNODE_SCORE_SECTION\n1 0\n2 1\nDEPOT_SECTION\n1\n-1\nEOF\n", 4),
     ("NAME : a\nDIMENSION : 2\nCOST_LIMIT : 5\nNODE_COORD_SECTION\n1 0 zero\n", 5),
 ])

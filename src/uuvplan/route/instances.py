@@ -8,10 +8,14 @@ Two formats (see ``data/op/README.md`` of the shared data):
   ignored; Euclidean distances, not rounded.  Node
   indices are 0-based in file order (0 = start, 1 = end).
 * OPLib (TSPLIB extension): ``KEY : value`` header with ``DIMENSION``,
-  ``COST_LIMIT``, ``EDGE_WEIGHT_TYPE`` (``EUC_2D``, ``CEIL_2D``, ``ATT``),
-  then ``NODE_COORD_SECTION``, ``NODE_SCORE_SECTION``, ``DEPOT_SECTION``;
-  a closed tour at the depot with TSPLIB integer distances.  Node ``id``
-  maps to index ``id - 1``.
+  ``COST_LIMIT``, ``EDGE_WEIGHT_TYPE`` (``EUC_2D``, ``CEIL_2D``, ``ATT``,
+  ``GEO`` or ``EXPLICIT`` with an ``EDGE_WEIGHT_FORMAT``), then
+  ``NODE_COORD_SECTION`` (or, for ``EXPLICIT``, ``EDGE_WEIGHT_SECTION`` and
+  optionally ``DISPLAY_DATA_SECTION``), ``NODE_SCORE_SECTION``,
+  ``DEPOT_SECTION``; a closed tour at the depot with TSPLIB integer
+  distances (Reinelt 1991, "TSPLIB - a traveling salesman problem
+  library", ORSA J. Comput. 3, and its TSPLIB 95 manual, sec. 2).  Node
+  ``id`` maps to index ``id - 1``.
 
 Both return an :class:`OPInstance` whose ``problem`` has travel times equal
 to the distances (unit speed), so route time = route length.  Malformed
@@ -121,7 +125,33 @@ def read_tsiligirides(path: str | Path) -> OPInstance:
     return OPInstance(path.stem, "tsiligirides", prob)
 
 
+#: ``EDGE_WEIGHT_TYPE`` values computed from ``NODE_COORD_SECTION``.
+_COORD_KINDS = ("EUC_2D", "CEIL_2D", "ATT", "GEO")
+#: TSPLIB's explicit matrix layouts (TSPLIB 95, sec. 1.1 ``EDGE_WEIGHT_FORMAT``).
+_FORMATS = ("FULL_MATRIX", "UPPER_ROW", "LOWER_ROW", "UPPER_DIAG_ROW", "LOWER_DIAG_ROW",
+            "UPPER_COL", "LOWER_COL", "UPPER_DIAG_COL", "LOWER_DIAG_COL")
+#: TSPLIB's GEO constants: its truncated pi and the earth radius [km] (TSPLIB 95, sec. 2.4).
+_GEO_PI = 3.141592
+_GEO_RADIUS = 6378.388
+
+
+def _geo_radians(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """TSPLIB GEO coordinates ``DDD.MM`` (degrees, then minutes as the decimals) in radians."""
+    deg = np.trunc(v)  # TSPLIB's C cast: towards zero, for negative coordinates too
+    return _GEO_PI * (deg + 5.0 * (v - deg) / 3.0) / 180.0
+
+
 def _tsplib_dist(xy: NDArray[np.float64], kind: str) -> NDArray[np.float64]:
+    if kind == "GEO":
+        lat, lon = _geo_radians(xy[:, 0]), _geo_radians(xy[:, 1])
+        q1 = np.cos(lon[:, None] - lon[None, :])
+        q2 = np.cos(lat[:, None] - lat[None, :])
+        q3 = np.cos(lat[:, None] + lat[None, :])
+        # clipped: rounding can leave the cosine a hair outside [-1, 1] for near-equal points
+        arc = np.arccos(np.clip(0.5 * ((1.0 + q1) * q2 - (1.0 - q1) * q3), -1.0, 1.0))
+        d = np.floor(_GEO_RADIUS * arc + 1.0)
+        np.fill_diagonal(d, 0.0)  # TSPLIB's formula gives 1 km from a node to itself
+        return d
     dx = xy[:, None, 0] - xy[None, :, 0]
     dy = xy[:, None, 1] - xy[None, :, 1]
     if kind == "EUC_2D":
@@ -134,14 +164,50 @@ def _tsplib_dist(xy: NDArray[np.float64], kind: str) -> NDArray[np.float64]:
     return np.where(t < r, t + 1.0, t)
 
 
+def _explicit_matrix(path: Path, line: int, fmt: str, weights: list[float],
+                     dim: int) -> NDArray[np.float64]:
+    """The ``dim`` x ``dim`` matrix of an ``EDGE_WEIGHT_SECTION`` in layout ``fmt``.
+
+    The section is a stream of numbers (TSPLIB breaks its lines anywhere).
+    A column layout lists the same entries of a symmetric matrix as the
+    opposite row layout (``UPPER_COL`` = ``LOWER_ROW``, ...).
+    """
+    if fmt == "FULL_MATRIX":
+        need = dim * dim
+    else:
+        diag = "DIAG" in fmt
+        lower = fmt.startswith("LOWER") == fmt.endswith("ROW")  # LOWER_ROW or UPPER_COL
+        need = dim * (dim + 1) // 2 if diag else dim * (dim - 1) // 2
+    if len(weights) != need:
+        raise DataFormatError(f"{path}:{line}: EDGE_WEIGHT_SECTION ({fmt}, DIMENSION {dim}) must hold "
+                              f"{need} numbers, got {len(weights)}")
+    w = np.asarray(weights, dtype=float)
+    if np.any(w < 0):
+        raise DataFormatError(f"{path}:{line}: EDGE_WEIGHT_SECTION has a negative weight "
+                              f"({w[w < 0][0]:g}); edge weights must be >= 0")
+    if fmt == "FULL_MATRIX":
+        d = w.reshape(dim, dim).copy()
+    else:
+        k = 0 if diag else (-1 if lower else 1)
+        ii, jj = np.tril_indices(dim, k) if lower else np.triu_indices(dim, k)
+        d = np.zeros((dim, dim))
+        d[ii, jj] = w
+        d[jj, ii] = w
+    np.fill_diagonal(d, 0.0)
+    return d
+
+
 def read_oplib(path: str | Path) -> OPInstance:
     """Read an OPLib (TSPLIB-style) ``.oplib`` instance."""
     path = Path(path)
     lines = _lines(path)
     header: dict[str, tuple[int, str]] = {}
     coords: dict[int, tuple[float, float]] = {}
+    display: dict[int, tuple[float, float]] = {}
     scores: dict[int, float] = {}
     depots: list[int] = []
+    weights: list[float] = []
+    weight_line = 0
     section = None
     last = lines[-1][0] if lines else 1
     for k, line in lines:
@@ -150,8 +216,10 @@ def read_oplib(path: str | Path) -> OPInstance:
             break
         if up.endswith("_SECTION"):
             section = up
-            if section not in ("NODE_COORD_SECTION", "NODE_SCORE_SECTION", "DEPOT_SECTION"):
+            if section not in ("NODE_COORD_SECTION", "NODE_SCORE_SECTION", "DEPOT_SECTION",
+                               "EDGE_WEIGHT_SECTION", "DISPLAY_DATA_SECTION"):
                 raise DataFormatError(f"{path}:{k}: unsupported section {line!r}")
+            weight_line = k if section == "EDGE_WEIGHT_SECTION" else weight_line
             continue
         if section is None or (":" in line and not line.split(":")[0].strip().lstrip("-").isdigit()):
             if ":" not in line:
@@ -160,9 +228,13 @@ def read_oplib(path: str | Path) -> OPInstance:
             header[key.strip().upper()] = (k, val.strip())
             section = None
             continue
-        if section == "NODE_COORD_SECTION":
+        if section in ("NODE_COORD_SECTION", "DISPLAY_DATA_SECTION"):
             v = _floats(path, k, line, 3, "'id x y'")
-            coords[_node_id(path, k, line, v[0])] = (v[1], v[2])
+            (coords if section == "NODE_COORD_SECTION" else display)[
+                _node_id(path, k, line, v[0])] = (v[1], v[2])
+        elif section == "EDGE_WEIGHT_SECTION":
+            # a stream of numbers, broken into lines anywhere
+            weights.extend(_floats(path, k, line, len(line.split()), "edge weights"))
         elif section == "NODE_SCORE_SECTION":
             v = _floats(path, k, line, 2, "'id score'")
             if v[1] < 0:
@@ -185,19 +257,38 @@ def read_oplib(path: str | Path) -> OPInstance:
     limit = float(ctext)
     kline, kind = header.get("EDGE_WEIGHT_TYPE", (last, "EUC_2D"))
     kind = kind.upper()
-    if kind not in ("EUC_2D", "CEIL_2D", "ATT"):
-        raise DataFormatError(f"{path}:{kline}: EDGE_WEIGHT_TYPE {kind} is not supported "
-                              "(use EUC_2D, CEIL_2D or ATT)")
+    if kind not in (*_COORD_KINDS, "EXPLICIT"):
+        raise DataFormatError(f"{path}:{kline}: EDGE_WEIGHT_TYPE {kind[:30]} is not supported "
+                              f"(use {', '.join(_COORD_KINDS)} or EXPLICIT)")
+    fline, fmt = header.get("EDGE_WEIGHT_FORMAT", (kline, ""))
+    fmt = fmt.upper()
+    if kind == "EXPLICIT" and fmt not in _FORMATS:
+        raise DataFormatError(f"{path}:{fline}: EDGE_WEIGHT_TYPE EXPLICIT needs an EDGE_WEIGHT_FORMAT "
+                              f"of {', '.join(_FORMATS)}, got {fmt[:30] or 'none'!r}")
+    if kind == "EXPLICIT" and not weight_line:
+        raise DataFormatError(f"{path}:{last}: EDGE_WEIGHT_TYPE EXPLICIT needs an EDGE_WEIGHT_SECTION")
     ids = list(range(1, dim + 1))
-    for name, table in (("NODE_COORD_SECTION", coords), ("NODE_SCORE_SECTION", scores)):
+    tables: list[tuple[str, dict[int, float] | dict[int, tuple[float, float]]]] = [
+        ("NODE_SCORE_SECTION", scores)]
+    if kind != "EXPLICIT" or coords:
+        tables.append(("NODE_COORD_SECTION", coords))
+    if display:
+        tables.append(("DISPLAY_DATA_SECTION", display))
+    for name, table in tables:
         missing = [i for i in ids if i not in table]
         if missing or len(table) != dim:
             raise DataFormatError(f"{path}:{last}: {name} must list node ids 1..{dim} "
                                   f"(missing {missing[:3]}{'...' if len(missing) > 3 else ''})")
     if len(depots) != 1 or not 1 <= depots[0] <= dim:
         raise DataFormatError(f"{path}:{last}: DEPOT_SECTION must give one depot id in 1..{dim}")
-    xy = np.array([coords[i] for i in ids], dtype=float)
-    d = _tsplib_dist(xy, kind)
+    if kind == "EXPLICIT":
+        d = _explicit_matrix(path, weight_line, fmt, weights, dim)
+        # positions are for plots only: the node coordinates, else the display ones, else 0
+        shown = coords or display
+        xy = (np.array([shown[i] for i in ids], dtype=float) if shown else np.zeros((dim, 2)))
+    else:
+        xy = np.array([coords[i] for i in ids], dtype=float)
+        d = _tsplib_dist(xy, kind)
     dep = depots[0] - 1
     name = header.get("NAME", (0, path.stem))[1] or path.stem
     pos = np.column_stack([xy, np.zeros(dim)])
