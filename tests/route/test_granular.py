@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
 from uuvplan.errors import UuvplanError
-from uuvplan.route import RouteProblem, plan_route
+from uuvplan.route import RouteProblem, moves, plan_route
 from uuvplan.route.de_planner import DELSParams, _repair
 from uuvplan.route.ils import _positions
 from uuvplan.route.local_search import neighbour_lists
@@ -191,3 +193,50 @@ def test_large_search_reaches_a_distant_valuable_cluster() -> None:
     # seed 1 takes 59 of the 60 for value 265 (all 60 for 264 without it), other seeds 59-60
     assert sum(s > 300 for s in res.route) >= 55
     assert res.value >= 260 and res.value > _greedy(p)
+
+
+def _reference_drop(route: list[int], tt: np.ndarray, val: np.ndarray, budget: float,
+                    keep: set[int]) -> list[int]:
+    """EA4OP's drop written plainly: remove the least value per saved time, re-sum the route."""
+    r = list(route)
+    while sum(tt[a, b] for a, b in itertools.pairwise(r)) > budget:
+        best, bi = np.inf, -1
+        for i in range(1, len(r) - 1):
+            s = r[i]
+            saving = tt[r[i - 1], s] + tt[s, r[i + 1]] - tt[r[i - 1], r[i + 1]]
+            if s in keep or not saving > 0:
+                continue
+            if val[s] / saving < best:
+                best, bi = val[s] / saving, i
+        if bi < 0:
+            break
+        del r[bi]
+    return r
+
+
+def test_drop_removes_what_the_plain_drop_removes() -> None:
+    # the compiled drop keeps the ratios per position and the time by savings; its removals
+    # and returned time must be those of re-summing the route after every removal
+    for k in range(40):
+        rng = np.random.default_rng(k)
+        n = int(rng.integers(8, 80))
+        xy = rng.uniform(0, 100, (n, 2))
+        tt = np.sqrt(((xy[:, None] - xy[None]) ** 2).sum(-1)) * rng.uniform(0.9, 1.2, (n, n))
+        np.fill_diagonal(tt, 0.0)
+        val = rng.integers(0, 20, n).astype(float)
+        inner = [int(x) for x in rng.permutation(np.arange(1, n))]
+        route = [0, *inner, 0]
+        length = sum(tt[a, b] for a, b in itertools.pairwise(route))
+        budget = float(length * rng.uniform(0.2, 1.1))
+        keep = {int(x) for x in rng.choice(inner, int(rng.integers(0, 4)), replace=False)}
+        want = _reference_drop(route, tt, val, budget, keep)
+        r = np.full(n + 2, -1, dtype=np.int64)
+        r[: len(route)] = route
+        inr = np.zeros(n, dtype=np.bool_)
+        inr[route] = True
+        keep_mask = np.zeros(n, dtype=np.bool_)
+        keep_mask[list(keep)] = True
+        nr, t = moves._drop(r, len(route), inr, tt, val, budget, length, keep_mask)
+        assert r[:nr].tolist() == want
+        assert t == sum(tt[a, b] for a, b in itertools.pairwise(want))  # summed in order, as _time
+        assert set(np.flatnonzero(inr).tolist()) == set(want)

@@ -802,6 +802,30 @@ def _add_cached(r, nr, inr, allowed, tt, nb, pos, val, budget, t, tabu, noise,
 
 
 @njit(cache=True)
+def _inner_min_value(r, nr, val):  # pragma: no cover
+    """Least value of a route station other than the ends (inf when there is none)."""
+    vmin = np.inf
+    for i in range(1, nr - 1):
+        if val[r[i]] < vmin:
+            vmin = val[r[i]]
+    return vmin
+
+
+@njit(cache=True)
+def _has_cheaper_neighbour(r, nr, c, nb, kk, inr, pos, val):  # pragma: no cover
+    """Whether one of the ``kk`` nearest stations of ``c`` is an inner route station worth at
+    most ``val[c]`` (the stations :func:`_replace` lets ``c`` take the place of)."""
+    for x in range(kk):
+        v = nb[c, x]
+        if not inr[v] or v == r[0]:
+            continue
+        i = pos[v]
+        if 1 <= i <= nr - 2 and val[v] <= val[c] + _EPS:
+            return True
+    return False
+
+
+@njit(cache=True)
 def _replace(r, nr, inr, allowed, tt, nb, pos, val, budget, t):  # pragma: no cover
     """Best 1-1 exchange of a route station for an outside one.
 
@@ -828,9 +852,18 @@ def _replace(r, nr, inr, allowed, tt, nb, pos, val, budget, t):  # pragma: no co
     bj = -1
     bpos = -1  # insertion edge index in the current route, -2: the closing edge
     moved = False
+    vmin = _inner_min_value(r, nr, val)
     for q in range(allowed.shape[0]):
         c = allowed[q]
         if inr[c]:
+            continue
+        # an exchange never loses value: c can only take the place of a station worth at
+        # most val[c]; without one among its candidates the scans below find nothing (the
+        # same routes; most outside stations of a scored instance are worth less than every
+        # route station near them)
+        if val[c] < vmin - _EPS:
+            continue
+        if gran and not _has_cheaper_neighbour(r, nr, c, nb, kk, inr, pos, val):
             continue
         e1 = -1
         e2 = -1
@@ -900,6 +933,7 @@ def _replace(r, nr, inr, allowed, tt, nb, pos, val, budget, t):  # pragma: no co
             t = _time(r, nr, tt)
             if gran:
                 _set_pos(r, nr, pos)
+            vmin = _inner_min_value(r, nr, val)
             moved = True
             bdv, bt, bi = 0.0, t, -1
     return nr, t, moved
@@ -921,32 +955,68 @@ def _apply_replace(r, nr, inr, bi, bj, bpos):  # pragma: no cover
 
 
 @njit(cache=True)
+def _drop_ratio(r, i, tt, val, keep):  # pragma: no cover
+    """Value per saved time of removing ``r[i]`` (inf: never removed - kept, or no saving)."""
+    s = r[i]
+    if keep[s]:
+        return np.inf
+    saving = tt[r[i - 1], s] + tt[s, r[i + 1]] - tt[r[i - 1], r[i + 1]]
+    if not saving > 0.0:
+        return np.inf
+    return val[s] / saving
+
+
+@njit(cache=True)
 def _drop(r, nr, inr, tt, val, budget, t, keep):  # pragma: no cover
     """Remove the station of least value per saved time until the budget holds.
 
     Stations with ``keep`` set are never removed.  Returns (nr, t); ``t`` may
     still exceed the budget when nothing removable saves time.
+
+    The ratios are kept per route position: a removal changes only those of
+    its two neighbours, so each removal costs one pass over a flat array
+    instead of a pass over the route's legs in the travel-time matrix (a
+    kick that adds 15 far stations to a 350-station route drops dozens).
+    The route time follows the savings and is summed afresh wherever the
+    budget test is near its edge and at the end, so the removals and the
+    returned time are those of summing the route after every removal.
     """
-    while not t <= budget:
+    if t <= budget:
+        return nr, t
+    ratio = np.empty(nr)
+    ratio[0] = np.inf
+    ratio[nr - 1] = np.inf
+    for i in range(1, nr - 1):
+        ratio[i] = _drop_ratio(r, i, tt, val, keep)
+    tol = 1e-7 * (1.0 + abs(budget))
+    removed = False
+    while True:
+        if t < budget - tol:
+            break
+        if t <= budget + tol:
+            t = _time(r, nr, tt)
+            if t <= budget:
+                break
         bi = -1
         br = np.inf
         for i in range(1, nr - 1):
-            s = r[i]
-            if keep[s]:
-                continue
-            saving = tt[r[i - 1], s] + tt[s, r[i + 1]] - tt[r[i - 1], r[i + 1]]
-            if not saving > 0.0:
-                continue
-            ratio = val[s] / saving
-            if ratio < br:
-                br = ratio
+            if ratio[i] < br:
+                br = ratio[i]
                 bi = i
         if bi < 0:
-            return nr, t
-        inr[r[bi]] = False
+            break
+        s = r[bi]
+        t -= tt[r[bi - 1], s] + tt[s, r[bi + 1]] - tt[r[bi - 1], r[bi + 1]]
+        inr[s] = False
         nr = _remove_at(r, nr, bi)
-        t = _time(r, nr, tt)
-    return nr, t
+        for k in range(bi, nr):
+            ratio[k] = ratio[k + 1]
+        removed = True
+        if bi - 1 >= 1:
+            ratio[bi - 1] = _drop_ratio(r, bi - 1, tt, val, keep)
+        if bi <= nr - 2:
+            ratio[bi] = _drop_ratio(r, bi, tt, val, keep)
+    return nr, (_time(r, nr, tt) if removed else t)
 
 
 @njit(cache=True)
