@@ -156,3 +156,12 @@ def test_op_solve_runs_a_geo_instance(capsys: pytest.CaptureFixture[str]) -> Non
     p = read_instance(OP / "gr96-gen2-50.oplib").problem
     assert p.check_route(out["route"]) is None and out["length"] <= p.budget
     assert out["value"] == p.route_value(out["route"])
+
+
+def test_weights_beside_coordinates_are_not_guessed(tmp_path: Path) -> None:
+    f = tmp_path / "both.oplib"
+    f.write_text("NAME : x\nDIMENSION : 2\nCOST_LIMIT : 5\nEDGE_WEIGHT_TYPE : EUC_2D\n"
+                 "NODE_COORD_SECTION\n1 0 0\n2 3 4\nEDGE_WEIGHT_SECTION\n0 9\n9 0\n"
+                 "NODE_SCORE_SECTION\n1 0\n2 1\nDEPOT_SECTION\n1\n-1\nEOF\n")
+    with pytest.raises(DataFormatError, match=r":8: EDGE_WEIGHT_SECTION with EDGE_WEIGHT_TYPE EUC_2D"):
+        read_instance(f)

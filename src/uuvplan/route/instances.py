@@ -267,6 +267,11 @@ def read_oplib(path: str | Path) -> OPInstance:
                               f"of {', '.join(_FORMATS)}, got {fmt[:30] or 'none'!r}")
     if kind == "EXPLICIT" and not weight_line:
         raise DataFormatError(f"{path}:{last}: EDGE_WEIGHT_TYPE EXPLICIT needs an EDGE_WEIGHT_SECTION")
+    if kind != "EXPLICIT" and weight_line:
+        # two sources of distances: which one the file means is not ours to guess
+        raise DataFormatError(f"{path}:{weight_line}: EDGE_WEIGHT_SECTION with EDGE_WEIGHT_TYPE {kind}; "
+                              "set 'EDGE_WEIGHT_TYPE : EXPLICIT' and its EDGE_WEIGHT_FORMAT, or remove "
+                              "the section")
     ids = list(range(1, dim + 1))
     tables: list[tuple[str, dict[int, float] | dict[int, tuple[float, float]]]] = [
         ("NODE_SCORE_SECTION", scores)]
