@@ -11,6 +11,8 @@ shipped instances are three small OPLib files (GEO, ``LOWER_DIAG_ROW`` and
 from __future__ import annotations
 
 import importlib.util
+import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -165,3 +167,27 @@ def test_weights_beside_coordinates_are_not_guessed(tmp_path: Path) -> None:
                  "NODE_SCORE_SECTION\n1 0\n2 1\nDEPOT_SECTION\n1\n-1\nEOF\n")
     with pytest.raises(DataFormatError, match=r":8: EDGE_WEIGHT_SECTION with EDGE_WEIGHT_TYPE EUC_2D"):
         read_instance(f)
+
+
+def test_benchmark_runs_geo_and_explicit_and_checks_route_cost(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bench = _bench()
+    for gen, stems in (("gen1", ["gr48-gen1-50"]), ("gen2", ["gr96-gen2-50", "brazil58-gen2-50"])):
+        (tmp_path / "instances" / gen).mkdir(parents=True)
+        (tmp_path / "solutions" / "ea4op" / gen).mkdir(parents=True)
+        for stem in stems:
+            shutil.copy(OP / f"{stem}.oplib", tmp_path / "instances" / gen)
+            shutil.copy(SOLS / f"{stem}.sol", tmp_path / "solutions" / "ea4op" / gen)
+    # a solution file whose ROUTE_COST disagrees with its route: the instance is left out, named
+    bad = tmp_path / "solutions" / "ea4op" / "gen2" / "brazil58-gen2-50.sol"
+    bad.write_text(re.sub(r"ROUTE_COST\s*:\s*\d+", "ROUTE_COST : 1", bad.read_text()))
+    assert bench.main(["--oplib", str(tmp_path), "--gens", "1-2", "--seeds", "1",  # type: ignore[attr-defined]
+                       "--param", "kicks=20"]) == 0
+    out = capsys.readouterr().out
+    assert "2 instances" in out and "brazil58-gen2-50 (EA4OP route does not check: length" in out
+    assert re.search(r"^all +all +2 +\d/2 ", out, re.M)
+    assert bench.main(["--oplib", str(tmp_path), "--weights", "GEO",  # type: ignore[attr-defined]
+                       "--seeds", "1", "--param", "kicks=20"]) == 0
+    assert "1 instances" in capsys.readouterr().out
+    assert bench.main(["--oplib", str(tmp_path), "--weights", "SPHERE"]) == 2  # type: ignore[attr-defined]
+    assert "--weights: unknown SPHERE" in capsys.readouterr().err
