@@ -126,7 +126,7 @@ def test_full_matrix_may_be_asymmetric_and_display_data_places_the_nodes(tmp_pat
 
 @pytest.mark.parametrize(("fmt", "section", "extra", "match"), [
     ("UPPER_ROW", "1 2 3", "", r":7: EDGE_WEIGHT_SECTION \(UPPER_ROW, DIMENSION 5\) must hold 10 numbers, got 3"),
-    ("UPPER_ROW", "1 2 3 4 5 6 7 8 9 -1", "", "negative weight"),
+    ("UPPER_ROW", "1 2 3 4\n5 6 7\n8 -9 10", "", r":10: EDGE_WEIGHT_SECTION has a negative weight \(-9\)"),
     ("UPPER_ROW", "1 2 3 4 5 6 7 8 9 nan", "", ":8: expected numbers"),
     ("FUNCTION", "1 2 3 4 5 6 7 8 9 10", "", ":6: EDGE_WEIGHT_TYPE EXPLICIT needs an EDGE_WEIGHT_FORMAT"),
     ("UPPER_ROW", "1 2 3 4 5 6 7 8 9 10", "DISPLAY_DATA_SECTION\n1 0 0\n",

@@ -164,13 +164,15 @@ def _tsplib_dist(xy: NDArray[np.float64], kind: str) -> NDArray[np.float64]:
     return np.where(t < r, t + 1.0, t)
 
 
-def _explicit_matrix(path: Path, line: int, fmt: str, weights: list[float],
+def _explicit_matrix(path: Path, line: int, fmt: str, weights: list[float], starts: list[tuple[int, int]],
                      dim: int) -> NDArray[np.float64]:
     """The ``dim`` x ``dim`` matrix of an ``EDGE_WEIGHT_SECTION`` in layout ``fmt``.
 
-    The section is a stream of numbers (TSPLIB breaks its lines anywhere).
-    A column layout lists the same entries of a symmetric matrix as the
-    opposite row layout (``UPPER_COL`` = ``LOWER_ROW``, ...).
+    The section is a stream of numbers (TSPLIB breaks its lines anywhere);
+    ``starts`` holds (file line, index of its first number) for the error
+    messages, ``line`` is the section's header line.  A column layout lists
+    the same entries of a symmetric matrix as the opposite row layout
+    (``UPPER_COL`` = ``LOWER_ROW``, ...).
     """
     if fmt == "FULL_MATRIX":
         need = dim * dim
@@ -183,8 +185,10 @@ def _explicit_matrix(path: Path, line: int, fmt: str, weights: list[float],
                               f"{need} numbers, got {len(weights)}")
     w = np.asarray(weights, dtype=float)
     if np.any(w < 0):
-        raise DataFormatError(f"{path}:{line}: EDGE_WEIGHT_SECTION has a negative weight "
-                              f"({w[w < 0][0]:g}); edge weights must be >= 0")
+        first = int(np.flatnonzero(w < 0)[0])
+        at = max((ln for ln, i in starts if i <= first), default=line)
+        raise DataFormatError(f"{path}:{at}: EDGE_WEIGHT_SECTION has a negative weight "
+                              f"({w[first]:g}); edge weights must be >= 0")
     if fmt == "FULL_MATRIX":
         d = w.reshape(dim, dim).copy()
     else:
@@ -207,6 +211,7 @@ def read_oplib(path: str | Path) -> OPInstance:
     scores: dict[int, float] = {}
     depots: list[int] = []
     weights: list[float] = []
+    weight_starts: list[tuple[int, int]] = []  # (line, index of its first weight)
     weight_line = 0
     section = None
     last = lines[-1][0] if lines else 1
@@ -234,6 +239,7 @@ def read_oplib(path: str | Path) -> OPInstance:
                 _node_id(path, k, line, v[0])] = (v[1], v[2])
         elif section == "EDGE_WEIGHT_SECTION":
             # a stream of numbers, broken into lines anywhere
+            weight_starts.append((k, len(weights)))
             weights.extend(_floats(path, k, line, len(line.split()), "edge weights"))
         elif section == "NODE_SCORE_SECTION":
             v = _floats(path, k, line, 2, "'id score'")
@@ -287,7 +293,7 @@ def read_oplib(path: str | Path) -> OPInstance:
     if len(depots) != 1 or not 1 <= depots[0] <= dim:
         raise DataFormatError(f"{path}:{last}: DEPOT_SECTION must give one depot id in 1..{dim}")
     if kind == "EXPLICIT":
-        d = _explicit_matrix(path, weight_line, fmt, weights, dim)
+        d = _explicit_matrix(path, weight_line, fmt, weights, weight_starts, dim)
         # positions are for plots only: the node coordinates, else the display ones, else 0
         shown = coords or display
         xy = (np.array([shown[i] for i in ids], dtype=float) if shown else np.zeros((dim, 2)))
