@@ -54,6 +54,7 @@ import numpy as np
 from uuvplan.errors import DataFormatError
 from uuvplan.route import plan_route, read_instance
 from uuvplan.route.de_planner import DELS_DEFAULTS, DELSParams
+from uuvplan.route.instances import WEIGHT_TYPES
 from uuvplan.route.oplib_solutions import read_oplib_solution
 
 #: Size bands (nodes): (label, lowest, highest).
@@ -259,11 +260,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --oplib: {root} has no instances/ and solutions/ea4op/ (OPLib's layout)",
               file=sys.stderr)
         return 2
-    known = ("EUC_2D", "CEIL_2D", "ATT", "GEO", "EXPLICIT")
     weight_types = {w.strip().upper() for w in args.weights.split(",") if w.strip()}
-    if weight_types - set(known):
-        print(f"error: --weights: unknown {', '.join(sorted(weight_types - set(known)))} "
-              f"(give some of {', '.join(known)})", file=sys.stderr)
+    if weight_types - set(WEIGHT_TYPES):
+        print(f"error: --weights: unknown {', '.join(sorted(weight_types - set(WEIGHT_TYPES)))} "
+              f"(give some of {', '.join(WEIGHT_TYPES)})", file=sys.stderr)
         return 2
     gens = [f"gen{g}" for g in parse_seeds(args.gens)]
     tasks: list[tuple[str, str, float, int, int, DELSParams]] = []

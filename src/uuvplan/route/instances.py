@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from uuvplan.errors import DataFormatError
 from uuvplan.route.problem import RouteProblem
 
-__all__ = ["OPInstance", "read_instance", "read_oplib", "read_tsiligirides"]
+__all__ = ["WEIGHT_TYPES", "OPInstance", "read_instance", "read_oplib", "read_tsiligirides"]
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,10 @@ def _node_id(path: Path, lineno: int, line: str, value: float) -> int:
 def read_tsiligirides(path: str | Path) -> OPInstance:
     """Read a Tsiligirides / Chao ``.txt`` instance."""
     path = Path(path)
-    lines = _lines(path)
+    return _tsiligirides(path, _lines(path))
+
+
+def _tsiligirides(path: Path, lines: list[tuple[int, str]]) -> OPInstance:
     if not lines:
         raise DataFormatError(f"{path}:1: empty file; expected 'Tmax P' on the first line")
     ln0, first = lines[0]
@@ -127,6 +130,8 @@ def read_tsiligirides(path: str | Path) -> OPInstance:
 
 #: ``EDGE_WEIGHT_TYPE`` values computed from ``NODE_COORD_SECTION``.
 _COORD_KINDS = ("EUC_2D", "CEIL_2D", "ATT", "GEO")
+#: Every ``EDGE_WEIGHT_TYPE`` :func:`read_oplib` reads.
+WEIGHT_TYPES = (*_COORD_KINDS, "EXPLICIT")
 #: TSPLIB's explicit matrix layouts (TSPLIB 95, sec. 1.1 ``EDGE_WEIGHT_FORMAT``).
 _FORMATS = ("FULL_MATRIX", "UPPER_ROW", "LOWER_ROW", "UPPER_DIAG_ROW", "LOWER_DIAG_ROW",
             "UPPER_COL", "LOWER_COL", "UPPER_DIAG_COL", "LOWER_DIAG_COL")
@@ -204,7 +209,10 @@ def _explicit_matrix(path: Path, line: int, fmt: str, weights: list[float], star
 def read_oplib(path: str | Path) -> OPInstance:
     """Read an OPLib (TSPLIB-style) ``.oplib`` instance."""
     path = Path(path)
-    lines = _lines(path)
+    return _oplib(path, _lines(path))
+
+
+def _oplib(path: Path, lines: list[tuple[int, str]]) -> OPInstance:
     header: dict[str, tuple[int, str]] = {}
     coords: dict[int, tuple[float, float]] = {}
     display: dict[int, tuple[float, float]] = {}
@@ -224,7 +232,8 @@ def read_oplib(path: str | Path) -> OPInstance:
             if section not in ("NODE_COORD_SECTION", "NODE_SCORE_SECTION", "DEPOT_SECTION",
                                "EDGE_WEIGHT_SECTION", "DISPLAY_DATA_SECTION"):
                 raise DataFormatError(f"{path}:{k}: unsupported section {line!r}")
-            weight_line = k if section == "EDGE_WEIGHT_SECTION" else weight_line
+            if section == "EDGE_WEIGHT_SECTION":
+                weight_line = k
             continue
         if section is None or (":" in line and not line.split(":")[0].strip().lstrip("-").isdigit()):
             if ":" not in line:
@@ -263,7 +272,7 @@ def read_oplib(path: str | Path) -> OPInstance:
     limit = float(ctext)
     kline, kind = header.get("EDGE_WEIGHT_TYPE", (last, "EUC_2D"))
     kind = kind.upper()
-    if kind not in (*_COORD_KINDS, "EXPLICIT"):
+    if kind not in WEIGHT_TYPES:
         raise DataFormatError(f"{path}:{kline}: EDGE_WEIGHT_TYPE {kind[:30]} is not supported "
                               f"(use {', '.join(_COORD_KINDS)} or EXPLICIT)")
     fline, fmt = header.get("EDGE_WEIGHT_FORMAT", (kline, ""))
@@ -310,7 +319,7 @@ def read_oplib(path: str | Path) -> OPInstance:
 def read_instance(path: str | Path) -> OPInstance:
     """Read either format, chosen by content (a ``KEY :`` header means OPLib)."""
     path = Path(path)
-    lines = _lines(path)
+    lines = _lines(path)  # read once: the first line tells the format
     if lines and ":" in lines[0][1]:
-        return read_oplib(path)
-    return read_tsiligirides(path)
+        return _oplib(path, lines)
+    return _tsiligirides(path, lines)

@@ -989,7 +989,7 @@ def _drop(r, nr, inr, tt, val, budget, t, keep):  # pragma: no cover
     for i in range(1, nr - 1):
         ratio[i] = _drop_ratio(r, i, tt, val, keep)
     tol = 1e-7 * (1.0 + abs(budget))
-    removed = False
+    n0 = nr
     while True:
         if t < budget - tol:
             break
@@ -1011,12 +1011,11 @@ def _drop(r, nr, inr, tt, val, budget, t, keep):  # pragma: no cover
         nr = _remove_at(r, nr, bi)
         for k in range(bi, nr):
             ratio[k] = ratio[k + 1]
-        removed = True
         if bi - 1 >= 1:
             ratio[bi - 1] = _drop_ratio(r, bi - 1, tt, val, keep)
         if bi <= nr - 2:
             ratio[bi] = _drop_ratio(r, bi, tt, val, keep)
-    return nr, (_time(r, nr, tt) if removed else t)
+    return nr, (_time(r, nr, tt) if nr < n0 else t)
 
 
 @njit(cache=True)
