@@ -1,9 +1,10 @@
 """Experiment benchmark: Monte Carlo throughput (1 vs N workers) and the Table II trials.
 
-Targets (issue 6, tightened by issue 11):
+Targets (issue 6, then issues 11 and 26):
 
-* 100 Monte Carlo runs with the default planners in <= 2 minutes on a 2-core machine
-  (issue 6 asked for 5);
+* 100 Monte Carlo runs with the default planners on 2 workers in <= 150 s on a 2-core
+  machine (issue 26, set for today's planners, with their reachability and flyability
+  checks; issue 11 had asked for 120 s of the planners then, issue 6 for 5 minutes);
   runs per minute for 1 and 2 workers (scaling);
 * trials: 30/30 successful missions; our Table II next to the paper's means.
 
@@ -34,7 +35,8 @@ from pathlib import Path
 from uuvplan.experiments.protocols import experiment_params, run_montecarlo, run_trials
 from uuvplan.experiments.tables import compare_with_paper
 
-TARGET_SECONDS_PER_100 = 120.0
+#: Issue 26's target for 100 Monte Carlo runs on 2 workers [s].
+TARGET_SECONDS_PER_100 = 150.0
 
 
 def _montecarlo(n: int, workers: int, seed: int, out: Path, params: dict, stations: str) -> tuple:
@@ -111,7 +113,8 @@ def main(argv: list[str] | None = None) -> int:
               "a different mix of station counts)")
         verdict = "meets" if per100 <= TARGET_SECONDS_PER_100 else "MISSES"
         print(
-            f"100 runs at this rate: {per100:.0f} s ({verdict} the {TARGET_SECONDS_PER_100:.0f} s target)"
+            f"100 runs at this rate: {per100:.0f} s ({verdict} issue 26's {TARGET_SECONDS_PER_100:.0f} s "
+            "target)"
         )
         print(f"failed runs: {len(many.experiment.failed_records)}; {many.summary.summary()}\n")
         print(many.summary.to_markdown())

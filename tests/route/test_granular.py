@@ -10,7 +10,7 @@ import pytest
 from uuvplan.errors import UuvplanError
 from uuvplan.route import RouteProblem, moves, plan_route
 from uuvplan.route.de_planner import DELSParams, _repair
-from uuvplan.route.ils import _positions
+from uuvplan.route.ils import _perturb, _positions
 from uuvplan.route.local_search import neighbour_lists
 from uuvplan.route.moves import _tsp_opt
 
@@ -240,3 +240,48 @@ def test_drop_removes_what_the_plain_drop_removes() -> None:
         assert r[:nr].tolist() == want
         assert t == sum(tt[a, b] for a, b in itertools.pairwise(want))  # summed in order, as _time
         assert set(np.flatnonzero(inr).tolist()) == set(want)
+
+
+def test_kicks_with_a_guide_leave_valid_routes() -> None:
+    # on a granular instance a kick with a guide is a crossover: it removes stations the
+    # guide lacks and inserts guide stations at random; every trial it returns within the
+    # budget must be a route whose time, mask and stations agree with a plain re-count
+    rng = np.random.default_rng(3)
+    n = 220
+    xy = rng.uniform(0, 10_000, (n, 2))
+    val = rng.integers(1, 50, n).astype(float)
+    val[0] = 0.0
+    p = RouteProblem.from_positions(np.column_stack([xy, np.zeros(n)]), val, 1.0, 0, 0, 30_000.0)
+    tt = np.asarray(p.travel_time, dtype=float)
+    nb = neighbour_lists(tt)
+    assert nb.shape[1] > 0  # granular, so the guide kicks are crossovers
+    routes = [plan_route(p, "de-ls", np.random.default_rng(s)).route for s in (1, 2)]
+    allowed = np.arange(1, n, dtype=np.int64)
+    ok = np.zeros(n, dtype=np.bool_)
+    ok[allowed] = True
+    cap = 2 * n + 2
+    guide = np.full(cap, -1, dtype=np.int64)
+    guide[: len(routes[1])] = routes[1]
+    state = np.array([12345], dtype=np.uint64)
+    fwd, bwd = np.zeros(cap + 1), np.zeros(cap + 1)
+    buf = np.empty(cap + 1, dtype=np.int64)
+    tabu, keep = np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
+    taken_from_guide = 0
+    for _ in range(200):
+        r = np.full(cap, -1, dtype=np.int64)
+        r[: len(routes[0])] = routes[0]
+        inr = np.zeros(n, dtype=np.bool_)
+        inr[routes[0]] = True
+        nr, t = _perturb(r, len(routes[0]), inr, allowed, ok, tt, nb, _positions(n, nb), val,
+                         p.budget, fwd, bwd, buf, tabu, keep, state, 0.1, 30, guide,
+                         len(routes[1]))
+        assert not keep.any()  # the kick hands its scratch mask back clean
+        if not t <= p.budget:
+            continue  # a failed kick: the search discards it
+        route = r[:nr].tolist()
+        assert route[0] == 0 and route[-1] == 0 and len(set(route[:-1])) == nr - 1
+        assert set(np.flatnonzero(inr).tolist()) == set(route)
+        assert t == pytest.approx(sum(tt[a, b] for a, b in itertools.pairwise(route)), rel=1e-9)
+        assert p.check_route(route) is None
+        taken_from_guide += bool(set(route) - set(routes[0]) & set(routes[1]))
+    assert taken_from_guide > 0

@@ -40,12 +40,16 @@ Neighbourhoods, after the operators of the best orienteering heuristics:
   by the local search;
 * perturbation (iterated local search): remove a chain of consecutive
   stations (the "shake" of Vansteenwegen et al. 2009), remove random
-  stations, add random outside stations regardless of the budget, or add
-  a chain of another search's best route (path relinking, Glover, Laguna &
-  Marti 2000, "Fundamentals of scatter search and path relinking", Control
-  Cybern. 29); added stations stay while the others are dropped by value
-  per saved time (EA4OP's add-drop); removed stations are tabu while the
-  route is refilled by a randomised value/time greedy (as in GRASP);
+  stations, add random outside stations regardless of the budget, or
+  combine the route with another search's best route: on a small instance
+  add a chain of it (path relinking, Glover, Laguna & Marti 2000,
+  "Fundamentals of scatter search and path relinking", Control Cybern. 29),
+  on a granular one cross the two (EA4OP's crossover: the stations both
+  share stay, each of the others with probability 1/2); added stations
+  stay while the others are dropped by value per saved time (EA4OP's
+  add-drop), a crossover's compete with the rest; removed stations are
+  tabu while the route is refilled by a randomised value/time greedy (as
+  in GRASP);
 * acceptance: record-to-record travel (Dueck 1993) around the best route of
   the current start (a trial within ``accept`` of it becomes the current
   route), and a return to that best route after ``restart`` kicks without
@@ -89,11 +93,22 @@ def _perturb(r, nr, inr, allowed, ok, tt, nb, pos, val, budget, fwd, bwd, buf, t
     """One ILS kick followed by a refill; returns (nr, t).  ``keep`` must be all False.
 
     Kinds: remove a chain, remove random stations, add random outside
-    stations, and (with a guide route ``guide[:ng]``, ``ng > 2``) add a chain
-    of the guide - a step of path relinking towards another elite route
-    (Glover, Laguna & Marti 2000) that moves whole pieces of tour between
-    the parallel searches.  Added stations stay while the stations of least
-    value per saved time make room (EA4OP's drop).  On a granular instance
+    stations, and (with a guide route ``guide[:ng]``, ``ng > 2``) recombine
+    with the guide.  On a small instance that adds a chain of the guide - a
+    step of path relinking towards another elite route (Glover, Laguna &
+    Marti 2000) that moves whole pieces of tour between the parallel
+    searches.  On a granular instance it is EA4OP's crossover (Kobeaga et
+    al. 2018): the stations both routes hold stay, each station only one of
+    them holds with probability 1/2, and the drop then chooses among all of
+    them.  There the routes differ by which areas they cover, spread over
+    the whole tour (d657-gen2-50: 281 of 346 stations shared with EA4OP's
+    route), which no chain of at most ``kick_max`` stations moves; on the 51
+    OPLib instances of gens 2-4 with 400-1,000 nodes, seeds 1-2, the mean
+    gap to EA4OP fell from 0.72 % to 0.39 % at the same CPU (docs/route.md).
+    Small instances keep the chain: they are at the best known, and the
+    mission's plans stay as they were.  Added stations (of a chain or a
+    random addition) stay while the stations of least value per saved time
+    make room (EA4OP's drop).  On a granular instance
     half of the random additions are a region instead: an outside station
     and its nearest outside stations (``nb``; ``ok`` marks the allowed
     ones).  A lone station far from the route costs a long detour and the
@@ -164,20 +179,39 @@ def _perturb(r, nr, inr, allowed, ok, tt, nb, pos, val, budget, fwd, bwd, buf, t
                 keep[c] = True  # the new stations stay; the old ones make room
                 added += 1
         else:
-            # add a chain of the guide route
             gin = ng - 2
-            ln = 1 + _randint(state, min(max(1, min(gin, int(strength * gin) + 1)), kick_max))
-            start = 1 + _randint(state, gin - ln + 1)
+            cross = nb.shape[1] > 0
+            if cross:
+                # recombination on a granular instance (EA4OP's crossover): the stations
+                # both routes share stay, each of the others with probability 1/2
+                for k in range(1, ng - 1):
+                    keep[guide[k]] = True  # for now: marks the guide's stations
+                i = 1
+                while i < nr - 1:
+                    s = r[i]
+                    if not keep[s] and _randint(state, 2) == 0:
+                        inr[s] = False
+                        tabu[s] = True
+                        nr = _remove_at(r, nr, i)
+                    else:
+                        i += 1
+                for k in range(1, ng - 1):
+                    keep[guide[k]] = False
+                start, ln = 1, gin
+            else:
+                # add a chain of the guide route
+                ln = 1 + _randint(state, min(max(1, min(gin, int(strength * gin) + 1)), kick_max))
+                start = 1 + _randint(state, gin - ln + 1)
             for k in range(start, start + ln):
                 c = guide[k]
-                if inr[c]:
+                if inr[c] or (cross and _randint(state, 2) == 0):
                     continue
                 at, d = _best_insertion(r, nr, c, tt)
                 if at < 0 or not d < np.inf:
                     continue
                 nr = _insert_at(r, nr, at, c)
                 inr[c] = True
-                keep[c] = True
+                keep[c] = not cross  # a chain stays; a child's stations all compete
                 added += 1
         ordered = False
         if added > 0:
