@@ -155,7 +155,7 @@ class DELSParams:
     race: int = 20
     race_kicks: int = 50
     large_starts: int = 5
-    large_scale: float = 0.2
+    large_scale: float = 0.3
     tour_start: int = 1000
     tour_kicks: int = 0
     tour_seg: int = 30
@@ -184,10 +184,10 @@ KICK_MAX = 30
 
 #: Allowed stations above which the kick budget per start of a first plan falls as
 #: ``(KICK_KNEE / n) ** 0.5`` (a kick costs about O(n) there, so the search time grows as
-#: about ``sqrt(n)``): with ``large_scale`` 0.2, 600 holds OPLib's 1,000-node instances at
+#: about ``sqrt(n)``): with ``large_scale`` 0.2, 600 held OPLib's 1,000-node instances at
 #: 514 kicks a start (663 with 1,000: dsj1000-gen3-50 took 10.5 s of CPU on a loaded
 #: machine, 5.6 s with the former ``large_scale`` 0.5 and 358 kicks) and 7,397 nodes
-#: within 60 s.
+#: within 60 s; with the crossover kicks and ``large_scale`` 0.3, 1,000 stations get 418.
 KICK_KNEE = 600
 
 #: Noise of the randomised greedy that fills the starts of large instances (see ``_ils``).
@@ -593,7 +593,11 @@ class MemeticSearch:
             # or 3 at 0.05, the same kicks in fewer searches, lost a far cluster of
             # p654-gen3-50 in one of its two runs); the first plan of the 1,000-station
             # scenario of benchmarks/scale_benchmark.py takes 1.4x (seeds 1-3: 4.0 s -> 5.7 s
-            # CPU, 3220 -> 3249 mean value)
+            # CPU, 3220 -> 3249 mean value); 0.3 since the crossover kicks (ils._perturb),
+            # which cost about 3.5 other kicks each: at 0.2 that first plan took 1.15-1.2x
+            # its CPU, at 0.3 the same as before the crossover (issue 27's target 4), for
+            # 0.43 % against 0.39 % mean gap on the 51 OPLib instances of gens 2-4 of
+            # 400-1,000 nodes, seeds 1-2 (0.72 % before the crossover)
             # (stall and restart stay: with local kicks an improvement is rarer, not likelier);
             # so does the record-to-record tolerance, a share of the route's value: a kick
             # changes at most KICK_MAX stations, a share ~ 1 / n of the route (1,000 stations,

@@ -104,7 +104,9 @@ def _perturb(r, nr, inr, allowed, ok, tt, nb, pos, val, budget, fwd, bwd, buf, t
     the whole tour (d657-gen2-50: 281 of 346 stations shared with EA4OP's
     route), which no chain of at most ``kick_max`` stations moves; on the 51
     OPLib instances of gens 2-4 with 400-1,000 nodes, seeds 1-2, the mean
-    gap to EA4OP fell from 0.72 % to 0.39 % at the same CPU (docs/route.md).
+    gap to EA4OP fell from 0.72 % to 0.39 %, and to 0.43 % with the smaller
+    kick budget that pays for it (a crossover costs about 3.5 other kicks;
+    ``DELSParams.large_scale``, docs/route.md).
     Small instances keep the chain: they are at the best known, and the
     mission's plans stay as they were.  Added stations (of a chain or a
     random addition) stay while the stations of least value per saved time
