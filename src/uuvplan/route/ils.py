@@ -188,15 +188,17 @@ def _perturb(r, nr, inr, allowed, ok, tt, nb, pos, val, budget, fwd, bwd, buf, t
                 # both routes share stay, each of the others with probability 1/2
                 for k in range(1, ng - 1):
                     keep[guide[k]] = True  # for now: marks the guide's stations
-                i = 1
-                while i < nr - 1:
+                w = 1  # one compacting pass (a removal each would shift the tail each time)
+                for i in range(1, nr - 1):
                     s = r[i]
                     if not keep[s] and _randint(state, 2) == 0:
                         inr[s] = False
                         tabu[s] = True
-                        nr = _remove_at(r, nr, i)
                     else:
-                        i += 1
+                        r[w] = s
+                        w += 1
+                r[w] = r[nr - 1]
+                nr = w + 1
                 for k in range(1, ng - 1):
                     keep[guide[k]] = False
                 start, ln = 1, gin
