@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uuvplan.errors import DataFormatError
+from uuvplan.errors import DataFormatError, UuvplanError
 from uuvplan.route import plan_route, read_instance
 from uuvplan.route.de_planner import DELS_DEFAULTS, DELSParams
 from uuvplan.route.instances import WEIGHT_TYPES
@@ -192,7 +192,10 @@ def parse_params(items: list[str]) -> DELSParams:
         if not eq or name not in kinds:
             raise argparse.ArgumentTypeError(f"--param {item!r}: give NAME=VALUE, NAME one of "
                                              + ", ".join(sorted(kinds)))
-        out[name] = float(text) if kinds[name] in (float, "float") else int(text)
+        try:
+            out[name] = float(text) if kinds[name] in (float, "float") else int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"--param {item!r}: {name} takes a number") from None
     return replace(DELS_DEFAULTS, **out)  # type: ignore[arg-type]
 
 
@@ -251,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         params = parse_params(args.param)
-    except (argparse.ArgumentTypeError, ValueError) as exc:
+    except (argparse.ArgumentTypeError, ValueError, UuvplanError) as exc:  # a value out of range too
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

@@ -117,3 +117,7 @@ def test_benchmark_reads_oplib_layout_and_prints_the_bands(
     assert (tmp_path / "runs.csv").read_text().count("\n") == 2
     assert bench.main(["--oplib", str(tmp_path / "nothing")]) == 2
     assert bench.main(["--oplib", str(tmp_path), "--param", "colour=3"]) == 2
+    assert bench.main(["--oplib", str(tmp_path), "--param", "kicks=many"]) == 2
+    assert bench.main(["--oplib", str(tmp_path), "--param", "large_scale=2"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert "kicks takes a number" in err[-2] and "large_scale must be in [0, 1]" in err[-1]
