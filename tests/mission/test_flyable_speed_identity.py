@@ -104,3 +104,30 @@ def test_a_repeated_extra_edge_is_summed_as_a_sparse_matrix_sums_it() -> None:
     assert np.array_equal(indptr, want.indptr)
     assert np.array_equal(indices, want.indices)
     assert np.array_equal(data, want.data)
+
+
+@pytest.mark.parametrize("current", [CURRENT, STREAM], ids=["vortex", "stream"])
+@pytest.mark.parametrize("limits", [LIMITS, None], ids=["track", "none"])
+def test_asking_for_some_legs_gives_the_matrix_entries_bit_for_bit(limits: object, current: object) -> None:
+    # A route's legs, pairs both ways, a repeated pair, a leg from a point to itself and the
+    # closed legs of the stream: each is the full matrix's entry, and so are the closed flags.
+    cache = FlyableGraphCache()
+    for seed, n in enumerate((2, 9, 25)):
+        p = _stations(n, seed)
+        full_closed = np.zeros((len(p), len(p)), dtype=bool)
+        full = flyable_times(p, SPEED, ISLAND, current, 600.0, limits=limits, closed_out=full_closed)
+        route = np.column_stack([np.arange(len(p) - 1), np.arange(1, len(p))])
+        rng = np.random.default_rng(seed)
+        others = rng.integers(0, len(p), (6, 2))
+        legs = np.vstack([route, route[:, ::-1], others, others[:1], [[0, 0]]])
+        for c in (None, cache, cache):  # fresh, then the cache's stored answer
+            closed = np.zeros(len(legs), dtype=bool)
+            got = flyable_times(p, SPEED, ISLAND, current, 600.0, limits=limits, cache=c, closed_out=closed,
+                                legs=legs)
+            assert got.tobytes() == full[legs[:, 0], legs[:, 1]].tobytes()
+            assert np.array_equal(closed, full_closed[legs[:, 0], legs[:, 1]])
+        for model in ("distance", "land"):  # the other models pick the same entries
+            matrix = estimates.leg_time_matrix(model, p, SPEED, land=ISLAND, current=current, t=600.0, limits=limits)
+            some = estimates.leg_time_matrix(model, p, SPEED, land=ISLAND, current=current, t=600.0, limits=limits,
+                                             legs=legs)
+            assert some.tobytes() == matrix[legs[:, 0], legs[:, 1]].tobytes()

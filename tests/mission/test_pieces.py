@@ -273,9 +273,9 @@ class _OnwardTimes:
         self.onward = onward
         self.calls = 0
 
-    def matrix(self, positions, snap, t, goal_index):
+    def leg_times(self, positions, snap, t, legs, goal_index):
         self.calls += 1
-        return np.array([[0.0, self.onward], [self.onward, 0.0]])
+        return np.full(len(legs), self.onward)
 
 
 def test_the_goal_danger_check_skips_the_estimate_only_far_from_the_threshold():

@@ -303,3 +303,24 @@ def test_de_ls_warm_start_keeps_a_valid_plan() -> None:
 def test_cli_rejects_bad_time_limit(capsys: pytest.CaptureFixture[str]) -> None:
     rc = main(["op", "solve", str(DATA / "tsiligirides_problem_2_budget_15.txt"), "--time-limit", "0"])
     assert rc == 2 and "--time-limit" in capsys.readouterr().err
+
+
+def test_the_compiled_route_costs_equal_decoding_then_costing_bit_for_bit() -> None:
+    from uuvplan.route.decode import decode_costs, decode_population
+
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        n = int(rng.integers(5, 40))
+        pos = rng.uniform(0.0, 5000.0, (n, 3))
+        tt = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
+        tt *= rng.uniform(1.0, 1.5, (n, n))
+        values = rng.integers(0, 9, n).astype(float)  # zero values too: the value floor
+        budget = float(tt[0, n - 1] * rng.uniform(1.0, 4.0))
+        prob = RouteProblem(pos, values, tt, 0, n - 1, budget, visited=frozenset({0}))
+        base = np.array([0, n - 1], dtype=np.int64)
+        cand = np.arange(1, n - 1, dtype=np.int64)
+        keys = rng.random((30, cand.size))
+        _, _, times, vals = decode_population(keys, cand, prob.travel_time, base, prob.budget, prob.effective_values)
+        got = decode_costs(keys, cand, np.ascontiguousarray(prob.travel_time), base, prob.budget,
+                           prob.effective_values, prob.cost_terms())
+        assert got.tobytes() == prob.cost_of(vals, times).tobytes()

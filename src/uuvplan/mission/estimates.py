@@ -74,6 +74,7 @@ def leg_time_matrix(
     limits: Any = None,
     cache: FlyableGraphCache | None = None,
     closed_out: NDArray[np.bool_] | None = None,
+    legs: NDArray[np.integer[Any]] | None = None,
 ) -> FloatArray:
     """Leg-time matrix [s] by the named model (see the module docstring).
 
@@ -82,22 +83,26 @@ def leg_time_matrix(
     ``flyable`` model freezes the current at :func:`flow_time` of ``t`` and
     reuses the timed grid of ``cache`` when given; it alone fills ``closed_out``
     (``(n, n)`` bool: the pairs the current closes, see :func:`flyable_times`), which the
-    other models leave all False.
+    other models leave all False.  ``legs`` (``(k, 2)`` position indices ``i, j``), when
+    given, asks for those legs alone: the result is then ``(k,)``, the matrix's entries
+    ``[i, j]`` (the ``flyable`` model then searches only for them), and ``closed_out`` ``(k,)``.
     """
     cruise = cruise_speed(speed, limits)
     if closed_out is not None:
         closed_out[...] = False
-    if model == "distance" or land is None:
-        return distance_times(positions, cruise)
-    if model == "land":
-        return land_times(positions, cruise, land)
-    if model == "current":
-        if current is None:
-            return land_times(positions, cruise, land)
-        return current_times(positions, speed, land, current, t, limits=limits)
-    if model == "flyable":
-        if current is None:
-            return land_times(positions, cruise, land)
+    if model == "flyable" and land is not None and current is not None:
         return flyable_times(positions, speed, land, current, flow_time(t), limits=limits,
-                             resolution=flow_resolution(land), cache=cache, closed_out=closed_out)
-    raise ValueError(f"unknown leg-time model {model!r}")
+                             resolution=flow_resolution(land), cache=cache, closed_out=closed_out, legs=legs)
+    if model == "distance" or land is None:
+        out = distance_times(positions, cruise)
+    elif model in ("land", "flyable") or (model == "current" and current is None):
+        out = land_times(positions, cruise, land)
+    elif model == "current":
+        assert current is not None
+        out = current_times(positions, speed, land, current, t, limits=limits)
+    else:
+        raise ValueError(f"unknown leg-time model {model!r}")
+    if legs is None:
+        return out
+    pick = np.asarray(legs, dtype=np.int64).reshape(-1, 2)
+    return out[pick[:, 0], pick[:, 1]]

@@ -511,8 +511,14 @@ def flyable_times(
     resolution: float = FLOW_GRID,
     cache: FlyableGraphCache | None = None,
     closed_out: NDArray[np.bool_] | None = None,
+    legs: NDArray[np.integer[Any]] | None = None,
 ) -> FloatArray:
     """The ``flyable`` estimate [s] (module docstring) in the current frozen at ``t`` [s].
+
+    ``legs`` (``(k, 2)`` position indices ``i, j``), when given, asks for those legs alone:
+    the result is then ``(k,)``, the same numbers as the matrix's entries ``[i, j]``, and
+    ``closed_out`` (when given) ``(k,)`` too.  Each search then stops once the legs from its
+    position are settled (a route review needs each station's next one only).
 
     ``speed`` is the through-water speed [m/s]; ``limits`` (``VehicleLimits``)
     gives the surge cap, the body frame and ``sway_max`` [m/s] (None: no
@@ -529,11 +535,14 @@ def flyable_times(
     cruise = cruise_speed(speed, limits)
     if closed_out is not None:
         closed_out[...] = False
+    pick = None if legs is None else np.asarray(legs, dtype=np.int64).reshape(-1, 2)
     if n < 2:
-        return land_times(p, cruise, land)
+        out0 = land_times(p, cruise, land)
+        return out0 if pick is None else out0[pick[:, 0], pick[:, 1]]
     # The same query in the same frozen current (a leg's repeated look at its way on to the
     # goal) gets the same answer: the positions are compared exactly.
-    key = (p.tobytes(), p.shape, float(t), float(speed), repr(limits), float(resolution))
+    key = (p.tobytes(), p.shape, float(t), float(speed), repr(limits), float(resolution),
+           None if pick is None else pick.tobytes())
     if cache is not None:
         hit = cache.answer(key, land, current)
         if hit is not None:
@@ -559,24 +568,37 @@ def flyable_times(
     # The grid's CSR part (built once per timed grid) is searched as it is, the stations'
     # edges beside it: every one of these touches a station, so none repeats a grid edge
     # (a sparse matrix of all the edges would have summed the two).
-    reach = _search(grid, _extra_csr(rows, cols, w, 2 * n_all + n), depart,
-                    np.concatenate([2 * stations, 2 * stations + 1]))
-    flow = np.minimum(reach[:, :n], reach[:, n:])
+    extra_csr = _extra_csr(rows, cols, w, 2 * n_all + n)
+    if pick is None:
+        reach = _search(grid, extra_csr, depart, np.concatenate([2 * stations, 2 * stations + 1]))
+        flow = np.minimum(reach[:, :n], reach[:, n:])
+        src, dst = np.arange(n)[:, None], np.arange(n)[None, :]
+    else:
+        flow = np.empty(len(pick))
+        for i in np.unique(pick[:, 0]):
+            mine = np.flatnonzero(pick[:, 0] == i)
+            ends = stations[pick[mine, 1]]
+            reach = _search(grid, extra_csr, depart[i:i + 1], np.concatenate([2 * ends, 2 * ends + 1]))
+            flow[mine] = np.minimum(reach[0, : mine.size], reach[0, mine.size:])
+        src, dst = pick[:, 0], pick[:, 1]
     # The depth change is combined as the ``land`` estimate combines it: scale by the ratio
     # of the 3-D to the horizontal still-water time.
-    horizontal = np.maximum(np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1]), 1e-9)
-    depth = np.sqrt(1.0 + ((p[:, None, 2] - p[None, :, 2]) / horizontal) ** 2)
+    horizontal = np.maximum(np.hypot(p[src, 0] - p[dst, 0], p[src, 1] - p[dst, 1]), 1e-9)
+    depth = np.sqrt(1.0 + ((p[src, 2] - p[dst, 2]) / horizontal) ** 2)
     out = flow * depth
-    np.fill_diagonal(out, 0.0)
+    if pick is None:
+        np.fill_diagonal(out, 0.0)
+    else:
+        out[src == dst] = 0.0
     closed = ~np.isfinite(out)
-    by_current = np.zeros((n, n), dtype=bool)
+    by_current = np.zeros(out.shape, dtype=bool)
     if closed.any():
         # The water distances cost a search per new point: only where a pair has no route.
-        land_estimate = land_times(p, cruise, land)
+        land_estimate = land_times(p, cruise, land)[src, dst]
         # A pair the coarse graph cannot join even in still water lies beyond a channel
         # narrower than its spacing (the land estimate searches finer graphs there): the
         # current is not what closes it, so it keeps the land estimate unpenalised.
-        joined = _joined(land, resolution, len(coords), a, b, stations)
+        joined = _joined(land, resolution, len(coords), a, b, stations)[src, dst]
         out[closed] = np.where(joined[closed], land_estimate[closed] * UNHOLDABLE_FACTOR, land_estimate[closed])
         by_current = closed & joined
     if closed_out is not None:

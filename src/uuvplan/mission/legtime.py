@@ -144,3 +144,21 @@ class LegTimeModel:
         )
         return corrected(travel, self.factor if factor is None else factor, goal_index,
                          self.goal_ratio if goal_ratio is None else goal_ratio)
+
+    def leg_times(
+        self, positions: FloatArray, snap: Any, t: float, legs: NDArray[np.integer[Any]],
+        factor: float | None = None, goal_index: int | None = None, goal_ratio: float | None = None,
+    ) -> FloatArray:
+        """The entries ``[i, j]`` of :meth:`matrix` for the ``legs`` ``(k, 2)`` (position
+        indices), ``(k,)`` [s], the same numbers; the ``flyable`` model searches only for them."""
+        pick = np.asarray(legs, dtype=np.int64).reshape(-1, 2)
+        travel = leg_time_matrix(
+            self.method, positions, self.speed, land=snap.land, current=snap.current, t=t, limits=self.limits,
+            cache=self._flow_cache, legs=pick,
+        )
+        out = travel * (self.factor if factor is None else factor)
+        ratio = self.goal_ratio if goal_ratio is None else goal_ratio
+        if goal_index is not None and ratio > 1.0:
+            into = pick[:, 1] == goal_index
+            out[into] *= ratio
+        return out

@@ -646,11 +646,12 @@ class Mission:
         positions = np.vstack([np.asarray(snap.positions, dtype=float), st.position[None, :]])
         idx = np.asarray(route)
         # Same leg-time correction as the plan, so only the drift itself is compared.
-        travel = self.leg_times.matrix(positions[idx], snap, st.t, plan.factor, goal_index=len(idx) - 1,
-                                       goal_ratio=plan.goal_ratio)
+        steps = np.column_stack([np.arange(len(idx) - 1), np.arange(1, len(idx))])
+        travel = self.leg_times.leg_times(positions[idx], snap, st.t, steps, plan.factor, goal_index=len(idx) - 1,
+                                          goal_ratio=plan.goal_ratio)
         done = set(st.visited) | st.missed | set(plan.remaining)
         review = RouteReview(
-            route_time=float(sum(travel[i, i + 1] for i in range(len(route) - 1))),
+            route_time=float(sum(travel[i] for i in range(len(route) - 1))),
             planned_time=float(sum(plan.expected)),
             remaining_time=st.remaining_time,
             reserve=self.reserve,
@@ -673,7 +674,7 @@ class Mission:
         snap = self.world.snapshot(st.t, st.position)
         goal_xyz = np.asarray(snap.positions, dtype=float)[self.goal]
         pair = np.vstack([st.position, goal_xyz])
-        estimate = float(self.leg_times.matrix(pair, snap, st.t, goal_ratio=1.0)[0, 1])
+        estimate = float(self.leg_times.leg_times(pair, snap, st.t, _FIRST_TO_SECOND, goal_ratio=1.0)[0])
         if not home_check_due(st.remaining_time, estimate, self.options.home_check_factor):
             return
         home = self.inner.way_home(st, snap, goal_xyz, self.execution.flight.entry)
@@ -709,6 +710,10 @@ class Mission:
             "start": self.start,
             "goal": self.goal,
         }
+
+
+#: The one leg of a two-point query: from the first point to the second.
+_FIRST_TO_SECOND = np.array([[0, 1]])
 
 
 def _better_way(a: PathResult, b: PathResult) -> bool:

@@ -206,7 +206,7 @@ class LegWatch:
             # a new point at every check) cannot have moved this far since it was made
             return False
         positions = np.asarray(snap.positions, dtype=float)[[self.target, self.goal]]
-        onward = float(self.leg_times.matrix(positions, snap, st.t, goal_index=1)[0, 1])
+        onward = float(self.leg_times.leg_times(positions, snap, st.t, np.array([[0, 1]]), goal_index=1)[0])
         self._onward = onward
         return goal_in_danger(rest, onward, st.remaining_time, self.reserve)
 

@@ -54,7 +54,7 @@ from numpy.typing import NDArray
 
 from uuvplan.errors import UuvplanError
 from uuvplan.optim.de import DEParams, DifferentialEvolution, minimize
-from uuvplan.route.decode import decode_population, encode_route
+from uuvplan.route.decode import decode_costs, decode_population, encode_route
 from uuvplan.route.ils import _ils
 from uuvplan.route.local_search import GRANULAR_MIN, improve_routes, neighbour_lists
 from uuvplan.route.problem import RouteProblem, RouteResult
@@ -280,9 +280,10 @@ def _run(problem: RouteProblem, rng: np.random.Generator, params: DEParams,
         return s
     m = s.cand.shape[0]
 
+    terms = problem.cost_terms()
+
     def cost(keys: NDArray[np.float64]) -> NDArray[np.float64]:
-        _, _, times, vals = decode_population(keys, s.cand, s.tt, s.base, problem.budget, s.values)
-        return problem.cost_of(vals, times)
+        return decode_costs(keys, s.cand, s.tt, s.base, problem.budget, s.values, terms)
 
     init, x0 = _initial(s, warm_start, params.pop_size, rng)
     res = minimize(cost, np.zeros(m), np.ones(m), params, rng, init_population=init, x0=x0)
@@ -474,9 +475,8 @@ class MemeticSearch:
 
     def _cost(self, keys: NDArray[np.float64]) -> NDArray[np.float64]:
         s = self.setup
-        _, _, times, vals = decode_population(keys, s.cand, s.tt, s.base, self.problem.budget,
-                                              s.values)
-        return self.problem.cost_of(vals, times)
+        return decode_costs(keys, s.cand, s.tt, s.base, self.problem.budget, s.values,
+                            self.problem.cost_terms())
 
     def _improve(self, keys: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64],
                                                            NDArray[np.float64]]:

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["decode_keys", "decode_population", "encode_route"]
+__all__ = ["decode_costs", "decode_keys", "decode_population", "encode_route"]
 
 
 @njit(cache=True)
@@ -70,6 +70,44 @@ def _decode_pop(keys, cand, tt, base, budget, values, routes, lengths, times, va
         lengths[i] = ln
         times[i] = t
         vals[i] = v
+
+
+@njit(cache=True)
+def _decode_costs(keys, cand, tt, base, budget, values, terms, scratch, costs):  # pragma: no cover
+    rho_max, floor, w, tm, big = terms[0], terms[1], terms[2], terms[3], terms[4]
+    for i in range(keys.shape[0]):
+        _, t, v = _decode_one(keys[i], cand, tt, base, budget, values, scratch)
+        # RouteProblem.cost_of, term for term
+        c = rho_max / max(v, floor) + w * t / tm
+        if t > budget:
+            c = c + big * (1.0 + max(0.0, t / tm - 1.0))
+        costs[i] = c
+
+
+def decode_costs(
+    keys: NDArray[np.float64],
+    cand: NDArray[np.int64],
+    travel_time: NDArray[np.float64],
+    base: NDArray[np.int64],
+    budget: float,
+    values: NDArray[np.float64],
+    terms: tuple[float, float, float, float, float],
+) -> NDArray[np.float64]:
+    """The route cost ``C_R`` ``(pop,)`` of a population of key vectors: decoded as
+    :func:`decode_population` decodes them, costed as
+    :meth:`RouteProblem.cost_of <uuvplan.route.problem.RouteProblem.cost_of>` costs the
+    values and times (``terms``: :meth:`RouteProblem.cost_terms
+    <uuvplan.route.problem.RouteProblem.cost_terms>`), the same numbers in one compiled call
+    without the routes.  The arrays must be contiguous, of the types
+    :func:`decode_population` converts them to."""
+    keys = np.ascontiguousarray(keys, dtype=np.float64)
+    if keys.ndim == 1:
+        keys = keys[None, :]
+    costs = np.empty(keys.shape[0])
+    scratch = np.empty(base.shape[0] + cand.shape[0], dtype=np.int64)
+    _decode_costs(keys, cand, travel_time, base, float(budget), values, np.asarray(terms, dtype=np.float64),
+                  scratch, costs)
+    return costs
 
 
 def decode_population(

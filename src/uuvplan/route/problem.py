@@ -36,6 +36,7 @@ depot's score counts; in the paper's missions the start is normally visited).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -195,6 +196,11 @@ class RouteProblem:
         return float(sum(v[i] for i in idx))
 
     def _cost_constants(self) -> tuple[float, float, float]:
+        return self._cost_terms
+
+    @functools.cached_property
+    def _cost_terms(self) -> tuple[float, float, float]:
+        # Once per problem (it is immutable): the route planners ask for every population.
         v = self.effective_values
         pos = v[v > 0]
         rho_max = self.max_value
@@ -204,6 +210,13 @@ class RouteProblem:
         return rho_max, 0.5 * rho_min, 0.5 * rho_min / rho_max
 
     # ------------------------------------------------------------------ evaluation
+
+    def cost_terms(self) -> tuple[float, float, float, float, float]:
+        """The constants of ``C_R`` (module docstring) as :func:`uuvplan.route.decode.decode_costs`
+        reads them: ``(rho_max, rho_min / 2, w, T_M, P)``, ``T_M`` 1 s for a zero budget."""
+        rho_max, floor, w = self._cost_constants()
+        tm = self.budget if self.budget > 0 else 1.0
+        return rho_max, floor, w, tm, rho_max / floor + 1.0 + w * 10.0
 
     def route_time(self, route: Sequence[int]) -> float:
         """Sum of leg times ``T_R`` [s] along ``route`` (eq. 9/16)."""
@@ -219,12 +232,10 @@ class RouteProblem:
 
     def cost_of(self, value: ArrayLike, time: ArrayLike) -> FloatArray:
         """``C_R`` (see the module docstring) for route values and times, vectorised."""
-        rho_max, floor, w = self._cost_constants()
+        rho_max, floor, w, tm, big = self.cost_terms()
         value = np.asarray(value, dtype=float)
         time = np.asarray(time, dtype=float)
-        tm = self.budget if self.budget > 0 else 1.0
         c = rho_max / np.maximum(value, floor) + w * time / tm
-        big = rho_max / floor + 1.0 + w * 10.0
         over = time > self.budget
         return np.where(over, c + big * (1.0 + np.maximum(0.0, time / tm - 1.0)), c)
 
