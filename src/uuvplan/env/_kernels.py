@@ -196,7 +196,14 @@ def circles_clearance(x: FloatArray, y: FloatArray, cx: FloatArray, cy: FloatArr
     for i in range(x.size):
         best = math.inf
         for j in range(cx.size):
-            d = math.hypot(x[i] - cx[j], y[i] - cy[j]) - r[j]
+            dx = x[i] - cx[j]
+            dy = y[i] - cy[j]
+            # hypot(dx, dy) >= max(|dx|, |dy|) and rounding is monotone: a circle whose axis
+            # distance alone reaches the best so far cannot lower it (the same minimum, exactly;
+            # NaN fails the test and is computed).
+            if abs(dx) - r[j] >= best or abs(dy) - r[j] >= best:
+                continue
+            d = math.hypot(dx, dy) - r[j]
             if d != d:
                 best = d
                 break
