@@ -153,3 +153,33 @@ def test_a_charted_no_go_zone_ahead_leaves_no_room_to_turn_like_a_shore():
                         .distance(disc) for s in (1.0, -1.0))
             assert (exact <= 0.0) == blocked
             assert (float(exit_penalty(problem, _arrival(goal, heading))) > 0.0) == blocked
+
+
+def test_the_compiled_exit_penalty_of_a_population_is_the_numpy_formula_bit_for_bit(land) -> None:
+    # Arrivals all over the shore, the cove and the area's edges, from every direction, some
+    # with a repeated last sample or a NaN (no direction: no requirement); the same numbers as
+    # the numpy formula on each path alone (a 2-D path takes the numpy branch).
+    from uuvplan.env.obstacles import StaticCircles
+
+    rng = np.random.default_rng(4)
+    ends = np.column_stack([rng.uniform(-50.0, 2050.0, 400), rng.uniform(300.0, 2050.0, 400)])
+    ends[:40] = [1300.0, 800.0]
+    ends[40:80, 0] = rng.uniform(1990.0, 2000.0, 40)
+    heads = rng.uniform(0.0, 2.0 * np.pi, 400)
+    pts = np.zeros((400, 6, 3))
+    back = np.linspace(-100.0, 0.0, 6)
+    pts[..., 0] = ends[:, :1] + back * np.cos(heads)[:, None]
+    pts[..., 1] = ends[:, 1:] + back * np.sin(heads)[:, None]
+    pts[80:90, -2] = pts[80:90, -1]
+    pts[90:95, -1, 0] = np.nan
+    circles = StaticCircles(np.array([600.0, 1500.0]), np.array([1200.0, 1700.0]), np.array([30.0, 80.0]))
+    for obstacles in (None, circles):
+        problem = _problem(land, (700.0, SHORE_Y + 10.0), 25.0)
+        if obstacles is not None:
+            problem = LegProblem(start=problem.start, goal=problem.goal, land=land, exit_radius=25.0,
+                                 obstacles=obstacles)
+        assert exit_binds(problem)
+        fast = exit_penalty(problem, pts)
+        plain = np.array([exit_penalty(problem, p) for p in pts])
+        assert fast.tobytes() == plain.tobytes()
+        assert (fast[80:95] == 0.0).all() and 0.0 < fast.max() <= 1.0 and (fast > 0.0).sum() > 40

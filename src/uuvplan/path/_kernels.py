@@ -695,3 +695,60 @@ def spline_samples(x: FloatArray, start: FloatArray, e_along: FloatArray, e_cros
             out[p, i, 0] = ax + fixed[i, 0]
             out[p, i, 1] = ay + fixed[i, 1]
             out[p, i, 2] = az + fixed[i, 2]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _nan_min(a: float, b: float) -> float:
+    """``np.minimum(a, b)``: NaN when either is NaN, else the smaller (the first of equals)."""
+    if a != a or b != b:
+        return math.nan
+    return a if a <= b else b
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _exit_clearance_at(x: float, y: float, area: FloatArray, has_land: bool, origin: FloatArray, cell: FloatArray,
+                       dist: FloatArray, cx: FloatArray, cy: FloatArray, cr: FloatArray) -> float:
+    """:func:`uuvplan.path.cost.exit_clearance` at one point, the same operations."""
+    edge = _nan_min(_nan_min(x - area[0], area[2] - x), _nan_min(y - area[1], area[3] - y))
+    if has_land:
+        ny, nx = dist.shape
+        col = math.floor((x - origin[0]) / cell[0])
+        row = math.floor((y - origin[1]) / cell[1])
+        d = -1.0
+        if col >= 0 and col < nx and row >= 0 and row < ny:
+            d = dist[int(row), int(col)]
+        d = _nan_min(d, edge)
+    else:
+        d = edge
+    for j in range(cx.size):
+        d = _nan_min(d, math.hypot(x - cx[j], y - cy[j]) - cr[j])
+    return d
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def exit_penalty_kernel(pts: FloatArray, r: float, area: FloatArray, has_land: bool, origin: FloatArray,
+                        cell: FloatArray, dist: FloatArray, cx: FloatArray, cy: FloatArray, cr: FloatArray,
+                        out: FloatArray) -> None:
+    """:func:`uuvplan.path.cost.exit_penalty` of paths ``pts (P, n, 3)`` (``n >= 2``) into
+    ``out (P,)``: the same operations on each path's last segment, bit for bit (the same C
+    ``hypot``; NaN where numpy gives NaN)."""
+    n = pts.shape[1]
+    for p in range(pts.shape[0]):
+        ex = pts[p, n - 1, 0]
+        ey = pts[p, n - 1, 1]
+        d0 = ex - pts[p, n - 2, 0]
+        d1 = ey - pts[p, n - 2, 1]
+        length = math.hypot(d0, d1)
+        if not length > 1e-9:
+            out[p] = 0.0
+            continue
+        ux = d0 / length
+        uy = d1 / length
+        left = _exit_clearance_at(ex - r * uy, ey + r * ux, area, has_land, origin, cell, dist, cx, cy, cr)
+        right = _exit_clearance_at(ex + r * uy, ey - r * ux, area, has_land, origin, cell, dist, cx, cy, cr)
+        v = (r - (math.nan if (left != left or right != right) else max(left, right))) / r
+        if v < 0.0:
+            v = 0.0
+        elif v > 1.0:
+            v = 1.0
+        out[p] = v

@@ -67,7 +67,13 @@ from numpy.typing import NDArray
 
 from uuvplan.env.landmask import LandMask
 
-from ._kernels import LIMIT_TOL, clearance_kernel, penalty_kernel, population_cost
+from ._kernels import (
+    LIMIT_TOL,
+    clearance_kernel,
+    exit_penalty_kernel,
+    penalty_kernel,
+    population_cost,
+)
 from .bspline import LegSpline
 from .fastmotion import FastMotion, supports
 from .kinematics import Motion, climb_limited, frame_of, segment_motion, turn_durations, turn_rates
@@ -294,6 +300,28 @@ def exit_clearance(problem: LegProblem, x: FloatArray, y: FloatArray) -> FloatAr
     return d
 
 
+#: The exit kernel's tables per leg problem (the problems live as long as their leg's plans).
+_EXIT_TABLES: weakref.WeakKeyDictionary[Any, tuple[Any, ...]] = weakref.WeakKeyDictionary()
+
+
+def _exit_tables(problem: LegProblem) -> tuple[Any, ...]:
+    """What :func:`~uuvplan.path._kernels.exit_penalty_kernel` reads of ``problem``: the
+    area, the land mask's cells and distance table, the static circles."""
+    hit = _EXIT_TABLES.get(problem)
+    if hit is None:
+        area = np.array(problem.area(), dtype=float)
+        land = problem.land
+        if land is None:
+            has_land, origin, cell, dist = False, np.zeros(2), np.ones(2), np.zeros((1, 1))
+        else:
+            xmin, ymin, _, _ = land.bounds
+            has_land, origin = True, np.array([xmin, ymin], dtype=float)
+            cell, dist = np.asarray(land._cell, dtype=float), land_distance_table(land)
+        cx, cy, cr = (np.ascontiguousarray(a, dtype=float) for a in static_circles(problem.obstacles))
+        hit = _EXIT_TABLES[problem] = (area, has_land, origin, cell, dist, cx, cy, cr)
+    return hit
+
+
 def exit_penalty(problem: LegProblem, points: FloatArray) -> FloatArray:
     """The ``exit`` measure (module docs) of polylines ``points (..., n, 3)``; shape ``(...)``."""
     pts = np.asarray(points, dtype=float)
@@ -301,6 +329,12 @@ def exit_penalty(problem: LegProblem, points: FloatArray) -> FloatArray:
     if pts.shape[-2] < 2 or not exit_binds(problem):
         return np.zeros(lead)
     r = float(problem.exit_radius)  # type: ignore[arg-type]
+    if pts.ndim == 3 and r > 0.0:
+        # A population: the compiled kernel, the same operations (the DE's every cost call).
+        out = np.empty(lead)
+        tables = _exit_tables(problem)
+        exit_penalty_kernel(np.ascontiguousarray(pts), r, *tables, out)  # type: ignore[call-arg]
+        return out
     end = pts[..., -1, :2]
     d = end - pts[..., -2, :2]
     length = np.hypot(d[..., 0], d[..., 1])
@@ -493,6 +527,7 @@ class PathCost:
     _obstacles: ObstacleTable | None = field(default=None, init=False, repr=False)
     _consts: _KernelConstants | None = field(default=None, init=False, repr=False)
     _weights: FloatArray = field(default_factory=lambda: np.zeros(10), init=False, repr=False)
+    _t_ref_of: tuple[LegProblem, float] | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self._obstacle_rate = obstacle_rate(self.problem, 4.0 * self.t_ref)
@@ -509,7 +544,11 @@ class PathCost:
     @property
     def t_ref(self) -> float:
         """Still-water straight-line time ``D / V`` [s] (scale of the penalties)."""
-        return max(self.problem.distance / self.problem.speed, 1.0)
+        # Kept per problem: every population's cost reads it, and D is a norm.
+        key = self._t_ref_of
+        if key is None or key[0] is not self.problem:
+            key = self._t_ref_of = (self.problem, max(self.problem.distance / self.problem.speed, 1.0))
+        return key[1]
 
     def evaluate(self, x: FloatArray) -> Evaluation:
         """Full evaluation (time, penalties, motion) of decision vectors ``(..., dim)``."""
