@@ -67,3 +67,56 @@ def test_a_departure_locked_in_the_downstream_cone_cannot_turn_upstream():
     with pytest.raises(InfeasibleProblemError):
         heading_lattice_path(_leg(goal, entry_heading=0.0))
     assert flyable(heading_lattice_path(_leg(goal)))
+
+
+def _heap_dijkstra(dst, weight, allowed, start_w, start, goal, arrive_ok):
+    """The search as a heap of ``(time, state)`` pairs with lazy deletion (heapq): the
+    reference order the compiled search must settle the states in."""
+    import heapq
+
+    n, k = weight.shape
+    dist = np.full(n * k, np.inf)
+    pred = np.full(n * k, -1, dtype=np.int64)
+    done = np.zeros(n * k, dtype=bool)
+    heap = []
+    for b in range(k):
+        m = dst[start, b]
+        if m >= 0 and np.isfinite(start_w[b]) and start_w[b] < dist[m * k + b]:
+            dist[m * k + b] = start_w[b]
+            heapq.heappush(heap, (start_w[b], m * k + b))
+    while heap:
+        d, s = heapq.heappop(heap)
+        if done[s]:
+            continue
+        done[s] = True
+        node, a = divmod(s, k)
+        if node == goal and arrive_ok[a]:
+            return s, pred
+        for b in range(k):
+            m, w = dst[node, b], weight[node, b]
+            if allowed[node, a, b] and m >= 0 and np.isfinite(w) and d + w < dist[m * k + b]:
+                dist[m * k + b] = d + w
+                pred[m * k + b] = s
+                heapq.heappush(heap, (d + w, m * k + b))
+    return -1, pred
+
+
+def test_the_compiled_search_settles_states_as_a_heap_of_time_state_pairs():
+    # Small integer weights make many ties: the goal state and every predecessor must be the
+    # reference's, tie-breaking included.
+    from uuvplan.path.heading_lattice import _dijkstra
+
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        n, k = int(rng.integers(5, 60)), int(rng.integers(2, 9))
+        dst = np.where(rng.random((n, k)) < 0.85, rng.integers(0, n, (n, k)), -1).astype(np.int64)
+        weight = rng.integers(1, 4, (n, k)).astype(float)
+        weight[rng.random((n, k)) < 0.1] = np.inf
+        allowed = rng.random((n, k, k)) < 0.7
+        start_w = rng.integers(1, 4, k).astype(float)
+        arrive_ok = rng.random(k) < 0.6
+        goal = int(rng.integers(0, n))
+        got = _dijkstra(dst, weight, allowed, start_w, 0, goal, arrive_ok)
+        ref = _heap_dijkstra(dst, weight, allowed, start_w, 0, goal, arrive_ok)
+        assert int(got[0]) == ref[0]
+        assert np.array_equal(got[1], ref[1])

@@ -183,3 +183,36 @@ def test_turn_rate_is_one_definition_with_the_junction():
     with_entry = kinematic_series(m, e)
     assert abs(math.degrees(with_entry["yaw_rate"][0])) == pytest.approx(180 * 2.7 / 10, rel=1e-9)
     assert np.allclose(turn_rates(m.heading, m.dt, e.heading, e.segment_time), with_entry["yaw_rate"])
+
+
+@pytest.mark.parametrize("frame", ["track", "crab"])
+@pytest.mark.parametrize("capped", [True, False])
+def test_the_lean_track_motion_is_body_motion_bit_for_bit(frame: str, capped: bool) -> None:
+    # Ground speed, surge, sway and holdability without the angles: the searches' lean kernels
+    # (the lattices' edges, the flyable estimate's grid, the heading lattice's headings).
+    from uuvplan.path._kernels import heading_mask_kernel
+    from uuvplan.path.kinematics import body_motion, frame_of, track_motion
+
+    rng = np.random.default_rng(7)
+    n = 5000
+    tangent = rng.normal(size=(n, 3))
+    tangent[: n // 2, 2] = 0.0
+    tangent /= np.linalg.norm(tangent, axis=1)[:, None]
+    tangent[:10, :2] = 0.0  # vertical tracks
+    tangent[:10, 2] = 1.0
+    cu, cv = rng.normal(0.0, 1.2, n), rng.normal(0.0, 1.2, n)
+    limits = VehicleLimits(surge_max=1.8 if capped else 50.0, sway_max=0.5, body_frame=frame)
+    g, _, surge, sway, _, _, _, held = body_motion(tangent, cu, cv, 2.0, limits)
+    g2, surge2, sway2, held2 = track_motion(tangent, cu, cv, 2.0, limits)
+    for a, b in ((g, g2), (surge, surge2), (sway, sway2)):
+        assert a.tobytes() == b.tobytes()
+    assert np.array_equal(held, held2)
+    theta = np.arange(72) * (2.0 * np.pi / 72)
+    mask = np.empty((n, 72), dtype=bool)
+    cap, crab = frame_of(limits)
+    heading_mask_kernel(cu, cv, np.cos(theta), np.sin(theta), 2.0, cap, crab, 0.5, limits.surge_max + 1e-6, mask)
+    tan = np.zeros((n, 72, 3))
+    tan[..., 0], tan[..., 1] = np.cos(theta), np.sin(theta)
+    _, _, s3, w3, _, _, _, h3 = body_motion(tan, np.repeat(cu[:, None], 72, 1), np.repeat(cv[:, None], 72, 1), 2.0,
+                                            limits)
+    assert np.array_equal(mask, h3 & (np.abs(w3) <= 0.5) & (s3 <= limits.surge_max + 1e-6))

@@ -126,13 +126,13 @@ def _time_pieces(pieces: _Pieces, speed: float, current: CurrentField, t: float,
     """The edges of ``pieces`` the vehicle can fly in ``current`` frozen at ``t`` [s], timed [s]
     at the through-water ``speed`` [m/s] under ``limits``."""
     from uuvplan.path._kernels import SPEED_FLOOR_FRACTION
-    from uuvplan.path.kinematics import body_motion
+    from uuvplan.path.kinematics import track_motion
 
     edge = pieces.edge
     n_edges = pieces.src.size
     cu, cv = current.velocity(float(t), pieces.mid[:, 0], pieces.mid[:, 1])
     shape = (edge.size,)
-    ground, _, _, sway, _, _, _, held = body_motion(
+    ground, _, sway, held = track_motion(
         pieces.tangent, np.broadcast_to(np.asarray(cu, dtype=float), shape),
         np.broadcast_to(np.asarray(cv, dtype=float), shape), speed, limits)
     ok = held & (ground > SPEED_FLOOR_FRACTION * speed)

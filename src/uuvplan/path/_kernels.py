@@ -39,6 +39,62 @@ MIN_SEGMENT = 1e-6
 LIMIT_TOL = 1e-6
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _along_track(tx: float, ty: float, cu: float, cv: float, speed: float, surge_cap: float, crab: bool
+                 ) -> tuple[float, float, float, float, bool]:
+    """The first steps of :func:`body_velocity`: the current along the track ``cp`` and
+    across it squared ``c2`` [m/s, m^2/s^2], the water speed along it ``q`` and the ground
+    speed ``s`` [m/s], and whether the track can be held."""
+    cp = cu * tx + cv * ty
+    c2 = max(cu * cu + cv * cv - cp * cp, 0.0)
+    vmax = speed
+    if crab and surge_cap > 0.0:
+        vmax = min(speed, surge_cap)
+    disc = vmax * vmax - c2
+    q = math.sqrt(max(disc, 0.0))
+    if not crab and surge_cap > 0.0:
+        q = min(q, surge_cap)
+    s = cp + q
+    return cp, c2, q, s, disc > 0.0 and s > 0.0
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def track_speeds(tx: float, ty: float, cu: float, cv: float, speed: float, surge_cap: float, crab: bool
+                 ) -> tuple[float, float, float, bool]:
+    """What :func:`body_velocity` gives for ``(ground_speed, surge, sway, holdable)``, the same
+    numbers (the track's vertical part enters none of them), without the angles (two ``atan2``)."""
+    _, c2, q, s, holdable = _along_track(tx, ty, cu, cv, speed, surge_cap, crab)
+    if crab:
+        return s, math.sqrt(q * q + c2), 0.0, holdable
+    th = math.sqrt(tx * tx + ty * ty)
+    sway = (cu * ty - cv * tx) / th if th > 1e-12 else -cv
+    return s, q, sway, holdable
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def track_speeds_kernel(tx: FloatArray, ty: FloatArray, cu: FloatArray, cv: FloatArray, speed: float,
+                        surge_cap: float, crab: bool, out: FloatArray, ok: BoolArray) -> None:
+    """:func:`track_speeds` over arrays: ``out (3, n)`` ground speed, surge, sway [m/s]."""
+    for i in range(tx.size):
+        s, surge, sway, held = track_speeds(tx[i], ty[i], cu[i], cv[i], speed, surge_cap, crab)
+        out[0, i] = s
+        out[1, i] = surge
+        out[2, i] = sway
+        ok[i] = held
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def heading_mask_kernel(cu: FloatArray, cv: FloatArray, cos_h: FloatArray, sin_h: FloatArray, speed: float,
+                        surge_cap: float, crab: bool, sway_max: float, surge_limit: float, out: BoolArray) -> None:
+    """``out[i, b]``: heading ``b`` (unit track ``(cos_h[b], sin_h[b], 0)``) can be held at
+    point ``i`` in the current ``(cu[i], cv[i])`` with ``|sway| <= sway_max`` and
+    ``surge <= surge_limit`` (:func:`track_speeds`)."""
+    for i in range(cu.size):
+        for b in range(cos_h.size):
+            _, surge, sway, held = track_speeds(cos_h[b], sin_h[b], cu[i], cv[i], speed, surge_cap, crab)
+            out[i, b] = held and abs(sway) <= sway_max and surge <= surge_limit
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def body_velocity(tx: float, ty: float, tz: float, cu: float, cv: float, speed: float, surge_cap: float,
                   crab: bool) -> tuple[float, float, float, float, float, float, float, bool]:
@@ -61,17 +117,7 @@ def body_velocity(tx: float, ty: float, tz: float, cu: float, cv: float, speed: 
     -------
     ground_speed, water_speed, surge, sway, heave [m/s], heading, pitch [rad], holdable
     """
-    cp = cu * tx + cv * ty
-    c2 = max(cu * cu + cv * cv - cp * cp, 0.0)
-    vmax = speed
-    if crab and surge_cap > 0.0:
-        vmax = min(speed, surge_cap)
-    disc = vmax * vmax - c2
-    q = math.sqrt(max(disc, 0.0))
-    if not crab and surge_cap > 0.0:
-        q = min(q, surge_cap)
-    s = cp + q
-    holdable = disc > 0.0 and s > 0.0
+    cp, c2, q, s, holdable = _along_track(tx, ty, cu, cv, speed, surge_cap, crab)
     vw = math.sqrt(q * q + c2)
     th = math.sqrt(tx * tx + ty * ty)
     if crab:

@@ -195,7 +195,8 @@ def _edge_weights(
     """(weight, duration) of edges; weight = inf for removed edges."""
     pts = _edge_geometry(lat, src, dst, n_sub)
     if np.isscalar(t_dep):
-        m = segment_motion(pts, float(t_dep), problem.speed, problem.current, problem.limits)  # type: ignore[arg-type]
+        m = segment_motion(pts, float(t_dep), problem.speed, problem.current, problem.limits,  # type: ignore[arg-type]
+                           angles=False)
         times = m.times
     else:
         # Per-edge departure times: shift a march started at 0 (time enters via the current).
@@ -255,10 +256,12 @@ def _motion_from(problem: LegProblem, pts: FloatArray, t_dep: FloatArray):
     d = np.linalg.norm(np.diff(pts, axis=-2), axis=-1)
     cum = np.concatenate([np.zeros((*d.shape[:-1], 1)), np.cumsum(d, axis=-1)], axis=-1)
     guess = t_dep[:, None] + cum / problem.speed
-    m = segment_motion(pts, 0.0, problem.speed, problem.current, problem.limits, times=guess, n_pass=1)
+    m = segment_motion(pts, 0.0, problem.speed, problem.current, problem.limits, times=guess, n_pass=1,
+                       angles=False)
     for _ in range(2):
         guess = t_dep[:, None] + (m.times - m.times[:, :1])
-        m = segment_motion(pts, 0.0, problem.speed, problem.current, problem.limits, times=guess, n_pass=1)
+        m = segment_motion(pts, 0.0, problem.speed, problem.current, problem.limits, times=guess, n_pass=1,
+                           angles=False)
     m.times = t_dep[:, None] + (m.times - m.times[:, :1])
     return m
 

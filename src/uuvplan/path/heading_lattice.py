@@ -40,7 +40,6 @@ a station is left for want of a flyable path.
 
 from __future__ import annotations
 
-import heapq
 import logging
 import math
 import time
@@ -54,10 +53,11 @@ from numpy.typing import NDArray
 from uuvplan.env.obstacles import StaticCircles
 from uuvplan.errors import InfeasibleProblemError
 
+from ._kernels import heading_mask_kernel
 from .cost import exit_penalty
 from .evaluate import evaluate_path, resample
 from .graph_planner import GraphParams, _Lattice, _smoothed, neighbour_offsets
-from .kinematics import body_motion, segment_motion
+from .kinematics import frame_of, segment_motion
 from .problem import LegProblem
 from .result import PathResult
 
@@ -141,14 +141,17 @@ def _flyable_headings(problem: LegProblem, x: FloatArray, y: FloatArray, t: Floa
     assert problem.limits is not None
     theta = np.arange(HEADING_BINS) * (2.0 * math.pi / HEADING_BINS)
     cu, cv = problem.current.velocity(t, x, y)
-    cu = np.broadcast_to(np.asarray(cu, dtype=float)[:, None], (len(x), HEADING_BINS))
-    cv = np.broadcast_to(np.asarray(cv, dtype=float)[:, None], (len(x), HEADING_BINS))
-    tangent = np.zeros((len(x), HEADING_BINS, 3))
-    tangent[..., 0] = np.cos(theta)
-    tangent[..., 1] = np.sin(theta)
-    _, _, surge, sway, _, _, _, holdable = body_motion(tangent, cu, cv, problem.speed, problem.limits)
+    shape = (len(x),)
+    cu = np.ascontiguousarray(np.broadcast_to(np.asarray(cu, dtype=float), shape))
+    cv = np.ascontiguousarray(np.broadcast_to(np.asarray(cv, dtype=float), shape))
     lim = problem.limits
-    return holdable & (np.abs(sway) <= lim.sway_max) & (surge <= lim.surge_max + 1e-6)
+    cap, crab = frame_of(lim)
+    out = np.empty((len(x), HEADING_BINS), dtype=np.bool_)
+    # The motion model's holdability, sway and surge of every heading at every point in one
+    # compiled pass (the same numbers as body_motion over the (points, headings) arrays).
+    heading_mask_kernel(cu, cv, np.cos(theta), np.sin(theta), float(problem.speed), cap, crab,
+                        float(lim.sway_max), float(lim.surge_max) + 1e-6, out)
+    return out
 
 
 def _sweep_bins(a: float, b: float) -> NDArray[np.intp]:
@@ -173,7 +176,8 @@ def _edge_table(problem: LegProblem, lat: _Lattice, src: NDArray[np.intp], dst: 
     pts = p[:, None, :] + f[None, :, None] * (q - p)[:, None, :]
     length = np.linalg.norm(q[:, :2] - p[:, :2], axis=1)
     guess = t_dep[:, None] + f[None, :] * (length / max(problem.speed, 1e-9))[:, None]
-    m = segment_motion(pts, 0.0, problem.speed, problem.current, problem.limits, times=guess, n_pass=1)
+    m = segment_motion(pts, 0.0, problem.speed, problem.current, problem.limits, times=guess, n_pass=1,
+                       angles=False)
     lim = problem.limits
     bad = ~m.feasible.all(axis=-1)
     bad |= (np.abs(m.sway) > lim.sway_max).any(axis=-1) | (m.surge > lim.surge_max + 1e-9).any(axis=-1)
@@ -299,33 +303,81 @@ def _search(problem: LegProblem, lat: _Lattice, params: GraphParams) -> list[int
     return [int(lat.start)] + [s // k for s in reversed(states)]
 
 
+@numba.njit(cache=True, inline="always")
+def _before(dist: FloatArray, a: int, b: int) -> bool:
+    """State ``a`` is settled before ``b``: the smaller time, then the smaller index (the order
+    of a heap of ``(time, state)`` pairs)."""
+    return dist[a] < dist[b] or (dist[a] == dist[b] and a < b)
+
+
+@numba.njit(cache=True, inline="always")
+def _rise(dist: FloatArray, heap: NDArray[np.int64], where: NDArray[np.int64], count: int, t: int) -> int:
+    """Put state ``t`` (new, or with a lower time) in its place in the heap; returns the count."""
+    if where[t] == -1:
+        where[t] = count
+        heap[count] = t
+        count += 1
+    i = where[t]
+    while i > 0:
+        up = (i - 1) // 2
+        if not _before(dist, t, heap[up]):
+            break
+        heap[i] = heap[up]
+        where[heap[i]] = i
+        i = up
+    heap[i] = t
+    where[t] = i
+    return count
+
+
 @numba.njit(cache=True)
 def _dijkstra(dst: NDArray[np.int64], weight: FloatArray, allowed: NDArray[np.bool_], start_w: FloatArray,
               start: int, goal: int, arrive_ok: NDArray[np.bool_]) -> tuple[int | np.int64, NDArray[np.int64]]:
     """Label-setting search over (node, incoming direction); returns the settled goal state
-    (``node * K + direction``, -1 when none) and the predecessor of every state (-1: first edge)."""
+    (``node * K + direction``, -1 when none) and the predecessor of every state (-1: first edge).
+
+    States are settled in the order of their ``(time, state)`` pairs, ties to the smaller index
+    (as a heap of such pairs would settle them); the heap holds each reached state once
+    (``where[s]`` its place, -1 before it is reached, -2 once settled)."""
     n, k = weight.shape
-    dist = np.full(n * k, np.inf)
-    pred = np.full(n * k, -1, dtype=np.int64)
-    done = np.zeros(n * k, dtype=np.bool_)
-    heap = [(0.0, np.int64(0))]
-    heap.pop()
+    size = n * k
+    dist = np.full(size, np.inf)
+    pred = np.full(size, -1, dtype=np.int64)
+    where = np.full(size, -1, dtype=np.int64)
+    heap = np.empty(size, dtype=np.int64)
+    count = 0
     for b in range(k):
         m = dst[start, b]
         if m >= 0 and np.isfinite(start_w[b]):
-            s = m * k + b
-            if start_w[b] < dist[s]:
-                dist[s] = start_w[b]
-                heapq.heappush(heap, (start_w[b], np.int64(s)))
-    while len(heap) > 0:
-        d, s = heapq.heappop(heap)
-        if done[s]:
-            continue
-        done[s] = True
+            t = m * k + b
+            if start_w[b] < dist[t]:
+                dist[t] = start_w[b]
+                count = _rise(dist, heap, where, count, t)
+    while count > 0:
+        s = heap[0]
+        where[s] = -2
+        count -= 1
+        if count > 0:  # the last state sinks from the root
+            x = heap[count]
+            i = 0
+            while True:
+                c = 2 * i + 1
+                if c >= count:
+                    break
+                if c + 1 < count and _before(dist, heap[c + 1], heap[c]):
+                    c += 1
+                if not _before(dist, heap[c], x):
+                    break
+                heap[i] = heap[c]
+                where[heap[i]] = i
+                i = c
+            heap[i] = x
+            where[x] = i
         node = s // k
         a = s % k
         if node == goal and arrive_ok[a]:
             return s, pred
+        d = dist[s]
         for b in range(k):
             if not allowed[node, a, b]:
                 continue
@@ -335,8 +387,8 @@ def _dijkstra(dst: NDArray[np.int64], weight: FloatArray, allowed: NDArray[np.bo
                 continue
             t = m * k + b
             nd = d + w
-            if nd < dist[t]:
+            if where[t] != -2 and nd < dist[t]:
                 dist[t] = nd
                 pred[t] = s
-                heapq.heappush(heap, (nd, np.int64(t)))
+                count = _rise(dist, heap, where, count, t)
     return -1, pred

@@ -103,6 +103,7 @@ from ._kernels import (
     body_kernel,
     body_velocity,
     climb_profile_kernel,
+    track_speeds_kernel,
     turn_rate,
     wrap_angle,
 )
@@ -126,6 +127,7 @@ __all__ = [
     "kinematic_series",
     "pass_times",
     "segment_motion",
+    "track_motion",
     "traverse",
     "turn_durations",
     "turn_rate",
@@ -232,6 +234,23 @@ def body_motion(
     return g, w, surge, sway, heave, heading, pitch, holdable
 
 
+def track_motion(
+    tangent: FloatArray, cu: FloatArray, cv: FloatArray, speed: float, limits: VehicleLimits | None
+) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray]:
+    """``(ground_speed, surge, sway, holdable)`` of :func:`body_motion`, the same numbers, for
+    the searches that read nothing else (the lattices, the ``flyable`` estimate's grid): no
+    heading, pitch or heave, each of which costs an ``atan2`` or a row of the output."""
+    shape = np.shape(cu)
+    tx, ty, cu_f, cv_f = (np.ascontiguousarray(np.broadcast_to(a, shape), dtype=float).ravel()
+                          for a in (tangent[..., 0], tangent[..., 1], cu, cv))
+    out = np.empty((3, tx.size))
+    ok = np.empty(tx.size, dtype=np.bool_)
+    cap, crab = frame_of(limits)
+    track_speeds_kernel(tx, ty, cu_f, cv_f, float(speed), cap, crab, out, ok)
+    g, surge, sway = (out[j].reshape(shape) for j in range(3))
+    return g, surge, sway, ok.reshape(shape)
+
+
 def turn_rates(
     angle: FloatArray, dt: FloatArray, entry_angle: float | None = None, entry_dt: float = 0.0
 ) -> FloatArray:
@@ -280,6 +299,7 @@ def segment_motion(
     n_pass: int | None = None,
     times: ArrayLike | None = None,
     tol: float | None = None,
+    angles: bool = True,
 ) -> Motion:
     """Integrate the motion model along polylines (module docs).
 
@@ -303,6 +323,10 @@ def segment_motion(
     tol : float or None
         Iterate until the sample times change by less than ``tol`` seconds
         (at most 30 passes); overrides ``n_pass`` for time-varying fields.
+    angles : bool
+        False: the water speed, heave, heading and pitch are left NaN (the lattice
+        searches read only the times, speeds, sway and holdability; the rest are the
+        same numbers either way).
 
     Returns
     -------
@@ -338,7 +362,11 @@ def segment_motion(
     for _ in range(passes):
         tm = 0.5 * (t[..., :-1] + t[..., 1:])
         cu, cv = current.velocity(tm, mid[..., 0], mid[..., 1])
-        s, vw, surge, sway, heave, heading, pitch, held = body_motion(tan, cu, cv, speed, limits)
+        if angles:
+            s, vw, surge, sway, heave, heading, pitch, held = body_motion(tan, cu, cv, speed, limits)
+        else:
+            s, surge, sway, held = track_motion(tan, cu, cv, speed, limits)
+            vw = heave = heading = pitch = np.full(np.shape(s), np.nan)
         feasible = held.astype(bool)
         dt = ds / np.maximum(s, floor)
         t_new = t0 + np.concatenate([np.zeros((*ds.shape[:-1], 1)), np.cumsum(dt, axis=-1)], axis=-1)
