@@ -23,6 +23,14 @@ columns of one run of this script only.
 
     .venv/bin/python benchmarks/speed_targets.py --src /tmp/base/src --rounds 2
     .venv/bin/python benchmarks/speed_targets.py --mc-runs 0 --strong-seeds 0     # quick: default and command
+
+``--side-by-side N`` also flies the first ``N`` Monte Carlo runs of both checkouts at the same
+time, one worker each, and compares them run by run (each run's wall time, after / before, and
+whether the records are the same): on a host whose speed drifts between two sequential runs
+this is the fair comparison of a change that leaves the missions as they were.
+
+    .venv/bin/python benchmarks/speed_targets.py --src /tmp/base/src --seeds 0 --command-runs 0 \
+        --mc-runs 0 --strong-seeds 0 --side-by-side 40
 """
 
 from __future__ import annotations
@@ -99,6 +107,42 @@ def _montecarlo(src: str | None, runs: int, workers: int) -> tuple[float, dict[i
     return wall, records
 
 
+def _side_by_side(src: str, runs: int) -> dict[str, dict[int, dict]]:
+    """The first ``runs`` Monte Carlo runs of both checkouts at the same time, one worker each:
+    each version has one core of the same machine at the same minutes (a host whose speed
+    drifts by tens of per cent between two sequential runs hits both alike)."""
+    with tempfile.TemporaryDirectory(prefix="uuvplan-speed-") as tmp:
+        procs = {}
+        for name, path in (("before", src), ("after", None)):
+            out = Path(tmp) / name
+            procs[name] = (out, subprocess.Popen(
+                [sys.executable, "-m", "uuvplan", "experiment", "montecarlo", "--n", str(runs), "--stations",
+                 "20-50", "--seed", "1", "--workers", "1", "--out", str(out), "--quiet"],
+                env=_env(path), cwd=HERE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE))
+        records: dict[str, dict[int, dict]] = {}
+        for name, (out, proc) in procs.items():
+            _, err = proc.communicate()
+            if proc.returncode:
+                raise RuntimeError(f"the {name} Monte Carlo failed: {err.decode()[-500:]}")
+            records[name] = {int(row["index"]): row for row in map(json.loads, (out / "runs.jsonl").read_text().splitlines())}
+    return records
+
+
+def _side_by_side_report(records: dict[str, dict[int, dict]]) -> None:
+    old, new = records["before"], records["after"]
+    keys = sorted(set(old) & set(new))
+    timing = ("wall_time", "cpu_time")
+    same = all({k: v for k, v in (old[i].get("result") or {}).items() if k not in timing}
+               == {k: v for k, v in (new[i].get("result") or {}).items() if k not in timing} for i in keys)
+    for name, rec in records.items():
+        print(f"side by side {name}: {len(keys)} runs, the runs' wall {sum(rec[i]['wall_time'] for i in keys):.1f} s, "
+              f"planning CPU {sum((rec[i].get('result') or {}).get('cpu_time', 0.0) for i in keys):.1f} s")
+    ratios = [new[i]["wall_time"] / old[i]["wall_time"] for i in keys if old[i]["wall_time"] > 0]
+    print(f"side by side: after / before, run by run: median {statistics.median(ratios):.3f}, sum "
+          f"{sum(new[i]['wall_time'] for i in keys) / sum(old[i]['wall_time'] for i in keys):.3f}; "
+          f"the same records (timings aside): {'yes' if same else 'no'}")
+
+
 def _stats(rows: list[dict]) -> str:
     if not rows:
         return "-"
@@ -116,10 +160,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mc-runs", type=int, default=100, help="Monte Carlo runs (0: skip)")
     ap.add_argument("--mc-workers", type=int, default=2)
     ap.add_argument("--strong-seeds", type=int, default=10, help="strong-current seeds (0: skip)")
+    ap.add_argument("--side-by-side", type=int, default=0, metavar="N",
+                    help="also the first N Monte Carlo runs of both checkouts at the same time, one worker "
+                         "each, compared run by run (needs --src; 0: skip)")
     args = ap.parse_args(argv)
     counts = {"--rounds": (args.rounds, 1), "--seeds": (args.seeds, 0), "--command-runs": (args.command_runs, 0),
               "--mc-runs": (args.mc_runs, 0), "--mc-workers": (args.mc_workers, 1),
-              "--strong-seeds": (args.strong_seeds, 0)}
+              "--strong-seeds": (args.strong_seeds, 0), "--side-by-side": (args.side_by_side, 0)}
     for flag, (value, least) in counts.items():
         if value < least:
             print(f"error: {flag} must be at least {least}, got {value}", file=sys.stderr)
@@ -127,6 +174,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.src is not None and not (Path(args.src) / "uuvplan").is_dir():
         print(f"error: --src {args.src} holds no uuvplan package (give the checkout's src directory)",
               file=sys.stderr)
+        return 2
+    if args.side_by_side and args.src is None:
+        print("error: --side-by-side compares two checkouts: give the other one's --src", file=sys.stderr)
         return 2
     versions = {"after": None} if args.src is None else {"before": args.src, "after": None}
     for src in versions.values():
@@ -192,6 +242,8 @@ def main(argv: list[str] | None = None) -> int:
         up = sum(float(new[k].get("total_value") or 0) > float(old[k].get("total_value") or 0) for k in keys)
         down = sum(float(new[k].get("total_value") or 0) < float(old[k].get("total_value") or 0) for k in keys)
         print(f"montecarlo paired: {up} runs better, {down} worse, {len(keys) - up - down} the same value")
+    if args.side_by_side and args.src is not None:
+        _side_by_side_report(_side_by_side(args.src, args.side_by_side))
     return 0
 
 
