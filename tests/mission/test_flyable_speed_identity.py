@@ -131,3 +131,14 @@ def test_asking_for_some_legs_gives_the_matrix_entries_bit_for_bit(limits: objec
             some = estimates.leg_time_matrix(model, p, SPEED, land=ISLAND, current=current, t=600.0, limits=limits,
                                              legs=legs)
             assert some.tobytes() == matrix[legs[:, 0], legs[:, 1]].tobytes()
+
+
+def test_a_leg_outside_the_positions_is_a_clear_error() -> None:
+    p = _stations(4, 0)
+    for model in ("flyable", "land"):
+        with pytest.raises(ValueError, match="legs must index the 4 positions"):
+            estimates.leg_time_matrix(model, p, SPEED, land=ISLAND, current=CURRENT, t=0.0, limits=LIMITS,
+                                      legs=np.array([[0, 4]]))
+        with pytest.raises(ValueError, match="legs must index"):
+            estimates.leg_time_matrix(model, p, SPEED, land=ISLAND, current=CURRENT, t=0.0, limits=LIMITS,
+                                      legs=np.array([[-1, 2]]))

@@ -40,7 +40,13 @@ from numpy.typing import NDArray
 
 from uuvplan.env.currents import CurrentField
 from uuvplan.env.landmask import LandMask
-from uuvplan.mission.flyable import FlyableGraphCache, flow_resolution, flow_time, flyable_times
+from uuvplan.mission.flyable import (
+    FlyableGraphCache,
+    flow_resolution,
+    flow_time,
+    flyable_times,
+    leg_index,
+)
 from uuvplan.mission.leg_models import (
     UNHOLDABLE_FACTOR,
     WATER_GRID,
@@ -104,5 +110,5 @@ def leg_time_matrix(
         raise ValueError(f"unknown leg-time model {model!r}")
     if legs is None:
         return out
-    pick = np.asarray(legs, dtype=np.int64).reshape(-1, 2)
+    pick = leg_index(legs, out.shape[0])
     return out[pick[:, 0], pick[:, 1]]

@@ -501,6 +501,15 @@ def flow_time(t: float) -> float:
     return float(round(float(t) / FLOW_TIME_STEP) * FLOW_TIME_STEP)
 
 
+def leg_index(legs: Any, n: int) -> NDArray[np.int64]:
+    """``legs`` as a ``(k, 2)`` array of position indices ``i, j`` into ``n`` positions; a
+    ``ValueError`` names an index outside them (numpy would wrap a negative one)."""
+    pick = np.asarray(legs, dtype=np.int64).reshape(-1, 2)
+    if pick.size and (int(pick.min()) < 0 or int(pick.max()) >= n):
+        raise ValueError(f"legs must index the {n} positions (0..{n - 1}), got {pick.min()}..{pick.max()}")
+    return pick
+
+
 def flyable_times(
     positions: FloatArray,
     speed: float,
@@ -535,7 +544,7 @@ def flyable_times(
     cruise = cruise_speed(speed, limits)
     if closed_out is not None:
         closed_out[...] = False
-    pick = None if legs is None else np.asarray(legs, dtype=np.int64).reshape(-1, 2)
+    pick = None if legs is None else leg_index(legs, n)
     if n < 2:
         out0 = land_times(p, cruise, land)
         return out0 if pick is None else out0[pick[:, 0], pick[:, 1]]
