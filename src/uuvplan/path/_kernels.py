@@ -147,17 +147,7 @@ def cost_velocity(tx: float, ty: float, tz: float, cu: float, cv: float, speed: 
                   crab: bool, with_pitch: bool) -> tuple[float, float, float, float, float, bool]:
     """What the path cost reads of :func:`body_velocity`: ``(ground_speed, surge, sway, heading,
     pitch, holdable)``, the same numbers; the pitch (an ``atan2``) only ``with_pitch``, else 0."""
-    cp = cu * tx + cv * ty
-    c2 = max(cu * cu + cv * cv - cp * cp, 0.0)
-    vmax = speed
-    if crab and surge_cap > 0.0:
-        vmax = min(speed, surge_cap)
-    disc = vmax * vmax - c2
-    q = math.sqrt(max(disc, 0.0))
-    if not crab and surge_cap > 0.0:
-        q = min(q, surge_cap)
-    s = cp + q
-    holdable = disc > 0.0 and s > 0.0
+    _, c2, q, s, holdable = _along_track(tx, ty, cu, cv, speed, surge_cap, crab)
     pitch = 0.0
     if crab:
         wx = s * tx - cu
