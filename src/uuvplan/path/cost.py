@@ -316,7 +316,7 @@ def _exit_tables(problem: LegProblem) -> tuple[Any, ...]:
         else:
             xmin, ymin, _, _ = land.bounds
             has_land, origin = True, np.array([xmin, ymin], dtype=float)
-            cell, dist = np.asarray(land._cell, dtype=float), land_distance_table(land)
+            cell, dist = np.asarray(land.cell_size, dtype=float), land_distance_table(land)
         cx, cy, cr = (np.ascontiguousarray(a, dtype=float) for a in static_circles(problem.obstacles))
         hit = _EXIT_TABLES[problem] = (area, has_land, origin, cell, dist, cx, cy, cr)
     return hit

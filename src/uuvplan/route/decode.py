@@ -72,6 +72,12 @@ def _decode_pop(keys, cand, tt, base, budget, values, routes, lengths, times, va
         vals[i] = v
 
 
+def _key_rows(keys: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Key vectors as contiguous float rows ``(pop, m)`` (one vector ``(m,)`` as one row)."""
+    rows = np.ascontiguousarray(keys, dtype=np.float64)
+    return rows[None, :] if rows.ndim == 1 else rows
+
+
 @njit(cache=True)
 def _decode_costs(keys, cand, tt, base, budget, values, terms, scratch, costs):  # pragma: no cover
     rho_max, floor, w, tm, big = terms[0], terms[1], terms[2], terms[3], terms[4]
@@ -100,9 +106,7 @@ def decode_costs(
     <uuvplan.route.problem.RouteProblem.cost_terms>`), the same numbers in one compiled call
     without the routes.  The arrays must be contiguous, of the types
     :func:`decode_population` converts them to."""
-    keys = np.ascontiguousarray(keys, dtype=np.float64)
-    if keys.ndim == 1:
-        keys = keys[None, :]
+    keys = _key_rows(keys)
     costs = np.empty(keys.shape[0])
     scratch = np.empty(base.shape[0] + cand.shape[0], dtype=np.int64)
     _decode_costs(keys, cand, travel_time, base, float(budget), values, np.asarray(terms, dtype=np.float64),
@@ -142,9 +146,7 @@ def decode_population(
     times : ndarray (pop,) [s]
     values : ndarray (pop,)
     """
-    keys = np.ascontiguousarray(keys, dtype=np.float64)
-    if keys.ndim == 1:
-        keys = keys[None, :]
+    keys = _key_rows(keys)
     pop = keys.shape[0]
     routes = np.full((pop, base.shape[0] + cand.shape[0]), -1, dtype=np.int64)
     lengths = np.zeros(pop, dtype=np.int64)
