@@ -255,7 +255,12 @@ def test_kicks_with_a_guide_leave_valid_routes() -> None:
     tt = np.asarray(p.travel_time, dtype=float)
     nb = neighbour_lists(tt)
     assert nb.shape[1] > 0  # granular, so the guide kicks are crossovers
-    routes = [plan_route(p, "de-ls", np.random.default_rng(s)).route for s in (1, 2)]
+    # two different routes (the full search finds the same one from every seed here): the
+    # second from a short search without the coarse starts
+    routes = [plan_route(p, "de-ls", np.random.default_rng(1)).route,
+              plan_route(p, "de-ls", np.random.default_rng(2),
+                         DELSParams(kicks=20, stall=10, coarse_starts=0)).route]
+    assert routes[0] != routes[1]
     allowed = np.arange(1, n, dtype=np.int64)
     ok = np.zeros(n, dtype=np.bool_)
     ok[allowed] = True

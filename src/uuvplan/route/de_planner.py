@@ -54,6 +54,7 @@ from numpy.typing import NDArray
 
 from uuvplan.errors import UuvplanError
 from uuvplan.optim.de import DEParams, DifferentialEvolution, minimize
+from uuvplan.route.coarse import coarse_start
 from uuvplan.route.decode import decode_costs, decode_population, encode_route
 from uuvplan.route.ils import _ils
 from uuvplan.route.local_search import GRANULAR_MIN, improve_routes, neighbour_lists
@@ -143,6 +144,13 @@ class DELSParams:
     tour_seg : int
         Longest segment (stations) a double bridge of the tour improvement
         moves, >= 1.
+    coarse_starts : int
+        Large instances, first plans: this many of the ``large_starts``
+        starts (the first ones, before the anchored) begin at the route of
+        the coarsened instance instead (:func:`uuvplan.route.coarse.coarse_start`:
+        clusters of about 8 stations solved as a small orienteering problem,
+        each from its own clustering); 0: none.  Not where the base path
+        holds stations of its own (a triangle-breaking detour).
     """
 
     de: DEParams = field(default_factory=lambda: DELS_DE_DEFAULTS)
@@ -159,12 +167,13 @@ class DELSParams:
     tour_start: int = 1000
     tour_kicks: int = 0
     tour_seg: int = 30
+    coarse_starts: int = 5
 
     def __post_init__(self) -> None:
         if not isinstance(self.de, DEParams):
             raise UuvplanError(f"de must be DEParams, got {type(self.de).__name__}")
         for name in ("starts", "kicks", "stall", "restart", "race", "race_kicks", "large_starts",
-                     "tour_start", "tour_kicks", "tour_seg"):
+                     "tour_start", "tour_kicks", "tour_seg", "coarse_starts"):
             v = getattr(self, name)
             low = 1 if name in ("starts", "stall", "restart", "large_starts", "tour_seg") else 0
             if int(v) != v or v < low:
@@ -195,6 +204,16 @@ FILL_NOISE = 0.5
 
 #: Memetic settings (``de-ls``).
 DELS_DEFAULTS = DELSParams()
+
+#: Settings of the search of a large instance's coarse instance (:mod:`uuvplan.route.coarse`):
+#: a short one, its route only sets the areas and their order.
+COARSE_PARAMS = DELSParams(de=DEParams(pop_size=20, scale=0.7, crossover=0.3, strategy="paper",
+                                       max_generations=10, stall_generations=5),
+                           starts=3, kicks=100, stall=60, race=0)
+
+
+def _solve_coarse(problem: RouteProblem, rng: np.random.Generator) -> list[int]:
+    return list(plan_de_ls(problem, rng, COARSE_PARAMS).route)
 
 
 @dataclass(frozen=True)
@@ -542,22 +561,32 @@ class MemeticSearch:
             warm_route = _repair(problem, warm_route)
         warm_ok = bool(warm_route) and problem.check_route(warm_route) is None
         if large:
-            # large instance: every start is the base path filled by a randomised value / time
-            # greedy (a random decode packs the budget with a random selection, and the
-            # local search does not recover from it on a long route); the last ANCHORED_STARTS
-            # starts first take an anchor region (see _anchored)
+            # large instance: every start is a path filled by a randomised value / time greedy
+            # (a random decode packs the budget with a random selection, and the local search
+            # does not recover from it on a long route); on a first plan the first
+            # coarse_starts paths are the routes of coarsened instances (their areas and the
+            # order of them decided on clusters of stations, see uuvplan.route.coarse), the
+            # others the base path, the last ANCHORED_STARTS of them through an anchor region
+            # (see _anchored); a re-plan searches from the previous plan alone
             base_list = s.base.tolist()
-            region_value = s.values[self.allowed] + s.values[self.nb[self.allowed]].sum(axis=1)
-            # (none on a re-plan, which searches from the previous plan alone)
-            n_anc = 0 if warm_ok else min(ANCHORED_STARTS, n_starts - 1)
-            anchored = [base_list] * (n_starts - n_anc) + [
-                _anchored(problem, base_list, self.allowed, region_value, self.nb, rng)
-                for _ in range(n_anc)]
-            width = max(len(a) for a in anchored)
+            paths: list[list[int]] = []
+            if not warm_ok and len(base_list) == 2:
+                for _ in range(min(params.coarse_starts, n_starts)):
+                    cs = coarse_start(problem, s.tt, s.values, self.allowed, self.nb, rng,
+                                      _solve_coarse)
+                    paths.append(base_list if cs is None else cs)
+            rest = n_starts - len(paths)
+            n_anc = 0 if warm_ok else max(0, min(ANCHORED_STARTS, rest - (0 if paths else 1)))
+            paths += [base_list] * (rest - n_anc)
+            if n_anc:
+                region_value = s.values[self.allowed] + s.values[self.nb[self.allowed]].sum(axis=1)
+                paths += [_anchored(problem, base_list, self.allowed, region_value, self.nb, rng)
+                          for _ in range(n_anc)]
+            width = max(len(a) for a in paths)
             routes = np.full((n_starts, width), -1, dtype=np.int64)
-            for k, a in enumerate(anchored):
+            for k, a in enumerate(paths):
                 routes[k, : len(a)] = a
-            lengths = np.array([len(a) for a in anchored], dtype=np.int64)
+            lengths = np.array([len(a) for a in paths], dtype=np.int64)
         else:
             routes, lengths, _, _ = decode_population(keys, s.cand, s.tt, s.base, budget,
                                                       s.values)
