@@ -94,7 +94,8 @@ def _nn_order(members: list[int], tt: NDArray[np.float64], entry: int) -> tuple[
 def coarse_start(problem: RouteProblem, tt: NDArray[np.float64], values: NDArray[np.float64],
                  allowed: NDArray[np.int64], nb: NDArray[np.int64],
                  rng: np.random.Generator,
-                 solve: Callable[[RouteProblem, np.random.Generator], list[int]]) -> list[int] | None:
+                 solve: Callable[[RouteProblem, np.random.Generator], list[int]],
+                 cluster_size: int = CLUSTER_SIZE) -> list[int] | None:
     """A feasible start route from the coarsened instance, or None (no room for it).
 
     Parameters
@@ -111,10 +112,13 @@ def coarse_start(problem: RouteProblem, tt: NDArray[np.float64], values: NDArray
         Draws the first centre and seeds the coarse search.
     solve : callable
         The search of the coarse instance: ``solve(problem, rng)`` returns its route.
+    cluster_size : int
+        Stations per cluster (about; at least :data:`MIN_CLUSTERS`, at most
+        :data:`MAX_CLUSTERS` clusters).
     """
     start, goal, budget = int(problem.start), int(problem.goal), float(problem.budget)
     n_ok = allowed.shape[0]
-    k = int(np.clip(round(n_ok / CLUSTER_SIZE), MIN_CLUSTERS, MAX_CLUSTERS))
+    k = int(np.clip(round(n_ok / cluster_size), MIN_CLUSTERS, MAX_CLUSTERS))
     if n_ok < 2 * k:
         return None
     label = _clusters(tt, allowed, k, int(rng.integers(n_ok)))

@@ -212,6 +212,10 @@ COARSE_PARAMS = DELSParams(de=DEParams(pop_size=20, scale=0.7, crossover=0.3, st
                            starts=3, kicks=100, stall=60, race=0)
 
 
+#: Stations per cluster of the coarse starts, start by start (cycled).
+COARSE_SIZES = (8,)
+
+
 def _solve_coarse(problem: RouteProblem, rng: np.random.Generator) -> list[int]:
     return list(plan_de_ls(problem, rng, COARSE_PARAMS).route)
 
@@ -571,9 +575,9 @@ class MemeticSearch:
             base_list = s.base.tolist()
             paths: list[list[int]] = []
             if not warm_ok and len(base_list) == 2:
-                for _ in range(min(params.coarse_starts, n_starts)):
+                for q in range(min(params.coarse_starts, n_starts)):
                     cs = coarse_start(problem, s.tt, s.values, self.allowed, self.nb, rng,
-                                      _solve_coarse)
+                                      _solve_coarse, COARSE_SIZES[q % len(COARSE_SIZES)])
                     paths.append(base_list if cs is None else cs)
             rest = n_starts - len(paths)
             n_anc = 0 if warm_ok else max(0, min(ANCHORED_STARTS, rest - (0 if paths else 1)))
