@@ -40,11 +40,11 @@ MIN_CLUSTERS, MAX_CLUSTERS = 16, 100
 #: Re-solves of the coarse instance with its budget corrected by the last expansion's time.
 CALIBRATIONS = 1
 
-#: The coarse instance's first budget, a share of the real one: the cluster visits' estimate
-#: (a nearest-neighbour path from the centre, plus the centre-to-centre legs) runs about a
-#: third over the expanded route's time once it is ordered.
+#: The coarse instance's first budget as a multiple of the real one: the cluster visits'
+#: estimate (a nearest-neighbour path from the centre, plus the centre-to-centre legs) runs
+#: about a third over the expanded route's time once it is ordered (rd400-gen3-50: 7637 s
+#: estimated, 5758 s expanded; rat783-gen2-50: 4399 s, 3365 s).
 FIRST_SCALE = 1.3
-
 
 
 def _clusters(tt: NDArray[np.float64], allowed: NDArray[np.int64], k: int,

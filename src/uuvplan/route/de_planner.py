@@ -26,9 +26,12 @@ value.
 
 On large instances (over :data:`~uuvplan.route.local_search.GRANULAR_MIN`
 stations) the moves are granular (neighbour lists, see
-:mod:`uuvplan.route.ils`), phase 1 is skipped, the starts are the base path
-(the last :data:`ANCHORED_STARTS` of them through a random anchor region,
-:func:`_anchored`) filled by a randomised value / time greedy, a kick removes or adds at most
+:mod:`uuvplan.route.ils`), phase 1 is skipped, the starts of a first plan are the
+routes of coarsened instances (``coarse_starts`` of them, :mod:`uuvplan.route.coarse`:
+which areas the tour covers, and in which order, decided on clusters of stations;
+the others the base path, the last :data:`ANCHORED_STARTS` of them through a
+random anchor region, :func:`_anchored`), each filled by a randomised value / time
+greedy, a kick removes or adds at most
 :data:`KICK_MAX` stations, the kick budget and the acceptance tolerance
 shrink as ``GRANULAR_MIN / n``, there is no race, a shorter route of the same
 value resets the stall count, every start's tour is shortened by an iterated
