@@ -88,3 +88,24 @@ def test_too_few_stations_for_clusters_give_no_start() -> None:
     s = ms.setup
     assert coarse_start(p, s.tt, s.values, ms.allowed, ms.nb, np.random.default_rng(0),
                         _solve_coarse) is None
+
+
+def test_large_plan_with_a_detour_base_path_is_valid() -> None:
+    # the direct leg start -> goal is far longer than the way through station 7, so the base
+    # path holds a station of its own; the coarse starts need not hold it, but every start
+    # and the result must be valid routes
+    rng = np.random.default_rng(8)
+    n = 260
+    xy = rng.uniform(0, 10_000, (n, 2))
+    p0 = RouteProblem.from_positions(xy, rng.integers(1, 10, n).astype(float), 1.0, 0, n - 1,
+                                     30_000.0)
+    tt = np.array(p0.travel_time)
+    tt[0, n - 1] = 1e6
+    p = RouteProblem(p0.positions, p0.values, tt, 0, n - 1, 30_000.0)
+    ms = _search(p)
+    assert len(ms.setup.base) > 2
+    route = coarse_start(p, ms.setup.tt, ms.setup.values, ms.allowed, ms.nb,
+                         np.random.default_rng(0), _solve_coarse)
+    assert route is not None and p.check_route(route) is None
+    res = ms.run()
+    assert res.feasible and p.check_route(res.route) is None

@@ -152,8 +152,7 @@ class DELSParams:
         starts (the first ones, before the anchored) begin at the route of
         the coarsened instance instead (:func:`uuvplan.route.coarse.coarse_start`:
         clusters of about 8 stations solved as a small orienteering problem,
-        each from its own clustering); 0: none.  Not where the base path
-        holds stations of its own (a triangle-breaking detour).
+        each from its own clustering); 0: none.
     """
 
     de: DEParams = field(default_factory=lambda: DELS_DE_DEFAULTS)
@@ -577,7 +576,7 @@ class MemeticSearch:
             # (see _anchored); a re-plan searches from the previous plan alone
             base_list = s.base.tolist()
             paths: list[list[int]] = []
-            if not warm_ok and len(base_list) == 2:
+            if not warm_ok:
                 for q in range(min(params.coarse_starts, n_starts)):
                     cs = coarse_start(problem, s.tt, s.values, self.allowed, self.nb, rng,
                                       _solve_coarse, COARSE_SIZES[q % len(COARSE_SIZES)])
