@@ -62,6 +62,7 @@ PLANNER_RANGES: dict[str, tuple[str, float, float]] = {
     "tour_start": ("int", 0, 1_000_000),
     "tour_kicks": ("int", 0, 1_000_000),
     "tour_seg": ("int", 1, 100_000),
+    "coarse_starts": ("int", 0, 1_000),
 }
 #: Planner-table keys that are nested objects in Python and cannot be set from a file.
 PLANNER_OBJECTS = ("de", "weights")
