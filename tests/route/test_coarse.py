@@ -109,3 +109,24 @@ def test_large_plan_with_a_detour_base_path_is_valid() -> None:
     assert route is not None and p.check_route(route) is None
     res = ms.run()
     assert res.feasible and p.check_route(res.route) is None
+
+
+def test_a_spent_time_limit_skips_the_coarse_starts(monkeypatch: pytest.MonkeyPatch) -> None:
+    # a run whose wall-clock limit is already spent when the searches begin must not start the
+    # coarse searches (they have no limit of their own); it still returns a valid route
+    import dataclasses
+
+    import uuvplan.route.de_planner as dp
+
+    calls: list[int] = []
+    monkeypatch.setattr(dp, "coarse_start", lambda *a, **k: calls.append(1))
+    rng = np.random.default_rng(2)
+    n = 200
+    xy = rng.uniform(0, 10_000, (n, 2))
+    p = RouteProblem.from_positions(xy, rng.integers(1, 10, n).astype(float), 1.0, 0, 0, 20_000.0)
+    params = dataclasses.replace(DELS_DEFAULTS, de=dataclasses.replace(DELS_DEFAULTS.de,
+                                                                       time_limit=1e-9))
+    res = dp.plan_de_ls(p, np.random.default_rng(0), params)
+    assert calls == [] and res.feasible and p.check_route(res.route) is None
+    dp.plan_de_ls(p, np.random.default_rng(0), dataclasses.replace(DELS_DEFAULTS, kicks=5))
+    assert len(calls) == DELS_DEFAULTS.coarse_starts

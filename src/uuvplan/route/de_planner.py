@@ -576,7 +576,9 @@ class MemeticSearch:
             # (see _anchored); a re-plan searches from the previous plan alone
             base_list = s.base.tolist()
             paths: list[list[int]] = []
-            if not warm_ok:
+            limit = params.de.time_limit
+            spent = limit is not None and time.perf_counter() - self.t0 >= limit
+            if not warm_ok and not spent:
                 for q in range(min(params.coarse_starts, n_starts)):
                     cs = coarse_start(problem, s.tt, s.values, self.allowed, self.nb, rng,
                                       _solve_coarse, COARSE_SIZES[q % len(COARSE_SIZES)])
