@@ -209,13 +209,8 @@ DELS_DEFAULTS = DELSParams()
 
 #: Settings of the search of a large instance's coarse instance (:mod:`uuvplan.route.coarse`):
 #: a short one, its route only sets the areas and their order.
-COARSE_PARAMS = DELSParams(de=DEParams(pop_size=20, scale=0.7, crossover=0.3, strategy="paper",
-                                       max_generations=10, stall_generations=5),
+COARSE_PARAMS = DELSParams(de=replace(DELS_DE_DEFAULTS, max_generations=10, stall_generations=5),
                            starts=3, kicks=100, stall=60, race=0)
-
-
-#: Stations per cluster of the coarse starts, start by start (cycled).
-COARSE_SIZES = (8,)
 
 
 def _solve_coarse(problem: RouteProblem, rng: np.random.Generator) -> list[int]:
@@ -579,9 +574,9 @@ class MemeticSearch:
             limit = params.de.time_limit
             spent = limit is not None and time.perf_counter() - self.t0 >= limit
             if not warm_ok and not spent:
-                for q in range(min(params.coarse_starts, n_starts)):
+                for _ in range(min(params.coarse_starts, n_starts)):
                     cs = coarse_start(problem, s.tt, s.values, self.allowed, self.nb, rng,
-                                      _solve_coarse, COARSE_SIZES[q % len(COARSE_SIZES)])
+                                      _solve_coarse)
                     paths.append(base_list if cs is None else cs)
             rest = n_starts - len(paths)
             n_anc = 0 if warm_ok else max(0, min(ANCHORED_STARTS, rest - (0 if paths else 1)))
