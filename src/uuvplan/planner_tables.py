@@ -46,6 +46,7 @@ PLANNER_RANGES: dict[str, tuple[str, float, float]] = {
     "window": ("int", 1, 100_000),
     "window_tol": ("float", 0.0, 1.0),
     "window_tol_infeasible": ("float", 0.0, 1.0),
+    "arrive_by": ("float", 0.0, 1e9),
     "spacing": ("float", 1.0, 1e5),
     "radius": ("int", 1, 5),
     "n_sub": ("int", 1, 64),

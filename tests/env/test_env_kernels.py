@@ -197,3 +197,59 @@ def test_static_circles_clearance_is_the_numpy_formula_bit_for_bit():
                 ref = ObstacleField.clearance(obs, when, x, y)  # the generic (points, circles) formula
                 got = obs.clearance(when, x, y)
                 assert got.shape == ref.shape and np.array_equal(got, ref, equal_nan=True)
+
+
+@pytest.mark.parametrize("case", ["vortices", "no current", "ground first", "chunked"])
+def test_compiled_forecast_is_the_python_step(case):
+    # The moving obstacles' forecast (env/_kernels.forecast_steps) against the numpy step it
+    # replaces, on a real coast and a strong time-varying vortex field: the mean tracks bit for
+    # bit (land refusals included) and the covariance's spread to the last bits of its small
+    # matrix products (numpy's matmul sums in its own order).
+    from uuvplan.env.obstacles.forecaster import _Forecaster
+    from uuvplan.scenario import default_scenario
+    from uuvplan.scenario.build import build_land
+
+    land, _ = build_land(default_scenario(), np.random.default_rng(0))
+    rng = np.random.default_rng(21)
+    current = None if case == "no current" else VortexField.random(rng, land.bounds, 4, peak_speed=(0.5, 1.5))
+    start = rng.uniform(500.0, 9500.0, (40, 2))
+    start = start[land.is_water(start[:, 0], start[:, 1])][:6]
+    own = rng.normal(0.0, 0.6, start.shape)
+    ground = rng.normal(0.0, 0.6, start.shape) if case == "ground first" else None
+    steps = [float(h) for h in rng.choice([30.0, 60.0, 12.5], size=60)]
+
+    def forecaster() -> _Forecaster:
+        return _Forecaster(1234.5, start.copy(), own.copy(), 0.3, 1800.0, land, current, ground)
+
+    ref = forecaster()
+    ref_rows = [ref.step(h) for h in steps]
+    fast = forecaster()
+    if case == "chunked":
+        parts = [fast.steps(steps[:7]), fast.steps(steps[7:8]), fast.steps(steps[8:])]
+        pos = np.concatenate([p for p, _ in parts])
+        sig = np.concatenate([s for _, s in parts])
+    else:
+        pos, sig = fast.steps(steps)
+    assert np.array_equal(pos, np.array([p for p, _ in ref_rows]))
+    assert np.array_equal(fast.p, ref.p) and np.array_equal(fast.v, ref.v) and fast.t == ref.t
+    np.testing.assert_allclose(sig, np.array([s for _, s in ref_rows]), rtol=1e-12, atol=0.0)
+    np.testing.assert_allclose(fast.cov, ref.cov, rtol=1e-12, atol=1e-12)
+    assert np.any(sig > 1.0)  # the spread grew: the covariance was exercised
+    # Some steps were refused on land (the velocity reversed): the coast was exercised.
+    if case == "vortices":
+        moved = np.diff(np.concatenate([start[None], pos]), axis=0)
+        assert np.any(np.all(moved == 0.0, axis=-1))
+
+
+def test_forecast_in_another_current_takes_the_python_step():
+    from uuvplan.env.currents import UniformCurrent
+    from uuvplan.env.obstacles.forecaster import _Forecaster
+
+    current = UniformCurrent(0.2, -0.1) + VortexField.random(np.random.default_rng(2), (0, 0, 5000, 5000), 2)
+    p, v = np.array([[1000.0, 2000.0], [3000.0, 1500.0]]), np.array([[0.3, 0.0], [0.0, -0.2]])
+    ref = _Forecaster(0.0, p.copy(), v.copy(), 0.3, 1800.0, None, current)
+    fast = _Forecaster(0.0, p.copy(), v.copy(), 0.3, 1800.0, None, current)
+    rows = [ref.step(30.0) for _ in range(10)]
+    pos, sig = fast.steps([30.0] * 10)
+    assert np.array_equal(pos, np.array([r[0] for r in rows]))
+    assert np.array_equal(sig, np.array([r[1] for r in rows]))  # the same numpy step, exactly

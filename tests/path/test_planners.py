@@ -356,3 +356,27 @@ def test_leg_spline_grades_its_dense_start():
     n_flat = int(flat // 10.0)
     assert np.allclose(arc[:n_flat], 10.0)
     assert np.all(np.diff(arc[n_flat:np.argmax(arc)]) >= -1e-9)  # then it only grows
+
+
+def test_arrive_by_stops_de_at_a_good_enough_feasible_path():
+    # The way-home estimate's stop: a feasible path that arrives by ``arrive_by`` ends the DE
+    # run early; an unreachable ``arrive_by`` changes nothing, bit for bit.
+    p = vortex_problem(-3000.0)
+    full = plan_path(p, "de", np.random.default_rng(3), FAST)
+    assert full.feasible
+    loose = replace(FAST, arrive_by=p.t0 + 1.3 * full.time)
+    quick = plan_path(p, "de", np.random.default_rng(3), loose)
+    assert quick.feasible and quick.n_evaluations < full.n_evaluations
+    assert quick.time <= 1.3 * full.time * 1.02  # the returned samples may differ a little
+    # Evaluated again along the returned samples: the same time.
+    assert evaluate_path(p, quick.points, method="check").time == pytest.approx(quick.time, rel=1e-9)
+    never = plan_path(p, "de", np.random.default_rng(3), replace(FAST, arrive_by=p.t0 + 0.5 * full.time))
+    assert np.array_equal(never.points, full.points) and never.n_evaluations == full.n_evaluations
+
+
+def test_arrive_by_is_checked_in_a_planner_table():
+    from uuvplan.errors import ScenarioError
+    from uuvplan.registry import parse_params
+
+    with pytest.raises(ScenarioError, match="arrive_by"):
+        parse_params("path", "de", {"arrive_by": -5.0})

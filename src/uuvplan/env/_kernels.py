@@ -5,7 +5,8 @@
 * :func:`vortex_sum`, the sum of Lamb-Oseen vortices (paper eq. 5) of
   :class:`uuvplan.env.currents.VortexField`;
 * :func:`drift_steps`, the truth of the moving obstacles in such a field
-  (:meth:`uuvplan.env.obstacles.MovingObstacles.simulate`).
+  (:meth:`uuvplan.env.obstacles.MovingObstacles.simulate`);
+* :func:`forecast_steps`, their forecast (mean and covariance) in such a field.
 
 :func:`segments_touch_land` samples every segment at ``n_sub + 1`` points
 at most half a cell apart; a sample on land or outside the area touches,
@@ -184,6 +185,95 @@ def drift_steps(p0: FloatArray, v0: FloatArray, kicks: FloatArray, a: float, b: 
                 v[j, 0], v[j, 1] = vnx, vny
             else:
                 v[j, 0], v[j, 1] = -vnx, -vny
+
+
+@numba.njit(cache=True, nogil=True)
+def forecast_steps(p: FloatArray, v: FloatArray, cov: FloatArray, h: FloatArray, a: FloatArray, b: FloatArray,
+                   at_step: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+                   at_mid: tuple[FloatArray, FloatArray, FloatArray, FloatArray], fd: float,
+                   water: BoolArray, has_land: bool, xmin: float, ymin: float, cdx: float, cdy: float,
+                   pos: FloatArray, sig: FloatArray) -> None:
+    """Steps of :meth:`uuvplan.env.obstacles.forecaster._Forecaster.step` in a vortex field
+    (or none): its arithmetic, step for step, without its small arrays.
+
+    ``p, v (n, 2)`` (mean position [m] and own velocity [m/s]) and ``cov (n, 4, 4)`` are
+    advanced in place by the steps ``h`` [s] with OU decay ``a`` and kick scale ``b`` per
+    step; the vortex parameters at each step's start (``at_step``, ``(m, nv)`` each) and
+    midpoint (``at_mid``); ``fd`` [m] the current gradient's finite-difference step.  Fills
+    ``pos (m, n, 2)`` and the major-axis std ``sig (m, n)`` [m] after each step.  The 2x2
+    and 4x4 products are summed in index order (numpy's ``matmul`` may use another order:
+    the last bit can differ).
+    """
+    m, n = h.size, p.shape[0]
+    ny, nx = water.shape
+    cx, cy, rad, st = at_step
+    mx, my, mrad, mst = at_mid
+    jac = np.empty((2, 2))
+    inner = np.empty((2, 2))
+    f = np.zeros((4, 4))
+    fc = np.empty((4, 4))
+    for k in range(m):
+        hk, ak, bk = h[k], a[k], b[k]
+        half = 0.5 * hk
+        g_top = half * bk
+        for j in range(n):
+            c0x, c0y = _vortex_point(p[j, 0], p[j, 1], cx, cy, rad, st, k)
+            midx = p[j, 0] + half * (v[j, 0] + c0x)
+            midy = p[j, 1] + half * (v[j, 1] + c0y)
+            cmx, cmy = _vortex_point(midx, midy, mx, my, mrad, mst, k)
+            pxx, pxy = _vortex_point(midx + fd, midy, mx, my, mrad, mst, k)
+            mxx, mxy = _vortex_point(midx - fd, midy, mx, my, mrad, mst, k)
+            pyx, pyy = _vortex_point(midx, midy + fd, mx, my, mrad, mst, k)
+            myx, myy = _vortex_point(midx, midy - fd, mx, my, mrad, mst, k)
+            # jac[i, l] = d c_i / d x_l
+            jac[0, 0] = (pxx - mxx) / (2.0 * fd)
+            jac[1, 0] = (pxy - mxy) / (2.0 * fd)
+            jac[0, 1] = (pyx - myx) / (2.0 * fd)
+            jac[1, 1] = (pyy - myy) / (2.0 * fd)
+            vnx, vny = ak * v[j, 0], ak * v[j, 1]
+            pnx = p[j, 0] + hk * (0.5 * (v[j, 0] + vnx) + cmx)
+            pny = p[j, 1] + hk * (0.5 * (v[j, 1] + vny) + cmy)
+            for r in range(2):
+                for c in range(2):
+                    inner[r, c] = (1.0 if r == c else 0.0) + half * jac[r, c]
+            for r in range(2):
+                for c in range(2):
+                    prod = (hk * jac[r, 0]) * inner[0, c] + (hk * jac[r, 1]) * inner[1, c]
+                    f[r, c] = (1.0 if r == c else 0.0) + prod
+                    f[r, 2 + c] = (half * (1.0 + ak)) * (1.0 if r == c else 0.0) + (half * hk) * jac[r, c]
+                    f[2 + r, 2 + c] = ak * (1.0 if r == c else 0.0)
+            for r in range(4):
+                for c in range(4):
+                    acc = 0.0
+                    for q in range(4):
+                        acc += f[r, q] * cov[j, q, c]
+                    fc[r, c] = acc
+            for r in range(4):
+                for c in range(4):
+                    acc = 0.0
+                    for q in range(4):
+                        acc += fc[r, q] * f[c, q]
+                    # G G^T: G = (g_top I, b I) stacked
+                    gr = g_top if r < 2 else bk
+                    gc = g_top if c < 2 else bk
+                    cov[j, r, c] = acc + (gr * gc if (r % 2) == (c % 2) else 0.0)
+            ok = True
+            if has_land:
+                rr, cc, inside = _cell(pnx, pny, xmin, ymin, cdx, cdy, ny, nx)
+                ok = inside and water[rr, cc]
+                if ok:
+                    rr, cc, inside = _cell(0.5 * (p[j, 0] + pnx), 0.5 * (p[j, 1] + pny), xmin, ymin, cdx, cdy,
+                                           ny, nx)
+                    ok = inside and water[rr, cc]
+            if ok:
+                p[j, 0], p[j, 1] = pnx, pny
+                v[j, 0], v[j, 1] = vnx, vny
+            else:
+                v[j, 0], v[j, 1] = -vnx, -vny
+            pos[k, j, 0], pos[k, j, 1] = p[j, 0], p[j, 1]
+            sxx, syy, sxy = cov[j, 0, 0], cov[j, 1, 1], cov[j, 0, 1]
+            lam = 0.5 * (sxx + syy) + math.sqrt(0.25 * (sxx - syy) ** 2 + sxy ** 2)
+            sig[k, j] = math.sqrt(max(lam, 0.0))
 
 
 @numba.njit(cache=True, nogil=True)

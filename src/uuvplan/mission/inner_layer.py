@@ -28,6 +28,7 @@ from uuvplan.mission.safety import LegSafety, can_hold, flyable, hold_entry
 from uuvplan.mission.state import EventKind, EventLog, VehicleState
 from uuvplan.mission.vehicle import VehicleSpec
 from uuvplan.path import LegProblem, PathResult, evaluate_path, plan_path, refine_path
+from uuvplan.path.de_planner import DEPathParams
 from uuvplan.path.maneuvers import turn_round_radius
 from uuvplan.path.problem import Entry
 from uuvplan.registry import planner_spec
@@ -42,6 +43,10 @@ STRAIGHT_SPACING = 10.0
 #: ``track`` frame a current above the limit leaves two cones of flyable headings; the margin
 #: covers what the forecast misses).
 CONE_MARGIN = 0.85
+#: A way-home plan of at most this share of the estimate ends the way-home DE run: the optimisation
+#: samples' time and the returned path's final samples differ by well under the rest, so the
+#: goal ratio (clipped at 1) is the one a full run gives.
+HOME_STOP_SHARE = 0.98
 
 
 def arrival_entry(path: PathResult) -> Entry:
@@ -300,14 +305,23 @@ class InnerLayer:
         self.charge(watch.wall)
         return path, cpu
 
-    def way_home(self, st: VehicleState, snap: Any, goal_xyz: FloatArray, entry: Entry | None) -> PathResult | None:
+    def way_home(self, st: VehicleState, snap: Any, goal_xyz: FloatArray, entry: Entry | None,
+                 estimate: float | None = None) -> PathResult | None:
         """A quick plan from the vehicle to the goal (not flown: its time teaches the goal
-        ratio); ``None`` when the planner fails.  Its compute time counts as planning."""
+        ratio); ``None`` when the planner fails.  Its compute time counts as planning.
+
+        With the way home's ``estimate`` [s], the DE run stops as soon as it has a
+        feasible plan of at most :data:`HOME_STOP_SHARE` of it: the ratio is then 1
+        whatever a longer run would find (a time under the estimate corrects nothing).
+        """
         rng = np.random.default_rng(self.unflown_seeds.spawn(1)[0])
+        params = self.home_params
+        if estimate is not None and isinstance(params, DEPathParams) and math.isfinite(estimate):
+            params = dataclasses.replace(params, arrive_by=st.t + HOME_STOP_SHARE * estimate)
         watch = Stopwatch()
         try:
             return plan_path(self.leg_problem(snap, st, goal_xyz, entry), method=self.options.local_method,
-                             rng=rng, params=self.home_params)
+                             rng=rng, params=params)
         except Exception as exc:  # a planner boundary (see plan)
             log.info("t=%.0f s: way-home plan failed: %s", st.t, exc)
             return None

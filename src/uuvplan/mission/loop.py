@@ -677,7 +677,7 @@ class Mission:
         estimate = float(self.leg_times.leg_times(pair, snap, st.t, _FIRST_TO_SECOND, goal_ratio=1.0)[0])
         if not home_check_due(st.remaining_time, estimate, self.options.home_check_factor):
             return
-        home = self.inner.way_home(st, snap, goal_xyz, self.execution.flight.entry)
+        home = self.inner.way_home(st, snap, goal_xyz, self.execution.flight.entry, estimate)
         ratio = None if home is None else goal_ratio_from(float(home.time), estimate)
         if ratio is not None and home is not None:
             self.leg_times.goal_ratio = ratio

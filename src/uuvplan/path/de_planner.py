@@ -126,6 +126,11 @@ class DEPathParams:
         picks the right side of a vortex or an island, a discrete choice DE
         makes poorly.  Off by default: it costs 30-200 ms of CPU per leg and did not
         change the benchmark median.
+    arrive_by : float or None
+        Mission time [s]: also stop DE as soon as its best path is feasible and
+        reaches the goal by then.  For a question that needs no faster path
+        (the mission's way-home estimate: a plan at or under the estimate
+        changes nothing).  None (default): the stop rules above alone.
     """
 
     de: DEParams = PAPER_DE
@@ -143,6 +148,7 @@ class DEPathParams:
     window: int | None = 25
     window_tol: float = 5e-4
     window_tol_infeasible: float = 5e-4
+    arrive_by: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -161,6 +167,7 @@ class DEPathParams:
             "window": self.window,
             "window_tol": self.window_tol,
             "window_tol_infeasible": self.window_tol_infeasible,
+            "arrive_by": self.arrive_by,
         }
 
 
@@ -210,15 +217,20 @@ def _window_stop(params: DEPathParams, cost: PathCost) -> Any:
     constraint (then DE only trims the excess of a path that is infeasible
     anyway, typically a current stronger than the sway limit).
     """
-    if params.window is None:
+    arrive = None if params.arrive_by is None else float(params.arrive_by) - cost.problem.t0
+    if params.window is None and arrive is None:
         return None
-    w = int(params.window)
+    w = int(params.window) if params.window is not None else None
     eps = float(params.window_tol) * cost.t_ref
     eps_bad = float(params.window_tol_infeasible) * cost.t_ref
 
     def stop(state: Any) -> bool:
         h = state.history
-        if len(h) <= w:
+        # A feasible path's cost is its time (no penalty, no flag), so the time test comes first
+        # and the one evaluation only confirms that the path breaks nothing.
+        if arrive is not None and float(h[-1]) <= arrive and not bool(cost.evaluate(state.x[None, :]).violated[0]):
+            return True
+        if w is None or len(h) <= w:
             return False
         gain = float(h[-1 - w] - h[-1])
         if gain < eps:

@@ -97,6 +97,66 @@ class _Forecaster:
         return p_new, _major_std(self.cov)
 
 
+    def steps(self, hs: list[float]) -> tuple[FloatArray, FloatArray]:
+        """:meth:`step` by each of ``hs`` [s] in turn: the positions ``(m, n, 2)`` and
+        major-axis stds ``(m, n)`` [m] after each step.
+
+        In a plain :class:`~uuvplan.env.currents.VortexField` (or none) the steps after
+        a first ground step run in one compiled loop
+        (:func:`uuvplan.env._kernels.forecast_steps`): the same formulas on the vortex
+        parameters of every step time at once (the means are the same bit for bit; the
+        covariance's small matrix products may differ from numpy's in the last bit).
+        """
+        from uuvplan.env.currents import VortexField
+
+        n = self.p.shape[0]
+        pos = np.empty((len(hs), n, 2))
+        sig = np.empty((len(hs), n))
+        first = 0
+        if hs and self.ground is not None:
+            pos[0], sig[0] = self.step(float(hs[0]))
+            first = 1
+        rest = [float(h) for h in hs[first:]]
+        if not rest:
+            return pos, sig
+        if self.current is not None and type(self.current) is not VortexField:
+            for k, h in enumerate(rest, start=first):
+                pos[k], sig[k] = self.step(h)
+            return pos, sig
+        from uuvplan.env._kernels import forecast_steps
+
+        # The step times as the Python steps accumulate them (self.t += h), then the vortex
+        # parameters at every step start and midpoint in two calls.
+        t_step = np.empty(len(rest))
+        t_mid = np.empty(len(rest))
+        t = self.t
+        for k, h in enumerate(rest):
+            t_step[k], t_mid[k] = t, t + 0.5 * h
+            t += h
+        a = np.array([math.exp(-h / self.time_scale) for h in rest])
+        b = np.array([self.speed_sigma * math.sqrt(max(0.0, 1.0 - ak * ak)) for ak in a])
+
+        def table(ts: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+            if self.current is None:
+                none = np.zeros((ts.size, 0))
+                return none, none, none, none
+            cx, cy, radius, strength = (np.ascontiguousarray(x, dtype=float)
+                                        for x in self.current.parameters(ts))  # type: ignore[attr-defined]
+            return cx, cy, radius, strength
+
+        if self.land is None:
+            water, origin, cell = np.zeros((1, 1), dtype=bool), (0.0, 0.0), (1.0, 1.0)
+        else:
+            water, origin, cell = np.ascontiguousarray(self.land.water), self.land.bounds[:2], self.land.cell_size
+        p, v = np.array(self.p, dtype=float), np.array(self.v, dtype=float)
+        cov = np.ascontiguousarray(self.cov, dtype=float).copy()
+        forecast_steps(p, v, cov, np.asarray(rest), a, b, table(t_step), table(t_mid), float(self._FD), water,
+                       self.land is not None, float(origin[0]), float(origin[1]), float(cell[0]), float(cell[1]),
+                       pos[first:], sig[first:])
+        self.p, self.v, self.cov, self.t = p, v, cov, t
+        return pos, sig
+
+
 def _major_std(cov: FloatArray) -> FloatArray:
     """Std [m] along the major axis of the position block of covariances ``(n, 4, 4)``."""
     sxx, syy, sxy = cov[:, 0, 0], cov[:, 1, 1], cov[:, 0, 1]

@@ -159,13 +159,10 @@ class PredictedTracks(ObstacleField):
             # are mostly wasted.  The steps do not depend on the chunking.
             m = max(m, min(self.n_knots, have + FORECAST_CHUNK))
             fc = self.forecaster
-            rows = []
             times = self.knot_times(np.arange(have - 1, m))
-            for t_prev, t_next in itertools.pairwise(times):
-                pos, sig = fc.step(float(t_next - t_prev))
-                rows.append((pos[:, 0], pos[:, 1], sig))
-            new = [np.vstack([getattr(self, k), np.array([r[i] for r in rows])]) for i, k in enumerate("xy")]
-            sig = np.vstack([self.sigma, np.array([r[2] for r in rows])])
+            pos, sig = fc.steps([float(t_next - t_prev) for t_prev, t_next in itertools.pairwise(times)])
+            new = [np.vstack([getattr(self, k), pos[:, :, i]]) for i, k in enumerate("xy")]
+            sig = np.vstack([self.sigma, sig])
             for name, arr in (("x", new[0]), ("y", new[1]), ("sigma", sig)):
                 arr.setflags(write=False)
                 object.__setattr__(self, name, arr)
