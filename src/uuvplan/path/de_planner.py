@@ -47,6 +47,7 @@ strictly (:func:`~uuvplan.path.evaluate.evaluate_path`).
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -553,6 +554,23 @@ def _turn_first(
     return out
 
 
+def guide_resolution(distance: float) -> float:
+    """The water graph's resolution [m] for the water-route guide of a leg of ``distance`` [m]:
+    about ``D / 60``, at least 50 m, rounded down to a step of ``50 * 2^(k/2)`` m.
+
+    The mask keeps its water graphs per resolution (a graph of a 10 km area takes tens of
+    milliseconds to build): a resolution of its own per leg built a new graph for nearly every
+    leg that met land, the few steps of the ladder are built once per mission.
+    """
+    fine = max(GUIDE_MIN_RESOLUTION, float(distance) / 60.0)
+    k = math.floor(2.0 * math.log2(fine / GUIDE_MIN_RESOLUTION) + 1e-9)
+    return GUIDE_MIN_RESOLUTION * 2.0 ** (k / 2.0)
+
+
+#: The finest water graph [m] a water-route guide is searched on.
+GUIDE_MIN_RESOLUTION = 50.0
+
+
 def _de_path(
     problem: LegProblem,
     rng: np.random.Generator,
@@ -578,7 +596,7 @@ def _de_path(
         if problem.land.path_touches_land(line[:, 0], line[:, 1]):
             try:
                 route = problem.land.water_path(problem.start[:2], problem.goal[:2],
-                                                resolution=max(50.0, d / 60.0))
+                                                resolution=guide_resolution(d))
             except Exception as exc:  # a seeding aid only; DE still runs without it
                 log.info("no water route for seeding: %s", exc)
                 route = None
