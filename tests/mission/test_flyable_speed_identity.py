@@ -142,3 +142,35 @@ def test_a_leg_outside_the_positions_is_a_clear_error() -> None:
         with pytest.raises(ValueError, match="legs must index"):
             estimates.leg_time_matrix(model, p, SPEED, land=ISLAND, current=CURRENT, t=0.0, limits=LIMITS,
                                       legs=np.array([[-1, 2]]))
+
+
+@pytest.mark.parametrize("current", [CURRENT, STREAM], ids=["vortex", "stream"])
+def test_each_place_is_sampled_once_for_both_directions(current: object) -> None:
+    # The current is sampled at the a -> b pieces' midpoints only; each b -> a piece reads the
+    # sample of the same place.  Against the plain cut (every directed piece its own midpoint,
+    # computed from its own end): the same places to rounding, the same flyable edges, and
+    # edge times equal to the last bits (a different midpoint rounding, a reversed sum).
+    from uuvplan.env.waterways import water_graph
+
+    res = flyable.flow_resolution(ISLAND)
+    graph = water_graph(ISLAND, res)
+    coo = graph.adjacency.tocoo()
+    up = coo.row < coo.col
+    a, b = coo.row[up].astype(np.int64), coo.col[up].astype(np.int64)
+    pieces = flyable._pieces(graph.coords, a, b, res)
+    assert pieces.mid.shape[0] * 2 == pieces.edge.size
+    # The plain midpoints of every directed piece.
+    src, dst = np.concatenate([a, b]), np.concatenate([b, a])
+    delta = graph.coords[dst] - graph.coords[src]
+    n_cut = np.maximum(1, np.ceil(np.hypot(delta[:, 0], delta[:, 1]) / res)).astype(np.int64)
+    k = np.arange(pieces.edge.size) - np.repeat(np.cumsum(n_cut) - n_cut, n_cut)
+    plain_mid = graph.coords[src][pieces.edge] + ((k + 0.5) / n_cut[pieces.edge])[:, None] * delta[pieces.edge]
+    np.testing.assert_allclose(pieces.mid[pieces.sample], plain_mid, rtol=0.0, atol=1e-9)
+    assert np.array_equal(np.bincount(pieces.sample), np.full(pieces.mid.shape[0], 2))
+
+    timed = flyable._time_pieces(pieces, SPEED, current, 600.0, LIMITS)
+    plain = flyable._Pieces(pieces.src, pieces.dst, pieces.tan, pieces.edge, plain_mid,
+                            np.arange(pieces.edge.size, dtype=np.int64), pieces.tangent, pieces.step)
+    ref = flyable._time_pieces(plain, SPEED, current, 600.0, LIMITS)
+    assert np.array_equal(timed.src, ref.src) and np.array_equal(timed.dst, ref.dst)
+    np.testing.assert_allclose(timed.time, ref.time, rtol=1e-12)

@@ -380,3 +380,14 @@ def test_arrive_by_is_checked_in_a_planner_table():
 
     with pytest.raises(ScenarioError, match="arrive_by"):
         parse_params("path", "de", {"arrive_by": -5.0})
+
+
+def test_guide_resolution_is_a_short_ladder_at_or_under_d_over_60():
+    from uuvplan.path.de_planner import GUIDE_MIN_RESOLUTION, guide_resolution
+
+    lengths = np.linspace(10.0, 15_000.0, 3001)
+    res = np.array([guide_resolution(d) for d in lengths])
+    target = np.maximum(GUIDE_MIN_RESOLUTION, lengths / 60.0)
+    assert np.all(res <= target * (1 + 1e-12)) and np.all(res > target / math.sqrt(2.0) * (1 - 1e-12))
+    assert sorted(set(res.round(6))) == pytest.approx([50.0, 50.0 * 2**0.5, 100.0, 100.0 * 2**0.5, 200.0])
+    assert guide_resolution(6000.0) == 100.0 and guide_resolution(5999.0) == pytest.approx(50.0 * 2**0.5)

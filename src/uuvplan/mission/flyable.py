@@ -83,8 +83,11 @@ class _Pieces:
         Their unit directions.
     edge : ndarray of int64, shape (m,)
         The edge of every piece (nondecreasing).
-    mid : ndarray, shape (m, 2)
-        The pieces' midpoints [m], where the current is sampled.
+    mid : ndarray, shape (m // 2, 2)
+        The midpoints [m] of the pieces of the first direction (``a -> b``), where the
+        current is sampled; the other direction's pieces are the same ones in reverse order.
+    sample : ndarray of int64, shape (m,)
+        The row of ``mid`` of every piece.
     tangent : ndarray, shape (m, 3)
         The pieces' unit directions, vertical part zero (a column-major view: the motion
         model reads it by columns, which then need no copy).
@@ -97,6 +100,7 @@ class _Pieces:
     tan: FloatArray
     edge: NDArray[np.int64]
     mid: FloatArray
+    sample: NDArray[np.int64]
     tangent: FloatArray
     step: FloatArray
 
@@ -114,12 +118,20 @@ def _pieces(coords: FloatArray, a: NDArray[np.int64], b: NDArray[np.int64], reso
     edge = np.repeat(np.arange(src.size), pieces)
     first = np.cumsum(pieces) - pieces
     k = np.arange(edge.size) - np.repeat(first, pieces)
-    frac = (k + 0.5) / pieces[edge]
-    mid = coords[src][edge] + frac[:, None] * delta[edge]
+    # The current is sampled once per place: the midpoints of the a -> b pieces, which the
+    # b -> a pieces meet again in reverse order (piece k of P is the other way's P - 1 - k).
+    n_fwd = a.size
+    m_fwd = int(first[n_fwd]) if n_fwd < src.size else edge.size
+    fwd = edge[:m_fwd]
+    frac = (k[:m_fwd] + 0.5) / pieces[fwd]
+    mid = coords[src][fwd] + frac[:, None] * delta[fwd]
+    back = edge[m_fwd:]
+    sample = np.concatenate([np.arange(m_fwd, dtype=np.int64),
+                             first[back - n_fwd] + pieces[back] - 1 - k[m_fwd:]])
     tan = delta / np.maximum(length, 1e-12)[:, None]
     tangent = np.zeros((3, edge.size))
     tangent[:2] = tan[edge].T
-    return _Pieces(src, dst, tan, edge, mid, tangent.T, length[edge] / pieces[edge])
+    return _Pieces(src, dst, tan, edge, mid, sample, tangent.T, length[edge] / pieces[edge])
 
 
 def _time_pieces(pieces: _Pieces, speed: float, current: CurrentField, t: float, limits: Any) -> _Edges:
@@ -131,10 +143,10 @@ def _time_pieces(pieces: _Pieces, speed: float, current: CurrentField, t: float,
     edge = pieces.edge
     n_edges = pieces.src.size
     cu, cv = current.velocity(float(t), pieces.mid[:, 0], pieces.mid[:, 1])
-    shape = (edge.size,)
-    ground, _, sway, held = track_motion(
-        pieces.tangent, np.broadcast_to(np.asarray(cu, dtype=float), shape),
-        np.broadcast_to(np.asarray(cv, dtype=float), shape), speed, limits)
+    half = (pieces.mid.shape[0],)
+    cu = np.broadcast_to(np.asarray(cu, dtype=float), half)[pieces.sample]
+    cv = np.broadcast_to(np.asarray(cv, dtype=float), half)[pieces.sample]
+    ground, _, sway, held = track_motion(pieces.tangent, cu, cv, speed, limits)
     ok = held & (ground > SPEED_FLOOR_FRACTION * speed)
     sway_max = getattr(limits, "sway_max", None)
     if sway_max is not None:
