@@ -364,12 +364,12 @@ def test_arrive_by_stops_de_at_a_good_enough_feasible_path():
     p = vortex_problem(-3000.0)
     full = plan_path(p, "de", np.random.default_rng(3), FAST)
     assert full.feasible
-    loose = replace(FAST, arrive_by=p.t0 + 1.3 * full.time)
+    loose = replace(FAST, polish=False, arrive_by=p.t0 + 1.3 * full.time)
     quick = plan_path(p, "de", np.random.default_rng(3), loose)
     assert quick.feasible and quick.n_evaluations < full.n_evaluations
-    assert quick.time <= 1.3 * full.time * 1.02  # the returned samples may differ a little
-    # Evaluated again along the returned samples: the same time.
-    assert evaluate_path(p, quick.points, method="check").time == pytest.approx(quick.time, rel=1e-9)
+    # The returned path is the one the stop judged: it arrives by then, strictly evaluated.
+    again = evaluate_path(p, quick.points, method="check")
+    assert again.feasible and p.t0 + again.time <= loose.arrive_by
     never = plan_path(p, "de", np.random.default_rng(3), replace(FAST, arrive_by=p.t0 + 0.5 * full.time))
     assert np.array_equal(never.points, full.points) and never.n_evaluations == full.n_evaluations
 

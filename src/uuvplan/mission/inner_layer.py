@@ -43,10 +43,6 @@ STRAIGHT_SPACING = 10.0
 #: ``track`` frame a current above the limit leaves two cones of flyable headings; the margin
 #: covers what the forecast misses).
 CONE_MARGIN = 0.85
-#: A way-home plan of at most this share of the estimate ends the way-home DE run: the optimisation
-#: samples' time and the returned path's final samples differ by well under the rest, so the
-#: goal ratio (clipped at 1) is the one a full run gives.
-HOME_STOP_SHARE = 0.98
 
 
 def arrival_entry(path: PathResult) -> Entry:
@@ -310,14 +306,15 @@ class InnerLayer:
         """A quick plan from the vehicle to the goal (not flown: its time teaches the goal
         ratio); ``None`` when the planner fails.  Its compute time counts as planning.
 
-        With the way home's ``estimate`` [s], the DE run stops as soon as it has a
-        feasible plan of at most :data:`HOME_STOP_SHARE` of it: the ratio is then 1
-        whatever a longer run would find (a time under the estimate corrects nothing).
+        With the way home's ``estimate`` [s], the DE run stops as soon as its best plan, as
+        it would be returned, is feasible and no longer than the estimate
+        (``DEPathParams.arrive_by``): the goal ratio is then 1, what a longer run finds too
+        (a time under the estimate corrects nothing; the ratio is clipped at 1).
         """
         rng = np.random.default_rng(self.unflown_seeds.spawn(1)[0])
         params = self.home_params
         if estimate is not None and isinstance(params, DEPathParams) and math.isfinite(estimate):
-            params = dataclasses.replace(params, arrive_by=st.t + HOME_STOP_SHARE * estimate)
+            params = dataclasses.replace(params, arrive_by=st.t + estimate)
         watch = Stopwatch()
         try:
             return plan_path(self.leg_problem(snap, st, goal_xyz, entry), method=self.options.local_method,

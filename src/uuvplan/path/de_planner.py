@@ -50,6 +50,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -128,10 +129,11 @@ class DEPathParams:
         makes poorly.  Off by default: it costs 30-200 ms of CPU per leg and did not
         change the benchmark median.
     arrive_by : float or None
-        Mission time [s]: also stop DE as soon as its best path is feasible and
-        reaches the goal by then.  For a question that needs no faster path
-        (the mission's way-home estimate: a plan at or under the estimate
-        changes nothing).  None (default): the stop rules above alone.
+        Mission time [s]: also stop DE as soon as its best path, sampled as it
+        would be returned, is feasible and reaches the goal by then.  For a
+        question that needs no faster path (the mission's way-home estimate:
+        a plan at or under the estimate changes nothing).  None (default): the
+        stop rules above alone.
     """
 
     de: DEParams = PAPER_DE
@@ -208,7 +210,7 @@ def _end_covered(problem: LegProblem, cost: PathCost, x: FloatArray) -> str:
     return "goal" if float(obs.clearance(t_end, problem.goal[0], problem.goal[1])) < 0.0 else ""
 
 
-def _window_stop(params: DEPathParams, cost: PathCost) -> Any:
+def _window_stop(params: DEPathParams, cost: PathCost, arrives: Any = None) -> Any:
     """DE callback: stop once the best cost improved by too little over ``window`` generations.
 
     The engine's stall test counts generations without a per-generation gain;
@@ -217,20 +219,27 @@ def _window_stop(params: DEPathParams, cost: PathCost) -> Any:
     ``window_tol_infeasible * T_ref`` while the best path still breaks a
     constraint (then DE only trims the excess of a path that is infeasible
     anyway, typically a current stronger than the sway limit).
+
+    With ``params.arrive_by``, also stop once ``arrives(x)`` says the best point's path, as
+    it would be returned, is feasible and reaches the goal by then (asked only for a new best
+    whose cost, its time when feasible, is within 2 % of that).
     """
-    arrive = None if params.arrive_by is None else float(params.arrive_by) - cost.problem.t0
-    if params.window is None and arrive is None:
+    slack = None if params.arrive_by is None or arrives is None else (
+        1.02 * (float(params.arrive_by) - cost.problem.t0))
+    if params.window is None and slack is None:
         return None
     w = int(params.window) if params.window is not None else None
     eps = float(params.window_tol) * cost.t_ref
     eps_bad = float(params.window_tol_infeasible) * cost.t_ref
+    asked = [math.inf]  # the best cost last asked about
 
     def stop(state: Any) -> bool:
         h = state.history
-        # A feasible path's cost is its time (no penalty, no flag), so the time test comes first
-        # and the one evaluation only confirms that the path breaks nothing.
-        if arrive is not None and float(h[-1]) <= arrive and not bool(cost.evaluate(state.x[None, :]).violated[0]):
-            return True
+        best = float(h[-1])
+        if slack is not None and best <= slack and best < asked[0]:
+            asked[0] = best
+            if arrives(state.x):
+                return True
         if w is None or len(h) <= w:
             return False
         gain = float(h[-1 - w] - h[-1])
@@ -632,7 +641,8 @@ def _de_path(
         de_params = replace(de_params, tol=params.rel_tol * cost.t_ref)
     init = initial_population(problem, spline, lower, upper, de_params.pop_size, rng, warm, detour,
                               params.straight_seed)
-    stop = _window_stop(params, cost)
+    stop = _window_stop(params, cost, None if params.arrive_by is None else partial(
+        _arrives_by, problem, cost, lead, params, float(params.arrive_by)))
     res = minimize(cost, lower, upper, de_params, rng, init_population=init, callback=stop)
     n_eval = res.n_evaluations
     history = [float(v) for v in res.history]
@@ -693,12 +703,7 @@ def _de_path(
                     best_x, best_c, won = gx, gc, True
             if won:
                 notes.append("a polished detour guide beat the DE result")
-    fine = LegSpline(
-        problem.start, problem.goal, params.n_ctrl,
-        sample_count(float(cost.evaluate(best_x[None, :]).length[0]), params.final_spacing), lead=lead,
-        dense_spacing=params.final_spacing,
-    )
-    pts = fine.samples(best_x)
+    fine, pts = _final_samples(problem, cost, lead, params, best_x)
     notes.append(f"DE stop: {res.stop_reason} after {res.n_generations} generations")
     out = evaluate_path(
         problem,
@@ -738,6 +743,25 @@ def _de_path(
     out.wall_time = time.perf_counter() - t_start
     out.population = res.population  # type: ignore[attr-defined]
     return out
+
+
+def _final_samples(problem: LegProblem, cost: PathCost, lead: FloatArray | None, params: DEPathParams,
+                   x: FloatArray) -> tuple[LegSpline, FloatArray]:
+    """The spline of the returned path (``x``'s length at ``final_spacing``) and its samples [m]."""
+    fine = LegSpline(
+        problem.start, problem.goal, params.n_ctrl,
+        sample_count(float(cost.evaluate(x[None, :]).length[0]), params.final_spacing), lead=lead,
+        dense_spacing=params.final_spacing,
+    )
+    return fine, fine.samples(x)
+
+
+def _arrives_by(problem: LegProblem, cost: PathCost, lead: FloatArray | None, params: DEPathParams,
+                t_arrive: float, x: FloatArray) -> bool:
+    """Whether ``x``'s path, sampled as it would be returned, is feasible and reaches the goal
+    by ``t_arrive`` [s] (the strict evaluation of the result)."""
+    out = evaluate_path(problem, _final_samples(problem, cost, lead, params, x)[1], method="check")
+    return bool(out.feasible) and problem.t0 + float(out.time) <= t_arrive
 
 
 def _marginal(r: PathResult) -> bool:
