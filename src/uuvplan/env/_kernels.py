@@ -136,6 +136,27 @@ def _vortex_point(x: float, y: float, cx: FloatArray, cy: FloatArray, radius: Fl
 
 
 @numba.njit(cache=True, nogil=True)
+def _move_or_bounce(p: FloatArray, v: FloatArray, j: int, pnx: float, pny: float, vnx: float, vny: float,
+                    has_land: bool, water: BoolArray, xmin: float, ymin: float, cdx: float, cdy: float) -> None:
+    """Obstacle ``j``'s step to ``(pnx, pny)`` [m] with own velocity ``(vnx, vny)`` [m/s]: taken,
+    or (with ``has_land``, a step ending on land or whose midpoint is) refused and the own
+    velocity reversed."""
+    ok = True
+    if has_land:
+        ny, nx = water.shape
+        r, c, inside = _cell(pnx, pny, xmin, ymin, cdx, cdy, ny, nx)
+        ok = inside and water[r, c]
+        if ok:
+            r, c, inside = _cell(0.5 * (p[j, 0] + pnx), 0.5 * (p[j, 1] + pny), xmin, ymin, cdx, cdy, ny, nx)
+            ok = inside and water[r, c]
+    if ok:
+        p[j, 0], p[j, 1] = pnx, pny
+        v[j, 0], v[j, 1] = vnx, vny
+    else:
+        v[j, 0], v[j, 1] = -vnx, -vny
+
+
+@numba.njit(cache=True, nogil=True)
 def drift_steps(p0: FloatArray, v0: FloatArray, kicks: FloatArray, a: float, b: float, dt: float,
                 at_step: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
                 at_mid: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
@@ -152,7 +173,6 @@ def drift_steps(p0: FloatArray, v0: FloatArray, kicks: FloatArray, a: float, b: 
     own velocity reversed (``has_land``).
     """
     nt, n = pos.shape[0], pos.shape[1]
-    ny, nx = water.shape
     p = p0.copy()
     v = v0.copy()
     cx, cy, rad, st = at_step
@@ -173,18 +193,7 @@ def drift_steps(p0: FloatArray, v0: FloatArray, kicks: FloatArray, a: float, b: 
             cmx, cmy = _vortex_point(midx, midy, mx, my, mrad, mst, k)
             pnx = p[j, 0] + dt * (0.5 * (v[j, 0] + vnx) + cmx)
             pny = p[j, 1] + dt * (0.5 * (v[j, 1] + vny) + cmy)
-            ok = True
-            if has_land:
-                r, c, inside = _cell(pnx, pny, xmin, ymin, cdx, cdy, ny, nx)
-                ok = inside and water[r, c]
-                if ok:
-                    r, c, inside = _cell(0.5 * (p[j, 0] + pnx), 0.5 * (p[j, 1] + pny), xmin, ymin, cdx, cdy, ny, nx)
-                    ok = inside and water[r, c]
-            if ok:
-                p[j, 0], p[j, 1] = pnx, pny
-                v[j, 0], v[j, 1] = vnx, vny
-            else:
-                v[j, 0], v[j, 1] = -vnx, -vny
+            _move_or_bounce(p, v, j, pnx, pny, vnx, vny, has_land, water, xmin, ymin, cdx, cdy)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -205,7 +214,6 @@ def forecast_steps(p: FloatArray, v: FloatArray, cov: FloatArray, h: FloatArray,
     the last bit can differ).
     """
     m, n = h.size, p.shape[0]
-    ny, nx = water.shape
     cx, cy, rad, st = at_step
     mx, my, mrad, mst = at_mid
     jac = np.empty((2, 2))
@@ -257,19 +265,7 @@ def forecast_steps(p: FloatArray, v: FloatArray, cov: FloatArray, h: FloatArray,
                     gr = g_top if r < 2 else bk
                     gc = g_top if c < 2 else bk
                     cov[j, r, c] = acc + (gr * gc if (r % 2) == (c % 2) else 0.0)
-            ok = True
-            if has_land:
-                rr, cc, inside = _cell(pnx, pny, xmin, ymin, cdx, cdy, ny, nx)
-                ok = inside and water[rr, cc]
-                if ok:
-                    rr, cc, inside = _cell(0.5 * (p[j, 0] + pnx), 0.5 * (p[j, 1] + pny), xmin, ymin, cdx, cdy,
-                                           ny, nx)
-                    ok = inside and water[rr, cc]
-            if ok:
-                p[j, 0], p[j, 1] = pnx, pny
-                v[j, 0], v[j, 1] = vnx, vny
-            else:
-                v[j, 0], v[j, 1] = -vnx, -vny
+            _move_or_bounce(p, v, j, pnx, pny, vnx, vny, has_land, water, xmin, ymin, cdx, cdy)
             pos[k, j, 0], pos[k, j, 1] = p[j, 0], p[j, 1]
             sxx, syy, sxy = cov[j, 0, 0], cov[j, 1, 1], cov[j, 0, 1]
             lam = 0.5 * (sxx + syy) + math.sqrt(0.25 * (sxx - syy) ** 2 + sxy ** 2)
