@@ -87,8 +87,10 @@ SMALL: list[tuple[str, str]] = [
     (r"run_experiment\(probe_run, 10,", "run_experiment(probe_run, 3,"),
 ]
 
-#: Commands whose exit status 1 means "ran, but the mission / path was not a success".
-MAY_FAIL = ("uuvplan mission", "uuvplan path solve")
+#: Commands whose exit status 1 means "ran, but the mission / path / flight was not a success"
+#: (README: the default mission flown by the REMUS 100, which it was not planned for, misses
+#: drifting stations).
+MAY_FAIL = ("uuvplan mission", "uuvplan path solve", "uuvplan fly")
 
 
 @dataclass
