@@ -220,12 +220,11 @@ def _window_stop(params: DEPathParams, cost: PathCost, arrives: Any = None) -> A
     constraint (then DE only trims the excess of a path that is infeasible
     anyway, typically a current stronger than the sway limit).
 
-    With ``params.arrive_by``, also stop once ``arrives(x)`` says the best point's path, as
+    With ``arrives`` (given exactly when ``params.arrive_by`` is set), also stop once ``arrives(x)`` says the best point's path, as
     it would be returned, is feasible and reaches the goal by then (asked only for a new best
     whose cost, its time when feasible, is within 2 % of that).
     """
-    slack = None if params.arrive_by is None or arrives is None else (
-        1.02 * (float(params.arrive_by) - cost.problem.t0))
+    slack = None if arrives is None else 1.02 * (float(params.arrive_by) - cost.problem.t0)  # type: ignore[arg-type]
     if params.window is None and slack is None:
         return None
     w = int(params.window) if params.window is not None else None

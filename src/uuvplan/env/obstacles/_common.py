@@ -12,10 +12,32 @@ from numpy.typing import NDArray
 from uuvplan.errors import DataFormatError
 
 if TYPE_CHECKING:
+    from uuvplan.env.currents import CurrentField
     from uuvplan.env.landmask import LandMask
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
+
+
+def vortex_rows(current: CurrentField | None, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The vortex parameters ``(cx, cy, radius, strength)`` at times ``t`` [s], ``(t.size, nv)``
+    each and contiguous, as the compiled obstacle steps take them (``nv = 0`` without a current;
+    ``current`` is a :class:`~uuvplan.env.currents.VortexField` or None)."""
+    if current is None:
+        none = np.zeros((t.size, 0))
+        return none, none, none, none
+    cx, cy, radius, strength = (np.ascontiguousarray(x, dtype=float)
+                                for x in current.parameters(t))  # type: ignore[attr-defined]
+    return cx, cy, radius, strength
+
+
+def land_raster(land: LandMask | None) -> tuple[NDArray[np.bool_], tuple[float, float], tuple[float, float]]:
+    """The water raster, its lower-left corner and cell size [m] as the compiled obstacle steps
+    take them (a dummy 1 x 1 raster without land)."""
+    if land is None:
+        return np.zeros((1, 1), dtype=bool), (0.0, 0.0), (1.0, 1.0)
+    x0, y0 = land.bounds[:2]
+    return np.ascontiguousarray(land.water), (float(x0), float(y0)), land.cell_size
 
 
 def _dump(obj: Any, tag: str, keys: tuple[str, ...]) -> dict[str, Any]:

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from uuvplan.env.obstacles._common import FloatArray
+from uuvplan.env.obstacles._common import FloatArray, land_raster, vortex_rows
 
 if TYPE_CHECKING:
     from uuvplan.env.currents import CurrentField
@@ -135,22 +135,10 @@ class _Forecaster:
             t += h
         a = np.array([math.exp(-h / self.time_scale) for h in rest])
         b = np.array([self.speed_sigma * math.sqrt(max(0.0, 1.0 - ak * ak)) for ak in a])
-
-        def table(ts: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-            if self.current is None:
-                none = np.zeros((ts.size, 0))
-                return none, none, none, none
-            cx, cy, radius, strength = (np.ascontiguousarray(x, dtype=float)
-                                        for x in self.current.parameters(ts))  # type: ignore[attr-defined]
-            return cx, cy, radius, strength
-
-        if self.land is None:
-            water, origin, cell = np.zeros((1, 1), dtype=bool), (0.0, 0.0), (1.0, 1.0)
-        else:
-            water, origin, cell = np.ascontiguousarray(self.land.water), self.land.bounds[:2], self.land.cell_size
+        water, origin, cell = land_raster(self.land)
         p, v = np.array(self.p, dtype=float), np.array(self.v, dtype=float)
         cov = np.ascontiguousarray(self.cov, dtype=float).copy()
-        forecast_steps(p, v, cov, np.asarray(rest), a, b, table(t_step), table(t_mid), float(self._FD), water,
+        forecast_steps(p, v, cov, np.asarray(rest), a, b, vortex_rows(self.current, t_step), vortex_rows(self.current, t_mid), float(self._FD), water,
                        self.land is not None, float(origin[0]), float(origin[1]), float(cell[0]), float(cell[1]),
                        pos[first:], sig[first:])
         self.p, self.v, self.cov, self.t = p, v, cov, t

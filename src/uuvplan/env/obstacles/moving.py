@@ -18,6 +18,8 @@ from uuvplan.env.obstacles._common import (
     _grid_knots,
     _load,
     confidence_factor,
+    land_raster,
+    vortex_rows,
     water_points,
 )
 from uuvplan.env.obstacles.base import ObstacleField
@@ -386,18 +388,8 @@ def _compiled_drift(current: CurrentField | None, nt: int, n: int, rng: np.rando
     # One draw of all the kicks: the generator fills them in the order the loop draws them.
     kicks = rng.normal(size=(max(nt - 1, 0), n, 2))
     t_step = t0 + np.arange(nt) * dt
-    def table(t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        if current is None:
-            none = np.zeros((t.size, 0))
-            return none, none, none, none
-        cx, cy, radius, strength = (np.ascontiguousarray(x, dtype=float) for x in current.parameters(t))
-        return cx, cy, radius, strength
-
-    at_step, at_mid = table(t_step), table(t_step[:-1] + 0.5 * dt)
-    if land is None:
-        water, origin, cell = np.zeros((1, 1), dtype=bool), (0.0, 0.0), (1.0, 1.0)
-    else:
-        water, origin, cell = np.ascontiguousarray(land.water), land.bounds[:2], land.cell_size
+    at_step, at_mid = vortex_rows(current, t_step), vortex_rows(current, t_step[:-1] + 0.5 * dt)
+    water, origin, cell = land_raster(land)
     drift_steps(np.ascontiguousarray(p), np.ascontiguousarray(v), kicks, float(a), float(b), float(dt), at_step,
                 at_mid, water, land is not None, float(origin[0]), float(origin[1]), float(cell[0]),
                 float(cell[1]), pos, vel, cur)
