@@ -25,7 +25,7 @@ on to the parallel searches, which stop after ``stall`` kicks without more
 value.
 
 On large instances (over :data:`~uuvplan.route.local_search.GRANULAR_MIN`
-stations) the moves are granular (neighbour lists, see
+stations; a first plan over :data:`~uuvplan.route.local_search.FULL_FIRST_MAX`) the moves are granular (neighbour lists, see
 :mod:`uuvplan.route.ils`), phase 1 is skipped, the starts of a first plan are the
 routes of coarsened instances (``coarse_starts`` of them, :mod:`uuvplan.route.coarse`:
 which areas the tour covers, and in which order, decided on clusters of stations;
@@ -60,7 +60,7 @@ from uuvplan.optim.de import DEParams, DifferentialEvolution, minimize
 from uuvplan.route.coarse import coarse_start
 from uuvplan.route.decode import decode_costs, decode_population, encode_route
 from uuvplan.route.ils import _ils
-from uuvplan.route.local_search import GRANULAR_MIN, improve_routes, neighbour_lists
+from uuvplan.route.local_search import FULL_FIRST_MAX, GRANULAR_MIN, improve_routes, neighbour_lists
 from uuvplan.route.problem import RouteProblem, RouteResult
 
 __all__ = ["DELS_DEFAULTS", "DE_DEFAULTS", "DELSParams", "MemeticSearch", "plan_de", "plan_de_ls",
@@ -462,7 +462,10 @@ class MemeticSearch:
         self.allowed = allowed[fits]
         self.cap = 2 * s.base.shape[0] + self.m + 2  # any decoded route and any route of allowed
         self.tol = 1e-9 * (1.0 + abs(self.ub))
-        self.nb = neighbour_lists(s.tt)
+        # full scans up to GRANULAR_MIN stations, and a little further for a first plan
+        # (its one search may cost more than each of a mission's re-plans)
+        self.nb = neighbour_lists(s.tt, full_up_to=GRANULAR_MIN if warm_start is not None
+                                  else FULL_FIRST_MAX)
         # a kick stays local on large routes: at most KICK_MAX stations (binds above ~100)
         self.kick_max = KICK_MAX if self.nb.shape[1] else max(problem.n, 1)
         init, x0 = _initial(s, warm_start, params.de.pop_size, rng)

@@ -13,11 +13,18 @@ from numpy.typing import NDArray
 
 from uuvplan.route.ils import _improve
 
-__all__ = ["GRANULAR_MIN", "NEAR_K", "improve_route", "improve_routes", "neighbour_lists"]
+__all__ = ["FULL_FIRST_MAX", "GRANULAR_MIN", "NEAR_K", "improve_route", "improve_routes", "neighbour_lists"]
 
 #: Up to this many stations the moves scan every station and edge (the results of small
 #: instances do not depend on the granular neighbourhood).
 GRANULAR_MIN = 128
+#: A first plan (no warm start) scans every station and edge up to this many stations, a
+#: re-plan up to ``GRANULAR_MIN``: on OPLib's 28 instances of 136-159 nodes (gens 1-4, seeds
+#: 1-5) the full scans put 133 of 140 runs at or above EA4OP's score against 116 with the
+#: granular search, for 1.2x its CPU (median 1.60 s against 1.33 s); at 195-299 nodes they
+#: cost 2-7x (up to 20 s of CPU on pr299-gen4-95) for 2-7 more of 80-100 runs, and a
+#: mission's re-plans keep the cheaper granular search (docs/route.md, issue 27).
+FULL_FIRST_MAX = 160
 #: Nearest stations of each station in the granular neighbourhood of larger instances (the
 #: add and replace moves use them all, 2-opt and or-opt the first ``moves._ORDER_K``).
 NEAR_K = 20
