@@ -9,9 +9,9 @@ import pytest
 
 from uuvplan.errors import UuvplanError
 from uuvplan.route import RouteProblem, moves, plan_route
-from uuvplan.route.de_planner import DELSParams, _repair
+from uuvplan.route.de_planner import DELSParams, MemeticSearch, _repair
 from uuvplan.route.ils import _perturb, _positions
-from uuvplan.route.local_search import neighbour_lists
+from uuvplan.route.local_search import FULL_FIRST_MAX, GRANULAR_MIN, neighbour_lists
 from uuvplan.route.moves import _tsp_opt
 
 
@@ -83,7 +83,7 @@ def _greedy(p: RouteProblem) -> float:
 @pytest.mark.parametrize("closed", [False, True])
 def test_large_instance_route_is_valid_and_beats_greedy(closed: bool) -> None:
     rng = np.random.default_rng(9)
-    n = 140
+    n = 180  # over FULL_FIRST_MAX: the granular search of a first plan
     pos = rng.uniform(0, 10_000, (n, 2))
     vals = rng.integers(1, 10, n).astype(float)
     p = RouteProblem.from_positions(pos, vals, 2.82, 0, 0 if closed else n - 1, 7_000.0)
@@ -92,6 +92,22 @@ def test_large_instance_route_is_valid_and_beats_greedy(closed: bool) -> None:
     assert r.value >= _greedy(p)
     again = plan_route(p, "de-ls", np.random.default_rng(1), DELSParams(kicks=20, stall=10))
     assert again.route == r.route  # the same seed, the same route
+
+
+def test_first_plans_scan_everything_up_to_full_first_max() -> None:
+    """A first plan runs the full-scan search up to FULL_FIRST_MAX stations, a re-plan
+    the granular one from GRANULAR_MIN on (its searches must stay cheap)."""
+    for n, first_full in ((GRANULAR_MIN, True), (GRANULAR_MIN + 1, True),
+                          (FULL_FIRST_MAX, True), (FULL_FIRST_MAX + 1, False)):
+        rng = np.random.default_rng(n)
+        pos = rng.uniform(0, 10_000, (n, 2))
+        p = RouteProblem.from_positions(pos, np.ones(n), 2.82, 0, n - 1, 9_000.0)
+        params = DELSParams(kicks=5, stall=5)
+        first = MemeticSearch(p, np.random.default_rng(1), params)
+        assert (first.nb.shape[1] == 0) == first_full, n
+        plan = plan_route(p, "de-ls", np.random.default_rng(1), params)
+        replan = MemeticSearch(p, np.random.default_rng(1), params, warm_start=plan)
+        assert (replan.nb.shape[1] == 0) == (n <= GRANULAR_MIN), n
 
 
 def test_large_replan_repairs_the_previous_plan() -> None:
