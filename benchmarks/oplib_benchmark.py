@@ -1,5 +1,8 @@
 """OPLib benchmark of ``de-ls`` against EA4OP's routes, per generation and size band.
 
+The planner runs with ``uuvplan op solve``'s settings
+(``uuvplan.route.de_planner.SOLVE_DEFAULTS``); ``--param NAME=VALUE`` changes one of them.
+
 Reads a folder in OPLib's own layout (github bcamath-ds/OPLib: a clone, or
 ``git archive`` of it; no copy ships with uuvplan)::
 
@@ -53,7 +56,7 @@ import numpy as np
 
 from uuvplan.errors import DataFormatError, UuvplanError
 from uuvplan.route import plan_route, read_instance
-from uuvplan.route.de_planner import DELS_DEFAULTS, DELSParams
+from uuvplan.route.de_planner import SOLVE_DEFAULTS, DELSParams
 from uuvplan.route.instances import WEIGHT_TYPES
 from uuvplan.route.oplib_solutions import read_oplib_solution
 
@@ -196,7 +199,7 @@ def parse_params(items: list[str]) -> DELSParams:
             out[name] = float(text) if kinds[name] in (float, "float") else int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"--param {item!r}: {name} takes a number") from None
-    return replace(DELS_DEFAULTS, **out)  # type: ignore[arg-type]
+    return replace(SOLVE_DEFAULTS, **out)  # type: ignore[arg-type]
 
 
 def _solve(task: tuple[str, str, float, int, int, DELSParams]) -> tuple[Run, str | None]:
@@ -318,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
           + (f" (every {args.every}-th in size order, offset {args.offset})" if args.every > 1 else "")
           + f", seeds {args.seeds[0]}-{args.seeds[-1]}, {args.workers} worker(s)", flush=True)
     changed = {f.name: getattr(params, f.name) for f in fields(DELSParams)
-               if f.name != "de" and getattr(params, f.name) != getattr(DELS_DEFAULTS, f.name)}
+               if f.name != "de" and getattr(params, f.name) != getattr(SOLVE_DEFAULTS, f.name)}
     if changed:
         print("de-ls settings changed: " + ", ".join(f"{k}={v}" for k, v in changed.items()))
     if not tasks:

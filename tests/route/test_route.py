@@ -324,3 +324,31 @@ def test_the_compiled_route_costs_equal_decoding_then_costing_bit_for_bit() -> N
         got = decode_costs(keys, cand, np.ascontiguousarray(prob.travel_time), base, prob.budget,
                            prob.effective_values, prob.cost_terms())
         assert got.tobytes() == prob.cost_of(vals, times).tobytes()
+
+
+def test_op_solve_runs_the_one_shot_settings(capsys: pytest.CaptureFixture[str],
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """`op solve` spends the one-shot budget (SOLVE_DEFAULTS: more coarse starts on large
+    instances); the mission's base layer keeps DELS_DEFAULTS (its first plan of 1,000
+    stations keeps its time)."""
+    import dataclasses
+
+    import uuvplan.route as route_pkg
+    from uuvplan.mission.planners import route_params
+    from uuvplan.route.de_planner import DELS_DEFAULTS, SOLVE_DEFAULTS
+
+    seen: list[object] = []
+    real = route_pkg.plan_route
+
+    def spy(problem, method, rng, params=None, warm_start=None):  # type: ignore[no-untyped-def]
+        seen.append(params)
+        return real(problem, method, rng, params, warm_start)
+
+    monkeypatch.setattr(route_pkg, "plan_route", spy)
+    rc = main(["op", "solve", str(DATA / "tsiligirides_problem_2_budget_15.txt"), "--seed", "1"])
+    capsys.readouterr()
+    assert rc == 0 and seen == [SOLVE_DEFAULTS]
+    diff = {f.name for f in dataclasses.fields(SOLVE_DEFAULTS)
+            if getattr(SOLVE_DEFAULTS, f.name) != getattr(DELS_DEFAULTS, f.name)}
+    assert diff == {"large_starts", "coarse_starts"}
+    assert route_params("de-ls", {}) is None  # the mission: the planner's own DELS_DEFAULTS

@@ -35,7 +35,7 @@ def _solve(args: argparse.Namespace) -> int:
     import numpy as np
 
     from uuvplan.route import plan_route, read_instance
-    from uuvplan.route.de_planner import DE_DEFAULTS, DELS_DEFAULTS, with_time_limit
+    from uuvplan.route.de_planner import DE_DEFAULTS, SOLVE_DEFAULTS, with_time_limit
 
     if args.time_limit is not None and not args.time_limit > 0:
         raise UuvplanError(f"--time-limit must be > 0 s, got {args.time_limit}")
@@ -46,7 +46,7 @@ def _solve(args: argparse.Namespace) -> int:
 
         params = ExactParams() if args.time_limit is None else ExactParams(time_limit=args.time_limit)
     else:
-        params = with_time_limit(DE_DEFAULTS if args.method == "de" else DELS_DEFAULTS,
+        params = with_time_limit(DE_DEFAULTS if args.method == "de" else SOLVE_DEFAULTS,
                                  args.time_limit)
     r = plan_route(inst.problem, args.method, np.random.default_rng(args.seed), params)
     if args.json:

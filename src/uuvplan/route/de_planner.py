@@ -63,8 +63,8 @@ from uuvplan.route.ils import _ils
 from uuvplan.route.local_search import FULL_FIRST_MAX, GRANULAR_MIN, improve_routes, neighbour_lists
 from uuvplan.route.problem import RouteProblem, RouteResult
 
-__all__ = ["DELS_DEFAULTS", "DE_DEFAULTS", "DELSParams", "MemeticSearch", "plan_de", "plan_de_ls",
-           "with_time_limit"]
+__all__ = ["DELS_DEFAULTS", "DE_DEFAULTS", "SOLVE_DEFAULTS", "DELSParams", "MemeticSearch", "plan_de",
+           "plan_de_ls", "with_time_limit"]
 
 log = logging.getLogger(__name__)
 
@@ -204,8 +204,17 @@ KICK_KNEE = 600
 #: Noise of the randomised greedy that fills the starts of large instances (see ``_ils``).
 FILL_NOISE = 0.5
 
-#: Memetic settings (``de-ls``).
+#: Memetic settings (``de-ls``): :func:`uuvplan.route.plan_route`'s and the mission's.
 DELS_DEFAULTS = DELSParams()
+
+#: Settings of a one-shot solve (``uuvplan op solve``, ``benchmarks/oplib_benchmark.py``):
+#: seven coarse starts on a large instance instead of five.  A mission plans once and then
+#: re-plans at every station, and its first plan of 1,000 stations keeps its time with
+#: :data:`DELS_DEFAULTS` (issue 27, target 4); a single solve has its 10 s: on OPLib's 244
+#: instances of up to 1,000 nodes the two starts more cost about a fifth more CPU on the large
+#: ones for more runs at or above EA4OP's score (docs/route.md).  Small instances (where
+#: ``starts`` counts) run the same search as with :data:`DELS_DEFAULTS`.
+SOLVE_DEFAULTS = replace(DELS_DEFAULTS, large_starts=7, coarse_starts=7)
 
 #: Settings of the search of a large instance's coarse instance (:mod:`uuvplan.route.coarse`):
 #: a short one, its route only sets the areas and their order.
