@@ -120,7 +120,7 @@ class DELSParams:
         Kicks of every race start.
     large_starts : int
         Parallel searches on large instances (over ``GRANULAR_MIN`` allowed
-        stations) instead of ``starts``: a kick there changes a small share
+        stations, a first plan over ``FULL_FIRST_MAX``) instead of ``starts``: a kick there changes a small share
         of the route, so a few long searches gain more than many short ones.
     large_scale : float
         Kick budget per start on large instances: ``kicks * (GRANULAR_MIN /

@@ -16,7 +16,8 @@ from uuvplan.route.ils import _improve
 __all__ = ["FULL_FIRST_MAX", "GRANULAR_MIN", "NEAR_K", "improve_route", "improve_routes", "neighbour_lists"]
 
 #: Up to this many stations the moves scan every station and edge (the results of small
-#: instances do not depend on the granular neighbourhood).
+#: instances do not depend on the granular neighbourhood); a first plan up to
+#: ``FULL_FIRST_MAX``.
 GRANULAR_MIN = 128
 #: A first plan (no warm start) scans every station and edge up to this many stations, a
 #: re-plan up to ``GRANULAR_MIN``: on OPLib's 28 instances of 136-159 nodes (gens 1-4, seeds
