@@ -370,6 +370,10 @@ def test_arrive_by_stops_de_at_a_good_enough_feasible_path():
     # The returned path is the one the stop judged: it arrives by then, strictly evaluated.
     again = evaluate_path(p, quick.points, method="check")
     assert again.feasible and p.t0 + again.time <= loose.arrive_by
+    # Once answered, the run polishes nothing: with the polish on, the same path and evaluations.
+    polished = plan_path(p, "de", np.random.default_rng(3), replace(loose, polish=True))
+    assert np.array_equal(polished.points, quick.points) and polished.n_evaluations == quick.n_evaluations
+    assert polished.time == again.time and "arrives by" in polished.message
     never = plan_path(p, "de", np.random.default_rng(3), replace(FAST, arrive_by=p.t0 + 0.5 * full.time))
     assert np.array_equal(never.points, full.points) and never.n_evaluations == full.n_evaluations
 

@@ -132,8 +132,9 @@ class DEPathParams:
         Mission time [s]: also stop DE as soon as its best path, sampled as it
         would be returned, is feasible and reaches the goal by then.  For a
         question that needs no faster path (the mission's way-home estimate:
-        a plan at or under the estimate changes nothing).  None (default): the
-        stop rules above alone.
+        a plan at or under the estimate changes nothing); that path is
+        returned as the stop judged it, without the polish.  None (default):
+        the stop rules above alone.
     """
 
     de: DEParams = PAPER_DE
@@ -220,13 +221,15 @@ def _window_stop(params: DEPathParams, cost: PathCost, arrives: Any = None) -> A
     constraint (then DE only trims the excess of a path that is infeasible
     anyway, typically a current stronger than the sway limit).
 
-    With ``arrives`` (given exactly when ``params.arrive_by`` is set), also stop once ``arrives(x)`` says the best point's path, as
-    it would be returned, is feasible and reaches the goal by then (asked only for a new best
-    whose cost, its time when feasible, is within 2 % of that).
+    With ``arrives`` (given exactly when ``params.arrive_by`` is set), also stop once ``arrives(x)``
+    returns the best point's path, as it would be returned, feasible and at the goal by then
+    (``None``: not yet; asked only for a new best whose cost, its time when feasible, is within
+    2 % of that).  That path is kept as the callback's ``arrived[0]``: the run's answer.
     """
     slack = None if arrives is None else 1.02 * (float(params.arrive_by) - cost.problem.t0)  # type: ignore[arg-type]
     if params.window is None and slack is None:
         return None
+    arrived: list[Any] = [None]
     w = int(params.window) if params.window is not None else None
     eps = float(params.window_tol) * cost.t_ref
     eps_bad = float(params.window_tol_infeasible) * cost.t_ref
@@ -237,7 +240,8 @@ def _window_stop(params: DEPathParams, cost: PathCost, arrives: Any = None) -> A
         best = float(h[-1])
         if slack is not None and best <= slack and best < asked[0]:
             asked[0] = best
-            if arrives(state.x):
+            arrived[0] = arrives(state.x)
+            if arrived[0] is not None:
                 return True
         if w is None or len(h) <= w:
             return False
@@ -246,6 +250,7 @@ def _window_stop(params: DEPathParams, cost: PathCost, arrives: Any = None) -> A
             return True
         return gain < eps_bad and bool(cost.evaluate(state.x[None, :]).violated[0])
 
+    stop.arrived = arrived  # type: ignore[attr-defined]
     return stop
 
 
@@ -646,6 +651,17 @@ def _de_path(
     n_eval = res.n_evaluations
     history = [float(v) for v in res.history]
     best_x, best_c = res.x, float(res.cost)
+    arrived = getattr(stop, "arrived", [None])[0]
+    if arrived is not None:
+        # The run's question is answered (a feasible path at the goal by `arrive_by`, judged as
+        # it is returned): no polish, no second sampling; a faster path would change nothing.
+        notes.append(f"DE stop: arrives by {params.arrive_by:.0f} s after {res.n_generations} generations")
+        arrived.method, arrived.history, arrived.n_evaluations = "de", history, n_eval
+        arrived.control_points = spline.all_control_points(best_x)
+        arrived.message = "; ".join(notes)
+        arrived.wall_time = time.perf_counter() - t_start
+        arrived.population = res.population  # type: ignore[attr-defined]
+        return arrived
     lattice_path = None
     covered = _end_covered(problem, cost, best_x)
     if covered:
@@ -756,11 +772,11 @@ def _final_samples(problem: LegProblem, cost: PathCost, lead: FloatArray | None,
 
 
 def _arrives_by(problem: LegProblem, cost: PathCost, lead: FloatArray | None, params: DEPathParams,
-                t_arrive: float, x: FloatArray) -> bool:
-    """Whether ``x``'s path, sampled as it would be returned, is feasible and reaches the goal
-    by ``t_arrive`` [s] (the strict evaluation of the result)."""
-    out = evaluate_path(problem, _final_samples(problem, cost, lead, params, x)[1], method="check")
-    return bool(out.feasible) and problem.t0 + float(out.time) <= t_arrive
+                t_arrive: float, x: FloatArray) -> PathResult | None:
+    """``x``'s path, sampled as it would be returned and strictly evaluated, when it is feasible
+    and reaches the goal by ``t_arrive`` [s]; else ``None``."""
+    out = evaluate_path(problem, _final_samples(problem, cost, lead, params, x)[1], method="de")
+    return out if bool(out.feasible) and problem.t0 + float(out.time) <= t_arrive else None
 
 
 def _marginal(r: PathResult) -> bool:
