@@ -72,46 +72,93 @@ class FlightRecorder:
         ``pts`` and ``times`` are the executed samples (``len(pts) - 1``
         segments); ``motion`` is the motion of the whole plan being flown, in
         the true current, of which these segments are a consecutive part.
+
+        The segments are recorded in one pass of array operations (the same
+        arithmetic, element by element, as one segment at a time): each
+        segment's junction turn is taken from the last recorded segment with a
+        direction before it (or the carried-over entry), and the violations are
+        replayed in segment order.
         """
+        m = len(pts) - 1
+        if m <= 0:
+            return
+        seg = first + np.arange(m)
+        kept = np.flatnonzero(np.asarray(motion.ds, dtype=float)[seg] >= MIN_SEGMENT)
+        if kept.size == 0:
+            return
+        j = seg[kept]
+        t = np.asarray(times, dtype=float)
+        p = np.asarray(pts, dtype=float)
+        dt = t[kept + 1] - t[kept]
+        psi = np.asarray(motion.heading, dtype=float)[j]
+        theta = np.asarray(motion.pitch, dtype=float)[j]
+        d = p[kept + 1] - p[kept]
+        # The segments that become the entry of the next one (a direction, finite angles).
+        sets = np.isfinite(psi) & np.isfinite(theta) & np.isfinite(dt) & (np.hypot(d[:, 0], d[:, 1]) > 0)
+        # For each kept segment, the last earlier one that set the entry (-1: the carried-over one).
+        setter = np.where(sets, np.arange(kept.size), -1)
+        before = np.concatenate([[-1], np.maximum.accumulate(setter)[:-1]])
+        e = self.entry
+        e_head = np.where(before >= 0, psi[before], e.heading if e is not None else 0.0)
+        e_pitch = np.where(before >= 0, theta[before], e.pitch if e is not None else 0.0)
+        e_dt = np.where(before >= 0, dt[before], e.segment_time if e is not None else 0.0)
+        has_e = (before >= 0) | (e is not None)
+        yaw = np.where(has_e, _turn_rates(e_head, psi, e_dt, dt), 0.0)
+        pitch_rate = np.where(has_e, _turn_rates(e_pitch, theta, e_dt, dt), 0.0)
+        surge = np.asarray(motion.surge, dtype=float)[j]
+        sway = np.asarray(motion.sway, dtype=float)[j]
+        water = np.asarray(motion.water_speed, dtype=float)[j]
+        ground = np.asarray(motion.ground_speed, dtype=float)[j]
+        values = {
+            "t": 0.5 * (t[kept] + t[kept + 1]), "t_turn": t[kept], "dt": dt, "heading": psi, "pitch": theta,
+            "surge": surge, "sway": sway, "heave": np.asarray(motion.heave, dtype=float)[j], "yaw_rate": yaw,
+            "pitch_rate": pitch_rate, "water_speed": water, "ground_speed": ground,
+            "leg": np.full(kept.size, float(leg)),
+        }
+        for k, v in values.items():
+            self.series[k].extend(v.tolist())
+        self._violations(kept, t, p, surge, sway, yaw, water, ground, theta,
+                         np.asarray(motion.feasible, dtype=bool)[j], leg)
+        if sets.any():
+            last = int(np.flatnonzero(sets)[-1])
+            self.entry = Entry(math.atan2(float(d[last, 1]), float(d[last, 0])), float(psi[last]),
+                               float(theta[last]), float(dt[last]))
+
+    def _violations(self, kept: NDArray[np.int64], t: FloatArray, p: FloatArray, surge: FloatArray,
+                    sway: FloatArray, yaw: FloatArray, water: FloatArray, ground: FloatArray,
+                    theta: FloatArray, feasible: NDArray[np.bool_], leg: int) -> None:
+        """Open, extend and close the violation records of the recorded segments ``kept``, in
+        segment order and, within a segment, in the order surge, sway, yaw rate, water speed,
+        pitch, holding (as one segment at a time)."""
         lim = self.limits
-        for i in range(len(pts) - 1):
-            j = first + i
-            ds = float(motion.ds[j])
-            if ds < MIN_SEGMENT:
+        checks: list[tuple[str, FloatArray, float, NDArray[np.bool_] | None]] = [
+            ("surge", np.abs(surge), lim.surge_max, None),
+            ("sway", np.abs(sway), lim.sway_max, None),
+            ("yaw_rate", np.abs(yaw), lim.yaw_rate_max, None),
+            ("water_speed", water, self.speed, None),
+        ]
+        if lim.pitch_max is not None:  # only a vehicle with a pitch limit can break it
+            checks.append(("pitch", np.abs(theta), lim.pitch_max, None))
+        checks.append(("holding", -ground, 0.0, ~feasible))  # judged only where the track is not held
+        events: list[tuple[int, int, bool]] = []  # (kept position, check, broken)
+        for c, (_, value, limit, where) in enumerate(checks):
+            judged = np.ones(kept.size, dtype=bool) if where is None else where
+            broken = value > limit + FLOWN_TOL * max(1.0, limit)
+            pos = np.flatnonzero(judged)
+            if pos.size == 0:
                 continue
-            dt = float(times[i + 1] - times[i])
-            psi, theta = float(motion.heading[j]), float(motion.pitch[j])
-            e = self.entry
-            yaw = 0.0 if e is None else float(turn_rate(e.heading, psi, e.segment_time, dt))
-            pitch_rate = 0.0 if e is None else float(turn_rate(e.pitch, theta, e.segment_time, dt))
-            values = {
-                "t": 0.5 * float(times[i] + times[i + 1]), "t_turn": float(times[i]), "dt": dt,
-                "heading": psi, "pitch": theta, "surge": float(motion.surge[j]), "sway": float(motion.sway[j]),
-                "heave": float(motion.heave[j]), "yaw_rate": yaw, "pitch_rate": pitch_rate,
-                "water_speed": float(motion.water_speed[j]), "ground_speed": float(motion.ground_speed[j]),
-                "leg": float(leg),
-            }
-            for k, v in values.items():
-                self.series[k].append(v)
-            mid = (0.5 * (pts[i] + pts[i + 1])).tolist()
-            broken = {
-                "surge": (abs(values["surge"]), lim.surge_max),
-                "sway": (abs(values["sway"]), lim.sway_max),
-                "yaw_rate": (abs(yaw), lim.yaw_rate_max),
-                "water_speed": (values["water_speed"], self.speed),
-            }
-            if lim.pitch_max is not None:  # only a vehicle with a pitch limit can break it
-                broken["pitch"] = (abs(theta), lim.pitch_max)
-            if not bool(motion.feasible[j]):
-                broken["holding"] = (-values["ground_speed"], 0.0)
-            for name, (value, limit) in broken.items():
-                if value > limit + FLOWN_TOL * max(1.0, limit):
-                    self._extend(name, float(times[i]), float(times[i + 1]), value, limit, mid, leg)
-                else:
-                    self._open.pop(name, None)
-            d = pts[i + 1] - pts[i]
-            if math.isfinite(psi) and math.isfinite(theta) and math.isfinite(dt) and math.hypot(d[0], d[1]) > 0:
-                self.entry = Entry(math.atan2(float(d[1]), float(d[0])), psi, theta, dt)
+            br = broken[pos]
+            # Only the broken segments and the first unbroken one after each run change a record.
+            change = br | np.concatenate([[True], br[:-1]])
+            events += [(int(q), c, bool(b)) for q, b in zip(pos[change], br[change], strict=True)]
+        for q, c, b in sorted(events):
+            name, value, limit, _ = checks[c]
+            if b:
+                i = int(kept[q])
+                mid = (0.5 * (p[i] + p[i + 1])).tolist()
+                self._extend(name, float(t[i]), float(t[i + 1]), float(value[q]), limit, mid, leg)
+            else:
+                self._open.pop(name, None)
 
     def record_hold(self, times: FloatArray, position: FloatArray, cu: FloatArray, cv: FloatArray,
                     leg: int) -> None:
@@ -192,3 +239,10 @@ class FlightRecorder:
                 out.append(CollisionRecord(float(times[i + 1]), pts[i + 1].tolist(), "obstacle",
                                            float(-clear_obs[i])))
         return out
+
+
+def _turn_rates(angle_a: FloatArray, angle_b: FloatArray, dt_a: FloatArray, dt_b: FloatArray) -> FloatArray:
+    """:func:`~uuvplan.path.kinematics.turn_rate` element by element (the same operations)."""
+    a = angle_b - angle_a
+    wrapped = a - 2.0 * math.pi * np.floor((a + math.pi) / (2.0 * math.pi))
+    return wrapped / np.maximum(0.5 * (dt_a + dt_b), 1e-9)

@@ -660,7 +660,7 @@ def _de_path(
         arrived.control_points = spline.all_control_points(best_x)
         arrived.message = "; ".join(notes)
         arrived.wall_time = time.perf_counter() - t_start
-        arrived.population = res.population  # type: ignore[attr-defined]
+        arrived.population = res.population
         return arrived
     lattice_path = None
     covered = _end_covered(problem, cost, best_x)
