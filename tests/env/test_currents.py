@@ -184,3 +184,33 @@ def test_fields_declare_steadiness_and_freeze_member_by_member():
     assert np.allclose(f.velocity(5000.0, x, y)[0], 0.1)
     with pytest.raises(Exception, match="cannot be serialised"):
         Odd().to_dict()
+
+
+def _knot_reference(field: VortexField, t: np.ndarray) -> np.ndarray:
+    """``h(t)`` from the docstring's formula: the mean of cosines at the two knots around
+    every time, linearly interpolated (no table, no batching)."""
+    knot = 30.0  # NOISE_KNOT [s]
+    k0 = np.floor(t / knot)
+
+    def h(k: np.ndarray) -> np.ndarray:
+        return np.cos((k * knot)[..., None, None, None] * field.omega + field.phase).mean(axis=-1)
+
+    w = (t / knot - k0)[..., None, None]
+    return h(k0) + w * (h(k0 + 1.0) - h(k0))
+
+
+def test_the_knot_table_gives_every_batch_the_values_of_its_own_knots():
+    # The field tabulates its knots as batches reach them (earlier, later, far apart, back
+    # again); every batch must read what its own knots give, whatever the table held before.
+    field = VortexField.random(np.random.default_rng(5), BOUNDS, n_vortices=4)
+    rng = np.random.default_rng(0)
+    for lo, span in [(1000.0, 600.0), (90_000.0, 50.0), (10.0, 20_000.0), (-400.0, 100.0),
+                     (500_000.0, 3.0), (1000.0, 600.0), (0.0, 2.0e6)]:
+        t = lo + rng.uniform(0.0, span, size=(7, 13))
+        np.testing.assert_array_equal(field._noise(t), _knot_reference(field, t))
+    _start, table = field._knots
+    assert table.shape[0] <= 20_000  # the week-long batch took the per-batch knots
+    t = np.array([0.0, np.nan, 50.0, np.inf])
+    with np.errstate(invalid="ignore"):  # cos(inf) is NaN, as it should be
+        got = field._noise(t)
+    assert np.isnan(got[1]).all() and np.isfinite(got[[0, 2]]).all()

@@ -347,6 +347,13 @@ _PARAMS = ("x", "y", "radius", "speed")
 NOISE_KNOT = 30.0
 #: Single times whose vortex parameters a field keeps (a bounded cache; cleared when full).
 SCALAR_CACHE_SIZE = 8192
+#: Most knots a field tabulates (``VortexField._knot_rows``): 20,000 x 30 s is about a week;
+#: times spread wider take the per-batch knots.
+KNOT_TABLE_MAX = 20_000
+#: Most numbers in a field's knot table (16 MB): a field of many vortices keeps fewer knots.
+KNOT_TABLE_VALUES = 2_000_000
+#: Knots the table grows by at least (about 2 hours).
+KNOT_BLOCK = 256
 
 
 def _smooth_noise(t: FloatArray, omega: FloatArray, phase: FloatArray) -> FloatArray:
@@ -402,6 +409,10 @@ class VortexField(CurrentField):
     # through the same grid of times again and again (not part of the field's value).
     _at_scalar: dict[float, tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = dataclasses.field(
         default_factory=dict, init=False, repr=False, compare=False
+    )
+    # ``h`` at consecutive knots from the first one: (first knot, table (m, n, 4)); see _knot_rows.
+    _knots: tuple[int, FloatArray] = dataclasses.field(
+        default_factory=lambda: (0, np.zeros((0, 0, 0))), init=False, repr=False, compare=False
     )
 
     def __post_init__(self) -> None:
@@ -536,8 +547,10 @@ class VortexField(CurrentField):
         ``h`` is evaluated exactly at the knots ``k * NOISE_KNOT`` and linearly
         interpolated in between, so a batch of N times costs cosines at the
         few distinct knots it touches instead of at all N times (planners
-        evaluate whole DE populations of path samples at once).  The value at
-        a time does not depend on the batch it is in.  With periods of at least
+        evaluate whole DE populations of path samples at once); the field keeps
+        the knots it has computed in a table (:meth:`_knot_rows`), so a knot's
+        cosines are computed once per field.  The value at a time does not
+        depend on the batch it is in.  With periods of at least
         ``time_scale / 2`` (an hour by default) the interpolation changes ``h``
         by less than ``(NOISE_KNOT * omega)^2 / 8 < 4e-4``.
         """
@@ -550,13 +563,62 @@ class VortexField(CurrentField):
             # arrays and arithmetic as below without the set operations (about 0.3 ms a call).
             h01 = _smooth_noise(np.array([k0, k0 + 1.0]) * NOISE_KNOT, self.omega, self.phase)
             return h01[0] + (s - k0) * (h01[1] - h01[0])
+        w = (s - k0)[..., None, None]
+        rows = self._knot_rows(k0)
+        if rows is not None:
+            table, at = rows
+            return table[at] + w * (table[at + 1] - table[at])
         distinct = np.unique(k0)
         knots = np.union1d(distinct, distinct + 1.0)
         h_knots = _smooth_noise(knots * NOISE_KNOT, self.omega, self.phase)
         h0 = h_knots[np.searchsorted(knots, k0)]
         h1 = h_knots[np.searchsorted(knots, k0 + 1.0)]
-        w = (s - k0)[..., None, None]
         return h0 + w * (h1 - h0)
+
+    def _knot_rows(self, k0: FloatArray) -> tuple[FloatArray, NDArray[np.int64]] | None:
+        """The table of ``h`` at a run of consecutive knots and the row of every knot ``k0``
+        (its next knot is the next row), or None when a ``k0`` is not finite or the run would
+        be longer than :data:`KNOT_TABLE_MAX` (or hold more than :data:`KNOT_TABLE_VALUES`).
+
+        A mission asks for the same few hundred knots thousands of times (every leg's
+        motion, every check, every flyable grid); the table computes each knot once, by
+        the same :func:`_smooth_noise` as a batch of its own (the cosine and the mean of a
+        knot do not depend on the knots beside it), so ``h`` is the same, bit for bit.
+        """
+        if k0.size == 0:
+            return None
+        lo_k, hi_k = float(np.min(k0)), float(np.max(k0)) + 1.0
+        if not (math.isfinite(lo_k) and math.isfinite(hi_k)):
+            return None
+        lo, hi = int(lo_k), int(hi_k)
+        start, table = self._knots
+        if table.shape[0] == 0 or lo < start or hi >= start + table.shape[0]:
+            new_lo = lo if table.shape[0] == 0 else min(lo, start)
+            new_hi = hi if table.shape[0] == 0 else max(hi, start + table.shape[0] - 1)
+            per_knot = max(1, self.omega[..., 0].size)
+            most = max(KNOT_BLOCK, min(KNOT_TABLE_MAX, KNOT_TABLE_VALUES // per_knot))
+            if new_hi - new_lo + 1 > most:
+                return None
+            # Grown by whole blocks, so a mission's slowly advancing times extend it rarely;
+            # the blocks are trimmed where they would pass the limit (lo..hi always fit).
+            if table.shape[0]:
+                new_lo = max(new_lo - (new_lo - start) % KNOT_BLOCK, new_hi - most + 1)
+            new_hi = min(max(new_hi, new_lo + KNOT_BLOCK - 1), new_lo + most - 1)
+            knots = np.arange(new_lo, new_hi + 1, dtype=float)
+            grown = np.empty((knots.size, *self.omega.shape[:2]))
+            if table.shape[0]:
+                old = slice(start - new_lo, start - new_lo + table.shape[0])
+                fresh = np.ones(knots.size, dtype=bool)
+                fresh[old] = False
+                grown[old] = table
+                grown[fresh] = _smooth_noise(knots[fresh] * NOISE_KNOT, self.omega, self.phase)
+            else:
+                grown[:] = _smooth_noise(knots * NOISE_KNOT, self.omega, self.phase)
+            grown.setflags(write=False)
+            start, table = new_lo, grown
+            # one attribute: a reader in another thread sees a start and its table together
+            object.__setattr__(self, "_knots", (start, table))
+        return table, (k0 - start).astype(np.int64)
 
     def velocity(self, t: ArrayLike, x: ArrayLike, y: ArrayLike) -> tuple[FloatArray, FloatArray]:
         ta = np.asarray(t, dtype=float)
