@@ -53,11 +53,17 @@ from numpy.typing import NDArray
 from uuvplan.env.obstacles import StaticCircles
 from uuvplan.errors import InfeasibleProblemError
 
-from ._kernels import heading_mask_kernel
+from ._kernels import (
+    SPEED_FLOOR_FRACTION,
+    heading_mask_kernel,
+    lattice_edge_kernel,
+    lattice_edge_samples,
+    lattice_turns_kernel,
+)
 from .cost import exit_penalty
 from .evaluate import evaluate_path, resample
 from .graph_planner import GraphParams, _Lattice, _smoothed, neighbour_offsets
-from .kinematics import frame_of, segment_motion
+from .kinematics import frame_of
 from .problem import LegProblem
 from .result import PathResult
 
@@ -169,36 +175,42 @@ def _edge_table(problem: LegProblem, lat: _Lattice, src: NDArray[np.intp], dst: 
     a limit, cannot be held, touches land, leaves the area or meets an obstacle.
 
     One pass of the motion model with the departure times given (the node times are
-    estimates anyway), the obstacles as the static circles they sweep over the leg."""
+    estimates anyway), the obstacles as the static circles they sweep over the leg: the
+    numbers of :func:`~uuvplan.path.kinematics.segment_motion` on the edges' ``n_sub``
+    pieces, formed in two compiled passes around one call of the current
+    (``_kernels.lattice_edge_samples``, ``_kernels.lattice_edge_kernel``)."""
     assert problem.limits is not None
-    p, q = lat.xyz(src), lat.xyz(dst)
-    f = np.linspace(0.0, 1.0, n_sub + 1)
-    pts = p[:, None, :] + f[None, :, None] * (q - p)[:, None, :]
-    length = np.linalg.norm(q[:, :2] - p[:, :2], axis=1)
-    guess = t_dep[:, None] + f[None, :] * (length / max(problem.speed, 1e-9))[:, None]
-    m = segment_motion(pts, 0.0, problem.speed, problem.current, problem.limits, times=guess, n_pass=1,
-                       angles=False)
+    p = np.ascontiguousarray(lat.xyz(src), dtype=float)
+    q = np.ascontiguousarray(lat.xyz(dst), dtype=float)
+    frac = np.linspace(0.0, 1.0, n_sub + 1)
+    n = p.shape[0]
+    mid_x, mid_y, t_mid = np.empty((n, n_sub)), np.empty((n, n_sub)), np.empty((n, n_sub))
+    lattice_edge_samples(p, q, np.ascontiguousarray(t_dep, dtype=float), frac, max(problem.speed, 1e-9),
+                         mid_x, mid_y, t_mid)
+    cu, cv = problem.current.velocity(t_mid, mid_x, mid_y)
+    shape = (n, n_sub)
+    cu = np.ascontiguousarray(np.broadcast_to(np.asarray(cu, dtype=float), shape))
+    cv = np.ascontiguousarray(np.broadcast_to(np.asarray(cv, dtype=float), shape))
     lim = problem.limits
-    bad = ~m.feasible.all(axis=-1)
-    bad |= (np.abs(m.sway) > lim.sway_max).any(axis=-1) | (m.surge > lim.surge_max + 1e-9).any(axis=-1)
-    xmin, ymin, xmax, ymax = problem.area()
-    bad |= (np.minimum(p[:, 0], q[:, 0]) < xmin) | (np.maximum(p[:, 0], q[:, 0]) > xmax)
-    bad |= (np.minimum(p[:, 1], q[:, 1]) < ymin) | (np.maximum(p[:, 1], q[:, 1]) > ymax)
-    near = ~bad & (lat.land_dist.ravel()[src] <= length)
-    if problem.land is not None and near.any():
-        idx = np.flatnonzero(near)
-        bad[idx[~problem.land.segment_is_clear(p[idx, :2], q[idx, :2])]] = True
+    cap, crab = frame_of(lim)
     obstacles = problem.obstacles
     if isinstance(obstacles, StaticCircles) and obstacles.count:
-        # Distance from every circle's centre to every segment, against its radius, in one go.
-        cx, cy, rad = (np.asarray(a, dtype=float)[None, :] for a in (obstacles.x, obstacles.y, obstacles.radius))
-        dx, dy = (q[:, 0] - p[:, 0])[:, None], (q[:, 1] - p[:, 1])[:, None]
-        wx, wy = cx - p[:, 0, None], cy - p[:, 1, None]
-        u = np.clip((wx * dx + wy * dy) / np.maximum(dx * dx + dy * dy, 1e-12), 0.0, 1.0)
-        gap = np.hypot(wx - u * dx, wy - u * dy) - rad
-        bad |= (gap < 0.0).any(axis=1)
-    dur = m.dt.sum(axis=-1)
-    return np.where(bad, np.inf, np.maximum(dur, 1e-9))
+        ox, oy, orad = (np.ascontiguousarray(np.ravel(a), dtype=float)
+                        for a in (obstacles.x, obstacles.y, obstacles.radius))
+    else:
+        ox = oy = orad = np.zeros(0)
+    duration = np.empty(n)
+    bad = np.empty(n, dtype=np.bool_)
+    lattice_edge_kernel(p, q, frac, cu, cv, float(problem.speed), cap, crab, float(lim.sway_max),
+                        float(lim.surge_max) + 1e-9, SPEED_FLOOR_FRACTION * problem.speed,
+                        np.asarray(problem.area(), dtype=float), ox, oy, orad, duration, bad)
+    if problem.land is not None:
+        length = np.hypot(q[:, 0] - p[:, 0], q[:, 1] - p[:, 1])
+        near = ~bad & (lat.land_dist.ravel()[src] <= length)
+        if near.any():
+            idx = np.flatnonzero(near)
+            bad[idx[~problem.land.segment_is_clear(p[idx, :2], q[idx, :2])]] = True
+    return np.where(bad, np.inf, duration)
 
 
 def _swept_obstacles(problem: LegProblem) -> Any:
@@ -214,38 +226,29 @@ def _swept_obstacles(problem: LegProblem) -> Any:
 
 def _turns_allowed(fly: NDArray[np.bool_], heads: FloatArray) -> NDArray[np.bool_]:
     """``allowed[node, a, b]``: the turn from direction ``a`` to ``b`` (at most
-    :data:`MAX_TURN`, the short way) sweeps only headings flyable at the node.
+    :data:`MAX_TURN`, the short way) sweeps only headings flyable at the node: the bins
+    from ``a``'s over the turn's steps, both ends included, and ``b``'s own bin.
 
-    With ``run_ccw[n, i]`` the number of consecutive flyable bins from bin ``i``
-    counter-clockwise (and ``run_cw`` clockwise), a turn of ``s`` bins is allowed when
-    the run from its first bin covers ``s + 1`` bins."""
+    The pairs and their bins are listed once; one compiled pass over the nodes reads them
+    (``_kernels.lattice_turns_kernel``)."""
     n, nb = fly.shape
     k = len(heads)
-    run_ccw = np.zeros((n, nb), dtype=np.int32)
-    run_cw = np.zeros((n, nb), dtype=np.int32)
-    cap = math.ceil(MAX_TURN / (2.0 * math.pi / nb)) + 2
-    # Runs capped at what a MAX_TURN turn needs: `cap` shifted ANDs, vectorised over nodes.
-    ok_ccw = fly.copy()
-    ok_cw = fly.copy()
-    for step in range(cap):
-        run_ccw += ok_ccw
-        run_cw += ok_cw
-        ok_ccw = ok_ccw & np.roll(fly, -(step + 1), axis=1)
-        ok_cw = ok_cw & np.roll(fly, step + 1, axis=1)
     width = 2.0 * math.pi / nb
     bins = np.round(np.mod(heads, 2.0 * math.pi) / width).astype(np.intp) % nb
-    allowed = np.zeros((n, k, k), dtype=np.bool_)
+    pairs: list[tuple[int, int, int, int, int, int]] = []
     for a in range(k):
         for b in range(k):
             delta = math.remainder(float(heads[b] - heads[a]), 2.0 * math.pi)
             if abs(delta) > MAX_TURN + 1e-9:
                 continue
             steps = round(abs(delta) / width)
-            end_bin = (bins[a] + (steps if delta >= 0 else -steps)) % nb
-            # Both end headings and every bin between them.
-            need = steps + 1
-            run = run_ccw[:, bins[a]] if delta >= 0 else run_cw[:, bins[a]]
-            allowed[:, a, b] = (run >= need) & fly[:, end_bin] & fly[:, bins[b]]
+            pairs.append((a, b, int(bins[a]), steps, 1 if delta >= 0 else -1, int(bins[b])))
+    allowed = np.zeros((n, k, k), dtype=np.bool_)
+    if pairs:
+        pair_a, pair_b, first_bin, steps_of, sense, last_bin = (
+            np.ascontiguousarray(c) for c in np.array(pairs, dtype=np.int64).T)
+        lattice_turns_kernel(np.ascontiguousarray(fly), pair_a, pair_b, first_bin, steps_of, sense, last_bin,
+                             allowed)
     return allowed
 
 
