@@ -12,7 +12,9 @@
   (:func:`climb_profile_kernel`, :func:`uuvplan.path.kinematics.climb_limited`);
 * the heading lattice's edges (:func:`lattice_edge_samples`, :func:`lattice_edge_kernel`:
   the motion model, the area and the circles on every edge) and its turn table
-  (:func:`lattice_turns_kernel`) of :mod:`uuvplan.path.heading_lattice`.
+  (:func:`lattice_turns_kernel`) of :mod:`uuvplan.path.heading_lattice`, and the graph
+  planner's edge costs in a steady current (:func:`edge_pieces_kernel`,
+  :func:`edge_costs_kernel`, :mod:`uuvplan.path.graph_planner`).
 
 The modules named above hold the Python API, the documentation of each model
 and the numpy versions used over arrays; tests compare the two.
@@ -884,3 +886,64 @@ def lattice_turns_kernel(fly: BoolArray, pair_a: NDArray[np.int64], pair_b: NDAr
         for j in range(pair_a.size):
             length = ccw[first_bin[j]] if sense[j] > 0 else cw[first_bin[j]]
             allowed[i, pair_a[j], pair_b[j]] = length > steps[j] and fly[i, last_bin[j]]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def edge_pieces_kernel(pts: FloatArray, t0: float, speed: float, ds: FloatArray, tx: FloatArray, ty: FloatArray,
+                       mid_x: FloatArray, mid_y: FloatArray, t_mid: FloatArray) -> None:
+    """The pieces of the polylines ``pts (n, m + 1, 3)`` [m] as
+    :func:`~uuvplan.path.kinematics.segment_motion` forms them for its first pass: lengths
+    ``ds`` [m], unit tracks ``(tx, ty)`` (0 on a piece shorter than :data:`MIN_SEGMENT`; the
+    lattice's straight edges have none), midpoints [m] and midpoint times [s] of the
+    guess ``t0 + arc / speed``, each ``(n, m)``, with the same arithmetic."""
+    for e in range(pts.shape[0]):
+        arc = 0.0
+        t_prev = t0 + arc / speed
+        for k in range(pts.shape[1] - 1):
+            dx = pts[e, k + 1, 0] - pts[e, k, 0]
+            dy = pts[e, k + 1, 1] - pts[e, k, 1]
+            dz = pts[e, k + 1, 2] - pts[e, k, 2]
+            d = math.sqrt(dx * dx + dy * dy + dz * dz)
+            ds[e, k] = d
+            tx[e, k] = dx / d if d > MIN_SEGMENT else 0.0
+            ty[e, k] = dy / d if d > MIN_SEGMENT else 0.0
+            mid_x[e, k] = 0.5 * (pts[e, k, 0] + pts[e, k + 1, 0])
+            mid_y[e, k] = 0.5 * (pts[e, k, 1] + pts[e, k + 1, 1])
+            arc += d
+            t_next = t0 + arc / speed
+            t_mid[e, k] = 0.5 * (t_prev + t_next)
+            t_prev = t_next
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def edge_costs_kernel(ds: FloatArray, tx: FloatArray, ty: FloatArray, cu: FloatArray, cv: FloatArray, t0: float,
+                      speed: float, surge_cap: float, crab: bool, floor: float, sway_max: float, surge_max: float,
+                      has_limits: bool, hard: bool, weight: FloatArray, duration: FloatArray, bad: BoolArray,
+                      times: FloatArray) -> None:
+    """The graph planner's edge costs from :func:`edge_pieces_kernel`'s pieces in the currents
+    ``cu, cv (n, m)``: each piece timed at ``max(ground speed, floor)`` (:func:`track_speeds`),
+    the duration [s], the weight (the duration plus ten times the time-weighted relative excess
+    over the sway and surge limits), refused where a track cannot be held (or, ``hard``, where
+    a limit is exceeded), and the sample times ``times (n, m + 1)`` [s].  Sums run in numpy's
+    order for a short row (from zero, one term after the other: up to 7 pieces)."""
+    for e in range(ds.shape[0]):
+        refused = False
+        total = 0.0
+        excess = 0.0
+        times[e, 0] = t0 + 0.0
+        for k in range(ds.shape[1]):
+            s, surge, sway, held = track_speeds(tx[e, k], ty[e, k], cu[e, k], cv[e, k], speed, surge_cap, crab)
+            dt = ds[e, k] / max(s, floor)
+            total += dt
+            times[e, k + 1] = t0 + total
+            if not held:
+                refused = True
+            if has_limits:
+                ex = max(abs(sway) - sway_max, 0.0) / sway_max
+                ex += max(surge - surge_max - 1e-9, 0.0) / surge_max
+                excess += ex * dt
+                if hard and ex > 0:
+                    refused = True
+        duration[e] = total
+        weight[e] = total + 10.0 * excess if has_limits else total
+        bad[e] = refused

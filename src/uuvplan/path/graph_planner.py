@@ -50,8 +50,9 @@ from uuvplan.env.currents import UniformCurrent
 from uuvplan.env.obstacles import StaticCircles, swept_clearance
 from uuvplan.errors import InfeasibleProblemError
 
+from ._kernels import SPEED_FLOOR_FRACTION, edge_costs_kernel, edge_pieces_kernel
 from .evaluate import evaluate_path, resample
-from .kinematics import is_steady, segment_motion
+from .kinematics import frame_of, is_steady, segment_motion
 from .maneuvers import round_corners, turn_in, turn_radius
 from .problem import LegProblem
 from .result import PathResult
@@ -194,24 +195,28 @@ def _edge_weights(
 ) -> tuple[FloatArray, FloatArray]:
     """(weight, duration) of edges; weight = inf for removed edges."""
     pts = _edge_geometry(lat, src, dst, n_sub)
-    if np.isscalar(t_dep):
-        m = segment_motion(pts, float(t_dep), problem.speed, problem.current, problem.limits,  # type: ignore[arg-type]
-                           angles=False)
-        times = m.times
-    else:
-        # Per-edge departure times: shift a march started at 0 (time enters via the current).
-        m = _motion_from(problem, pts, np.asarray(t_dep, dtype=float))
-        times = m.times
-    dur = m.dt.sum(axis=-1)
-    w = dur.copy()
-    bad = ~m.feasible.all(axis=-1)
     lim = problem.limits
-    if lim is not None:
-        ex = np.maximum(np.abs(m.sway) - lim.sway_max, 0.0) / lim.sway_max
-        ex += np.maximum(m.surge - lim.surge_max - 1e-9, 0.0) / lim.surge_max
-        w = w + 10.0 * (ex * m.dt).sum(axis=-1)
-        if hard_limits:
-            bad |= (ex > 0).any(axis=-1)
+    if np.isscalar(t_dep) and is_steady(problem.current) and 1 <= n_sub <= 7:
+        # A steady field (the frozen leg of the static solver): segment_motion's one pass,
+        # formed in two compiled loops around one call of the current, the same numbers.
+        w, dur, bad, times = _steady_edge_costs(problem, pts, float(t_dep), hard_limits)  # type: ignore[arg-type]
+    else:
+        if np.isscalar(t_dep):
+            m = segment_motion(pts, float(t_dep), problem.speed, problem.current, problem.limits,  # type: ignore[arg-type]
+                               angles=False)
+        else:
+            # Per-edge departure times: shift a march started at 0 (time enters via the current).
+            m = _motion_from(problem, pts, np.asarray(t_dep, dtype=float))
+        times = m.times
+        dur = m.dt.sum(axis=-1)
+        w = dur.copy()
+        bad = np.asarray(~m.feasible.all(axis=-1), dtype=np.bool_)
+        if lim is not None:
+            ex = np.maximum(np.abs(m.sway) - lim.sway_max, 0.0) / lim.sway_max
+            ex += np.maximum(m.surge - lim.surge_max - 1e-9, 0.0) / lim.surge_max
+            w = w + 10.0 * (ex * m.dt).sum(axis=-1)
+            if hard_limits:
+                bad |= (ex > 0).any(axis=-1)
     # Land / area.
     length = np.linalg.norm(pts[:, -1, :2] - pts[:, 0, :2], axis=1)
     near = lat.land_dist.ravel()[src] <= length
@@ -239,6 +244,30 @@ def _edge_weights(
         bad |= hit
     w[bad] = np.inf
     return w, dur
+
+
+def _steady_edge_costs(problem: LegProblem, pts: FloatArray, t0: float, hard_limits: bool
+                       ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], FloatArray]:
+    """(weight, duration, refused, sample times) of the edges ``pts (n, n_sub + 1, 3)`` in a
+    steady current, leaving at ``t0`` [s]: :func:`_edge_weights`' motion part, compiled."""
+    n, m = pts.shape[0], pts.shape[1] - 1
+    pieces = [np.empty((n, m)) for _ in range(6)]
+    ds, tx, ty, mid_x, mid_y, t_mid = pieces
+    edge_pieces_kernel(np.ascontiguousarray(pts, dtype=float), t0, float(problem.speed), ds, tx, ty, mid_x, mid_y,
+                       t_mid)
+    cu, cv = problem.current.velocity(t_mid, mid_x, mid_y)
+    cu = np.ascontiguousarray(np.broadcast_to(np.asarray(cu, dtype=float), (n, m)))
+    cv = np.ascontiguousarray(np.broadcast_to(np.asarray(cv, dtype=float), (n, m)))
+    lim = problem.limits
+    cap, crab = frame_of(lim)
+    weight, duration = np.empty(n), np.empty(n)
+    bad = np.empty(n, dtype=np.bool_)
+    times = np.empty((n, m + 1))
+    edge_costs_kernel(ds, tx, ty, cu, cv, t0, float(problem.speed), cap, crab, SPEED_FLOOR_FRACTION * problem.speed,
+                      float(lim.sway_max) if lim is not None else 1.0,
+                      float(lim.surge_max) if lim is not None else 1.0, lim is not None, bool(hard_limits),
+                      weight, duration, bad, times)
+    return weight, duration, bad, times
 
 
 def _may_touch_static(obstacles: Any, pts: FloatArray, length: FloatArray) -> NDArray[np.bool_]:
