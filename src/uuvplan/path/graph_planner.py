@@ -50,7 +50,8 @@ from uuvplan.env.currents import UniformCurrent
 from uuvplan.env.obstacles import StaticCircles, swept_clearance
 from uuvplan.errors import InfeasibleProblemError
 
-from ._kernels import SPEED_FLOOR_FRACTION, edge_costs_kernel, edge_pieces_kernel
+from ._kernels import SPEED_FLOOR_FRACTION
+from ._lattice_kernels import edge_costs_kernel, edge_pieces_kernel
 from .evaluate import evaluate_path, resample
 from .kinematics import frame_of, is_steady, segment_motion
 from .maneuvers import round_corners, turn_in, turn_radius

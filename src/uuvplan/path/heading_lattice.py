@@ -53,13 +53,8 @@ from numpy.typing import NDArray
 from uuvplan.env.obstacles import StaticCircles
 from uuvplan.errors import InfeasibleProblemError
 
-from ._kernels import (
-    SPEED_FLOOR_FRACTION,
-    heading_mask_kernel,
-    lattice_edge_kernel,
-    lattice_edge_samples,
-    lattice_turns_kernel,
-)
+from ._kernels import SPEED_FLOOR_FRACTION, heading_mask_kernel
+from ._lattice_kernels import lattice_edge_kernel, lattice_edge_samples, lattice_turns_kernel
 from .cost import exit_penalty
 from .evaluate import evaluate_path, resample
 from .graph_planner import GraphParams, _Lattice, _smoothed, neighbour_offsets
@@ -178,7 +173,7 @@ def _edge_table(problem: LegProblem, lat: _Lattice, src: NDArray[np.intp], dst: 
     estimates anyway), the obstacles as the static circles they sweep over the leg: the
     numbers of :func:`~uuvplan.path.kinematics.segment_motion` on the edges' ``n_sub``
     pieces, formed in two compiled passes around one call of the current
-    (``_kernels.lattice_edge_samples``, ``_kernels.lattice_edge_kernel``)."""
+    (``_lattice_kernels.lattice_edge_samples``, ``lattice_edge_kernel``)."""
     assert problem.limits is not None
     p = np.ascontiguousarray(lat.xyz(src), dtype=float)
     q = np.ascontiguousarray(lat.xyz(dst), dtype=float)
@@ -230,7 +225,7 @@ def _turns_allowed(fly: NDArray[np.bool_], heads: FloatArray) -> NDArray[np.bool
     from ``a``'s over the turn's steps, both ends included, and ``b``'s own bin.
 
     The pairs and their bins are listed once; one compiled pass over the nodes reads them
-    (``_kernels.lattice_turns_kernel``)."""
+    (``_lattice_kernels.lattice_turns_kernel``)."""
     n, nb = fly.shape
     k = len(heads)
     width = 2.0 * math.pi / nb
