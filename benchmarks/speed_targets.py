@@ -24,6 +24,11 @@ columns of one run of this script only.
     .venv/bin/python benchmarks/speed_targets.py --src /tmp/base/src --rounds 2
     .venv/bin/python benchmarks/speed_targets.py --mc-runs 0 --strong-seeds 0     # quick: default and command
 
+``--paired`` flies the default and strong-current missions of both checkouts at the same
+time, one process and one thread each (``UUVPLAN_THREADS=1``), instead of one after the other:
+on a host whose speed drifts, the two columns then come from the same minutes (each has one
+core, so the medians are one core's, not the default thread choice's).
+
 ``--side-by-side N`` also flies the first ``N`` Monte Carlo runs of both checkouts at the same
 time, one worker each, and compares them run by run (each run's wall time, after / before, and
 whether the records are the same): on a host whose speed drifts between two sequential runs
@@ -79,6 +84,23 @@ def _missions(src: str | None, scenario: str, seeds: int) -> list[dict]:
     out = subprocess.run([sys.executable, "-c", _MISSIONS, scenario, *map(str, range(1, seeds + 1))],
                          env=_env(src), capture_output=True, text=True, check=True, cwd=HERE)
     return [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
+
+
+def _missions_paired(versions: dict[str, str | None], scenario: str, seeds: int) -> dict[str, list[dict]]:
+    """:func:`_missions` of both checkouts at the same time, one process and one thread
+    (``UUVPLAN_THREADS=1``) each: the two columns come from the same minutes of the host."""
+    procs = {}
+    for name, src in versions.items():
+        env = {**_env(src), "UUVPLAN_THREADS": "1"}
+        procs[name] = subprocess.Popen([sys.executable, "-c", _MISSIONS, scenario, *map(str, range(1, seeds + 1))],
+                                       env=env, cwd=HERE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    rows = {}
+    for name, proc in procs.items():
+        out, err = proc.communicate()
+        if proc.returncode:
+            raise RuntimeError(f"the {name} missions failed: {err[-500:]}")
+        rows[name] = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    return rows
 
 
 def _command(src: str | None, runs: int) -> list[float]:
@@ -160,6 +182,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mc-runs", type=int, default=100, help="Monte Carlo runs (0: skip)")
     ap.add_argument("--mc-workers", type=int, default=2)
     ap.add_argument("--strong-seeds", type=int, default=10, help="strong-current seeds (0: skip)")
+    ap.add_argument("--paired", action="store_true",
+                    help="fly the default and strong-current missions of both checkouts at the same time, one "
+                         "process and one thread each (needs --src), instead of one after the other")
     ap.add_argument("--side-by-side", type=int, default=0, metavar="N",
                     help="also the first N Monte Carlo runs of both checkouts at the same time, one worker "
                          "each, compared run by run (needs --src; 0: skip)")
@@ -175,6 +200,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --src {args.src} holds no uuvplan package (give the checkout's src directory)",
               file=sys.stderr)
         return 2
+    if args.paired and args.src is None:
+        print("error: --paired compares two checkouts: give the other one's --src", file=sys.stderr)
+        return 2
     if args.side_by_side and args.src is None:
         print("error: --side-by-side compares two checkouts: give the other one's --src", file=sys.stderr)
         return 2
@@ -186,9 +214,15 @@ def main(argv: list[str] | None = None) -> int:
     mc: dict[str, dict[int, dict]] = {}
     for r in range(args.rounds):
         order = list(versions) if r % 2 == 0 else list(versions)[::-1]
+        for part, scenario, count in (("default", "default", args.seeds), ("strong", "strong-current",
+                                                                          args.strong_seeds)):
+            if args.paired and count:
+                for name, rows in _missions_paired(versions, scenario, count).items():
+                    times.setdefault((name, part), []).append(statistics.median(x["wall"] for x in rows))
+                    missions[(name, part)] = rows
         for name in order:
             src = versions[name]
-            if args.seeds:
+            if args.seeds and not args.paired:
                 rows = _missions(src, "default", args.seeds)
                 times.setdefault((name, "default"), []).append(statistics.median(x["wall"] for x in rows))
                 missions[(name, "default")] = rows
@@ -198,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
                 wall, records = _montecarlo(src, args.mc_runs, args.mc_workers)
                 times.setdefault((name, "montecarlo"), []).append(wall)
                 mc[name] = records
-            if args.strong_seeds:
+            if args.strong_seeds and not args.paired:
                 rows = _missions(src, "strong-current", args.strong_seeds)
                 times.setdefault((name, "strong"), []).append(statistics.median(x["wall"] for x in rows))
                 missions[(name, "strong")] = rows
@@ -230,6 +264,10 @@ def main(argv: list[str] | None = None) -> int:
             same = all(x["visits"] == y["visits"] and x["value"] == y["value"] for x, y in zip(a, b, strict=True))
             print(f"{part}: values before {[int(x['value']) for x in a]}, after {[int(y['value']) for y in b]}; "
                   f"the same missions: {'yes' if same else 'no'}")
+            if args.paired:
+                ratios = [y["wall"] / x["wall"] for x, y in zip(a, b, strict=True) if x["wall"] > 0]
+                print(f"{part} paired: after / before, mission by mission: median {statistics.median(ratios):.3f}, "
+                      f"sum {sum(y['wall'] for y in b) / sum(x['wall'] for x in a):.3f}")
     for name, records in mc.items():
         ok = [r for r in records.values() if r]
         print(f"montecarlo {name}: {sum(bool(r.get('success')) for r in ok)}/{len(records)} success, mean value "
