@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from uuvplan.env.obstacles import swept_clearance
 from uuvplan.mission.result import CollisionRecord, ViolationRecord
-from uuvplan.path.kinematics import MIN_SEGMENT, Motion, turn_rate
+from uuvplan.path.kinematics import MIN_SEGMENT, Motion, junction_turn_rates, turn_rate
 from uuvplan.path.problem import Entry, VehicleLimits
 
 FloatArray = NDArray[np.float64]
@@ -103,8 +103,8 @@ class FlightRecorder:
         e_pitch = np.where(before >= 0, theta[before], e.pitch if e is not None else 0.0)
         e_dt = np.where(before >= 0, dt[before], e.segment_time if e is not None else 0.0)
         has_e = (before >= 0) | (e is not None)
-        yaw = np.where(has_e, _turn_rates(e_head, psi, e_dt, dt), 0.0)
-        pitch_rate = np.where(has_e, _turn_rates(e_pitch, theta, e_dt, dt), 0.0)
+        yaw = np.where(has_e, junction_turn_rates(e_head, psi, e_dt, dt), 0.0)
+        pitch_rate = np.where(has_e, junction_turn_rates(e_pitch, theta, e_dt, dt), 0.0)
         surge = np.asarray(motion.surge, dtype=float)[j]
         sway = np.asarray(motion.sway, dtype=float)[j]
         water = np.asarray(motion.water_speed, dtype=float)[j]
@@ -240,9 +240,3 @@ class FlightRecorder:
                                            float(-clear_obs[i])))
         return out
 
-
-def _turn_rates(angle_a: FloatArray, angle_b: FloatArray, dt_a: FloatArray, dt_b: FloatArray) -> FloatArray:
-    """:func:`~uuvplan.path.kinematics.turn_rate` element by element (the same operations)."""
-    a = angle_b - angle_a
-    wrapped = a - 2.0 * math.pi * np.floor((a + math.pi) / (2.0 * math.pi))
-    return wrapped / np.maximum(0.5 * (dt_a + dt_b), 1e-9)

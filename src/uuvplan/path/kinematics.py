@@ -124,6 +124,7 @@ __all__ = [
     "climb_limited",
     "entry_of",
     "is_steady",
+    "junction_turn_rates",
     "kinematic_series",
     "pass_times",
     "segment_motion",
@@ -251,6 +252,16 @@ def track_motion(
     return g, surge, sway, ok.reshape(shape)
 
 
+def junction_turn_rates(angle_a: ArrayLike, angle_b: ArrayLike, dt_a: ArrayLike, dt_b: ArrayLike) -> FloatArray:
+    """:func:`turn_rate` element by element over arrays (the same operations): the rate
+    [rad/s] of the turn from segments of angle ``angle_a`` and duration ``dt_a`` [s] into
+    segments ``angle_b``, ``dt_b``."""
+    a = np.asarray(angle_b, dtype=float) - np.asarray(angle_a, dtype=float)
+    wrapped = a - 2.0 * np.pi * np.floor((a + np.pi) / (2.0 * np.pi))
+    return np.asarray(wrapped / np.maximum(0.5 * (np.asarray(dt_a, dtype=float) + np.asarray(dt_b, dtype=float)),
+                                           1e-9))
+
+
 def turn_rates(
     angle: FloatArray, dt: FloatArray, entry_angle: float | None = None, entry_dt: float = 0.0
 ) -> FloatArray:
@@ -265,13 +276,9 @@ def turn_rates(
     d = np.asarray(dt, dtype=float)
     out = np.zeros(a.shape)
     if a.shape[-1] >= 2:
-        dpsi = np.diff(a, axis=-1)
-        dpsi = dpsi - 2.0 * np.pi * np.floor((dpsi + np.pi) / (2.0 * np.pi))
-        out[..., 1:] = dpsi / np.maximum(0.5 * (d[..., :-1] + d[..., 1:]), 1e-9)
+        out[..., 1:] = junction_turn_rates(a[..., :-1], a[..., 1:], d[..., :-1], d[..., 1:])
     if entry_angle is not None and a.shape[-1] >= 1:
-        dpsi = a[..., 0] - entry_angle
-        dpsi = dpsi - 2.0 * np.pi * np.floor((dpsi + np.pi) / (2.0 * np.pi))
-        out[..., 0] = dpsi / np.maximum(0.5 * (entry_dt + d[..., 0]), 1e-9)
+        out[..., 0] = junction_turn_rates(entry_angle, a[..., 0], entry_dt, d[..., 0])
     return out
 
 
