@@ -80,20 +80,15 @@ def _env(src: str | None) -> dict[str, str]:
     return env
 
 
-def _missions(src: str | None, scenario: str, seeds: int) -> list[dict]:
-    out = subprocess.run([sys.executable, "-c", _MISSIONS, scenario, *map(str, range(1, seeds + 1))],
-                         env=_env(src), capture_output=True, text=True, check=True, cwd=HERE)
-    return [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
-
-
-def _missions_paired(versions: dict[str, str | None], scenario: str, seeds: int) -> dict[str, list[dict]]:
-    """:func:`_missions` of both checkouts at the same time, one process and one thread
-    (``UUVPLAN_THREADS=1``) each: the two columns come from the same minutes of the host."""
+def _missions_of(versions: dict[str, str | None], scenario: str, seeds: int,
+                 extra_env: dict[str, str] | None = None) -> dict[str, list[dict]]:
+    """Seeds 1-``seeds`` of ``scenario`` for every checkout in ``versions``, each in a fresh
+    process, all processes at the same time; one JSON row per mission."""
     procs = {}
     for name, src in versions.items():
-        env = {**_env(src), "UUVPLAN_THREADS": "1"}
         procs[name] = subprocess.Popen([sys.executable, "-c", _MISSIONS, scenario, *map(str, range(1, seeds + 1))],
-                                       env=env, cwd=HERE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                       env={**_env(src), **(extra_env or {})}, cwd=HERE, stdout=subprocess.PIPE,
+                                       stderr=subprocess.PIPE, text=True)
     rows = {}
     for name, proc in procs.items():
         out, err = proc.communicate()
@@ -101,6 +96,17 @@ def _missions_paired(versions: dict[str, str | None], scenario: str, seeds: int)
             raise RuntimeError(f"the {name} missions failed: {err[-500:]}")
         rows[name] = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
     return rows
+
+
+def _missions(src: str | None, scenario: str, seeds: int) -> list[dict]:
+    """One checkout's missions, alone on the host (the default thread choice)."""
+    return _missions_of({"it": src}, scenario, seeds)["it"]
+
+
+def _missions_paired(versions: dict[str, str | None], scenario: str, seeds: int) -> dict[str, list[dict]]:
+    """:func:`_missions` of both checkouts at the same time, one process and one thread
+    (``UUVPLAN_THREADS=1``) each: the two columns come from the same minutes of the host."""
+    return _missions_of(versions, scenario, seeds, {"UUVPLAN_THREADS": "1"})
 
 
 def _command(src: str | None, runs: int) -> list[float]:
