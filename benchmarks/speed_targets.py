@@ -109,13 +109,24 @@ def _missions_paired(versions: dict[str, str | None], scenario: str, seeds: int)
     return _missions_of(versions, scenario, seeds, {"UUVPLAN_THREADS": "1"})
 
 
+#: The ``uuvplan`` console script as ``pip install`` writes it (``python -m uuvplan`` keeps the
+#: interpreter's full tear-down at exit, about 0.5 s, which the console script skips).
+_CONSOLE = "import sys; from uuvplan.cli import console_main; sys.argv[0] = 'uuvplan'; console_main()"
+
+
 def _command(src: str | None, runs: int) -> list[float]:
+    """Wall times [s] of the README's ``uuvplan mission --out DIR``, as installed: the console
+    script, with the package's bytecode cached by the untimed first run (``pip install .``
+    compiles it; a ``PYTHONDONTWRITEBYTECODE`` in the environment would recompile every module
+    of a source checkout at every start, about 0.5 s)."""
     walls = []
+    env = _env(src)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     with tempfile.TemporaryDirectory(prefix="uuvplan-speed-") as tmp:
         for k in range(runs + 1):
             t = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "uuvplan", "mission", "--out", str(Path(tmp) / f"out{k}")],
-                           env=_env(src), capture_output=True, check=True, cwd=HERE)
+            subprocess.run([sys.executable, "-c", _CONSOLE, "mission", "--out", str(Path(tmp) / f"out{k}")],
+                           env=env, capture_output=True, check=True, cwd=HERE)
             if k:  # the first run is untimed (file cache, numba's cache index)
                 walls.append(time.perf_counter() - t)
     return walls

@@ -273,9 +273,17 @@ def run(args: argparse.Namespace) -> int:
         raise UuvplanError(f"--timeout {args.timeout:g}: give a number of seconds > 0")
     deadline = None if args.timeout is None else time.monotonic() + args.timeout
     mission = Mission(scenario, args.seed, options=options, progress=_watch_deadline(progress, deadline))
+    standby = None
+    if not args.no_figures:
+        from uuvplan.report.figure_standby import standby as figure_standby
+
+        # forked now, while no other thread runs: the figure code is imported during the flight
+        standby = figure_standby(mission.world)
+    flown = False
     try:
         with _hard_stop(args.timeout):
             result = mission.run()
+        flown = True
     except _Deadline:
         return _timed_out(args, mission, between_legs=True)
     except _HardDeadline:
@@ -283,11 +291,14 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if bar:
             bar.close()
+        if standby is not None and not flown:  # stopped, failed: no figures to wait for
+            standby.cancel()
     try:
-        # one call: the figure worker draws the maps while the rest is written
+        # one call: the standby children (or the figure worker) draw while the rest is written
         written = write_mission_report(
             result, mission.world, args.out, figures=not args.no_figures, limits=mission.vehicle.limits,
             dpi=args.dpi, formats=formats, html=args.html, depth_limit=mission.world.depth_limit,
+            standby=standby,
         )
     except OSError as exc:  # a full disk or a vanished directory, after the flight
         raise output_error(Path(exc.filename) if exc.filename else args.out, exc) from None

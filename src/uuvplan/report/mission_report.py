@@ -38,13 +38,16 @@ def write_mission_report(
     formats: Sequence[str] = (),
     html: bool = False,
     depth_limit: Any = None,
+    standby: Any = None,
 ) -> list[Path]:
     """Write ``mission.json``, ``table1.csv``, ``table1.md``, the figures, the exports and the
     viewer to ``out_dir``.
 
     The two map figures are drawn in a forked child process where that is safe and
     a second CPU is there (:mod:`uuvplan.report.figure_worker`), while this process
-    writes the rest; the files are the same either way.
+    writes the rest; the files are the same either way.  With ``standby`` (children
+    forked before the flight, :mod:`uuvplan.report.figure_standby`) they draw all four
+    figures instead.
 
     Parameters
     ----------
@@ -69,6 +72,10 @@ def write_mission_report(
         Also write the interactive viewer ``mission.html``.
     depth_limit : optional
         The seabed the exports keep to (``world.depth_limit``; see ``export_many``).
+    standby : Standby, optional
+        Figure children started before the flight in this ``world``
+        (:func:`uuvplan.report.figure_standby.standby`): they draw the figures, or are
+        cancelled when ``figures`` is False.
 
     Returns
     -------
@@ -77,10 +84,20 @@ def write_mission_report(
     """
     from uuvplan.report.figure_basics import DEFAULT_DPI, check_dpi
 
-    dpi = check_dpi(DEFAULT_DPI if dpi is None else dpi)  # a bad dpi fails before anything is written
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    jobs = _figure_jobs(result, world, out, limits, dpi) if figures else {}
+    try:
+        dpi = check_dpi(DEFAULT_DPI if dpi is None else dpi)  # a bad dpi fails before anything is written
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+    except BaseException:
+        if standby is not None:
+            standby.cancel()
+        raise
+    if standby is not None:
+        if figures:
+            return _report_with_standby(standby, result, world, out, limits, dpi, save_trace, formats, html,
+                                        depth_limit)
+        standby.cancel()
+    jobs = figure_jobs(result, world, out, limits, dpi) if figures else {}
     from uuvplan.report import figure_worker
 
     # the maps (most of the figures' time) go to the worker, which starts first
@@ -98,15 +115,7 @@ def write_mission_report(
             written.append(mission_json)
         written += write_table1(result, out)
         drawn = {name: job() for name, job in jobs.items() if worker is None or name not in aside}
-        after: list[Path] = []
-        if formats:
-            from uuvplan.export.formats import export_many
-
-            after += export_many(result, list(formats), out, depth_limit=depth_limit)
-        if html:
-            from uuvplan.report.viewer import write_mission_html
-
-            after.append(write_mission_html(result, world, out / "mission.html"))
+        after = _exports_and_viewer(result, world, out, formats, html, depth_limit)
         if worker is not None:
             drawn.update(zip(aside, worker.wait(), strict=True))
     except BaseException:
@@ -118,7 +127,43 @@ def write_mission_report(
     return written + after
 
 
-def _figure_jobs(result: MissionResult, world: Any, out: Path, limits: Any, dpi: int) -> dict[str, Any]:
+def _report_with_standby(standby: Any, result: MissionResult, world: Any, out: Path, limits: Any, dpi: int,
+                         save_trace: bool, formats: Sequence[str], html: bool, depth_limit: Any) -> list[Path]:
+    """:func:`write_mission_report` with the figures drawn by the standby children, while
+    this process writes the trace, Table I, the exports and the viewer."""
+    try:
+        standby.draw(result, out, limits, dpi)
+        written: list[Path] = []
+        if save_trace:
+            mission_json = out / "mission.json"
+            result.save(mission_json)
+            written.append(mission_json)
+        written += write_table1(result, out)
+        after = _exports_and_viewer(result, world, out, formats, html, depth_limit)
+        drawn = standby.collect(lambda: figure_jobs(result, world, out, limits, dpi))
+    except BaseException:
+        standby.cancel()
+        raise
+    log.info("report written to %s", out)
+    return written + [drawn[name] for name in FIGURES] + after
+
+
+def _exports_and_viewer(result: MissionResult, world: Any, out: Path, formats: Sequence[str], html: bool,
+                        depth_limit: Any) -> list[Path]:
+    """The export files and the viewer, in that order."""
+    after: list[Path] = []
+    if formats:
+        from uuvplan.export.formats import export_many
+
+        after += export_many(result, list(formats), out, depth_limit=depth_limit)
+    if html:
+        from uuvplan.report.viewer import write_mission_html
+
+        after.append(write_mission_html(result, world, out / "mission.html"))
+    return after
+
+
+def figure_jobs(result: MissionResult, world: Any, out: Path, limits: Any, dpi: int) -> dict[str, Any]:
     """File name -> a call that draws it (in :data:`FIGURES` order)."""
     from uuvplan.report import figures as fig  # matplotlib: imported before a worker forks
 
