@@ -122,11 +122,23 @@ def test_a_busy_machine_gets_no_worker(monkeypatch):
     monkeypatch.setattr(figure_worker, "_single_threaded", lambda: True)  # the load rule alone
     monkeypatch.setattr(figure_worker, "_cpus", lambda: 2)
     monkeypatch.setattr(os, "getloadavg", lambda: (3.5, 3.0, 2.0))
+    monkeypatch.setattr(figure_worker, "_runnable_now", lambda: 3)  # busy now too
     assert not figure_worker.worker_possible()
+    monkeypatch.setattr(figure_worker, "_runnable_now", lambda: None)  # unknown: the average decides
+    assert not figure_worker.worker_possible()
+    # missions one after another: the damped average is high, but only this process runs now
+    monkeypatch.setattr(figure_worker, "_runnable_now", lambda: 1)
+    assert figure_worker.worker_possible()
+    monkeypatch.setattr(figure_worker, "_runnable_now", lambda: 3)
     monkeypatch.setattr(os, "getloadavg", lambda: (1.1, 1.0, 1.0))
     assert figure_worker.worker_possible()
     monkeypatch.setattr(figure_worker, "_cpus", lambda: 1)
     assert not figure_worker.worker_possible()
+
+
+def test_the_runnable_count_is_read_from_the_kernel():
+    now = figure_worker._runnable_now()
+    assert now is None or now >= 1  # this process is running as it reads
 
 
 def test_stop_ends_the_child_and_its_file_in_progress(tmp_path, monkeypatch, single_threaded):

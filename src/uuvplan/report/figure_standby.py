@@ -196,10 +196,12 @@ def standby(world: Any) -> Standby | None:
     if not figure_worker.worker_possible():
         return None
     try:
-        return Standby(world)
+        made = Standby(world)
     except OSError as exc:  # no more processes allowed, no memory for the fork
         log.debug("no figure standby: %s", exc)
         return None
+    log.debug("figure standby: first child %d forked before the flight", made._process.pid)
+    return made
 
 
 __all__ = ["SHARES", "Standby", "standby"]

@@ -65,12 +65,28 @@ def _single_threaded() -> bool:
 
 def _idle_cpu(cpus: int) -> bool:
     """Whether a CPU is free: the 1-minute load average (this process's own run included)
-    below ``cpus - 0.5``.  On a busy machine a second process only adds the fork's cost
-    (its copy-on-write pages, fonts loaded twice: about 0.4 s of CPU) and gains nothing."""
+    below ``cpus - 0.5``, or, right now, fewer tasks runnable than CPUs (this one included).
+    On a busy machine a second process only adds the fork's cost (its copy-on-write pages,
+    fonts loaded twice: about 0.4 s of CPU) and gains nothing.  The second rule is for
+    missions run one after another: each raises the damped average above the first rule's
+    bar for a minute, while the machine is idle between them."""
     try:
-        return os.getloadavg()[0] < cpus - 0.5
+        if os.getloadavg()[0] < cpus - 0.5:
+            return True
     except OSError:  # no load average
         return True
+    now = _runnable_now()
+    return now is not None and now < cpus
+
+
+def _runnable_now() -> int | None:
+    """Tasks runnable on the machine at this instant, this one included (the fourth field of
+    Linux's ``/proc/loadavg``, ``running/total``); None where it cannot be read."""
+    try:
+        with open("/proc/loadavg", encoding="ascii") as fh:
+            return int(fh.read().split()[3].split("/")[0])
+    except (OSError, IndexError, ValueError):
+        return None
 
 
 def worker_possible() -> bool:
