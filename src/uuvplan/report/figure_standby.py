@@ -119,8 +119,12 @@ def _first_child(receive: Sequence[Any], send: Sequence[Any], parents: Sequence[
     _quiet_signals()
     for conn in parents:  # the parent's ends, copied by the fork: EOF must reach the children
         conn.close()
-    from uuvplan.report import figures  # noqa: F401  (the import the parent is spared)
+    from uuvplan.report import figures  # the import the parent is spared
 
+    try:
+        figures.prepare_world_map(world)  # the mission map's current, while the vehicle flies
+    except Exception:  # the map samples it again, and raises there if it must
+        log.debug("figure standby: the map's current was not sampled", exc_info=True)
     pid = os.fork()
     if pid == 0:
         code = 1

@@ -51,6 +51,17 @@ def prepare_maps(result: MissionResult, world: Any) -> None:
         mapplot.map_projection(anchor)
 
 
+#: Fig. 9's current grid (points a side).
+MAP_CURRENT_GRID = 80
+
+
+def prepare_world_map(world: Any) -> None:
+    """Sample what Fig. 9 draws of ``world`` alone, before any trace exists: its current at
+    the default ``t_current`` (0 s) and streamlines (:func:`~uuvplan.report.mapplot.sampled_current`).
+    The figure standby calls it while the vehicle flies; the map then draws from the sample."""
+    mapplot.sampled_current(world.current, 0.0, tuple(world.land.bounds), land=world.land, n=MAP_CURRENT_GRID)
+
+
 def _colorbar(ax: Any, mappable: Any, t: float, geo: bool) -> Any:
     # with lon/lat ticks on the right edge the colourbar stands further off [inches]
     return mapplot.map_colorbar(ax, mappable, f"current speed at t = {t:.0f} s [m/s]",
@@ -128,7 +139,7 @@ def mission_map_figure(result: MissionResult, world: Any, t: float | None = None
     fig.subplots_adjust(**MAP_LAYOUT)
     bounds = list(world.land.bounds)
     mapplot.draw_coast(ax, world.land)
-    cm = mapplot.draw_current(ax, world.current, t_current, tuple(bounds), land=world.land, n=80,
+    cm = mapplot.draw_current(ax, world.current, t_current, tuple(bounds), land=world.land, n=MAP_CURRENT_GRID,
                               colorbar=False)
     _colorbar(ax, cm, t_current, anchor is not None)
     mapplot.draw_obstacles(ax, world.obstacles, t_show)

@@ -9,6 +9,7 @@ figure.  Matplotlib runs with the Agg backend (no screen needed).
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -357,18 +358,11 @@ def draw_current(
     Adds a colourbar labelled in m/s unless ``colorbar=False``.  Returns the
     mappable (for a shared colourbar).
     """
+    if style not in ("streamlines", "quiver"):
+        raise ValueError(f"style must be 'streamlines' or 'quiver', got {style!r}")
     xmin, ymin, xmax, ymax = bounds
-    xs = np.linspace(xmin, xmax, n)
-    ys = np.linspace(ymin, ymax, n)
-    gx, gy = np.meshgrid(xs, ys)
-    u, v = field.velocity(float(t), gx, gy)
-    u = np.asarray(u, dtype=float)
-    v = np.asarray(v, dtype=float)
-    if land is not None:
-        wet = land.is_water(gx, gy)
-        u = np.where(wet, u, np.nan)
-        v = np.where(wet, v, np.nan)
-    speed = np.hypot(u, v)
+    sample = sampled_current(field, t, bounds, land=land, n=n, lines=style == "streamlines")
+    gx, gy, u, v, speed = sample.gx, sample.gy, sample.u, sample.v, sample.speed
     vmax = float(np.nanmax(speed)) if np.isfinite(speed).any() and np.nanmax(speed) > 0 else 1.0
     norm = matplotlib.colors.Normalize(0.0, vmax)
     if style == "quiver":
@@ -378,11 +372,9 @@ def draw_current(
                              zorder=2, alpha=0.9)
     elif style == "streamlines":
         if np.nanmax(np.nan_to_num(speed)) > 0:
-            mappable = _draw_streamlines(ax, (xmin, ymin, xmax, ymax), u, v, speed, cmap, norm)
+            mappable = _draw_streamlines(ax, (xmin, ymin, xmax, ymax), sample.lines, speed, cmap, norm)
         else:
             mappable = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
-    else:
-        raise ValueError(f"style must be 'streamlines' or 'quiver', got {style!r}")
     if colorbar:
         map_colorbar(ax, mappable, f"current speed at t = {float(t):.0f} s [m/s]")
     return mappable
@@ -392,25 +384,86 @@ def draw_current(
 STREAMLINE_DENSITY = 1.4
 
 
-def _draw_streamlines(ax: Any, bounds: tuple[float, float, float, float], u: FloatArray, v: FloatArray,
-                      speed: FloatArray, cmap: str, norm: Any) -> Any:
-    """Streamlines of ``(u, v)`` sampled on a grid over ``bounds`` (NaN on land, where they
-    stop), coloured by ``speed``, with an arrowhead halfway along each; returns the lines'
-    LineCollection (the mappable for a colourbar).
+@dataclass(frozen=True)
+class CurrentSample:
+    """A current sampled on an ``n`` x ``n`` grid (:func:`sampled_current`); arrays not to be changed.
 
-    Traced by :func:`uuvplan.report.streamlines.trace_streamlines` (all seeds at once)
-    rather than ``Axes.streamplot`` (one seed at a time in Python, five times slower), with
-    ``streamplot``'s spacing rule and look: line width 0.8, small filled arrowheads.
+    ``gx, gy`` the grid [m], ``u, v`` the velocity [m/s] (NaN on land), ``speed`` its
+    magnitude [m/s]; ``lines`` the streamlines in map fractions
+    (:func:`uuvplan.report.streamlines.trace_streamlines`), None when not traced.
+    """
+
+    gx: FloatArray
+    gy: FloatArray
+    u: FloatArray
+    v: FloatArray
+    speed: FloatArray
+    lines: list[FloatArray] | None
+
+
+#: The last samples of :func:`sampled_current`: key -> (field, land, sample).
+_SAMPLES: dict[tuple[Any, ...], tuple[Any, Any, CurrentSample]] = {}
+#: How many samples are kept (a report draws two maps of one world).
+SAMPLES_KEPT = 4
+
+
+def sampled_current(field: Any, t: float, bounds: tuple[float, float, float, float], *, land: Any = None,
+                    n: int = 60, lines: bool = True) -> CurrentSample:
+    """``field`` at time ``t`` [s] on an ``n`` x ``n`` grid over ``bounds`` [m], cells on
+    ``land`` left out (NaN), with its streamlines when ``lines``.
+
+    The last :data:`SAMPLES_KEPT` samples are kept, by field, time, bounds, land and ``n``:
+    the figure standby (:mod:`uuvplan.report.figure_standby`) samples the mission map's
+    current while the vehicle flies, and the map then draws from it.  A field or mask is
+    never changed once built, so the same objects give the same sample.
+    """
+    key = (id(field), float(t), tuple(float(b) for b in bounds), id(land), int(n))
+    hit = _SAMPLES.get(key)
+    if hit is not None and hit[0] is field and hit[1] is land and (hit[2].lines is not None or not lines):
+        return hit[2]
+    xmin, ymin, xmax, ymax = bounds
+    gx, gy = np.meshgrid(np.linspace(xmin, xmax, n), np.linspace(ymin, ymax, n))
+    u, v = field.velocity(float(t), gx, gy)
+    u = np.asarray(u, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if land is not None:
+        wet = land.is_water(gx, gy)
+        u = np.where(wet, u, np.nan)
+        v = np.where(wet, v, np.nan)
+    speed = np.hypot(u, v)
+    traced = None
+    if lines and np.nanmax(np.nan_to_num(speed)) > 0:
+        from uuvplan.report.streamlines import trace_streamlines
+
+        # in map fractions, so that the spacing and the step are the same along x and y
+        traced = trace_streamlines(u / (xmax - xmin), v / (ymax - ymin), density=STREAMLINE_DENSITY)
+    elif lines:
+        traced = []
+    sample = CurrentSample(gx, gy, u, v, speed, traced)
+    while len(_SAMPLES) >= SAMPLES_KEPT:
+        del _SAMPLES[next(iter(_SAMPLES))]
+    _SAMPLES[key] = (field, land, sample)
+    return sample
+
+
+def _draw_streamlines(ax: Any, bounds: tuple[float, float, float, float], lines: Any, speed: FloatArray,
+                      cmap: str, norm: Any) -> Any:
+    """Streamlines ``lines`` (in map fractions of ``bounds``; they stop on land), coloured
+    by ``speed`` (sampled on a grid over ``bounds``), with an arrowhead halfway along each;
+    returns the lines' LineCollection (the mappable for a colourbar).
+
+    Traced by :func:`uuvplan.report.streamlines.trace_streamlines` (all seeds at once,
+    :func:`sampled_current`) rather than ``Axes.streamplot`` (one seed at a time in Python,
+    five times slower), with ``streamplot``'s spacing rule and look: line width 0.8, small
+    filled arrowheads.
     """
     from matplotlib.collections import LineCollection, PolyCollection
     from matplotlib.transforms import Affine2D
 
-    from uuvplan.report.streamlines import bilinear, trace_streamlines
+    from uuvplan.report.streamlines import bilinear
 
     xmin, ymin, xmax, ymax = bounds
     wx, wy = xmax - xmin, ymax - ymin
-    # in map fractions, so that the spacing and the step are the same along x and y
-    lines = trace_streamlines(u / wx, v / wy, density=STREAMLINE_DENSITY)
     ny, nx = speed.shape
     segments, colours, heads, head_colour, angles = [], [], [], [], []
     for line in lines:
