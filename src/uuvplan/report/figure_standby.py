@@ -28,9 +28,12 @@ import logging
 import os
 import pickle
 import signal
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 log = logging.getLogger(__name__)
 
@@ -125,6 +128,7 @@ def _first_child(receive: Sequence[Any], send: Sequence[Any], parents: Sequence[
         figures.prepare_world_map(world)  # the mission map's current, while the vehicle flies
     except Exception:  # the map samples it again, and raises there if it must
         log.debug("figure standby: the map's current was not sampled", exc_info=True)
+    _warm_up()
     pid = os.fork()
     if pid == 0:
         code = 1
@@ -141,6 +145,28 @@ def _first_child(receive: Sequence[Any], send: Sequence[Any], parents: Sequence[
         _draw_share(receive[0], send[0], SHARES[0], world)
     finally:
         _reap(pid)
+
+
+def _warm_up() -> None:
+    """Draw and encode a small figure once, so that both children start with matplotlib's
+    first-draw work done (fonts loaded, glyphs cached, the PNG writer set up)."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(2.0, 2.0))
+    try:
+        image = ax.imshow(np.zeros((2, 2)), origin="lower")
+        fig.colorbar(image, ax=ax, label="warm-up [m/s]")
+        ax.plot([0.0, 1.0], [0.0, 1.0], ls="--", label="a line")
+        ax.set_xscale("log")
+        ax.set_title("warm-up 0123456789")
+        ax.set_xlabel("x [m]")
+        ax.legend(fontsize=7)
+        ax.annotate("7", (0.5, 0.5), fontsize=7)
+        fig.savefig(io.BytesIO(), format="png", dpi=40)
+    finally:
+        plt.close(fig)
 
 
 def _draw_share(receive: Any, send: Any, names: Sequence[str], world: Any) -> None:
@@ -160,7 +186,9 @@ def _draw_share(receive: Any, send: Any, names: Sequence[str], world: Any) -> No
     jobs = figure_jobs(result, world, out, limits, dpi)
     for name in names:
         try:
+            t = time.perf_counter()
             path = jobs[name]()
+            log.debug("figure standby: %s drawn in %.2f s", name, time.perf_counter() - t)
         except Exception:  # the parent draws it again and raises the error itself
             log.debug("figure %s failed in the standby child", name, exc_info=True)
             continue
