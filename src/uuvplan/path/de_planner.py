@@ -49,6 +49,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any
@@ -211,7 +212,7 @@ def _end_covered(problem: LegProblem, cost: PathCost, x: FloatArray) -> str:
     return "goal" if float(obs.clearance(t_end, problem.goal[0], problem.goal[1])) < 0.0 else ""
 
 
-def _window_stop(params: DEPathParams, cost: PathCost, arrives: Any = None) -> Any:
+class _WindowStop:
     """DE callback: stop once the best cost improved by too little over ``window`` generations.
 
     The engine's stall test counts generations without a per-generation gain;
@@ -224,34 +225,52 @@ def _window_stop(params: DEPathParams, cost: PathCost, arrives: Any = None) -> A
     With ``arrives`` (given exactly when ``params.arrive_by`` is set), also stop once ``arrives(x)``
     returns the best point's path, as it would be returned, feasible and at the goal by then
     (``None``: not yet; asked only for a new best whose cost, its time when feasible, is within
-    2 % of that).  That path is kept as the callback's ``arrived[0]``: the run's answer.
-    """
-    slack = None if arrives is None else 1.02 * (float(params.arrive_by) - cost.problem.t0)  # type: ignore[arg-type]
-    if params.window is None and slack is None:
-        return None
-    arrived: list[Any] = [None]
-    w = int(params.window) if params.window is not None else None
-    eps = float(params.window_tol) * cost.t_ref
-    eps_bad = float(params.window_tol_infeasible) * cost.t_ref
-    asked = [math.inf]  # the best cost last asked about
+    2 % of that).  That path is kept in :attr:`arrived`: the run's answer.
 
-    def stop(state: Any) -> bool:
+    Attributes
+    ----------
+    arrived : PathResult or None
+        The path ``arrives`` returned when it stopped the run, else None.
+    """
+
+    def __init__(self, params: DEPathParams, cost: PathCost, arrives: Callable[[FloatArray], Any] | None) -> None:
+        self.arrived: PathResult | None = None
+        self._cost = cost
+        self._arrives = arrives
+        self._slack = None if arrives is None else 1.02 * (float(params.arrive_by) - cost.problem.t0)  # type: ignore[arg-type]
+        self._window = int(params.window) if params.window is not None else None
+        self._eps = float(params.window_tol) * cost.t_ref
+        self._eps_bad = float(params.window_tol_infeasible) * cost.t_ref
+        self._asked = math.inf  # the best cost last asked about
+
+    @property
+    def needed(self) -> bool:
+        """Whether the callback can ever stop a run (a window or an arrival time is set)."""
+        return self._window is not None or self._slack is not None
+
+    def __call__(self, state: Any) -> bool:
         h = state.history
         best = float(h[-1])
-        if slack is not None and best <= slack and best < asked[0]:
-            asked[0] = best
-            arrived[0] = arrives(state.x)
-            if arrived[0] is not None:
+        if self._slack is not None and best <= self._slack and best < self._asked:
+            assert self._arrives is not None
+            self._asked = best
+            self.arrived = self._arrives(state.x)
+            if self.arrived is not None:
                 return True
+        w = self._window
         if w is None or len(h) <= w:
             return False
         gain = float(h[-1 - w] - h[-1])
-        if gain < eps:
+        if gain < self._eps:
             return True
-        return gain < eps_bad and bool(cost.evaluate(state.x[None, :]).violated[0])
+        return gain < self._eps_bad and bool(self._cost.evaluate(state.x[None, :]).violated[0])
 
-    stop.arrived = arrived  # type: ignore[attr-defined]
-    return stop
+
+def _window_stop(params: DEPathParams, cost: PathCost,
+                 arrives: Callable[[FloatArray], Any] | None = None) -> _WindowStop | None:
+    """The :class:`_WindowStop` of ``params``, or None where it could never stop a run."""
+    stop = _WindowStop(params, cost, arrives)
+    return stop if stop.needed else None
 
 
 #: Perturbations per polish iteration.  15 instead of 30 saved about a tenth of a Monte Carlo
@@ -651,7 +670,7 @@ def _de_path(
     n_eval = res.n_evaluations
     history = [float(v) for v in res.history]
     best_x, best_c = res.x, float(res.cost)
-    arrived = getattr(stop, "arrived", [None])[0]
+    arrived = stop.arrived if stop is not None else None
     if arrived is not None:
         # The run's question is answered (a feasible path at the goal by `arrive_by`, judged as
         # it is returned): no polish, no second sampling; a faster path would change nothing.
@@ -660,7 +679,7 @@ def _de_path(
         arrived.control_points = spline.all_control_points(best_x)
         arrived.message = "; ".join(notes)
         arrived.wall_time = time.perf_counter() - t_start
-        arrived.population = res.population
+        arrived.population = res.population  # type: ignore[attr-defined]
         return arrived
     lattice_path = None
     covered = _end_covered(problem, cost, best_x)
