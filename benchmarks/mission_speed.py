@@ -33,8 +33,9 @@ entry, ``uuvplan.cli.console_main``, where the checkout has it; its wall time, a
 its CPU time, user + sys, from ``getrusage``), and again in a fresh process
 of this script that runs the same command (``uuvplan.cli.main``) with each part
 timed: the imports of the CLI and the planner, the imports of the output
-(matplotlib, the report and export modules, which the command imports after the
-flight), the world build, the flight, and each output file (``mission.json``,
+(the report and export modules, which the command imports after the
+flight; matplotlib is imported by the figure children, or with the first figure this
+process draws), the world build, the flight, and each output file (``mission.json``,
 Table I, every figure, every ``--extra`` export, the viewer); "other" is the
 rest (parsing, the scenario, the printed summary).  Prints the medians of wall
 and CPU seconds per part, and the load average before each run (others share
@@ -67,8 +68,9 @@ from typing import Any
 # (uuvplan is imported inside the functions: --command's split run times its imports)
 
 #: The report's own time in the split run: what is not a timed file, chiefly the wait for
-#: the figure worker (the map figures drawn in a forked child meanwhile).
-_REPORT = "report: rest (waiting for the figure worker)"
+#: the figure children (:mod:`uuvplan.report.figure_standby`: forked before the flight, they
+#: draw the figures while this process writes the rest).
+_REPORT = "report: rest (waiting for the figure children)"
 
 
 class _SharedEdt:
@@ -143,25 +145,23 @@ _PARTS = (
     ("uuvplan.report.mission_report", "write_mission_report", _REPORT),
     ("uuvplan.mission.result", "MissionResult.save", "mission.json"),
     ("uuvplan.report.mission_report", "write_table1", "table1.csv, table1.md"),
-    ("uuvplan.report.figures", "plot_mission_map", "fig9_mission_map.png"),
-    ("uuvplan.report.figures", "plot_kinematics", "fig10_kinematics.png"),
-    ("uuvplan.report.figures", "plot_convergence", "fig11_convergence.png"),
-    ("uuvplan.report.figures", "plot_leg_in_current", "fig8_leg_current.png"),
     ("uuvplan.export.formats", "_export", "export {0}"),
     ("uuvplan.report.viewer", "write_mission_html", "mission.html"),
 )
 
-#: Modules the command imports only after the flight, for its output.
-_OUTPUT_MODULES = ("uuvplan.report.mission_report", "uuvplan.report.figures", "uuvplan.export.formats",
-                   "uuvplan.report.viewer")
+#: Modules the command imports only after the flight, for its output (without matplotlib:
+#: the figure children import it, or the report where it draws a figure itself).
+_OUTPUT_MODULES = ("uuvplan.report.mission_report", "uuvplan.export.formats", "uuvplan.report.viewer")
 
 
 def _split_child(argv: list[str]) -> None:
     """Run ``uuvplan mission ARGV`` in this process with each part timed; print one JSON
     line ``{part: [wall s, cpu s]}`` (parts in the order they ran).
 
-    Figures drawn by a forked figure worker are not seen here: their time is the report's
-    wait for the worker (:data:`_REPORT` less the parts timed inside it)."""
+    Figures drawn by the figure children (forked before the flight, or the figure worker
+    after it) are not seen here: their time is the report's wait for them (:data:`_REPORT`
+    less the parts timed inside it).  A figure this process draws itself is timed by its
+    file name, its matplotlib import inside the first one."""
     import importlib
 
     parts: dict[str, list[float]] = {}
@@ -180,7 +180,7 @@ def _split_child(argv: list[str]) -> None:
     add("imports: CLI and planner", t1 - t0, c1 - c0)
     for name in _OUTPUT_MODULES:
         importlib.import_module(name)
-    add("imports: output (matplotlib, report, export)", time.perf_counter() - t1, time.process_time() - c1)
+    add("imports: output (report, export)", time.perf_counter() - t1, time.process_time() - c1)
 
     def timed(fn: Any, label: str) -> Any:
         def call(*a: Any, **k: Any) -> Any:
@@ -199,6 +199,13 @@ def _split_child(argv: list[str]) -> None:
 
         return call
 
+    report = importlib.import_module("uuvplan.report.mission_report")
+    jobs_of = report.figure_jobs
+
+    def figure_jobs(*a: Any, **k: Any) -> dict[str, Any]:  # each figure drawn here, by its file name
+        return {name: timed(job, name) for name, job in jobs_of(*a, **k).items()}
+
+    report.figure_jobs = figure_jobs
     for module, attr, label in _PARTS:
         owner: Any = importlib.import_module(module)
         *path, last = attr.split(".")
