@@ -27,7 +27,9 @@ columns of one run of this script only.
 ``--paired`` flies the default and strong-current missions of both checkouts at the same
 time, one process and one thread each (``UUVPLAN_THREADS=1``), instead of one after the other:
 on a host whose speed drifts, the two columns then come from the same minutes (each has one
-core, so the medians are one core's, not the default thread choice's).
+core, so the medians are one core's, not the default thread choice's).  With ``--paired`` the
+command's runs alternate between the checkouts, one run each in turn (the command uses both
+cores, so the two cannot run at once), and the run-by-run ratio is printed.
 
 ``--side-by-side N`` also flies the first ``N`` Monte Carlo runs of both checkouts at the same
 time, one worker each, and compares them run by run (each run's wall time, after / before, and
@@ -132,6 +134,28 @@ def _command(src: str | None, runs: int) -> list[float]:
     return walls
 
 
+def _command_interleaved(versions: dict[str, str | None], runs: int) -> dict[str, list[float]]:
+    """:func:`_command` of every checkout, one run of each in turn (the first one to go
+    alternates), after one untimed run each: on a host whose speed drifts within minutes,
+    each pair of runs comes from the same seconds."""
+    walls: dict[str, list[float]] = {name: [] for name in versions}
+    envs = {}
+    for name, src in versions.items():
+        env = _env(src)
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        envs[name] = env
+    names = list(versions)
+    with tempfile.TemporaryDirectory(prefix="uuvplan-speed-") as tmp:
+        for k in range(runs + 1):
+            for name in names if k % 2 == 0 else names[::-1]:
+                t = time.perf_counter()
+                subprocess.run([sys.executable, "-c", _CONSOLE, "mission", "--out", str(Path(tmp) / f"{name}{k}")],
+                               env=envs[name], capture_output=True, check=True, cwd=HERE)
+                if k:
+                    walls[name].append(time.perf_counter() - t)
+    return walls
+
+
 def _montecarlo(src: str | None, runs: int, workers: int) -> tuple[float, dict[int, dict]]:
     with tempfile.TemporaryDirectory(prefix="uuvplan-speed-") as tmp:
         t = time.perf_counter()
@@ -180,6 +204,23 @@ def _side_by_side_report(records: dict[str, dict[int, dict]]) -> None:
     print(f"side by side: after / before, run by run: median {statistics.median(ratios):.3f}, sum "
           f"{sum(new[i]['wall_time'] for i in keys) / sum(old[i]['wall_time'] for i in keys):.3f}; "
           f"the same records (timings aside): {'yes' if same else 'no'}")
+    _mc_report("side by side", {name: {i: rec[i].get("result") or {} for i in keys} for name, rec in records.items()})
+
+
+def _mc_report(label: str, mc: dict[str, dict[int, dict]]) -> None:
+    """The Monte Carlo statistics per version (run index -> result), and paired run by run."""
+    for name, records in mc.items():
+        ok = [r for r in records.values() if r]
+        print(f"{label} {name}: {sum(bool(r.get('success')) for r in ok)}/{len(records)} success, mean value "
+              f"{statistics.mean(float(r.get('total_value') or 0.0) for r in ok):.2f}, violations "
+              f"{sum(int(r.get('limit_violations') or 0) for r in ok)}, contacts "
+              f"{sum(int(r.get('collisions') or 0) for r in ok)}")
+    if len(mc) == 2:
+        old, new = mc["before"], mc["after"]
+        keys = sorted(set(old) & set(new))
+        up = sum(float(new[k].get("total_value") or 0) > float(old[k].get("total_value") or 0) for k in keys)
+        down = sum(float(new[k].get("total_value") or 0) < float(old[k].get("total_value") or 0) for k in keys)
+        print(f"{label} paired: {up} runs better, {down} worse, {len(keys) - up - down} the same value")
 
 
 def _stats(rows: list[dict]) -> str:
@@ -201,7 +242,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--strong-seeds", type=int, default=10, help="strong-current seeds (0: skip)")
     ap.add_argument("--paired", action="store_true",
                     help="fly the default and strong-current missions of both checkouts at the same time, one "
-                         "process and one thread each (needs --src), instead of one after the other")
+                         "process and one thread each (needs --src), instead of one after the other; the "
+                         "command's runs alternate between the checkouts run by run")
     ap.add_argument("--side-by-side", type=int, default=0, metavar="N",
                     help="also the first N Monte Carlo runs of both checkouts at the same time, one worker "
                          "each, compared run by run (needs --src; 0: skip)")
@@ -229,6 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     times: dict[tuple[str, str], list[float]] = {}
     missions: dict[tuple[str, str], list[dict]] = {}
     mc: dict[str, dict[int, dict]] = {}
+    command_walls: dict[str, list[float]] = {}
     for r in range(args.rounds):
         order = list(versions) if r % 2 == 0 else list(versions)[::-1]
         for part, scenario, count in (("default", "default", args.seeds), ("strong", "strong-current",
@@ -237,13 +280,17 @@ def main(argv: list[str] | None = None) -> int:
                 for name, rows in _missions_paired(versions, scenario, count).items():
                     times.setdefault((name, part), []).append(statistics.median(x["wall"] for x in rows))
                     missions[(name, part)] = rows
+        if args.paired and args.command_runs:
+            for name, walls in _command_interleaved(versions, args.command_runs).items():
+                times.setdefault((name, "command"), []).append(statistics.median(walls))
+                command_walls.setdefault(name, []).extend(walls)
         for name in order:
             src = versions[name]
             if args.seeds and not args.paired:
                 rows = _missions(src, "default", args.seeds)
                 times.setdefault((name, "default"), []).append(statistics.median(x["wall"] for x in rows))
                 missions[(name, "default")] = rows
-            if args.command_runs:
+            if args.command_runs and not args.paired:
                 times.setdefault((name, "command"), []).append(statistics.median(_command(src, args.command_runs)))
             if args.mc_runs:
                 wall, records = _montecarlo(src, args.mc_runs, args.mc_workers)
@@ -285,18 +332,11 @@ def main(argv: list[str] | None = None) -> int:
                 ratios = [y["wall"] / x["wall"] for x, y in zip(a, b, strict=True) if x["wall"] > 0]
                 print(f"{part} paired: after / before, mission by mission: median {statistics.median(ratios):.3f}, "
                       f"sum {sum(y['wall'] for y in b) / sum(x['wall'] for x in a):.3f}")
-    for name, records in mc.items():
-        ok = [r for r in records.values() if r]
-        print(f"montecarlo {name}: {sum(bool(r.get('success')) for r in ok)}/{len(records)} success, mean value "
-              f"{statistics.mean(float(r.get('total_value') or 0.0) for r in ok):.2f}, violations "
-              f"{sum(int(r.get('limit_violations') or 0) for r in ok)}, contacts "
-              f"{sum(int(r.get('collisions') or 0) for r in ok)}")
-    if len(mc) == 2:
-        old, new = mc["before"], mc["after"]
-        keys = sorted(set(old) & set(new))
-        up = sum(float(new[k].get("total_value") or 0) > float(old[k].get("total_value") or 0) for k in keys)
-        down = sum(float(new[k].get("total_value") or 0) < float(old[k].get("total_value") or 0) for k in keys)
-        print(f"montecarlo paired: {up} runs better, {down} worse, {len(keys) - up - down} the same value")
+    if len(command_walls) == 2:
+        pairs = list(zip(command_walls["before"], command_walls["after"], strict=True))
+        print(f"command paired: after / before, run by run ({len(pairs)} pairs): median "
+              f"{statistics.median(b / a for a, b in pairs):.3f}")
+    _mc_report("montecarlo", mc)
     if args.side_by_side and args.src is not None:
         _side_by_side_report(_side_by_side(args.src, args.side_by_side))
     return 0
