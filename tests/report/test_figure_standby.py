@@ -100,3 +100,32 @@ def test_cancel_ends_both_children(tmp_path):
     """)
     assert "second child gone: True" in out
     assert "'mission.json'" in out and ".png" not in out
+
+
+def test_a_cancel_while_they_draw_stops_both_and_leaves_no_temporary_file(tmp_path):
+    # Ctrl-C or a failure in the parent after the trace went out: the first child, stopped,
+    # stops the second one too, and each removes the file it was writing.
+    out = _run(tmp_path, """
+        import time
+        first = standby._process.pid
+        target = tmp / "cancelled"
+        target.mkdir()
+        for _ in range(500):  # until the second child exists (the first one's import done)
+            kids = [p for p in os.listdir("/proc") if p.isdigit() and
+                    open(f"/proc/{p}/stat").read().split()[3] == str(first)]
+            if kids:
+                break
+            time.sleep(0.02)
+        second = int(kids[0])
+        standby.draw(result, target, mission.vehicle.limits, 110)
+        time.sleep(0.1)  # both are drawing now (each share takes about a second)
+        standby.cancel()
+        print("drawn:", sorted(p for p in os.listdir(target) if p.endswith(".png")))
+        print("first ended:", standby._process.exitcode is not None)
+        print("second gone:", not os.path.exists(f"/proc/{second}"))
+        print("temporary files:", sorted(p for p in os.listdir(target) if p.endswith(".tmp")))
+    """)
+    assert "first ended: True" in out
+    assert "second gone: True" in out  # stopped and reaped, not left drawing on its own
+    assert "temporary files: []" in out
+    assert "fig10_kinematics.png" not in out  # the second child was stopped in its first figure

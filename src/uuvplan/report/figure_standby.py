@@ -130,7 +130,10 @@ def _first_child(receive: Sequence[Any], send: Sequence[Any], parents: Sequence[
         log.debug("figure standby: the map's current was not sampled", exc_info=True)
     _warm_up()
     pid = os.fork()
-    if pid == 0:
+    global _second
+    if pid:
+        _second = pid  # stopped, the first child stops the second too (_exit_quietly)
+    else:
         code = 1
         try:
             receive[0].close()
@@ -216,7 +219,16 @@ def _quiet_signals() -> None:
     signal.signal(signal.SIGTERM, _exit_quietly)
 
 
+#: In the first child: the second child's process id, once forked (None elsewhere).
+_second: int | None = None
+
+
 def _exit_quietly(signum: int, frame: Any) -> None:
+    if _second is not None:  # the first child, stopped by a cancel mid-drawing: the second too
+        try:
+            os.kill(_second, signal.SIGTERM)
+        except OSError:  # already gone
+            pass
     raise SystemExit(1)
 
 
