@@ -148,11 +148,11 @@ def test_stop_ends_the_child_and_its_file_in_progress(tmp_path, monkeypatch, sin
     partial = tmp_path / ".half.tmp"
 
     def slow():
+        from uuvplan.report.figure_basics import PARTIAL_FILES
+
+        PARTIAL_FILES.add(partial)  # what save_png_atomic does with its temporary file
         partial.write_text("half")
-        try:
-            time.sleep(60)
-        finally:
-            partial.unlink()  # what save_png_atomic does with its temporary file
+        time.sleep(60)
         return partial
 
     worker = figure_worker.start([slow])

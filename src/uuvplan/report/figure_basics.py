@@ -15,6 +15,10 @@ from typing import Any
 #: Default resolution of the PNG figures [dots per inch]; 200 suits a paper.
 DEFAULT_DPI = 110
 
+#: The temporary files this process is writing now (``mapplot.save_png_atomic``): what a figure
+#: child stopped by a signal removes before it ends (:func:`uuvplan.report.figure_worker.end_child`).
+PARTIAL_FILES: set[Path] = set()
+
 #: Place names of the shipped coasts (``coast.source``), for map titles.
 PLACE_NAMES = {
     "whitsunday": "Whitsunday Islands, Queensland, Australia",

@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from uuvplan.report.figure_worker import end_child
+
 log = logging.getLogger(__name__)
 
 #: Which figures each child draws (file names of :data:`~uuvplan.report.mission_report.FIGURES`):
@@ -57,9 +59,11 @@ class Standby:
         answers = [ctx.Pipe(duplex=False) for _ in SHARES]
         self._send = [send for _, send in jobs]
         self._receive = [receive for receive, _ in answers]
+        self._second = ctx.RawValue("q", 0)  # the second child's process id, set by the first
         self._process: Any = ctx.Process(
             target=_first_child,
-            args=([r for r, _ in jobs], [s for _, s in answers], self._send + self._receive, world),
+            args=([r for r, _ in jobs], [s for _, s in answers], self._send + self._receive, world,
+                  self._second),
             daemon=True, name="uuvplan-figures",
         )
         self._process.start()
@@ -113,11 +117,20 @@ class Standby:
         for conn in self._send + self._receive:
             conn.close()  # the waiting children read EOF and exit
         if self._process.is_alive():
+            # the drawing ones are stopped: the second directly (while the first lives, it has
+            # not reaped the second, so the id is still the second's), then the first
+            second = int(self._second.value)
+            if second:
+                try:
+                    os.kill(second, signal.SIGTERM)
+                except OSError:  # already gone
+                    pass
             self._process.terminate()
         self._process.join()
 
 
-def _first_child(receive: Sequence[Any], send: Sequence[Any], parents: Sequence[Any], world: Any) -> None:
+def _first_child(receive: Sequence[Any], send: Sequence[Any], parents: Sequence[Any], world: Any,
+                 second: Any) -> None:
     """The first child: import the figure code, fork the second child, draw its share."""
     _quiet_signals()
     for conn in parents:  # the parent's ends, copied by the fork: EOF must reach the children
@@ -132,7 +145,8 @@ def _first_child(receive: Sequence[Any], send: Sequence[Any], parents: Sequence[
     pid = os.fork()
     global _second
     if pid:
-        _second = pid  # stopped, the first child stops the second too (_exit_quietly)
+        _second = pid  # stopped, the first child stops the second too (_end)
+        second.value = pid  # and the parent's cancel can stop it at once
     else:
         code = 1
         try:
@@ -195,7 +209,10 @@ def _draw_share(receive: Any, send: Any, names: Sequence[str], world: Any) -> No
         except Exception:  # the parent draws it again and raises the error itself
             log.debug("figure %s failed in the standby child", name, exc_info=True)
             continue
-        send.send((name, str(path)))
+        try:
+            send.send((name, str(path)))
+        except OSError:  # the parent has stopped waiting (cancelled): nothing more to draw
+            return
     send.close()
 
 
@@ -213,23 +230,26 @@ def _reap(pid: int) -> None:
 
 def _quiet_signals() -> None:
     # Ctrl-C reaches the whole process group: the parent cancels the children, which must
-    # not print tracebacks of their own; stopped (SIGTERM) mid-file, unwind so that the
-    # half-written temporary file is removed
+    # not print tracebacks of their own; stopped (SIGTERM), a child removes the file it is
+    # writing and ends at once (_end)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _exit_quietly)
+    signal.signal(signal.SIGTERM, _end)
 
 
 #: In the first child: the second child's process id, once forked (None elsewhere).
 _second: int | None = None
 
 
-def _exit_quietly(signum: int, frame: Any) -> None:
-    if _second is not None:  # the first child, stopped by a cancel mid-drawing: the second too
+def _end(signum: int, frame: Any) -> None:
+    """SIGTERM in a child: the first one stops the second too, then each ends as a figure
+    worker's child does (:func:`~uuvplan.report.figure_worker.end_child`)."""
+    if _second is not None:
         try:
             os.kill(_second, signal.SIGTERM)
+            os.waitpid(_second, 0)  # it ends at once: reaped here, not left a zombie
         except OSError:  # already gone
             pass
-    raise SystemExit(1)
+    end_child(signum, frame)
 
 
 def standby(world: Any) -> Standby | None:

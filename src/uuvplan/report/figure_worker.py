@@ -150,8 +150,8 @@ def _run(jobs: list[Job], send: Any) -> None:
     # Ctrl-C reaches the whole process group: the parent stops the child (Worker.stop),
     # which must not print a traceback of its own
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # stopped (SIGTERM) mid-file: unwind, so that the half-written temporary file is removed
-    signal.signal(signal.SIGTERM, _exit_quietly)
+    # stopped (SIGTERM) mid-file: the half-written temporary file is removed
+    signal.signal(signal.SIGTERM, end_child)
     for k, job in enumerate(jobs):
         try:
             path = job()
@@ -162,8 +162,21 @@ def _run(jobs: list[Job], send: Any) -> None:
     send.close()
 
 
-def _exit_quietly(signum: int, frame: Any) -> None:
-    raise SystemExit(1)
+def end_child(signum: int, frame: Any) -> None:
+    """SIGTERM in a figure child (:meth:`Worker.stop`, a cancelled standby): remove the files
+    it is writing (:data:`~uuvplan.report.figure_basics.PARTIAL_FILES`) and end the process now.
+
+    Not by raising an exception to unwind: Python runs a signal handler between any two
+    bytecodes, also inside a weakref callback or a ``__del__``, where it prints an exception
+    raised there and ignores it, and the child would go on drawing.
+    """
+    basics = sys.modules.get("uuvplan.report.figure_basics")  # (no import in a signal handler)
+    for path in list(basics.PARTIAL_FILES) if basics is not None else ():
+        try:
+            os.unlink(path)
+        except OSError:  # not created yet, or already renamed into place
+            pass
+    os._exit(1)
 
 
 def start(jobs: Sequence[Job]) -> Worker | None:

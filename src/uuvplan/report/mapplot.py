@@ -629,9 +629,12 @@ def save_png_atomic(fig: Any, path: str | Path, dpi: int = 150, *, trim: bool = 
     import os
     import threading
 
+    from uuvplan.report.figure_basics import PARTIAL_FILES
+
     path = Path(path)
     # A hidden name unique to this process and thread, opened normally (the umask applies).
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+    PARTIAL_FILES.add(tmp)  # a figure child stopped mid-file removes it (figure_worker.end_child)
     try:
         with open(tmp, "wb") as fh:
             if trim:
@@ -642,6 +645,8 @@ def save_png_atomic(fig: Any, path: str | Path, dpi: int = 150, *, trim: bool = 
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    finally:
+        PARTIAL_FILES.discard(tmp)
     return path
 
 
