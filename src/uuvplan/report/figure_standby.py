@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from uuvplan.report.figure_worker import end_child
+from uuvplan.report import figure_worker
 
 log = logging.getLogger(__name__)
 
@@ -54,7 +54,6 @@ class Standby:
         import multiprocessing
 
         ctx = multiprocessing.get_context("fork")
-        self._world = world
         jobs = [ctx.Pipe(duplex=False) for _ in SHARES]  # (receive, send) per child
         answers = [ctx.Pipe(duplex=False) for _ in SHARES]
         self._send = [send for _, send in jobs]
@@ -103,7 +102,6 @@ class Standby:
         if missing:
             log.debug("figure standby drew %d of %d figures (exit %s); drawing %s here",
                       len(done), sum(map(len, SHARES)), self._process.exitcode, ", ".join(missing))
-        if missing:
             jobs = make_jobs()
             for name in missing:
                 done[name] = jobs[name]()
@@ -249,14 +247,12 @@ def _end(signum: int, frame: Any) -> None:
             os.waitpid(_second, 0)  # it ends at once: reaped here, not left a zombie
         except OSError:  # already gone
             pass
-    end_child(signum, frame)
+    figure_worker.end_child(signum, frame)
 
 
 def standby(world: Any) -> Standby | None:
     """Start the figure children for a flight in ``world``, or None where forking is not
     safe or useful here (:func:`~uuvplan.report.figure_worker.worker_possible`)."""
-    from uuvplan.report import figure_worker
-
     if not figure_worker.worker_possible():
         return None
     try:
