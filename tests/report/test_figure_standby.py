@@ -35,6 +35,21 @@ mission = Mission(default_scenario(), 3, options=FAST)
 standby = figure_standby.standby(mission.world)
 assert standby is not None
 result = mission.run()
+
+
+def children(pid):  # the process ids whose parent is pid (from /proc)
+    return [int(p) for p in os.listdir("/proc") if p.isdigit() and os.path.exists(f"/proc/{{p}}/stat")
+            and open(f"/proc/{{p}}/stat").read().split()[3] == str(pid)]
+
+
+def second_child():  # the second child's id, once the first has forked it (its import done)
+    import time
+    for _ in range(500):
+        kids = children(standby._process.pid)
+        if kids:
+            return kids[0]
+        time.sleep(0.02)
+    raise AssertionError("the first child never forked the second")
 """
 
 
@@ -57,8 +72,7 @@ def test_the_children_draw_the_same_files_as_this_process(tmp_path):
         write_mission_report(result, mission.world, tmp / "here", limits=mission.vehicle.limits)
         for name in FIGURES:
             assert (tmp / "standby" / name).read_bytes() == (tmp / "here" / name).read_bytes(), name
-        print("children:", len([p for p in os.listdir("/proc") if p.isdigit() and
-                                 open(f"/proc/{p}/stat").read().split()[3] == str(os.getpid())]))
+        print("children:", len(children(os.getpid())))
     """)
     assert "matplotlib in the parent: False" in out
     assert "children: 0" in out  # both children have ended and been reaped
@@ -80,14 +94,7 @@ def test_a_killed_child_leaves_its_figures_to_this_process(tmp_path):
 def test_cancel_ends_both_children(tmp_path):
     out = _run(tmp_path, """
         import time
-        first = standby._process.pid
-        for _ in range(500):  # until the first child has forked the second (its import done)
-            kids = [p for p in os.listdir("/proc") if p.isdigit() and
-                    open(f"/proc/{p}/stat").read().split()[3] == str(first)]
-            if kids:
-                break
-            time.sleep(0.02)
-        second = int(kids[0])
+        second = second_child()
         standby.cancel()
         assert standby._process.exitcode is not None
         for _ in range(500):
@@ -107,16 +114,9 @@ def test_a_cancel_while_they_draw_stops_both_and_leaves_no_temporary_file(tmp_pa
     # stops the second one too, and each removes the file it was writing.
     out = _run(tmp_path, """
         import time
-        first = standby._process.pid
         target = tmp / "cancelled"
         target.mkdir()
-        for _ in range(500):  # until the second child exists (the first one's import done)
-            kids = [p for p in os.listdir("/proc") if p.isdigit() and
-                    open(f"/proc/{p}/stat").read().split()[3] == str(first)]
-            if kids:
-                break
-            time.sleep(0.02)
-        second = int(kids[0])
+        second = second_child()
         standby.draw(result, target, mission.vehicle.limits, 110)
         time.sleep(0.1)  # both are drawing now (each share takes about a second)
         standby.cancel()

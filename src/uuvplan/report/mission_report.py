@@ -108,12 +108,7 @@ def write_mission_report(
         fig.prepare_maps(result, world)  # inherited by the worker, not built in it
     worker = figure_worker.start([jobs[name] for name in aside])
     try:
-        written: list[Path] = []
-        if save_trace:
-            mission_json = out / "mission.json"
-            result.save(mission_json)
-            written.append(mission_json)
-        written += write_table1(result, out)
+        written = _trace_and_table1(result, out, save_trace)
         drawn = {name: job() for name, job in jobs.items() if worker is None or name not in aside}
         after = _exports_and_viewer(result, world, out, formats, html, depth_limit)
         if worker is not None:
@@ -133,12 +128,7 @@ def _report_with_standby(standby: Any, result: MissionResult, world: Any, out: P
     this process writes the trace, Table I, the exports and the viewer."""
     try:
         standby.draw(result, out, limits, dpi)
-        written: list[Path] = []
-        if save_trace:
-            mission_json = out / "mission.json"
-            result.save(mission_json)
-            written.append(mission_json)
-        written += write_table1(result, out)
+        written = _trace_and_table1(result, out, save_trace)
         after = _exports_and_viewer(result, world, out, formats, html, depth_limit)
         drawn = standby.collect(lambda: figure_jobs(result, world, out, limits, dpi))
     except BaseException:
@@ -146,6 +136,16 @@ def _report_with_standby(standby: Any, result: MissionResult, world: Any, out: P
         raise
     log.info("report written to %s", out)
     return written + [drawn[name] for name in FIGURES] + after
+
+
+def _trace_and_table1(result: MissionResult, out: Path, save_trace: bool) -> list[Path]:
+    """``mission.json`` (when ``save_trace``) and Table I's two files, written to ``out``."""
+    written: list[Path] = []
+    if save_trace:
+        mission_json = out / "mission.json"
+        result.save(mission_json)
+        written.append(mission_json)
+    return written + write_table1(result, out)
 
 
 def _exports_and_viewer(result: MissionResult, world: Any, out: Path, formats: Sequence[str], html: bool,
