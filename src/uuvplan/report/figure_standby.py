@@ -130,7 +130,7 @@ class Standby:
 def _first_child(receive: Sequence[Any], send: Sequence[Any], parents: Sequence[Any], world: Any,
                  second: Any) -> None:
     """The first child: import the figure code, fork the second child, draw its share."""
-    _quiet_signals()
+    figure_worker.child_signals(_end)  # stopped, a child removes the file it is writing and ends
     for conn in parents:  # the parent's ends, copied by the fork: EOF must reach the children
         conn.close()
     from uuvplan.report import figures  # the import the parent is spared
@@ -224,14 +224,6 @@ def _reap(pid: int) -> None:
         os.waitpid(pid, 0)
     except ChildProcessError:
         pass
-
-
-def _quiet_signals() -> None:
-    # Ctrl-C reaches the whole process group: the parent cancels the children, which must
-    # not print tracebacks of their own; stopped (SIGTERM), a child removes the file it is
-    # writing and ends at once (_end)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _end)
 
 
 #: In the first child: the second child's process id, once forked (None elsewhere).

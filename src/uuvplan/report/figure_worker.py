@@ -145,13 +145,7 @@ class Worker:
 
 def _run(jobs: list[Job], send: Any) -> None:
     """The child: each job in turn, its file sent back as it is written."""
-    import signal
-
-    # Ctrl-C reaches the whole process group: the parent stops the child (Worker.stop),
-    # which must not print a traceback of its own
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # stopped (SIGTERM) mid-file: the half-written temporary file is removed
-    signal.signal(signal.SIGTERM, end_child)
+    child_signals()
     for k, job in enumerate(jobs):
         try:
             path = job()
@@ -160,6 +154,16 @@ def _run(jobs: list[Job], send: Any) -> None:
             continue
         send.send((k, str(path)))
     send.close()
+
+
+def child_signals(on_stop: Callable[[int, Any], None] | None = None) -> None:
+    """A figure child's signals: Ctrl-C reaches the whole process group, and the parent stops
+    the child (:meth:`Worker.stop`, a cancelled standby), which must not print a traceback of
+    its own; SIGTERM runs ``on_stop`` (default :func:`end_child`: the half-written file removed)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, on_stop or end_child)
 
 
 def end_child(signum: int, frame: Any) -> None:
