@@ -31,7 +31,9 @@ EA4OP's own; an instance where it does not is listed and left out.
     .venv/bin/python benchmarks/oplib_benchmark.py --oplib /tmp/oplib --every 3 --seeds 1-2 --workers 2
 
 ``--every K`` keeps every K-th instance of each generation in size order
-(``--offset`` picks which), a subset for a shared machine; ``--csv FILE``
+(``--offset`` picks which), a subset for a shared machine; ``--names FILE``
+keeps the instances the file names (one per line, e.g. the ones below EA4OP in
+an earlier run); ``--csv FILE``
 writes one row per run (to compare two versions run by run).  Timings are
 per run; with ``--workers`` > 1 or on a shared machine the wall clock is
 noisy, the CPU column is the steadier one.  Every route is re-checked (start
@@ -246,6 +248,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="every K-th instance of a generation in size order (a subset)")
     ap.add_argument("--offset", type=int, default=0, help="which of every K (0..K-1)")
     ap.add_argument("--pattern", default="", help="only instances whose name contains this")
+    ap.add_argument("--names", default="", metavar="FILE",
+                    help="only the instances named in this file (one name per line, e.g. "
+                         "u724-gen4-85, without .oplib)")
     ap.add_argument("--weights", default="", metavar="TYPES",
                     help="only these EDGE_WEIGHT_TYPEs, e.g. GEO,EXPLICIT (default: all)")
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
@@ -271,6 +276,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --weights: unknown {', '.join(sorted(weight_types - set(WEIGHT_TYPES)))} "
               f"(give some of {', '.join(WEIGHT_TYPES)})", file=sys.stderr)
         return 2
+    only: set[str] | None = None
+    if args.names:
+        try:
+            only = {ln.strip() for ln in Path(args.names).read_text().splitlines() if ln.strip()}
+        except (OSError, UnicodeDecodeError) as exc:
+            print(f"error: --names: cannot read {args.names} ({exc})", file=sys.stderr)
+            return 2
     gens = [f"gen{g}" for g in parse_seeds(args.gens)]
     tasks: list[tuple[str, str, float, int, int, DELSParams]] = []
     skipped: list[str] = []
@@ -279,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
     for gen in gens:
         found = []
         for f in sorted((root / "instances" / gen).glob("*.oplib")):
-            if args.pattern not in f.stem:
+            if args.pattern not in f.stem or (only is not None and f.stem not in only):
                 continue
             n, kind = _header(f)
             if not args.min_nodes <= n <= args.max_nodes:

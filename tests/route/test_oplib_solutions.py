@@ -115,6 +115,14 @@ def test_benchmark_reads_oplib_layout_and_prints_the_bands(
     assert re.search(r"^gen1 +<=200 +1 +1/1 +1/1 ", out, re.M) and "kicks=30" in out
     assert "copy48-gen1-50 (no EA4OP solution)" in out
     assert (tmp_path / "runs.csv").read_text().count("\n") == 2
+    # --names keeps the instances a file lists: the copy is left out, not listed as not read
+    (tmp_path / "names.txt").write_text(f"\n{INST.stem}\n")
+    assert bench.main(["--oplib", str(tmp_path), "--gens", "1", "--seeds", "1", "--names",
+                       str(tmp_path / "names.txt"), "--param", "kicks=30"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^gen1 +<=200 +1 +1/1 +1/1 ", out, re.M) and "copy48" not in out
+    assert bench.main(["--oplib", str(tmp_path), "--names", str(tmp_path / "absent.txt")]) == 2
+    assert "--names: cannot read" in capsys.readouterr().err
     assert bench.main(["--oplib", str(tmp_path / "nothing")]) == 2
     assert bench.main(["--oplib", str(tmp_path), "--param", "colour=3"]) == 2
     assert bench.main(["--oplib", str(tmp_path), "--param", "kicks=many"]) == 2
