@@ -306,3 +306,59 @@ def test_kicks_with_a_guide_leave_valid_routes() -> None:
         assert p.check_route(route) is None
         taken_from_guide += bool(set(route) - set(routes[0]) & set(routes[1]))
     assert taken_from_guide > 0
+
+
+def test_large_kicks_sets_the_kick_budget_of_large_first_plans_only() -> None:
+    import re
+
+    rng = np.random.default_rng(8)
+    n = 260
+    xy = rng.uniform(0, 10_000, (n, 2))
+    val = rng.integers(1, 50, n).astype(float)
+    val[0] = 0.0
+    p = RouteProblem.from_positions(np.column_stack([xy, np.zeros(n)]), val, 1.0, 0, 0, 30_000.0)
+
+    def kicks(problem: RouteProblem, **kw: int) -> int:
+        r = plan_route(problem, "de-ls", np.random.default_rng(3),
+                       DELSParams(kicks=80, stall=10_000, coarse_starts=0, **kw))
+        assert r.feasible and problem.check_route(r.route) is None
+        m = re.search(r"(\d+) kicks from (\d+) starts", r.message)
+        assert m is not None
+        return int(m.group(1))
+
+    # the budget per start is scaled by (128 / n) ** large_scale either way: 40 kicks are half
+    assert kicks(p, large_kicks=40) * 2 == pytest.approx(kicks(p), abs=5)
+    small = RouteProblem.from_positions(np.column_stack([xy[:60], np.zeros(60)]), val[:60], 1.0,
+                                        0, 0, 10_000.0)
+    assert kicks(small, large_kicks=40) == kicks(small)  # a small instance: `kicks` alone
+    with pytest.raises(UuvplanError, match="large_kicks"):
+        DELSParams(large_kicks=0)
+
+
+def test_tour_cover_keeps_the_plain_search_where_the_routes_hold_few_stations() -> None:
+    # the routes hold about 13 % of the stations on the tight budget and 87 % on the loose
+    # one: the tour-heavy settings run only on the loose budget, and on the tight one the
+    # route is the plain search's, station for station
+    import dataclasses
+
+    rng = np.random.default_rng(11)
+    n = 240
+    xy = rng.uniform(0, 10_000, (n, 2))
+    val = rng.integers(1, 50, n).astype(float)
+    val[0] = 0.0
+    heavy = DELSParams(kicks=40, coarse_starts=2, large_starts=2, large_kicks=20, tour_kicks=5,
+                       tour_cover=2 / 3)
+    plain = dataclasses.replace(heavy, large_kicks=None, tour_kicks=0, tour_cover=0.0)
+    for budget, tour_heavy in ((15_000.0, False), (95_000.0, True)):
+        p = RouteProblem.from_positions(np.column_stack([xy, np.zeros(n)]), val, 1.0, 0, 0,
+                                        budget)
+        a = plan_route(p, "de-ls", np.random.default_rng(2), heavy)
+        b = plan_route(p, "de-ls", np.random.default_rng(2), plain)
+        assert a.feasible and p.check_route(a.route) is None
+        kicks_a, kicks_b = (int(r.message.split(" kicks")[0].split()[-1]) for r in (a, b))
+        if tour_heavy:
+            assert kicks_a < kicks_b  # half the kicks per start
+        else:
+            assert a.route == b.route and kicks_a == kicks_b
+    with pytest.raises(UuvplanError, match="tour_cover"):
+        DELSParams(tour_cover=1.5)

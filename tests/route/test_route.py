@@ -350,5 +350,5 @@ def test_op_solve_runs_the_one_shot_settings(capsys: pytest.CaptureFixture[str],
     assert rc == 0 and seen == [SOLVE_DEFAULTS]
     diff = {f.name for f in dataclasses.fields(SOLVE_DEFAULTS)
             if getattr(SOLVE_DEFAULTS, f.name) != getattr(DELS_DEFAULTS, f.name)}
-    assert diff == {"large_starts", "coarse_starts"}
+    assert diff == {"large_starts", "coarse_starts", "large_kicks", "tour_kicks", "tour_cover"}
     assert route_params("de-ls", {}) is None  # the mission: the planner's own DELS_DEFAULTS

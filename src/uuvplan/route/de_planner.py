@@ -153,6 +153,17 @@ class DELSParams:
         the coarsened instance instead (:func:`uuvplan.route.coarse.coarse_start`:
         clusters of about 8 stations solved as a small orienteering problem,
         each from its own clustering); 0: none.
+    large_kicks : int, optional
+        Kicks per start on large instances before the scaling by ``large_scale``
+        (None: ``kicks``); their ``stall`` and ``restart`` scale with
+        ``large_kicks / kicks``.  A one-shot solve spends half the kicks and
+        gives each trial ``tour_kicks`` of the tour improvement
+        (:data:`SOLVE_DEFAULTS`).
+    tour_cover : float
+        Large first plans: ``tour_kicks`` and ``large_kicks`` apply only where
+        the start routes hold on average at least this share of the allowed
+        stations, in [0, 1] (0: always, on re-plans too; a re-plan never uses
+        ``large_kicks``).
     """
 
     de: DEParams = field(default_factory=lambda: DELS_DE_DEFAULTS)
@@ -170,8 +181,14 @@ class DELSParams:
     tour_kicks: int = 0
     tour_seg: int = 30
     coarse_starts: int = 5
+    large_kicks: int | None = None
+    tour_cover: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.large_kicks is not None and (int(self.large_kicks) != self.large_kicks
+                                             or self.large_kicks < 1):
+            raise UuvplanError(f"large_kicks must be an integer >= 1 or None, got "
+                               f"{self.large_kicks!r}")
         if not isinstance(self.de, DEParams):
             raise UuvplanError(f"de must be DEParams, got {type(self.de).__name__}")
         for name in ("starts", "kicks", "stall", "restart", "race", "race_kicks", "large_starts",
@@ -184,6 +201,8 @@ class DELSParams:
             raise UuvplanError(f"strength must be in (0, 1], got {self.strength!r}")
         if not 0.0 <= self.accept < 1.0:
             raise UuvplanError(f"accept must be in [0, 1), got {self.accept!r}")
+        if not 0.0 <= self.tour_cover <= 1.0:
+            raise UuvplanError(f"tour_cover must be in [0, 1], got {self.tour_cover!r}")
         if not 0.0 <= self.large_scale <= 1.0:
             raise UuvplanError(f"large_scale must be in [0, 1], got {self.large_scale!r}")
 
@@ -212,9 +231,15 @@ DELS_DEFAULTS = DELSParams()
 #: re-plans at every station, and its first plan of 1,000 stations keeps its time with
 #: :data:`DELS_DEFAULTS` (issue 27, target 4); a single solve has its 10 s: on OPLib's 244
 #: instances of up to 1,000 nodes the two starts more cost about a fifth more CPU on the large
-#: ones for more runs at or above EA4OP's score (docs/route.md).  Small instances (where
+#: ones for more runs at or above EA4OP's score (docs/route.md).  Each trial route of a large
+#: instance whose start routes hold two thirds of the stations or more also gets 20
+#: iterations of the tour improvement, for half the kicks: on such high budgets (OPLib gen4
+#: with limits of 70-95 %: 80-98 % of the stations in the route) the tour decides: the local
+#: search leaves it nearly 3-opt optimal yet some tenths of a per cent longer than LKH-3's
+#: (docs/route.md, "The tour on every trial").  Small instances (where
 #: ``starts`` counts) run the same search as with :data:`DELS_DEFAULTS`.
-SOLVE_DEFAULTS = replace(DELS_DEFAULTS, large_starts=7, coarse_starts=7)
+SOLVE_DEFAULTS = replace(DELS_DEFAULTS, large_starts=7, coarse_starts=7, large_kicks=500,
+                         tour_kicks=20, tour_cover=2 / 3)
 
 #: Settings of the search of a large instance's coarse instance (:mod:`uuvplan.route.coarse`):
 #: a short one, its route only sets the areas and their order.
@@ -624,6 +649,14 @@ class MemeticSearch:
         seed = int(rng.integers(1, 2**62))
         kicks, stall, restart, accept = params.kicks, params.stall, params.restart, params.accept
         tour_start = params.tour_start if large else 0
+        # the tour-heavy search (tour_kicks, large_kicks) only where the start routes hold
+        # most of the stations: there the route is nearly a tour of the instance and its
+        # length decides; where they hold about half, the choice of stations does, and the
+        # kicks are worth more (docs/route.md, "The tour on every trial")
+        cover_ok = params.tour_cover <= 0.0 or (
+            not warm_ok
+            and float(np.mean(start_len)) - 2.0 >= params.tour_cover * self.allowed.shape[0])
+        tour_kicks = params.tour_kicks if large and cover_ok else 0
         if large:
             # a kick on a long route costs O(n k) (the scans of the outside stations): the
             # kick budget shrinks as (128 / n) ** large_scale, and faster above KICK_KNEE
@@ -650,6 +683,11 @@ class MemeticSearch:
             # mission's re-plans stays 128 / n (1,000 stations: ~0.6 s)
             n_ok = self.allowed.shape[0]
             f = min(1.0, GRANULAR_MIN / n_ok)
+            if params.large_kicks is not None and not warm_ok and cover_ok and kicks > 0:
+                share = params.large_kicks / kicks
+                kicks = params.large_kicks
+                stall = max(1, round(stall * share))
+                restart = max(1, round(restart * share))
             knee = 1.0 if warm_ok else min(1.0, KICK_KNEE / n_ok) ** 0.5
             kicks = max(1, round(kicks * f ** (1.0 if warm_ok else params.large_scale) * knee))
             accept *= f
@@ -665,7 +703,7 @@ class MemeticSearch:
                                       budget, problem.start == problem.goal, self.ub, kicks,
                                       stall, restart, params.strength, self.kick_max,
                                       acc, FILL_NOISE if large else 0.0, not large,
-                                      tour_start, params.tour_kicks if large else 0,
+                                      tour_start, tour_kicks,
                                       params.tour_seg, seed, out)
         self.n_kicks += n_kicks
         self.n_starts = len(start_len)
