@@ -64,6 +64,8 @@ PLANNER_RANGES: dict[str, tuple[str, float, float]] = {
     "tour_kicks": ("int", 0, 1_000_000),
     "tour_seg": ("int", 1, 100_000),
     "coarse_starts": ("int", 0, 1_000),
+    "large_kicks": ("int", 1, 1_000_000),
+    "tour_cover": ("float", 0.0, 1.0),
 }
 #: Planner-table keys that are nested objects in Python and cannot be set from a file.
 PLANNER_OBJECTS = ("de", "weights")
