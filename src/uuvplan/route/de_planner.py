@@ -156,9 +156,9 @@ class DELSParams:
     large_kicks : int, optional
         Kicks per start on large instances before the scaling by ``large_scale``
         (None: ``kicks``); their ``stall`` and ``restart`` scale with
-        ``large_kicks / kicks``.  A one-shot solve spends half the kicks and
-        gives each trial ``tour_kicks`` of the tour improvement
-        (:data:`SOLVE_DEFAULTS`).
+        ``large_kicks / kicks``.  A one-shot solve (:data:`SOLVE_DEFAULTS`)
+        spends half the kicks, each trial with 20 ``tour_kicks``, where
+        ``tour_cover`` allows.
     tour_cover : float
         Large first plans: ``tour_kicks`` and ``large_kicks`` apply only where
         the start routes hold on average at least this share of the allowed
