@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
+import re
 
 import numpy as np
 import pytest
 
 from uuvplan.errors import UuvplanError
-from uuvplan.route import RouteProblem, moves, plan_route
+from uuvplan.route import RouteProblem, RouteResult, moves, plan_route
 from uuvplan.route.de_planner import DELSParams, MemeticSearch, _repair
 from uuvplan.route.ils import _perturb, _positions
 from uuvplan.route.local_search import FULL_FIRST_MAX, GRANULAR_MIN, neighbour_lists
@@ -258,16 +260,34 @@ def test_drop_removes_what_the_plain_drop_removes() -> None:
         assert set(np.flatnonzero(inr).tolist()) == set(want)
 
 
+def _random_network(seed: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` stations uniform in a 10 km square, values 1-49, the depot (station 0) worth 0."""
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0, 10_000, (n, 2))
+    val = rng.integers(1, 50, n).astype(float)
+    val[0] = 0.0
+    return xy, val
+
+
+def _network_problem(xy: np.ndarray, val: np.ndarray, budget: float) -> RouteProblem:
+    return RouteProblem.from_positions(np.column_stack([xy, np.zeros(len(xy))]), val, 1.0, 0, 0,
+                                       budget)
+
+
+def _kicks(result: RouteResult) -> int:
+    """The kicks a ``de-ls`` result's message counts."""
+    m = re.search(r"(\d+) kicks from \d+ starts", result.message)
+    assert m is not None
+    return int(m.group(1))
+
+
 def test_kicks_with_a_guide_leave_valid_routes() -> None:
     # on a granular instance a kick with a guide is a crossover: it removes stations the
     # guide lacks and inserts guide stations at random; every trial it returns within the
     # budget must be a route whose time, mask and stations agree with a plain re-count
-    rng = np.random.default_rng(3)
     n = 220
-    xy = rng.uniform(0, 10_000, (n, 2))
-    val = rng.integers(1, 50, n).astype(float)
-    val[0] = 0.0
-    p = RouteProblem.from_positions(np.column_stack([xy, np.zeros(n)]), val, 1.0, 0, 0, 30_000.0)
+    xy, val = _random_network(3, n)
+    p = _network_problem(xy, val, 30_000.0)
     tt = np.asarray(p.travel_time, dtype=float)
     nb = neighbour_lists(tt)
     assert nb.shape[1] > 0  # granular, so the guide kicks are crossovers
@@ -309,27 +329,18 @@ def test_kicks_with_a_guide_leave_valid_routes() -> None:
 
 
 def test_large_kicks_sets_the_kick_budget_of_large_first_plans_only() -> None:
-    import re
-
-    rng = np.random.default_rng(8)
-    n = 260
-    xy = rng.uniform(0, 10_000, (n, 2))
-    val = rng.integers(1, 50, n).astype(float)
-    val[0] = 0.0
-    p = RouteProblem.from_positions(np.column_stack([xy, np.zeros(n)]), val, 1.0, 0, 0, 30_000.0)
+    xy, val = _random_network(8, 260)
+    p = _network_problem(xy, val, 30_000.0)
 
     def kicks(problem: RouteProblem, **kw: int) -> int:
         r = plan_route(problem, "de-ls", np.random.default_rng(3),
                        DELSParams(kicks=80, stall=10_000, coarse_starts=0, **kw))
         assert r.feasible and problem.check_route(r.route) is None
-        m = re.search(r"(\d+) kicks from (\d+) starts", r.message)
-        assert m is not None
-        return int(m.group(1))
+        return _kicks(r)
 
     # the budget per start is scaled by (128 / n) ** large_scale either way: 40 kicks are half
     assert kicks(p, large_kicks=40) * 2 == pytest.approx(kicks(p), abs=5)
-    small = RouteProblem.from_positions(np.column_stack([xy[:60], np.zeros(60)]), val[:60], 1.0,
-                                        0, 0, 10_000.0)
+    small = _network_problem(xy[:60], val[:60], 10_000.0)
     assert kicks(small, large_kicks=40) == kicks(small)  # a small instance: `kicks` alone
     with pytest.raises(UuvplanError, match="large_kicks"):
         DELSParams(large_kicks=0)
@@ -339,23 +350,16 @@ def test_tour_cover_keeps_the_plain_search_where_the_routes_hold_few_stations() 
     # the routes hold about 13 % of the stations on the tight budget and 87 % on the loose
     # one: the tour-heavy settings run only on the loose budget, and on the tight one the
     # route is the plain search's, station for station
-    import dataclasses
-
-    rng = np.random.default_rng(11)
-    n = 240
-    xy = rng.uniform(0, 10_000, (n, 2))
-    val = rng.integers(1, 50, n).astype(float)
-    val[0] = 0.0
+    xy, val = _random_network(11, 240)
     heavy = DELSParams(kicks=40, coarse_starts=2, large_starts=2, large_kicks=20, tour_kicks=5,
                        tour_cover=2 / 3)
     plain = dataclasses.replace(heavy, large_kicks=None, tour_kicks=0, tour_cover=0.0)
     for budget, tour_heavy in ((15_000.0, False), (95_000.0, True)):
-        p = RouteProblem.from_positions(np.column_stack([xy, np.zeros(n)]), val, 1.0, 0, 0,
-                                        budget)
+        p = _network_problem(xy, val, budget)
         a = plan_route(p, "de-ls", np.random.default_rng(2), heavy)
         b = plan_route(p, "de-ls", np.random.default_rng(2), plain)
         assert a.feasible and p.check_route(a.route) is None
-        kicks_a, kicks_b = (int(r.message.split(" kicks")[0].split()[-1]) for r in (a, b))
+        kicks_a, kicks_b = _kicks(a), _kicks(b)
         if tour_heavy:
             assert kicks_a < kicks_b  # half the kicks per start
         else:
