@@ -653,10 +653,10 @@ class MemeticSearch:
         # most of the stations: there the route is nearly a tour of the instance and its
         # length decides; where they hold about half, the choice of stations does, and the
         # kicks are worth more (docs/route.md, "The tour on every trial")
-        cover_ok = params.tour_cover <= 0.0 or (
+        cover_ok = large and (params.tour_cover <= 0.0 or (
             not warm_ok
-            and float(np.mean(start_len)) - 2.0 >= params.tour_cover * self.allowed.shape[0])
-        tour_kicks = params.tour_kicks if large and cover_ok else 0
+            and float(np.mean(start_len)) - 2.0 >= params.tour_cover * self.allowed.shape[0]))
+        tour_kicks = params.tour_kicks if cover_ok else 0
         if large:
             # a kick on a long route costs O(n k) (the scans of the outside stations): the
             # kick budget shrinks as (128 / n) ** large_scale, and faster above KICK_KNEE
@@ -683,7 +683,7 @@ class MemeticSearch:
             # mission's re-plans stays 128 / n (1,000 stations: ~0.6 s)
             n_ok = self.allowed.shape[0]
             f = min(1.0, GRANULAR_MIN / n_ok)
-            if params.large_kicks is not None and not warm_ok and cover_ok and kicks > 0:
+            if params.large_kicks is not None and cover_ok and not warm_ok and kicks > 0:
                 share = params.large_kicks / kicks
                 kicks = params.large_kicks
                 stall = max(1, round(stall * share))
